@@ -33,6 +33,10 @@ COLLISION_RGBA = (0.2, 0.5, 0.9, 0.5)
 HAND_CONTYPE = {"right": 2, "left": 4}
 HAND_CONAFFINITY = {"right": 1 | 4, "left": 1 | 2}
 HAND_FRICTION = (0.8, 0.005, 0.0001)  # D-Grasp: hand-object friction 0.8
+# Hand contacts take precedence (priority 1) and are stiff: MuJoCo's soft contacts scale with the
+# effective mass, and the 1.5-3 g distal links would otherwise sink centimetres under a few newtons.
+HAND_SOLREF = (0.005, 1.0)  # time constant >= 2 dt at dt = 2.22 ms
+HAND_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 
 
 def _mirror_pos(p: np.ndarray, side: str) -> np.ndarray:
@@ -91,7 +95,7 @@ def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = 50.0, kd_wris
                 pos=_mirror_pos(row.pos, side), quat=_mirror_quat(quat_from_rpy(row.rpy), side),
                 mass=masses[link] * vol / sum(volumes), group=3, rgba=COLLISION_RGBA,
                 contype=HAND_CONTYPE[side], conaffinity=HAND_CONAFFINITY[side],
-                condim=4, friction=HAND_FRICTION,
+                condim=4, friction=HAND_FRICTION, priority=1, solref=HAND_SOLREF, solimp=HAND_SOLIMP,
             )
 
     def add_visual(body: mujoco.MjsBody, name: str, **geom) -> None:

@@ -1,0 +1,11 @@
+"""Grasp references (labels): the data type and its files, importers, noisy variants, bundled sets."""
+
+from hoi_gym.grasps.dgrasp_format import load_dgrasp_labels
+from hoi_gym.grasps.perturb import perturb
+from hoi_gym.grasps.reference import GraspReference, load_references, save_references
+from hoi_gym.grasps.reference_sets import load_reference_set
+
+__all__ = [
+    "GraspReference", "load_dgrasp_labels", "load_reference_set", "load_references", "perturb",
+    "save_references",
+]

@@ -1,0 +1,274 @@
+"""SynH2R-style grasp reference generator for any object, conditioned on an approach direction.
+
+For each reference: orient the palm to face the object along the approach direction (palm normal =
+-approach, a sampled roll about it), aim at a point near the object's centre, slide the open,
+thumb-opposed hand in until its first geom is ``gap`` from the surface, then close in simulation with
+the object fixed: the wrist creeps forward until the palm touches, and every finger joint flexes
+until its link or a link beyond it touches the object (GraspIt-style auto-grasp), then squeezes
+lightly. The settled state becomes the reference. Candidates are kept only if the thumb and at
+least ``min_fingers`` fingers in all touch the object and the deepest penetration of the collision
+geometry is at most ``max_penetration_mm``; each reference reports these figures in ``quality``.
+
+Frames: the object rests in its canonical pose on the table, its origin (bottom centre) at
+(0, 0, table_height). ``approach`` is a unit vector in the object frame pointing from the object
+towards the hand.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hoi_gym import frames
+from hoi_gym.grasps import synthesis_poses
+from hoi_gym.grasps.reference import GraspReference
+from hoi_gym.hand import qpos_from_pose
+from hoi_gym.objects.asset import ObjectAsset
+from hoi_gym.sim.contacts import hand_contacts, link_of_geom
+from hoi_gym.sim.control import set_pd_gains
+from hoi_gym.sim.scene import Scene, build_scene
+
+TARGET_CONTACT_DISTANCE = 0.015  # SPEC §0.3: a link within 1.5 cm of the surface is a target contact
+PALM_CENTRE = np.array([-0.055, -0.0135, -0.008])  # palm-surface centre, palm frame (right hand)
+THUMB_LINKS = (13, 14, 15)
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    """Tunables of the generator (SI units; angles in radians)."""
+
+    gap: float = 0.004  # distance of the first hand geom to the surface after the slide-in [m]
+    palm_advance: float = 0.06  # how far the wrist may creep in to reach palm contact [m]
+    advance_speed: float = 0.15  # [m/s]
+    # Closing dynamics: fingers head for the closed pose with a torque cap, so each joint flexes
+    # until its link or one further out rests on the surface and then presses lightly (the
+    # reference kp 50 would drive the 3 g distal links centimetres into MuJoCo's soft contacts).
+    finger_kp: float = 5.0
+    finger_damping: float = 0.1
+    finger_torque: float = 0.1  # [N m]
+    close_time: float = 1.2  # [s]
+    settle_time: float = 0.08  # [s]
+    control_substeps: int = 4
+    wrist_kp: float = 3000.0  # stiff wrist translation while closing (the object is fixed)
+    aim_jitter: float = 0.25  # aim point spread, fraction of the object's extents
+    max_finger_tilt: float = 0.5  # |z| of the finger direction (sine of its elevation)
+    max_spread: float = 0.15  # finger fan-out of the pre-shape [rad]
+    min_fingers: int = 3  # fingers (thumb included) that must touch
+    max_penetration_mm: float = 5.0
+    max_attempts: int = 25  # per requested reference
+    table: bool = True
+    table_height: float = 0.5
+
+
+class _SynthesisScene:
+    """Hand + fixed object (+ table) with the index arrays the generator needs."""
+
+    def __init__(self, asset: ObjectAsset, side: str, cfg: GeneratorConfig):
+        pose = ((0.0, 0.0, cfg.table_height), (1.0, 0.0, 0.0, 0.0))
+        self.scene: Scene = build_scene(hands=(side,), objects=[asset], object_poses=[pose],
+                                        table=cfg.table, table_height=cfg.table_height,
+                                        fixed_objects=True, floor=False)
+        model = self.scene.model
+        self.hand = self.scene.hands[side]
+        self.body = self.scene.object_body_id(asset.name)
+        self.object_pos, self.object_quat = np.array(pose[0]), np.array(pose[1])
+        self.geom_link = link_of_geom(model, self.hand)
+        collide = (model.geom_contype > 0) | (model.geom_conaffinity > 0)
+        self.hand_geoms = np.flatnonzero((self.geom_link >= 0) & collide)
+        self.object_geoms = np.flatnonzero((model.geom_bodyid == self.body) & collide)
+        self.table_geoms = [model.geom("table_col").id] if cfg.table else []
+        set_pd_gains(model, self.hand.actuators[:3], cfg.wrist_kp, 2.0 * np.sqrt(cfg.wrist_kp * 0.335))
+        fingers = self.hand.actuators[6:]
+        set_pd_gains(model, fingers, cfg.finger_kp, 0.0)
+        model.dof_damping[self.hand.dof[6:]] = cfg.finger_damping
+        model.actuator_forcelimited[fingers] = 1
+        model.actuator_forcerange[fingers] = (-cfg.finger_torque, cfg.finger_torque)
+        centre = asset.visual.bounds.mean(axis=0)
+        self.centre = frames.to_world(centre, self.object_pos, self.object_quat)
+        self.extents = asset.extents
+        self.top = float(self.object_pos[2] + asset.height)
+
+    def min_distance(self, geoms_b, distmax: float = 0.5) -> float:
+        m, d = self.scene.model, self.scene.data
+        return min((mujoco.mj_geomDistance(m, d, int(a), int(b), distmax, None)
+                    for a in self.hand_geoms for b in geoms_b), default=distmax)
+
+    def link_distances(self, distmax: float) -> np.ndarray:
+        """(16,) smallest distance of each contact link's geoms to the object."""
+        m, d = self.scene.model, self.scene.data
+        out = np.full(16, distmax)
+        for g in self.hand_geoms:
+            link = self.geom_link[g]
+            for b in self.object_geoms:
+                out[link] = min(out[link], mujoco.mj_geomDistance(m, d, int(g), int(b), distmax, None))
+        return out
+
+    def penetration(self) -> float:
+        """Deepest hand-object contact penetration [m] (>= 0)."""
+        m, d = self.scene.model, self.scene.data
+        n = d.ncon
+        if n == 0:
+            return 0.0
+        geoms = d.contact.geom[:n]
+        links = self.geom_link[geoms]
+        bodies = m.geom_bodyid[geoms]
+        mask = ((links[:, 0] >= 0) & (bodies[:, 1] == self.body)) | ((links[:, 1] >= 0) & (bodies[:, 0] == self.body))
+        return float(max(0.0, -d.contact.dist[:n][mask].min())) if mask.any() else 0.0
+
+
+_SCENES: dict[tuple[str, str, GeneratorConfig], tuple[ObjectAsset, _SynthesisScene]] = {}
+
+
+def _scene_for(asset: ObjectAsset, side: str, cfg: GeneratorConfig) -> _SynthesisScene:
+    """The synthesis scene of (asset, side, cfg), built once and reused (a few recent ones kept)."""
+    key = (asset.name, side, cfg)
+    cached = _SCENES.get(key)
+    if cached is None or cached[0] is not asset:
+        if len(_SCENES) >= 8:
+            _SCENES.pop(next(iter(_SCENES)))
+        cached = _SCENES[key] = (asset, _SynthesisScene(asset, side, cfg))
+    return cached[1]
+
+
+def palm_rotation(approach: np.ndarray, roll: float) -> Rotation:
+    """Wrist orientation whose palm (palm-frame -y) faces along -approach; ``roll`` [rad] turns
+    the finger direction (palm -x) about the approach axis."""
+    y = approach / np.linalg.norm(approach)
+    ref = np.array([0.0, 0.0, 1.0]) if abs(y[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    x0 = np.cross(y, ref)
+    x0 /= np.linalg.norm(x0)
+    x = Rotation.from_rotvec(roll * y).apply(x0)
+    return Rotation.from_matrix(np.column_stack([x, y, np.cross(x, y)]))
+
+
+def sample_approach(rng: np.random.Generator, min_z: float = -0.2) -> np.ndarray:
+    """A random approach direction (3,) with z >= min_z (hands come from above or the sides)."""
+    while True:
+        v = rng.normal(size=3)
+        v /= np.linalg.norm(v)
+        if v[2] >= min_z:
+            return v
+
+
+def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.random.Generator,
+             cfg: GeneratorConfig) -> tuple[np.ndarray, dict] | None:
+    """One placement + closing; returns (qpos (51,), quality) or None if placement fails."""
+    m, d = ss.scene.model, ss.scene.data
+    a_world = frames.rotation(ss.object_quat).apply(approach)
+    # fingers (palm -x) roughly horizontal: they neither stab into the table nor point skywards
+    for _ in range(50):
+        rot = palm_rotation(a_world, rng.uniform(0, 2 * np.pi))
+        if abs(rot.apply([1.0, 0.0, 0.0])[2]) <= cfg.max_finger_tilt:
+            break
+    else:
+        return None
+    jitter = rng.uniform(-cfg.aim_jitter, cfg.aim_jitter, 3) * ss.extents
+    jitter -= a_world * (jitter @ a_world)
+    aim = ss.centre + jitter
+    palm_centre = PALM_CENTRE * (np.array([1, 1, -1]) if side == "left" else 1.0)
+    fingers = synthesis_poses.preshape(rng.uniform(-cfg.max_spread, cfg.max_spread))
+    quat = frames.quat_of(rot)
+    standoff = float(np.linalg.norm(ss.extents)) + 0.15
+
+    def place(s: float) -> None:
+        wrist = aim + a_world * s - rot.apply(palm_centre)
+        ss.scene.set_hand_qpos(side, qpos_from_pose(wrist, quat, fingers))
+
+    for _ in range(4):  # slide in; if the hand ends up in the table, aim higher and retry
+        place(standoff)
+        for _ in range(8):
+            dist = ss.min_distance(ss.object_geoms, distmax=standoff + 1.0)
+            if abs(dist - cfg.gap) < 5e-4:
+                break
+            standoff -= dist - cfg.gap
+            place(standoff)
+        clearance = ss.min_distance(ss.table_geoms, 0.05) if ss.table_geoms else 1.0
+        if clearance >= 0.002:
+            break
+        aim[2] += 0.002 - clearance + 0.005
+    else:
+        return None
+    if ss.min_distance(ss.object_geoms, 0.05) < 0.0 or aim[2] > ss.top:
+        return None
+
+    idx = ss.hand
+    target = d.qpos[idx.qpos].copy()
+    ctrl_dt = cfg.control_substeps * m.opt.timestep
+    # creep in with compliant (torque-capped) open fingers until the palm touches
+    step = cfg.advance_speed * ctrl_dt
+    for _ in range(int(np.ceil(cfg.palm_advance / step))):
+        if hand_contacts(m, d, idx, ss.body, ss.geom_link)[0][0]:
+            break
+        target[:3] -= a_world * step
+        d.ctrl[idx.actuators] = target
+        mujoco.mj_step(m, d, cfg.control_substeps)
+    # hold the wrist where it is (no preload into the object) and close the fingers
+    target[:3] = d.qpos[idx.qpos[:3]]
+    target[6:] = synthesis_poses.closed()
+    d.ctrl[idx.actuators] = target
+    mujoco.mj_step(m, d, int(cfg.close_time / m.opt.timestep))
+    mujoco.mj_step(m, d, int(cfg.settle_time / m.opt.timestep))
+    q = d.qpos[idx.qpos].copy()
+    touch, _ = hand_contacts(m, d, idx, ss.body, ss.geom_link)
+    per_finger = touch[1:].reshape(5, 3).any(axis=1)
+    quality = {
+        "n_contact_fingers": float(per_finger.sum()),
+        "thumb_contact": float(per_finger[4]),
+        "palm_contact": float(touch[0]),
+        "n_contact_links": float(touch.sum()),
+        "penetration_mm": 1000.0 * ss.penetration(),
+    }
+    return q, quality
+
+
+def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None = None, n: int = 1,
+             seed: int = 0, config: GeneratorConfig | None = None) -> list[GraspReference]:
+    """Synthesize ``n`` grasp references on ``obj`` (see the module docstring).
+
+    approach: (3,) unit vector in the object frame from the object towards the hand; None samples
+    one per reference. Raises RuntimeError if fewer than ``n`` candidates pass the quality checks
+    within ``n * config.max_attempts`` attempts.
+    """
+    cfg = config or GeneratorConfig()
+    if n < 1:
+        raise ValueError(f"generate: n must be >= 1, got {n}")
+    if approach is not None:
+        approach = np.asarray(approach, dtype=np.float64)
+        if approach.shape != (3,) or not np.all(np.isfinite(approach)) or np.linalg.norm(approach) < 1e-9:
+            raise ValueError(f"generate: approach must be a finite non-zero (3,) vector, got {approach}")
+        approach = approach / np.linalg.norm(approach)
+    rng = np.random.default_rng(seed)
+    ss = _scene_for(obj, side, cfg)
+    refs: list[GraspReference] = []
+    for _ in range(n * cfg.max_attempts):
+        if len(refs) == n:
+            break
+        start = time.perf_counter()
+        direction = approach if approach is not None else sample_approach(rng)
+        result = _attempt(ss, side, direction, rng, cfg)
+        if result is None:
+            continue
+        q, quality = result
+        if (quality["thumb_contact"] < 1 or quality["n_contact_fingers"] < cfg.min_fingers
+                or quality["penetration_mm"] > cfg.max_penetration_mm):
+            continue
+        quality["time_s"] = time.perf_counter() - start
+        refs.append(_reference(ss, side, obj.name, q, quality))
+    if len(refs) < n:
+        raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "
+                           f"checks in {n * cfg.max_attempts} attempts")
+    return refs
+
+
+def _reference(ss: _SynthesisScene, side: str, name: str, q: np.ndarray, quality: dict) -> GraspReference:
+    """Package the settled state as a label: keypoints in the object frame, target contacts."""
+    ss.scene.set_hand_qpos(side, q)
+    keypoints = frames.to_local(ss.scene.keypoints(side), ss.object_pos, ss.object_quat)
+    targets = ss.link_distances(TARGET_CONTACT_DISTANCE) < TARGET_CONTACT_DISTANCE
+    targets[15] = True  # the reference code always sets the thumb distal target
+    return GraspReference.from_qpos(side, name, q, ss.object_pos, ss.object_quat, keypoints, targets,
+                                    quality=quality)

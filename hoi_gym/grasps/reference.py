@@ -1,0 +1,309 @@
+"""The grasp reference (label) of SPEC §0.3 and its file format.
+
+A :class:`GraspReference` is the target a grasping policy is asked to reach: finger pose, wrist pose
+and object pose at the grasp instant, plus the derived 21 keypoints (object frame) and 16 target
+contact flags. Quaternions are (4,) wxyz; positions are metres; angles radians.
+
+File format (``.npz``, written by :func:`save_references`): one stacked array per field (leading
+axis = reference), ``side`` / ``object_name`` / optional ``split`` string arrays, ``start_qpos``
+with NaN rows where a reference has none, ``quality`` as one JSON string (a list of dicts) and an
+integer ``format_version``. Files are written atomically and read with ``allow_pickle=False``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import secrets
+import zipfile
+import zlib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hoi_gym import frames
+from hoi_gym.hand import HAND_DOF, SIDES, pose_from_qpos, qpos_from_pose
+
+FORMAT_VERSION = 1
+N_FINGER_DOF = HAND_DOF - 6
+N_KEYPOINTS = 21
+N_CONTACT_LINKS = 16
+SPLITS = ("train", "test")
+_QUAT_TOLERANCE = 1e-3
+
+# per-reference array fields, in file order, with their per-reference shapes
+_ARRAY_SHAPES = {
+    "finger_pose": (N_FINGER_DOF,),
+    "wrist_pos": (3,),
+    "wrist_quat": (4,),
+    "object_pos": (3,),
+    "object_quat": (4,),
+    "keypoints": (N_KEYPOINTS, 3),
+    "target_contacts": (N_CONTACT_LINKS,),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class GraspReference:
+    """One grasp label. Arrays are float64 (contacts bool) copies of the inputs; treat them as
+    immutable (they stay writeable because scipy's Rotation.apply rejects read-only arrays).
+
+    side: 'right' or 'left'. object_name: e.g. 'ycb/025_mug'.
+    finger_pose (45,): finger joint angles, SPEC order (FF, MF, RF, LF, TH; J2, J1, J0; hinges x, y, z).
+    wrist_pos (3,), wrist_quat (4, wxyz): wrist pose in the world.
+    object_pos (3,), object_quat (4, wxyz): object pose in the world at the grasp instant.
+    keypoints (21, 3): target keypoints in the OBJECT frame (wrist, 15 joints, 5 tips; SPEC order).
+    target_contacts (16,) bool: palm, then proximal/middle/distal per finger (index 15 = thumb distal).
+    start_qpos (51,) or None: a start joint vector for the episode (D-Grasp's ``qpos_reset``).
+    quality: figures the producer reported (e.g. ``n_contact_fingers``, ``penetration_mm``).
+
+    Quaternions must be unit within 1e-3; they are stored normalised with w >= 0.
+    Every invalid field raises ValueError naming the field. Compare with :meth:`allclose`
+    (``==`` is identity: arrays have no single truth value).
+    """
+
+    side: str
+    object_name: str
+    finger_pose: np.ndarray
+    wrist_pos: np.ndarray
+    wrist_quat: np.ndarray
+    object_pos: np.ndarray
+    object_quat: np.ndarray
+    keypoints: np.ndarray
+    target_contacts: np.ndarray
+    start_qpos: np.ndarray | None = None
+    quality: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.side not in SIDES:
+            raise ValueError(f"side: expected one of {SIDES}, got {self.side!r}")
+        if not isinstance(self.object_name, str) or not self.object_name:
+            raise ValueError(f"object_name: expected a non-empty string, got {self.object_name!r}")
+        values = {name: _float_array(name, getattr(self, name), shape)
+                  for name, shape in _ARRAY_SHAPES.items() if name != "target_contacts"}
+        for name in ("wrist_quat", "object_quat"):
+            values[name] = _unit_quat(name, values[name])
+        values["target_contacts"] = _bool_array("target_contacts", self.target_contacts,
+                                                (N_CONTACT_LINKS,))
+        if self.start_qpos is not None:
+            values["start_qpos"] = _float_array("start_qpos", self.start_qpos, (HAND_DOF,))
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "quality", _quality(self.quality))
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """(51,) hand joint vector: wrist position, wrist intrinsic XYZ Euler, finger pose."""
+        return qpos_from_pose(self.wrist_pos, self.wrist_quat, self.finger_pose)
+
+    @property
+    def keypoints_world(self) -> np.ndarray:
+        """(21, 3) target keypoints in the world, given the label's object pose."""
+        return frames.to_world(self.keypoints, self.object_pos, self.object_quat)
+
+    @classmethod
+    def from_qpos(cls, side: str, object_name: str, qpos: np.ndarray, object_pos: np.ndarray,
+                  object_quat: np.ndarray, keypoints: np.ndarray, target_contacts: np.ndarray,
+                  quality: Mapping[str, float] | None = None,
+                  start_qpos: np.ndarray | None = None) -> GraspReference:
+        """Build from a (51,) hand joint vector (wrist position, intrinsic XYZ Euler, 45 fingers)."""
+        wrist_pos, wrist_quat, finger_pose = pose_from_qpos(_float_array("qpos", qpos, (HAND_DOF,)))
+        return cls(side, object_name, finger_pose, wrist_pos, wrist_quat, object_pos, object_quat,
+                   keypoints, target_contacts, start_qpos, {} if quality is None else quality)
+
+    def replace(self, **changes) -> GraspReference:
+        """A validated copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
+    def allclose(self, other: GraspReference, atol: float = 1e-8) -> bool:
+        """True if ``other`` is the same label up to ``atol`` on every number."""
+        if (self.side, self.object_name) != (other.side, other.object_name):
+            return False
+        if not np.array_equal(self.target_contacts, other.target_contacts):
+            return False
+        if (self.start_qpos is None) != (other.start_qpos is None):
+            return False
+        if self.quality.keys() != other.quality.keys():
+            return False
+        pairs = [(getattr(self, n), getattr(other, n)) for n in _ARRAY_SHAPES if n != "target_contacts"]
+        if self.start_qpos is not None:
+            pairs.append((self.start_qpos, other.start_qpos))
+        pairs.append((np.array([self.quality[k] for k in self.quality]),
+                      np.array([other.quality[k] for k in self.quality])))
+        return all(np.allclose(a, b, rtol=0.0, atol=atol) for a, b in pairs)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write this reference alone to an ``.npz`` file (atomically)."""
+        save_references(path, [self])
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> GraspReference:
+        """Read a file written by :meth:`save`; ValueError if it holds more than one reference."""
+        refs = load_references(path)
+        if len(refs) != 1:
+            raise ValueError(f"{path}: holds {len(refs)} references; use load_references")
+        return refs[0]
+
+
+def save_references(path: str | os.PathLike, refs: Iterable[GraspReference],
+                    splits: Sequence[str] | None = None) -> None:
+    """Write references to one ``.npz`` file, atomically (an existing file survives any failure).
+
+    splits: optional per-reference 'train' / 'test' labels, read back by ``load_references(split=)``.
+    """
+    refs = list(refs)
+    if not refs:
+        raise ValueError(f"save_references: no references to save to {path}")
+    for i, ref in enumerate(refs):
+        if not isinstance(ref, GraspReference):
+            raise TypeError(f"save_references: item {i} is a {type(ref).__name__}, not a GraspReference")
+    arrays = {
+        "format_version": np.array(FORMAT_VERSION),
+        "side": np.array([r.side for r in refs]),
+        "object_name": np.array([r.object_name for r in refs]),
+        **{name: np.stack([getattr(r, name) for r in refs]) for name in _ARRAY_SHAPES},
+        "start_qpos": np.stack([np.full(HAND_DOF, np.nan) if r.start_qpos is None else r.start_qpos
+                                for r in refs]),
+        "quality": np.array(json.dumps([r.quality for r in refs])),
+    }
+    if splits is not None:
+        splits = list(splits)
+        if len(splits) != len(refs):
+            raise ValueError(f"save_references: {len(splits)} splits for {len(refs)} references")
+        bad = sorted({s for s in splits if s not in SPLITS})
+        if bad:
+            raise ValueError(f"save_references: unknown split {bad}; valid: {SPLITS}")
+        arrays["split"] = np.array(splits)
+    _atomic_savez(Path(path), arrays)
+
+
+def load_references(path: str | os.PathLike, split: str | None = None) -> list[GraspReference]:
+    """Read the references of a file written by :func:`save_references`.
+
+    split: None or 'all' for every reference, 'train' / 'test' for those saved with that split.
+    FileNotFoundError for a missing file; ValueError naming the file (and key) for a corrupt one,
+    an unsupported ``format_version`` or a split the file does not record.
+    """
+    if split not in (None, "all", *SPLITS):
+        raise ValueError(f"split: expected one of {('all', *SPLITS)} or None, got {split!r}")
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"grasp reference file not found: {path}")
+    data = _read_npz(path)
+
+    def get(key: str) -> np.ndarray:
+        if key not in data:
+            raise ValueError(f"{path}: missing key '{key}' (not a grasp reference file?)")
+        return data[key]
+
+    version = get("format_version")
+    if version.shape != () or version.dtype.kind not in "iu":
+        raise ValueError(f"{path}: key 'format_version' is not an integer")
+    if not 1 <= int(version) <= FORMAT_VERSION:
+        raise ValueError(f"{path}: format_version {int(version)} is not supported by this hoi-gym "
+                         f"(reads versions 1..{FORMAT_VERSION}; a newer file needs a newer hoi-gym)")
+    n = len(get("side"))
+    per_ref = ("side", "object_name", *_ARRAY_SHAPES, "start_qpos") + (("split",) if "split" in data else ())
+    for key in per_ref:
+        if get(key).ndim == 0 or len(get(key)) != n:
+            raise ValueError(f"{path}: key '{key}' has shape {get(key).shape}, expected {n} rows")
+    try:
+        quality = json.loads(str(get("quality")))
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path}: key 'quality' is not valid JSON: {err}") from None
+    if not isinstance(quality, list) or len(quality) != n:
+        raise ValueError(f"{path}: key 'quality' must be a JSON list of {n} dicts")
+    if split in SPLITS and "split" not in data:
+        raise ValueError(f"{path}: has no 'split' key, so it cannot select split {split!r}")
+    rows = range(n) if split in (None, "all") else np.flatnonzero(data["split"] == split)
+
+    refs = []
+    for i in rows:
+        start = data["start_qpos"][i]
+        try:
+            refs.append(GraspReference(
+                str(data["side"][i]), str(data["object_name"][i]),
+                *(data[name][i] for name in _ARRAY_SHAPES),
+                start_qpos=None if np.isnan(start).all() else start,
+                quality=quality[i],
+            ))
+        except ValueError as err:
+            raise ValueError(f"{path}: reference {i}: {err}") from None
+    return refs
+
+
+def _read_npz(path: Path) -> dict[str, np.ndarray]:
+    with open(path, "rb") as f:  # our handle: np.load leaks its own when the archive is corrupt
+        if f.read(4) != b"PK\x03\x04":  # np.load would otherwise try .npy or pickle
+            raise ValueError(f"{path}: not a grasp reference file (expected an .npz archive)")
+        f.seek(0)
+        try:
+            with np.load(f, allow_pickle=False) as npz:
+                return {key: npz[key] for key in npz.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+            raise ValueError(f"{path}: not a readable grasp reference file (.npz): {err}") from None
+
+
+def _atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """np.savez_compressed to a temp file beside ``path`` (umask-respecting mode), then rename."""
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _float_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected an array of numbers, got {type(value).__name__}") from None
+    if arr.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or inf")
+    return arr
+
+
+def _unit_quat(name: str, quat: np.ndarray) -> np.ndarray:
+    norm = float(np.linalg.norm(quat))
+    if abs(norm - 1.0) > _QUAT_TOLERANCE:
+        raise ValueError(f"{name}: expected a unit quaternion (wxyz), got norm {norm:.6g}")
+    quat = quat / norm
+    return -quat if quat[0] < 0 else quat
+
+
+def _bool_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
+    if arr.dtype != bool:
+        if arr.dtype.kind not in "iuf" or not np.all((arr == 0) | (arr == 1)):
+            raise ValueError(f"{name}: expected booleans or 0/1 values, got {arr.dtype} {arr.tolist()}")
+    return arr.astype(bool)  # always a copy
+
+
+def _quality(value) -> dict[str, float]:
+    if not isinstance(value, Mapping):
+        raise ValueError(f"quality: expected a dict of str -> number, got {type(value).__name__}")
+    out = {}
+    for key, number in value.items():
+        if not isinstance(key, str):
+            raise ValueError(f"quality: keys must be strings, got {key!r}")
+        try:
+            out[key] = float(number)
+        except (TypeError, ValueError):
+            raise ValueError(f"quality: value of {key!r} must be a number, got {number!r}") from None
+        if not math.isfinite(out[key]):
+            raise ValueError(f"quality: value of {key!r} must be finite, got {number!r}")
+    return out

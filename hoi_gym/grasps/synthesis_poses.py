@@ -1,0 +1,49 @@
+"""Finger poses (45,) of the grasp reference generator: the open pre-shape with the thumb in
+opposition, and the fully closed pose the closing motion heads for (see hoi_gym.hand.poses for
+the index layout; z is flexion for the four fingers, the thumb opposes with J2 x and flexes with
+its x/z hinges)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hoi_gym.hand.poses import finger_index as fi
+from hoi_gym.hand.skeleton import joint_limits
+
+THUMB = 4
+
+
+def preshape(spread: float = 0.0) -> np.ndarray:
+    """Open hand ready to grasp: fingers lightly flexed, thumb opposed; ``spread`` [rad] fans the
+    fingers apart (index +, little -)."""
+    pose = np.zeros(45)
+    for f, fan in zip(range(4), (1.0, 0.3, -0.4, -1.0)):
+        pose[fi(f, 0, 1)] = spread * fan
+        pose[fi(f, 0, 2)] = 0.15
+        pose[fi(f, 1, 2)] = 0.15
+        pose[fi(f, 2, 2)] = 0.1
+    pose[fi(THUMB, 0, 0)] = 0.9
+    pose[fi(THUMB, 0, 1)] = -0.35
+    return clip_fingers(pose)
+
+
+def closed() -> np.ndarray:
+    """Where each closing joint is heading (joints that equal the pre-shape do not move)."""
+    pose = preshape()
+    for f in range(4):
+        pose[fi(f, 0, 2)] = 1.5
+        pose[fi(f, 1, 2)] = 1.55
+        pose[fi(f, 2, 2)] = 1.35
+    pose[fi(THUMB, 0, 0)] = 1.45
+    pose[fi(THUMB, 0, 1)] = -0.6
+    pose[fi(THUMB, 1, 0)] = 0.7
+    pose[fi(THUMB, 1, 2)] = 0.4
+    pose[fi(THUMB, 2, 0)] = 1.2
+    pose[fi(THUMB, 2, 2)] = 0.6
+    return clip_fingers(pose)
+
+
+def clip_fingers(pose: np.ndarray) -> np.ndarray:
+    """Clip a finger pose (45,) to the joint limits."""
+    lim = joint_limits()[6:]
+    return np.clip(pose, lim[:, 0], lim[:, 1])
