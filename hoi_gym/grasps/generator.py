@@ -87,6 +87,7 @@ class _SynthesisScene:
         model.dof_damping[self.hand.dof[6:]] = cfg.finger_damping
         model.actuator_forcelimited[fingers] = 1
         model.actuator_forcerange[fingers] = (-cfg.finger_torque, cfg.finger_torque)
+        model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL  # 3x faster here; the label is a static pose
         centre = asset.visual.bounds.mean(axis=0)
         self.centre = frames.to_world(centre, self.object_pos, self.object_quat)
         self.extents = asset.extents

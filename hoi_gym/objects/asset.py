@@ -29,7 +29,8 @@ class CollisionPrimitive:
 
 @dataclass(frozen=True)
 class ConvexPart:
-    """One convex piece of a decomposition: vertices (V, 3) float64 in the object frame."""
+    """One convex piece of a decomposition: the convex hull of ``vertices`` (V, 3) float64 in the
+    object frame (as MuJoCo builds it from a mesh given by vertices only)."""
 
     vertices: np.ndarray
 
@@ -42,6 +43,8 @@ class ObjectAsset:
     collision: primitives and/or convex parts; MuJoCo collides with convex shapes only.
     mass [kg]; com (3,) centre of mass; inertia (3, 3) about the COM, object-frame axes,
     of the visual mesh's solid at ``mass``; friction: sliding friction coefficient with the hand.
+    sim_visual: a decimated copy of ``visual`` for the simulator's render geom, or None when
+    ``visual`` itself is light enough.
     """
 
     name: str
@@ -52,6 +55,7 @@ class ObjectAsset:
     inertia: np.ndarray
     friction: float = 0.8
     metadata: dict = field(default_factory=dict)
+    sim_visual: trimesh.Trimesh | None = None
 
     @property
     def extents(self) -> np.ndarray:

@@ -1,0 +1,62 @@
+"""Regenerate the bundled grasp reference sets: hoi_gym/grasps/data/ycb_{right,left}.npz.
+
+For each of the 21 YCB proxies and each hand, synthesize ``--train + --test`` references with
+hoi_gym.grasps.generate (random approach directions, a seed per object and hand) and split them.
+Work is spread over ``--workers`` processes and checkpointed per (object, hand) under ``--work``,
+so an interrupted run continues where it stopped.
+
+    python scripts/generate_reference_set.py            # both hands, 20 train + 6 test each
+"""
+
+from __future__ import annotations
+
+import argparse
+import zlib
+from importlib import resources
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from tqdm import tqdm
+
+from hoi_gym.grasps import generate, load_references, save_references
+from hoi_gym.grasps.reference_sets import reference_set_file
+from hoi_gym.objects import list_objects, load_object
+
+
+def _job(name: str, side: str, n: int, out: Path) -> str:
+    if not out.exists():
+        seed = zlib.crc32(f"{name}/{side}".encode())
+        save_references(out, generate(load_object(name), side=side, n=n, seed=seed))
+    return name
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sides", nargs="+", default=["right", "left"])
+    parser.add_argument("--train", type=int, default=20)
+    parser.add_argument("--test", type=int, default=6)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--work", type=Path, default=Path("out/reference_set_work"))
+    args = parser.parse_args()
+    args.work.mkdir(parents=True, exist_ok=True)
+    names = list_objects("ycb")
+    n = args.train + args.test
+    parts = {(name, side): args.work / f"{name.replace('/', '_')}_{side}.npz"
+             for side in args.sides for name in names}
+    with ProcessPoolExecutor(args.workers) as pool:
+        futures = [pool.submit(_job, name, side, n, path) for (name, side), path in parts.items()]
+        for future in tqdm(as_completed(futures), total=len(futures), desc="objects x hands"):
+            future.result()
+    for side in args.sides:
+        refs, splits = [], []
+        for name in names:
+            chunk = load_references(parts[name, side])
+            refs += chunk
+            splits += ["train"] * args.train + ["test"] * (len(chunk) - args.train)
+        with resources.as_file(reference_set_file("ycb", side)) as path:
+            save_references(path, refs, splits=splits)
+            print(f"{path}: {len(refs)} references ({splits.count('train')} train, {splits.count('test')} test)")
+
+
+if __name__ == "__main__":
+    main()

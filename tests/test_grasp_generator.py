@@ -1,0 +1,97 @@
+"""The SynH2R-style grasp reference generator: quality, approach conditioning, speed, determinism."""
+
+import time
+
+import mujoco
+import numpy as np
+import pytest
+
+from hoi_gym import frames
+from hoi_gym.grasps import GeneratorConfig, generate, perturb
+from hoi_gym.hand import keypoints_fk
+from hoi_gym.objects import load_object
+from hoi_gym.sim import build_scene, hand_contacts
+
+OBJECTS = ["ycb/005_tomato_soup_can", "ycb/003_cracker_box", "ycb/025_mug", "ycb/006_mustard_bottle"]
+
+
+def independent_check(obj, ref):
+    """Rebuild the scene, set the reference pose, measure contacts and penetration directly."""
+    scene = build_scene(hands=(ref.side,), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)],
+                        fixed_objects=True)
+    scene.set_hand_qpos(ref.side, ref.qpos)
+    m, d = scene.model, scene.data
+    body = scene.object_body_id(obj.name)
+    flags, _ = hand_contacts(m, d, scene.hands[ref.side], body)
+    hand_bodies = set(scene.hands[ref.side].link_bodies)
+    pen = [-c.dist for c in d.contact[: d.ncon]
+           if {m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]} & hand_bodies
+           and body in (m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2])]
+    return flags, max(pen, default=0.0), scene
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_references_are_human_like_grasps(name, side):
+    obj = load_object(name)
+    refs = generate(obj, side=side, n=2, seed=3)
+    assert len(refs) == 2
+    for ref in refs:
+        assert ref.side == side and ref.object_name == obj.name
+        flags, penetration, scene = independent_check(obj, ref)
+        fingers = flags[1:].reshape(5, 3).any(axis=1)
+        assert fingers[4], "thumb must touch"
+        assert fingers.sum() >= 3
+        assert penetration <= 0.005 + 1e-4
+        assert ref.quality["penetration_mm"] <= 5.0
+        assert ref.target_contacts[15]
+        assert ref.target_contacts[flags].all()  # touching links are within 1.5 cm
+        # keypoints are the hand's FK at the reference pose, in the object frame
+        world = keypoints_fk(side, ref.qpos)
+        np.testing.assert_allclose(ref.keypoints, frames.to_local(world, ref.object_pos, ref.object_quat), atol=1e-9)
+        # the hand does not sit inside the table
+        assert scene.keypoints(side)[:, 2].min() > 0.5 - 0.002
+
+
+def test_approach_direction_is_respected():
+    obj = load_object("ycb/005_tomato_soup_can")
+    approach = np.array([0.0, -1.0, 0.2])
+    approach /= np.linalg.norm(approach)
+    for ref in generate(obj, approach=approach, n=3, seed=1):
+        palm_normal = -frames.rotation(ref.wrist_quat).apply([0.0, 1.0, 0.0])  # palm faces -y
+        assert palm_normal @ -approach > 0.9
+        centre = ref.object_pos + [0, 0, obj.height / 2]
+        to_hand = ref.wrist_pos - centre
+        assert to_hand @ approach / np.linalg.norm(to_hand) > 0.5
+
+
+def test_one_reference_takes_at_most_one_second():
+    obj = load_object("ycb/006_mustard_bottle")
+    generate(obj, n=1, seed=0)  # builds and caches the synthesis scene
+    start = time.perf_counter()
+    refs = generate(obj, n=5, seed=11)
+    assert (time.perf_counter() - start) / len(refs) < 1.0
+
+
+def test_generation_is_deterministic_and_validates_input():
+    obj = load_object("ycb/061_foam_brick")
+    a = generate(obj, n=2, seed=5)
+    b = generate(obj, n=2, seed=5)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.qpos, y.qpos)
+    with pytest.raises(ValueError, match="approach"):
+        generate(obj, approach=np.zeros(3))
+    with pytest.raises(ValueError, match="n must"):
+        generate(obj, n=0)
+    with pytest.raises(RuntimeError, match="passed the quality"):
+        generate(obj, n=1, config=GeneratorConfig(max_penetration_mm=-1.0, max_attempts=2))
+
+
+def test_perturbed_references_keep_their_label_but_move():
+    obj = load_object("ycb/005_tomato_soup_can")
+    ref = generate(obj, n=1, seed=2)[0]
+    noisy = perturb(ref, {"finger": 0.1, "wrist_pos": 0.005, "wrist_rot": 0.05}, seed=0)
+    assert not np.allclose(noisy.qpos, ref.qpos)
+    np.testing.assert_array_equal(noisy.target_contacts, ref.target_contacts)
+    np.testing.assert_allclose(noisy.keypoints, frames.to_local(keypoints_fk("right", noisy.qpos),
+                                                                 ref.object_pos, ref.object_quat), atol=1e-9)

@@ -1,0 +1,113 @@
+"""Scene assembly, contacts, keypoints, table removal, PD gains and rendering."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from hoi_gym.hand import keypoints_fk, open_pose
+from hoi_gym.objects import load_object
+from hoi_gym.sim import SceneRenderer, build_scene, hand_contacts, link_of_geom
+from hoi_gym.sim.control import set_pd_gains
+
+
+@pytest.fixture(scope="module")
+def brick():
+    return load_object("ycb/061_foam_brick")
+
+
+def test_two_hands_and_objects_in_one_scene(brick):
+    can = load_object("ycb/005_tomato_soup_can")
+    scene = build_scene(hands=("right", "left"), objects=[brick, can])
+    m = scene.model
+    assert m.nu == 102 and scene.table_top_z == 0.5
+    for side in ("right", "left"):
+        idx = scene.hands[side]
+        assert idx.qpos.shape == (51,) and idx.actuators.shape == (51,) and idx.link_bodies.shape == (16,)
+        assert len(set(idx.qpos)) == 51
+    assert set(scene.objects) == {brick.name, can.name}
+    with pytest.raises(ValueError, match="no object"):
+        scene.object_body_id("ycb/nothing")
+    with pytest.raises(ValueError, match="duplicate"):
+        build_scene(hands=("right", "right"))
+
+
+def test_scene_keypoints_equal_forward_kinematics():
+    scene = build_scene(hands=("left",), table=False)
+    q = np.zeros(51)
+    q[:3] = (0.1, 0.2, 0.3)
+    q[3:6] = (0.2, -0.1, 0.5)
+    q[6:] = open_pose()
+    scene.set_hand_qpos("left", q)
+    np.testing.assert_allclose(scene.keypoints("left"), keypoints_fk("left", q), atol=1e-12)
+
+
+def test_objects_rest_on_the_table_and_fall_when_it_is_removed(brick):
+    scene = build_scene(hands=(), objects=[brick])
+    m, d = scene.model, scene.data
+    body = scene.object_body_id(brick.name)
+    mujoco.mj_step(m, d, 300)
+    z = d.xpos[body, 2]
+    assert abs(d.xpos[body, 2] - (0.5 + brick.com[2])) < 0.003
+    scene.remove_table()
+    mujoco.mj_step(m, d, 200)
+    assert d.xpos[body, 2] < z - 0.05
+
+
+def test_hand_contacts_report_exactly_the_touching_links(brick):
+    scene = build_scene(hands=("right",), objects=[brick], fixed_objects=True)
+    m, d = scene.model, scene.data
+    hand = scene.hands["right"]
+    body = scene.object_body_id(brick.name)
+    # palm flat on the top face of the brick: palm normal (-y) pointing down
+    q = np.zeros(51)
+    q[3] = np.pi / 2  # rotate about x: palm -y -> world -z
+    q[6:] = open_pose()
+    top = 0.5 + brick.extents[2]
+    q[2] = top + 0.0135 - 0.002  # palm box half-thickness, 2 mm into the surface
+    q[0] = 0.06
+    scene.set_hand_qpos("right", q)
+    flags, forces = hand_contacts(m, d, hand, body)
+    assert flags[0] and forces[0] > 0
+    lookup = link_of_geom(m, hand)
+    expected = np.zeros(16, bool)
+    for c in d.contact[: d.ncon]:
+        for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+            if lookup[g] >= 0 and m.geom_bodyid[other] == body:
+                expected[lookup[g]] = True
+    np.testing.assert_array_equal(flags, expected)
+    assert np.all(forces[~flags] == 0)
+    # the table is another body: no contacts reported against it by the object query
+    q[2] += 0.1
+    scene.set_hand_qpos("right", q)
+    flags, forces = hand_contacts(m, d, hand, body)
+    assert not flags.any() and not forces.any()
+
+
+def test_pd_gains_change_at_run_time():
+    scene = build_scene(hands=("right",), table=False)
+    m, d = scene.model, scene.data
+    hand = scene.hands["right"]
+    set_pd_gains(m, hand.actuators[:3], 500.0, 3.0)
+    assert np.all(m.actuator_gainprm[hand.actuators[:3], 0] == 500.0)
+    assert np.all(m.actuator_biasprm[hand.actuators[:3], 1:3] == [-500.0, -3.0])
+    q = np.zeros(51)
+    q[2] = 0.5
+    scene.set_hand_qpos("right", q)
+    d.ctrl[hand.actuators[2]] = 0.6
+    mujoco.mj_step(m, d, 500)
+    assert abs(d.qpos[hand.qpos[2]] - 0.6) < 0.005
+
+
+def test_render_shows_the_hand():
+    scene = build_scene(hands=("right",), table=False, floor=False)
+    q = np.zeros(51)
+    q[6:] = open_pose()
+    scene.set_hand_qpos("right", q)
+    with SceneRenderer(scene.model, 160, 120) as renderer:
+        img = renderer.render(scene.data, lookat=(-0.08, 0, 0), distance=0.4, azimuth=90, elevation=-89)
+        q[0] = 5.0  # hand out of view
+        scene.set_hand_qpos("right", q)
+        empty = renderer.render(scene.data, lookat=(-0.08, 0, 0), distance=0.4, azimuth=90, elevation=-89)
+    assert img.shape == (120, 160, 3) and img.dtype == np.uint8
+    skin = np.all(np.abs(img.astype(int) - [219, 178, 148]) < 60, axis=-1)
+    assert skin.mean() > 0.05 and np.abs(img.astype(int) - empty).mean() > 5
