@@ -5,4 +5,10 @@ meshes), ``grasps`` (grasp references), ``sim`` (scene assembly, contacts, rende
 ``hoi_gym`` never imports torch.
 """
 
+import os
+
 __version__ = "0.1.0"
+
+# Headless machines render through EGL; MuJoCo reads this when it is first imported.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"

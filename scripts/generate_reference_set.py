@@ -18,15 +18,23 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from hoi_gym.grasps import generate, load_references, save_references
+from hoi_gym.grasps import GeneratorConfig, generate, load_references, save_references
 from hoi_gym.grasps.reference_sets import reference_set_file
 from hoi_gym.objects import list_objects, load_object
 
 
 def _job(name: str, side: str, n: int, out: Path) -> str:
+    """Synthesize the references of one (object, hand) into ``out``, unless it exists. Objects that
+    cannot be grasped on the table often enough (thin ones: scissors, marker) are synthesized
+    without the table, as the thesis does for labels with no notion of support; their quality
+    records ``table = 0``."""
     if not out.exists():
-        seed = zlib.crc32(f"{name}/{side}".encode())
-        save_references(out, generate(load_object(name), side=side, n=n, seed=seed))
+        obj, seed = load_object(name), zlib.crc32(f"{name}/{side}".encode())
+        try:
+            refs = generate(obj, side=side, n=n, seed=seed)
+        except RuntimeError:
+            refs = generate(obj, side=side, n=n, seed=seed, config=GeneratorConfig(table=False))
+        save_references(out, refs)
     return name
 
 

@@ -47,7 +47,8 @@ def test_objects_rest_on_the_table_and_fall_when_it_is_removed(brick):
     body = scene.object_body_id(brick.name)
     mujoco.mj_step(m, d, 300)
     z = d.xpos[body, 2]
-    assert abs(d.xpos[body, 2] - (0.5 + brick.com[2])) < 0.003
+    assert abs(z - 0.5) < 0.003  # body origin = bottom centre of the object
+    assert abs(d.xipos[body, 2] - (0.5 + brick.com[2])) < 0.003
     scene.remove_table()
     mujoco.mj_step(m, d, 200)
     assert d.xpos[body, 2] < z - 0.05
@@ -104,10 +105,10 @@ def test_render_shows_the_hand():
     q[6:] = open_pose()
     scene.set_hand_qpos("right", q)
     with SceneRenderer(scene.model, 160, 120) as renderer:
-        img = renderer.render(scene.data, lookat=(-0.08, 0, 0), distance=0.4, azimuth=90, elevation=-89)
+        img = renderer.render(scene.data, lookat=(-0.08, 0, 0), distance=0.4, azimuth=90, elevation=0.0)
         q[0] = 5.0  # hand out of view
         scene.set_hand_qpos("right", q)
-        empty = renderer.render(scene.data, lookat=(-0.08, 0, 0), distance=0.4, azimuth=90, elevation=-89)
+        empty = renderer.render(scene.data, lookat=(-0.08, 0, 0), distance=0.4, azimuth=90, elevation=0.0)
     assert img.shape == (120, 160, 3) and img.dtype == np.uint8
     skin = np.all(np.abs(img.astype(int) - [219, 178, 148]) < 60, axis=-1)
     assert skin.mean() > 0.05 and np.abs(img.astype(int) - empty).mean() > 5

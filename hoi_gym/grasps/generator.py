@@ -1,11 +1,12 @@
 """SynH2R-style grasp reference generator for any object, conditioned on an approach direction.
 
 For each reference: orient the palm to face the object along the approach direction (palm normal =
--approach, a sampled roll about it), aim at a point near the object's centre, slide the open,
-thumb-opposed hand in until its first geom is ``gap`` from the surface, then close in simulation with
-the object fixed: the wrist creeps forward until the palm touches, and every finger joint flexes
-until its link or a link beyond it touches the object (GraspIt-style auto-grasp), then squeezes
-lightly. The settled state becomes the reference. Candidates are kept only if the thumb and at
+-approach, a roll about it that prefers the object's narrow side), aim at a point near the object's
+centre, slide the open, thumb-opposed hand in until its first geom is ``gap`` from the object (or the
+table), then act in simulation with the object fixed: the wrist creeps forward with compliant,
+torque-capped fingers until the palm touches, stops, and the fingers head for a closed pose under
+the torque cap, so every joint flexes until its link or one further out rests on the surface and
+presses lightly (a compliant GraspIt-style auto-grasp). The settled state becomes the reference. Candidates are kept only if the thumb and at
 least ``min_fingers`` fingers in all touch the object and the deepest penetration of the collision
 geometry is at most ``max_penetration_mm``; each reference reports these figures in ``quality``.
 
@@ -34,7 +35,6 @@ from hoi_gym.sim.scene import Scene, build_scene
 
 TARGET_CONTACT_DISTANCE = 0.015  # SPEC §0.3: a link within 1.5 cm of the surface is a target contact
 PALM_CENTRE = np.array([-0.055, -0.0135, -0.008])  # palm-surface centre, palm frame (right hand)
-THUMB_LINKS = (13, 14, 15)
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,7 @@ class GeneratorConfig:
     wrist_kp: float = 3000.0  # stiff wrist translation while closing (the object is fixed)
     aim_jitter: float = 0.25  # aim point spread, fraction of the object's extents
     max_finger_tilt: float = 0.5  # |z| of the finger direction (sine of its elevation)
+    roll_width_scale: float = 0.03  # [m], see _sample_roll
     max_spread: float = 0.15  # finger fan-out of the pre-shape [rad]
     min_fingers: int = 3  # fingers (thumb included) that must touch
     max_penetration_mm: float = 5.0
@@ -92,6 +93,8 @@ class _SynthesisScene:
         self.centre = frames.to_world(centre, self.object_pos, self.object_quat)
         self.extents = asset.extents
         self.top = float(self.object_pos[2] + asset.height)
+        hull = asset.visual.convex_hull.vertices
+        self.hull_points = frames.to_world(hull, self.object_pos, self.object_quat)
 
     def min_distance(self, geoms_b, distmax: float = 0.5) -> float:
         m, d = self.scene.model, self.scene.data
@@ -155,17 +158,29 @@ def sample_approach(rng: np.random.Generator, min_z: float = -0.2) -> np.ndarray
             return v
 
 
+def _sample_roll(ss: _SynthesisScene, a_world: np.ndarray, rng: np.random.Generator,
+                 cfg: GeneratorConfig) -> Rotation | None:
+    """Pick the palm roll about the approach axis: fingers (palm -x) roughly horizontal (neither
+    into the table nor skywards), preferring rolls across which the object is narrow, as a hand
+    wraps or pinches across an object's thin side (weight exp(-width / roll_width_scale))."""
+    rolls = rng.uniform(0, 2 * np.pi) + np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    rots = [palm_rotation(a_world, r) for r in rolls]
+    fingers = np.array([r.apply([1.0, 0.0, 0.0]) for r in rots])
+    ok = np.abs(fingers[:, 2]) <= cfg.max_finger_tilt
+    if not ok.any():
+        return None
+    width = np.ptp(ss.hull_points @ fingers.T, axis=0)
+    weight = np.where(ok, np.exp(-width / cfg.roll_width_scale), 0.0)
+    return rots[rng.choice(len(rots), p=weight / weight.sum())]
+
+
 def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.random.Generator,
              cfg: GeneratorConfig) -> tuple[np.ndarray, dict] | None:
     """One placement + closing; returns (qpos (51,), quality) or None if placement fails."""
     m, d = ss.scene.model, ss.scene.data
     a_world = frames.rotation(ss.object_quat).apply(approach)
-    # fingers (palm -x) roughly horizontal: they neither stab into the table nor point skywards
-    for _ in range(50):
-        rot = palm_rotation(a_world, rng.uniform(0, 2 * np.pi))
-        if abs(rot.apply([1.0, 0.0, 0.0])[2]) <= cfg.max_finger_tilt:
-            break
-    else:
+    rot = _sample_roll(ss, a_world, rng, cfg)
+    if rot is None:
         return None
     jitter = rng.uniform(-cfg.aim_jitter, cfg.aim_jitter, 3) * ss.extents
     jitter -= a_world * (jitter @ a_world)
@@ -179,22 +194,25 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
         wrist = aim + a_world * s - rot.apply(palm_centre)
         ss.scene.set_hand_qpos(side, qpos_from_pose(wrist, quat, fingers))
 
-    for _ in range(4):  # slide in; if the hand ends up in the table, aim higher and retry
+    obstacles = np.concatenate([ss.object_geoms, ss.table_geoms]).astype(int)
+    for _ in range(6):
         place(standoff)
-        for _ in range(8):
-            dist = ss.min_distance(ss.object_geoms, distmax=standoff + 1.0)
+        clearance = ss.min_distance(ss.table_geoms, 0.05) if ss.table_geoms else 1.0
+        if clearance < cfg.gap:  # the approach line runs through the table: aim higher
+            aim[2] += cfg.gap - clearance + 0.005
+            continue
+        for _ in range(8):  # slide in until the object or the table is `gap` away
+            dist = ss.min_distance(obstacles, distmax=standoff + 1.0)
             if abs(dist - cfg.gap) < 5e-4:
                 break
             standoff -= dist - cfg.gap
             place(standoff)
-        clearance = ss.min_distance(ss.table_geoms, 0.05) if ss.table_geoms else 1.0
-        if clearance >= 0.002:
-            break
-        aim[2] += 0.002 - clearance + 0.005
+        break
     else:
         return None
-    if ss.min_distance(ss.object_geoms, 0.05) < 0.0 or aim[2] > ss.top:
-        return None
+    to_object = ss.min_distance(ss.object_geoms, 0.05)
+    if to_object < 0.0 or to_object > 0.02 or aim[2] > ss.top:
+        return None  # inside the object, stopped by the table short of it, or aiming over it
 
     idx = ss.hand
     target = d.qpos[idx.qpos].copy()
@@ -258,6 +276,7 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
                 or quality["penetration_mm"] > cfg.max_penetration_mm):
             continue
         quality["time_s"] = time.perf_counter() - start
+        quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
         refs.append(_reference(ss, side, obj.name, q, quality))
     if len(refs) < n:
         raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "

@@ -166,7 +166,7 @@ def revolved(
         cap=not full,
         sections=sectors * subdivisions,
     )
-    _clean(mesh)
+    clean(mesh)
 
     bands = range(len(z)) if bands is None else bands
     parts = []
@@ -194,6 +194,46 @@ def _revolved_hull(zs, r_outer, r_inner, angles) -> ConvexPart:
     return ConvexPart(np.unique(np.concatenate(points).round(12), axis=0))
 
 
+def cup(radius: float, height: float, wall: float, floor: float, top_radius: float | None = None,
+        sectors: int = 16) -> Shape:
+    """Open cup standing on z = 0, outer radius ``radius`` at the bottom widening linearly to
+    ``top_radius`` (default: straight) at the rim, radial ``wall`` thickness, solid ``floor``:
+    one floor part + ``sectors`` wall wedges."""
+    top = radius if top_radius is None else top_radius
+    at_floor = radius + (top - radius) * floor / height
+    return revolved(
+        [0.0, floor, floor, height],
+        [radius, at_floor, at_floor, top],
+        [0.0, 0.0, at_floor - wall, top - wall],
+        sectors=sectors,
+    )
+
+
+def bowl(rim_radius: float, height: float, wall: float, foot_radius: float, floor: float) -> Shape:
+    """Spherical-cap shell standing on z = 0: outer sphere through the flat foot circle
+    (``foot_radius``, z 0) and the rim (``rim_radius``, ``height``), concentric inner sphere
+    ``wall`` smaller, flat inner floor at z = ``floor`` (>= wall): floor part + 3 bands x 16
+    wall wedges."""
+    zc = (height**2 + rim_radius**2 - foot_radius**2) / (2 * height)  # outer sphere centre on z
+    r_out = np.hypot(foot_radius, zc)
+    z_wall = np.linspace(floor, height, 10)
+    z = np.r_[0.0, floor, z_wall]
+    outer = np.sqrt(r_out**2 - (z - zc) ** 2)
+    inner = np.r_[0.0, 0.0, np.sqrt((r_out - wall) ** 2 - (z_wall - zc) ** 2)]
+    return revolved(z, outer, inner, bands=[0, 1, 2, 5, 8, 11])
+
+
+def side_handle(inner_radius: float, z_mid: float, loop: float, tube_radius: float, sweep: float) -> Shape:
+    """Handle on the +x side of a vertical cylindrical wall of inner radius ``inner_radius``: a
+    circular arc of radius ``loop`` in the xz plane spanning ``sweep`` radians about height
+    ``z_mid``, its ends sunk in the wall with the tube flush to the inner surface."""
+    end_x = inner_radius + tube_radius
+    centre_x = end_x - loop * np.cos(sweep / 2)
+    a = np.linspace(-sweep / 2, sweep / 2, 13)
+    path = np.column_stack([centre_x + loop * np.cos(a), np.zeros_like(a), z_mid + loop * np.sin(a)])
+    return tube(path, tube_radius)
+
+
 def tube(path, radius: float, closed: bool = False, sides: int = 16) -> Shape:
     """Circular tube of ``radius`` swept along ``path`` (K, 3), flat-capped unless ``closed``
     (the last point joins the first: a ring). Collision: one convex part per segment, the hull of
@@ -201,16 +241,17 @@ def tube(path, radius: float, closed: bool = False, sides: int = 16) -> Shape:
     path = np.asarray(path, dtype=float)
     profile = shapely.geometry.Polygon(circle(radius, sides))
     mesh = trimesh.creation.sweep_polygon(profile, np.vstack([path, path[:1]]) if closed else path)
-    _clean(mesh)
+    clean(mesh)
     ends = np.vstack([path, path[:1]]) if closed else path
     ball = trimesh.creation.icosphere(1, radius).vertices
     parts = tuple(ConvexPart(np.concatenate([ball + a, ball + b])) for a, b in zip(ends[:-1], ends[1:]))
     return Shape(mesh, parts)
 
 
-def _clean(mesh: trimesh.Trimesh) -> None:
-    """Merge coincident vertices, drop degenerate faces and orient the solid outward, in place."""
-    mesh.merge_vertices()
+def clean(mesh: trimesh.Trimesh) -> None:
+    """Merge coincident vertices (ignoring normals and UVs), drop degenerate faces and unused
+    vertices, and turn a closed mesh of negative volume outward, in place."""
+    mesh.merge_vertices(merge_tex=True, merge_norm=True)
     mesh.update_faces(mesh.nondegenerate_faces())
     mesh.remove_unreferenced_vertices()
     if mesh.volume < 0:

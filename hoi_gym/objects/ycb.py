@@ -138,8 +138,8 @@ def _bleach(size) -> sh.Shape:
 
 
 def _banana(size) -> sh.Shape:
-    """Tube bent along an arc in the xy plane, tapered to the ends, lying on the table:
-    one convex part per segment (hull of the spheres at its ends)."""
+    """Tube bent along an arc in the xy plane, tapered to the ends, lying on the table along its
+    whole length: one convex part per segment (hull of the spheres at its ends)."""
     length, diameter = size[0], size[2]
     r_max, sagitta, stations = diameter / 2, 0.22 * length, 9
     t = np.linspace(0, 1, stations)
@@ -148,7 +148,7 @@ def _banana(size) -> sh.Shape:
     bend = (chord**2 / 4 + sagitta**2) / (2 * sagitta)  # radius of the arc through the centres
     half = np.arcsin(chord / 2 / bend)
     a = np.linspace(-half, half, stations)
-    centres = np.column_stack([bend * np.sin(a), bend * np.cos(a), np.full(stations, r_max)])
+    centres = np.column_stack([bend * np.sin(a), bend * np.cos(a), radii])
     ball = sh.sphere(1.0).mesh.vertices
     segments = [
         sh.convex(np.concatenate([ball * radii[i] + centres[i], ball * radii[i + 1] + centres[i + 1]]))
@@ -157,34 +157,13 @@ def _banana(size) -> sh.Shape:
     return sh.union(*segments)
 
 
-def _cup_body(radius: float, height: float, wall: float, floor: float, sectors: int = 16) -> sh.Shape:
-    """Open cylinder standing on z = 0 with a floor: solid floor part + ``sectors`` wall wedges."""
-    return sh.revolved(
-        [0.0, floor, floor, height],
-        [radius] * 4,
-        [0.0, 0.0, radius - wall, radius - wall],
-        sectors=sectors,
-    )
-
-
-def _side_handle(inner_radius: float, z_mid: float, loop: float, tube_r: float, sweep: float) -> sh.Shape:
-    """Handle on the +x side of a vertical wall: a circular arc of radius ``loop`` in the xz
-    plane spanning ``sweep`` radians, whose ends sit in the wall with the tube flush to the inner
-    surface (end centres at x = inner_radius + tube_r)."""
-    end_x = inner_radius + tube_r
-    centre_x = end_x - loop * np.cos(sweep / 2)
-    a = np.linspace(-sweep / 2, sweep / 2, 13)
-    path = np.column_stack([centre_x + loop * np.cos(a), np.zeros_like(a), z_mid + loop * np.sin(a)])
-    return sh.tube(path, tube_r)
-
-
 def _mug(size) -> sh.Shape:
     """Cylinder cup with a ring handle (x set by the handle)."""
     radius, height = size[1] / 2, size[2]
-    wall = 0.06 * radius * 2
-    body = _cup_body(radius, height, wall, floor=0.075 * height)
-    handle = _side_handle(radius - wall, 0.55 * height, loop=0.27 * height, tube_r=0.06 * height,
-                          sweep=np.radians(230))
+    wall = 0.12 * radius
+    body = sh.cup(radius, height, wall, floor=0.075 * height)
+    handle = sh.side_handle(radius - wall, 0.55 * height, loop=0.27 * height, tube_radius=0.06 * height,
+                            sweep=np.radians(230))
     return sh.union(body, handle)
 
 
@@ -192,25 +171,15 @@ def _pitcher(size) -> sh.Shape:
     """Tall thin-walled cylinder with a D handle on +x."""
     radius, height = size[1] / 2, size[2]
     wall = 0.004
-    body = _cup_body(radius, height, wall, floor=0.006)
-    handle = _side_handle(radius - wall, 0.58 * height, loop=0.2 * height, tube_r=0.009,
-                          sweep=np.radians(150))
+    body = sh.cup(radius, height, wall, floor=0.006)
+    handle = sh.side_handle(radius - wall, 0.58 * height, loop=0.2 * height, tube_radius=0.009,
+                            sweep=np.radians(150))
     return sh.union(body, handle)
 
 
 def _bowl(size) -> sh.Shape:
-    """Spherical-cap shell (outer sphere through the rim and a flat foot, concentric inner sphere,
-    flat inner floor): solid floor part + 3 bands x 16 wall wedges."""
-    rim, height = size[1] / 2, size[2]
-    wall, foot, floor = 0.004, 0.44 * rim, 0.005
-    # outer sphere centred on the axis at z = zc through (foot, 0) and (rim, height)
-    zc = (height**2 + rim**2 - foot**2) / (2 * height)
-    r_out = np.hypot(foot, zc)
-    z_wall = np.linspace(floor, height, 10)
-    z = np.r_[0.0, z_wall[0], z_wall]
-    outer = np.sqrt(r_out**2 - (z - zc) ** 2)
-    inner = np.r_[0.0, 0.0, np.sqrt((r_out - wall) ** 2 - (z_wall - zc) ** 2)]
-    return sh.revolved(z, outer, inner, bands=[0, 1, 2, 5, 8, 11])
+    rim = size[1] / 2
+    return sh.bowl(rim, size[2], wall=0.004, foot_radius=0.44 * rim, floor=0.005)
 
 
 def _drill(size) -> sh.Shape:
