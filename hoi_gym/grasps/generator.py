@@ -231,6 +231,7 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
     d.ctrl[idx.actuators] = target
     mujoco.mj_step(m, d, int(cfg.close_time / m.opt.timestep))
     mujoco.mj_step(m, d, int(cfg.settle_time / m.opt.timestep))
+    mujoco.mj_forward(m, d)  # contacts of the recorded pose itself, not of the last step's start
     q = d.qpos[idx.qpos].copy()
     touch, _ = hand_contacts(m, d, idx, ss.body, ss.geom_link)
     per_finger = touch[1:].reshape(5, 3).any(axis=1)
