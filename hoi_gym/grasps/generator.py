@@ -27,7 +27,7 @@ from scipy.spatial.transform import Rotation
 from hoi_gym import frames
 from hoi_gym.grasps import synthesis_poses
 from hoi_gym.grasps.reference import GraspReference
-from hoi_gym.hand import qpos_from_pose
+from hoi_gym.hand import joint_limits, qpos_from_pose
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.contacts import hand_contacts, link_of_geom
 from hoi_gym.sim.control import set_pd_gains
@@ -51,7 +51,8 @@ class GeneratorConfig:
     finger_damping: float = 0.1
     finger_torque: float = 0.1  # [N m]
     close_time: float = 1.2  # [s]
-    settle_time: float = 0.08  # [s]
+    settle_time: float = 0.08  # relaxation after closing [s]
+    touch_distance: float = 0.001  # a link this close to the surface touches it [m]
     control_substeps: int = 4
     wrist_kp: float = 3000.0  # stiff wrist translation while closing (the object is fixed)
     aim_jitter: float = 0.25  # aim point spread, fraction of the object's extents
@@ -101,27 +102,22 @@ class _SynthesisScene:
         return min((mujoco.mj_geomDistance(m, d, int(a), int(b), distmax, None)
                     for a in self.hand_geoms for b in geoms_b), default=distmax)
 
-    def link_distances(self, distmax: float) -> np.ndarray:
-        """(16,) smallest distance of each contact link's geoms to the object."""
+    def link_distances(self, distmax: float) -> tuple[np.ndarray, np.ndarray]:
+        """(16,) smallest distance of each contact link's geoms to the object, and (16, 3) the unit
+        direction from the object's nearest surface point to that link's geom centre (world)."""
         m, d = self.scene.model, self.scene.data
-        out = np.full(16, distmax)
+        dist = np.full(16, distmax)
+        normal = np.zeros((16, 3))
+        fromto = np.zeros(6)
         for g in self.hand_geoms:
             link = self.geom_link[g]
             for b in self.object_geoms:
-                out[link] = min(out[link], mujoco.mj_geomDistance(m, d, int(g), int(b), distmax, None))
-        return out
-
-    def penetration(self) -> float:
-        """Deepest hand-object contact penetration [m] (>= 0)."""
-        m, d = self.scene.model, self.scene.data
-        n = d.ncon
-        if n == 0:
-            return 0.0
-        geoms = d.contact.geom[:n]
-        links = self.geom_link[geoms]
-        bodies = m.geom_bodyid[geoms]
-        mask = ((links[:, 0] >= 0) & (bodies[:, 1] == self.body)) | ((links[:, 1] >= 0) & (bodies[:, 0] == self.body))
-        return float(max(0.0, -d.contact.dist[:n][mask].min())) if mask.any() else 0.0
+                value = mujoco.mj_geomDistance(m, d, int(g), int(b), distmax, fromto)
+                if value < dist[link]:
+                    dist[link] = value
+                    out = d.geom_xpos[g] - fromto[3:]
+                    normal[link] = out / max(np.linalg.norm(out), 1e-12)
+        return dist, normal
 
 
 _SCENES: dict[tuple[str, str, GeneratorConfig], tuple[ObjectAsset, _SynthesisScene]] = {}
@@ -230,19 +226,36 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
     target[6:] = synthesis_poses.closed()
     d.ctrl[idx.actuators] = target
     mujoco.mj_step(m, d, int(cfg.close_time / m.opt.timestep))
+    # relax: targets at the closed pose, so the fingers rest on the surface instead of pressing in
+    target = d.qpos[idx.qpos].copy()
+    d.ctrl[idx.actuators] = target
     mujoco.mj_step(m, d, int(cfg.settle_time / m.opt.timestep))
-    mujoco.mj_forward(m, d)  # contacts of the recorded pose itself, not of the last step's start
+    # MuJoCo's joint limits are soft: clip the recorded pose into them, then measure it
+    d.qpos[idx.qpos] = np.clip(d.qpos[idx.qpos], *joint_limits(side).T)
+    mujoco.mj_forward(m, d)
     q = d.qpos[idx.qpos].copy()
-    touch, _ = hand_contacts(m, d, idx, ss.body, ss.geom_link)
+    dist, normal = ss.link_distances(0.05)
+    touch = dist <= cfg.touch_distance
     per_finger = touch[1:].reshape(5, 3).any(axis=1)
     quality = {
         "n_contact_fingers": float(per_finger.sum()),
         "thumb_contact": float(per_finger[4]),
         "palm_contact": float(touch[0]),
         "n_contact_links": float(touch.sum()),
-        "penetration_mm": 1000.0 * ss.penetration(),
+        "penetration_mm": 1000.0 * max(0.0, -dist.min()),
+        "opposition": opposition(normal, touch),
     }
     return q, quality
+
+
+def opposition(normal: np.ndarray, touch: np.ndarray) -> float:
+    """How squarely the thumb pushes against the rest of the hand: max over touching thumb links t
+    and other touching links j of -n_t . n_j, from -1 (same side) to 1 (exactly opposite); -1 if
+    the thumb or every other link is off the surface. normal (16, 3), touch (16,) bool."""
+    thumb, rest = np.flatnonzero(touch[13:]) + 13, np.flatnonzero(touch[:13])
+    if len(thumb) == 0 or len(rest) == 0:
+        return -1.0
+    return float(-(normal[thumb] @ normal[rest].T).min())
 
 
 def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None = None, n: int = 1,
@@ -289,7 +302,7 @@ def _reference(ss: _SynthesisScene, side: str, name: str, q: np.ndarray, quality
     """Package the settled state as a label: keypoints in the object frame, target contacts."""
     ss.scene.set_hand_qpos(side, q)
     keypoints = frames.to_local(ss.scene.keypoints(side), ss.object_pos, ss.object_quat)
-    targets = ss.link_distances(TARGET_CONTACT_DISTANCE) < TARGET_CONTACT_DISTANCE
+    targets = ss.link_distances(TARGET_CONTACT_DISTANCE)[0] < TARGET_CONTACT_DISTANCE
     targets[15] = True  # the reference code always sets the thumb distal target
     return GraspReference.from_qpos(side, name, q, ss.object_pos, ss.object_quat, keypoints, targets,
                                     quality=quality)

@@ -37,6 +37,7 @@ HAND_FRICTION = (0.8, 0.005, 0.0001)  # D-Grasp: hand-object friction 0.8
 # effective mass, and the 1.5-3 g distal links would otherwise sink centimetres under a few newtons.
 HAND_SOLREF = (0.005, 1.0)  # time constant >= 2 dt at dt = 2.22 ms
 HAND_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+LIMIT_SOLREF = (0.005, 1.0)  # joint limits as stiff as the contacts, so contacts cannot force joints past them
 
 
 def _mirror_pos(p: np.ndarray, side: str) -> np.ndarray:
@@ -123,7 +124,7 @@ def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = 50.0, kd_wris
         for name, axis, (lo, hi), hinge in zip(fb.joints, fb.axes, fb.limits, "xyz"):
             body.add_joint(name=p + name, type=mujoco.mjtJoint.mjJNT_HINGE, range=[lo, hi],
                            axis=_mirror_axis(axis, hinge, side), damping=damping,
-                           limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+                           limited=mujoco.mjtLimited.mjLIMITED_TRUE, solref_limit=LIMIT_SOLREF)
         add_collision(body, fb.link)
         child = children.get(fb.link)
         end = child.offset if child is not None else tip_offsets()[fb.keypoint[:2]]
