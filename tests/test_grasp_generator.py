@@ -10,24 +10,29 @@ from hoi_gym import frames
 from hoi_gym.grasps import GeneratorConfig, generate, perturb
 from hoi_gym.hand import keypoints_fk
 from hoi_gym.objects import load_object
-from hoi_gym.sim import build_scene, hand_contacts
+from hoi_gym.sim import build_scene
 
 OBJECTS = ["ycb/005_tomato_soup_can", "ycb/003_cracker_box", "ycb/025_mug", "ycb/006_mustard_bottle"]
 
 
 def independent_check(obj, ref):
-    """Rebuild the scene, set the reference pose, measure contacts and penetration directly."""
+    """Rebuild the scene, set the reference pose, measure link-object distances directly.
+
+    Returns touching links (16,) bool (within 1 mm), the deepest penetration [m] and the scene."""
     scene = build_scene(hands=(ref.side,), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)],
                         fixed_objects=True)
     scene.set_hand_qpos(ref.side, ref.qpos)
     m, d = scene.model, scene.data
     body = scene.object_body_id(obj.name)
-    flags, _ = hand_contacts(m, d, scene.hands[ref.side], body)
-    hand_bodies = set(scene.hands[ref.side].link_bodies)
-    pen = [-c.dist for c in d.contact[: d.ncon]
-           if {m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]} & hand_bodies
-           and body in (m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2])]
-    return flags, max(pen, default=0.0), scene
+    hand = scene.hands[ref.side]
+    collide = (m.geom_contype > 0) | (m.geom_conaffinity > 0)
+    obj_geoms = np.flatnonzero((m.geom_bodyid == body) & collide)
+    dist = np.full(16, 1.0)
+    for link, link_body in enumerate(hand.link_bodies):
+        for g in np.flatnonzero((m.geom_bodyid == link_body) & collide):
+            for o in obj_geoms:
+                dist[link] = min(dist[link], mujoco.mj_geomDistance(m, d, int(g), int(o), 1.0, None))
+    return dist <= 0.001, max(0.0, -dist.min()), scene
 
 
 @pytest.mark.parametrize("name", OBJECTS)
