@@ -34,12 +34,16 @@ def closed() -> np.ndarray:
         pose[fi(f, 0, 2)] = 1.5
         pose[fi(f, 1, 2)] = 1.55
         pose[fi(f, 2, 2)] = 1.35
-    pose[fi(THUMB, 0, 0)] = 1.45
-    pose[fi(THUMB, 0, 1)] = -0.6
-    pose[fi(THUMB, 1, 0)] = 0.7
-    pose[fi(THUMB, 1, 2)] = 0.4
-    pose[fi(THUMB, 2, 0)] = 1.2
-    pose[fi(THUMB, 2, 2)] = 0.6
+    # thumb: full opposition sweeps the tip across the front of the palm to about (-0.11, -0.06,
+    # 0.0) (palm frame, below the middle finger's base); its x flexion hinges would instead turn
+    # it back into the palm, so they stay nearly straight (fit by FK to that target)
+    pose[fi(THUMB, 0, 0)] = 1.57
+    pose[fi(THUMB, 0, 1)] = -0.41
+    pose[fi(THUMB, 0, 2)] = 0.25
+    pose[fi(THUMB, 1, 0)] = -0.16
+    pose[fi(THUMB, 1, 1)] = 0.22
+    pose[fi(THUMB, 1, 2)] = 0.08
+    pose[fi(THUMB, 2, 0)] = 0.05
     return clip_fingers(pose)
 
 
