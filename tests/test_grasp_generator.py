@@ -100,3 +100,21 @@ def test_perturbed_references_keep_their_label_but_move():
     np.testing.assert_array_equal(noisy.target_contacts, ref.target_contacts)
     np.testing.assert_allclose(noisy.keypoints, frames.to_local(keypoints_fk("right", noisy.qpos),
                                                                  ref.object_pos, ref.object_quat), atol=1e-9)
+
+
+def test_bundled_reference_sets_cover_every_proxy_and_hand():
+    from hoi_gym.grasps import load_reference_set
+    from hoi_gym.objects import list_objects
+
+    for side in ("right", "left"):
+        train = load_reference_set("ycb", side=side, split="train")
+        test = load_reference_set("ycb", side=side, split="test")
+        for split, per_object in ((train, 20), (test, 6)):
+            counts = {}
+            for ref in split:
+                counts[ref.object_name] = counts.get(ref.object_name, 0) + 1
+                assert ref.side == side
+                assert ref.quality["thumb_contact"] == 1 and ref.quality["n_contact_fingers"] >= 3
+                assert ref.quality["penetration_mm"] <= 5.0
+            assert counts == {name: per_object for name in list_objects("ycb")}
+        assert not any(np.array_equal(a.qpos, b.qpos) for a in train[:20] for b in test[:6])

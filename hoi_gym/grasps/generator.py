@@ -51,7 +51,8 @@ class GeneratorConfig:
     finger_damping: float = 0.1
     finger_torque: float = 0.1  # [N m]
     close_time: float = 1.2  # [s]
-    settle_time: float = 0.08  # relaxation after closing [s]
+    settle_time: float = 0.08  # settling (relaxation) after closing [s]
+    relax: bool = True  # record the fingers resting on the surface, not pressing into it
     touch_distance: float = 0.001  # a link this close to the surface touches it [m]
     control_substeps: int = 4
     wrist_kp: float = 3000.0  # stiff wrist translation while closing (the object is fixed)
@@ -226,9 +227,8 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
     target[6:] = synthesis_poses.closed()
     d.ctrl[idx.actuators] = target
     mujoco.mj_step(m, d, int(cfg.close_time / m.opt.timestep))
-    # relax: targets at the closed pose, so the fingers rest on the surface instead of pressing in
-    target = d.qpos[idx.qpos].copy()
-    d.ctrl[idx.actuators] = target
+    if cfg.relax:  # targets at the closed pose: the fingers rest on the surface instead of pressing
+        d.ctrl[idx.actuators] = d.qpos[idx.qpos]
     mujoco.mj_step(m, d, int(cfg.settle_time / m.opt.timestep))
     # MuJoCo's joint limits are soft: clip the recorded pose into them, then measure it
     d.qpos[idx.qpos] = np.clip(d.qpos[idx.qpos], *joint_limits(side).T)
@@ -277,10 +277,10 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
     rng = np.random.default_rng(seed)
     ss = _scene_for(obj, side, cfg)
     refs: list[GraspReference] = []
+    start = time.perf_counter()
     for _ in range(n * cfg.max_attempts):
         if len(refs) == n:
             break
-        start = time.perf_counter()
         direction = approach if approach is not None else sample_approach(rng)
         result = _attempt(ss, side, direction, rng, cfg)
         if result is None:
@@ -289,9 +289,10 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
         if (quality["thumb_contact"] < 1 or quality["n_contact_fingers"] < cfg.min_fingers
                 or quality["penetration_mm"] > cfg.max_penetration_mm):
             continue
-        quality["time_s"] = time.perf_counter() - start
         quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
+        quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
         refs.append(_reference(ss, side, obj.name, q, quality))
+        start = time.perf_counter()
     if len(refs) < n:
         raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "
                            f"checks in {n * cfg.max_attempts} attempts")
