@@ -1,8 +1,8 @@
 """Raw mj_step throughput of the right hand + a YCB proxy + table scene, on one core.
 
-The hand is placed at a synthesized grasp reference with its finger targets slightly closed, so the
-fingers press on the object resting on the table (contacts every step); the same scene is also timed
-with the hand lifted clear of the object (no hand-object contacts). Prints ``name: value`` lines.
+The hand is held by PD at a synthesized grasp reference on the object resting on the table
+(hand-object and object-table contacts every step); the same scene is also timed with the hand
+lifted clear of the object (object-table contacts only). Prints ``name: value`` lines.
 
     python benchmarks/physics_throughput.py [--object ycb/005_tomato_soup_can] [--steps 20000]
 """
@@ -18,9 +18,6 @@ import numpy as np
 from hoi_gym.grasps import generate
 from hoi_gym.objects import load_object
 from hoi_gym.sim import build_scene
-
-SQUEEZE = 0.1  # rad of extra flexion on the finger targets, so contacts persist
-
 
 def steps_per_second(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> tuple[float, float]:
     """(mj_step calls per wall-clock second, mean number of contacts) over ``steps`` steps."""
@@ -44,7 +41,6 @@ def main() -> None:
     m, d = scene.model, scene.data
     q = ref.qpos.copy()
     scene.set_hand_qpos("right", q)
-    d.ctrl[scene.hands["right"].actuators[6:]] += SQUEEZE
     grasp_rate, grasp_contacts = steps_per_second(m, d, args.steps)
 
     mujoco.mj_resetData(m, d)
