@@ -191,18 +191,28 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
         wrist = aim + a_world * s - rot.apply(palm_centre)
         ss.scene.set_hand_qpos(side, qpos_from_pose(wrist, quat, fingers))
 
-    obstacles = np.concatenate([ss.object_geoms, ss.table_geoms]).astype(int)
+    def table_clearance() -> float:
+        return ss.min_distance(ss.table_geoms, 0.05) if ss.table_geoms else 1.0
+
     for _ in range(6):
         place(standoff)
-        clearance = ss.min_distance(ss.table_geoms, 0.05) if ss.table_geoms else 1.0
-        if clearance < cfg.gap:  # the approach line runs through the table: aim higher
-            aim[2] += cfg.gap - clearance + 0.005
+        if table_clearance() < cfg.gap:  # the approach line runs through the table: aim higher
+            aim[2] += cfg.gap - table_clearance() + 0.005
             continue
-        for _ in range(8):  # slide in until the object or the table is `gap` away
-            dist = ss.min_distance(obstacles, distmax=standoff + 1.0)
+        far = standoff
+        for _ in range(8):  # slide in until the object is `gap` away
+            dist = ss.min_distance(ss.object_geoms, distmax=standoff + 1.0)
             if abs(dist - cfg.gap) < 5e-4:
                 break
             standoff -= dist - cfg.gap
+            place(standoff)
+        if table_clearance() < 0.0:  # the table stops the hand first: back off until it is clear
+            near = standoff
+            for _ in range(10):
+                standoff = 0.5 * (far + near)
+                place(standoff)
+                far, near = (far, standoff) if table_clearance() < 0.0 else (standoff, near)
+            standoff = far
             place(standoff)
         break
     else:
