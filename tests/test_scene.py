@@ -112,3 +112,27 @@ def test_render_shows_the_hand():
     assert img.shape == (120, 160, 3) and img.dtype == np.uint8
     skin = np.all(np.abs(img.astype(int) - [219, 178, 148]) < 60, axis=-1)
     assert skin.mean() > 0.05 and np.abs(img.astype(int) - empty).mean() > 5
+
+
+@pytest.mark.parametrize("tilt, slides", [(0.6, False), (0.75, True)])
+def test_hand_object_friction_is_0_8(brick, tilt, slides):
+    """A brick on a slab with the hand's contact parameters sticks below atan(0.8) and slides above."""
+    from hoi_gym import frames
+    from hoi_gym.hand.builder import HAND_CONAFFINITY, HAND_CONTYPE, HAND_FRICTION, HAND_SOLIMP, HAND_SOLREF
+    from hoi_gym.sim import new_spec
+    from hoi_gym.sim.objects import add_object
+
+    spec = new_spec()
+    quat = frames.quat_from_rpy([tilt, 0.0, 0.0])
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.2, 0.2, 0.01], quat=quat,
+                            contype=HAND_CONTYPE["right"], conaffinity=HAND_CONAFFINITY["right"], condim=4,
+                            friction=HAND_FRICTION, priority=1, solref=HAND_SOLREF, solimp=HAND_SOLIMP)
+    normal = np.array([0.0, -np.sin(tilt), np.cos(tilt)])
+    add_object(spec, brick, "brick", pos=normal * 0.0101, quat=quat)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    start = d.xpos[m.body("brick").id].copy()
+    mujoco.mj_step(m, d, 900)
+    moved = np.linalg.norm(d.xpos[m.body("brick").id] - start)
+    assert (moved > 0.1) if slides else (moved < 0.002)
