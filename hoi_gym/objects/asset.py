@@ -35,7 +35,7 @@ class ConvexPart:
     vertices: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # identity semantics: assets hold meshes and arrays
 class ObjectAsset:
     """A rigid object ready to simulate.
 

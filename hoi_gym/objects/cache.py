@@ -9,6 +9,8 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import warnings
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -40,18 +42,18 @@ def load_arrays(namespace: str, key: str) -> list[np.ndarray] | None:
     try:
         with np.load(path) as data:
             return [data[f"a{i}"] for i in range(len(data.files))]
-    except (OSError, ValueError, KeyError):
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
         return None
 
 
 def save_arrays(namespace: str, key: str, arrays: list[np.ndarray]) -> None:
-    """Store ``arrays`` under ``namespace/key`` (atomic replace; silently skipped if the cache
-    directory cannot be written)."""
+    """Store ``arrays`` under ``namespace/key`` (atomic replace; a warning, not an error, when
+    the cache directory cannot be written)."""
     folder = cache_dir() / namespace
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=folder, suffix=".tmp", delete=False) as tmp:
             np.savez(tmp, **{f"a{i}": a for i, a in enumerate(arrays)})
         os.replace(tmp.name, folder / f"{key}.npz")
-    except OSError:
-        return
+    except OSError as err:
+        warnings.warn(f"hoi_gym cache not written ({err}); set HOI_GYM_CACHE to a writable folder", stacklevel=2)

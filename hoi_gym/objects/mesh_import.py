@@ -2,9 +2,10 @@
 
 Pipeline: read (geometry only) -> scale, turn ``up`` onto +z -> check the size -> repair to a
 watertight solid (metadata ``repair``: ``none`` | ``filled_holes`` | ``voxel_remesh`` |
-``convex_hull``) -> a decimated simulation copy when over SIM_FACES faces -> convex collision
-parts of a copy of at most DECOMPOSE_FACES faces (one hull when the solid is nearly convex, else
-CoACD, cached on disk by content hash; metadata ``decomposition``) -> object frame, mass, inertia. ``visual`` keeps the full-resolution repaired mesh for metrics.
+``convex_hull``) -> a decimated simulation copy (``sim_visual``) when over SIM_FACES faces ->
+convex collision parts from a copy of at most DECOMPOSE_FACES faces (the hull when the solid is
+nearly convex, else CoACD, cached on disk by content hash; metadata ``decomposition``) -> object
+frame, mass, inertia. ``visual`` keeps the full-resolution repaired mesh for metrics.
 """
 
 from __future__ import annotations
@@ -28,11 +29,13 @@ DEFAULT_DENSITY = 500.0  # kg/m^3, mid-range of everyday objects (procedural: 20
 SIM_FACES = 10_000  # max faces of the simulation copy
 DECOMPOSE_FACES = 3_000  # max faces of the copy given to CoACD (its time grows with faces: 7 s at 8k)
 CONVEX_RATIO = 0.97  # volume / hull volume above which the hull alone is the collision shape
-VOXELS = 64  # voxel remesh resolution along the largest extent
+VOXELS = 48  # voxel remesh resolution along the largest extent (about 1 s)
 VOXEL_CLOSING = 2  # voxels of morphological closing: seals holes up to about 4 voxels wide
-# CoACD settings chosen for speed (seconds per mesh) at a concavity threshold of 5%.
-COACD = dict(threshold=0.05, max_convex_hull=32, resolution=1000, mcts_nodes=10, mcts_iterations=60,
-             decimate=True, max_ch_vertex=64, seed=0)
+# CoACD settings chosen for speed (seconds per mesh) at a concavity threshold of 5%. Its manifold
+# preprocessing is off: the input is already repaired, and on a decimated (not always watertight)
+# copy the preprocessing took 30-80 s instead of 11 s (a 3,000-face thin-walled cup).
+COACD = dict(threshold=0.05, max_convex_hull=32, preprocess_mode="off", resolution=1000, mcts_nodes=10,
+             mcts_iterations=60, decimate=True, max_ch_vertex=64, seed=0)
 _UP = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1), "-x": (-1, 0, 0), "-y": (0, -1, 0), "-z": (0, 0, -1)}
 
 
@@ -67,7 +70,7 @@ def from_mesh(
         raise ValueError(f"{path}: the mesh encloses no volume")
     sim = _decimated(visual, SIM_FACES)
     coarse = _decimated(visual, DECOMPOSE_FACES)
-    parts, decomposition = _convex_parts(visual if coarse is None else coarse)
+    parts, decomposition = _convex_parts(visual, visual if coarse is None else coarse)
     return assemble(
         name or f"mesh/{path.stem}",
         Shape(visual, parts),
@@ -127,9 +130,12 @@ def _repaired(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, str]:
 
 
 def _voxel_remesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh | None:
-    """Surface of the mesh's voxelised solid (voxels hit by surface samples, closed by
-    VOXEL_CLOSING voxels, flood-filled), extracted by manifold3d's level set; None if that
-    encloses nothing (an open sheet)."""
+    """Surface of the mesh's voxelised solid, or None if that encloses nothing (an open sheet).
+
+    Shell = voxels hit by surface samples; solid = shell closed by VOXEL_CLOSING voxels and
+    flood-filled. The surface is manifold3d's level set of the distance to the shell's voxel
+    centres (positive inside), outset by a quarter voxel so that walls thinner than a voxel
+    survive: within about half a voxel of the input surface."""
     pitch = float(mesh.extents.max()) / VOXELS
     pad = VOXEL_CLOSING + 2
     samples, _ = trimesh.sample.sample_surface(mesh, int(8 * mesh.area / pitch**2), seed=0)
@@ -141,61 +147,49 @@ def _voxel_remesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh | None:
     solid = scipy.ndimage.binary_erosion(closed, iterations=VOXEL_CLOSING, border_value=0) | shell
     if solid.sum() <= shell.sum():  # nothing enclosed: an open surface, not a solid
         return None
-    density = scipy.ndimage.gaussian_filter(solid.astype(float), 0.7).tolist()  # lists: fast scalar access
+    distance = scipy.ndimage.distance_transform_edt(~shell)  # voxels to the nearest shell centre
+    field = (np.where(solid, distance, -distance) + 0.25).tolist()  # lists: fast scalar access
     origin = [float(v) + (0.5 - pad) * pitch for v in mesh.bounds[0]]  # centre of voxel (0, 0, 0)
-    top = [n - 2 for n in solid.shape]
+    top = [n - 2 for n in shell.shape]
 
-    def inside(x: float, y: float, z: float) -> float:
-        """Trilinear occupancy - 0.5 (called once per level-set grid point)."""
+    def field_at(x: float, y: float, z: float) -> float:
+        """Trilinear interpolation of the field (called once per level-set grid point)."""
         u, v, w = (x - origin[0]) / pitch, (y - origin[1]) / pitch, (z - origin[2]) / pitch
         i, j, k = min(max(int(u), 0), top[0]), min(max(int(v), 0), top[1]), min(max(int(w), 0), top[2])
         u, v, w = u - i, v - j, w - k
         total = 0.0
         for di, fi in ((0, 1 - u), (1, u)):
             for dj, fj in ((0, 1 - v), (1, v)):
-                row = density[i + di][j + dj]
+                row = field[i + di][j + dj]
                 total += fi * fj * (row[k] * (1 - w) + row[k + 1] * w)
-        return total - 0.5
+        return total
 
     bounds = [*origin, *(o + n * pitch for o, n in zip(origin, top))]
-    out = _from_manifold(manifold3d.Manifold.level_set(inside, bounds, pitch))
+    surface = manifold3d.Manifold.level_set(field_at, bounds, pitch).to_mesh()
+    out = trimesh.Trimesh(np.asarray(surface.vert_properties[:, :3], float), np.asarray(surface.tri_verts))
+    clean(out)
     return out if out.is_volume else None
 
 
 def _decimated(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh | None:
-    """A copy with at most ``max_faces`` faces (manifold3d simplify at a growing tolerance),
-    or None when ``mesh`` is already that small. (trimesh's quadric decimation needs the
-    fast_simplification package, which is not a dependency.)"""
+    """A quadric-decimated copy with ``max_faces`` faces (fast_simplification through trimesh),
+    or None when ``mesh`` is already that small. Not guaranteed watertight."""
     if len(mesh.faces) <= max_faces:
         return None
-    solid = manifold3d.Manifold(manifold3d.Mesh(vert_properties=np.asarray(mesh.vertices, np.float32),
-                                                tri_verts=np.asarray(mesh.faces, np.uint32)))
-    tolerance = 1e-3 * float(mesh.scale)
-    for _ in range(20):  # the tolerance reaches the mesh size long before
-        simple = _from_manifold(solid.simplify(tolerance))
-        if len(simple.faces) <= max_faces:
-            break
-        tolerance *= 2
-    return simple
+    return mesh.simplify_quadric_decimation(face_count=max_faces)
 
 
-def _from_manifold(solid: manifold3d.Manifold) -> trimesh.Trimesh:
-    out = solid.to_mesh()
-    mesh = trimesh.Trimesh(np.asarray(out.vert_properties[:, :3], float), np.asarray(out.tri_verts), process=False)
-    clean(mesh)
-    return mesh
-
-
-def _convex_parts(mesh: trimesh.Trimesh) -> tuple[tuple[ConvexPart, ...], str]:
-    """Collision parts of a watertight mesh and the method used ("convex_hull" or "coacd")."""
-    hull = mesh.convex_hull
-    if mesh.volume >= CONVEX_RATIO * hull.volume:
+def _convex_parts(visual: trimesh.Trimesh, coarse: trimesh.Trimesh) -> tuple[tuple[ConvexPart, ...], str]:
+    """Collision parts of the watertight ``visual`` and the method used: its hull
+    ("convex_hull") when nearly convex, else a CoACD decomposition of its ``coarse`` copy ("coacd")."""
+    hull = visual.convex_hull
+    if visual.volume >= CONVEX_RATIO * hull.volume:
         return (ConvexPart(np.asarray(hull.vertices)),), "convex_hull"
-    key = cache.content_key(repr(sorted(COACD.items())), mesh.vertices, mesh.faces)
+    key = cache.content_key(repr(sorted(COACD.items())), coarse.vertices, coarse.faces)
     arrays = cache.load_arrays("convex", key)
     if arrays is None:
         coacd.set_log_level("error")
-        pieces = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)), **COACD)
+        pieces = coacd.run_coacd(coacd.Mesh(np.asarray(coarse.vertices), np.asarray(coarse.faces)), **COACD)
         arrays = [np.asarray(vertices, dtype=float) for vertices, _ in pieces]
         cache.save_arrays("convex", key, arrays)
     return tuple(ConvexPart(a) for a in arrays), "coacd"

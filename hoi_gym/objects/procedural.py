@@ -23,7 +23,7 @@ DENSITY_RANGE = (200.0, 1500.0)  # kg/m^3: foam, wood, plastics, filled containe
 # several kg at 1500 kg/m^3; everyday objects that big are hollow containers, and the hand lifts ~1 kg.
 MAX_MASS = 1.0
 FRICTION = 0.8
-CACHE_SIZE = 4096
+CACHE_SIZE = 2048  # about 100 kB per object
 
 
 def procedural_name(seed: int, index: int) -> str:

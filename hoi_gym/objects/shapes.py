@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.spatial
 import shapely.geometry
 import trimesh
 from trimesh import transformations as tf
@@ -20,6 +21,8 @@ from .asset import CollisionPrimitive, ConvexPart
 Piece = CollisionPrimitive | ConvexPart
 
 FULL_TURN = 2.0 * np.pi
+WEDGE_TOLERANCE = 0.1  # max deviation of a revolved wedge's inner face, as a fraction of the wall,
+WEDGE_MAX_DEVIATION = 0.0005  # and in metres
 
 
 @dataclass(frozen=True)
@@ -133,94 +136,111 @@ def prism(outline: np.ndarray, z0: float, z1: float) -> Shape:
     return lofted((outline, z0), (outline, z1))
 
 
-def revolved(
-    z,
-    r_outer,
-    r_inner=None,
-    *,
-    angle: float = FULL_TURN,
-    sectors: int = 16,
-    bands=None,
-    subdivisions: int = 4,
-) -> Shape:
+def revolved(z, r_outer, r_inner=None, *, angle: float = FULL_TURN, bands=None, sections: int = 64) -> Shape:
     """Solid of revolution about z, swept from +x over ``angle``: between consecutive knots the
-    region r_inner <= r <= r_outer, radii varying linearly in z.
+    region r_inner <= r <= r_outer, radii varying linearly in z; mesh with ``sections`` steps
+    per turn.
 
     z (K,) non-decreasing knots (repeat a knot to step ``r_inner``, e.g. a cup's floor);
-    r_outer, r_inner (K,) radii (r_inner None = solid). Collision: for each band (knot indices in
-    ``bands``, default every knot), a single convex part if the band is solid and a full turn,
-    else ``sectors`` convex wedges; a wedge is the hull of its band's profile at
-    ``subdivisions + 1`` angles, so it lies inside the outer surface and cuts the inner surface
-    by a chord (depth r_inner (1 - cos(angle / 2 sectors))).
+    r_outer, r_inner (K,) radii (r_inner None = solid). Collision, per band (knot indices in
+    ``bands``, default every knot): a solid full-turn band is one convex part; any other band is
+    a ring of convex wedges, each the hull of the band's outer profile sampled along its arc and
+    of the ends of its inner face, a secant placed to deviate from the inner surface by +-half
+    its sagitta (around the axis and along the profile); the wedge count keeps the azimuthal
+    deviation within WEDGE_TOLERANCE of the band's thinnest wall and WEDGE_MAX_DEVIATION.
     """
     z = np.asarray(z, dtype=float)
     r_outer = np.asarray(r_outer, dtype=float)
     r_inner = np.zeros_like(z) if r_inner is None else np.asarray(r_inner, dtype=float)
     profile = np.concatenate([np.column_stack([r_outer, z]), np.column_stack([r_inner, z])[::-1]])
-    keep = np.r_[True, np.any(np.diff(profile, axis=0) != 0, axis=1)]
-    profile = profile[keep]
+    profile = profile[np.r_[True, np.any(np.diff(profile, axis=0) != 0, axis=1)]]
     full = np.isclose(angle, FULL_TURN)
-    mesh = trimesh.creation.revolve(
-        np.vstack([profile, profile[:1]]),
-        angle=None if full else angle,
-        cap=not full,
-        sections=sectors * subdivisions,
-    )
+    mesh = trimesh.creation.revolve(np.vstack([profile, profile[:1]]), angle=None if full else angle,
+                                    cap=not full, sections=max(4, round(sections * angle / FULL_TURN)))
     clean(mesh)
 
     bands = range(len(z)) if bands is None else bands
     parts = []
     for k0, k1 in zip(bands[:-1], bands[1:]):
-        if z[k1] <= z[k0]:
+        if z[k1] - z[k0] <= 1e-9:  # a step of r_inner, no band
             continue
         zs, ro, ri = z[k0 : k1 + 1], r_outer[k0 : k1 + 1], r_inner[k0 : k1 + 1]
         if full and not ri.any():
-            parts.append(_revolved_hull(zs, ro, ri, np.linspace(0, FULL_TURN, sectors * subdivisions, endpoint=False)))
+            arc = np.linspace(0, FULL_TURN, sections, endpoint=False)
+            parts.append(ConvexPart(np.concatenate([_ring(ro, zs, arc), [[0, 0, zs[0]], [0, 0, zs[-1]]]])))
             continue
-        edges = np.linspace(0, angle, sectors + 1)
-        for a0, a1 in zip(edges[:-1], edges[1:]):
-            parts.append(_revolved_hull(zs, ro, ri, np.linspace(a0, a1, subdivisions + 1)))
+        inner_ends = _inner_secant(zs, ro, ri)
+        n = _wedge_count(angle, float(ri.max()), float(np.min(ro - ri)))
+        half = angle / n / 2
+        push = (1 + 1 / np.cos(half)) / 2  # secant end radius: +-half the sagitta about the arc
+        for a0 in np.linspace(0, angle, n + 1)[:-1]:
+            outer = _ring(ro, zs, np.linspace(a0, a0 + 2 * half, 5))
+            inner = _ring(inner_ends[:, 0] * push, inner_ends[:, 1], np.array([a0, a0 + 2 * half]))
+            parts.append(ConvexPart(np.unique(np.concatenate([outer, inner]).round(12), axis=0)))
     return Shape(mesh, tuple(parts))
 
 
-def _revolved_hull(zs, r_outer, r_inner, angles) -> ConvexPart:
-    """Convex part through the outer and inner profile points (r, z) at the given angles."""
+def _wedge_count(angle: float, radius: float, wall: float) -> int:
+    """Wedges over ``angle`` so that a secant at ``radius`` deviates by at most
+    min(WEDGE_TOLERANCE * wall, WEDGE_MAX_DEVIATION): deviation ~ radius * half_angle^2 / 4."""
+    deviation = min(WEDGE_TOLERANCE * wall, WEDGE_MAX_DEVIATION)
+    return int(np.clip(np.ceil(angle / 2 * np.sqrt(radius / (4 * deviation))), 2, 64))
+
+
+def _inner_secant(zs, r_outer, r_inner) -> np.ndarray:
+    """(2, 2) ends (r, z) of a band's inner face in the profile plane: the chord between the
+    band's first and last inner points, moved towards the wall by half the distance the inner
+    profile bulges beyond it, so the face deviates by +-half that sagitta (r clamped at 0)."""
+    inner = np.column_stack([r_inner, zs])
+    ends = inner[[0, -1]]
+    chord = ends[1] - ends[0]
+    normal = np.array([chord[1], -chord[0]]) / np.linalg.norm(chord)
+    if normal @ (np.array([r_outer.mean(), zs.mean()]) - inner.mean(axis=0)) < 0:
+        normal = -normal  # towards the wall
+    bulge = max(0.0, float(np.max((inner - ends[0]) @ normal)))
+    moved = ends + bulge / 2 * normal
+    moved[:, 0] = np.maximum(moved[:, 0], 0.0)  # an end on the axis stays on it
+    return moved
+
+
+def _ring(radii, zs, angles) -> np.ndarray:
+    """(len(zs) * len(angles), 3) points at radius radii[k], height zs[k], for each angle."""
     c, s = np.cos(angles), np.sin(angles)
-    points = [
-        np.column_stack([r * c, r * s, np.full_like(c, zk)])
-        for zk, ro, ri in zip(zs, r_outer, r_inner)
-        for r in (ro, ri)
-    ]
-    return ConvexPart(np.unique(np.concatenate(points).round(12), axis=0))
+    return np.concatenate([np.column_stack([r * c, r * s, np.full_like(c, zk)]) for r, zk in zip(radii, zs)])
 
 
-def cup(radius: float, height: float, wall: float, floor: float, top_radius: float | None = None,
-        sectors: int = 16) -> Shape:
+def cup(radius: float, height: float, wall: float, floor: float, top_radius: float | None = None) -> Shape:
     """Open cup standing on z = 0, outer radius ``radius`` at the bottom widening linearly to
     ``top_radius`` (default: straight) at the rim, radial ``wall`` thickness, solid ``floor``:
-    one floor part + ``sectors`` wall wedges."""
+    one floor part + a ring of wall wedges."""
     top = radius if top_radius is None else top_radius
     at_floor = radius + (top - radius) * floor / height
     return revolved(
         [0.0, floor, floor, height],
         [radius, at_floor, at_floor, top],
         [0.0, 0.0, at_floor - wall, top - wall],
-        sectors=sectors,
     )
 
 
 def bowl(rim_radius: float, height: float, wall: float, foot_radius: float, floor: float) -> Shape:
-    """Spherical-cap shell standing on z = 0: outer sphere through the flat foot circle
-    (``foot_radius``, z 0) and the rim (``rim_radius``, ``height``), concentric inner sphere
-    ``wall`` smaller, flat inner floor at z = ``floor`` (>= wall): floor part + 3 bands x 16
-    wall wedges."""
+    """Bowl standing on z = 0: outer sphere through the flat foot circle (``foot_radius``, z 0)
+    and the rim (``rim_radius``, ``height``); inner sphere through the floor centre (0, ``floor``)
+    and the inner rim (``rim_radius - wall``, ``height``), so the cavity is concave down to its
+    centre (a ball comes to rest there) and the wall thickens towards the foot. Collision: a foot
+    part + 4 bands of wall wedges."""
+    inner_rim = rim_radius - wall
     zc = (height**2 + rim_radius**2 - foot_radius**2) / (2 * height)  # outer sphere centre on z
     r_out = np.hypot(foot_radius, zc)
-    z_wall = np.linspace(floor, height, 10)
-    z = np.r_[0.0, floor, z_wall]
+    zc_in = (inner_rim**2 + height**2 - floor**2) / (2 * (height - floor))
+    r_in = zc_in - floor
+    polar = np.linspace(np.arccos((zc - floor) / r_out), np.arccos((zc - height) / r_out), 9)
+    z_wall = np.r_[floor, zc - r_out * np.cos(polar[1:])]  # knots evenly spaced along the wall
+    z = np.r_[0.0, z_wall]
     outer = np.sqrt(r_out**2 - (z - zc) ** 2)
-    inner = np.r_[0.0, 0.0, np.sqrt((r_out - wall) ** 2 - (z_wall - zc) ** 2)]
-    return revolved(z, outer, inner, bands=[0, 1, 2, 5, 8, 11])
+    inner = np.r_[0.0, np.sqrt(np.clip(r_in**2 - (z_wall - zc_in) ** 2, 0, None))]
+    if not np.all(outer[1:] - inner[1:] > 0):
+        raise ValueError(f"bowl: the inner surface crosses the outer one (wall {wall}, floor {floor})")
+    return revolved(z, outer, inner, bands=[0, 1, 3, 5, 7, 9])
 
 
 def side_handle(inner_radius: float, z_mid: float, loop: float, tube_radius: float, sweep: float) -> Shape:
@@ -239,13 +259,39 @@ def tube(path, radius: float, closed: bool = False, sides: int = 16) -> Shape:
     (the last point joins the first: a ring). Collision: one convex part per segment, the hull of
     spheres of ``radius`` at its ends (so the pieces round off the ends of an open tube)."""
     path = np.asarray(path, dtype=float)
-    profile = shapely.geometry.Polygon(circle(radius, sides))
-    mesh = trimesh.creation.sweep_polygon(profile, np.vstack([path, path[:1]]) if closed else path)
+    if closed:
+        path = np.vstack([path, path[:1]])
+    mesh = trimesh.creation.sweep_polygon(shapely.geometry.Polygon(circle(radius, sides)), path)
     clean(mesh)
-    ends = np.vstack([path, path[:1]]) if closed else path
     ball = trimesh.creation.icosphere(1, radius).vertices
-    parts = tuple(ConvexPart(np.concatenate([ball + a, ball + b])) for a, b in zip(ends[:-1], ends[1:]))
+    parts = tuple(ConvexPart(np.concatenate([ball + a, ball + b])) for a, b in zip(path[:-1], path[1:]))
     return Shape(mesh, parts)
+
+
+def contains(parts, points) -> np.ndarray:
+    """(N,) bool: which ``points`` (N, 3) lie inside at least one collision piece."""
+    points = np.asarray(points, dtype=float)
+    inside = np.zeros(len(points), dtype=bool)
+    for part in parts:
+        if isinstance(part, ConvexPart):
+            planes = scipy.spatial.ConvexHull(part.vertices).equations  # outward normal . p + offset <= 0
+            inside |= np.all(points @ planes[:, :3].T + planes[:, 3] <= 1e-9, axis=1)
+            continue
+        rot = tf.quaternion_matrix(part.quat)[:3, :3]
+        p = (points - np.asarray(part.pos)) @ rot  # into the primitive frame
+        size = np.asarray(part.size)
+        if part.kind == "box":
+            inside |= np.all(np.abs(p) <= size, axis=1)
+        elif part.kind == "sphere":
+            inside |= np.linalg.norm(p, axis=1) <= size[0]
+        elif part.kind == "ellipsoid":
+            inside |= np.sum((p / size) ** 2, axis=1) <= 1
+        elif part.kind == "cylinder":
+            inside |= (np.hypot(p[:, 0], p[:, 1]) <= size[0]) & (np.abs(p[:, 2]) <= size[1])
+        elif part.kind == "capsule":
+            axis_gap = np.clip(np.abs(p[:, 2]) - size[1], 0, None)
+            inside |= np.hypot(np.hypot(p[:, 0], p[:, 1]), axis_gap) <= size[0]
+    return inside
 
 
 def clean(mesh: trimesh.Trimesh) -> None:

@@ -14,10 +14,11 @@ from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
+import trimesh
 from trimesh import transformations as tf
 
 from . import shapes as sh
-from .asset import CollisionPrimitive, ObjectAsset
+from .asset import ObjectAsset
 from .assembly import assemble
 
 COLLECTION = "ycb"
@@ -87,16 +88,13 @@ def ycb_proxy(name: str) -> ObjectAsset:
 # --- builders: size (x, y, z) in metres -> Shape ------------------------------------------------
 
 
-def _box(size) -> sh.Shape:
-    return sh.box(size)
-
-
 def _can(size) -> sh.Shape:
     return sh.cylinder(size[1] / 2, size[2], sections=64)
 
 
 def _marker(size) -> sh.Shape:
-    """Capsule lying along x."""
+    """Capsule lying along x. Deviation: the table's dgrasp_prim says box (with radius-height
+    dims, 0.009 0.121); its proxy_shape says capsule, a MuJoCo primitive too: the capsule is used."""
     return sh.capsule(size[2] / 2, size[0]).transformed(sh.rotation_to_x())
 
 
@@ -104,8 +102,7 @@ def _rounded_box(size) -> sh.Shape:
     """Box with rounded vertical edges; collision = the reference code's box primitive."""
     x, y, z = size
     outline = sh.rounded_rectangle(x, y, 0.3 * x, n_arc=10)
-    mesh = sh.prism(outline, -z / 2, z / 2).mesh
-    return sh.Shape(mesh, (CollisionPrimitive("box", (x / 2, y / 2, z / 2)),))
+    return sh.Shape(sh.prism(outline, -z / 2, z / 2).mesh, sh.box(size).parts)
 
 
 def _mustard(size) -> sh.Shape:
@@ -149,7 +146,7 @@ def _banana(size) -> sh.Shape:
     half = np.arcsin(chord / 2 / bend)
     a = np.linspace(-half, half, stations)
     centres = np.column_stack([bend * np.sin(a), bend * np.cos(a), radii])
-    ball = sh.sphere(1.0).mesh.vertices
+    ball = trimesh.creation.icosphere(2).vertices  # unit sphere, 162 vertices
     segments = [
         sh.convex(np.concatenate([ball * radii[i] + centres[i], ball * radii[i + 1] + centres[i + 1]]))
         for i in range(stations - 1)
@@ -198,7 +195,7 @@ def _scissors(size) -> sh.Shape:
     x, y, z = size
     ring_out = x / 4
     ring_in, ring_h = 0.6 * ring_out, 0.7 * z
-    ring = sh.revolved([0.0, ring_h], [ring_out] * 2, [ring_in] * 2, sectors=12)
+    ring = sh.revolved([0.0, ring_h], [ring_out] * 2, [ring_in] * 2)
     rings = [ring.translated((s * x / 4, -y / 2 + ring_out, 0)) for s in (-1, 1)]
     hub_y0 = -y / 2 + 1.6 * ring_out
     hub = sh.box((0.3 * x, 0.15 * y, z)).translated((0, hub_y0 + 0.075 * y, z / 2))
@@ -213,7 +210,7 @@ def _clamp(size) -> sh.Shape:
     x, y, z = size
     r_out = x / 2
     opening = np.radians(90)
-    ring = sh.revolved([0.0, 0.75 * z], [r_out] * 2, [0.55 * r_out] * 2, angle=2 * np.pi - opening, sectors=12)
+    ring = sh.revolved([0.0, 0.75 * z], [r_out] * 2, [0.55 * r_out] * 2, angle=2 * np.pi - opening)
     turn = tf.rotation_matrix(np.pi / 2 + opening / 2, (0.0, 0.0, 1.0))  # gap centred on +y
     ring = ring.transformed(turn)
     ring = ring.translated((0, y / 2 - ring.mesh.bounds[1, 1], 0))
@@ -228,13 +225,13 @@ def _clamp(size) -> sh.Shape:
 # proxy stands upright.
 _PROXIES = {
     "002_master_chef_can": (_can, (0, 0, 1)),
-    "003_cracker_box": (_box, (0, 1, 2)),
-    "004_sugar_box": (_box, (0, 1, 2)),
+    "003_cracker_box": (sh.box, (0, 1, 2)),
+    "004_sugar_box": (sh.box, (0, 1, 2)),
     "005_tomato_soup_can": (_can, (0, 0, 1)),
     "006_mustard_bottle": (_mustard, (0, 1, 2)),
     "007_tuna_fish_can": (_can, (0, 0, 1)),
-    "008_pudding_box": (_box, (0, 1, 2)),
-    "009_gelatin_box": (_box, (0, 1, 2)),
+    "008_pudding_box": (sh.box, (0, 1, 2)),  # its dgrasp_dims (0.21 0.089 0.035) disagree: bbox wins
+    "009_gelatin_box": (sh.box, (0, 1, 2)),
     "010_potted_meat_can": (_rounded_box, (0, 1, 2)),
     "011_banana": (_banana, (1, None, 0)),
     "019_pitcher_base": (_pitcher, (None, 0, 1)),
@@ -242,10 +239,10 @@ _PROXIES = {
     "024_bowl": (_bowl, (0, 0, 1)),
     "025_mug": (_mug, (None, 0, 1)),
     "035_power_drill": (_drill, (0, 1, 2)),
-    "036_wood_block": (_box, (0, 1, 2)),
+    "036_wood_block": (sh.box, (0, 1, 2)),
     "037_scissors": (_scissors, (0, 1, 2)),
     "040_large_marker": (_marker, (1, 0, 0)),
     "051_large_clamp": (_clamp, (0, 1, 2)),
     "052_extra_large_clamp": (_clamp, (0, 1, 2)),
-    "061_foam_brick": (_box, (0, 1, 2)),
+    "061_foam_brick": (sh.box, (0, 1, 2)),
 }

@@ -10,6 +10,10 @@ other geom's, for every contact the object makes: with the hand, the table, othe
 - solref (0.01, 1): time constant 10 ms = 4.5 sim steps of 2.22 ms (MuJoCo needs >= 2 steps),
   half the default 20 ms: a 1 cm drop onto the table penetrates about 1 mm instead of 2.5 mm.
 - solimp (0.95, 0.99, 0.001): stiffer than the default (0.9, 0.95) at rest, same 1 mm width.
+- margin 0.1 mm: with MuJoCo 3.11's native CCD, a convex mesh resting flat on a box with zero
+  margin keeps dropping to 2 of its 4 contact points (measured: COM speed spikes of 4-11 mm/s
+  for ever); any positive margin makes the multi-contact search stable (<= 0.15 mm/s). Objects
+  rest 0.1 mm above what they stand on.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ TORSIONAL_FRICTION = 0.005
 ROLLING_FRICTION = 0.0001
 SOLREF = (0.01, 1.0)
 SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+MARGIN = 1e-4
 
 _GEOM_TYPES = {
     "box": mujoco.mjtGeom.mjGEOM_BOX,
@@ -73,6 +78,7 @@ def add_object(
         friction=[asset.friction, TORSIONAL_FRICTION, ROLLING_FRICTION],
         solref=list(SOLREF),
         solimp=list(SOLIMP),
+        margin=MARGIN,
         density=0.0,
     )
     for k, piece in enumerate(asset.collision):
