@@ -1,0 +1,394 @@
+"""D-Grasp (SPEC §1) as pure numpy functions: the feature layer Φ(s, D), the reward terms, residual
+PD actions with wrist guidance, and the motion-synthesis wrist target.
+
+Frames: *world* is the simulation frame; the *wrist frame* is the palm body frame (``wrist_pos``,
+``wrist_quat`` in the world); the *object frame* is the object body frame. Quaternions are (4,)
+wxyz; metres, radians, seconds, kilograms. Keypoints follow ``hoi_gym.hand.keypoint_names()``
+(wrist, 15 joints, then the 5 tips), contact links ``contact_link_names()`` (palm, then
+proximal/middle/distal per finger). No MuJoCo here: an env reads its simulation into a
+:class:`DGraspState` and calls these functions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hoi_gym import frames
+from hoi_gym.grasps.reference import N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, GraspReference
+from hoi_gym.hand import HAND_DOF
+
+TIP_KEYPOINTS = slice(16, 21)  # the 5 fingertips in keypoint_names() order
+TIP_WEIGHT = 4.0  # fingertips weigh 4x the other keypoints in r_x
+TERM_CLIP = -10.0  # every reward term is clipped at >= -10
+IMPULSE_CAP_PER_KG = 5.0  # lambda: the impulse term saturates at lambda * m_o
+BETA_RATES = (0.001, 0.0005)  # motion-synthesis ramps per step: position, rotation
+
+
+def _array(name: str, value, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+    """A copy of ``value`` as ``dtype``; ValueError naming ``name`` if its shape is not ``shape``."""
+    arr = np.array(value, dtype=dtype)
+    if arr.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
+    return arr
+
+
+def _set_arrays(obj, shapes: dict[str, tuple[int, ...]], dtype=np.float64) -> None:
+    for name, shape in shapes.items():
+        value = _array(f"{type(obj).__name__}.{name}", getattr(obj, name), shape, dtype)
+        object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True, eq=False)
+class DGraspGoal:
+    """The grasp reference D as Φ and the reward use it, all in the OBJECT frame.
+
+    keypoints (21, 3): target keypoints. finger_pose (45,): target finger angles.
+    wrist_pos (3,), wrist_quat (4, wxyz): target wrist pose. target_contacts (16,) bool.
+    """
+
+    keypoints: np.ndarray
+    finger_pose: np.ndarray
+    wrist_pos: np.ndarray
+    wrist_quat: np.ndarray
+    target_contacts: np.ndarray
+
+    def __post_init__(self) -> None:
+        _set_arrays(self, {"keypoints": (N_KEYPOINTS, 3), "finger_pose": (N_FINGER_DOF,),
+                           "wrist_pos": (3,), "wrist_quat": (4,)})
+        _set_arrays(self, {"target_contacts": (N_CONTACT_LINKS,)}, dtype=bool)
+
+    @classmethod
+    def from_reference(cls, ref: GraspReference) -> DGraspGoal:
+        """The label's wrist pose re-expressed in its object frame; keypoints are already there."""
+        wrist_rot = frames.rotation(ref.object_quat).inv() * frames.rotation(ref.wrist_quat)
+        return cls(ref.keypoints, ref.finger_pose,
+                   frames.to_local(ref.wrist_pos, ref.object_pos, ref.object_quat),
+                   frames.quat_of(wrist_rot), ref.target_contacts)
+
+
+@dataclass(frozen=True, eq=False)
+class DGraspState:
+    """One simulation state, all in the WORLD frame.
+
+    qpos (51,): hand joint vector (wrist position, wrist intrinsic XYZ Euler, 45 finger angles).
+    wrist_vel (6,): wrist linear [m/s] then angular [rad/s] velocity. finger_vel (45,) [rad/s].
+    wrist_pos (3,), wrist_quat (4,): palm frame pose. object_pos (3,), object_quat (4,): object pose.
+    object_vel (6,): object linear then angular velocity. link_forces (16,): contact force (or
+    impulse) magnitude of each contact link on the object, >= 0. keypoints (21, 3): current keypoints.
+    """
+
+    qpos: np.ndarray
+    wrist_vel: np.ndarray
+    finger_vel: np.ndarray
+    wrist_pos: np.ndarray
+    wrist_quat: np.ndarray
+    object_pos: np.ndarray
+    object_quat: np.ndarray
+    object_vel: np.ndarray
+    link_forces: np.ndarray
+    keypoints: np.ndarray
+
+    def __post_init__(self) -> None:
+        _set_arrays(self, {
+            "qpos": (HAND_DOF,), "wrist_vel": (6,), "finger_vel": (N_FINGER_DOF,), "wrist_pos": (3,),
+            "wrist_quat": (4,), "object_pos": (3,), "object_quat": (4,), "object_vel": (6,),
+            "link_forces": (N_CONTACT_LINKS,), "keypoints": (N_KEYPOINTS, 3),
+        })
+
+
+# ---------------------------------------------------------------------------------------- goals
+
+def keypoint_weights() -> np.ndarray:
+    """(63,) per-coordinate weights of r_x, keypoint-major (x, y, z each): tips 4x the rest, sum 63."""
+    w = np.ones((N_KEYPOINTS, 3))
+    w[TIP_KEYPOINTS] = TIP_WEIGHT
+    return (w * (w.size / w.sum())).ravel()
+
+
+_KEYPOINT_WEIGHTS = keypoint_weights()
+
+
+def keypoint_offsets(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
+    """(21, 3) x̄ − x in the WORLD frame: the object-frame targets mapped through the current object
+    pose, minus the current keypoints."""
+    return frames.to_world(goal.keypoints, state.object_pos, state.object_quat) - state.keypoints
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
+def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
+    """(48,) g̃_q = q̄ − q: object-relative wrist Euler error (3), then finger angle error (45).
+
+    The wrist part is Euler(target wrist in the object frame) − Euler(current wrist in the object
+    frame), intrinsic XYZ, wrapped to [-pi, pi).
+    """
+    # interpretation: the reference code does not wrap this difference; wrapping removes 2*pi jumps
+    wrist_in_object = frames.rotation(state.object_quat).inv() * frames.rotation(state.wrist_quat)
+    wrist = wrap_angle(frames.euler_xyz_from_quat(goal.wrist_quat) - wrist_in_object.as_euler("XYZ"))
+    return np.concatenate([wrist, goal.finger_pose - state.qpos[6:]])
+
+
+def matched_contacts(target_contacts: np.ndarray, link_forces: np.ndarray) -> np.ndarray:
+    """(16,) bool 1[f > 0 ∧ ḡ_c]: target links that touch the object."""
+    target = _array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
+    return target & (_array("link_forces", link_forces, (N_CONTACT_LINKS,)) > 0)
+
+
+# -------------------------------------------------------------------------------------- rewards
+
+def _clip(term: float) -> float:
+    return max(TERM_CLIP, float(term))
+
+
+def position_reward(offsets: np.ndarray) -> float:
+    """r_x = −Σ_i w_i d_i² over the 63 keypoint coordinates, clipped at >= -10.
+
+    offsets: (21, 3) or (63,) x̄ − x, all in one frame (r_x does not depend on which: each keypoint's
+    three coordinates share a weight).
+    """
+    d = np.asarray(offsets, dtype=np.float64)
+    if d.shape not in ((N_KEYPOINTS, 3), (3 * N_KEYPOINTS,)):
+        raise ValueError(f"offsets: expected shape ({N_KEYPOINTS}, 3) or ({3 * N_KEYPOINTS},), got {d.shape}")
+    return _clip(-_KEYPOINT_WEIGHTS @ d.ravel() ** 2)
+
+
+def pose_reward(pose_err: np.ndarray) -> float:
+    """r_q = −‖g̃_q‖ (not squared) of the (48,) pose error, clipped at >= -10."""
+    return _clip(-np.linalg.norm(_array("pose_err", pose_err, (3 + N_FINGER_DOF,))))
+
+
+def contact_reward(target_contacts: np.ndarray, link_forces: np.ndarray) -> float:
+    """Matched target contacts / target contacts, in [0, 1]; 0 for a label with no target contact."""
+    target = _array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
+    n_target = int(np.count_nonzero(target))
+    return float(matched_contacts(target, link_forces).sum() / n_target) if n_target else 0.0
+
+
+def impulse_reward(target_contacts: np.ndarray, link_forces: np.ndarray, object_mass: float,
+                   cap_per_kg: float = IMPULSE_CAP_PER_KG) -> float:
+    """min(ḡ_cᵀ f, λ m_o): force (or impulse) on the target links, capped at λ = ``cap_per_kg``
+    times the object mass [kg]."""
+    target = _array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
+    total = _array("link_forces", link_forces, (N_CONTACT_LINKS,))[target].sum()
+    return _clip(min(total, cap_per_kg * object_mass))
+
+
+def velocity_penalty(velocity: np.ndarray) -> float:
+    """−‖v‖² of a (3,) velocity, clipped at >= -10 (rotations do not change it, so any frame)."""
+    return _clip(-np.sum(_array("velocity", velocity, (3,)) ** 2))
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of r = Σ w_term r_term, SPEC defaults. r_reg is split into its three parts: the object
+    linear velocity (1.0) and the wrist linear and angular velocities (0.5 each), with w_reg = 1."""
+
+    position: float = 2.0
+    pose: float = 0.1
+    contact: float = 1.0
+    impulse: float = 2.0
+    object_velocity: float = 1.0
+    wrist_linear_velocity: float = 0.5
+    wrist_angular_velocity: float = 0.5
+
+
+REWARD_TERMS = tuple(f.name for f in fields(RewardWeights))
+
+
+def reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float,
+                 impulse_cap_per_kg: float = IMPULSE_CAP_PER_KG) -> dict[str, float]:
+    """The unweighted, clipped reward terms of SPEC §1, keyed by :data:`REWARD_TERMS`."""
+    # interpretation: "object velocity in wrist frame" is the object's world linear velocity rotated
+    # into the wrist frame (as the reference code), not its velocity relative to the moving wrist
+    return {
+        "position": position_reward(keypoint_offsets(state, goal)),
+        "pose": pose_reward(pose_error(state, goal)),
+        "contact": contact_reward(goal.target_contacts, state.link_forces),
+        "impulse": impulse_reward(goal.target_contacts, state.link_forces, object_mass, impulse_cap_per_kg),
+        "object_velocity": velocity_penalty(state.object_vel[:3]),
+        "wrist_linear_velocity": velocity_penalty(state.wrist_vel[:3]),
+        "wrist_angular_velocity": velocity_penalty(state.wrist_vel[3:]),
+    }
+
+
+def reward(terms: dict[str, float],
+           weights: RewardWeights = RewardWeights()) -> tuple[float, dict[str, float]]:
+    """Total reward and the weighted terms as ``reward_<term>`` (the same keys every step)."""
+    if set(terms) != set(REWARD_TERMS):
+        raise ValueError(f"reward terms: expected keys {REWARD_TERMS}, got {tuple(terms)}")
+    weighted = {f"reward_{name}": getattr(weights, name) * float(terms[name]) for name in REWARD_TERMS}
+    return float(sum(weighted.values())), weighted
+
+
+# ------------------------------------------------------------------------------------- features
+
+def _layout(blocks: tuple[tuple[str, int], ...]) -> dict[str, slice]:
+    out, start = {}, 0
+    for name, size in blocks:
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+# Φ(s, D) in SPEC order ("Reference layout (279 dims)"); ``~`` = in the wrist frame
+FEATURE_LAYOUT = _layout((
+    ("qpos", HAND_DOF),                       # q, joint vector as simulated
+    ("wrist_velocity", 6),                    # ~ wrist linear, angular velocity
+    ("finger_velocity", N_FINGER_DOF),        # finger joint velocities
+    ("keypoint_goal", 3 * N_KEYPOINTS),       # ~ g_x = x̄ − x per keypoint
+    ("pose_goal", 3 + N_FINGER_DOF),          # g_q, see pose_error
+    ("wrist_object_position", 3),             # ~ wrist position − object position
+    ("object_velocity", 6),                   # ~ object linear, angular velocity
+    ("target_contacts", N_CONTACT_LINKS),     # ḡ_c
+    ("link_forces", N_CONTACT_LINKS),         # f ("impulses")
+    ("matched_contacts", N_CONTACT_LINKS),    # 1[f > 0 ∧ ḡ_c]
+    ("object_displacement", 3),               # ~ object position − object start position
+    ("height_above_table", 3),                # ~ (0, 0, wrist z − table top z)
+    ("object_euler", 3),                      # intrinsic XYZ Euler of the object in the wrist frame
+))
+FEATURE_DIM = 279
+
+# the state s without the feature layer (raw-state ablation), all WORLD frame: 138 dims
+RAW_LAYOUT = _layout((
+    ("qpos", HAND_DOF),
+    ("wrist_velocity", 6),
+    ("finger_velocity", N_FINGER_DOF),
+    ("link_forces", N_CONTACT_LINKS),
+    ("wrist_pose", 7),                        # position, quaternion wxyz
+    ("object_pose", 7),                       # position, quaternion wxyz
+    ("object_velocity", 6),
+))
+RAW_DIM = 138
+
+
+def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.ndarray,
+                    table_height: float) -> np.ndarray:
+    """Φ(s, D): float32 (279,) laid out as :data:`FEATURE_LAYOUT`. Not normalised.
+
+    object_start_pos (3,): object position at the episode start (world). table_height: world z of
+    the supporting surface's top.
+    """
+    start = _array("object_start_pos", object_start_pos, (3,))
+    wrist_rot = frames.rotation(state.wrist_quat)
+    to_wrist = wrist_rot.as_matrix()  # world row vectors v -> wrist frame: v @ R = (Rᵀ vᵀ)ᵀ
+    # interpretation: "height above table" is the wrist's, as in the reference code: the world
+    # vertical (0, 0, wrist z − table z) in the wrist frame (with wrist−object it gives the object's)
+    parts = {
+        "qpos": state.qpos,
+        "wrist_velocity": state.wrist_vel.reshape(2, 3) @ to_wrist,
+        "finger_velocity": state.finger_vel,
+        "keypoint_goal": keypoint_offsets(state, goal) @ to_wrist,
+        "pose_goal": pose_error(state, goal),
+        "wrist_object_position": (state.wrist_pos - state.object_pos) @ to_wrist,
+        "object_velocity": state.object_vel.reshape(2, 3) @ to_wrist,
+        "target_contacts": goal.target_contacts,
+        "link_forces": state.link_forces,
+        "matched_contacts": matched_contacts(goal.target_contacts, state.link_forces),
+        "object_displacement": (state.object_pos - start) @ to_wrist,
+        "height_above_table": np.array([0.0, 0.0, state.wrist_pos[2] - float(table_height)]) @ to_wrist,
+        "object_euler": (wrist_rot.inv() * frames.rotation(state.object_quat)).as_euler("XYZ"),
+    }
+    return np.concatenate([np.asarray(parts[name], dtype=np.float64).ravel()
+                           for name in FEATURE_LAYOUT]).astype(np.float32)
+
+
+def raw_features(state: DGraspState) -> np.ndarray:
+    """The raw state s (no goal, no frame change): float32 (138,) laid out as :data:`RAW_LAYOUT`."""
+    return np.concatenate([state.qpos, state.wrist_vel, state.finger_vel, state.link_forces,
+                           state.wrist_pos, state.wrist_quat, state.object_pos, state.object_quat,
+                           state.object_vel]).astype(np.float32)
+
+
+# -------------------------------------------------------------------------------------- actions
+
+def action_scale(wrist_pos: float = 0.001, wrist_rot: float = 0.01, finger: float = 0.015) -> np.ndarray:
+    """(51,) residual scale per joint: wrist position [m], wrist rotation [rad], fingers [rad]."""
+    return np.concatenate([np.full(3, wrist_pos), np.full(3, wrist_rot), np.full(N_FINGER_DOF, finger)])
+
+
+ACTION_SCALE = action_scale()
+ACTION_SCALE.setflags(write=False)
+
+
+def wrist_guidance_target(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
+                          object_quat: np.ndarray) -> np.ndarray:
+    """(3,) world wrist-position bias q_b = x̄_h: the label wrist position (OBJECT frame, e.g.
+    ``DGraspGoal.wrist_pos``) carried along by the current object pose."""
+    return frames.to_world(_array("wrist_pos_object", wrist_pos_object, (3,)),
+                           _array("object_pos", object_pos, (3,)), _array("object_quat", object_quat, (4,)))
+
+
+def action_base(qpos: np.ndarray, wrist: np.ndarray | None = None) -> np.ndarray:
+    """(51,) PD bias q_b: the current joint vector, its first 3 (wrist position) or 6 (wrist
+    position and Euler) entries replaced by ``wrist`` when given (wrist guidance, motion synthesis)."""
+    base = _array("qpos", qpos, (HAND_DOF,))
+    if wrist is not None:
+        w = np.asarray(wrist, dtype=np.float64)
+        if w.shape not in ((3,), (6,)):
+            raise ValueError(f"wrist: expected shape (3,) or (6,), got {w.shape}")
+        base[:len(w)] = w
+    return base
+
+
+def pd_targets(action: np.ndarray, base: np.ndarray, limits: np.ndarray,
+               scale: np.ndarray = ACTION_SCALE) -> np.ndarray:
+    """(51,) PD targets q_ref = q_b + scale · a, clipped to the joint ``limits`` (51, 2).
+
+    ``action`` (51,) is clipped to the action space [-1, 1] first; NaN or inf raises ValueError.
+    """
+    a = _array("action", action, (HAND_DOF,))
+    if not np.all(np.isfinite(a)):
+        raise ValueError("action: contains NaN or inf")
+    lim = _array("limits", limits, (HAND_DOF, 2))
+    q_ref = _array("base", base, (HAND_DOF,)) + _array("scale", scale, (HAND_DOF,)) * np.clip(a, -1.0, 1.0)
+    return np.clip(q_ref, lim[:, 0], lim[:, 1])
+
+
+# ----------------------------------------------------------------------------- motion synthesis
+
+def motion_ramps(k: int) -> tuple[float, float]:
+    """(β_position, β_rotation) at step k >= 0 of the motion-synthesis phase: min(1, 0.001 k),
+    min(1, 0.0005 k)."""
+    if k < 0:
+        raise ValueError(f"k: expected a step >= 0, got {k}")
+    return min(1.0, BETA_RATES[0] * k), min(1.0, BETA_RATES[1] * k)
+
+
+def motion_synthesis_target(wrist_pos: np.ndarray, wrist_quat: np.ndarray, object_pos: np.ndarray,
+                            object_quat: np.ndarray, goal_pos: np.ndarray, goal_quat: np.ndarray,
+                            k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist target T_pd = T_h + β ΔT_o, ΔT_o = T_g − T_o (all WORLD frame), at phase step k.
+
+    Position: p_h + β_p (p_g − p_o). Rotation: the world rotation ΔR = R_g R_oᵀ that takes the object
+    to its goal, taken a fraction β_r along its geodesic and applied to the wrist:
+    R_pd = Exp(β_r Log ΔR) R_h. Returns (position (3,), quaternion (4,) wxyz).
+    """
+    # interpretation: the reference adds Euler differences to the wrist Euler angles; we compose rotations
+    beta_pos, beta_rot = motion_ramps(k)
+    pos = (_array("wrist_pos", wrist_pos, (3,))
+           + beta_pos * (_array("goal_pos", goal_pos, (3,)) - _array("object_pos", object_pos, (3,))))
+    delta = (frames.rotation(_array("goal_quat", goal_quat, (4,)))
+             * frames.rotation(_array("object_quat", object_quat, (4,))).inv())
+    wrist_rot = frames.rotation(_array("wrist_quat", wrist_quat, (4,)))
+    rot = Rotation.from_rotvec(beta_rot * delta.as_rotvec()) * wrist_rot
+    return pos, frames.quat_of(rot)
+
+
+def euler_xyz_near(quat: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """(3,) intrinsic XYZ Euler angles of ``quat`` closest to the angles ``near`` (3,), e.g. the
+    wrist joints' current values, so a PD target does not swing the wrist the long way round.
+
+    Picks between the two Euler solutions (a, b, c) and (a + pi, pi − b, c + pi), each angle
+    shifted by a multiple of 2 pi to lie within pi of ``near``.
+    """
+    ref = _array("near", near, (3,))
+    a, b, c = frames.euler_xyz_from_quat(_array("quat", quat, (4,)))
+    candidates = np.array([[a, b, c], [a + np.pi, np.pi - b, c + np.pi]])
+    candidates = ref + wrap_angle(candidates - ref)
+    return candidates[np.argmin(np.linalg.norm(candidates - ref, axis=1))]
