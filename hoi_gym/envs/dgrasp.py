@@ -1,0 +1,276 @@
+"""``HOI/DGrasp-v0``: the grasping phase of D-Grasp (SPEC §1) as a Gymnasium environment.
+
+One hand (right by default) and one rigid object resting on the table. Each episode picks a grasp
+reference (label) and starts the hand a fixed distance behind the label's wrist pose, fingers open,
+with reset noise. The policy outputs residual PD targets (51, in [-1, 1], scaled per SPEC) on the
+current joint angles; with wrist guidance the wrist-position bias is the label wrist position carried
+by the current object pose. Observation: the feature layer Φ (279, float32) or the raw state.
+Reward: w_x r_x + w_q r_q + w_c r_c + w_i r_i + regularisers, each term in ``info`` as ``reward_*``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from hoi_gym import frames
+from hoi_gym.grasps import GraspReference, generate, load_reference_set
+from hoi_gym.hand import HAND_DOF, joint_limits, open_pose
+from hoi_gym.objects import ObjectAsset, load_object
+from hoi_gym.sim import SceneRenderer, build_scene, hand_contacts, link_of_geom
+from hoi_gym.tasks import dgrasp as task
+
+SIM_DT = 0.00222  # reference sim step [s]
+FRAME_SKIP = 13  # control every 13 sim steps, about 30 ms (34.6 Hz)
+EPISODE_STEPS = 195
+TABLE_HEIGHT = 0.5
+# Collision bits of the table when a label has no notion of support: it keeps colliding with
+# objects (bit 0) but not with either hand (hands are contype 2 / 4, see hoi_gym.hand.builder).
+TABLE_NO_HAND = (8, 1)
+TABLE_DEFAULT = (1, 1)
+
+
+_BAD = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def _instability_warnings(data: mujoco.MjData) -> int:
+    """How many times MuJoCo has flagged NaN / huge qpos, qvel or qacc in ``data``."""
+    return sum(data.warning[w].number for w in _BAD)
+
+
+class DGraspEnv(gym.Env, EzPickle):
+    """D-Grasp grasping phase. See the module docstring; every weight and switch is a kwarg.
+
+    side: 'right' or 'left'. collection / split: the bundled reference set the episodes draw from,
+    or ``references`` (a list of GraspReference) to use instead. features: 'dgrasp' (Φ, 279) or
+    'raw' (the state, 138: the "w/o feature layer" ablation). goal_space=False zeroes the goal blocks
+    of Φ (g_x, g_q, target and matched contacts: the "w/o goal space" ablation). contact_reward=False
+    drops r_c and the impulse term. wrist_guidance=False biases the wrist on its current position.
+    start_distance [m]: how far behind the label wrist the hand starts (along object -> wrist).
+    reset_noise_pos [m] (wrist x, y) and reset_noise_rot [rad] (wrist Euler): uniform half-widths.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / (SIM_DT * FRAME_SKIP))}
+
+    def __init__(self, side: str = "right", collection: str = "ycb", split: str = "train",
+                 references: list[GraspReference] | None = None, features: str = "dgrasp",
+                 goal_space: bool = True, contact_reward: bool = True, wrist_guidance: bool = True,
+                 reward_weights: task.RewardWeights | None = None, start_distance: float = 0.1,
+                 reset_noise_pos: float = 0.02, reset_noise_rot: float = 0.05,
+                 frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
+                 width: int = 480, height: int = 360):
+        EzPickle.__init__(self, side, collection, split, references, features, goal_space, contact_reward,
+                          wrist_guidance, reward_weights, start_distance, reset_noise_pos, reset_noise_rot,
+                          frame_skip, render_mode, width, height)
+        if features not in ("dgrasp", "raw"):
+            raise ValueError(f"features must be 'dgrasp' or 'raw', got {features!r}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.side, self.features, self.goal_space = side, features, goal_space
+        self.wrist_guidance, self.frame_skip = wrist_guidance, frame_skip
+        self.start_distance, self.reset_noise_pos, self.reset_noise_rot = start_distance, reset_noise_pos, reset_noise_rot
+        weights = reward_weights or task.RewardWeights()
+        if not contact_reward:
+            weights = task.RewardWeights(**{**vars(weights), "contact": 0.0, "impulse": 0.0})
+        self.reward_weights = weights
+        self.references = list(references) if references is not None else load_reference_set(collection, side, split)
+        if not self.references:
+            raise ValueError("DGraspEnv: no grasp references to draw episodes from")
+        for ref in self.references:
+            self._check_side(ref)
+        self.render_mode, self._render_size = render_mode, (width, height)
+        self._assets: dict[str, ObjectAsset] = {}
+        self._scenes: dict[str, Any] = {}
+        self._limits = joint_limits(side)
+        dim = task.FEATURE_DIM if features == "dgrasp" else task.RAW_DIM
+        big = np.finfo(np.float32).max  # every finite float32: Φ is unnormalized (SPEC), but never inf
+        self.observation_space = spaces.Box(-big, big, (dim,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (HAND_DOF,), np.float32)
+        self._load(self.references[0], self.references[0].object_name)
+        self._renderer: SceneRenderer | None = None
+
+    # ------------------------------------------------------------------ scene handling
+
+    def _check_side(self, ref: GraspReference) -> None:
+        if ref.side != self.side:
+            raise ValueError(f"grasp reference for the {ref.side} hand given to a {self.side}-hand env")
+
+    def _asset(self, obj: str | ObjectAsset) -> ObjectAsset:
+        if isinstance(obj, ObjectAsset):
+            self._assets[obj.name] = obj
+            return obj
+        if obj not in self._assets:
+            self._assets[obj] = load_object(obj)
+        return self._assets[obj]
+
+    def _load(self, ref: GraspReference, obj: str | ObjectAsset) -> None:
+        """Make the scene of ``ref``'s object current (built once per object, then reused)."""
+        asset = self._asset(obj)
+        if asset.name not in self._scenes:
+            scene = build_scene(hands=(self.side,), objects=[asset], table_height=TABLE_HEIGHT,
+                                object_poses=[(ref.object_pos, ref.object_quat)], timestep=SIM_DT)
+            self._scenes[asset.name] = scene
+        scene = self._scenes[asset.name]
+        if getattr(self, "scene", None) is not scene and getattr(self, "_renderer", None) is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.scene, self.asset, self.reference = scene, asset, ref
+        self.model, self.data = scene.model, scene.data
+        self._hand = scene.hands[self.side]
+        self._body = scene.object_body_id(asset.name)
+        self._geom_link = link_of_geom(self.model, self._hand)
+        self._table_geom = self.model.geom("table_col").id
+        self._free_qpos = self.model.jnt_qposadr[self.model.body_jntadr[self._body]]
+        self.goal = task.DGraspGoal.from_reference(ref)
+
+    @property
+    def dt(self) -> float:
+        return self.model.opt.timestep * self.frame_skip
+
+    # ------------------------------------------------------------------ gymnasium API
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """options: 'reference' (GraspReference or index into the env's references), 'object'
+        (name or ObjectAsset; with no reference, one is drawn from the references of that object or
+        synthesized), 'start_qpos' (51,) to start the hand there (no noise)."""
+        super().reset(seed=seed)
+        options = dict(options or {})
+        ref, obj = self._choose(options)
+        self._load(ref, obj)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self._free_qpos:self._free_qpos + 7] = np.concatenate([ref.object_pos, ref.object_quat])
+        supported = ref.quality.get("table", 1.0) > 0
+        m.geom_contype[self._table_geom], m.geom_conaffinity[self._table_geom] = (
+            TABLE_DEFAULT if supported else TABLE_NO_HAND)
+        start = options.get("start_qpos")
+        start = self._start_pose(ref) if start is None else np.asarray(start, dtype=np.float64)
+        self.scene.set_hand_qpos(self.side, start)
+        self._object_start = d.xpos[self._body].copy()
+        self._unstable = False
+        state = self._state()
+        self._last_obs = self._observe(state)
+        return self._last_obs, self._info(state)
+
+    def _choose(self, options: dict) -> tuple[GraspReference, str | ObjectAsset]:
+        ref, obj = options.get("reference"), options.get("object")
+        if isinstance(ref, (int, np.integer)):
+            if not 0 <= ref < len(self.references):
+                raise ValueError(f"reference index {ref} out of range [0, {len(self.references)})")
+            ref = self.references[int(ref)]
+        if ref is not None and not isinstance(ref, GraspReference):
+            raise ValueError(f"options['reference'] must be a GraspReference or an index, got {type(ref).__name__}")
+        name = obj.name if isinstance(obj, ObjectAsset) else obj
+        if ref is not None:
+            self._check_side(ref)
+            if name is not None and ref.object_name != name:
+                raise ValueError(f"grasp reference is for {ref.object_name!r}, not for the chosen object {name!r}")
+            return ref, obj if obj is not None else ref.object_name
+        pool = [r for r in self.references if name is None or r.object_name == name]
+        if pool:
+            return pool[int(self.np_random.integers(len(pool)))], obj if obj is not None else pool[0].object_name
+        asset = self._asset(obj)
+        seed = int(self.np_random.integers(2**31))
+        return generate(asset, side=self.side, n=1, seed=seed)[0], asset
+
+    def _start_pose(self, ref: GraspReference) -> np.ndarray:
+        """Open hand ``start_distance`` behind the label wrist (away from the object), with noise."""
+        if ref.start_qpos is not None:
+            q = ref.start_qpos.copy()
+        else:
+            centre = ref.object_pos + frames.rotation(ref.object_quat).apply(self.asset.visual.bounds.mean(axis=0))
+            away = ref.wrist_pos - centre
+            away /= max(np.linalg.norm(away), 1e-9)
+            q = ref.qpos.copy()
+            q[:3] += self.start_distance * away
+            q[6:] = open_pose()
+        q[:2] += self.np_random.uniform(-self.reset_noise_pos, self.reset_noise_pos, 2)
+        q[3:6] += self.np_random.uniform(-self.reset_noise_rot, self.reset_noise_rot, 3)
+        return np.clip(q, self._limits[:, 0], self._limits[:, 1])
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (HAND_DOF,):
+            raise ValueError(f"action: expected shape ({HAND_DOF},), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("action: contains NaN or inf")
+        m, d, hand = self.model, self.data, self._hand
+        q = d.qpos[hand.qpos]
+        wrist = None
+        if self.wrist_guidance:
+            wrist = task.wrist_guidance_target(self.goal.wrist_pos, d.xpos[self._body], d.xquat[self._body])
+        d.ctrl[hand.actuators] = task.pd_targets(a, task.action_base(q, wrist), self._limits)
+        warnings_before = _instability_warnings(d)
+        mujoco.mj_step(m, d, self.frame_skip)
+        if _instability_warnings(d) > warnings_before:
+            # physics blew up (MuJoCo resets the data when it does): end the episode, keep the
+            # last valid observation; the next reset() starts clean
+            self._unstable = True
+            info = self._info(None)
+            return self._last_obs, 0.0, False, True, info
+        state = self._state()
+        terms = task.reward_terms(state, self.goal, self.asset.mass)
+        total, weighted = task.reward(terms, self.reward_weights)
+        self._last_obs = self._observe(state)
+        info = self._info(state, weighted)
+        return self._last_obs, total, False, False, info
+
+    # ------------------------------------------------------------------ state, observation, info
+
+    def _state(self) -> task.DGraspState:
+        m, d, hand = self.model, self.data, self._hand
+        palm = hand.palm_body
+        wrist_vel, obj_vel = np.zeros(6), np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, palm, wrist_vel, 0)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self._body, obj_vel, 0)
+        _, forces = hand_contacts(m, d, hand, self._body, self._geom_link)
+        return task.DGraspState(
+            qpos=d.qpos[hand.qpos], wrist_vel=np.concatenate([wrist_vel[3:], wrist_vel[:3]]),
+            finger_vel=d.qvel[hand.dof[6:]], wrist_pos=d.xpos[palm], wrist_quat=d.xquat[palm],
+            object_pos=d.xpos[self._body], object_quat=d.xquat[self._body],
+            object_vel=np.concatenate([obj_vel[3:], obj_vel[:3]]),
+            # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
+            link_forces=forces * m.opt.timestep, keypoints=d.site_xpos[hand.keypoint_sites],
+        )
+
+    def _observe(self, state: task.DGraspState) -> np.ndarray:
+        if self.features == "raw":
+            return task.raw_features(state)
+        obs = task.dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT)
+        if not self.goal_space:
+            for block in ("keypoint_goal", "pose_goal", "target_contacts", "matched_contacts"):
+                obs[task.FEATURE_LAYOUT[block]] = 0.0
+        return obs
+
+    def _info(self, state: task.DGraspState | None, weighted: dict | None = None) -> dict:
+        target = self.goal.target_contacts
+        achieved = np.zeros(16, bool) if state is None else state.link_forces > 0
+        matched = achieved & target
+        ratio = float(matched.sum() / max(target.sum(), 1))
+        return {
+            **(weighted or {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}),
+            "achieved_contacts": achieved, "target_contacts": target.copy(), "contact_ratio": ratio,
+            # grasp phase: the thumb and at least half of the target links touch the object
+            "is_success": bool(achieved[13:].any() and ratio >= 0.5),
+            "phase": "grasp", "object_name": self.asset.name, "sim_unstable": self._unstable,
+        }
+
+    # ------------------------------------------------------------------ rendering
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            self._renderer = SceneRenderer(self.model, *self._render_size)
+        centre = self.data.xpos[self._body] + np.array([0.0, 0.0, self.asset.height / 2])
+        return self._renderer.render(self.data, lookat=centre, distance=0.55, azimuth=150.0, elevation=-25.0)
+
+    def close(self):
+        if getattr(self, "_renderer", None) is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,162 @@
+"""HOI/DGrasp-v0: API conformance, determinism, options, ablations, bad input, blow-ups."""
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hoi_gym  # noqa: F401  (registers the ids)
+from hoi_gym.envs import DGraspEnv
+from hoi_gym.grasps import load_reference_set
+from hoi_gym.tasks import dgrasp as task
+
+
+@pytest.fixture(scope="module")
+def refs():
+    return load_reference_set("ycb", "right", "train")
+
+
+def test_check_env_passes_without_warnings():
+    env = gym.make("HOI/DGrasp-v0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert env.spec.max_episode_steps == 195
+    assert env.unwrapped.metadata["render_fps"] == round(1 / env.unwrapped.dt)
+    assert env.observation_space.shape == (279,) and env.observation_space.dtype == np.float32
+    assert env.action_space.shape == (51,) and np.all(env.action_space.high == 1.0)
+    for attr in ("model", "data", "frame_skip"):
+        assert hasattr(env.unwrapped, attr)
+
+
+def rollout(env, seed, steps=25, action_seed=0):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(action_seed)
+    out = [obs]
+    rewards = []
+    for _ in range(steps):
+        obs, r, *_ = env.step(rng.uniform(-1, 1, 51).astype(np.float32))
+        out.append(obs)
+        rewards.append(r)
+    return np.array(out), np.array(rewards)
+
+
+def test_same_seed_same_episode():
+    env = DGraspEnv()
+    a = rollout(env, 7)
+    b = rollout(DGraspEnv(), 7)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    c = rollout(env, 8)
+    assert not np.array_equal(a[0][0], c[0][0])
+
+
+def test_info_has_the_same_keys_every_step_and_rewards_add_up():
+    env = DGraspEnv()
+    _, info0 = env.reset(seed=0)
+    for _ in range(5):
+        _, r, terminated, truncated, info = env.step(env.action_space.sample())
+        assert info.keys() == info0.keys()
+        assert r == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))
+        assert not terminated and not truncated and not info["sim_unstable"]
+    assert info["phase"] == "grasp" and isinstance(info["is_success"], bool)
+
+
+def test_options_choose_object_and_reference(refs):
+    env = DGraspEnv()
+    obs, info = env.reset(seed=0, options={"object": "ycb/025_mug"})
+    assert info["object_name"] == "ycb/025_mug" and env.reference.object_name == "ycb/025_mug"
+    ref = refs[30]
+    env.reset(seed=0, options={"reference": ref})
+    assert env.reference is ref
+    env.reset(seed=0, options={"reference": 30})
+    assert env.reference is env.references[30]
+    start = ref.qpos.copy()
+    env.reset(options={"reference": ref, "start_qpos": start})
+    np.testing.assert_allclose(env.data.qpos[env.scene.hands["right"].qpos], start)
+
+
+def test_wrist_guidance_brings_the_wrist_to_the_label(refs):
+    ref = refs[0]
+    env = DGraspEnv()
+    env.reset(seed=0, options={"reference": ref})
+    palm = env.scene.hands["right"].palm_body
+    before = np.linalg.norm(env.data.xpos[palm] - ref.wrist_pos)
+    for _ in range(60):
+        env.step(np.zeros(51, np.float32))
+    after = np.linalg.norm(env.data.xpos[palm] - ref.wrist_pos)
+    assert before > 0.05 and after < 0.3 * before
+    unguided = DGraspEnv(wrist_guidance=False)
+    unguided.reset(seed=0, options={"reference": ref})
+    for _ in range(60):
+        unguided.step(np.zeros(51, np.float32))
+    assert np.linalg.norm(unguided.data.xpos[palm] - ref.wrist_pos) > 0.8 * before
+
+
+def test_ablations_change_observation_and_reward(refs):
+    raw = DGraspEnv(features="raw")
+    obs, _ = raw.reset(seed=0)
+    assert obs.shape == (task.RAW_DIM,) and raw.observation_space.shape == (task.RAW_DIM,)
+    no_goal = DGraspEnv(goal_space=False)
+    obs, _ = no_goal.reset(seed=0)
+    assert not obs[task.FEATURE_LAYOUT["keypoint_goal"]].any()
+    no_contact = DGraspEnv(contact_reward=False)
+    no_contact.reset(seed=0)
+    _, _, _, _, info = no_contact.step(np.zeros(51, np.float32))
+    assert info["reward_contact"] == 0.0 and info["reward_impulse"] == 0.0
+
+
+def test_bad_input_raises_clear_errors(refs):
+    env = DGraspEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(50))
+    bad = np.zeros(51)
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(bad)
+    left = load_reference_set("ycb", "left", "train")[0]
+    with pytest.raises(ValueError, match="left hand"):
+        env.reset(options={"reference": left})
+    with pytest.raises(ValueError, match="not for the chosen object"):
+        env.reset(options={"reference": refs[0], "object": "ycb/025_mug"})
+    with pytest.raises(ValueError, match="out of range"):
+        env.reset(options={"reference": 10**6})
+    with pytest.raises(ValueError, match="features"):
+        DGraspEnv(features="pixels")
+
+
+def test_blow_up_truncates_and_reset_recovers():
+    env = DGraspEnv()
+    env.reset(seed=0)
+    env.data.qvel[:] = 1e12
+    _, reward, terminated, truncated, info = env.step(np.zeros(51, np.float32))
+    assert truncated and not terminated and info["sim_unstable"] and reward == 0.0
+    obs, info = env.reset(seed=1)
+    assert np.all(np.isfinite(obs)) and not info["sim_unstable"]
+    _, _, _, truncated, info = env.step(np.zeros(51, np.float32))
+    assert not truncated and not info["sim_unstable"]
+
+
+def test_env_pickles_and_renders():
+    env = DGraspEnv(render_mode="rgb_array", width=160, height=120)
+    clone = pickle.loads(pickle.dumps(env))
+    a, _ = env.reset(seed=3)
+    b, _ = clone.reset(seed=3)
+    np.testing.assert_array_equal(a, b)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.std() > 5
+    env.close()
+
+
+def test_torchrl_gym_wrapper_specs():
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymEnv
+    from torchrl.envs.utils import check_env_specs
+
+    env = GymEnv("HOI/DGrasp-v0")
+    check_env_specs(env)
+    env.close()
