@@ -23,7 +23,7 @@ from hoi_gym import frames
 from hoi_gym.grasps import GraspReference, generate
 from hoi_gym.objects import load_object
 from hoi_gym.sim import SceneRenderer, build_scene, hand_contacts
-from hoi_gym.sim.control import set_pd_gains
+from hoi_gym.sim.control import critical_damping, set_pd_gains
 
 SETTLE_S = 0.2
 WRIST_KP = 500.0  # the stiffer wrist translation of D-Grasp's motion synthesis (SPEC §1)
@@ -49,7 +49,7 @@ def hold(ref: GraspReference, obj, hold_s: float, render: tuple[int, int] | None
     m, d = scene.model, scene.data
     hand = scene.hands[ref.side]
     body = scene.object_body_id(obj.name)
-    set_pd_gains(m, hand.actuators[:3], WRIST_KP, 2.0 * np.sqrt(WRIST_KP * 0.335))
+    set_pd_gains(m, hand.actuators[:3], WRIST_KP, critical_damping(m, hand, WRIST_KP))
     scene.set_hand_qpos(ref.side, ref.qpos)
     mujoco.mj_step(m, d, int(SETTLE_S / m.opt.timestep))
     images = []

@@ -4,6 +4,7 @@ parent (usually the world)."""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -35,14 +36,22 @@ def euler_xyz_from_quat(quat: np.ndarray) -> np.ndarray:
     return rotation(quat).as_euler("XYZ")
 
 
+def matrix(quat: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation matrix of one wxyz quaternion (MuJoCo's mju_quat2Mat: no scipy overhead on
+    the per-step paths)."""
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=np.float64))
+    return mat.reshape(3, 3)
+
+
 def to_local(points: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     """Express world points (..., 3) in the frame (pos, quat)."""
-    return rotation(quat).inv().apply(np.asarray(points) - pos)
+    return (np.asarray(points, dtype=np.float64) - pos) @ matrix(quat)
 
 
 def to_world(points: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     """Express points (..., 3) given in the frame (pos, quat) in the world."""
-    return rotation(quat).apply(points) + np.asarray(pos)
+    return np.asarray(points, dtype=np.float64) @ matrix(quat).T + np.asarray(pos)
 
 
 def geodesic_angle(quat_a: np.ndarray, quat_b: np.ndarray) -> float:

@@ -24,18 +24,20 @@ from hoi_gym.objects import list_objects, load_object
 
 
 def _job(name: str, side: str, n: int, out: Path) -> str:
-    """Synthesize the references of one (object, hand) into ``out``, unless it exists. Objects that
-    cannot be grasped on the table often enough (thin ones: scissors, marker) are synthesized
-    without the table, as the thesis does for labels with no notion of support; their quality
-    records ``table = 0``."""
+    """Synthesize the references of one (object, hand) into ``out``, unless it exists; returns a
+    note when the object needed the table-free fallback. Objects that cannot be grasped on the
+    table often enough (thin ones lying flat: scissors, marker) are synthesized without the table, as
+    the thesis does for labels with no notion of support; their quality records ``table = 0``."""
+    note = ""
     if not out.exists():
         obj, seed = load_object(name), zlib.crc32(f"{name}/{side}".encode())
         try:
             refs = generate(obj, side=side, n=n, seed=seed)
-        except RuntimeError:
+        except RuntimeError as err:
+            note = f"{name} ({side}): {err}; synthesized without the table"
             refs = generate(obj, side=side, n=n, seed=seed, config=GeneratorConfig(table=False))
         save_references(out, refs)
-    return name
+    return note
 
 
 def main() -> None:
@@ -49,12 +51,13 @@ def main() -> None:
     args.work.mkdir(parents=True, exist_ok=True)
     names = list_objects("ycb")
     n = args.train + args.test
-    parts = {(name, side): args.work / f"{name.replace('/', '_')}_{side}.npz"
+    parts = {(name, side): args.work / f"{name.replace('/', '_')}_{side}_n{n}.npz"
              for side in args.sides for name in names}
     with ProcessPoolExecutor(args.workers) as pool:
         futures = [pool.submit(_job, name, side, n, path) for (name, side), path in parts.items()]
-        for future in tqdm(as_completed(futures), total=len(futures), desc="objects x hands"):
-            future.result()
+        notes = [f.result() for f in tqdm(as_completed(futures), total=len(futures), desc="objects x hands")]
+    for note in filter(None, notes):
+        print(note)
     for side in args.sides:
         refs, splits = [], []
         for name in names:

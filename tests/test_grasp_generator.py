@@ -16,23 +16,23 @@ OBJECTS = ["ycb/005_tomato_soup_can", "ycb/003_cracker_box", "ycb/025_mug", "ycb
 
 
 def independent_check(obj, ref):
-    """Rebuild the scene, set the reference pose, measure link-object distances directly.
+    """Rebuild the scene, set the reference pose and read MuJoCo's contact list directly.
 
-    Returns touching links (16,) bool (within 1 mm), the deepest penetration [m] and the scene."""
+    Returns the touching links (16,) bool, the deepest hand-object penetration [m] and the scene."""
     scene = build_scene(hands=(ref.side,), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)],
                         fixed_objects=True)
     scene.set_hand_qpos(ref.side, ref.qpos)
     m, d = scene.model, scene.data
     body = scene.object_body_id(obj.name)
-    hand = scene.hands[ref.side]
-    collide = (m.geom_contype > 0) | (m.geom_conaffinity > 0)
-    obj_geoms = np.flatnonzero((m.geom_bodyid == body) & collide)
-    dist = np.full(16, 1.0)
-    for link, link_body in enumerate(hand.link_bodies):
-        for g in np.flatnonzero((m.geom_bodyid == link_body) & collide):
-            for o in obj_geoms:
-                dist[link] = min(dist[link], mujoco.mj_geomDistance(m, d, int(g), int(o), 1.0, None))
-    return dist <= 0.001, max(0.0, -dist.min()), scene
+    link_of_body = {b: i for i, b in enumerate(scene.hands[ref.side].link_bodies)}
+    touching, depth = np.zeros(16, bool), 0.0
+    for c in d.contact[: d.ncon]:
+        bodies = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+        for mine, other in (bodies, bodies[::-1]):
+            if mine in link_of_body and other == body:
+                touching[link_of_body[mine]] = True
+                depth = max(depth, -c.dist)
+    return touching, depth, scene
 
 
 @pytest.mark.parametrize("name", OBJECTS)
@@ -43,14 +43,15 @@ def test_references_are_human_like_grasps(name, side):
     assert len(refs) == 2
     for ref in refs:
         assert ref.side == side and ref.object_name == obj.name
-        flags, penetration, scene = independent_check(obj, ref)
-        fingers = flags[1:].reshape(5, 3).any(axis=1)
+        touching, penetration, scene = independent_check(obj, ref)
+        fingers = touching[1:].reshape(5, 3).any(axis=1)
         assert fingers[4], "thumb must touch"
+        np.testing.assert_array_equal(touching[1:].reshape(5, 3).any(axis=1).sum(), ref.quality["n_contact_fingers"])
         assert fingers.sum() >= 3
         assert penetration <= 0.005 + 1e-4
-        assert ref.quality["penetration_mm"] <= 5.0
+        assert ref.quality["penetration_mm"] <= 5.0 and ref.quality["opposition"] >= 0.3
         assert ref.target_contacts[15]
-        assert ref.target_contacts[flags].all()  # touching links are within 1.5 cm
+        assert ref.target_contacts[touching].all()  # touching links are within 1.5 cm
         # keypoints are the hand's FK at the reference pose, in the object frame
         world = keypoints_fk(side, ref.qpos)
         np.testing.assert_allclose(ref.keypoints, frames.to_local(world, ref.object_pos, ref.object_quat), atol=1e-9)
@@ -115,6 +116,12 @@ def test_bundled_reference_sets_cover_every_proxy_and_hand():
                 counts[ref.object_name] = counts.get(ref.object_name, 0) + 1
                 assert ref.side == side
                 assert ref.quality["thumb_contact"] == 1 and ref.quality["n_contact_fingers"] >= 3
-                assert ref.quality["penetration_mm"] <= 5.0
+                assert ref.quality["penetration_mm"] <= 5.0 and ref.quality["opposition"] >= 0.3
             assert counts == {name: per_object for name in list_objects("ycb")}
         assert not any(np.array_equal(a.qpos, b.qpos) for a in train[:20] for b in test[:6])
+    # the recorded figures hold up when a sample is re-measured independently
+    refs = load_reference_set("ycb", side="right", split="all")
+    for ref in refs[::50]:
+        touching, depth, _ = independent_check(load_object(ref.object_name), ref)
+        fingers = touching[1:].reshape(5, 3).any(axis=1)
+        assert fingers[4] and fingers.sum() >= 3 and depth <= 0.005 + 1e-4

@@ -19,7 +19,6 @@ from hoi_gym.grasps import reference_sets
 from hoi_gym.grasps.perturb import UNIT_NOISE
 from hoi_gym.hand import joint_limits, keypoints_fk
 
-HAS_JOBLIB = importlib.util.find_spec("joblib") is not None
 
 
 def make_ref(side="right", object_name="ycb/025_mug", seed=0, **changes) -> GraspReference:
@@ -346,8 +345,9 @@ def test_dgrasp_import_errors(tmp_path):
         load_dgrasp_labels(tmp_path / "missing.pkl")
 
 
-@pytest.mark.skipif(HAS_JOBLIB, reason="tests the message shown when joblib is not installed")
-def test_dgrasp_joblib_file_without_joblib(tmp_path):
+def test_dgrasp_joblib_file_without_joblib(tmp_path, monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "joblib" else real(name, *a))
     # the start of a joblib.dump stream: a joblib NumpyArrayWrapper where an array would be
     path = tmp_path / "joblib.pkl"
     path.write_bytes(b"\x80\x02}q\x00K\x01cjoblib.numpy_pickle\nNumpyArrayWrapper\nq\x01)\x81q\x02.")
@@ -355,11 +355,14 @@ def test_dgrasp_joblib_file_without_joblib(tmp_path):
         load_dgrasp_labels(path)
     compressed = tmp_path / "compressed.pkl"
     compressed.write_bytes(b"\x78\x9c" + bytes(range(40)))  # zlib header, as joblib's compress=True
-    with pytest.raises(ValueError, match="compressed.pkl: not a plain pickle .*pip install joblib"):
+    with pytest.raises(ValueError, match="compressed.pkl: a compressed file .*pip install joblib"):
         load_dgrasp_labels(compressed)
+    garbage = tmp_path / "garbage.pkl"
+    garbage.write_bytes(b"not a pickle at all")
+    with pytest.raises(ValueError, match="garbage.pkl: not a readable D-Grasp label file"):
+        load_dgrasp_labels(garbage)
 
 
-@pytest.mark.skipif(not HAS_JOBLIB, reason="joblib is not installed")
 def test_dgrasp_joblib_file_with_joblib(tmp_path):
     import joblib
 

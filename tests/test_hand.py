@@ -9,7 +9,7 @@ import pytest
 
 from hoi_gym.hand import (
     HAND_DOF, add_hand, contact_link_names, fist_pose, joint_limits, joint_names, keypoint_names,
-    keypoints_fk, open_pose, pose_from_qpos, qpos_from_pose,
+    keypoints_fk, mirror_qpos, open_pose, pose_from_qpos, qpos_from_pose,
 )
 
 
@@ -52,7 +52,8 @@ def test_joint_types_limits_and_actuators_follow_the_table():
     for i, (name, row) in enumerate(zip(joint_names(), rows)):
         j = model.joint(name)
         assert j.type[0] == (mujoco.mjtJoint.mjJNT_SLIDE if row[1] == "prismatic" else mujoco.mjtJoint.mjJNT_HINGE)
-        np.testing.assert_allclose(j.range, [float(row[4]), float(row[5])])
+        expected = [-np.pi, np.pi] if 3 <= i < 6 else [float(row[4]), float(row[5])]  # +-3.14 = a full turn
+        np.testing.assert_allclose(j.range, expected)
         np.testing.assert_allclose(lim[i], j.range)
         a = model.actuator("rh_A_" + name[3:])
         assert a.trnid[0] == j.id
@@ -104,6 +105,10 @@ def test_left_hand_is_the_mirror_image_of_the_right():
         right, left = keypoints_fk("right", q), keypoints_fk("left", q)
         np.testing.assert_allclose(left, right * np.array([1.0, 1.0, -1.0]), atol=1e-9)
     assert not np.allclose(left, right)
+    # the whole hand, wrist included, mirrors across the world x-y plane with mirror_qpos
+    q = rng.uniform(lim[:, 0], lim[:, 1])
+    np.testing.assert_allclose(keypoints_fk("left", mirror_qpos(q)), keypoints_fk("right", q) * [1.0, 1.0, -1.0],
+                               atol=1e-9)
 
 
 def test_mass_inertia_and_geom_groups():

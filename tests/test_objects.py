@@ -24,10 +24,11 @@ YCB = {f"ycb/{e.name}": e for e in ycb_table()}
 # --- helpers -------------------------------------------------------------------------------------
 
 
-def settle(assets, seconds=1.0, per_scene=4):
+def settle(assets, seconds=2.0, after=1.0, per_scene=4):
     """Drop each asset from 1 cm above the table (four per scene, at the table's quadrants) and
-    simulate. Returns per asset: deepest table penetration over the run [m] (>= 0), height of
-    the object origin above the table top at the end [m], COM speed at the end [m/s]."""
+    simulate ``seconds``. Returns per asset: deepest table penetration over the run [m] (>= 0),
+    height of the object origin above the table top at the end [m], and the largest COM speed
+    after ``after`` seconds [m/s] (jitter)."""
     results = []
     corners = [(-0.2, -0.2), (0.2, -0.2), (-0.2, 0.2), (0.2, 0.2)]
     for start in range(0, len(assets), per_scene):
@@ -40,15 +41,19 @@ def settle(assets, seconds=1.0, per_scene=4):
         bodies = [scene.object_body_id(a.name) for a in group]
         table = model.geom("table_col").id
         depth = dict.fromkeys(bodies, 0.0)
-        for _ in range(round(seconds / DT)):
+        speed = dict.fromkeys(bodies, 0.0)
+        for step in range(round(seconds / DT)):
             mujoco.mj_step(model, data)
             for c in data.contact[: data.ncon]:
                 if table in (c.geom1, c.geom2):
                     body = model.geom_bodyid[c.geom2 if c.geom1 == table else c.geom1]
                     depth[body] = max(depth[body], -c.dist)
-        mujoco.mj_subtreeVel(model, data)
+            if step * DT >= after:
+                mujoco.mj_subtreeVel(model, data)
+                for b in bodies:
+                    speed[b] = max(speed[b], float(np.linalg.norm(data.subtree_linvel[b])))
         for b in bodies:
-            results.append((depth[b], data.xpos[b, 2] - TABLE, float(np.linalg.norm(data.subtree_linvel[b]))))
+            results.append((depth[b], data.xpos[b, 2] - TABLE, speed[b]))
     return results
 
 
@@ -57,7 +62,7 @@ def assert_settled(assets):
     for asset, (depth, height, speed) in zip(assets, settle(assets)):
         if depth > 0.002 or height < -0.002 or speed >= 0.001:
             failures.append(f"{asset.name}: penetration {depth * 1e3:.2f} mm, origin {height * 1e3:.2f} mm "
-                            f"above the table, COM speed {speed * 1e3:.3f} mm/s")
+                            f"above the table, max COM speed after 1 s {speed * 1e3:.3f} mm/s")
     assert not failures, "\n".join(failures)
 
 

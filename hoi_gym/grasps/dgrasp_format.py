@@ -24,13 +24,13 @@ import os
 import pickle
 from collections.abc import Mapping
 from functools import cache
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from hoi_gym.grasps.reference import N_CONTACT_LINKS, N_KEYPOINTS, GraspReference
 from hoi_gym.hand import HAND_DOF
+from hoi_gym.objects.ycb import ycb_table
 
 # (key, columns); final_ee_rel may also come as (N, 21, 3)
 _REQUIRED = (("final_qpos", HAND_DOF), ("final_ee_rel", 3 * N_KEYPOINTS), ("final_obj_pos", 7),
@@ -67,9 +67,7 @@ class _LabelUnpickler(pickle.Unpickler):
 @cache
 def dexycb_object_names() -> dict[int, str]:
     """DexYCB object id -> hoi-gym object name ('ycb/<name>'), from the objects' ycb_proxy.tsv."""
-    text = (resources.files("hoi_gym.objects") / "assets" / "ycb_proxy.tsv").read_text()
-    rows = (line.split("\t") for line in text.splitlines() if line and not line.startswith("#"))
-    return {int(row[0]): f"ycb/{row[1]}" for row in rows}
+    return {entry.id: f"ycb/{entry.name}" for entry in ycb_table()}
 
 
 def load_dgrasp_labels(path: str | os.PathLike, object_names: Mapping[int, str] | None = None,
@@ -167,8 +165,10 @@ def _read_label_file(path: Path):
         raise ValueError(f"{path}: refusing to unpickle {err}: a label file may hold only dicts, "
                          "lists, numbers, strings and numpy arrays") from None
     except Exception as err:  # foreign bytes fail in many ways; a compressed joblib file is one
+        if not _compressed(path):
+            raise ValueError(f"{path}: not a readable D-Grasp label file: {err}") from None
         if importlib.util.find_spec("joblib") is None:
-            raise ValueError(f"{path}: not a plain pickle ({err}); if it is a compressed joblib "
+            raise ValueError(f"{path}: a compressed file ({err}); if it is a compressed joblib "
                              "file, reading it needs joblib: pip install joblib") from None
     import joblib  # only reached when the restricted reader could not read the file
 
@@ -176,3 +176,14 @@ def _read_label_file(path: Path):
         return joblib.load(path)
     except Exception as err:
         raise ValueError(f"{path}: not a readable D-Grasp label file: {err}") from None
+
+
+# magic numbers of the compressors joblib.dump can use: zlib, gzip, bz2, lzma/xz, lz4
+_COMPRESSED_MAGIC = (b"\x78", b"\x1f\x8b", b"BZh", b"\x5d\x00\x00", b"\xfd7zXZ", b"\x04\x22\x4d\x18")
+
+
+def _compressed(path: Path) -> bool:
+    """Whether the file starts like a compressed stream (only then is joblib trusted to read it)."""
+    with open(path, "rb") as f:
+        head = f.read(6)
+    return head.startswith(_COMPRESSED_MAGIC)

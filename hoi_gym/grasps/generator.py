@@ -28,11 +28,13 @@ from hoi_gym import frames
 from hoi_gym.grasps import synthesis_poses
 from hoi_gym.grasps.reference import GraspReference
 from hoi_gym.hand import joint_limits, qpos_from_pose
+from hoi_gym.hand.skeleton import MIRROR
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.contacts import hand_contacts, link_of_geom
-from hoi_gym.sim.control import set_pd_gains
+from hoi_gym.sim.control import critical_damping, set_pd_gains
 from hoi_gym.sim.scene import Scene, build_scene
 
+_INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 TARGET_CONTACT_DISTANCE = 0.015  # SPEC §0.3: a link within 1.5 cm of the surface is a target contact
 PALM_CENTRE = np.array([-0.055, -0.0135, -0.008])  # palm-surface centre, palm frame (right hand)
 
@@ -50,10 +52,7 @@ class GeneratorConfig:
     finger_kp: float = 5.0
     finger_damping: float = 0.1
     finger_torque: float = 0.1  # [N m]
-    close_time: float = 1.2  # [s]
-    settle_time: float = 0.08  # settling (relaxation) after closing [s]
-    relax: bool = True  # record the fingers resting on the surface, not pressing into it
-    touch_distance: float = 0.001  # a link this close to the surface touches it [m]
+    close_time: float = 1.25  # [s]
     control_substeps: int = 4
     wrist_kp: float = 3000.0  # stiff wrist translation while closing (the object is fixed)
     aim_jitter: float = 0.25  # aim point spread, fraction of the object's extents
@@ -62,6 +61,7 @@ class GeneratorConfig:
     max_spread: float = 0.15  # finger fan-out of the pre-shape [rad]
     min_fingers: int = 3  # fingers (thumb included) that must touch
     max_penetration_mm: float = 5.0
+    min_opposition: float = 0.3  # the thumb must push against another link from the other side
     max_attempts: int = 25  # per requested reference
     table: bool = True
     table_height: float = 0.5
@@ -84,7 +84,7 @@ class _SynthesisScene:
         self.hand_geoms = np.flatnonzero((self.geom_link >= 0) & collide)
         self.object_geoms = np.flatnonzero((model.geom_bodyid == self.body) & collide)
         self.table_geoms = [model.geom("table_col").id] if cfg.table else []
-        set_pd_gains(model, self.hand.actuators[:3], cfg.wrist_kp, 2.0 * np.sqrt(cfg.wrist_kp * 0.335))
+        set_pd_gains(model, self.hand.actuators[:3], cfg.wrist_kp, critical_damping(model, self.hand, cfg.wrist_kp))
         fingers = self.hand.actuators[6:]
         set_pd_gains(model, fingers, cfg.finger_kp, 0.0)
         model.dof_damping[self.hand.dof[6:]] = cfg.finger_damping
@@ -182,7 +182,7 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
     jitter = rng.uniform(-cfg.aim_jitter, cfg.aim_jitter, 3) * ss.extents
     jitter -= a_world * (jitter @ a_world)
     aim = ss.centre + jitter
-    palm_centre = PALM_CENTRE * (np.array([1, 1, -1]) if side == "left" else 1.0)
+    palm_centre = MIRROR @ PALM_CENTRE if side == "left" else PALM_CENTRE
     fingers = synthesis_poses.preshape(rng.uniform(-cfg.max_spread, cfg.max_spread))
     quat = frames.quat_of(rot)
     standoff = float(np.linalg.norm(ss.extents)) + 0.15
@@ -222,6 +222,7 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
         return None  # inside the object, stopped by the table short of it, or aiming over it
 
     idx = ss.hand
+    unstable_before = sum(d.warning[w].number for w in _INSTABILITY)
     target = d.qpos[idx.qpos].copy()
     ctrl_dt = cfg.control_substeps * m.opt.timestep
     # creep in with compliant (torque-capped) open fingers until the palm touches
@@ -237,15 +238,14 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
     target[6:] = synthesis_poses.closed()
     d.ctrl[idx.actuators] = target
     mujoco.mj_step(m, d, int(cfg.close_time / m.opt.timestep))
-    if cfg.relax:  # targets at the closed pose: the fingers rest on the surface instead of pressing
-        d.ctrl[idx.actuators] = d.qpos[idx.qpos]
-    mujoco.mj_step(m, d, int(cfg.settle_time / m.opt.timestep))
+    if sum(d.warning[w].number for w in _INSTABILITY) > unstable_before:
+        return None  # the physics blew up (MuJoCo reset the data): discard the attempt
     # MuJoCo's joint limits are soft: clip the recorded pose into them, then measure it
     d.qpos[idx.qpos] = np.clip(d.qpos[idx.qpos], *joint_limits(side).T)
     mujoco.mj_forward(m, d)
     q = d.qpos[idx.qpos].copy()
     dist, normal = ss.link_distances(0.05)
-    touch = dist <= cfg.touch_distance
+    touch = hand_contacts(m, d, idx, ss.body, ss.geom_link)[0]  # MuJoCo's own contacts at this pose
     per_finger = touch[1:].reshape(5, 3).any(axis=1)
     quality = {
         "n_contact_fingers": float(per_finger.sum()),
@@ -297,7 +297,8 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
             continue
         q, quality = result
         if (quality["thumb_contact"] < 1 or quality["n_contact_fingers"] < cfg.min_fingers
-                or quality["penetration_mm"] > cfg.max_penetration_mm):
+                or quality["penetration_mm"] > cfg.max_penetration_mm
+                or quality["opposition"] < cfg.min_opposition):
             continue
         quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
         quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included

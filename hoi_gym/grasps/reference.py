@@ -16,7 +16,6 @@ import dataclasses
 import json
 import math
 import os
-import secrets
 import zipfile
 import zlib
 from collections.abc import Iterable, Mapping, Sequence
@@ -26,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from hoi_gym import frames
+from hoi_gym.io import save_npz_atomic
 from hoi_gym.hand import HAND_DOF, SIDES, pose_from_qpos, qpos_from_pose
 
 FORMAT_VERSION = 1
@@ -178,7 +178,7 @@ def save_references(path: str | os.PathLike, refs: Iterable[GraspReference],
         if bad:
             raise ValueError(f"save_references: unknown split {bad}; valid: {SPLITS}")
         arrays["split"] = np.array(splits)
-    _atomic_savez(Path(path), arrays)
+    save_npz_atomic(Path(path), arrays)
 
 
 def load_references(path: str | os.PathLike, split: str | None = None) -> list[GraspReference]:
@@ -246,21 +246,6 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
                 return {key: npz[key] for key in npz.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
             raise ValueError(f"{path}: not a readable grasp reference file (.npz): {err}") from None
-
-
-def _atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """np.savez_compressed to a temp file beside ``path`` (umask-respecting mode), then rename."""
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _float_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hoi_gym.hand.poses import clip_fingers
 from hoi_gym.hand.poses import finger_index as fi
-from hoi_gym.hand.skeleton import joint_limits
 
 THUMB = 4
 
@@ -45,9 +45,3 @@ def closed() -> np.ndarray:
     pose[fi(THUMB, 1, 2)] = 0.08
     pose[fi(THUMB, 2, 0)] = 0.05
     return clip_fingers(pose)
-
-
-def clip_fingers(pose: np.ndarray) -> np.ndarray:
-    """Clip a finger pose (45,) to the joint limits."""
-    lim = joint_limits()[6:]
-    return np.clip(pose, lim[:, 0], lim[:, 1])

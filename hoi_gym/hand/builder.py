@@ -33,8 +33,9 @@ COLLISION_RGBA = (0.2, 0.5, 0.9, 0.5)
 HAND_CONTYPE = {"right": 2, "left": 4}
 HAND_CONAFFINITY = {"right": 1 | 4, "left": 1 | 2}
 HAND_FRICTION = (0.8, 0.005, 0.0001)  # D-Grasp: hand-object friction 0.8
-# Hand contacts take precedence (priority 1) and are stiff: MuJoCo's soft contacts scale with the
-# effective mass, and the 1.5-3 g distal links would otherwise sink centimetres under a few newtons.
+# Hand contacts are stiff: MuJoCo's soft contacts scale with the effective mass, and the 1.5-3 g
+# distal links would otherwise sink centimetres under a few newtons. Priority 1 as the objects' geoms:
+# a hand-object contact mixes both (solref about 7.5 ms) and takes the larger friction and condim.
 HAND_SOLREF = (0.005, 1.0)  # time constant >= 2 dt at dt = 2.22 ms
 HAND_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 LIMIT_SOLREF = (0.005, 1.0)  # joint limits as stiff as the contacts, so contacts cannot force joints past them

@@ -13,7 +13,8 @@ def finger_index(finger: int, joint: int, hinge: int) -> int:
     return 9 * finger + 3 * joint + hinge
 
 
-def _clip(pose: np.ndarray) -> np.ndarray:
+def clip_fingers(pose: np.ndarray) -> np.ndarray:
+    """Clip a finger pose (45,) to the joint limits (the same for both hands)."""
     lim = joint_limits()[6:]
     return np.clip(pose, lim[:, 0], lim[:, 1])
 
@@ -22,7 +23,7 @@ def open_pose() -> np.ndarray:
     """Flat open hand, thumb slightly abducted (the mean pose the reference starts from)."""
     pose = np.zeros(45)
     pose[finger_index(4, 0, 0)] = 0.3
-    return _clip(pose)
+    return clip_fingers(pose)
 
 
 def fist_pose() -> np.ndarray:
@@ -35,4 +36,4 @@ def fist_pose() -> np.ndarray:
     pose[finger_index(4, 0, 0)] = 1.2
     pose[finger_index(4, 1, 0)] = 0.6
     pose[finger_index(4, 2, 0)] = 0.9
-    return _clip(pose)
+    return clip_fingers(pose)

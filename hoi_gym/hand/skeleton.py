@@ -1,8 +1,9 @@
 """The hand's kinematic structure derived from the reference tables: bodies, joints, names.
 
 Pure data, no MuJoCo: used by the MjSpec builder and by tests. A left hand is the mirror image of
-the right across the palm's x-y plane (z -> -z, z runs index->little); its x and y hinge axes are
-negated so that the same joint vector gives the mirrored pose and the same limits apply.
+the right across the palm's x-y plane (z -> -z, z runs index->little); its x and y finger hinge axes
+are negated, so the same finger angles give the mirrored hand (in its palm frame) and the same limits
+apply. The whole hand mirrors across the world x-y plane with :func:`mirror_qpos`.
 """
 
 from __future__ import annotations
@@ -43,8 +44,10 @@ def prefix(side: str) -> str:
 def wrist_joints() -> tuple[tuple[str, str, np.ndarray, tuple[float, float]], ...]:
     """The 6 wrist joints (name, 'slide'|'hinge', world axis (3,), (lower, upper))."""
     rows = skeleton_rows()[:6]
-    return tuple((r.name, "slide" if r.kind == "prismatic" else "hinge", r.axis, (r.lower, r.upper))
-                 for r in rows)
+    # the table's +-3.14 wrist rotation limits mean a full turn: +-pi, so that every orientation's
+    # Euler angles (scipy returns [-pi, pi]) lie inside them and MuJoCo's limits never push back
+    return tuple((r.name, "slide", r.axis, (r.lower, r.upper)) if r.kind == "prismatic"
+                 else (r.name, "hinge", r.axis, (-np.pi, np.pi)) for r in rows)
 
 
 @cache
@@ -116,3 +119,12 @@ def joint_limits(side: str = "right") -> np.ndarray:
     prefix(side)
     wrist = np.array([lim for *_, lim in wrist_joints()])
     return np.concatenate([wrist, np.concatenate([b.limits for b in finger_bodies()])])
+
+
+def mirror_qpos(qpos: np.ndarray) -> np.ndarray:
+    """The joint vector (51,) of the other hand that is the mirror image of ``qpos`` across the
+    world x-y plane: M R M with M = diag(1, 1, -1) negates the z position and the x and y wrist
+    Euler angles; the finger angles are shared (see the module docstring)."""
+    q = np.array(qpos, dtype=np.float64)
+    q[[2, 3, 4]] *= -1.0
+    return q

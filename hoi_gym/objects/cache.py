@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 import warnings
 import zipfile
 from pathlib import Path
 
 import numpy as np
+
+from hoi_gym.io import save_npz_atomic
 
 
 def cache_dir() -> Path:
@@ -52,8 +53,6 @@ def save_arrays(namespace: str, key: str, arrays: list[np.ndarray]) -> None:
     folder = cache_dir() / namespace
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, suffix=".tmp", delete=False) as tmp:
-            np.savez(tmp, **{f"a{i}": a for i, a in enumerate(arrays)})
-        os.replace(tmp.name, folder / f"{key}.npz")
+        save_npz_atomic(folder / f"{key}.npz", {f"a{i}": a for i, a in enumerate(arrays)}, compressed=False)
     except OSError as err:
         warnings.warn(f"hoi_gym cache not written ({err}); set HOI_GYM_CACHE to a writable folder", stacklevel=2)

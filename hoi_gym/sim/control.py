@@ -13,3 +13,8 @@ def set_pd_gains(model: mujoco.MjModel, actuators: np.ndarray, kp: float, kd: fl
     model.actuator_gainprm[ids, 0] = kp
     model.actuator_biasprm[ids, 1] = -kp
     model.actuator_biasprm[ids, 2] = -kd
+
+
+def critical_damping(model: mujoco.MjModel, hand, kp: float) -> float:
+    """kd = 2 sqrt(kp m) of the wrist translation of ``hand`` (a HandIndex), m the hand's mass."""
+    return 2.0 * float(np.sqrt(kp * model.body_subtreemass[hand.palm_body]))

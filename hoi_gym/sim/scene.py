@@ -12,13 +12,14 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-from hoi_gym.hand import HAND_DOF, add_hand, contact_link_names, joint_names, keypoint_names, prefix
+from hoi_gym.hand import HAND_DOF, add_hand, contact_link_names, joint_names, keypoint_names, open_pose, prefix
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.objects import add_object
 
 TIMESTEP = 0.00222  # D-Grasp reference sim dt [s]
 TABLE_HALF_SIZE = (0.4, 0.4, 0.025)
 TABLE_RGBA = (0.62, 0.48, 0.34, 1.0)
+HOME_X = {"right": 0.15, "left": -0.15}  # home wrist x of each hand [m]
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,7 @@ class Scene:
     hands: dict[str, HandIndex] = field(default_factory=dict)
     objects: dict[str, int] = field(default_factory=dict)  # object name -> body id
     table_top_z: float | None = None
+    home: dict[str, np.ndarray] = field(default_factory=dict)  # side -> (51,) home joint vector
 
     def object_body_id(self, name: str) -> int:
         if name not in self.objects:
@@ -78,6 +80,13 @@ class Scene:
         if hold:
             self.data.ctrl[idx.actuators] = q
         mujoco.mj_forward(self.model, self.data)
+
+    def reset(self) -> None:
+        """mj_resetData, then hold every hand at its ``home`` pose (a bare mj_resetData puts the
+        wrists at the world origin, in the floor, with zero PD targets)."""
+        mujoco.mj_resetData(self.model, self.data)
+        for side, q in self.home.items():
+            self.set_hand_qpos(side, q)
 
     def remove_table(self, drop: float = 1.0) -> None:
         """Move the table ``drop`` metres down, out of reach (D-Grasp evaluation)."""
@@ -147,11 +156,16 @@ def build_scene(hands: Sequence[str] = ("right",), objects: Sequence[ObjectAsset
     for asset, (pos, quat) in zip(objects, object_poses):
         add_object(spec, asset, asset.name, pos=pos, quat=quat, free=not fixed_objects)
     model = spec.compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    return Scene(
-        model=model, data=data,
+    scene = Scene(
+        model=model, data=mujoco.MjData(model),
         hands={side: HandIndex.of(model, side) for side in hands},
         objects={name: model.body(name).id for name in names},
         table_top_z=table_height if table else None,
     )
+    for side in scene.hands:  # home: open hand 25 cm above the table, clear of objects
+        home = np.zeros(HAND_DOF)
+        home[:3] = (HOME_X[side], 0.0, (table_height if table else 0.0) + 0.25)
+        home[6:] = open_pose()
+        scene.home[side] = home
+    scene.reset()
+    return scene
