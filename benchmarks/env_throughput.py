@@ -1,0 +1,68 @@
+"""HOI/DGrasp-v0 step throughput against the raw physics of the same model, and against
+gymnasium-robotics' HandManipulateBlock-v1, in simulated seconds per wall-clock second.
+
+Raw physics = the env's frame_skip x mj_step on its own model and data, timed in the same run from
+the same states. Prints ``name: value`` lines.
+
+    python benchmarks/env_throughput.py [--steps 2000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import hoi_gym  # noqa: F401  (registers HOI/DGrasp-v0)
+
+
+def sim_seconds_per_second(env: gym.Env, steps: int, seed: int = 0) -> tuple[float, float]:
+    """(env steps per wall-clock second, simulated seconds per wall-clock second) with random actions."""
+    env.reset(seed=seed)
+    actions = np.random.default_rng(seed).uniform(-1, 1, (steps, *env.action_space.shape)).astype(np.float32)
+    start = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    wall = time.perf_counter() - start
+    return steps / wall, steps * env.unwrapped.dt / wall
+
+
+def raw_physics_per_second(model: mujoco.MjModel, data: mujoco.MjData, frame_skip: int, steps: int) -> float:
+    """Control steps per second of bare ``frame_skip`` x mj_step on the env's model."""
+    start = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(model, data, frame_skip)
+    return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=2000)
+    args = parser.parse_args()
+
+    env = gym.make("HOI/DGrasp-v0")
+    env_rate, env_sim = sim_seconds_per_second(env, args.steps)
+    inner = env.unwrapped
+    inner.reset(seed=0)
+    raw_rate = raw_physics_per_second(inner.model, inner.data, inner.frame_skip, args.steps)
+    print(f"dgrasp_env_steps_per_s: {env_rate:.0f}")
+    print(f"dgrasp_raw_physics_steps_per_s: {raw_rate:.0f}")
+    print(f"dgrasp_env_overhead: {raw_rate / env_rate - 1:.2f}")
+    print(f"dgrasp_sim_s_per_s: {env_sim:.1f}")
+
+    import gymnasium_robotics
+
+    gym.register_envs(gymnasium_robotics)
+    block = gym.make("HandManipulateBlock-v1")
+    _, block_sim = sim_seconds_per_second(block, args.steps)
+    print(f"hand_manipulate_block_sim_s_per_s: {block_sim:.1f}")
+    print(f"dgrasp_vs_block_sim_speed: {env_sim / block_sim:.2f}")
+
+
+if __name__ == "__main__":
+    main()
