@@ -173,12 +173,18 @@ def _sample_roll(ss: _SynthesisScene, a_world: np.ndarray, rng: np.random.Genera
 
 def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.random.Generator,
              cfg: GeneratorConfig) -> tuple[np.ndarray, dict] | None:
-    """One placement + closing; returns (qpos (51,), quality) or None if placement fails."""
-    m, d = ss.scene.model, ss.scene.data
+    """One placement + closing; returns (qpos (51,), quality) or None if either fails."""
     a_world = frames.rotation(ss.object_quat).apply(approach)
+    return _close(ss, side, a_world, cfg) if _place(ss, side, a_world, rng, cfg) else None
+
+
+def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.Generator,
+           cfg: GeneratorConfig) -> bool:
+    """Put the open, thumb-opposed hand ``gap`` from the object along ``a_world`` (world unit
+    vector, object -> hand), clear of the table; False if no such placement was found."""
     rot = _sample_roll(ss, a_world, rng, cfg)
     if rot is None:
-        return None
+        return False
     jitter = rng.uniform(-cfg.aim_jitter, cfg.aim_jitter, 3) * ss.extents
     jitter -= a_world * (jitter @ a_world)
     aim = ss.centre + jitter
@@ -216,11 +222,17 @@ def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.rando
             place(standoff)
         break
     else:
-        return None
+        return False
     to_object = ss.min_distance(ss.object_geoms, 0.05)
-    if to_object < 0.0 or to_object > 0.02 or aim[2] > ss.top:
-        return None  # inside the object, stopped by the table short of it, or aiming over it
+    # not inside the object, not stopped by the table short of it, not aiming over it
+    return 0.0 <= to_object <= 0.02 and aim[2] <= ss.top
 
+
+def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray,
+           cfg: GeneratorConfig) -> tuple[np.ndarray, dict] | None:
+    """From the placement: creep in until the palm touches, close the fingers under the torque
+    cap, and measure the settled pose; None if the physics blew up."""
+    m, d = ss.scene.model, ss.scene.data
     idx = ss.hand
     unstable_before = sum(d.warning[w].number for w in _INSTABILITY)
     target = d.qpos[idx.qpos].copy()

@@ -81,7 +81,7 @@ def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = 50.0, kd_wris
     p = prefix(side)
     if spec.compiler.degree:
         raise ValueError("add_hand: set spec.compiler.degree = False (joint ranges are in radians)")
-    if spec.worldbody.find_child(p + "palm") is not None:
+    if spec.body(p + "palm") is not None:
         raise ValueError(f"add_hand: the spec already has a {side} hand ({p}palm)")
     parent = parent if parent is not None else spec.worldbody
     masses = link_masses()

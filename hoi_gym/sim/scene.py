@@ -36,6 +36,7 @@ class HandIndex:
 
     @classmethod
     def of(cls, model: mujoco.MjModel, side: str) -> "HandIndex":
+        """Look the hand ``side`` up in a compiled model (built with :func:`hoi_gym.hand.add_hand`)."""
         p = prefix(side)
         joints = [model.joint(n) for n in joint_names(side)]
         return cls(
@@ -61,6 +62,7 @@ class Scene:
     home: dict[str, np.ndarray] = field(default_factory=dict)  # side -> (51,) home joint vector
 
     def object_body_id(self, name: str) -> int:
+        """Body id of the object ``name``; ValueError listing the scene's objects if absent."""
         if name not in self.objects:
             raise ValueError(f"no object {name!r} in the scene; objects: {sorted(self.objects)}")
         return self.objects[name]
