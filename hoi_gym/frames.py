@@ -44,6 +44,14 @@ def matrix(quat: np.ndarray) -> np.ndarray:
     return mat.reshape(3, 3)
 
 
+def relative_quat(quat_a: np.ndarray, quat_b: np.ndarray) -> np.ndarray:
+    """wxyz quaternion of frame b in frame a: conj(a) * b (MuJoCo's quaternion functions)."""
+    conj, out = np.empty(4), np.empty(4)
+    mujoco.mju_negQuat(conj, np.asarray(quat_a, dtype=np.float64))
+    mujoco.mju_mulQuat(out, conj, np.asarray(quat_b, dtype=np.float64))
+    return out
+
+
 def to_local(points: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     """Express world points (..., 3) in the frame (pos, quat)."""
     return (np.asarray(points, dtype=np.float64) - pos) @ matrix(quat)

@@ -11,7 +11,7 @@ proximal/middle/distal per finger). No MuJoCo here: an env reads its simulation 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -47,6 +47,7 @@ class DGraspGoal:
 
     keypoints (21, 3): target keypoints. finger_pose (45,): target finger angles.
     wrist_pos (3,), wrist_quat (4, wxyz): target wrist pose. target_contacts (16,) bool.
+    ``wrist_euler`` (3,): intrinsic XYZ Euler of wrist_quat, derived once.
     """
 
     keypoints: np.ndarray
@@ -54,11 +55,13 @@ class DGraspGoal:
     wrist_pos: np.ndarray
     wrist_quat: np.ndarray
     target_contacts: np.ndarray
+    wrist_euler: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         _set_arrays(self, {"keypoints": (N_KEYPOINTS, 3), "finger_pose": (N_FINGER_DOF,),
                            "wrist_pos": (3,), "wrist_quat": (4,)})
         _set_arrays(self, {"target_contacts": (N_CONTACT_LINKS,)}, dtype=bool)
+        object.__setattr__(self, "wrist_euler", frames.euler_xyz_from_quat(self.wrist_quat))
 
     @classmethod
     def from_reference(cls, ref: GraspReference) -> DGraspGoal:
@@ -129,8 +132,8 @@ def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     frame), intrinsic XYZ, wrapped to [-pi, pi).
     """
     # interpretation: the reference code does not wrap this difference; wrapping removes 2*pi jumps
-    wrist_in_object = frames.rotation(state.object_quat).inv() * frames.rotation(state.wrist_quat)
-    wrist = wrap_angle(frames.euler_xyz_from_quat(goal.wrist_quat) - wrist_in_object.as_euler("XYZ"))
+    wrist_in_object = frames.relative_quat(state.object_quat, state.wrist_quat)
+    wrist = wrap_angle(goal.wrist_euler - frames.euler_xyz_from_quat(wrist_in_object))
     return np.concatenate([wrist, goal.finger_pose - state.qpos[6:]])
 
 
@@ -275,8 +278,7 @@ def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.n
     the supporting surface's top.
     """
     start = _array("object_start_pos", object_start_pos, (3,))
-    wrist_rot = frames.rotation(state.wrist_quat)
-    to_wrist = wrist_rot.as_matrix()  # world row vectors v -> wrist frame: v @ R = (Rᵀ vᵀ)ᵀ
+    to_wrist = frames.matrix(state.wrist_quat)  # world row vectors v -> wrist frame: v @ R = (Rᵀ vᵀ)ᵀ
     # interpretation: "height above table" is the wrist's, as in the reference code: the world
     # vertical (0, 0, wrist z − table z) in the wrist frame (with wrist−object it gives the object's)
     parts = {
@@ -292,7 +294,7 @@ def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.n
         "matched_contacts": matched_contacts(goal.target_contacts, state.link_forces),
         "object_displacement": (state.object_pos - start) @ to_wrist,
         "height_above_table": np.array([0.0, 0.0, state.wrist_pos[2] - float(table_height)]) @ to_wrist,
-        "object_euler": (wrist_rot.inv() * frames.rotation(state.object_quat)).as_euler("XYZ"),
+        "object_euler": frames.euler_xyz_from_quat(frames.relative_quat(state.wrist_quat, state.object_quat)),
     }
     return np.concatenate([np.asarray(parts[name], dtype=np.float64).ravel()
                            for name in FEATURE_LAYOUT]).astype(np.float32)
