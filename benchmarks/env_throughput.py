@@ -1,8 +1,8 @@
 """HOI/DGrasp-v0 step throughput against the raw physics of the same model, and against
 gymnasium-robotics' HandManipulateBlock-v1, in simulated seconds per wall-clock second.
 
-Raw physics = the env's frame_skip x mj_step on its own model and data, timed in the same run from
-the same states. Prints ``name: value`` lines.
+Raw physics = the time the env spends inside mj_step (its frame_skip substeps on its own model), timed
+within the same run, so both figures come from the same states. Prints ``name: value`` lines.
 
     python benchmarks/env_throughput.py [--steps 2000]
 """
@@ -32,12 +32,22 @@ def sim_seconds_per_second(env: gym.Env, steps: int, seed: int = 0) -> tuple[flo
     return steps / wall, steps * env.unwrapped.dt / wall
 
 
-def raw_physics_per_second(model: mujoco.MjModel, data: mujoco.MjData, frame_skip: int, steps: int) -> float:
-    """Control steps per second of bare ``frame_skip`` x mj_step on the env's model."""
-    start = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(model, data, frame_skip)
-    return steps / (time.perf_counter() - start)
+class PhysicsTimer:
+    """Accumulates the wall-clock time spent in mujoco.mj_step while installed."""
+
+    def __init__(self):
+        self.seconds, self._step = 0.0, mujoco.mj_step
+
+    def __enter__(self):
+        def timed(*args):
+            start = time.perf_counter()
+            self._step(*args)
+            self.seconds += time.perf_counter() - start
+        mujoco.mj_step = timed
+        return self
+
+    def __exit__(self, *exc):
+        mujoco.mj_step = self._step
 
 
 def main() -> None:
@@ -46,10 +56,9 @@ def main() -> None:
     args = parser.parse_args()
 
     env = gym.make("HOI/DGrasp-v0")
-    env_rate, env_sim = sim_seconds_per_second(env, args.steps)
-    inner = env.unwrapped
-    inner.reset(seed=0)
-    raw_rate = raw_physics_per_second(inner.model, inner.data, inner.frame_skip, args.steps)
+    with PhysicsTimer() as physics:
+        env_rate, env_sim = sim_seconds_per_second(env, args.steps)
+    raw_rate = args.steps / physics.seconds
     print(f"dgrasp_env_steps_per_s: {env_rate:.0f}")
     print(f"dgrasp_raw_physics_steps_per_s: {raw_rate:.0f}")
     print(f"dgrasp_env_overhead: {raw_rate / env_rate - 1:.2f}")
