@@ -107,6 +107,8 @@ def new_spec(timestep: float = TIMESTEP, integrator: str = "implicitfast") -> mu
     spec.option.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE  # ~30% faster than dense at nv ~ 57 with contacts
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.75, 0.82, 0.92], rgb2=[0.25, 0.3, 0.4], width=256, height=256)
     spec.visual.headlight.ambient = [0.4, 0.4, 0.4]
     spec.visual.headlight.diffuse = [0.6, 0.6, 0.6]
     return spec
