@@ -152,7 +152,7 @@ class DGraspEnv(gym.Env, EzPickle):
         start = self._start_pose(ref) if start is None else np.asarray(start, dtype=np.float64)
         self.scene.set_hand_qpos(self.side, start)
         self._object_start = d.xpos[self._body].copy()
-        self._unstable = False
+        self._unstable, self._steps = False, 0
         state = self._state()
         self._last_obs = self._observe(state)
         return self._last_obs, self._info(state)
@@ -199,14 +199,12 @@ class DGraspEnv(gym.Env, EzPickle):
             raise ValueError(f"action: expected shape ({HAND_DOF},), got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError("action: contains NaN or inf")
-        m, d, hand = self.model, self.data, self._hand
-        q = d.qpos[hand.qpos]
-        wrist = None
-        if self.wrist_guidance:
-            wrist = task.wrist_guidance_target(self.goal.wrist_pos, d.xpos[self._body], d.xquat[self._body])
-        d.ctrl[hand.actuators] = task.pd_targets(a, task.action_base(q, wrist), self._limits)
+        m, d = self.model, self.data
+        self._before_step()
+        d.ctrl[self._hand.actuators] = self._targets(a)
         warnings_before = _instability_warnings(d)
         mujoco.mj_step(m, d, self.frame_skip)
+        self._steps += 1
         if _instability_warnings(d) > warnings_before:
             # physics blew up (MuJoCo resets the data when it does): end the episode, keep the
             # last valid observation; the next reset() starts clean
@@ -218,7 +216,23 @@ class DGraspEnv(gym.Env, EzPickle):
         total, weighted = task.reward(terms, self.reward_weights)
         self._last_obs = self._observe(state)
         info = self._info(state, weighted)
-        return self._last_obs, total, False, False, info
+        return self._last_obs, total, False, self._after_step(state, info), info
+
+    def _before_step(self) -> None:
+        """Hook before the PD targets are set (phase switches in subclasses)."""
+
+    def _targets(self, a: np.ndarray) -> np.ndarray:
+        """(51,) PD targets: residuals on the current joints, the wrist position biased by wrist
+        guidance (the label wrist carried by the current object pose) when enabled."""
+        d = self.data
+        wrist = None
+        if self.wrist_guidance:
+            wrist = task.wrist_guidance_target(self.goal.wrist_pos, d.xpos[self._body], d.xquat[self._body])
+        return task.pd_targets(a, task.action_base(d.qpos[self._hand.qpos], wrist), self._limits)
+
+    def _after_step(self, state: task.DGraspState, info: dict) -> bool:
+        """Hook after a stable step; may add to ``info``; returns whether to truncate."""
+        return False
 
     # ------------------------------------------------------------------ state, observation, info
 

@@ -26,6 +26,7 @@ from hoi_gym.hand.skeleton import (
 )
 from hoi_gym.hand.tables import collision_rows, link_masses
 
+KP, KD_WRIST_POS, KD = 50.0, 0.1, 0.2  # SPEC §0.1 PD gains: kp, kd on wrist translation, kd elsewhere
 SKIN_RGBA = (0.86, 0.70, 0.58, 1.0)
 COLLISION_RGBA = (0.2, 0.5, 0.9, 0.5)
 # Collision bits: a hand's geoms never collide with its own other links; the two hands collide with
@@ -70,8 +71,8 @@ def palm_visual_mesh(side: str = "right") -> trimesh.Trimesh:
     return trimesh.util.concatenate(spheres).convex_hull
 
 
-def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = 50.0, kd_wrist_pos: float = 0.1,
-             kd: float = 0.2, damping_wrist_pos: float = 10.0, damping: float = 1.0,
+def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = KP, kd_wrist_pos: float = KD_WRIST_POS,
+             kd: float = KD, damping_wrist_pos: float = 10.0, damping: float = 1.0,
              parent: mujoco.MjsBody | None = None) -> mujoco.MjsBody:
     """Add a hand to ``spec`` (under ``parent``, default the world body); returns its palm body.
 

@@ -1,0 +1,140 @@
+"""``HOI/DGraspMotion-v0``: D-Grasp's full dynamic grasp synthesis task (SPEC §1).
+
+Grasping phase for ``grasp_steps`` control steps (table present), then the table drops away and the
+motion synthesis module drives the wrist toward a 6D object goal, T_pd = T_h + β ΔT_o recomputed
+every step, with the wrist translation gain raised to kp 500 and an upward feed-forward force of
+10·m_o N on the palm, while the policy keeps the grasp with its finger residuals. The episode ends
+``window_s`` seconds after the table is gone; the last step's ``info`` adds success, SimDist [mm/s],
+MPE [m] and the geodesic error [rad] (every step carries the same other keys). Variants: ``flat=True`` (Flat-RL: the policy drives the
+wrist itself throughout, no guidance, no motion module) and ``static_grasp=True`` (fingers frozen
+at the phase switch).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.utils import EzPickle
+from scipy.spatial.transform import Rotation
+
+from hoi_gym import frames, metrics
+from hoi_gym.envs.dgrasp import DGraspEnv
+from hoi_gym.hand.builder import KD_WRIST_POS, KP
+from hoi_gym.sim import critical_damping, set_pd_gains
+from hoi_gym.tasks import dgrasp as task
+
+GRASP_STEPS = 60  # the table drops away at step 61 (SPEC §1)
+MOTION_WRIST_KP = 500.0
+FEED_FORWARD_PER_KG = 10.0  # upward force on the palm during motion synthesis [N / kg of object]
+GOAL_RANGES = {  # SPEC motion test: |xy| <= 0.2 m, z 0.01-0.3 m above the start, rotation bound
+    "easy": dict(xy=0.2, z=(0.01, 0.3), rotation=0.5),
+    "hard": dict(xy=0.2, z=(0.01, 0.3), rotation=1.2),
+}
+
+
+class DGraspMotionEnv(DGraspEnv):
+    """Grasp, remove the table, move the object to a goal. Keyword arguments of DGraspEnv apply.
+
+    goal_range: 'easy' or 'hard' (the SPEC's random goal sets, relative to the object's start).
+    reset(options={"goal": (pos (3,), quat (4,))}) fixes the world goal pose of the object.
+    """
+
+    def __init__(self, grasp_steps: int = GRASP_STEPS, window_s: float = metrics.WINDOW_S,
+                 goal_range: str = "easy", flat: bool = False, static_grasp: bool = False,
+                 motion_wrist_kp: float = MOTION_WRIST_KP, **kwargs):
+        if goal_range not in GOAL_RANGES:
+            raise ValueError(f"goal_range must be one of {tuple(GOAL_RANGES)}, got {goal_range!r}")
+        if flat and static_grasp:
+            raise ValueError("flat=True has no motion synthesis phase to freeze the fingers in")
+        super().__init__(wrist_guidance=not flat and kwargs.pop("wrist_guidance", True), **kwargs)
+        EzPickle.__init__(self, grasp_steps=grasp_steps, window_s=window_s, goal_range=goal_range,
+                          flat=flat, static_grasp=static_grasp, motion_wrist_kp=motion_wrist_kp, **kwargs)
+        self.grasp_steps, self.window_s, self.goal_range = grasp_steps, window_s, goal_range
+        self.flat, self.static_grasp, self.motion_wrist_kp = flat, static_grasp, motion_wrist_kp
+        self.max_steps = grasp_steps + int(window_s / self.dt + 1e-9)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        options = dict(options or {})
+        goal = options.pop("goal", None)
+        obs, info = super().reset(seed=seed, options=options)
+        set_pd_gains(self.model, self._hand.actuators[:3], KP, KD_WRIST_POS)  # undo the last motion phase
+        self.goal_pos, self.goal_quat = self._goal(goal)
+        self._track: list[np.ndarray] = []
+        self._heights: list[float] = []
+        self._frozen: np.ndarray | None = None
+        self._metrics: dict[str, float] = {}
+        self.phase = "grasp"
+        return obs, self._extend(info)
+
+    def _goal(self, goal) -> tuple[np.ndarray, np.ndarray]:
+        if goal is not None:
+            pos, quat = (np.asarray(g, dtype=np.float64) for g in goal)
+            if pos.shape != (3,) or quat.shape != (4,) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
+                raise ValueError("options['goal']: expected (position (3,), quaternion (4,)), finite")
+            return pos, quat / np.linalg.norm(quat)
+        r = GOAL_RANGES[self.goal_range]
+        rng = self.np_random
+        radius, angle = r["xy"] * np.sqrt(rng.uniform()), rng.uniform(0, 2 * np.pi)
+        offset = np.array([radius * np.cos(angle), radius * np.sin(angle), rng.uniform(*r["z"])])
+        axis = rng.normal(size=3)
+        turn = Rotation.from_rotvec(axis / np.linalg.norm(axis) * rng.uniform(0, r["rotation"]))
+        return self._object_start + offset, frames.quat_of(turn * frames.rotation(self.data.xquat[self._body]))
+
+    def _before_step(self) -> None:
+        if self._steps != self.grasp_steps:
+            return
+        self.phase = "motion"
+        self.scene.remove_table()  # the thesis evaluation removes the table at the phase switch
+        self._record()
+        if not self.flat:
+            kp = self.motion_wrist_kp
+            set_pd_gains(self.model, self._hand.actuators[:3], kp, critical_damping(self.model, self._hand, kp))
+            self.data.xfrc_applied[self._hand.palm_body, 2] = FEED_FORWARD_PER_KG * self.asset.mass
+        if self.static_grasp:
+            self._frozen = self.data.qpos[self._hand.qpos[6:]].copy()
+
+    def _targets(self, a: np.ndarray) -> np.ndarray:
+        if self.phase == "grasp" or self.flat:
+            return super()._targets(a)
+        d, hand = self.data, self._hand
+        palm = hand.palm_body
+        pos, quat = task.motion_synthesis_target(d.xpos[palm], d.xquat[palm], d.xpos[self._body],
+                                                 d.xquat[self._body], self.goal_pos, self.goal_quat,
+                                                 self._steps - self.grasp_steps)
+        q = d.qpos[hand.qpos]
+        wrist = np.concatenate([pos, task.euler_xyz_near(quat, q[3:6])])
+        targets = task.pd_targets(a, task.action_base(q, wrist), self._limits)
+        targets[:6] = np.clip(wrist, self._limits[:6, 0], self._limits[:6, 1])  # the module, not the policy
+        if self._frozen is not None:
+            targets[6:] = self._frozen
+        return targets
+
+    def _record(self) -> None:
+        d, palm = self.data, self._hand.palm_body
+        self._track.append(frames.to_local(d.xpos[self._body], d.xpos[palm], d.xquat[palm]))
+        self._heights.append(float(d.xpos[self._body, 2]))
+
+    def _after_step(self, state: task.DGraspState, info: dict) -> bool:
+        if self.phase == "motion" and self._steps > self.grasp_steps:
+            self._record()
+        done = self._steps >= self.max_steps
+        if done:
+            track, heights = np.array(self._track), np.array(self._heights)
+            self._metrics = {
+                "success": float(metrics.success(track, self.dt, heights, self.window_s)),
+                "sim_dist": metrics.sim_dist(track, self.dt, heights, self.window_s),
+                "mpe": metrics.mpe(self.data.xpos[self._body], self.goal_pos),
+                "geodesic": metrics.geodesic(self.data.xquat[self._body], self.goal_quat),
+            }
+        self._extend(info)
+        return done
+
+    def _extend(self, info: dict) -> dict:
+        """Add the phase, the goal and, at the last step, the episode metrics to ``info``."""
+        info["phase"] = self.phase
+        info["goal_pos"], info["goal_quat"] = self.goal_pos.copy(), self.goal_quat.copy()
+        info.update(self._metrics)
+        if self.phase == "motion":
+            track = np.array(self._track)
+            held = len(track) < 2 or metrics.failure_step(track, np.array(self._heights)) is None
+            info["is_success"] = bool(self._metrics["success"] == 1.0) if self._metrics else held
+        return info

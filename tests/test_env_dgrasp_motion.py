@@ -1,0 +1,105 @@
+"""HOI/DGraspMotion-v0: phases, table removal, motion synthesis, variants, end-of-episode metrics."""
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hoi_gym  # noqa: F401
+from hoi_gym.envs import DGraspMotionEnv
+
+ZERO = np.zeros(51, np.float32)
+
+
+def test_check_env_passes_without_warnings():
+    env = gym.make("HOI/DGraspMotion-v0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert env.spec.max_episode_steps == 233 == env.unwrapped.max_steps
+
+
+def test_episode_phases_table_removal_and_metrics():
+    env = DGraspMotionEnv()
+    _, info = env.reset(seed=0)
+    keys = set(info)
+    table = env.model.body("table").mocapid[0]
+    top = env.data.mocap_pos[table, 2]
+    for step in range(1, 234):
+        _, _, terminated, truncated, info = env.step(ZERO)
+        assert set(info) - {"success", "sim_dist", "mpe", "geodesic"} == keys and not terminated
+        if step <= 60:
+            assert info["phase"] == "grasp" and env.data.mocap_pos[table, 2] == top
+        else:
+            assert info["phase"] == "motion" and env.data.mocap_pos[table, 2] < top - 0.5
+        if step < 233:
+            assert not truncated and "mpe" not in info
+    assert truncated
+    assert info["success"] in (0.0, 1.0) and info["is_success"] == (info["success"] == 1.0)
+    assert np.isfinite(info["sim_dist"]) and info["sim_dist"] >= 0
+    np.testing.assert_allclose(info["mpe"], np.linalg.norm(env.data.xpos[env._body] - info["goal_pos"]))
+    assert 0.0 <= info["geodesic"] <= np.pi
+
+
+def test_motion_synthesis_drives_the_wrist_towards_the_goal():
+    env = DGraspMotionEnv()
+    env.reset(seed=1)
+    goal = (env.data.xpos[env._body] + [0.0, 0.0, 0.3], env.data.xquat[env._body].copy())
+    env.reset(seed=1, options={"goal": goal})
+    palm = env._hand.palm_body
+    for _ in range(60):
+        env.step(ZERO)
+    z0 = env.data.xpos[palm, 2]
+    for _ in range(60):
+        env.step(ZERO)
+    assert env.data.xpos[palm, 2] > z0 + 0.05  # the object is still below its goal: the wrist rises
+    assert env.model.actuator_gainprm[env._hand.actuators[0], 0] == 500.0
+    env.reset(seed=1)
+    assert env.model.actuator_gainprm[env._hand.actuators[0], 0] == 50.0  # restored for the next episode
+
+
+def test_static_grasp_freezes_the_fingers_and_flat_has_no_module():
+    static = DGraspMotionEnv(static_grasp=True)
+    static.reset(seed=2)
+    for _ in range(61):
+        static.step(np.ones(51, np.float32))
+    frozen = static.data.ctrl[static._hand.actuators[6:]].copy()
+    static.step(np.ones(51, np.float32))
+    np.testing.assert_array_equal(static.data.ctrl[static._hand.actuators[6:]], frozen)
+
+    flat = DGraspMotionEnv(flat=True)
+    flat.reset(seed=2)
+    for _ in range(70):
+        q = flat.data.qpos[flat._hand.qpos].copy()
+        flat.step(ZERO)
+    np.testing.assert_allclose(flat.data.ctrl[flat._hand.actuators[:3]], q[:3])  # no guidance, no module
+    assert flat.model.actuator_gainprm[flat._hand.actuators[0], 0] == 50.0
+
+
+def test_bad_options_and_pickling():
+    with pytest.raises(ValueError, match="goal_range"):
+        DGraspMotionEnv(goal_range="medium")
+    with pytest.raises(ValueError, match="flat=True"):
+        DGraspMotionEnv(flat=True, static_grasp=True)
+    env = DGraspMotionEnv(goal_range="hard")
+    with pytest.raises(ValueError, match="goal"):
+        env.reset(options={"goal": (np.zeros(2), np.array([1.0, 0, 0, 0]))})
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.goal_range == "hard"
+    a, _ = env.reset(seed=4)
+    b, _ = clone.reset(seed=4)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(env.goal_pos, clone.goal_pos)
+
+
+def test_torchrl_gym_wrapper_specs():
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymEnv
+    from torchrl.envs.utils import check_env_specs
+
+    env = GymEnv("HOI/DGraspMotion-v0", flat=True)
+    check_env_specs(env)
+    env.close()
