@@ -1,0 +1,40 @@
+"""Evaluate the non-learned D-Grasp baselines on the bundled YCB references and write the table.
+
+    python scripts/evaluate_baselines.py [--side right] [--out results/dgrasp_baselines]
+
+Label+PD: the hand starts at each label and PD holds it; the table is removed after the first step
+and the object must stay in the hand for 5 s (SPEC §1). Writes <out>.json and <out>.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from hoi_gym.evaluation import evaluate, label_pd_policy, summarize, write_results
+from hoi_gym.grasps import load_reference_set
+
+BASELINES = {"Label+PD": label_pd_policy}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--side", default="right", choices=["right", "left"])
+    parser.add_argument("--out", type=Path, default=Path("results/dgrasp_baselines"))
+    args = parser.parse_args()
+    rows, start = {}, time.perf_counter()
+    for name, policy in BASELINES.items():
+        rows[name] = {}
+        for split in ("train", "test"):
+            refs = load_reference_set("ycb", args.side, split)
+            rows[name][split] = summarize(evaluate(policy, refs, from_label=True, desc=f"{name} {split}"))
+            print(name, split, rows[name][split])
+    meta = {"side": args.side, "references": "bundled ycb", "wall_clock_s": round(time.perf_counter() - start, 1),
+            "command": "python scripts/evaluate_baselines.py"}
+    write_results(rows, args.out, meta)
+    print(f"wrote {args.out.with_suffix('.json')} and {args.out.with_suffix('.md')}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,56 @@
+"""The D-Grasp evaluation runner: episodes, interpenetration, summaries and tables."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hoi_gym.envs import DGraspMotionEnv
+from hoi_gym.evaluation import (evaluate, hand_interpenetration, label_pd_policy, markdown_table,
+                                summarize, write_results)
+from hoi_gym.grasps import load_reference_set
+
+
+def test_summarize_and_table_on_constructed_episodes(tmp_path):
+    episodes = [
+        {"success": 1.0, "sim_dist": 2.0, "interpenetration_cm3": 1.0, "contact_ratio": 0.5, "sim_unstable": False},
+        {"success": 0.0, "sim_dist": 4.0, "interpenetration_cm3": 3.0, "contact_ratio": 0.25, "sim_unstable": False},
+        {"success": 0.0, "sim_dist": float("nan"), "interpenetration_cm3": 2.0, "contact_ratio": float("nan"),
+         "sim_unstable": True},
+    ]
+    s = summarize(episodes)
+    assert s["success"] == pytest.approx(1 / 3) and s["unstable"] == 1
+    assert s["sim_dist_mean"] == 3.0 and s["sim_dist_std"] == 1.0
+    assert s["interpenetration_cm3"] == 2.0 and s["contact_ratio"] == 0.375
+    rows = {"Label+PD": {"train": s, "test": s}}
+    table = markdown_table(rows)
+    assert table.splitlines()[0].startswith("| Method | train: Success")
+    assert "| Label+PD | 0.33 | 3.0 ± 1.0 | 2.00 |" in table
+    write_results(rows, tmp_path / "t", {"side": "right"})
+    assert json.loads((tmp_path / "t.json").read_text())["results"]["Label+PD"]["train"]["episodes"] == 3
+    assert (tmp_path / "t.md").read_text() == table
+
+
+def test_label_pd_episodes_run_the_protocol():
+    refs = load_reference_set("ycb", "right", "test")[:2]
+    episodes = evaluate(label_pd_policy, refs, from_label=True)
+    assert [e["object"] for e in episodes] == [r.object_name for r in refs]
+    for e in episodes:
+        assert e["success"] in (0.0, 1.0)
+        assert e["sim_unstable"] or (np.isfinite(e["sim_dist"]) and e["sim_dist"] >= 0)
+        assert 0.0 <= e["interpenetration_cm3"] < 5.0
+
+
+def test_interpenetration_of_a_hand_pushed_into_the_object():
+    env = DGraspMotionEnv()
+    ref = env.references[0]
+    env.reset(seed=0, options={"reference": ref, "start_qpos": ref.qpos})
+    touching = hand_interpenetration(env)
+    q = ref.qpos.copy()
+    centre = ref.object_pos + [0.0, 0.0, env.asset.height / 2]
+    q[:3] += 0.5 * (centre - env.data.xpos[env._hand.palm_body])  # halfway into the object
+    env.scene.set_hand_qpos("right", q)
+    assert hand_interpenetration(env) > touching + 1.0
+    q[2] += 1.0
+    env.scene.set_hand_qpos("right", q)
+    assert hand_interpenetration(env) == 0.0
