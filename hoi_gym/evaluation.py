@@ -1,8 +1,8 @@
 """The D-Grasp evaluation protocol (SPEC §1 Metrics): run a policy over grasp references and tabulate.
 
 Each episode: reset on one reference, grasp for ``grasp_steps`` with the table, then the table drops
-away and the hand must hold the object for the 5 s window (the motion goal is the object's pose at the
-switch, so the wrist holds still). Per episode: success, SimDist [mm/s], interpenetration [cm³] of the
+away and the hand must hold the object for the 5 s window (the motion goal is the label's object pose,
+so the wrist holds still). Per episode: success, SimDist [mm/s], interpenetration [cm³] of the
 hand's collision geometry in the full-resolution object mesh at the last grasping step, and the
 contact ratio over the episode. Non-learned baselines start at the label instead (the thesis' protocol
 for Label+PD: "directly start the sequence in the target pose ... without a table present").
@@ -21,20 +21,15 @@ import numpy as np
 from tqdm import tqdm
 
 from hoi_gym import frames, metrics
-from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
+from hoi_gym.envs.dgrasp_motion import GRASP_STEPS, DGraspMotionEnv
 from hoi_gym.grasps import GraspReference
-from hoi_gym.tasks import dgrasp as task
 
 Policy = Callable[[DGraspMotionEnv, np.ndarray], np.ndarray]
 
 
-def label_pd_policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
-    """Label+PD: residual actions that put the PD targets on the label (wrist position by wrist
-    guidance, wrist rotation and fingers at the label's angles), clipped to the action range."""
-    q = env.data.qpos[env._hand.qpos]
-    action = (env.reference.qpos - q) / task.ACTION_SCALE
-    action[:3] = 0.0
-    return np.clip(action, -1.0, 1.0).astype(np.float32)
+def zero_policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
+    """No residual (with ``hold=True`` the env ignores actions anyway)."""
+    return np.zeros(env.action_space.shape, np.float32)
 
 
 def hand_interpenetration(env: DGraspMotionEnv, pitch: float = 0.002) -> float:
@@ -51,12 +46,13 @@ def hand_interpenetration(env: DGraspMotionEnv, pitch: float = 0.002) -> float:
 
 def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference, from_label: bool,
                 seed: int) -> dict:
-    """One evaluation episode on ``reference``; returns its figures."""
-    options = {"reference": reference}
+    """One evaluation episode on ``reference``; returns its figures. ``from_label``: start at the
+    label and hold it by PD (the Label+PD protocol; ``policy`` is then not consulted)."""
+    # the goal is the object's label pose: the motion module holds the wrist still
+    options = {"reference": reference, "goal": (reference.object_pos, reference.object_quat)}
     if from_label:
-        options["start_qpos"] = reference.qpos
+        options["start_qpos"] = options["hold_pose"] = reference.qpos
     obs, _ = env.reset(seed=seed, options=options)
-    env.goal_pos, env.goal_quat = reference.object_pos.copy(), reference.object_quat.copy()
     achieved, interp = [], float("nan")
     while True:
         obs, _, terminated, truncated, info = env.step(policy(env, obs))
@@ -78,11 +74,13 @@ def evaluate(policy: Policy, references: Sequence[GraspReference], from_label: b
              grasp_steps: int | None = None, seed: int = 0, desc: str = "episodes", **env_kwargs) -> list[dict]:
     """Run ``policy`` once on every reference (progress bar); ``from_label`` starts at the label
     with the table removed after the first step (the baselines' protocol)."""
-    side = references[0].side
-    steps = 1 if from_label else (grasp_steps or 60)
-    env = DGraspMotionEnv(side=side, references=list(references), grasp_steps=steps, **env_kwargs)
-    return [run_episode(env, policy, ref, from_label, seed + i)
-            for i, ref in enumerate(tqdm(references, desc=desc, leave=False))]
+    steps = 1 if from_label else (grasp_steps or GRASP_STEPS)
+    env = DGraspMotionEnv(side=references[0].side, references=list(references), grasp_steps=steps, **env_kwargs)
+    try:
+        return [run_episode(env, policy, ref, from_label, seed + i)
+                for i, ref in enumerate(tqdm(references, desc=desc, leave=False))]
+    finally:
+        env.close()
 
 
 def summarize(episodes: Sequence[dict]) -> dict:

@@ -50,10 +50,15 @@ def failure_step(object_rel_wrist: np.ndarray, object_height: np.ndarray | None 
     return int(hits[0]) if len(hits) else None
 
 
-def _window_steps(n_positions: int, dt: float, window: float) -> int:
+def window_steps(dt: float, window: float = WINDOW_S) -> int:
+    """Control steps of ``dt`` seconds that cover at least ``window`` seconds."""
     if dt <= 0 or window <= 0:
         raise ValueError(f"dt and window must be > 0, got dt={dt}, window={window}")
-    steps = int(window / dt + 1e-9)
+    return int(np.ceil(window / dt - 1e-9))
+
+
+def _window_steps(n_positions: int, dt: float, window: float) -> int:
+    steps = window_steps(dt, window)
     if n_positions - 1 < steps:
         raise ValueError(f"object_rel_wrist: {n_positions - 1} steps of {dt} s recorded, the "
                          f"{window} s window needs {steps}")

@@ -12,10 +12,10 @@ import argparse
 import time
 from pathlib import Path
 
-from hoi_gym.evaluation import evaluate, label_pd_policy, summarize, write_results
+from hoi_gym.evaluation import evaluate, summarize, write_results, zero_policy
 from hoi_gym.grasps import load_reference_set
 
-BASELINES = {"Label+PD": label_pd_policy}
+BASELINES = {"Label+PD": zero_policy}  # from_label: PD holds the label, actions are ignored
 
 
 def main() -> None:

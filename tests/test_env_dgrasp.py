@@ -65,6 +65,27 @@ def test_info_has_the_same_keys_every_step_and_rewards_add_up():
     assert info["phase"] == "grasp" and isinstance(info["is_success"], bool)
 
 
+def test_plain_resets_simulate_the_reference_object():
+    env = DGraspEnv()
+    names = set()
+    for seed in range(8):
+        env.reset(seed=seed)
+        assert env.asset.name == env.reference.object_name == env.scene.model.body(env._body).name
+        names.add(env.asset.name)
+    assert len(names) > 1
+
+
+def test_hold_pose_fixes_the_pd_targets(refs):
+    env = DGraspEnv()
+    ref = refs[5]
+    env.reset(seed=0, options={"reference": ref, "start_qpos": ref.qpos, "hold_pose": ref.qpos})
+    env.step(np.ones(51, np.float32))
+    np.testing.assert_allclose(env.data.ctrl[env.scene.hands["right"].actuators], ref.qpos, atol=1e-12)
+    env.reset(seed=0)
+    env.step(np.ones(51, np.float32))
+    assert not np.allclose(env.data.ctrl[env.scene.hands["right"].actuators], ref.qpos)
+
+
 def test_options_choose_object_and_reference(refs):
     env = DGraspEnv()
     obs, info = env.reset(seed=0, options={"object": "ycb/025_mug"})

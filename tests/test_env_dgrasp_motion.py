@@ -19,7 +19,7 @@ def test_check_env_passes_without_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env.unwrapped, skip_render_check=True)
-    assert env.spec.max_episode_steps == 233 == env.unwrapped.max_steps
+    assert env.spec.max_episode_steps is None and env.unwrapped.max_steps == 60 + 174  # >= 5 s at 28.86 ms
 
 
 def test_episode_phases_table_removal_and_metrics():
@@ -28,16 +28,16 @@ def test_episode_phases_table_removal_and_metrics():
     keys = set(info)
     table = env.model.body("table").mocapid[0]
     top = env.data.mocap_pos[table, 2]
-    for step in range(1, 234):
+    for step in range(1, 235):
         _, _, terminated, truncated, info = env.step(ZERO)
         assert set(info) - {"success", "sim_dist", "mpe", "geodesic"} == keys and not terminated
         if step <= 60:
             assert info["phase"] == "grasp" and env.data.mocap_pos[table, 2] == top
         else:
             assert info["phase"] == "motion" and env.data.mocap_pos[table, 2] < top - 0.5
-        if step < 233:
+        if step < 234:
             assert not truncated and "mpe" not in info
-    assert truncated
+    assert truncated and len(env._track) == 175  # the removal instant plus 174 window steps
     assert info["success"] in (0.0, 1.0) and info["is_success"] == (info["success"] == 1.0)
     assert np.isfinite(info["sim_dist"]) and info["sim_dist"] >= 0
     np.testing.assert_allclose(info["mpe"], np.linalg.norm(env.data.xpos[env._body] - info["goal_pos"]))
@@ -89,6 +89,8 @@ def test_bad_options_and_pickling():
         env.reset(options={"goal": (np.zeros(2), np.array([1.0, 0, 0, 0]))})
     clone = pickle.loads(pickle.dumps(env))
     assert clone.goal_range == "hard"
+    unguided = pickle.loads(pickle.dumps(DGraspMotionEnv(wrist_guidance=False)))
+    assert not unguided.wrist_guidance and not DGraspMotionEnv(flat=True, wrist_guidance=True).wrist_guidance
     a, _ = env.reset(seed=4)
     b, _ = clone.reset(seed=4)
     np.testing.assert_array_equal(a, b)
@@ -103,3 +105,14 @@ def test_torchrl_gym_wrapper_specs():
     env = GymEnv("HOI/DGraspMotion-v0", flat=True)
     check_env_specs(env)
     env.close()
+
+
+def test_blow_up_in_the_motion_phase_keeps_the_info_keys():
+    env = DGraspMotionEnv()
+    _, info = env.reset(seed=0)
+    for _ in range(62):
+        env.step(ZERO)
+    env.data.qvel[:] = 1e12
+    _, _, _, truncated, blown = env.step(ZERO)
+    assert truncated and blown["sim_unstable"] and blown["phase"] == "motion"
+    assert set(info) <= set(blown)

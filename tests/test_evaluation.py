@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hoi_gym.envs import DGraspMotionEnv
-from hoi_gym.evaluation import (evaluate, hand_interpenetration, label_pd_policy, markdown_table,
-                                summarize, write_results)
+from hoi_gym.evaluation import (evaluate, hand_interpenetration, markdown_table, summarize, write_results,
+                                zero_policy)
 from hoi_gym.grasps import load_reference_set
 
 
@@ -33,7 +33,7 @@ def test_summarize_and_table_on_constructed_episodes(tmp_path):
 
 def test_label_pd_episodes_run_the_protocol():
     refs = load_reference_set("ycb", "right", "test")[:2]
-    episodes = evaluate(label_pd_policy, refs, from_label=True)
+    episodes = evaluate(zero_policy, refs, from_label=True)
     assert [e["object"] for e in episodes] == [r.object_name for r in refs]
     for e in episodes:
         assert e["success"] in (0.0, 1.0)

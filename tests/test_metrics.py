@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from hoi_gym import frames, metrics
 
 DT = 0.03
-STEPS_5S = 166  # int(5 / 0.03)
+STEPS_5S = 167  # ceil(5 / 0.03): the window covers at least 5 s
 
 
 def drift(speed: float, n: int = STEPS_5S + 1) -> np.ndarray:
@@ -118,3 +118,13 @@ def test_hand_collision_meshes_from_geom_arrays():
                                       [np.eye(3).ravel()])
     with pytest.raises(ValueError, match="geom arrays"):
         metrics.hand_collision_meshes(kinds, sizes[:1], pos, mats)
+
+
+def test_window_steps_cover_at_least_the_window():
+    from hoi_gym.metrics import window_steps
+
+    assert window_steps(0.5, 5.0) == 10  # exact multiple: no extra step
+    assert window_steps(0.00222 * 13, 5.0) == 174  # the D-Grasp control step: 174 x 28.86 ms >= 5 s
+    assert 174 * 0.00222 * 13 >= 5.0 > 173 * 0.00222 * 13
+    with pytest.raises(ValueError):
+        window_steps(0.0, 5.0)

@@ -71,6 +71,7 @@ class DGraspEnv(gym.Env, EzPickle):
             raise ValueError(f"features must be 'dgrasp' or 'raw', got {features!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / (SIM_DT * frame_skip))}
         self.side, self.features, self.goal_space = side, features, goal_space
         self.wrist_guidance, self.frame_skip = wrist_guidance, frame_skip
         self.start_distance, self.reset_noise_pos, self.reset_noise_rot = start_distance, reset_noise_pos, reset_noise_rot
@@ -111,11 +112,12 @@ class DGraspEnv(gym.Env, EzPickle):
     def _load(self, ref: GraspReference, obj: str | ObjectAsset) -> None:
         """Make the scene of ``ref``'s object current (built once per object, then reused)."""
         asset = self._asset(obj)
-        if asset.name not in self._scenes:
+        cached = self._scenes.get(asset.name)
+        if cached is None or cached[0] is not asset:  # a new asset under a known name gets its own scene
             scene = build_scene(hands=(self.side,), objects=[asset], table_height=TABLE_HEIGHT,
                                 object_poses=[(ref.object_pos, ref.object_quat)], timestep=SIM_DT)
-            self._scenes[asset.name] = scene
-        scene = self._scenes[asset.name]
+            self._scenes[asset.name] = (asset, scene)
+        scene = self._scenes[asset.name][1]
         if getattr(self, "scene", None) is not scene and getattr(self, "_renderer", None) is not None:
             self._renderer.close()
             self._renderer = None
@@ -137,7 +139,8 @@ class DGraspEnv(gym.Env, EzPickle):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """options: 'reference' (GraspReference or index into the env's references), 'object'
         (name or ObjectAsset; with no reference, one is drawn from the references of that object or
-        synthesized), 'start_qpos' (51,) to start the hand there (no noise)."""
+        synthesized), 'start_qpos' (51,) to start the hand there (no noise), 'hold_pose' (51,): PD
+        targets fixed there and actions ignored (the Label+PD baseline holds the label this way)."""
         super().reset(seed=seed)
         options = dict(options or {})
         ref, obj = self._choose(options)
@@ -153,6 +156,10 @@ class DGraspEnv(gym.Env, EzPickle):
         self.scene.set_hand_qpos(self.side, start)
         self._object_start = d.xpos[self._body].copy()
         self._unstable, self._steps = False, 0
+        hold = options.get("hold_pose")
+        self._hold = None if hold is None else np.clip(np.asarray(hold, dtype=np.float64), *self._limits.T)
+        if self._hold is not None and self._hold.shape != (HAND_DOF,):
+            raise ValueError(f"options['hold_pose']: expected shape ({HAND_DOF},), got {self._hold.shape}")
         state = self._state()
         self._last_obs = self._observe(state)
         return self._last_obs, self._info(state)
@@ -172,11 +179,12 @@ class DGraspEnv(gym.Env, EzPickle):
                 raise ValueError(f"grasp reference is for {ref.object_name!r}, not for the chosen object {name!r}")
             return ref, obj if obj is not None else ref.object_name
         pool = [r for r in self.references if name is None or r.object_name == name]
-        if pool:
-            return pool[int(self.np_random.integers(len(pool)))], obj if obj is not None else pool[0].object_name
-        asset = self._asset(obj)
-        seed = int(self.np_random.integers(2**31))
-        return generate(asset, side=self.side, n=1, seed=seed)[0], asset
+        if not pool:  # an object without references: synthesize one, kept for later episodes
+            seed = int(self.np_random.integers(2**31))
+            pool = generate(self._asset(obj), side=self.side, n=1, seed=seed)
+            self.references += pool
+        ref = pool[int(self.np_random.integers(len(pool)))]
+        return ref, obj if obj is not None else ref.object_name
 
     def _start_pose(self, ref: GraspReference) -> np.ndarray:
         """Open hand ``start_distance`` behind the label wrist (away from the object), with noise."""
@@ -210,6 +218,7 @@ class DGraspEnv(gym.Env, EzPickle):
             # last valid observation; the next reset() starts clean
             self._unstable = True
             info = self._info(None)
+            self._after_step(None, info)
             return self._last_obs, 0.0, False, True, info
         state = self._state()
         terms = task.reward_terms(state, self.goal, self.asset.mass)
@@ -224,14 +233,17 @@ class DGraspEnv(gym.Env, EzPickle):
     def _targets(self, a: np.ndarray) -> np.ndarray:
         """(51,) PD targets: residuals on the current joints, the wrist position biased by wrist
         guidance (the label wrist carried by the current object pose) when enabled."""
+        if self._hold is not None:
+            return self._hold.copy()
         d = self.data
         wrist = None
         if self.wrist_guidance:
             wrist = task.wrist_guidance_target(self.goal.wrist_pos, d.xpos[self._body], d.xquat[self._body])
         return task.pd_targets(a, task.action_base(d.qpos[self._hand.qpos], wrist), self._limits)
 
-    def _after_step(self, state: task.DGraspState, info: dict) -> bool:
-        """Hook after a stable step; may add to ``info``; returns whether to truncate."""
+    def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
+        """Hook after every step (``state`` None after a blow-up); may add to ``info``; returns
+        whether to truncate."""
         return False
 
     # ------------------------------------------------------------------ state, observation, info

@@ -24,6 +24,7 @@ from hoi_gym.tasks import dgrasp as task
 
 GRASP_STEPS = 60  # the table drops away at step 61 (SPEC §1)
 MOTION_WRIST_KP = 500.0
+MAX_WRIST_TURN = 0.05  # largest change of a wrist Euler target per control step [rad] (1.7 rad/s)
 FEED_FORWARD_PER_KG = 10.0  # upward force on the palm during motion synthesis [N / kg of object]
 GOAL_RANGES = {  # SPEC motion test: |xy| <= 0.2 m, z 0.01-0.3 m above the start, rotation bound
     "easy": dict(xy=0.2, z=(0.01, 0.3), rotation=0.5),
@@ -45,12 +46,14 @@ class DGraspMotionEnv(DGraspEnv):
             raise ValueError(f"goal_range must be one of {tuple(GOAL_RANGES)}, got {goal_range!r}")
         if flat and static_grasp:
             raise ValueError("flat=True has no motion synthesis phase to freeze the fingers in")
-        super().__init__(wrist_guidance=not flat and kwargs.pop("wrist_guidance", True), **kwargs)
+        guidance = kwargs.pop("wrist_guidance", True)
+        super().__init__(wrist_guidance=guidance and not flat, **kwargs)
         EzPickle.__init__(self, grasp_steps=grasp_steps, window_s=window_s, goal_range=goal_range,
-                          flat=flat, static_grasp=static_grasp, motion_wrist_kp=motion_wrist_kp, **kwargs)
+                          flat=flat, static_grasp=static_grasp, motion_wrist_kp=motion_wrist_kp,
+                          wrist_guidance=guidance, **kwargs)
         self.grasp_steps, self.window_s, self.goal_range = grasp_steps, window_s, goal_range
         self.flat, self.static_grasp, self.motion_wrist_kp = flat, static_grasp, motion_wrist_kp
-        self.max_steps = grasp_steps + int(window_s / self.dt + 1e-9)
+        self.max_steps = grasp_steps + metrics.window_steps(self.dt, window_s)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = dict(options or {})
@@ -101,8 +104,11 @@ class DGraspMotionEnv(DGraspEnv):
                                                  d.xquat[self._body], self.goal_pos, self.goal_quat,
                                                  self._steps - self.grasp_steps)
         q = d.qpos[hand.qpos]
-        wrist = np.concatenate([pos, task.euler_xyz_near(quat, q[3:6])])
-        targets = task.pd_targets(a, task.action_base(q, wrist), self._limits)
+        # rate-limit the wrist rotation target: near the XYZ-Euler singularity (y = +-pi/2) the
+        # module's target angles jump, and a PD step across such a jump blows the wrist up
+        euler = q[3:6] + np.clip(task.euler_xyz_near(quat, q[3:6]) - q[3:6], -MAX_WRIST_TURN, MAX_WRIST_TURN)
+        wrist = np.concatenate([pos, euler])
+        targets = self._hold.copy() if self._hold is not None else task.pd_targets(a, task.action_base(q, wrist), self._limits)
         targets[:6] = np.clip(wrist, self._limits[:6, 0], self._limits[:6, 1])  # the module, not the policy
         if self._frozen is not None:
             targets[6:] = self._frozen
@@ -113,7 +119,10 @@ class DGraspMotionEnv(DGraspEnv):
         self._track.append(frames.to_local(d.xpos[self._body], d.xpos[palm], d.xquat[palm]))
         self._heights.append(float(d.xpos[self._body, 2]))
 
-    def _after_step(self, state: task.DGraspState, info: dict) -> bool:
+    def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
+        if state is None:  # blown up: the base env truncates; no metrics for this episode
+            self._extend(info)
+            return True
         if self.phase == "motion" and self._steps > self.grasp_steps:
             self._record()
         done = self._steps >= self.max_steps

@@ -4,8 +4,8 @@ import gymnasium as gym
 
 ENVIRONMENTS = {
     "HOI/DGrasp-v0": dict(entry_point="hoi_gym.envs.dgrasp:DGraspEnv", max_episode_steps=195),
-    # 60 grasp steps + the 5 s stability window (173 steps of 28.86 ms); the env ends it itself
-    "HOI/DGraspMotion-v0": dict(entry_point="hoi_gym.envs.dgrasp_motion:DGraspMotionEnv", max_episode_steps=233),
+    # grasp steps + the 5 s stability window (234 steps by default); the env ends episodes itself
+    "HOI/DGraspMotion-v0": dict(entry_point="hoi_gym.envs.dgrasp_motion:DGraspMotionEnv"),
 }
 
 
