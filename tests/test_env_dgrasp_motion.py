@@ -14,8 +14,9 @@ from hoi_gym.envs import DGraspMotionEnv
 ZERO = np.zeros(51, np.float32)
 
 
-def test_check_env_passes_without_warnings():
-    env = gym.make("HOI/DGraspMotion-v0")
+@pytest.mark.parametrize("kwargs", [{}, {"flat": True}], ids=["ours", "flat"])
+def test_check_env_passes_without_warnings(kwargs):
+    env = gym.make("HOI/DGraspMotion-v0", **kwargs)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env.unwrapped, skip_render_check=True)
@@ -116,3 +117,16 @@ def test_blow_up_in_the_motion_phase_keeps_the_info_keys():
     _, _, _, truncated, blown = env.step(ZERO)
     assert truncated and blown["sim_unstable"] and blown["phase"] == "motion"
     assert set(info) <= set(blown)
+
+
+def test_flat_rl_observes_the_goal():
+    env = DGraspMotionEnv(flat=True)
+    assert env.observation_space.shape == (279 + 6,)
+    obs, _ = env.reset(seed=0)
+    goal = obs[-6:]
+    np.testing.assert_allclose(
+        goal[:3], (env.goal_pos - env.data.xpos[env._body]) @ env.data.xmat[env._hand.palm_body].reshape(3, 3),
+        atol=1e-5)
+    obs2, _ = env.reset(seed=0, options={"goal": (env.data.xpos[env._body].copy(), env.data.xquat[env._body].copy())})
+    np.testing.assert_allclose(obs2[-6:], 0.0, atol=1e-5)
+    assert DGraspMotionEnv().observation_space.shape == (279,)

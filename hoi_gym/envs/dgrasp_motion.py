@@ -13,6 +13,7 @@ at the phase switch).
 from __future__ import annotations
 
 import numpy as np
+from gymnasium import spaces
 from gymnasium.utils import EzPickle
 from scipy.spatial.transform import Rotation
 
@@ -26,6 +27,7 @@ GRASP_STEPS = 60  # the table drops away at step 61 (SPEC §1)
 MOTION_WRIST_KP = 500.0
 MAX_WRIST_TURN = 0.05  # largest change of a wrist Euler target per control step [rad] (1.7 rad/s)
 FEED_FORWARD_PER_KG = 10.0  # upward force on the palm during motion synthesis [N / kg of object]
+GOAL_FEATURES = 6  # Flat-RL only: goal - object position and rotation vector, in the wrist frame
 GOAL_RANGES = {  # SPEC motion test: |xy| <= 0.2 m, z 0.01-0.3 m above the start, rotation bound
     "easy": dict(xy=0.2, z=(0.01, 0.3), rotation=0.5),
     "hard": dict(xy=0.2, z=(0.01, 0.3), rotation=1.2),
@@ -54,13 +56,20 @@ class DGraspMotionEnv(DGraspEnv):
         self.grasp_steps, self.window_s, self.goal_range = grasp_steps, window_s, goal_range
         self.flat, self.static_grasp, self.motion_wrist_kp = flat, static_grasp, motion_wrist_kp
         self.max_steps = grasp_steps + metrics.window_steps(self.dt, window_s)
+        if flat:  # Flat-RL must see the 6D goal: object->goal position and rotation, wrist frame
+            big = np.finfo(np.float32).max
+            dim = self.observation_space.shape[0] + GOAL_FEATURES
+            self.observation_space = spaces.Box(-big, big, (dim,), np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = dict(options or {})
         goal = options.pop("goal", None)
+        self.goal_pos = self.goal_quat = None  # drawn once the object is placed
         obs, info = super().reset(seed=seed, options=options)
         set_pd_gains(self.model, self._hand.actuators[:3], KP, KD_WRIST_POS)  # undo the last motion phase
         self.goal_pos, self.goal_quat = self._goal(goal)
+        if self.flat:  # now that the goal is known
+            obs = self._last_obs = self._observe(self._state())
         self._track: list[np.ndarray] = []
         self._heights: list[float] = []
         self._frozen: np.ndarray | None = None
@@ -81,6 +90,17 @@ class DGraspMotionEnv(DGraspEnv):
         axis = rng.normal(size=3)
         turn = Rotation.from_rotvec(axis / np.linalg.norm(axis) * rng.uniform(0, r["rotation"]))
         return self._object_start + offset, frames.quat_of(turn * frames.rotation(self.data.xquat[self._body]))
+
+    def _observe(self, state: task.DGraspState) -> np.ndarray:
+        obs = super()._observe(state)
+        if not self.flat:
+            return obs
+        if self.goal_pos is None:
+            return np.concatenate([obs, np.zeros(GOAL_FEATURES, np.float32)])
+        to_wrist = frames.matrix(state.wrist_quat)
+        turn = Rotation.from_quat(frames.relative_quat(state.object_quat, self.goal_quat)[[1, 2, 3, 0]])
+        goal = np.concatenate([(self.goal_pos - state.object_pos) @ to_wrist, turn.as_rotvec() @ to_wrist])
+        return np.concatenate([obs, goal.astype(np.float32)])
 
     def _before_step(self) -> None:
         if self._steps != self.grasp_steps:
