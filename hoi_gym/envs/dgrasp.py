@@ -221,9 +221,10 @@ class DGraspEnv(gym.Env, EzPickle):
             self._after_step(None, info)
             return self._last_obs, 0.0, False, True, info
         state = self._state()
-        terms = task.reward_terms(state, self.goal, self.asset.mass)
+        errors = task.goal_errors(state, self.goal)  # shared by the reward and Φ
+        terms = task.reward_terms(state, self.goal, self.asset.mass, errors=errors)
         total, weighted = task.reward(terms, self.reward_weights)
-        self._last_obs = self._observe(state)
+        self._last_obs = self._observe(state, errors)
         info = self._info(state, weighted)
         return self._last_obs, total, False, self._after_step(state, info), info
 
@@ -264,10 +265,10 @@ class DGraspEnv(gym.Env, EzPickle):
             link_forces=forces * m.opt.timestep, keypoints=d.site_xpos[hand.keypoint_sites],
         )
 
-    def _observe(self, state: task.DGraspState) -> np.ndarray:
+    def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
         if self.features == "raw":
             return task.raw_features(state)
-        obs = task.dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT)
+        obs = task.dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT, errors)
         if not self.goal_space:
             for block in ("keypoint_goal", "pose_goal", "target_contacts", "matched_contacts"):
                 obs[task.FEATURE_LAYOUT[block]] = 0.0

@@ -91,8 +91,8 @@ class DGraspMotionEnv(DGraspEnv):
         turn = Rotation.from_rotvec(axis / np.linalg.norm(axis) * rng.uniform(0, r["rotation"]))
         return self._object_start + offset, frames.quat_of(turn * frames.rotation(self.data.xquat[self._body]))
 
-    def _observe(self, state: task.DGraspState) -> np.ndarray:
-        obs = super()._observe(state)
+    def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
+        obs = super()._observe(state, errors)
         if not self.flat:
             return obs
         if self.goal_pos is None:

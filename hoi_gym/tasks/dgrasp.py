@@ -12,6 +12,7 @@ proximal/middle/distal per finger). No MuJoCo here: an env reads its simulation 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import NamedTuple
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -204,14 +205,30 @@ class RewardWeights:
 REWARD_TERMS = tuple(f.name for f in fields(RewardWeights))
 
 
+class GoalErrors(NamedTuple):
+    """The goal errors both Φ and the reward use: keypoint offsets x̄ − x (21, 3), world frame, and
+    the pose error g̃_q (48,). Compute once per step with :func:`goal_errors`."""
+
+    offsets: np.ndarray
+    pose: np.ndarray
+
+
+def goal_errors(state: DGraspState, goal: DGraspGoal) -> GoalErrors:
+    """:class:`GoalErrors` of ``state`` against ``goal``."""
+    return GoalErrors(keypoint_offsets(state, goal), pose_error(state, goal))
+
+
 def reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float,
-                 impulse_cap_per_kg: float = IMPULSE_CAP_PER_KG) -> dict[str, float]:
-    """The unweighted, clipped reward terms of SPEC §1, keyed by :data:`REWARD_TERMS`."""
+                 impulse_cap_per_kg: float = IMPULSE_CAP_PER_KG,
+                 errors: GoalErrors | None = None) -> dict[str, float]:
+    """The unweighted, clipped reward terms of SPEC §1, keyed by :data:`REWARD_TERMS`.
+    ``errors``: this step's :func:`goal_errors`, if already computed."""
     # interpretation: "object velocity in wrist frame" is the object's world linear velocity rotated
     # into the wrist frame (as the reference code), not its velocity relative to the moving wrist
+    errors = errors or goal_errors(state, goal)
     return {
-        "position": position_reward(keypoint_offsets(state, goal)),
-        "pose": pose_reward(pose_error(state, goal)),
+        "position": position_reward(errors.offsets),
+        "pose": pose_reward(errors.pose),
         "contact": contact_reward(goal.target_contacts, state.link_forces),
         "impulse": impulse_reward(goal.target_contacts, state.link_forces, object_mass, impulse_cap_per_kg),
         "object_velocity": velocity_penalty(state.object_vel[:3]),
@@ -271,12 +288,13 @@ RAW_DIM = 138
 
 
 def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.ndarray,
-                    table_height: float) -> np.ndarray:
+                    table_height: float, errors: GoalErrors | None = None) -> np.ndarray:
     """Φ(s, D): float32 (279,) laid out as :data:`FEATURE_LAYOUT`. Not normalised.
 
     object_start_pos (3,): object position at the episode start (world). table_height: world z of
-    the supporting surface's top.
+    the supporting surface's top. errors: this step's :func:`goal_errors`, if already computed.
     """
+    errors = errors or goal_errors(state, goal)
     start = _array("object_start_pos", object_start_pos, (3,))
     to_wrist = frames.matrix(state.wrist_quat)  # world row vectors v -> wrist frame: v @ R = (Rᵀ vᵀ)ᵀ
     # interpretation: "height above table" is the wrist's, as in the reference code: the world
@@ -285,8 +303,8 @@ def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.n
         "qpos": state.qpos,
         "wrist_velocity": state.wrist_vel.reshape(2, 3) @ to_wrist,
         "finger_velocity": state.finger_vel,
-        "keypoint_goal": keypoint_offsets(state, goal) @ to_wrist,
-        "pose_goal": pose_error(state, goal),
+        "keypoint_goal": errors.offsets @ to_wrist,
+        "pose_goal": errors.pose,
         "wrist_object_position": (state.wrist_pos - state.object_pos) @ to_wrist,
         "object_velocity": state.object_vel.reshape(2, 3) @ to_wrist,
         "target_contacts": goal.target_contacts,
