@@ -3,7 +3,9 @@
     python scripts/evaluate_baselines.py [--side right] [--out results/dgrasp_baselines]
 
 Label+PD: the hand starts at each label and PD holds it; the table is removed after the first step
-and the object must stay in the hand for 5 s (SPEC §1). Writes <out>.json and <out>.md.
+and the object must stay in the hand for 5 s (SPEC §1). Label+IK: the same, on labels first corrected
+offline so their target-contact links rest on the surface (hoi_gym.grasps.correction). Writes
+<out>.json and <out>.md.
 """
 
 from __future__ import annotations
@@ -14,8 +16,14 @@ from pathlib import Path
 
 from hoi_gym.evaluation import evaluate, summarize, write_results, zero_policy
 from hoi_gym.grasps import load_reference_set
+from hoi_gym.grasps.correction import correct_reference
+from hoi_gym.objects import load_object
 
-BASELINES = {"Label+PD": zero_policy}  # from_label: PD holds the label, actions are ignored
+# name -> how the labels are prepared; from_label: PD holds the label, actions are ignored
+BASELINES = {
+    "Label+PD": lambda refs: refs,
+    "Label+IK": lambda refs: [correct_reference(r, load_object(r.object_name)) for r in refs],
+}
 
 
 def main() -> None:
@@ -24,11 +32,11 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("results/dgrasp_baselines"))
     args = parser.parse_args()
     rows, start = {}, time.perf_counter()
-    for name, policy in BASELINES.items():
+    for name, prepare in BASELINES.items():
         rows[name] = {}
         for split in ("train", "test"):
-            refs = load_reference_set("ycb", args.side, split)
-            rows[name][split] = summarize(evaluate(policy, refs, from_label=True, desc=f"{name} {split}"))
+            refs = prepare(load_reference_set("ycb", args.side, split))
+            rows[name][split] = summarize(evaluate(zero_policy, refs, from_label=True, desc=f"{name} {split}"))
             print(name, split, rows[name][split])
     meta = {"side": args.side, "references": "bundled ycb", "wall_clock_s": round(time.perf_counter() - start, 1),
             "command": "python scripts/evaluate_baselines.py"}

@@ -469,3 +469,22 @@ def test_load_reference_set_reads_splits(tmp_path, monkeypatch):
     assert load_reference_set(split="test")[0].allclose(refs[2])
     assert len(load_reference_set(split="all")) == 4
 
+
+
+# --- correction (Label+IK) ------------------------------------------------------------------------
+
+def test_correction_puts_target_links_back_on_the_surface():
+    from hoi_gym import frames
+    from hoi_gym.grasps import load_reference_set
+    from hoi_gym.grasps.correction import correct_reference
+    from hoi_gym.hand import keypoints_fk
+    from hoi_gym.objects import load_object
+
+    ref = load_reference_set("ycb", "right", "test")[0]
+    obj = load_object(ref.object_name)
+    noisy = perturb(ref, {"finger": 0.08}, seed=0)
+    fixed = correct_reference(noisy, obj)
+    assert fixed.quality["ik_gap_after_mm"] < 0.5 * fixed.quality["ik_gap_before_mm"]
+    np.testing.assert_array_equal(fixed.wrist_pos, noisy.wrist_pos)  # the wrist stays
+    np.testing.assert_allclose(fixed.keypoints, frames.to_local(keypoints_fk("right", fixed.qpos),
+                                                                 ref.object_pos, ref.object_quat), atol=1e-9)
