@@ -22,13 +22,12 @@ from hoi_gym import frames
 from hoi_gym.grasps import GraspReference, generate, load_reference_set
 from hoi_gym.hand import HAND_DOF, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object
-from hoi_gym.sim import SceneRenderer, build_scene, hand_contacts, link_of_geom
+from hoi_gym.sim import TIMESTEP, SceneRenderer, build_scene, hand_contacts, link_of_geom
+from hoi_gym.sim.scene import TABLE_HEIGHT
 from hoi_gym.tasks import dgrasp as task
 
-SIM_DT = 0.00222  # reference sim step [s]
 FRAME_SKIP = 13  # control every 13 sim steps, about 30 ms (34.6 Hz)
 EPISODE_STEPS = 195
-TABLE_HEIGHT = 0.5
 # Collision bits of the table when a label has no notion of support: it keeps colliding with
 # objects (bit 0) but not with either hand (hands are contype 2 / 4, see hoi_gym.hand.builder).
 TABLE_NO_HAND = (8, 1)
@@ -55,7 +54,7 @@ class DGraspEnv(gym.Env, EzPickle):
     reset_noise_pos [m] (wrist x, y) and reset_noise_rot [rad] (wrist Euler): uniform half-widths.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / (SIM_DT * FRAME_SKIP))}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
 
     def __init__(self, side: str = "right", collection: str = "ycb", split: str = "train",
                  references: list[GraspReference] | None = None, features: str = "dgrasp",
@@ -71,7 +70,7 @@ class DGraspEnv(gym.Env, EzPickle):
             raise ValueError(f"features must be 'dgrasp' or 'raw', got {features!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / (SIM_DT * frame_skip))}
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / (TIMESTEP * frame_skip))}
         self.side, self.features, self.goal_space = side, features, goal_space
         self.wrist_guidance, self.frame_skip = wrist_guidance, frame_skip
         self.start_distance, self.reset_noise_pos, self.reset_noise_rot = start_distance, reset_noise_pos, reset_noise_rot
@@ -115,7 +114,7 @@ class DGraspEnv(gym.Env, EzPickle):
         cached = self._scenes.get(asset.name)
         if cached is None or cached[0] is not asset:  # a new asset under a known name gets its own scene
             scene = build_scene(hands=(self.side,), objects=[asset], table_height=TABLE_HEIGHT,
-                                object_poses=[(ref.object_pos, ref.object_quat)], timestep=SIM_DT)
+                                object_poses=[(ref.object_pos, ref.object_quat)], timestep=TIMESTEP)
             self._scenes[asset.name] = (asset, scene)
         scene = self._scenes[asset.name][1]
         if getattr(self, "scene", None) is not scene and getattr(self, "_renderer", None) is not None:
@@ -277,8 +276,7 @@ class DGraspEnv(gym.Env, EzPickle):
     def _info(self, state: task.DGraspState | None, weighted: dict | None = None) -> dict:
         target = self.goal.target_contacts
         achieved = np.zeros(16, bool) if state is None else state.link_forces > 0
-        matched = achieved & target
-        ratio = float(matched.sum() / max(target.sum(), 1))
+        ratio = task.contact_reward(target, achieved.astype(float))  # matched / target contacts
         return {
             **(weighted or {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}),
             "achieved_contacts": achieved, "target_contacts": target.copy(), "contact_ratio": ratio,

@@ -14,6 +14,7 @@ from hoi_gym import frames
 from hoi_gym.grasps.reference import GraspReference
 from hoi_gym.hand import joint_limits
 from hoi_gym.objects.asset import ObjectAsset
+from hoi_gym.sim.contacts import link_distances, link_of_geom
 from hoi_gym.sim.scene import build_scene
 
 REACH = 0.015  # only target links within this distance of the surface are pulled onto it [m]
@@ -31,15 +32,15 @@ def correct_reference(ref: GraspReference, obj: ObjectAsset, iterations: int = 1
     body = scene.object_body_id(obj.name)
     collide = (m.geom_contype > 0) | (m.geom_conaffinity > 0)
     object_geoms = np.flatnonzero((m.geom_bodyid == body) & collide)
-    link_geoms = [np.flatnonzero((m.geom_bodyid == b) & collide) for b in hand.link_bodies]
+    geom_link = link_of_geom(m, hand)
     limits = joint_limits(ref.side)
     q = ref.qpos.copy()
 
     def distances(qpos: np.ndarray, links: np.ndarray) -> np.ndarray:
         d.qpos[hand.qpos] = qpos
         mujoco.mj_kinematics(m, d)
-        return np.array([min(mujoco.mj_geomDistance(m, d, int(g), int(o), 1.0, None)
-                             for g in link_geoms[link] for o in object_geoms) for link in links])
+        hand_geoms = np.flatnonzero(np.isin(geom_link, links) & collide)
+        return link_distances(m, d, hand_geoms, geom_link, object_geoms, 1.0)[0][links]
 
     targets = np.flatnonzero(ref.target_contacts)
     before = distances(q, targets)

@@ -30,9 +30,9 @@ from hoi_gym.grasps.reference import GraspReference
 from hoi_gym.hand import joint_limits, qpos_from_pose
 from hoi_gym.hand.skeleton import MIRROR
 from hoi_gym.objects.asset import ObjectAsset
-from hoi_gym.sim.contacts import hand_contacts, link_of_geom
+from hoi_gym.sim.contacts import hand_contacts, link_distances, link_of_geom
 from hoi_gym.sim.control import critical_damping, set_pd_gains
-from hoi_gym.sim.scene import Scene, build_scene
+from hoi_gym.sim.scene import TABLE_HEIGHT, Scene, build_scene
 
 _INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 TARGET_CONTACT_DISTANCE = 0.015  # SPEC §0.3: a link within 1.5 cm of the surface is a target contact
@@ -64,7 +64,7 @@ class GeneratorConfig:
     min_opposition: float = 0.3  # the thumb must push against another link from the other side
     max_attempts: int = 25  # per requested reference
     table: bool = True
-    table_height: float = 0.5
+    table_height: float = TABLE_HEIGHT
 
 
 class _SynthesisScene:
@@ -104,21 +104,9 @@ class _SynthesisScene:
                     for a in self.hand_geoms for b in geoms_b), default=distmax)
 
     def link_distances(self, distmax: float) -> tuple[np.ndarray, np.ndarray]:
-        """(16,) smallest distance of each contact link's geoms to the object, and (16, 3) the unit
-        direction from the object's nearest surface point to that link's geom centre (world)."""
-        m, d = self.scene.model, self.scene.data
-        dist = np.full(16, distmax)
-        normal = np.zeros((16, 3))
-        fromto = np.zeros(6)
-        for g in self.hand_geoms:
-            link = self.geom_link[g]
-            for b in self.object_geoms:
-                value = mujoco.mj_geomDistance(m, d, int(g), int(b), distmax, fromto)
-                if value < dist[link]:
-                    dist[link] = value
-                    out = d.geom_xpos[g] - fromto[3:]
-                    normal[link] = out / max(np.linalg.norm(out), 1e-12)
-        return dist, normal
+        """(16,) link distances to the object and (16, 3) directions, see sim.link_distances."""
+        return link_distances(self.scene.model, self.scene.data, self.hand_geoms, self.geom_link,
+                              self.object_geoms, distmax)
 
 
 _SCENES: dict[tuple[str, str, GeneratorConfig], tuple[ObjectAsset, _SynthesisScene]] = {}

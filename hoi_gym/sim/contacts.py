@@ -41,3 +41,25 @@ def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand: HandIndex, b
         flags[link] = True
         forces[link] += np.linalg.norm(wrench[:3])
     return flags, forces
+
+
+def link_distances(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.ndarray, geom_link: np.ndarray,
+                   other_geoms: np.ndarray, distmax: float) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distance of each contact link to a set of geoms (mj_geomDistance, capped at
+    ``distmax``), and the unit direction from the nearest point on those geoms to the link geom's
+    centre (world), for the current kinematics.
+
+    hand_geoms: the hand's collision geom ids; geom_link: :func:`link_of_geom`. Returns (16,), (16, 3).
+    """
+    dist = np.full(16, float(distmax))
+    normal = np.zeros((16, 3))
+    fromto = np.zeros(6)
+    for g in hand_geoms:
+        link = geom_link[g]
+        for o in other_geoms:
+            value = mujoco.mj_geomDistance(model, data, int(g), int(o), distmax, fromto)
+            if value < dist[link]:
+                dist[link] = value
+                out = data.geom_xpos[g] - fromto[3:]
+                normal[link] = out / max(np.linalg.norm(out), 1e-12)
+    return dist, normal

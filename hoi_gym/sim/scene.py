@@ -17,6 +17,7 @@ from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.objects import add_object
 
 TIMESTEP = 0.00222  # D-Grasp reference sim dt [s]
+TABLE_HEIGHT = 0.5  # default table top [m]
 TABLE_HALF_SIZE = (0.4, 0.4, 0.025)
 TABLE_RGBA = (0.62, 0.48, 0.34, 1.0)
 HOME_X = {"right": 0.15, "left": -0.15}  # home wrist x of each hand [m]
@@ -127,7 +128,7 @@ def add_table(spec: mujoco.MjSpec, height: float, xy: Sequence[float] = (0.0, 0.
 
 def build_scene(hands: Sequence[str] = ("right",), objects: Sequence[ObjectAsset] = (),
                 object_poses: Sequence[tuple[Sequence[float], Sequence[float]]] | None = None,
-                table: bool = True, table_height: float = 0.5, fixed_objects: bool = False,
+                table: bool = True, table_height: float = TABLE_HEIGHT, fixed_objects: bool = False,
                 floor: bool = True, timestep: float = TIMESTEP, integrator: str = "implicitfast",
                 hand_kwargs: dict | None = None) -> Scene:
     """Compose and compile a scene.
