@@ -23,6 +23,7 @@ from tqdm import tqdm
 from hoi_gym import frames, metrics
 from hoi_gym.envs.dgrasp_motion import GRASP_STEPS, DGraspMotionEnv
 from hoi_gym.grasps import GraspReference
+from hoi_gym.objects import ObjectAsset
 
 Policy = Callable[[DGraspMotionEnv, np.ndarray], np.ndarray]
 
@@ -45,11 +46,15 @@ def hand_interpenetration(env: DGraspMotionEnv, pitch: float = 0.002) -> float:
 
 
 def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference, from_label: bool,
-                seed: int) -> dict:
+                seed: int, asset: ObjectAsset | None = None, images: list | None = None) -> dict:
     """One evaluation episode on ``reference``; returns its figures. ``from_label``: start at the
-    label and hold it by PD (the Label+PD protocol; ``policy`` is then not consulted)."""
+    label and hold it by PD (the Label+PD protocol; ``policy`` is then not consulted). ``asset``: the
+    object, when it is not loadable by the reference's name. ``images``: if given, receives
+    ``env.render()`` at the last grasping step and at the end."""
     # the goal is the object's label pose: the motion module holds the wrist still
     options = {"reference": reference, "goal": (reference.object_pos, reference.object_quat)}
+    if asset is not None:
+        options["object"] = asset
     if from_label:
         options["start_qpos"] = options["hold_pose"] = reference.qpos
     obs, _ = env.reset(seed=seed, options=options)
@@ -59,12 +64,17 @@ def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference,
         achieved.append(info["achieved_contacts"])
         if env._steps == env.grasp_steps:
             interp = hand_interpenetration(env)
+            if images is not None:
+                images.append(env.render())
         if terminated or truncated:
             break
+    if images is not None:
+        images.append(env.render())
     if info["sim_unstable"]:
-        return {"object": reference.object_name, "success": 0.0, "sim_dist": float("nan"),
+        return {"object": reference.object_name, "success": 0.0, "sim_dist": float("nan"), "drop_m": float("nan"),
                 "interpenetration_cm3": interp, "contact_ratio": float("nan"), "sim_unstable": True}
     return {"object": reference.object_name, "success": info["success"], "sim_dist": info["sim_dist"],
+            "drop_m": float(reference.object_pos[2] - env.data.xpos[env._body, 2]),
             "interpenetration_cm3": interp,
             "contact_ratio": metrics.contact_ratio(np.array(achieved), reference.target_contacts),
             "sim_unstable": False}
