@@ -7,6 +7,9 @@ hand's collision geometry in the full-resolution object mesh at the last graspin
 contact ratio over the episode. Non-learned baselines start at the label instead (the thesis' protocol
 for Label+PD: "directly start the sequence in the target pose ... without a table present").
 
+Motion protocol (``evaluate_motion``): grasp, then the motion synthesis module carries the object to
+a random goal of the SPEC's easy or hard set; per episode MPE [m] and geodesic error [rad].
+
 A policy is a callable ``policy(env, obs) -> action`` (51,), so learned agents and scripted
 baselines share the runner.
 """
@@ -23,7 +26,8 @@ from tqdm import tqdm
 from hoi_gym import frames, metrics
 from hoi_gym.envs.dgrasp_motion import GRASP_STEPS, DGraspMotionEnv
 from hoi_gym.grasps import GraspReference
-from hoi_gym.objects import ObjectAsset
+from hoi_gym.grasps.correction import correct_reference
+from hoi_gym.objects import ObjectAsset, load_object
 
 Policy = Callable[[DGraspMotionEnv, np.ndarray], np.ndarray]
 
@@ -45,14 +49,25 @@ def hand_interpenetration(env: DGraspMotionEnv, pitch: float = 0.002) -> float:
     return metrics.interpenetration_volume(hand, mesh.apply_transform(transform), pitch)
 
 
+# Non-learned baselines: name -> how the labels are prepared; PD then holds the label (from_label)
+BASELINES: dict[str, Callable[[list[GraspReference]], list[GraspReference]]] = {
+    "Label+PD": lambda refs: list(refs),
+    "Label+IK": lambda refs: [correct_reference(r, load_object(r.object_name)) for r in refs],
+}
+
+
 def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference, from_label: bool,
-                seed: int, asset: ObjectAsset | None = None, images: list | None = None) -> dict:
+                seed: int, asset: ObjectAsset | None = None, images: list | None = None,
+                goal: str | tuple | None = "label") -> dict:
     """One evaluation episode on ``reference``; returns its figures. ``from_label``: start at the
     label and hold it by PD (the Label+PD protocol; ``policy`` is then not consulted). ``asset``: the
     object, when it is not loadable by the reference's name. ``images``: if given, receives
-    ``env.render()`` at the last grasping step and at the end."""
-    # the goal is the object's label pose: the motion module holds the wrist still
-    options = {"reference": reference, "goal": (reference.object_pos, reference.object_quat)}
+    ``env.render()`` at the last grasping step and at the end. ``goal``: "label" (the object's label
+    pose: the motion module holds the wrist still), a (pos, quat) world pose, or None (drawn from
+    the env's ``goal_range``)."""
+    options = {"reference": reference}
+    if goal is not None:
+        options["goal"] = (reference.object_pos, reference.object_quat) if isinstance(goal, str) and goal == "label" else goal
     if asset is not None:
         options["object"] = asset
     if from_label:
@@ -71,13 +86,15 @@ def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference,
     if images is not None:
         images.append(env.render())
     if info["sim_unstable"]:
-        return {"object": reference.object_name, "success": 0.0, "sim_dist": float("nan"), "drop_m": float("nan"),
-                "interpenetration_cm3": interp, "contact_ratio": float("nan"), "sim_unstable": True}
+        nan = float("nan")
+        return {"object": reference.object_name, "success": 0.0, "sim_dist": nan, "drop_m": nan,
+                "interpenetration_cm3": interp, "contact_ratio": nan, "mpe": nan, "geodesic": nan,
+                "sim_unstable": True}
     return {"object": reference.object_name, "success": info["success"], "sim_dist": info["sim_dist"],
             "drop_m": float(reference.object_pos[2] - env.data.xpos[env._body, 2]),
             "interpenetration_cm3": interp,
             "contact_ratio": metrics.contact_ratio(np.array(achieved), reference.target_contacts),
-            "sim_unstable": False}
+            "mpe": info["mpe"], "geodesic": info["geodesic"], "sim_unstable": False}
 
 
 def evaluate(policy: Policy, references: Sequence[GraspReference], from_label: bool = False,
@@ -93,18 +110,30 @@ def evaluate(policy: Policy, references: Sequence[GraspReference], from_label: b
         env.close()
 
 
-def summarize(episodes: Sequence[dict]) -> dict:
-    """Success rate, SimDist mean and std [mm/s], interpenetration mean [cm³], contact ratio mean."""
-    def values(key):
-        v = np.array([e[key] for e in episodes], dtype=np.float64)
-        return v[np.isfinite(v)]
+def evaluate_motion(policy: Policy, references: Sequence[GraspReference], goal_range: str = "easy",
+                    goals: int = 100, seed: int = 0, desc: str = "goals", **env_kwargs) -> list[dict]:
+    """``goals`` episodes (references taken in turn) of grasp, table removal and motion synthesis
+    to a random goal of ``goal_range`` ('easy' / 'hard'), drawn by the env from ``seed + i``."""
+    env = DGraspMotionEnv(side=references[0].side, references=list(references), goal_range=goal_range, **env_kwargs)
+    try:
+        return [run_episode(env, policy, references[i % len(references)], False, seed + i, goal=None)
+                for i in tqdm(range(goals), desc=desc, leave=False)]
+    finally:
+        env.close()
 
-    sim = values("sim_dist")
-    return {"episodes": len(episodes), "success": float(values("success").mean()),
-            "sim_dist_mean": float(sim.mean()) if len(sim) else float("nan"),
-            "sim_dist_std": float(sim.std()) if len(sim) else float("nan"),
-            "interpenetration_cm3": float(values("interpenetration_cm3").mean()),
-            "contact_ratio": float(values("contact_ratio").mean()),
+
+def summarize(episodes: Sequence[dict]) -> dict:
+    """Success rate, SimDist mean and std [mm/s], interpenetration mean [cm³], contact ratio, MPE [m]
+    and geodesic error [rad] means (over the episodes that did not blow up), blow-up count."""
+    def mean(key, reduce=np.mean):
+        v = np.array([e[key] for e in episodes], dtype=np.float64)
+        v = v[np.isfinite(v)]
+        return float(reduce(v)) if len(v) else float("nan")
+
+    return {"episodes": len(episodes), "success": mean("success"),
+            "sim_dist_mean": mean("sim_dist"), "sim_dist_std": mean("sim_dist", np.std),
+            "interpenetration_cm3": mean("interpenetration_cm3"), "contact_ratio": mean("contact_ratio"),
+            "mpe": mean("mpe"), "geodesic": mean("geodesic"),
             "unstable": int(sum(e["sim_unstable"] for e in episodes))}
 
 
@@ -123,8 +152,25 @@ def markdown_table(rows: dict[str, dict[str, dict]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_results(rows: dict[str, dict[str, dict]], out: Path, meta: dict) -> None:
-    """``out``.json (summaries and ``meta``) and ``out``.md (the table)."""
+def markdown_motion_table(rows: dict[str, dict[str, dict]]) -> str:
+    """The thesis' motion table: one row per method, Success / MPE / Geod. per goal set."""
+    sets = list(dict.fromkeys(s for r in rows.values() for s in r))
+    head = "| Method | " + " | ".join(f"{s}: Success | {s}: MPE [m] | {s}: Geod. [rad]" for s in sets) + " |"
+    lines = [head, "|" + "---|" * (1 + 3 * len(sets))]
+    for method, by_set in rows.items():
+        cells = []
+        for s in sets:
+            r = by_set[s]
+            cells += [f"{r['success']:.2f}", f"{r['mpe']:.3f}", f"{r['geodesic']:.3f}"]
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_results(rows: dict[str, dict[str, dict]], out: Path, meta: dict,
+                  motion: dict[str, dict[str, dict]] | None = None) -> None:
+    """``out``.json (summaries and ``meta``) and ``out``.md (the grasp table, then the motion table)."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps({"meta": meta, "results": rows}, indent=2))
-    out.with_suffix(".md").write_text(markdown_table(rows))
+    payload = {"meta": meta, "results": rows, **({"motion": motion} if motion else {})}
+    out.with_suffix(".json").write_text(json.dumps(payload, indent=2))
+    text = markdown_table(rows) + (f"\nMotion synthesis to random goals:\n\n{markdown_motion_table(motion)}" if motion else "")
+    out.with_suffix(".md").write_text(text)

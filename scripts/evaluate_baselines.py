@@ -14,16 +14,8 @@ import argparse
 import time
 from pathlib import Path
 
-from hoi_gym.evaluation import evaluate, summarize, write_results, zero_policy
+from hoi_gym.evaluation import BASELINES, evaluate, summarize, write_results, zero_policy
 from hoi_gym.grasps import load_reference_set
-from hoi_gym.grasps.correction import correct_reference
-from hoi_gym.objects import load_object
-
-# name -> how the labels are prepared; from_label: PD holds the label, actions are ignored
-BASELINES = {
-    "Label+PD": lambda refs: refs,
-    "Label+IK": lambda refs: [correct_reference(r, load_object(r.object_name)) for r in refs],
-}
 
 
 def main() -> None:

@@ -1,0 +1,42 @@
+"""Atomic checkpoint files: write to a temporary file in the same folder, fsync, then rename, so a
+run killed mid-save keeps its previous checkpoint intact."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+
+def save_atomic(obj: Any, path: str | Path) -> Path:
+    """``torch.save(obj)`` to ``path`` atomically (the old file stays valid until the rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load(path: str | Path) -> dict:
+    """A checkpoint written by ``save_atomic``; a clear error when missing or not a checkpoint."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no checkpoint at {path}")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # truncated / foreign file
+        raise ValueError(f"{path} is not a readable hoi-agents checkpoint: {exc}") from exc
+    if not isinstance(state, dict) or "config" not in state:
+        raise ValueError(f"{path} is not a hoi-agents checkpoint (no 'config' entry)")
+    return state

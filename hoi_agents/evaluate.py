@@ -1,0 +1,58 @@
+"""``hoi eval dgrasp``: a trained policy (and optionally the non-learned baselines) through the
+D-Grasp evaluation protocol of ``hoi_gym.evaluation``; writes <out>.json and <out>.md."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from hoi_gym.evaluation import BASELINES, evaluate, evaluate_motion, summarize, write_results, zero_policy
+from hoi_gym.grasps import load_reference_set
+
+from hoi_agents.policy import TrainedPolicy, load_policy
+
+POLICY_ROW = "Ours (PPO)"
+STATIC_ROW = "Ours + static grasp"
+
+
+def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:
+    env = policy.config.env
+    refs = load_reference_set(env.collection, env.side, split)
+    if env.objects:
+        refs = [r for r in refs if r.object_name in env.objects]
+    return refs[:limit] if limit else refs
+
+
+def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"), baselines: bool = False,
+                    motion: bool = False, goals: int = 100, limit: int | None = None,
+                    out: Path = Path("results/dgrasp_policy"), seed: int = 0) -> Path:
+    """Evaluate the policy (``policy_spec``: a checkpoint / policy file, or 'bundled') on each
+    reference split of its training collection; ``baselines`` adds Label+PD and Label+IK rows,
+    ``motion`` the easy / hard goal table (policy, and the policy with fingers frozen in motion)."""
+    policy = load_policy(None if str(policy_spec) == "bundled" else policy_spec)
+    if policy.config.env.flat:
+        raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
+    env_kwargs = dict(features=policy.config.env.features, goal_space=policy.config.env.goal_space,
+                      wrist_guidance=policy.config.env.wrist_guidance)
+    start = time.perf_counter()
+    rows: dict[str, dict] = {POLICY_ROW: {}}
+    for split in splits:
+        refs = _references(policy, split, limit)
+        rows[POLICY_ROW][split] = summarize(evaluate(policy, refs, seed=seed, desc=f"policy {split}", **env_kwargs))
+        if baselines:
+            for name, prepare in BASELINES.items():
+                rows.setdefault(name, {})[split] = summarize(
+                    evaluate(zero_policy, prepare(refs), from_label=True, seed=seed, desc=f"{name} {split}"))
+    motion_rows = None
+    if motion:
+        refs = _references(policy, "test" if "test" in splits else splits[0], limit)
+        motion_rows = {POLICY_ROW: {}, STATIC_ROW: {}}
+        for goal_range in ("easy", "hard"):
+            for row, static in ((POLICY_ROW, False), (STATIC_ROW, True)):
+                motion_rows[row][goal_range] = summarize(evaluate_motion(
+                    policy, refs, goal_range, goals, seed, desc=f"{row} {goal_range}", static_grasp=static, **env_kwargs))
+    meta = {"policy": str(policy_spec), "side": policy.config.env.side, "collection": policy.config.env.collection,
+            "training": policy.meta, "limit": limit, "seed": seed, "goals": goals if motion else None,
+            "wall_clock_s": round(time.perf_counter() - start, 1)}
+    write_results(rows, out, meta, motion_rows)
+    return out

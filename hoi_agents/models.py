@@ -1,0 +1,80 @@
+"""Actor and critic of the D-Grasp PPO agent (SPEC §1 PPO defaults).
+
+Actor: observation normalizer → MLP [128, 128] LeakyReLU → Gaussian mean, with a state-independent
+learned std (init 1.0, floored at 0.2). Critic: the same MLP shape → V(s). Orthogonal init: gain √2
+on hidden layers, 0.01 on the actor's output and 1.0 on the critic's (the reference's scales).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, ValueOperator
+
+from hoi_agents.config import PPOConfig
+
+OBS, OBS_NORM = "observation", "observation_norm"
+
+
+class RunningNorm(nn.Module):
+    """Observation normalizer with running mean and variance (buffers, so they checkpoint and sync
+    to collector workers with the policy weights). ``forward``: (..., D) → clip((x − μ)/σ, ±clip).
+
+    Statistics change only through ``update`` (the learner calls it once per iteration, after the
+    PPO epochs), so collection and learning within an iteration see the same normalization."""
+
+    def __init__(self, dim: int, clip: float = 10.0, eps: float = 1e-8):
+        super().__init__()
+        self.clip, self.eps = clip, eps
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("var", torch.ones(dim))
+        self.register_buffer("count", torch.tensor(0.0))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return ((x - self.mean) / torch.sqrt(self.var + self.eps)).clamp(-self.clip, self.clip)
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        """Merge the statistics of a batch ``x`` (N, D) (parallel-variance formula)."""
+        x = x.reshape(-1, x.shape[-1]).to(self.mean.dtype)
+        n = float(x.shape[0])
+        if n == 0:
+            return
+        mean, var = x.mean(0), x.var(0, unbiased=False)
+        total = self.count + n
+        delta = mean - self.mean
+        self.var.copy_((self.var * self.count + var * n + delta**2 * self.count * n / total) / total)
+        self.mean.add_(delta * n / total)
+        self.count.copy_(total)
+
+
+def _mlp(in_dim: int, out_dim: int, hidden: tuple[int, ...], out_gain: float) -> MLP:
+    net = MLP(in_features=in_dim, out_features=out_dim, num_cells=list(hidden), activation_class=nn.LeakyReLU)
+    linears = [m for m in net.modules() if isinstance(m, nn.Linear)]
+    for i, layer in enumerate(linears):
+        nn.init.orthogonal_(layer.weight, gain=out_gain if i == len(linears) - 1 else math.sqrt(2))
+        nn.init.zeros_(layer.bias)
+    return net
+
+
+def make_agent(obs_dim: int, act_dim: int, cfg: PPOConfig) -> tuple[TensorDictModule, ProbabilisticActor, ValueOperator]:
+    """(normalizer module "observation" → "observation_norm", actor, critic); the collection
+    policy is ``TensorDictSequential(normalizer, actor)``, the loss uses actor and critic on
+    ``observation_norm`` as collected."""
+    norm = TensorDictModule(RunningNorm(obs_dim, cfg.obs_clip), in_keys=[OBS], out_keys=[OBS_NORM])
+    # the std is parameterized as exp(θ): θ init ln(init_std), floored at min_std
+    scale = AddStateIndependentNormalScale(act_dim, scale_mapping="exp", scale_lb=cfg.min_std,
+                                           init_value=math.log(cfg.init_std))
+    body = nn.Sequential(_mlp(obs_dim, act_dim, cfg.hidden, 0.01), scale)
+    actor = ProbabilisticActor(TensorDictModule(body, in_keys=[OBS_NORM], out_keys=["loc", "scale"]),
+                               in_keys=["loc", "scale"], distribution_class=IndependentNormal,
+                               return_log_prob=True)
+    critic = ValueOperator(_mlp(obs_dim, 1, cfg.hidden, 1.0), in_keys=[OBS_NORM])
+    return norm, actor, critic
+
+
+def collection_policy(norm: TensorDictModule, actor: ProbabilisticActor) -> TensorDictSequential:
+    return TensorDictSequential(norm, actor)

@@ -1,0 +1,46 @@
+"""``hoi plot``: learning curves (episode return, step reward, KL / learning rate, policy std, frames/s)
+from a run's progress.csv, as one PNG."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+PANELS = (("episode_return", "episode return"), ("step_reward", "mean step reward"), ("kl", "approx. KL"),
+          ("lr", "learning rate"), ("std", "policy std"), ("fps", "frames / s"))
+
+
+def read_progress(path: Path) -> dict[str, list[float]]:
+    """Columns of a progress.csv as float lists."""
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"{path} has no rows yet")
+    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+
+
+def plot_progress(run_dir: Path, out: Path | None = None) -> Path:
+    """Write the curves of ``run_dir/progress.csv`` against env frames to ``out`` (default
+    ``run_dir/curves.png``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = run_dir / "progress.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"no progress.csv in {run_dir}")
+    cols = read_progress(path)
+    frames = [f / 1e6 for f in cols["frames"]]
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6), constrained_layout=True)
+    for ax, (key, title) in zip(axes.flat, PANELS):
+        ax.plot(frames, cols[key], lw=0.8)
+        ax.set_title(title)
+        ax.set_xlabel("env frames [M]")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"PPO, {run_dir.name}")
+    out = out or run_dir / "curves.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out

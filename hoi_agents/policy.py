@@ -1,0 +1,70 @@
+"""Trained policies as plain callables: load a training checkpoint (or an exported policy file),
+act deterministically (the Gaussian mean), plug into ``hoi_gym.evaluation`` and the demo.
+
+Policy files hold the config, the observation normalizer and the actor only (a few hundred kB);
+``export_policy`` writes one from a training checkpoint. The bundled right-hand YCB policy lives in
+``hoi_agents/policies`` (``bundled_policy_path()``).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+
+from hoi_agents import checkpoint
+from hoi_agents.config import TrainConfig, from_dict
+from hoi_agents.models import OBS, collection_policy, make_agent
+
+BUNDLED = "dgrasp_right_ycb.pt"
+
+
+def bundled_policy_path() -> Path:
+    """The shipped right-hand grasping policy (trained on the bundled YCB-proxy train references)."""
+    path = Path(str(resources.files("hoi_agents.policies") / BUNDLED))
+    if not path.is_file():
+        raise FileNotFoundError(f"bundled policy {BUNDLED} is missing from {path.parent}")
+    return path
+
+
+class TrainedPolicy:
+    """``policy(env, obs) -> action`` (51,) float32, the mean action of a trained actor.
+
+    ``config``: the TrainConfig it was trained with; ``meta``: training figures (frames, wall-clock)."""
+
+    def __init__(self, state: dict):
+        self.config: TrainConfig = from_dict(TrainConfig, state["config"])
+        self.meta: dict = state.get("meta", {})
+        self.obs_dim, self.act_dim = int(state["obs_dim"]), int(state["act_dim"])
+        norm, actor, _ = make_agent(self.obs_dim, self.act_dim, self.config.ppo)
+        norm.load_state_dict(state["norm"])
+        actor.load_state_dict(state["actor"])
+        self._module = collection_policy(norm, actor).eval()
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """obs (obs_dim,) or (N, obs_dim) → deterministic action(s), float32."""
+        x = torch.as_tensor(np.asarray(obs, dtype=np.float32))
+        if x.shape[-1] != self.obs_dim:
+            raise ValueError(f"observation has {x.shape[-1]} features, the policy expects {self.obs_dim} "
+                             f"(trained with features={self.config.env.features!r}, flat={self.config.env.flat})")
+        td = self._module(TensorDict({OBS: x}, x.shape[:-1]))
+        return td["loc"].numpy()
+
+    def __call__(self, env, obs: np.ndarray) -> np.ndarray:
+        return self.act(obs)
+
+
+def load_policy(path: str | Path | None = None) -> TrainedPolicy:
+    """A policy from a training checkpoint or an exported policy file; None: the bundled one."""
+    return TrainedPolicy(checkpoint.load(bundled_policy_path() if path is None else path))
+
+
+def export_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | None = None) -> Path:
+    """Write the policy part of a training checkpoint (config, normalizer, actor, dims, ``meta``)."""
+    state = checkpoint.load(checkpoint_path)
+    keep = {k: state[k] for k in ("config", "norm", "actor", "obs_dim", "act_dim", "iteration", "frames")}
+    return checkpoint.save_atomic({**keep, "meta": meta or {}}, out)

@@ -1,0 +1,249 @@
+"""PPO training of the D-Grasp grasping policy from TorchRL parts.
+
+Collection: ``Collector`` (one process) or ``MultiSyncCollector`` (``workers`` processes), each
+holding ``envs_per_worker`` envs; a batch is ``steps_per_env`` frames per env (one whole 195-step
+episode by default, as the reference's 195 steps per update). Learning: ``GAE`` and ``ClipPPOLoss``
+(value clipping, per-minibatch advantage normalization), Adam with grad-norm clipping and the
+reference's adaptive-KL learning-rate schedule on the loss' approximate KL.
+
+Determinism and resume: every iteration starts by re-seeding the collector (envs and the workers'
+sampling RNG) from (seed, iteration) and shuffles minibatches with a generator seeded the same way,
+so a run resumed from its checkpoint reproduces the uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import torch
+from tensordict import TensorDict
+from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.weight_update import SharedMemWeightSyncScheme
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from hoi_agents import checkpoint
+from hoi_agents.config import TrainConfig, from_dict, to_dict
+from hoi_agents.envs import make_batched_env, make_env
+from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
+
+CHECKPOINT = "checkpoint.pt"
+PROGRESS = "progress.csv"
+LR_BOUNDS = (1e-5, 1e-2)  # the reference schedule's limits
+
+
+def adapt_lr(lr: float, kl: float, target: float) -> float:
+    """Reference adaptive-KL schedule: lr / 1.2 if kl > 2·target, lr · 1.2 if 0 < kl < target / 2."""
+    if kl > 2.0 * target:
+        return max(LR_BOUNDS[0], lr / 1.2)
+    if 0.0 < kl < target / 2.0:
+        return min(LR_BOUNDS[1], lr * 1.2)
+    return lr
+
+
+def iteration_seed(seed: int, iteration: int) -> int:
+    return (seed * 1_000_003 + iteration * 7_919) % 2**31
+
+
+class PPOTrainer:
+    """Builds the agent, collector and loss for ``cfg``; ``train()`` runs to ``cfg.iterations``,
+    checkpointing into ``run_dir`` every ``cfg.checkpoint_every`` iterations and at the end.
+
+    ``resume=True`` continues from ``run_dir/checkpoint.pt`` (its config wins over ``cfg``, except
+    ``iterations``, so a finished run can be extended)."""
+
+    def __init__(self, cfg: TrainConfig, run_dir: str | Path, resume: bool = False):
+        self.run_dir = Path(run_dir)
+        state = None
+        if resume:
+            state = checkpoint.load(self.run_dir / CHECKPOINT)
+            iterations = cfg.iterations
+            cfg = from_dict(TrainConfig, state["config"])
+            cfg.iterations = iterations
+        elif (self.run_dir / CHECKPOINT).exists():
+            raise FileExistsError(f"{self.run_dir} already holds a run; pass resume=True (--resume) or pick a new folder")
+        self.cfg = cfg
+        torch.manual_seed(cfg.seed)
+        probe = make_env(cfg.env)
+        self.obs_dim, self.act_dim = probe.observation_spec[OBS].shape[-1], probe.action_spec.shape[-1]
+        probe.close()
+        self.norm, self.actor, self.critic = make_agent(self.obs_dim, self.act_dim, cfg.ppo)
+        self.policy = collection_policy(self.norm, self.actor)
+        p = cfg.ppo
+        self.loss = ClipPPOLoss(self.actor, self.critic, clip_epsilon=p.clip, entropy_bonus=p.entropy_coef > 0,
+                                entropy_coeff=p.entropy_coef, critic_coeff=p.value_coef, loss_critic_type="l2",
+                                normalize_advantage=True, clip_value=p.clip)
+        self.gae = GAE(gamma=p.gamma, lmbda=p.lmbda, value_network=self.critic, average_gae=False)
+        self.lr = p.lr
+        self.optim = torch.optim.Adam(self.loss.parameters(), lr=self.lr)
+        self.iteration, self.frames = 0, 0
+        if state is not None:
+            self._load_state(state)
+        self.collector = self._make_collector()
+
+    # ------------------------------------------------------------------ state
+
+    def state_dict(self) -> dict:
+        return {"config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames, "lr": self.lr,
+                "norm": self.norm.state_dict(), "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+                "optimizer": self.optim.state_dict(), "obs_dim": self.obs_dim, "act_dim": self.act_dim}
+
+    def _load_state(self, state: dict) -> None:
+        self.norm.load_state_dict(state["norm"])
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.optim.load_state_dict(state["optimizer"])
+        self.iteration, self.frames, self.lr = state["iteration"], state["frames"], state["lr"]
+
+    def save(self) -> Path:
+        return checkpoint.save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
+
+    # ------------------------------------------------------------------ collection
+
+    def _make_collector(self):
+        cfg = self.cfg
+        make = _EnvFactory(cfg)
+        if cfg.workers <= 1:
+            return Collector(make, self.policy, frames_per_batch=cfg.frames_per_batch, total_frames=-1,
+                             auto_register_policy_transforms=False)  # a feed-forward policy: no transforms
+        # atomic: workers read weights only at update_policy_weights_(), never a half-updated mix
+        return MultiSyncCollector([make] * cfg.workers, self.policy, frames_per_batch=cfg.frames_per_batch,
+                                  total_frames=-1, cat_results="stack",
+                                  weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)})
+
+    def collect(self) -> TensorDict:
+        """One batch (envs, steps) collected with the current policy, seeded by the iteration."""
+        self.collector.set_seed(iteration_seed(self.cfg.seed, self.iteration))
+        data = self.collector.next()
+        return data.reshape(-1, self.cfg.steps_per_env)
+
+    # ------------------------------------------------------------------ learning
+
+    def update(self, data: TensorDict) -> dict:
+        """GAE, then ``epochs`` × ``minibatches`` clipped-PPO steps; then the normalizer takes the
+        batch's statistics. Returns mean losses, KL and the learning rate."""
+        p = self.cfg.ppo
+        with torch.no_grad():
+            self.norm(data["next"])
+            self.gae(data)
+        flat = data.reshape(-1)
+        gen = torch.Generator().manual_seed(iteration_seed(self.cfg.seed, self.iteration) + 1)
+        logs = {"loss_objective": 0.0, "loss_critic": 0.0, "kl": 0.0}
+        steps = 0
+        params = list(self.loss.parameters())
+        for _ in range(p.epochs):
+            for idx in torch.randperm(flat.shape[0], generator=gen).chunk(p.minibatches):
+                out = self.loss(flat[idx])
+                total = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", torch.zeros(()))
+                self.optim.zero_grad()
+                total.backward()
+                torch.nn.utils.clip_grad_norm_(params, p.max_grad_norm)
+                kl = float(out["kl_approx"].detach())
+                self.lr = adapt_lr(self.lr, kl, p.desired_kl)
+                for group in self.optim.param_groups:
+                    group["lr"] = self.lr
+                self.optim.step()
+                logs["loss_objective"] += float(out["loss_objective"].detach())
+                logs["loss_critic"] += float(out["loss_critic"].detach())
+                logs["kl"] += kl
+                steps += 1
+        self.norm.module.update(data[OBS])
+        self.collector.update_policy_weights_()
+        return {k: v / steps for k, v in logs.items()} | {"lr": self.lr}
+
+    # ------------------------------------------------------------------ loop
+
+    def train(self, progress: bool = True) -> list[dict]:
+        """Run to ``cfg.iterations``; returns the rows written to progress.csv this call."""
+        from tqdm import tqdm
+        from torch.utils.tensorboard import SummaryWriter
+
+        cfg = self.cfg
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        _truncate_progress(self.run_dir / PROGRESS, self.iteration)
+        writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
+        rows = []
+        bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="PPO iterations", disable=not progress)
+        try:
+            while self.iteration < cfg.iterations:
+                t0 = time.perf_counter()
+                data = self.collect()
+                t1 = time.perf_counter()
+                logs = self.update(data)
+                t2 = time.perf_counter()
+                self.frames += data.numel()
+                self.iteration += 1
+                row = {"iteration": self.iteration, "frames": self.frames, **episode_stats(data), **logs,
+                       "std": self._std(),
+                       "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0)}
+                rows.append(row)
+                _append_progress(self.run_dir / PROGRESS, row)
+                for k, v in row.items():
+                    if k != "iteration":
+                        writer.add_scalar(k, v, self.iteration)
+                bar.update(1)
+                bar.set_postfix(ret=f"{row['episode_return']:.1f}", fps=f"{row['fps']:.0f}")
+                if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
+                    self.save()
+        finally:
+            bar.close()
+            writer.close()
+        return rows
+
+    def _std(self) -> float:
+        """Mean policy std over the action dims (state-independent)."""
+        with torch.no_grad():
+            probe = TensorDict({OBS_NORM: torch.zeros(1, self.obs_dim)}, [1])
+            return float(self.actor(probe)["scale"].mean())
+
+    def close(self) -> None:
+        self.collector.shutdown()
+
+
+class _EnvFactory:
+    """Picklable ``() -> env`` for collector workers."""
+
+    def __init__(self, cfg: TrainConfig):
+        self.env_cfg, self.n = cfg.env, cfg.envs_per_worker
+
+    def __call__(self):
+        return make_batched_env(self.env_cfg, self.n)
+
+
+def episode_stats(data: TensorDict) -> dict:
+    """Mean return of the episodes that ended in ``data`` (NaN if none), mean step reward, and the
+    fraction of episodes that ended early (physics blow-ups, or terminations)."""
+    done = data["next", "done"].squeeze(-1)
+    returns = data["next", "episode_reward"].squeeze(-1)[done]
+    steps = data["next", "step_count"].squeeze(-1)[done]
+    full = int(steps.max()) if len(steps) else 0
+    return {"episode_return": float(returns.mean()) if len(returns) else float("nan"),
+            "step_reward": float(data["next", "reward"].mean()), "episodes": int(done.sum()),
+            "early_end": float((steps < full).float().mean()) if len(steps) else 0.0}
+
+
+def _append_progress(path: Path, row: dict) -> None:
+    new = not path.exists()
+    with path.open("a", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(row))
+        if new:
+            w.writeheader()
+        w.writerow(row)
+
+
+def _truncate_progress(path: Path, iteration: int) -> None:
+    """Drop rows after ``iteration`` (a resumed run rewrites what followed its checkpoint)."""
+    if not path.exists():
+        return
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    keep = [r for r in rows if int(r["iteration"]) <= iteration]
+    if len(keep) == len(rows):
+        return
+    with path.open("w", newline="") as f:
+        if rows:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(keep)

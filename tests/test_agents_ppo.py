@@ -1,0 +1,154 @@
+"""hoi_agents PPO: the pieces (normalizer, LR schedule, config round trip), a short end-to-end run,
+checkpoint resume equality, and policy export / loading."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from hoi_agents.config import EnvConfig, PPOConfig, TrainConfig, from_dict, to_dict
+from hoi_agents.models import RunningNorm, make_agent
+from hoi_agents.policy import export_policy, load_policy
+from hoi_agents.ppo import CHECKPOINT, PROGRESS, PPOTrainer, adapt_lr
+
+MUG = ("ycb/025_mug",)
+
+
+def tiny(workers: int = 1, iterations: int = 2, **kw) -> TrainConfig:
+    env = EnvConfig(objects=MUG, max_episode_steps=12)
+    return TrainConfig(env=env, iterations=iterations, steps_per_env=12, envs_per_worker=2, workers=workers,
+                       checkpoint_every=1, **kw)
+
+
+def test_running_norm_matches_batch_statistics():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(3.0, 2.0, (50, 4)), rng.normal(-1.0, 0.5, (70, 4))
+    norm = RunningNorm(4)
+    norm.update(torch.tensor(a, dtype=torch.float32))
+    norm.update(torch.tensor(b, dtype=torch.float32))
+    both = np.concatenate([a, b])
+    np.testing.assert_allclose(norm.mean.numpy(), both.mean(0), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(norm.var.numpy(), both.var(0), rtol=1e-4)
+    z = norm(torch.tensor(both, dtype=torch.float32)).numpy()
+    np.testing.assert_allclose(z.mean(0), 0.0, atol=1e-4)
+    assert float(norm(torch.full((1, 4), 1e9)).max()) == norm.clip  # clipped
+
+
+def test_adaptive_kl_schedule():
+    assert adapt_lr(1e-3, 0.05, 0.01) == pytest.approx(1e-3 / 1.2)
+    assert adapt_lr(1e-3, 0.001, 0.01) == pytest.approx(1.2e-3)
+    assert adapt_lr(1e-3, 0.01, 0.01) == 1e-3
+    assert adapt_lr(1e-3, 0.0, 0.01) == 1e-3  # no information, no change
+    assert adapt_lr(1e-5, 1.0, 0.01) == 1e-5 and adapt_lr(1e-2, 0.0001, 0.01) == 1e-2  # bounds
+
+
+def test_agent_defaults_follow_the_reference():
+    norm, actor, critic = make_agent(279, 51, PPOConfig())
+    linears = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)]
+    assert [l.out_features for l in linears] == [128, 128, 51]
+    assert any(isinstance(m, torch.nn.LeakyReLU) for m in actor.modules())
+    w = linears[0].weight.detach()
+    gram = w @ w.T / 2.0  # orthogonal rows with gain sqrt(2)
+    np.testing.assert_allclose(gram.numpy(), np.eye(128), atol=1e-4)
+    from tensordict import TensorDict
+    td = actor(TensorDict({"observation_norm": torch.zeros(3, 279)}, [3]))
+    np.testing.assert_allclose(td["scale"].detach().numpy(), 1.0, atol=1e-6)  # std init 1.0
+    with torch.no_grad():
+        for p in actor.parameters():
+            if p.ndim == 1 and p.shape[0] == 51:
+                p.fill_(-10.0)  # push the log-std far down: the floor holds
+    td = actor(TensorDict({"observation_norm": torch.zeros(1, 279)}, [1]))
+    assert float(td["scale"].detach().min()) == pytest.approx(0.2, rel=1e-5)
+
+
+def test_config_round_trip_and_unknown_keys():
+    cfg = tiny()
+    assert from_dict(TrainConfig, to_dict(cfg)) == cfg
+    with pytest.raises(ValueError, match="unknown config keys"):
+        from_dict(TrainConfig, {**to_dict(cfg), "lr": 1.0})
+
+
+def test_short_run_end_to_end(tmp_path):
+    trainer = PPOTrainer(tiny(iterations=2), tmp_path)
+    try:
+        rows = trainer.train(progress=False)
+    finally:
+        trainer.close()
+    assert [r["iteration"] for r in rows] == [1, 2] and rows[-1]["frames"] == 2 * 2 * 12
+    for r in rows:
+        for key in ("loss_objective", "loss_critic", "kl", "lr", "std", "step_reward"):
+            assert math.isfinite(r[key]), (key, r[key])
+    assert rows[0]["episodes"] == 2 and math.isfinite(rows[0]["episode_return"])
+    assert (tmp_path / CHECKPOINT).is_file() and any((tmp_path / "tb").iterdir())
+    with (tmp_path / PROGRESS).open() as f:
+        assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2]
+    with pytest.raises(FileExistsError):  # never overwrite a run by accident
+        PPOTrainer(tiny(), tmp_path)
+
+
+def _weights(trainer: PPOTrainer) -> dict:
+    return {**{f"a.{k}": v.clone() for k, v in trainer.actor.state_dict().items()},
+            **{f"c.{k}": v.clone() for k, v in trainer.critic.state_dict().items()},
+            **{f"n.{k}": v.clone() for k, v in trainer.norm.state_dict().items()}}
+
+
+@pytest.mark.slow
+def test_resume_reproduces_the_uninterrupted_run(tmp_path):
+    """Two collector processes (the default layout): 4 iterations straight vs 2 + resume to 4."""
+    straight = PPOTrainer(tiny(workers=2, iterations=4), tmp_path / "a")
+    try:
+        rows_a = straight.train(progress=False)
+        weights_a = _weights(straight)
+    finally:
+        straight.close()
+    first = PPOTrainer(tiny(workers=2, iterations=2), tmp_path / "b")
+    try:
+        first.train(progress=False)
+    finally:
+        first.close()
+    resumed = PPOTrainer(tiny(workers=2, iterations=4), tmp_path / "b", resume=True)
+    assert resumed.iteration == 2
+    try:
+        rows_b = resumed.train(progress=False)
+        weights_b = _weights(resumed)
+    finally:
+        resumed.close()
+    for key in ("episode_return", "step_reward", "loss_objective", "loss_critic", "kl", "lr"):
+        assert [r[key] for r in rows_a[2:]] == [r[key] for r in rows_b], key
+    for k, v in weights_a.items():
+        assert torch.equal(v, weights_b[k]), k
+    with (tmp_path / "b" / PROGRESS).open() as f:
+        assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2, 3, 4]
+
+
+def test_checkpoint_errors_are_clear(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        PPOTrainer(tiny(), tmp_path / "missing", resume=True)
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / CHECKPOINT).write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable"):
+        PPOTrainer(tiny(), bad, resume=True)
+    assert (bad / CHECKPOINT).read_bytes() == b"not a checkpoint"  # left as it was
+
+
+def test_exported_policy_acts_like_the_trainer(tmp_path):
+    trainer = PPOTrainer(tiny(iterations=1), tmp_path / "run")
+    try:
+        trainer.train(progress=False)
+    finally:
+        trainer.close()
+    out = export_policy(tmp_path / "run" / CHECKPOINT, tmp_path / "policy.pt", meta={"note": "test"})
+    policy = load_policy(out)
+    assert policy.meta == {"note": "test"} and policy.config.env.objects == MUG
+    obs = np.random.default_rng(0).normal(size=(5, 279)).astype(np.float32) * 3
+    from tensordict import TensorDict
+    with torch.no_grad():
+        expected = trainer.policy(TensorDict({"observation": torch.from_numpy(obs)}, [5]))["loc"].numpy()
+    np.testing.assert_allclose(policy.act(obs), expected, rtol=1e-6)
+    with pytest.raises(ValueError, match="features"):
+        policy.act(np.zeros(138))
