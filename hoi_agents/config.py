@@ -45,6 +45,7 @@ class PPOConfig:
     entropy_coef: float = 0.0
     max_grad_norm: float = 0.5
     obs_clip: float = 10.0                 # observations are normalized by running stats, then clipped
+    reward_scale: float = 1.0              # rewards are multiplied by this for learning (logs stay unscaled)
 
 
 @dataclass
@@ -57,7 +58,10 @@ class TrainConfig:
     steps_per_env: int = 195          # frames per env per update: one whole 195-step episode (reference)
     envs_per_worker: int = 8
     workers: int = 2                  # collector processes (1: collect in the learner's process)
+    backend: str = "local"            # "local": processes on this machine; "ray": TorchRL's RayCollector
+    ray_address: str = ""             # "ray": address of an existing cluster (empty: start a local instance)
     seed: int = 0
+    torch_threads: int = 1            # learner threads: the update is small; more threads fight the workers
     checkpoint_every: int = 10        # iterations between checkpoints
     log_every: int = 1
 

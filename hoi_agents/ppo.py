@@ -65,6 +65,7 @@ class PPOTrainer:
         elif (self.run_dir / CHECKPOINT).exists():
             raise FileExistsError(f"{self.run_dir} already holds a run; pass resume=True (--resume) or pick a new folder")
         self.cfg = cfg
+        torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
         probe = make_env(cfg.env)
         self.obs_dim, self.act_dim = probe.observation_spec[OBS].shape[-1], probe.action_spec.shape[-1]
@@ -105,6 +106,10 @@ class PPOTrainer:
     def _make_collector(self):
         cfg = self.cfg
         make = _EnvFactory(cfg)
+        if cfg.backend == "ray":
+            return _ray_collector(cfg, make, self.policy)
+        if cfg.backend != "local":
+            raise ValueError(f"backend must be 'local' or 'ray', got {cfg.backend!r}")
         if cfg.workers <= 1:
             return Collector(make, self.policy, frames_per_batch=cfg.frames_per_batch, total_frames=-1,
                              auto_register_policy_transforms=False)  # a feed-forward policy: no transforms
@@ -115,7 +120,13 @@ class PPOTrainer:
 
     def collect(self) -> TensorDict:
         """One batch (envs, steps) collected with the current policy, seeded by the iteration."""
-        self.collector.set_seed(iteration_seed(self.cfg.seed, self.iteration))
+        seed = iteration_seed(self.cfg.seed, self.iteration)
+        if self.cfg.backend == "ray":  # one remote collector per worker: seed each, then reset
+            n = self.cfg.envs_per_worker
+            self.collector.map_fn("set_seed", [(seed + i * n,) for i in range(self.cfg.workers)])
+            self.collector.map_fn("reset")
+        else:
+            self.collector.set_seed(seed)
         data = self.collector.next()
         return data.reshape(-1, self.cfg.steps_per_env)
 
@@ -126,6 +137,8 @@ class PPOTrainer:
         batch's statistics. Returns mean losses, KL and the learning rate."""
         p = self.cfg.ppo
         with torch.no_grad():
+            if p.reward_scale != 1.0:
+                data["next", "reward"] = data["next", "reward"] * p.reward_scale
             self.norm(data["next"])
             self.gae(data)
         flat = data.reshape(-1)
@@ -200,6 +213,22 @@ class PPOTrainer:
 
     def close(self) -> None:
         self.collector.shutdown()
+
+
+def _ray_collector(cfg: TrainConfig, make, policy):
+    """TorchRL's RayCollector: ``workers`` remote single-process collectors sharing each synchronous
+    batch of ``frames_per_batch``; a local Ray instance with ``workers`` CPUs unless ``ray_address``.
+    (Its iterator stops at ``total_frames``, so that is set out of reach.)"""
+    from torchrl.collectors.distributed import RayCollector
+
+    init = {"address": cfg.ray_address} if cfg.ray_address else {"num_cpus": cfg.workers, "include_dashboard": False}
+    collector = RayCollector([make] * cfg.workers, policy, frames_per_batch=cfg.frames_per_batch,
+                             total_frames=2**62,
+                             sync=True, num_collectors=cfg.workers, ray_init_config=init,
+                             remote_configs={"num_cpus": 1},
+                             collector_kwargs={"auto_register_policy_transforms": False})
+    collector.update_policy_weights_(policy)  # the remote copies start from the learner's weights
+    return collector
 
 
 class _EnvFactory:

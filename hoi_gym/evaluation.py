@@ -58,13 +58,14 @@ BASELINES: dict[str, Callable[[list[GraspReference]], list[GraspReference]]] = {
 
 def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference, from_label: bool,
                 seed: int, asset: ObjectAsset | None = None, images: list | None = None,
-                goal: str | tuple | None = "label") -> dict:
+                goal: str | tuple | None = "label", video: list | None = None, video_every: int = 2) -> dict:
     """One evaluation episode on ``reference``; returns its figures. ``from_label``: start at the
     label and hold it by PD (the Label+PD protocol; ``policy`` is then not consulted). ``asset``: the
     object, when it is not loadable by the reference's name. ``images``: if given, receives
     ``env.render()`` at the last grasping step and at the end. ``goal``: "label" (the object's label
     pose: the motion module holds the wrist still), a (pos, quat) world pose, or None (drawn from
-    the env's ``goal_range``)."""
+    the env's ``goal_range``). ``video``: if given, receives ``env.render()`` every ``video_every``
+    steps."""
     options = {"reference": reference}
     if goal is not None:
         options["goal"] = (reference.object_pos, reference.object_quat) if isinstance(goal, str) and goal == "label" else goal
@@ -77,6 +78,8 @@ def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference,
     while True:
         obs, _, terminated, truncated, info = env.step(policy(env, obs))
         achieved.append(info["achieved_contacts"])
+        if video is not None and env._steps % video_every == 0:
+            video.append(env.render())
         if env._steps == env.grasp_steps:
             interp = hand_interpenetration(env)
             if images is not None:

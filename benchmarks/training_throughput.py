@@ -1,0 +1,59 @@
+"""PPO training throughput against env-only collection with the same workers, and 1 → 2 worker scaling.
+
+For each worker count: a PPOTrainer (the bundled policy's layout: ``--envs`` envs per worker, 195-step
+batches) runs a warm-up iteration (scene builds), then ``--iterations`` timed iterations of
+collect + learn; then the same collector collects ``--iterations`` batches with no learning. Learning
+overhead = env-only frames/s ÷ training frames/s − 1. Prints ``name: value`` lines.
+
+    python benchmarks/training_throughput.py [--iterations 4] [--envs 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+from hoi_agents.config import TrainConfig
+from hoi_agents.ppo import PPOTrainer
+
+
+def measure(workers: int, envs: int, iterations: int) -> tuple[float, float]:
+    """(training frames/s, env-only frames/s) for ``workers`` collector processes."""
+    cfg = TrainConfig(iterations=1 + iterations, envs_per_worker=envs, workers=workers, checkpoint_every=10**6)
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = PPOTrainer(cfg, tmp)
+        try:
+            trainer.cfg.iterations = 1
+            trainer.train(progress=False)  # warm-up: every worker builds its scenes
+            trainer.cfg.iterations = 1 + iterations
+            start = time.perf_counter()
+            trainer.train(progress=False)
+            train_fps = iterations * cfg.frames_per_batch / (time.perf_counter() - start)
+            start = time.perf_counter()
+            for _ in range(iterations):
+                trainer.collect()
+            env_fps = iterations * cfg.frames_per_batch / (time.perf_counter() - start)
+        finally:
+            trainer.close()
+    return train_fps, env_fps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--iterations", type=int, default=4)
+    parser.add_argument("--envs", type=int, default=8, help="envs per worker")
+    args = parser.parse_args()
+    results = {}
+    for workers in (1, 2):
+        train_fps, env_fps = measure(workers, args.envs, args.iterations)
+        results[workers] = (train_fps, env_fps)
+        print(f"workers_{workers}_train_frames_per_s: {train_fps:.0f}")
+        print(f"workers_{workers}_env_only_frames_per_s: {env_fps:.0f}")
+        print(f"workers_{workers}_learning_overhead: {env_fps / train_fps - 1:.3f}")
+    print(f"scaling_2_over_1_train: {results[2][0] / results[1][0]:.2f}")
+    print(f"scaling_2_over_1_env_only: {results[2][1] / results[1][1]:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,43 @@
+"""Export a training run as the bundled policy: hoi_agents/policies/dgrasp_right_ycb.{pt,json,png}.
+
+    python scripts/export_bundled_policy.py runs/bundled_right
+
+The .pt holds the config, normalizer and actor; the .json the training config and figures (frames,
+iterations, wall-clock of collection + learning from progress.csv); the .png the learning curves.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import torch
+import torchrl
+
+from hoi_agents import checkpoint
+from hoi_agents.plot import plot_progress, read_progress
+from hoi_agents.policy import BUNDLED, export_policy
+from hoi_agents.ppo import CHECKPOINT, PROGRESS
+
+POLICIES = Path(__file__).resolve().parents[1] / "hoi_agents" / "policies"
+
+
+def main(run: Path) -> None:
+    state = checkpoint.load(run / CHECKPOINT)
+    cols = read_progress(run / PROGRESS)
+    n = state["iteration"]
+    seconds = sum(c + u for c, u, i in zip(cols["collect_s"], cols["update_s"], cols["iteration"]) if i <= n)
+    tail = [r for r, i in zip(cols["episode_return"], cols["iteration"]) if n - 20 < i <= n]
+    meta = {"iterations": n, "frames": state["frames"], "wall_clock_h": round(seconds / 3600, 2),
+            "final_episode_return_mean20": sum(tail) / len(tail), "torch": str(torch.__version__),
+            "torchrl": str(torchrl.__version__), "command": "bash scripts/train_bundled_policy.sh",
+            "machine": "2 CPU cores, no GPU"}
+    out = export_policy(run / CHECKPOINT, POLICIES / BUNDLED, meta)
+    (POLICIES / BUNDLED).with_suffix(".json").write_text(json.dumps({"meta": meta, "config": state["config"]}, indent=2))
+    plot_progress(run, (POLICIES / BUNDLED).with_name(BUNDLED.replace(".pt", "_curves.png")))
+    print(f"exported {out} ({out.stat().st_size / 1024:.0f} kB): {meta}")
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1] if len(sys.argv) > 1 else "runs/bundled_right"))

@@ -1,0 +1,66 @@
+"""``hoi`` CLI smoke tests: train (and resume), plot, eval, and clear errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hoi_agents.cli import config_from_args, parser
+
+TINY = ["--env.objects", "ycb/025_mug", "--env.max-episode-steps", "10", "--steps-per-env", "10",
+        "--envs-per-worker", "1", "--workers", "1", "--checkpoint-every", "1"]
+
+
+def hoi(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    return subprocess.run([sys.executable, "-m", "hoi_agents.cli", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_every_config_field_is_a_flag():
+    args = parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--ppo.lr", "3e-4", "--env.contact-reward",
+                                "false", "--env.objects", "a", "b", "--iterations", "7", "--ppo.hidden", "64", "64"])
+    cfg = config_from_args(args)
+    assert cfg.ppo.lr == 3e-4 and cfg.env.contact_reward is False and cfg.env.objects == ("a", "b")
+    assert cfg.iterations == 7 and cfg.ppo.hidden == (64, 64) and cfg.ppo.gamma == 0.996  # the rest: defaults
+    with pytest.raises(SystemExit):
+        config_from_args(parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--env.side", "middle"]))
+    with pytest.raises(SystemExit):
+        parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--env.goal-space", "maybe"])
+
+
+@pytest.mark.slow
+def test_train_resume_plot_eval(tmp_path):
+    run = tmp_path / "run"
+    r = hoi("train", "dgrasp", "--run-dir", str(run), "--iterations", "1", "--quiet", *TINY, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (run / "checkpoint.pt").is_file() and json.loads((run / "config.json").read_text())["iterations"] == 1
+    again = hoi("train", "dgrasp", "--run-dir", str(run), "--iterations", "1", *TINY, cwd=tmp_path)
+    assert again.returncode != 0 and "already holds a run" in again.stderr  # nothing overwritten
+    r = hoi("train", "dgrasp", "--run-dir", str(run), "--resume", "--iterations", "2", "--quiet", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "iteration 2" in r.stdout and len((run / "progress.csv").read_text().splitlines()) == 3
+    r = hoi("plot", str(run), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (run / "curves.png").stat().st_size > 10_000
+    out = tmp_path / "table"
+    r = hoi("eval", "dgrasp", "--policy", str(run / "checkpoint.pt"), "--splits", "test", "--limit", "1",
+            "--out", str(out), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    result = json.loads(out.with_suffix(".json").read_text())
+    assert result["results"]["Ours (PPO)"]["test"]["episodes"] == 1
+    assert "| Ours (PPO) |" in out.with_suffix(".md").read_text()
+
+
+def test_bad_input_is_named(tmp_path):
+    r = hoi("train", "dgrasp", "--run-dir", str(tmp_path / "none"), "--resume", cwd=tmp_path)
+    assert r.returncode != 0 and "no checkpoint" in r.stderr
+    r = hoi("eval", "dgrasp", "--policy", str(tmp_path / "missing.pt"), cwd=tmp_path)
+    assert r.returncode != 0 and "no checkpoint" in r.stderr
+    r = hoi("plot", str(tmp_path), cwd=tmp_path)
+    assert r.returncode != 0 and "progress.csv" in r.stderr
