@@ -25,6 +25,8 @@ class EnvConfig:
     wrist_guidance: bool = True
     flat: bool = False               # Flat-RL: HOI/DGraspMotion-v0 with the wrist learned (no phase split)
     max_episode_steps: int = 0       # 0: the env id's own episode length (195; Flat-RL 234)
+    gym_id: str = ""                 # any other Gymnasium id instead (e.g. Pendulum-v1, to check a setup);
+                                     # the D-Grasp fields above then do not apply
 
 
 @dataclass

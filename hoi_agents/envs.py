@@ -14,6 +14,8 @@ from hoi_agents.config import EnvConfig
 
 
 def env_id(cfg: EnvConfig) -> str:
+    if cfg.gym_id:
+        return cfg.gym_id
     return "HOI/DGraspMotion-v0" if cfg.flat else "HOI/DGrasp-v0"
 
 
@@ -22,6 +24,8 @@ def env_kwargs(cfg: EnvConfig) -> dict:
     import hoi_gym  # noqa: F401  (registers the ids, also inside worker processes)
     from hoi_gym.grasps import load_reference_set
 
+    if cfg.gym_id:
+        return {"max_episode_steps": cfg.max_episode_steps} if cfg.max_episode_steps else {}
     kwargs = dict(side=cfg.side, collection=cfg.collection, split=cfg.split, features=cfg.features,
                   goal_space=cfg.goal_space, contact_reward=cfg.contact_reward, wrist_guidance=cfg.wrist_guidance)
     if cfg.flat:

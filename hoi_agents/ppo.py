@@ -8,7 +8,8 @@ reference's adaptive-KL learning-rate schedule on the loss' approximate KL.
 
 Determinism and resume: every iteration starts by re-seeding the collector (envs and the workers'
 sampling RNG) from (seed, iteration) and shuffles minibatches with a generator seeded the same way,
-so a run resumed from its checkpoint reproduces the uninterrupted run.
+so a run resumed from its checkpoint reproduces the uninterrupted run (local backend; the Ray
+backend seeds the remote envs but not their sampling RNG).
 """
 
 from __future__ import annotations
@@ -125,8 +126,12 @@ class PPOTrainer:
             n = self.cfg.envs_per_worker
             self.collector.map_fn("set_seed", [(seed + i * n,) for i in range(self.cfg.workers)])
             self.collector.map_fn("reset")
-        else:
+        elif self.cfg.workers > 1:
+            self.collector.set_seed(seed)  # seeds the envs and each worker's torch RNG, then resets
+        else:  # in-process: the sampling RNG is ours; reset so no episode starts before the seed
             self.collector.set_seed(seed)
+            torch.manual_seed(seed)
+            self.collector.reset()
         data = self.collector.next()
         return data.reshape(-1, self.cfg.steps_per_env)
 

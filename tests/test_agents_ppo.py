@@ -97,20 +97,21 @@ def _weights(trainer: PPOTrainer) -> dict:
 
 
 @pytest.mark.slow
-def test_resume_reproduces_the_uninterrupted_run(tmp_path):
-    """Two collector processes (the default layout): 4 iterations straight vs 2 + resume to 4."""
-    straight = PPOTrainer(tiny(workers=2, iterations=4), tmp_path / "a")
+@pytest.mark.parametrize("workers", [1, 2])
+def test_resume_reproduces_the_uninterrupted_run(tmp_path, workers):
+    """In-process and two collector processes: 4 iterations straight vs 2 + resume to 4."""
+    straight = PPOTrainer(tiny(workers=workers, iterations=4), tmp_path / "a")
     try:
         rows_a = straight.train(progress=False)
         weights_a = _weights(straight)
     finally:
         straight.close()
-    first = PPOTrainer(tiny(workers=2, iterations=2), tmp_path / "b")
+    first = PPOTrainer(tiny(workers=workers, iterations=2), tmp_path / "b")
     try:
         first.train(progress=False)
     finally:
         first.close()
-    resumed = PPOTrainer(tiny(workers=2, iterations=4), tmp_path / "b", resume=True)
+    resumed = PPOTrainer(tiny(workers=workers, iterations=4), tmp_path / "b", resume=True)
     assert resumed.iteration == 2
     try:
         rows_b = resumed.train(progress=False)
@@ -152,3 +153,19 @@ def test_exported_policy_acts_like_the_trainer(tmp_path):
     np.testing.assert_allclose(policy.act(obs), expected, rtol=1e-6)
     with pytest.raises(ValueError, match="features"):
         policy.act(np.zeros(138))
+
+
+@pytest.mark.slow
+def test_ppo_learns_a_small_control_task(tmp_path):
+    """The trainer with the reference PPO defaults (γ 0.99 for the 200-step task) raises the return
+    of Pendulum-v1 by a clear margin within about a minute: the learning machinery works end to end.
+    (On HOI/DGrasp-v0 a rise takes far more frames than a test allows: see the bundled policy's curve.)"""
+    cfg = TrainConfig(env=EnvConfig(gym_id="Pendulum-v1"), ppo=PPOConfig(reward_scale=0.1, gamma=0.99),
+                      iterations=50, steps_per_env=200, envs_per_worker=8, workers=1, checkpoint_every=1000)
+    trainer = PPOTrainer(cfg, tmp_path)
+    try:
+        returns = [r["episode_return"] for r in trainer.train(progress=False)]
+    finally:
+        trainer.close()
+    first, last = np.mean(returns[:5]), np.mean(returns[-5:])
+    assert first < -900 and last > first + 400, (first, last)
