@@ -6,17 +6,19 @@ import numpy as np
 import pytest
 
 from hoi_gym.envs import DGraspMotionEnv
-from hoi_gym.evaluation import (evaluate, hand_interpenetration, markdown_table, summarize, write_results,
-                                zero_policy)
+from hoi_gym.evaluation import (evaluate, evaluate_motion, hand_interpenetration, markdown_motion_table,
+                                markdown_table, summarize, write_results, zero_policy)
 from hoi_gym.grasps import load_reference_set
 
 
 def test_summarize_and_table_on_constructed_episodes(tmp_path):
     episodes = [
-        {"success": 1.0, "sim_dist": 2.0, "interpenetration_cm3": 1.0, "contact_ratio": 0.5, "sim_unstable": False},
-        {"success": 0.0, "sim_dist": 4.0, "interpenetration_cm3": 3.0, "contact_ratio": 0.25, "sim_unstable": False},
+        {"success": 1.0, "sim_dist": 2.0, "interpenetration_cm3": 1.0, "contact_ratio": 0.5, "mpe": 0.1,
+         "geodesic": 0.2, "sim_unstable": False},
+        {"success": 0.0, "sim_dist": 4.0, "interpenetration_cm3": 3.0, "contact_ratio": 0.25, "mpe": 0.3,
+         "geodesic": 0.4, "sim_unstable": False},
         {"success": 0.0, "sim_dist": float("nan"), "interpenetration_cm3": 2.0, "contact_ratio": float("nan"),
-         "sim_unstable": True},
+         "mpe": float("nan"), "geodesic": float("nan"), "sim_unstable": True},
     ]
     s = summarize(episodes)
     assert s["success"] == pytest.approx(1 / 3) and s["unstable"] == 1
@@ -29,6 +31,13 @@ def test_summarize_and_table_on_constructed_episodes(tmp_path):
     write_results(rows, tmp_path / "t", {"side": "right"})
     assert json.loads((tmp_path / "t.json").read_text())["results"]["Label+PD"]["train"]["episodes"] == 3
     assert (tmp_path / "t.md").read_text() == table
+    assert s["mpe"] == pytest.approx(0.2) and s["geodesic"] == pytest.approx(0.3)
+    motion = {"Ours": {"easy": s, "hard": s}}
+    assert "| Ours | 0.33 | 0.200 | 0.300 | 0.33 | 0.200 | 0.300 |" in markdown_motion_table(motion)
+    write_results(rows, tmp_path / "m", {}, motion)
+    text = (tmp_path / "m.md").read_text()
+    assert text.startswith(table) and "easy: MPE [m]" in text
+    assert json.loads((tmp_path / "m.json").read_text())["motion"]["Ours"]["hard"]["episodes"] == 3
 
 
 def test_label_pd_episodes_run_the_protocol():
@@ -54,3 +63,12 @@ def test_interpenetration_of_a_hand_pushed_into_the_object():
     q[2] += 1.0
     env.scene.set_hand_qpos("right", q)
     assert hand_interpenetration(env) == 0.0
+
+
+def test_motion_episodes_report_goal_errors():
+    refs = load_reference_set("ycb", "right", "test")[:1]
+    episodes = evaluate_motion(zero_policy, refs, "hard", goals=2, seed=3)
+    assert len(episodes) == 2
+    for e in episodes:
+        assert e["sim_unstable"] or (0.0 <= e["mpe"] < 2.0 and 0.0 <= e["geodesic"] <= np.pi)
+    assert episodes[0]["mpe"] != episodes[1]["mpe"]  # two different random goals
