@@ -107,7 +107,8 @@ def evaluate(args: argparse.Namespace) -> None:
     from hoi_agents.evaluate import evaluate_dgrasp
 
     out = evaluate_dgrasp(args.policy, splits=args.splits, baselines=args.baselines, motion=args.motion,
-                          goals=args.goals, limit=args.limit, out=Path(args.out), seed=args.seed)
+                          goals=args.goals, limit=args.limit, out=Path(args.out), seed=args.seed,
+                          compare=args.compare)
     print(out.with_suffix(".md").read_text())
     print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")
 
@@ -136,6 +137,7 @@ def parser() -> argparse.ArgumentParser:
     ed.add_argument("--policy", default="bundled", help="checkpoint or policy file, or 'bundled'")
     ed.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test", "all"])
     ed.add_argument("--baselines", action="store_true", help="add the Label+PD and Label+IK rows")
+    ed.add_argument("--compare", default=None, help="add the rows of an earlier results JSON (e.g. results/dgrasp_baselines.json)")
     ed.add_argument("--motion", action="store_true", help="add the motion table over random easy and hard goals")
     ed.add_argument("--goals", type=int, default=100, help="goals per motion set (SPEC: 100)")
     ed.add_argument("--limit", type=int, default=None, help="evaluate only the first N references of each split")

@@ -49,12 +49,16 @@ def test_train_resume_plot_eval(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (run / "curves.png").stat().st_size > 10_000
     out = tmp_path / "table"
+    baselines = Path(__file__).resolve().parents[1] / "results" / "dgrasp_baselines.json"
     r = hoi("eval", "dgrasp", "--policy", str(run / "checkpoint.pt"), "--splits", "test", "--limit", "1",
-            "--out", str(out), cwd=tmp_path)
+            "--out", str(out), "--compare", str(baselines), "--motion", "--goals", "1", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     result = json.loads(out.with_suffix(".json").read_text())
     assert result["results"]["Ours (PPO)"]["test"]["episodes"] == 1
-    assert "| Ours (PPO) |" in out.with_suffix(".md").read_text()
+    assert result["results"]["Label+PD"]["test"] == json.loads(baselines.read_text())["results"]["Label+PD"]["test"]
+    assert set(result["motion"]["Ours (PPO)"]) == {"easy", "hard"}
+    table = out.with_suffix(".md").read_text()
+    assert "| Ours (PPO) |" in table and "| Label+IK |" in table and "easy: MPE [m]" in table
 
 
 def test_bad_input_is_named(tmp_path):
