@@ -169,3 +169,18 @@ def test_ppo_learns_a_small_control_task(tmp_path):
         trainer.close()
     first, last = np.mean(returns[:5]), np.mean(returns[-5:])
     assert first < -900 and last > first + 400, (first, last)
+
+
+def test_a_failed_save_keeps_the_previous_checkpoint(tmp_path):
+    from hoi_agents import checkpoint
+
+    path = checkpoint.save_atomic({"config": {}, "iteration": 1}, tmp_path / CHECKPOINT)
+
+    class Unpicklable:
+        def __reduce__(self):
+            raise RuntimeError("killed mid-save")
+
+    with pytest.raises(RuntimeError, match="killed mid-save"):
+        checkpoint.save_atomic({"config": {}, "iteration": 2, "x": Unpicklable()}, path)
+    assert checkpoint.load(path)["iteration"] == 1
+    assert [p.name for p in tmp_path.iterdir()] == [CHECKPOINT]  # no temporary file left behind
