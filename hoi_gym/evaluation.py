@@ -140,33 +140,32 @@ def summarize(episodes: Sequence[dict]) -> dict:
             "unstable": int(sum(e["sim_unstable"] for e in episodes))}
 
 
-def markdown_table(rows: dict[str, dict[str, dict]]) -> str:
-    """A thesis-style table: one row per method, Success / SimDist / Interp. per split."""
-    splits = list(dict.fromkeys(s for r in rows.values() for s in r))  # in the order given
-    head = "| Method | " + " | ".join(f"{s}: Success | {s}: SimDist [mm/s] | {s}: Interp. [cm³]" for s in splits) + " |"
-    lines = [head, "|" + "---|" * (1 + 3 * len(splits))]
-    for method, by_split in rows.items():
-        cells = []
-        for s in splits:
-            r = by_split[s]
-            cells += [f"{r['success']:.2f}", f"{r['sim_dist_mean']:.1f} ± {r['sim_dist_std']:.1f}",
-                      f"{r['interpenetration_cm3']:.2f}"]
+GRASP_COLUMNS = (("Success", lambda r: f"{r['success']:.2f}"),
+                 ("SimDist [mm/s]", lambda r: f"{r['sim_dist_mean']:.1f} ± {r['sim_dist_std']:.1f}"),
+                 ("Interp. [cm³]", lambda r: f"{r['interpenetration_cm3']:.2f}"))
+MOTION_COLUMNS = (("Success", lambda r: f"{r['success']:.2f}"), ("MPE [m]", lambda r: f"{r['mpe']:.3f}"),
+                  ("Geod. [rad]", lambda r: f"{r['geodesic']:.3f}"))
+
+
+def _table(rows: dict[str, dict[str, dict]], columns) -> str:
+    """One row per method; per group (split or goal set, in the order given) the ``columns``."""
+    groups = list(dict.fromkeys(g for r in rows.values() for g in r))
+    head = "| Method | " + " | ".join(f"{g}: {name}" for g in groups for name, _ in columns) + " |"
+    lines = [head, "|" + "---|" * (1 + len(columns) * len(groups))]
+    for method, by_group in rows.items():
+        cells = [fmt(by_group[g]) for g in groups for _, fmt in columns]
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def markdown_table(rows: dict[str, dict[str, dict]]) -> str:
+    """A thesis-style table: one row per method, Success / SimDist / Interp. per split."""
+    return _table(rows, GRASP_COLUMNS)
 
 
 def markdown_motion_table(rows: dict[str, dict[str, dict]]) -> str:
     """The thesis' motion table: one row per method, Success / MPE / Geod. per goal set."""
-    sets = list(dict.fromkeys(s for r in rows.values() for s in r))
-    head = "| Method | " + " | ".join(f"{s}: Success | {s}: MPE [m] | {s}: Geod. [rad]" for s in sets) + " |"
-    lines = [head, "|" + "---|" * (1 + 3 * len(sets))]
-    for method, by_set in rows.items():
-        cells = []
-        for s in sets:
-            r = by_set[s]
-            cells += [f"{r['success']:.2f}", f"{r['mpe']:.3f}", f"{r['geodesic']:.3f}"]
-        lines.append(f"| {method} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    return _table(rows, MOTION_COLUMNS)
 
 
 def write_results(rows: dict[str, dict[str, dict]], out: Path, meta: dict,
