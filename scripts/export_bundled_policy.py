@@ -4,11 +4,14 @@
 
 The .pt holds the config, normalizer and actor; the .json the training config and figures (frames,
 iterations, wall-clock of collection + learning from progress.csv); the .png the learning curves.
+The run itself (checkpoint, progress.csv, config.json) is copied to results/bundled_policy_run so
+that ``scripts/train_bundled_policy.sh`` can continue it from a fresh clone.
 """
 
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -20,7 +23,9 @@ from hoi_agents.plot import plot_progress, read_progress
 from hoi_agents.policy import BUNDLED, export_policy
 from hoi_agents.ppo import CHECKPOINT, PROGRESS
 
-POLICIES = Path(__file__).resolve().parents[1] / "hoi_agents" / "policies"
+ROOT = Path(__file__).resolve().parents[1]
+POLICIES = ROOT / "hoi_agents" / "policies"
+SAVED_RUN = ROOT / "results" / "bundled_policy_run"
 
 
 def main(run: Path) -> None:
@@ -36,7 +41,11 @@ def main(run: Path) -> None:
     out = export_policy(run / CHECKPOINT, POLICIES / BUNDLED, meta)
     (POLICIES / BUNDLED).with_suffix(".json").write_text(json.dumps({"meta": meta, "config": state["config"]}, indent=2))
     plot_progress(run, (POLICIES / BUNDLED).with_name(BUNDLED.replace(".pt", "_curves.png")))
-    print(f"exported {out} ({out.stat().st_size / 1024:.0f} kB): {meta}")
+    SAVED_RUN.mkdir(parents=True, exist_ok=True)
+    for name in (CHECKPOINT, PROGRESS, "config.json"):
+        if (run / name).is_file() and (run / name).resolve() != (SAVED_RUN / name).resolve():
+            shutil.copy2(run / name, SAVED_RUN / name)
+    print(f"exported {out} ({out.stat().st_size / 1024:.0f} kB): {meta}; run saved in {SAVED_RUN}")
 
 
 if __name__ == "__main__":
