@@ -2,7 +2,9 @@
 gymnasium-robotics' HandManipulateBlock-v1, in simulated seconds per wall-clock second.
 
 Raw physics = the time the env spends inside mj_step (its frame_skip substeps on its own model), timed
-within the same run, so both figures come from the same states. Prints ``name: value`` lines.
+within the same run, so both figures come from the same states. Only env.step is timed: the resets
+between episodes (the first one of each object builds its scene) are not steps. Prints ``name: value``
+lines.
 
     python benchmarks/env_throughput.py [--steps 2000]
 """
@@ -20,15 +22,17 @@ import hoi_gym  # noqa: F401  (registers HOI/DGrasp-v0)
 
 
 def sim_seconds_per_second(env: gym.Env, steps: int, seed: int = 0) -> tuple[float, float]:
-    """(env steps per wall-clock second, simulated seconds per wall-clock second) with random actions."""
+    """(env steps per wall-clock second, simulated seconds per wall-clock second) with random actions,
+    counting the time inside env.step only."""
     env.reset(seed=seed)
     actions = np.random.default_rng(seed).uniform(-1, 1, (steps, *env.action_space.shape)).astype(np.float32)
-    start = time.perf_counter()
+    wall = 0.0
     for a in actions:
+        start = time.perf_counter()
         _, _, terminated, truncated, _ = env.step(a)
+        wall += time.perf_counter() - start
         if terminated or truncated:
             env.reset()
-    wall = time.perf_counter() - start
     return steps / wall, steps * env.unwrapped.dt / wall
 
 

@@ -1,8 +1,10 @@
 """Rigid-frame helpers. Quaternions are (4,) wxyz (MuJoCo's convention) everywhere in hoi_gym;
-scipy's Rotation (xyzw) does the math. Poses: position (3,) + quaternion (4,) of a frame in its
-parent (usually the world)."""
+scipy's Rotation (xyzw) does the math, MuJoCo's quaternion functions or plain floats where it runs
+every env step. Poses: position (3,) + quaternion (4,) of a frame in its parent (usually the world)."""
 
 from __future__ import annotations
+
+from math import atan2, pi, sqrt
 
 import mujoco
 import numpy as np
@@ -32,8 +34,34 @@ def quat_from_euler_xyz(euler: np.ndarray) -> np.ndarray:
 
 
 def euler_xyz_from_quat(quat: np.ndarray) -> np.ndarray:
-    """Intrinsic XYZ Euler angles (3,) of a wxyz quaternion, each in [-pi, pi]."""
-    return rotation(quat).as_euler("XYZ")
+    """Intrinsic XYZ Euler angles (3,) of one wxyz quaternion (4,), each in [-pi, pi].
+
+    scipy's ``Rotation.as_euler("XYZ")`` to the bit, without its per-call overhead (this runs every
+    env step). At gimbal lock (middle angle within 1e-7 rad of +-pi/2) the third angle is 0, as in
+    scipy, but without its warning.
+    """
+    return np.array(_euler_xyz(*np.asarray(quat, dtype=np.float64).tolist()))
+
+
+def _euler_xyz(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """:func:`euler_xyz_from_quat` on plain floats: scipy's quaternion method (Bernardes & Viollet,
+    2022) step for step, so the same values (to the bit, wherever neither side fuses multiply-adds),
+    hypot included: libm's, which ``abs(complex)`` calls and ``math.hypot`` does not."""
+    norm = sqrt(x * x + y * y + z * z + w * w)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    a, b, c, d = w - y, z - x, y + w, -x - z  # the permuted quaternion for the axes z, y, x
+    middle = 2.0 * atan2(abs(complex(c, d)), abs(complex(a, b)))
+    half_sum, half_diff = atan2(b, a), atan2(d, c)
+    if abs(middle) <= 1e-7:
+        first, third = -2.0 * half_sum, 0.0
+    elif abs(middle - pi) <= 1e-7:
+        first, third = -2.0 * half_diff, 0.0
+    else:
+        first, third = -(half_sum + half_diff), half_sum - half_diff
+    # first and third lie in [-2 pi, 2 pi]: one turn at most brings them into [-pi, pi]
+    first += 2 * pi if first < -pi else -2 * pi if first > pi else 0.0
+    third += 2 * pi if third < -pi else -2 * pi if third > pi else 0.0
+    return first, middle - pi / 2, third
 
 
 def matrix(quat: np.ndarray) -> np.ndarray:
@@ -45,21 +73,43 @@ def matrix(quat: np.ndarray) -> np.ndarray:
 
 
 def relative_quat(quat_a: np.ndarray, quat_b: np.ndarray) -> np.ndarray:
-    """wxyz quaternion of frame b in frame a: conj(a) * b (MuJoCo's quaternion functions)."""
-    conj, out = np.empty(4), np.empty(4)
-    mujoco.mju_negQuat(conj, np.asarray(quat_a, dtype=np.float64))
-    mujoco.mju_mulQuat(out, conj, np.asarray(quat_b, dtype=np.float64))
-    return out
+    """wxyz quaternion of frame b in frame a: conj(a) * b."""
+    return np.array(_relative(quat_a, quat_b))
 
 
-def to_local(points: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    """Express world points (..., 3) in the frame (pos, quat)."""
-    return (np.asarray(points, dtype=np.float64) - pos) @ matrix(quat)
+def relative_euler_xyz(quat_a: np.ndarray, quat_b: np.ndarray) -> tuple[float, float, float]:
+    """Intrinsic XYZ Euler angles of frame b in frame a, as 3 floats:
+    ``euler_xyz_from_quat(relative_quat(quat_a, quat_b))``, computed on plain floats."""
+    return _euler_xyz(*_relative(quat_a, quat_b))
 
 
-def to_world(points: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    """Express points (..., 3) given in the frame (pos, quat) in the world."""
-    return np.asarray(points, dtype=np.float64) @ matrix(quat).T + np.asarray(pos)
+def _relative(quat_a: np.ndarray, quat_b: np.ndarray) -> tuple[float, float, float, float]:
+    """conj(a) * b as floats, in the term order of MuJoCo's mju_mulQuat (the same values)."""
+    a0, a1, a2, a3 = np.asarray(quat_a, dtype=np.float64).tolist()
+    b0, b1, b2, b3 = np.asarray(quat_b, dtype=np.float64).tolist()
+    a1, a2, a3 = -a1, -a2, -a3
+    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
+
+
+def to_local(points: np.ndarray, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Express world points (..., 3) in the frame (pos, rot); rot: its (4,) wxyz quaternion or
+    (3, 3) rotation matrix."""
+    return (np.asarray(points, dtype=np.float64) - pos).dot(_matrix(rot))  # .dot: @, less overhead
+
+
+def to_world(points: np.ndarray, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Express points (..., 3) given in the frame (pos, rot) in the world; rot: its (4,) wxyz
+    quaternion or (3, 3) rotation matrix."""
+    return np.asarray(points, dtype=np.float64).dot(_matrix(rot).T) + np.asarray(pos)
+
+
+def _matrix(rot: np.ndarray) -> np.ndarray:
+    """The (3, 3) rotation matrix of ``rot``: a (4,) wxyz quaternion, or that matrix already."""
+    rot = np.asarray(rot, dtype=np.float64)
+    return matrix(rot) if rot.shape == (4,) else rot
 
 
 def geodesic_angle(quat_a: np.ndarray, quat_b: np.ndarray) -> float:

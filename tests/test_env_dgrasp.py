@@ -54,6 +54,20 @@ def test_same_seed_same_episode():
     assert not np.array_equal(a[0][0], c[0][0])
 
 
+def test_per_step_state_equals_the_checked_one():
+    """The env builds its DGraspState unchecked every step; the checked constructor agrees with it
+    (the rotation matrices from MuJoCo's xmat included)."""
+    env = DGraspEnv()
+    env.reset(seed=3)
+    for _ in range(20):
+        env.step(np.random.default_rng(0).uniform(-1, 1, 51).astype(np.float32))
+    state = env._state()
+    checked = task.DGraspState(**{f: getattr(state, f) for f in task.DGraspState.__dataclass_fields__
+                                  if f not in ("wrist_rot", "object_rot")})
+    for name in task.DGraspState.__dataclass_fields__:
+        np.testing.assert_array_equal(getattr(state, name), getattr(checked, name), err_msg=name)
+
+
 def test_info_has_the_same_keys_every_step_and_rewards_add_up():
     env = DGraspEnv()
     _, info0 = env.reset(seed=0)

@@ -1,7 +1,10 @@
 """Frame helpers agree with MuJoCo's own quaternion functions."""
 
+import warnings
+
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames
 
@@ -35,3 +38,23 @@ def test_local_world_round_trip_and_geodesic():
     turn = frames.quat_from_euler_xyz([0.0, 0.0, 0.7])
     assert np.isclose(frames.geodesic_angle(np.array([1.0, 0, 0, 0]), turn), 0.7)
     assert frames.quat_of(frames.rotation(-quat))[0] >= 0
+
+
+def test_euler_and_relative_quaternion_give_scipy_and_mujoco_values():
+    """The per-step float versions: the values scipy's as_euler("XYZ") and mju_mulQuat give."""
+    rng = np.random.default_rng(2)
+    gimbal = [frames.quat_from_euler_xyz([0.3, s * np.pi / 2, -0.2]) for s in (1, -1)]  # middle angle ±pi/2
+    for q in [*rng.normal(size=(200, 4)), *gimbal]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # scipy warns of the gimbal lock
+            expected = Rotation.from_quat(q[[1, 2, 3, 0]]).as_euler("XYZ")
+        np.testing.assert_array_equal(frames.euler_xyz_from_quat(q), expected)
+    for a, b in rng.normal(size=(200, 2, 4)):
+        a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+        conj, expected = np.zeros(4), np.zeros(4)
+        mujoco.mju_negQuat(conj, a)
+        mujoco.mju_mulQuat(expected, conj, b)
+        np.testing.assert_array_equal(frames.relative_quat(a, b), expected)
+        np.testing.assert_array_equal(frames.relative_euler_xyz(a, b), frames.euler_xyz_from_quat(expected))
+    pts, pos, quat = rng.normal(size=(5, 3)), rng.normal(size=3), frames.quat_from_euler_xyz([0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(frames.to_world(pts, pos, quat), frames.to_world(pts, pos, frames.matrix(quat)))

@@ -10,7 +10,7 @@ Reward: w_x r_x + w_q r_q + w_c r_c + w_i r_i + regularisers, each term in ``inf
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import mujoco
@@ -34,12 +34,37 @@ TABLE_NO_HAND = (8, 1)
 TABLE_DEFAULT = (1, 1)
 
 
-_BAD = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+# MuJoCo's warnings for NaN / huge qpos, qvel and qacc (consecutive in mjtWarning)
+_BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
+assert _BAD.stop - _BAD.start == 3
+_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 
 
-def _instability_warnings(data: mujoco.MjData) -> int:
-    """How many times MuJoCo has flagged NaN / huge qpos, qvel or qacc in ``data``."""
-    return sum(data.warning[w].number for w in _BAD)
+class _DataViews(NamedTuple):
+    """Views into one MjData's buffers, fetched once (each MjData attribute access makes a new
+    array; the buffers live as long as the MjData)."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    xpos: np.ndarray
+    xquat: np.ndarray
+    xmat: np.ndarray
+    site_xpos: np.ndarray
+    bad_warnings: np.ndarray  # how often MuJoCo flagged each of the _BAD warnings
+
+    @classmethod
+    def of(cls, data: mujoco.MjData) -> _DataViews:
+        return cls(data.qpos, data.qvel, data.ctrl, data.xpos, data.xquat, data.xmat, data.site_xpos,
+                   data.warning.number[_BAD])
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as the equal slice when its ids are consecutive (indexing with it makes a view,
+    far cheaper than the array's copy), else ``index`` itself."""
+    start = int(index[0]) if len(index) else 0
+    stop = start + len(index)
+    return slice(start, stop) if np.array_equal(index, np.arange(start, stop)) else index
 
 
 class DGraspEnv(gym.Env, EzPickle):
@@ -87,6 +112,7 @@ class DGraspEnv(gym.Env, EzPickle):
         self._assets: dict[str, ObjectAsset] = {}
         self._scenes: dict[str, Any] = {}
         self._limits = joint_limits(side)
+        self._lower, self._upper = self._limits.T.copy()
         dim = task.FEATURE_DIM if features == "dgrasp" else task.RAW_DIM
         big = np.finfo(np.float32).max  # every finite float32: Φ is unnormalized (SPEC), but never inf
         self.observation_space = spaces.Box(-big, big, (dim,), np.float32)
@@ -122,8 +148,17 @@ class DGraspEnv(gym.Env, EzPickle):
             self._renderer = None
         self.scene, self.asset, self.reference = scene, asset, ref
         self.model, self.data = scene.model, scene.data
+        self._opt, self._views = self.model.opt, _DataViews.of(self.data)
         self._hand = scene.hands[self.side]
         self._body = scene.object_body_id(asset.name)
+        # live views of the object's position and rotation matrix (MuJoCo's xmat: mju_quat2Mat of xquat)
+        self._object_xpos = self._views.xpos[self._body]
+        self._object_xmat = self._views.xmat[self._body].reshape(3, 3)
+        self._frame_bodies = np.array([self._hand.palm_body, self._body])  # palm, object
+        self._joints, self._finger_dof, self._actuators = (
+            _as_slice(self._hand.qpos), _as_slice(self._hand.dof[6:]), _as_slice(self._hand.actuators))
+        self._velocity = np.empty((2, 6))  # mj_objectVelocity's output for the palm and the object
+        self._velocity_rows = tuple(zip(self._velocity, self._frame_bodies.tolist()))
         self._geom_link = link_of_geom(self.model, self._hand)
         self._table_geom = self.model.geom("table_col").id
         self._free_qpos = self.model.jnt_qposadr[self.model.body_jntadr[self._body]]
@@ -204,15 +239,15 @@ class DGraspEnv(gym.Env, EzPickle):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (HAND_DOF,):
             raise ValueError(f"action: expected shape ({HAND_DOF},), got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not task.all_finite(a):
             raise ValueError("action: contains NaN or inf")
-        m, d = self.model, self.data
         self._before_step()
-        d.ctrl[self._hand.actuators] = self._targets(a)
-        warnings_before = _instability_warnings(d)
-        mujoco.mj_step(m, d, self.frame_skip)
+        views = self._views
+        views.ctrl[self._actuators] = self._targets(a)
+        warnings_before = sum(views.bad_warnings.tolist())
+        mujoco.mj_step(self.model, self.data, self.frame_skip)
         self._steps += 1
-        if _instability_warnings(d) > warnings_before:
+        if sum(views.bad_warnings.tolist()) > warnings_before:
             # physics blew up (MuJoCo resets the data when it does): end the episode, keep the
             # last valid observation; the next reset() starts clean
             self._unstable = True
@@ -224,7 +259,7 @@ class DGraspEnv(gym.Env, EzPickle):
         terms = task.reward_terms(state, self.goal, self.asset.mass, errors=errors)
         total, weighted = task.reward(terms, self.reward_weights)
         self._last_obs = self._observe(state, errors)
-        info = self._info(state, weighted)
+        info = self._info(state, weighted, errors.touching, terms["contact"])
         return self._last_obs, total, False, self._after_step(state, info), info
 
     def _before_step(self) -> None:
@@ -235,11 +270,12 @@ class DGraspEnv(gym.Env, EzPickle):
         guidance (the label wrist carried by the current object pose) when enabled."""
         if self._hold is not None:
             return self._hold.copy()
-        d = self.data
         wrist = None
         if self.wrist_guidance:
-            wrist = task.wrist_guidance_target(self.goal.wrist_pos, d.xpos[self._body], d.xquat[self._body])
-        return task.pd_targets(a, task.action_base(d.qpos[self._hand.qpos], wrist), self._limits)
+            wrist = task.wrist_guidance_target(self.goal.wrist_pos, self._object_xpos, self._object_xmat)
+        # the checks of task.pd_targets are step()'s
+        return task._pd_targets(a, task.action_base(self._views.qpos[self._joints], wrist), self._lower,
+                                self._upper, task.ACTION_SCALE)
 
     def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
         """Hook after every step (``state`` None after a blow-up); may add to ``info``; returns
@@ -249,19 +285,22 @@ class DGraspEnv(gym.Env, EzPickle):
     # ------------------------------------------------------------------ state, observation, info
 
     def _state(self) -> task.DGraspState:
-        m, d, hand = self.model, self.data, self._hand
-        palm = hand.palm_body
-        wrist_vel, obj_vel = np.zeros(6), np.zeros(6)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, palm, wrist_vel, 0)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self._body, obj_vel, 0)
-        _, forces = hand_contacts(m, d, hand, self._body, self._geom_link)
-        return task.DGraspState(
-            qpos=d.qpos[hand.qpos], wrist_vel=np.concatenate([wrist_vel[3:], wrist_vel[:3]]),
-            finger_vel=d.qvel[hand.dof[6:]], wrist_pos=d.xpos[palm], wrist_quat=d.xquat[palm],
-            object_pos=d.xpos[self._body], object_quat=d.xquat[self._body],
-            object_vel=np.concatenate([obj_vel[3:], obj_vel[:3]]),
+        """The current simulation state; every array a fresh copy (``take``: numpy's cheaper path
+        for rows), none checked."""
+        m, d, v, bodies = self.model, self.data, self._views, self._frame_bodies
+        for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
+        vel = self._velocity.take(_LINEAR_FIRST, axis=1)
+        pos, quat = v.xpos.take(bodies, axis=0), v.xquat.take(bodies, axis=0)
+        rot = v.xmat.take(bodies, axis=0).reshape(2, 3, 3)  # mju_quat2Mat of xquat
+        _, forces = hand_contacts(m, d, self._hand, self._body, self._geom_link)
+        return task.DGraspState.trusted(
+            qpos=v.qpos[self._joints].copy(), wrist_vel=vel[0], finger_vel=v.qvel[self._finger_dof].copy(),
+            wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1], object_vel=vel[1],
+            wrist_rot=rot[0], object_rot=rot[1],
             # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
-            link_forces=forces * m.opt.timestep, keypoints=d.site_xpos[hand.keypoint_sites],
+            link_forces=forces * self._opt.timestep,
+            keypoints=v.site_xpos.take(self._hand.keypoint_sites, axis=0),
         )
 
     def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
@@ -273,15 +312,20 @@ class DGraspEnv(gym.Env, EzPickle):
                 obs[task.FEATURE_LAYOUT[block]] = 0.0
         return obs
 
-    def _info(self, state: task.DGraspState | None, weighted: dict | None = None) -> dict:
+    def _info(self, state: task.DGraspState | None, weighted: dict | None = None,
+              achieved: np.ndarray | None = None, ratio: float | None = None) -> dict:
+        """``achieved`` (the links touching the object) and ``ratio`` (matched / target contacts,
+        the unweighted r_c): this step's, if already known."""
         target = self.goal.target_contacts
-        achieved = np.zeros(16, bool) if state is None else state.link_forces > 0
-        ratio = task.contact_reward(target, achieved.astype(float))  # matched / target contacts
+        if achieved is None:
+            achieved = np.zeros(16, bool) if state is None else state.link_forces > 0
+        if ratio is None:
+            ratio = task.contact_reward(target, achieved.astype(float))
         return {
             **(weighted or {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}),
             "achieved_contacts": achieved, "target_contacts": target.copy(), "contact_ratio": ratio,
             # grasp phase: the thumb and at least half of the target links touch the object
-            "is_success": bool(achieved[13:].any() and ratio >= 0.5),
+            "is_success": bool(np.count_nonzero(achieved[13:]) and ratio >= 0.5),
             "phase": "grasp", "object_name": self.asset.name, "sim_unstable": self._unstable,
         }
 

@@ -72,6 +72,7 @@ class DGraspMotionEnv(DGraspEnv):
             obs = self._last_obs = self._observe(self._state())
         self._track: list[np.ndarray] = []
         self._heights: list[float] = []
+        self._held = True  # no failure (metrics.failure_step) in the track so far
         self._frozen: np.ndarray | None = None
         self._metrics: dict[str, float] = {}
         self.phase = "grasp"
@@ -97,7 +98,7 @@ class DGraspMotionEnv(DGraspEnv):
             return obs
         if self.goal_pos is None:
             return np.concatenate([obs, np.zeros(GOAL_FEATURES, np.float32)])
-        to_wrist = frames.matrix(state.wrist_quat)
+        to_wrist = state.wrist_rot
         turn = Rotation.from_quat(frames.relative_quat(state.object_quat, self.goal_quat)[[1, 2, 3, 0]])
         goal = np.concatenate([(self.goal_pos - state.object_pos) @ to_wrist, turn.as_rotvec() @ to_wrist])
         return np.concatenate([obs, goal.astype(np.float32)])
@@ -138,6 +139,9 @@ class DGraspMotionEnv(DGraspEnv):
         d, palm = self.data, self._hand.palm_body
         self._track.append(frames.to_local(d.xpos[self._body], d.xpos[palm], d.xquat[palm]))
         self._heights.append(float(d.xpos[self._body, 2]))
+        if self._held and len(self._track) > 1:  # a step fails on its own against the first: test the new one
+            first_and_new = np.array([self._track[0], self._track[-1]])
+            self._held = metrics.failure_step(first_and_new, np.array([self._heights[0], self._heights[-1]])) is None
 
     def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
         if state is None:  # blown up: the base env truncates; no metrics for this episode
@@ -163,7 +167,5 @@ class DGraspMotionEnv(DGraspEnv):
         info["goal_pos"], info["goal_quat"] = self.goal_pos.copy(), self.goal_quat.copy()
         info.update(self._metrics)
         if self.phase == "motion":
-            track = np.array(self._track)
-            held = len(track) < 2 or metrics.failure_step(track, np.array(self._heights)) is None
-            info["is_success"] = bool(self._metrics["success"] == 1.0) if self._metrics else held
+            info["is_success"] = bool(self._metrics["success"] == 1.0) if self._metrics else self._held
         return info

@@ -18,29 +18,30 @@ def link_of_geom(model: mujoco.MjModel, hand: HandIndex) -> np.ndarray:
 
 def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand: HandIndex, body_id: int,
                   geom_link: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Contacts of the hand's links with body ``body_id``.
+    """Contacts of the hand's links with body ``body_id`` (not one of those links).
 
     Returns flags (16,) bool and force magnitudes (16,) [N] (norm of the contact force, summed over
     a link's contacts). ``geom_link``: cached :func:`link_of_geom` for speed.
     """
     lookup = link_of_geom(model, hand) if geom_link is None else geom_link
-    flags = np.zeros(16, dtype=bool)
-    forces = np.zeros(16)
+    flags, forces = np.zeros(16, dtype=bool), np.zeros(16)
     n = data.ncon
     if n == 0:
         return flags, forces
-    geoms = data.contact.geom[:n]
-    bodies = model.geom_bodyid[geoms]
+    geoms = data.contact.geom.ravel()  # contact i's two geoms at 2 i and 2 i + 1 (the ncon contacts)
     links = lookup[geoms]
-    hit1 = (links[:, 0] >= 0) & (bodies[:, 1] == body_id)
-    hit2 = (links[:, 1] >= 0) & (bodies[:, 0] == body_id)
-    wrench = np.zeros(6)
-    for i in np.flatnonzero(hit1 | hit2):
-        link = links[i, 0] if hit1[i] else links[i, 1]
-        mujoco.mj_contactForce(model, data, int(i), wrench)
-        flags[link] = True
-        forces[link] += np.linalg.norm(wrench[:3])
-    return flags, forces
+    where = np.flatnonzero(links >= 0)  # the sides on a hand link, in contact order
+    if len(where):  # ... whose other side (2 i + 1 - s) is on the body
+        where = where[model.geom_bodyid[geoms[where ^ 1]] == body_id]
+    if len(where) == 0:
+        return flags, forces
+    link = links[where]
+    wrench = np.empty((len(where), 6))
+    for row, i in zip(wrench, (where >> 1).tolist()):
+        mujoco.mj_contactForce(model, data, i, row)
+    flags[link] = True
+    # bincount sums in contact order, as a loop of forces[link] += ‖f‖ would
+    return flags, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=16)
 
 
 def link_distances(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.ndarray, geom_link: np.ndarray,

@@ -7,10 +7,17 @@ wxyz; metres, radians, seconds, kilograms. Keypoints follow ``hoi_gym.hand.keypo
 (wrist, 15 joints, then the 5 tips), contact links ``contact_link_names()`` (palm, then
 proximal/middle/distal per finger). No MuJoCo here: an env reads its simulation into a
 :class:`DGraspState` and calls these functions.
+
+Every step runs through this module, so the per-step math is lean: the public functions check their
+arguments and call an unchecked twin (leading underscore) with the same math, which the composites
+(:func:`goal_errors`, :func:`reward_terms`, :func:`dgrasp_features`) and the env call on a state's
+and a goal's arrays, checked when those were built. Constant operands are arrays, not Python
+scalars (numpy converts a scalar operand on every call), and 3-vectors often go through plain floats.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
@@ -28,9 +35,11 @@ IMPULSE_CAP_PER_KG = 5.0  # lambda: the impulse term saturates at lambda * m_o
 BETA_RATES = (0.001, 0.0005)  # motion-synthesis ramps per step: position, rotation
 
 
-def _array(name: str, value, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
-    """A copy of ``value`` as ``dtype``; ValueError naming ``name`` if its shape is not ``shape``."""
-    arr = np.array(value, dtype=dtype)
+def _array(name: str, value, shape: tuple[int, ...], dtype=np.float64,
+           copy: bool | None = None) -> np.ndarray:
+    """``value`` as a ``dtype`` array (a copy if ``copy``, else only where a conversion needs one);
+    ValueError naming ``name`` if its shape is not ``shape``."""
+    arr = np.array(value, dtype=dtype, copy=copy)
     if arr.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
     return arr
@@ -38,7 +47,7 @@ def _array(name: str, value, shape: tuple[int, ...], dtype=np.float64) -> np.nda
 
 def _set_arrays(obj, shapes: dict[str, tuple[int, ...]], dtype=np.float64) -> None:
     for name, shape in shapes.items():
-        value = _array(f"{type(obj).__name__}.{name}", getattr(obj, name), shape, dtype)
+        value = _array(f"{type(obj).__name__}.{name}", getattr(obj, name), shape, dtype, copy=True)
         object.__setattr__(obj, name, value)
 
 
@@ -82,6 +91,7 @@ class DGraspState:
     wrist_pos (3,), wrist_quat (4,): palm frame pose. object_pos (3,), object_quat (4,): object pose.
     object_vel (6,): object linear then angular velocity. link_forces (16,): contact force (or
     impulse) magnitude of each contact link on the object, >= 0. keypoints (21, 3): current keypoints.
+    ``wrist_rot``, ``object_rot`` (3, 3): the rotation matrices of wrist_quat and object_quat, derived.
     """
 
     qpos: np.ndarray
@@ -94,6 +104,8 @@ class DGraspState:
     object_vel: np.ndarray
     link_forces: np.ndarray
     keypoints: np.ndarray
+    wrist_rot: np.ndarray = field(init=False, repr=False)
+    object_rot: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         _set_arrays(self, {
@@ -101,6 +113,17 @@ class DGraspState:
             "wrist_quat": (4,), "object_pos": (3,), "object_quat": (4,), "object_vel": (6,),
             "link_forces": (N_CONTACT_LINKS,), "keypoints": (N_KEYPOINTS, 3),
         })
+        object.__setattr__(self, "wrist_rot", frames.matrix(self.wrist_quat))
+        object.__setattr__(self, "object_rot", frames.matrix(self.object_quat))
+
+    @classmethod
+    def trusted(cls, **arrays: np.ndarray) -> DGraspState:
+        """A state of fresh float64 arrays of the shapes above, the two rotation matrices included,
+        kept as given: no copies, no checks. For a caller that builds them so every step (the env,
+        from MuJoCo's xmat, which is mju_quat2Mat of xquat); everyone else constructs it checked."""
+        state = object.__new__(cls)
+        state.__dict__.update(arrays)  # what the frozen __init__ does, less its checks
+        return state
 
 
 # ---------------------------------------------------------------------------------------- goals
@@ -118,12 +141,14 @@ _KEYPOINT_WEIGHTS = keypoint_weights()
 def keypoint_offsets(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     """(21, 3) x̄ − x in the WORLD frame: the object-frame targets mapped through the current object
     pose, minus the current keypoints."""
-    return frames.to_world(goal.keypoints, state.object_pos, state.object_quat) - state.keypoints
+    return frames.to_world(goal.keypoints, state.object_pos, state.object_rot) - state.keypoints
 
 
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
+    """Angles (an array, or one float: then plain float math) wrapped to [-pi, pi)."""
+    if not isinstance(angle, float):
+        angle = np.asarray(angle)
+    return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
 def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
@@ -133,22 +158,26 @@ def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     frame), intrinsic XYZ, wrapped to [-pi, pi).
     """
     # interpretation: the reference code does not wrap this difference; wrapping removes 2*pi jumps
-    wrist_in_object = frames.relative_quat(state.object_quat, state.wrist_quat)
-    wrist = wrap_angle(goal.wrist_euler - frames.euler_xyz_from_quat(wrist_in_object))
+    current = frames.relative_euler_xyz(state.object_quat, state.wrist_quat)
+    wrist = [wrap_angle(g - c) for g, c in zip(goal.wrist_euler.tolist(), current)]  # floats: cheaper for 3
     return np.concatenate([wrist, goal.finger_pose - state.qpos[6:]])
 
 
 def matched_contacts(target_contacts: np.ndarray, link_forces: np.ndarray) -> np.ndarray:
     """(16,) bool 1[f > 0 ∧ ḡ_c]: target links that touch the object."""
-    target = _array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
-    return target & (_array("link_forces", link_forces, (N_CONTACT_LINKS,)) > 0)
+    return (_array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
+            & _touching(_array("link_forces", link_forces, (N_CONTACT_LINKS,))))
+
+
+_NO_FORCE = np.zeros(N_CONTACT_LINKS)
+
+
+def _touching(link_forces: np.ndarray) -> np.ndarray:
+    """(16,) bool 1[f > 0]: the links that touch the object."""
+    return link_forces > _NO_FORCE
 
 
 # -------------------------------------------------------------------------------------- rewards
-
-def _clip(term: float) -> float:
-    return max(TERM_CLIP, float(term))
-
 
 def position_reward(offsets: np.ndarray) -> float:
     """r_x = −Σ_i w_i d_i² over the 63 keypoint coordinates, clipped at >= -10.
@@ -159,33 +188,55 @@ def position_reward(offsets: np.ndarray) -> float:
     d = np.asarray(offsets, dtype=np.float64)
     if d.shape not in ((N_KEYPOINTS, 3), (3 * N_KEYPOINTS,)):
         raise ValueError(f"offsets: expected shape ({N_KEYPOINTS}, 3) or ({3 * N_KEYPOINTS},), got {d.shape}")
-    return _clip(-_KEYPOINT_WEIGHTS @ d.ravel() ** 2)
+    return _position_reward(d)
+
+
+def _position_reward(offsets: np.ndarray) -> float:
+    return max(TERM_CLIP, -float(_KEYPOINT_WEIGHTS.dot(offsets.ravel() ** 2)))  # .dot: @, less overhead
 
 
 def pose_reward(pose_err: np.ndarray) -> float:
     """r_q = −‖g̃_q‖ (not squared) of the (48,) pose error, clipped at >= -10."""
-    return _clip(-np.linalg.norm(_array("pose_err", pose_err, (3 + N_FINGER_DOF,))))
+    return _pose_reward(_array("pose_err", pose_err, (3 + N_FINGER_DOF,)))
+
+
+def _pose_reward(pose_err: np.ndarray) -> float:
+    return max(TERM_CLIP, -math.sqrt(pose_err.dot(pose_err)))  # np.linalg.norm's formula
 
 
 def contact_reward(target_contacts: np.ndarray, link_forces: np.ndarray) -> float:
     """Matched target contacts / target contacts, in [0, 1]; 0 for a label with no target contact."""
     target = _array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
+    return _contact_reward(target, matched_contacts(target, link_forces))
+
+
+def _contact_reward(target: np.ndarray, matched: np.ndarray) -> float:
+    """From the target and the :func:`matched_contacts`."""
     n_target = int(np.count_nonzero(target))
-    return float(matched_contacts(target, link_forces).sum() / n_target) if n_target else 0.0
+    return int(np.count_nonzero(matched)) / n_target if n_target else 0.0
 
 
 def impulse_reward(target_contacts: np.ndarray, link_forces: np.ndarray, object_mass: float,
                    cap_per_kg: float = IMPULSE_CAP_PER_KG) -> float:
     """min(ḡ_cᵀ f, λ m_o): force (or impulse) on the target links, capped at λ = ``cap_per_kg``
     times the object mass [kg]."""
-    target = _array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
-    total = _array("link_forces", link_forces, (N_CONTACT_LINKS,))[target].sum()
-    return _clip(min(total, cap_per_kg * object_mass))
+    return _impulse_reward(_array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool),
+                           _array("link_forces", link_forces, (N_CONTACT_LINKS,)), object_mass, cap_per_kg)
+
+
+def _impulse_reward(target: np.ndarray, link_forces: np.ndarray, object_mass: float,
+                    cap_per_kg: float) -> float:
+    return max(TERM_CLIP, float(min(np.add.reduce(link_forces[target]), cap_per_kg * object_mass)))
 
 
 def velocity_penalty(velocity: np.ndarray) -> float:
     """−‖v‖² of a (3,) velocity, clipped at >= -10 (rotations do not change it, so any frame)."""
-    return _clip(-np.sum(_array("velocity", velocity, (3,)) ** 2))
+    return _velocity_penalty(*_array("velocity", velocity, (3,)).tolist())
+
+
+def _velocity_penalty(x: float, y: float, z: float) -> float:
+    """From the velocity's components (floats)."""
+    return max(TERM_CLIP, -(x * x + y * y + z * z))  # np.sum's order for three terms
 
 
 @dataclass(frozen=True)
@@ -206,16 +257,21 @@ REWARD_TERMS = tuple(f.name for f in fields(RewardWeights))
 
 
 class GoalErrors(NamedTuple):
-    """The goal errors both Φ and the reward use: keypoint offsets x̄ − x (21, 3), world frame, and
-    the pose error g̃_q (48,). Compute once per step with :func:`goal_errors`."""
+    """What Φ, the reward and the env's info share: keypoint offsets x̄ − x (21, 3), world frame,
+    the pose error g̃_q (48,), the links touching the object (16,) bool and the
+    :func:`matched_contacts` among them. Compute once per step with :func:`goal_errors`."""
 
     offsets: np.ndarray
     pose: np.ndarray
+    touching: np.ndarray
+    matched: np.ndarray
 
 
 def goal_errors(state: DGraspState, goal: DGraspGoal) -> GoalErrors:
     """:class:`GoalErrors` of ``state`` against ``goal``."""
-    return GoalErrors(keypoint_offsets(state, goal), pose_error(state, goal))
+    touching = _touching(state.link_forces)
+    return GoalErrors(keypoint_offsets(state, goal), pose_error(state, goal), touching,
+                      goal.target_contacts & touching)
 
 
 def reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float,
@@ -226,23 +282,27 @@ def reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float,
     # interpretation: "object velocity in wrist frame" is the object's world linear velocity rotated
     # into the wrist frame (as the reference code), not its velocity relative to the moving wrist
     errors = errors or goal_errors(state, goal)
+    object_vel, wrist_vel = state.object_vel.tolist(), state.wrist_vel.tolist()
     return {
-        "position": position_reward(errors.offsets),
-        "pose": pose_reward(errors.pose),
-        "contact": contact_reward(goal.target_contacts, state.link_forces),
-        "impulse": impulse_reward(goal.target_contacts, state.link_forces, object_mass, impulse_cap_per_kg),
-        "object_velocity": velocity_penalty(state.object_vel[:3]),
-        "wrist_linear_velocity": velocity_penalty(state.wrist_vel[:3]),
-        "wrist_angular_velocity": velocity_penalty(state.wrist_vel[3:]),
+        "position": _position_reward(errors.offsets),
+        "pose": _pose_reward(errors.pose),
+        "contact": _contact_reward(goal.target_contacts, errors.matched),
+        "impulse": _impulse_reward(goal.target_contacts, state.link_forces, object_mass, impulse_cap_per_kg),
+        "object_velocity": _velocity_penalty(*object_vel[:3]),
+        "wrist_linear_velocity": _velocity_penalty(*wrist_vel[:3]),
+        "wrist_angular_velocity": _velocity_penalty(*wrist_vel[3:]),
     }
+
+
+_REWARD_KEYS = {name: f"reward_{name}" for name in REWARD_TERMS}
 
 
 def reward(terms: dict[str, float],
            weights: RewardWeights = RewardWeights()) -> tuple[float, dict[str, float]]:
     """Total reward and the weighted terms as ``reward_<term>`` (the same keys every step)."""
-    if set(terms) != set(REWARD_TERMS):
+    if terms.keys() != _REWARD_KEYS.keys():
         raise ValueError(f"reward terms: expected keys {REWARD_TERMS}, got {tuple(terms)}")
-    weighted = {f"reward_{name}": getattr(weights, name) * float(terms[name]) for name in REWARD_TERMS}
+    weighted = {key: getattr(weights, name) * float(terms[name]) for name, key in _REWARD_KEYS.items()}
     return float(sum(weighted.values())), weighted
 
 
@@ -273,6 +333,13 @@ FEATURE_LAYOUT = _layout((
     ("object_euler", 3),                      # intrinsic XYZ Euler of the object in the wrist frame
 ))
 FEATURE_DIM = 279
+# the blocks of Φ in the order dgrasp_features computes them (first the world 3-vectors it rotates
+# into the wrist frame in one product), and Φ = computed[_FROM_COMPUTED]
+_COMPUTED_ORDER = ("wrist_velocity", "keypoint_goal", "wrist_object_position", "object_velocity",
+                   "object_displacement", "height_above_table", "qpos", "finger_velocity", "pose_goal",
+                   "target_contacts", "link_forces", "matched_contacts", "object_euler")
+_FROM_COMPUTED = np.argsort(np.concatenate([np.arange(FEATURE_DIM)[FEATURE_LAYOUT[name]]
+                                            for name in _COMPUTED_ORDER]))
 
 # the state s without the feature layer (raw-state ablation), all WORLD frame: 138 dims
 RAW_LAYOUT = _layout((
@@ -296,26 +363,16 @@ def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.n
     """
     errors = errors or goal_errors(state, goal)
     start = _array("object_start_pos", object_start_pos, (3,))
-    to_wrist = frames.matrix(state.wrist_quat)  # world row vectors v -> wrist frame: v @ R = (Rᵀ vᵀ)ᵀ
     # interpretation: "height above table" is the wrist's, as in the reference code: the world
     # vertical (0, 0, wrist z − table z) in the wrist frame (with wrist−object it gives the object's)
-    parts = {
-        "qpos": state.qpos,
-        "wrist_velocity": state.wrist_vel.reshape(2, 3) @ to_wrist,
-        "finger_velocity": state.finger_vel,
-        "keypoint_goal": errors.offsets @ to_wrist,
-        "pose_goal": errors.pose,
-        "wrist_object_position": (state.wrist_pos - state.object_pos) @ to_wrist,
-        "object_velocity": state.object_vel.reshape(2, 3) @ to_wrist,
-        "target_contacts": goal.target_contacts,
-        "link_forces": state.link_forces,
-        "matched_contacts": matched_contacts(goal.target_contacts, state.link_forces),
-        "object_displacement": (state.object_pos - start) @ to_wrist,
-        "height_above_table": np.array([0.0, 0.0, state.wrist_pos[2] - float(table_height)]) @ to_wrist,
-        "object_euler": frames.euler_xyz_from_quat(frames.relative_quat(state.wrist_quat, state.object_quat)),
-    }
-    return np.concatenate([np.asarray(parts[name], dtype=np.float64).ravel()
-                           for name in FEATURE_LAYOUT]).astype(np.float32)
+    world = np.concatenate([state.wrist_vel, errors.offsets.ravel(), state.wrist_pos - state.object_pos,
+                            state.object_vel, state.object_pos - start,
+                            (0.0, 0.0, state.wrist_pos[2] - float(table_height))])
+    to_wrist = state.wrist_rot  # world row vectors v -> wrist frame: v @ R = (Rᵀ vᵀ)ᵀ
+    return np.concatenate([
+        world.reshape(-1, 3).dot(to_wrist).ravel(), state.qpos, state.finger_vel, errors.pose,
+        goal.target_contacts, state.link_forces, errors.matched,
+        frames.relative_euler_xyz(state.wrist_quat, state.object_quat)], dtype=np.float32)[_FROM_COMPUTED]
 
 
 def raw_features(state: DGraspState) -> np.ndarray:
@@ -337,17 +394,21 @@ ACTION_SCALE.setflags(write=False)
 
 
 def wrist_guidance_target(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
-                          object_quat: np.ndarray) -> np.ndarray:
+                          object_rot: np.ndarray) -> np.ndarray:
     """(3,) world wrist-position bias q_b = x̄_h: the label wrist position (OBJECT frame, e.g.
-    ``DGraspGoal.wrist_pos``) carried along by the current object pose."""
+    ``DGraspGoal.wrist_pos``) carried along by the current object pose; object_rot: the object's
+    (4,) wxyz quaternion or (3, 3) rotation matrix."""
+    rot = np.asarray(object_rot, dtype=np.float64)
+    if rot.shape not in ((4,), (3, 3)):
+        raise ValueError(f"object_rot: expected shape (4,) or (3, 3), got {rot.shape}")
     return frames.to_world(_array("wrist_pos_object", wrist_pos_object, (3,)),
-                           _array("object_pos", object_pos, (3,)), _array("object_quat", object_quat, (4,)))
+                           _array("object_pos", object_pos, (3,)), rot)
 
 
 def action_base(qpos: np.ndarray, wrist: np.ndarray | None = None) -> np.ndarray:
     """(51,) PD bias q_b: the current joint vector, its first 3 (wrist position) or 6 (wrist
     position and Euler) entries replaced by ``wrist`` when given (wrist guidance, motion synthesis)."""
-    base = _array("qpos", qpos, (HAND_DOF,))
+    base = _array("qpos", qpos, (HAND_DOF,), copy=True)
     if wrist is not None:
         w = np.asarray(wrist, dtype=np.float64)
         if w.shape not in ((3,), (6,)):
@@ -363,11 +424,28 @@ def pd_targets(action: np.ndarray, base: np.ndarray, limits: np.ndarray,
     ``action`` (51,) is clipped to the action space [-1, 1] first; NaN or inf raises ValueError.
     """
     a = _array("action", action, (HAND_DOF,))
-    if not np.all(np.isfinite(a)):
+    if not all_finite(a):
         raise ValueError("action: contains NaN or inf")
     lim = _array("limits", limits, (HAND_DOF, 2))
-    q_ref = _array("base", base, (HAND_DOF,)) + _array("scale", scale, (HAND_DOF,)) * np.clip(a, -1.0, 1.0)
-    return np.clip(q_ref, lim[:, 0], lim[:, 1])
+    return _pd_targets(a, _array("base", base, (HAND_DOF,)), lim[:, 0], lim[:, 1],
+                       _array("scale", scale, (HAND_DOF,)))
+
+
+_NO_ACTION, _ACTION_LOW, _ACTION_HIGH = np.zeros(HAND_DOF), np.full(HAND_DOF, -1.0), np.ones(HAND_DOF)
+
+
+def all_finite(action: np.ndarray) -> bool:
+    """Whether a (51,) float64 action has no NaN or inf: its product with zeros is NaN if it has
+    one (0 · inf is NaN), a test cheaper than np.isfinite(action).all()."""
+    return not math.isnan(action.dot(_NO_ACTION))
+
+
+def _pd_targets(action: np.ndarray, base: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                scale: np.ndarray) -> np.ndarray:
+    """:func:`pd_targets` on checked, finite arrays, the limits as (51,) lower and upper bounds."""
+    # np.minimum(np.maximum(...)) is np.clip less its dispatch overhead
+    clipped = np.minimum(np.maximum(action, _ACTION_LOW), _ACTION_HIGH)
+    return np.minimum(np.maximum(base + scale * clipped, lower), upper)
 
 
 # ----------------------------------------------------------------------------- motion synthesis
