@@ -36,6 +36,8 @@ def plot_progress(run_dir: Path, out: Path | None = None) -> Path:
     for ax, (key, title) in zip(axes.flat, PANELS):
         ax.plot(frames, cols[key], lw=0.8)
         ax.set_title(title)
+        if key == "lr":
+            ax.set_yscale("log")
         ax.set_xlabel("env frames [M]")
         ax.grid(alpha=0.3)
     fig.suptitle(f"PPO, {run_dir.name}")

@@ -189,11 +189,12 @@ class PPOTrainer:
                 t0 = time.perf_counter()
                 data = self.collect()
                 t1 = time.perf_counter()
+                stats = episode_stats(data)  # before the update scales the rewards
                 logs = self.update(data)
                 t2 = time.perf_counter()
                 self.frames += data.numel()
                 self.iteration += 1
-                row = {"iteration": self.iteration, "frames": self.frames, **episode_stats(data), **logs,
+                row = {"iteration": self.iteration, "frames": self.frames, **stats, **logs,
                        "std": self._std(),
                        "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0)}
                 rows.append(row)

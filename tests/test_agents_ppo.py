@@ -73,7 +73,9 @@ def test_config_round_trip_and_unknown_keys():
 
 
 def test_short_run_end_to_end(tmp_path):
-    trainer = PPOTrainer(tiny(iterations=2), tmp_path)
+    cfg = tiny(iterations=2)
+    cfg.ppo.reward_scale = 0.01
+    trainer = PPOTrainer(cfg, tmp_path)
     try:
         rows = trainer.train(progress=False)
     finally:
@@ -83,6 +85,8 @@ def test_short_run_end_to_end(tmp_path):
         for key in ("loss_objective", "loss_critic", "kl", "lr", "std", "step_reward"):
             assert math.isfinite(r[key]), (key, r[key])
     assert rows[0]["episodes"] == 2 and math.isfinite(rows[0]["episode_return"])
+    # logs are unscaled: 12 steps of mean reward make the episode return
+    assert rows[0]["episode_return"] == pytest.approx(12 * rows[0]["step_reward"], rel=1e-4)
     assert (tmp_path / CHECKPOINT).is_file() and any((tmp_path / "tb").iterdir())
     with (tmp_path / PROGRESS).open() as f:
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2]
