@@ -176,6 +176,23 @@ def test_blow_up_truncates_and_reset_recovers():
     assert not truncated and not info["sim_unstable"]
 
 
+def test_mujoco_fatal_error_truncates_like_a_blow_up(monkeypatch):
+    import mujoco
+
+    env = DGraspEnv()
+    env.reset(seed=0)
+
+    def fail(*args):
+        raise mujoco.FatalError("FactorizeHessian: rank-deficient sparse Hessian")
+
+    monkeypatch.setattr(mujoco, "mj_step", fail)
+    _, reward, terminated, truncated, info = env.step(np.zeros(51, np.float32))
+    assert truncated and not terminated and info["sim_unstable"] and reward == 0.0
+    monkeypatch.undo()
+    obs, info = env.reset(seed=1)
+    assert np.all(np.isfinite(obs)) and not info["sim_unstable"]
+
+
 def test_env_pickles_and_renders():
     env = DGraspEnv(render_mode="rgb_array", width=160, height=120)
     clone = pickle.loads(pickle.dumps(env))

@@ -245,9 +245,13 @@ class DGraspEnv(gym.Env, EzPickle):
         views = self._views
         views.ctrl[self._actuators] = self._targets(a)
         warnings_before = sum(views.bad_warnings.tolist())
-        mujoco.mj_step(self.model, self.data, self.frame_skip)
+        try:
+            mujoco.mj_step(self.model, self.data, self.frame_skip)
+            fatal = False
+        except mujoco.FatalError:  # e.g. "rank-deficient sparse Hessian" once the state has diverged
+            fatal = True
         self._steps += 1
-        if sum(views.bad_warnings.tolist()) > warnings_before:
+        if fatal or sum(views.bad_warnings.tolist()) > warnings_before:
             # physics blew up (MuJoCo resets the data when it does): end the episode, keep the
             # last valid observation; the next reset() starts clean
             self._unstable = True
