@@ -1,18 +1,19 @@
 """PPO training throughput against env-only collection with the same workers, and 1 → 2 worker scaling.
 
 For each worker count: a PPOTrainer (the bundled policy's layout: ``--envs`` envs per worker, 195-step
-batches) runs a warm-up iteration (scene builds), then ``--iterations`` timed iterations of
-collect + learn; then the same collector collects ``--iterations`` batches with no learning. Learning
-overhead = env-only frames/s ÷ training frames/s − 1. Prints ``name: value`` lines.
+batches) runs a warm-up iteration (scene builds), then ``--iterations`` timed iterations. Each
+iteration's collection time (the collector stepping the envs with the policy) and learning time (GAE,
+PPO epochs, weight sync) are timed by the trainer itself, so both figures come from the same batches:
+env-only frames/s = frames / collection time, training frames/s = frames / (collection + learning),
+learning overhead = learning / collection time. Prints ``name: value`` lines.
 
-    python benchmarks/training_throughput.py [--iterations 4] [--envs 8]
+    python benchmarks/training_throughput.py [--iterations 10] [--envs 8]
 """
 
 from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 
 from hoi_agents.config import TrainConfig
 from hoi_agents.ppo import PPOTrainer
@@ -24,24 +25,17 @@ def measure(workers: int, envs: int, iterations: int) -> tuple[float, float]:
     with tempfile.TemporaryDirectory() as tmp:
         trainer = PPOTrainer(cfg, tmp)
         try:
-            trainer.cfg.iterations = 1
-            trainer.train(progress=False)  # warm-up: every worker builds its scenes
-            trainer.cfg.iterations = 1 + iterations
-            start = time.perf_counter()
-            trainer.train(progress=False)
-            train_fps = iterations * cfg.frames_per_batch / (time.perf_counter() - start)
-            start = time.perf_counter()
-            for _ in range(iterations):
-                trainer.collect()
-            env_fps = iterations * cfg.frames_per_batch / (time.perf_counter() - start)
+            rows = trainer.train(progress=False)[1:]  # the first iteration builds every worker's scenes
         finally:
             trainer.close()
-    return train_fps, env_fps
+    frames = sum(cfg.frames_per_batch for _ in rows)
+    collect, learn = sum(r["collect_s"] for r in rows), sum(r["update_s"] for r in rows)
+    return frames / (collect + learn), frames / collect
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--iterations", type=int, default=4)
+    parser.add_argument("--iterations", type=int, default=10)
     parser.add_argument("--envs", type=int, default=8, help="envs per worker")
     args = parser.parse_args()
     results = {}
