@@ -193,6 +193,45 @@ def test_mujoco_fatal_error_truncates_like_a_blow_up(monkeypatch):
     assert np.all(np.isfinite(obs)) and not info["sim_unstable"]
 
 
+def test_human_render_mode_needs_a_display(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    with pytest.raises(ValueError, match="needs a display"):
+        DGraspEnv(render_mode="human")
+
+
+def test_human_render_mode_drives_the_passive_viewer(monkeypatch):
+    """With a display, 'human' opens MuJoCo's passive viewer once and syncs it on reset and every
+    step (the viewer itself is replaced here: this machine has no screen)."""
+    import mujoco.viewer
+
+    calls = {"launch": 0, "sync": 0, "close": 0}
+
+    class FakeViewer:
+        cam = mujoco.MjvCamera()
+
+        def sync(self):
+            calls["sync"] += 1
+
+        def close(self):
+            calls["close"] += 1
+
+    def launch(model, data, **kwargs):
+        calls["launch"] += 1
+        return FakeViewer()
+
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", launch)
+    env = DGraspEnv(render_mode="human", references=load_reference_set("ycb", "right", "test")[:1])
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.zeros(51, np.float32))
+    assert env.render() is None
+    env.close()
+    assert calls == {"launch": 1, "sync": 5, "close": 1}
+
+
 def test_env_pickles_and_renders():
     env = DGraspEnv(render_mode="rgb_array", width=160, height=120)
     clone = pickle.loads(pickle.dumps(env))

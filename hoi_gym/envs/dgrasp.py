@@ -22,7 +22,7 @@ from hoi_gym import frames
 from hoi_gym.grasps import GraspReference, generate, load_reference_set
 from hoi_gym.hand import HAND_DOF, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object
-from hoi_gym.sim import TIMESTEP, SceneRenderer, build_scene, hand_contacts, link_of_geom
+from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, build_scene, hand_contacts, link_of_geom
 from hoi_gym.sim.scene import TABLE_HEIGHT
 from hoi_gym.tasks import dgrasp as task
 
@@ -79,7 +79,7 @@ class DGraspEnv(gym.Env, EzPickle):
     reset_noise_pos [m] (wrist x, y) and reset_noise_rot [rad] (wrist Euler): uniform half-widths.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
 
     def __init__(self, side: str = "right", collection: str = "ycb", split: str = "train",
                  references: list[GraspReference] | None = None, features: str = "dgrasp",
@@ -95,6 +95,9 @@ class DGraspEnv(gym.Env, EzPickle):
             raise ValueError(f"features must be 'dgrasp' or 'raw', got {features!r}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        if render_mode == "human" and not has_display():
+            raise ValueError("render_mode='human' needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set); "
+                             "use render_mode='rgb_array' on a headless machine")
         self.metadata = {**self.metadata, "render_fps": round(1.0 / (TIMESTEP * frame_skip))}
         self.side, self.features, self.goal_space = side, features, goal_space
         self.wrist_guidance, self.frame_skip = wrist_guidance, frame_skip
@@ -196,6 +199,7 @@ class DGraspEnv(gym.Env, EzPickle):
             raise ValueError(f"options['hold_pose']: expected shape ({HAND_DOF},), got {self._hold.shape}")
         state = self._state()
         self._last_obs = self._observe(state)
+        self._show()
         return self._last_obs, self._info(state)
 
     def _choose(self, options: dict) -> tuple[GraspReference, str | ObjectAsset]:
@@ -257,6 +261,7 @@ class DGraspEnv(gym.Env, EzPickle):
             self._unstable = True
             info = self._info(None)
             self._after_step(None, info)
+            self._show()
             return self._last_obs, 0.0, False, True, info
         state = self._state()
         errors = task.goal_errors(state, self.goal)  # shared by the reward and Φ
@@ -264,7 +269,9 @@ class DGraspEnv(gym.Env, EzPickle):
         total, weighted = task.reward(terms, self.reward_weights)
         self._last_obs = self._observe(state, errors)
         info = self._info(state, weighted, errors.touching, terms["contact"])
-        return self._last_obs, total, False, self._after_step(state, info), info
+        truncated = self._after_step(state, info)
+        self._show()
+        return self._last_obs, total, False, truncated, info
 
     def _before_step(self) -> None:
         """Hook before the PD targets are set (phase switches in subclasses)."""
@@ -336,12 +343,19 @@ class DGraspEnv(gym.Env, EzPickle):
     # ------------------------------------------------------------------ rendering
 
     def render(self):
-        if self.render_mode != "rgb_array":
+        """rgb_array: (height, width, 3) uint8 of the current state; human: update the viewer window
+        (done after every reset and step, as Gymnasium's human mode does); None without a mode."""
+        if self.render_mode is None:
             return None
         if self._renderer is None:
-            self._renderer = SceneRenderer(self.model, *self._render_size)
+            self._renderer = (HumanViewer(self.model, self.data) if self.render_mode == "human"
+                              else SceneRenderer(self.model, *self._render_size))
         centre = self.data.xpos[self._body] + np.array([0.0, 0.0, self.asset.height / 2])
         return self._renderer.render(self.data, lookat=centre, distance=0.55, azimuth=150.0, elevation=-25.0)
+
+    def _show(self) -> None:
+        if self.render_mode == "human":
+            self.render()
 
     def close(self):
         if getattr(self, "_renderer", None) is not None:

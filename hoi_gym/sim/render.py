@@ -1,10 +1,42 @@
 """Headless RGB rendering (set MUJOCO_GL=egl on a machine without a display); shadows and
-reflections off for speed."""
+reflections off for speed. ``HumanViewer``: MuJoCo's interactive passive viewer, where a display
+exists."""
 
 from __future__ import annotations
 
+import os
+import sys
+
 import mujoco
 import numpy as np
+
+
+def has_display() -> bool:
+    """Whether an interactive window can open (an X11 / Wayland display, or macOS / Windows)."""
+    return sys.platform in ("darwin", "win32") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+class HumanViewer:
+    """MuJoCo's passive viewer on one (model, data) pair: ``render(data, ...)`` shows the current
+    state (the camera is placed on the first call, then the user's); returns None."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
+        import mujoco.viewer
+
+        self._viewer = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
+        self._placed = False
+
+    def render(self, data: mujoco.MjData, lookat=(0.0, 0.0, 0.5), distance: float = 0.6,
+               azimuth: float = 135.0, elevation: float = -25.0) -> None:
+        if not self._placed:
+            cam = self._viewer.cam
+            cam.lookat[:] = lookat
+            cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
+            self._placed = True
+        self._viewer.sync()
+
+    def close(self) -> None:
+        self._viewer.close()
 
 
 class SceneRenderer:
