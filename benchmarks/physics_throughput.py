@@ -13,7 +13,6 @@ import argparse
 import time
 
 import mujoco
-import numpy as np
 
 from hoi_gym.grasps import generate
 from hoi_gym.objects import load_object

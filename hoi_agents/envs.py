@@ -43,8 +43,6 @@ def env_kwargs(cfg: EnvConfig) -> dict:
 
 def make_env(cfg: EnvConfig) -> EnvBase:
     """One TorchRL env (float32 observation and action, reward, done/terminated/truncated)."""
-    import hoi_gym  # noqa: F401
-
     return TransformedEnv(GymEnv(env_id(cfg), **env_kwargs(cfg)), StepCounter())
 
 
