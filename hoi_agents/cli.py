@@ -86,12 +86,8 @@ def train(args: argparse.Namespace) -> None:
     from hoi_agents.ppo import CHECKPOINT, PPOTrainer
 
     run_dir = Path(args.run_dir)
-    if args.resume and not (run_dir / CHECKPOINT).is_file():
-        raise SystemExit(f"hoi: error: --resume: no checkpoint in {run_dir}")
-    if not args.resume and (run_dir / CHECKPOINT).exists():
-        raise SystemExit(f"hoi: error: {run_dir} already holds a run (use --resume, or another --run-dir)")
     cfg = config_from_args(args)
-    trainer = PPOTrainer(cfg, run_dir, resume=args.resume)
+    trainer = PPOTrainer(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.json").write_text(json.dumps(to_dict(trainer.cfg), indent=2))
     start = time.perf_counter()

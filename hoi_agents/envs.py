@@ -22,7 +22,6 @@ def env_id(cfg: EnvConfig) -> str:
 def env_kwargs(cfg: EnvConfig) -> dict:
     """gym.make kwargs of the env described by ``cfg``; ``objects`` restricts the reference set."""
     import hoi_gym  # noqa: F401  (registers the ids, also inside worker processes)
-    from hoi_gym.grasps import load_reference_set
 
     if cfg.gym_id:
         return {"max_episode_steps": cfg.max_episode_steps} if cfg.max_episode_steps else {}
@@ -33,12 +32,23 @@ def env_kwargs(cfg: EnvConfig) -> dict:
     if cfg.max_episode_steps:
         kwargs["max_episode_steps"] = cfg.max_episode_steps
     if cfg.objects:
-        refs = [r for r in load_reference_set(cfg.collection, cfg.side, cfg.split) if r.object_name in cfg.objects]
-        missing = set(cfg.objects) - {r.object_name for r in refs}
-        if missing:
-            raise ValueError(f"no {cfg.split} references of {cfg.collection!r} for objects {sorted(missing)}")
-        kwargs["references"] = refs
+        kwargs["references"] = references(cfg, cfg.split)
     return kwargs
+
+
+def references(cfg: EnvConfig, split: str) -> list:
+    """The bundled references of ``cfg``'s collection and side in ``split``, restricted to
+    ``cfg.objects`` when given (an object without references there raises ValueError)."""
+    from hoi_gym.grasps import load_reference_set
+
+    refs = load_reference_set(cfg.collection, cfg.side, split)
+    if not cfg.objects:
+        return refs
+    refs = [r for r in refs if r.object_name in cfg.objects]
+    missing = set(cfg.objects) - {r.object_name for r in refs}
+    if missing:
+        raise ValueError(f"no {split} references of {cfg.collection!r} for objects {sorted(missing)}")
+    return refs
 
 
 def make_env(cfg: EnvConfig) -> EnvBase:

@@ -8,8 +8,8 @@ import time
 from pathlib import Path
 
 from hoi_gym.evaluation import BASELINES, evaluate, evaluate_motion, summarize, write_results, zero_policy
-from hoi_gym.grasps import load_reference_set
 
+from hoi_agents.envs import references
 from hoi_agents.policy import TrainedPolicy, load_policy
 
 POLICY_ROW = "Ours (PPO)"
@@ -17,10 +17,7 @@ STATIC_ROW = "Ours + static grasp"
 
 
 def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:
-    env = policy.config.env
-    refs = load_reference_set(env.collection, env.side, split)
-    if env.objects:
-        refs = [r for r in refs if r.object_name in env.objects]
+    refs = references(policy.config.env, split)
     return refs[:limit] if limit else refs
 
 
