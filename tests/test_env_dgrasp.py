@@ -176,6 +176,28 @@ def test_blow_up_truncates_and_reset_recovers():
     assert not truncated and not info["sim_unstable"]
 
 
+@pytest.mark.parametrize("armature", [None, 0.0])
+def test_wrist_at_the_euler_singularity_stays_stable(refs, armature):
+    """Wrist y within 0.05 rad of ±pi/2 aligns the x and z hinges; random actions must not blow the
+    wrist up. With the armature removed (0.0) the same episodes do blow up: the test can fail."""
+    env = DGraspEnv(references=refs[:12])
+    rng = np.random.default_rng(0)
+    blown = 0
+    for i, ref in enumerate(refs[:12]):
+        q = ref.qpos.copy()
+        q[4] = (-1) ** i * (np.pi / 2 - rng.uniform(0.0, 0.05))
+        q[2] += 0.3  # clear of the object and the table
+        env.reset(seed=i, options={"reference": ref, "start_qpos": q})
+        if armature is not None:
+            env.model.dof_armature[env._hand.dof[3:6]] = armature
+        for _ in range(100):
+            truncated, info = env.step(rng.uniform(-1, 1, 51).astype(np.float32))[3:]
+            if truncated:
+                blown += info["sim_unstable"]
+                break
+    assert (blown == 0) if armature is None else (blown > 0)
+
+
 def test_mujoco_fatal_error_truncates_like_a_blow_up(monkeypatch):
     import mujoco
 

@@ -10,7 +10,10 @@ Deviations from the reference (MuJoCo is not RaiSim), each also noted in CHANGEL
 - joint damping 10 (wrist slides) / 1 (revolute), from the reference URDF: kp 50 / kd 0.1-0.2
   alone is under-damped in MuJoCo's explicit PD and blows up within 0.5 s (SPEC §0.1);
 - gravity compensation on every hand body (RaiSim's PD carries a feed-forward term);
-- finger-link inertia from the collision capsules at the link's table mass (the reference has 0).
+- finger-link inertia from the collision capsules at the link's table mass (the reference has 0);
+- armature 2e-5 kg m² on the three wrist hinges: at wrist y = ±pi/2 the x and z hinge axes align and
+  the joint-space inertia turns singular (MuJoCo flags QACC and the episode blows up); 2e-5 is
+  1-5% of the hand's rotational inertia about the wrist axes (4e-4 to 1.5e-3).
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ HAND_FRICTION = (0.8, 0.005, 0.0001)  # D-Grasp: hand-object friction 0.8
 HAND_SOLREF = (0.005, 1.0)  # time constant >= 2 dt at dt = 2.22 ms
 HAND_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 LIMIT_SOLREF = (0.005, 1.0)  # joint limits as stiff as the contacts, so contacts cannot force joints past them
+WRIST_HINGE_ARMATURE = 2e-5  # [kg m²] keeps the Euler-hinge chain regular at y = ±pi/2 (module docstring)
 
 
 def _mirror_pos(p: np.ndarray, side: str) -> np.ndarray:
@@ -111,6 +115,7 @@ def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = KP, kd_wrist_
             name=p + name, axis=axis, range=[lo, hi], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
             type=mujoco.mjtJoint.mjJNT_SLIDE if kind == "slide" else mujoco.mjtJoint.mjJNT_HINGE,
             damping=damping_wrist_pos if kind == "slide" else damping,
+            armature=0.0 if kind == "slide" else WRIST_HINGE_ARMATURE,
         )
     add_collision(palm, "palm")
     mesh = palm_visual_mesh(side)
