@@ -26,7 +26,8 @@ def env_kwargs(cfg: EnvConfig) -> dict:
     if cfg.gym_id:
         return {"max_episode_steps": cfg.max_episode_steps} if cfg.max_episode_steps else {}
     kwargs = dict(side=cfg.side, collection=cfg.collection, split=cfg.split, features=cfg.features,
-                  goal_space=cfg.goal_space, contact_reward=cfg.contact_reward, wrist_guidance=cfg.wrist_guidance)
+                  goal_space=cfg.goal_space, contact_reward=cfg.contact_reward, wrist_guidance=cfg.wrist_guidance,
+                  label_start_prob=cfg.label_start_prob)
     if cfg.flat:
         kwargs["flat"] = True
     if cfg.max_episode_steps:

@@ -114,6 +114,28 @@ def test_options_choose_object_and_reference(refs):
     np.testing.assert_allclose(env.data.qpos[env.scene.hands["right"].qpos], start)
 
 
+def test_label_start_curriculum(refs):
+    """label_start_prob: that fraction of plain resets starts exactly at the label; 0 leaves the
+    reference's start (and its random stream) untouched."""
+    hand = lambda env: env.data.qpos[env.scene.hands["right"].qpos].copy()
+    always, never, half = (DGraspEnv(references=refs[:40], label_start_prob=p) for p in (1.0, 0.0, 0.5))
+    for seed in range(3):
+        always.reset(seed=seed)
+        np.testing.assert_array_equal(hand(always), always.reference.qpos)
+        never.reset(seed=seed)
+        assert np.linalg.norm(hand(never)[:3] - never.reference.qpos[:3]) > 0.05
+        default = DGraspEnv(references=refs[:40])
+        default.reset(seed=seed)
+        np.testing.assert_array_equal(hand(default), hand(never))
+    at_label = []
+    for seed in range(40):
+        half.reset(seed=seed)
+        at_label.append(np.array_equal(hand(half), half.reference.qpos))
+    assert 10 <= sum(at_label) <= 30
+    with pytest.raises(ValueError, match="label_start_prob"):
+        DGraspEnv(label_start_prob=1.5)
+
+
 def test_wrist_guidance_brings_the_wrist_to_the_label(refs):
     ref = refs[0]
     env = DGraspEnv()

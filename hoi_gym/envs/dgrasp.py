@@ -77,6 +77,8 @@ class DGraspEnv(gym.Env, EzPickle):
     drops r_c and the impulse term. wrist_guidance=False biases the wrist on its current position.
     start_distance [m]: how far behind the label wrist the hand starts (along object -> wrist).
     reset_noise_pos [m] (wrist x, y) and reset_noise_rot [rad] (wrist Euler): uniform half-widths.
+    label_start_prob: fraction of episodes that start at the label itself, no noise (reference state
+    initialization, a training curriculum not in the reference; 0 keeps the reference protocol).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
@@ -87,12 +89,15 @@ class DGraspEnv(gym.Env, EzPickle):
                  reward_weights: task.RewardWeights | None = None, start_distance: float = 0.1,
                  reset_noise_pos: float = 0.02, reset_noise_rot: float = 0.05,
                  frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
-                 width: int = 480, height: int = 360):
+                 width: int = 480, height: int = 360, label_start_prob: float = 0.0):
         EzPickle.__init__(self, side, collection, split, references, features, goal_space, contact_reward,
                           wrist_guidance, reward_weights, start_distance, reset_noise_pos, reset_noise_rot,
-                          frame_skip, render_mode, width, height)
+                          frame_skip, render_mode, width, height, label_start_prob)
         if features not in ("dgrasp", "raw"):
             raise ValueError(f"features must be 'dgrasp' or 'raw', got {features!r}")
+        if not 0.0 <= label_start_prob <= 1.0:
+            raise ValueError(f"label_start_prob must be in [0, 1], got {label_start_prob}")
+        self.label_start_prob = label_start_prob
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         if render_mode == "human" and not has_display():
@@ -189,6 +194,9 @@ class DGraspEnv(gym.Env, EzPickle):
         m.geom_contype[self._table_geom], m.geom_conaffinity[self._table_geom] = (
             TABLE_DEFAULT if supported else TABLE_NO_HAND)
         start = options.get("start_qpos")
+        # the draw only when the curriculum is on, so label_start_prob=0 keeps the reference's RNG stream
+        if start is None and self.label_start_prob > 0 and self.np_random.uniform() < self.label_start_prob:
+            start = ref.qpos
         start = self._start_pose(ref) if start is None else np.asarray(start, dtype=np.float64)
         self.scene.set_hand_qpos(self.side, start)
         self._object_start = d.xpos[self._body].copy()
