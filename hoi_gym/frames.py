@@ -103,7 +103,12 @@ def to_local(points: np.ndarray, pos: np.ndarray, rot: np.ndarray) -> np.ndarray
 def to_world(points: np.ndarray, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
     """Express points (..., 3) given in the frame (pos, rot) in the world; rot: its (4,) wxyz
     quaternion or (3, 3) rotation matrix."""
-    return np.asarray(points, dtype=np.float64).dot(_matrix(rot).T) + np.asarray(pos)
+    return _to_world(np.asarray(points, dtype=np.float64), np.asarray(pos), _matrix(rot))
+
+
+def _to_world(points: np.ndarray, pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
+    """:func:`to_world` on float64 arrays, ``mat`` the (3, 3) rotation matrix."""
+    return points.dot(mat.T) + pos  # .dot: @, less overhead
 
 
 def _matrix(rot: np.ndarray) -> np.ndarray:

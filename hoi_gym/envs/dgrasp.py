@@ -22,7 +22,7 @@ from hoi_gym import frames
 from hoi_gym.grasps import GraspReference, generate, load_reference_set
 from hoi_gym.hand import HAND_DOF, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object
-from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, build_scene, hand_contacts, link_of_geom
+from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, build_scene, contact_pair_links, link_contacts
 from hoi_gym.sim.scene import TABLE_HEIGHT
 from hoi_gym.tasks import dgrasp as task
 
@@ -162,7 +162,7 @@ class DGraspEnv(gym.Env, EzPickle):
             _as_slice(self._hand.qpos), _as_slice(self._hand.dof[6:]), _as_slice(self._hand.actuators))
         self._velocity = np.empty((2, 6))  # mj_objectVelocity's output for the palm and the object
         self._velocity_rows = tuple(zip(self._velocity, self._frame_bodies.tolist()))
-        self._geom_link = link_of_geom(self.model, self._hand)
+        self._pair_links = contact_pair_links(self.model, self._hand, self._body)
         self._table_geom = self.model.geom("table_col").id
         self._free_qpos = self.model.jnt_qposadr[self.model.body_jntadr[self._body]]
         self.goal = task.DGraspGoal.from_reference(ref)
@@ -304,7 +304,7 @@ class DGraspEnv(gym.Env, EzPickle):
         vel = self._velocity.take(_LINEAR_FIRST, axis=1)
         pos, quat = v.xpos.take(bodies, axis=0), v.xquat.take(bodies, axis=0)
         rot = v.xmat.take(bodies, axis=0).reshape(2, 3, 3)  # mju_quat2Mat of xquat
-        _, forces = hand_contacts(m, d, self._hand, self._body, self._geom_link)
+        _, forces = link_contacts(m, d, self._pair_links)
         return task.DGraspState.trusted(
             qpos=v.qpos[self._joints].copy(), wrist_vel=vel[0], finger_vel=v.qvel[self._finger_dof].copy(),
             wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1], object_vel=vel[1],

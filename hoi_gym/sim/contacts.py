@@ -16,6 +16,19 @@ def link_of_geom(model: mujoco.MjModel, hand: HandIndex) -> np.ndarray:
     return lookup
 
 
+def contact_pair_links(model: mujoco.MjModel, hand: HandIndex, body_id: int,
+                       geom_link: np.ndarray | None = None) -> np.ndarray:
+    """(ngeom, ngeom) contact-link index 0-15 of a contact between geoms (g1, g2), either order,
+    when one is on a hand link and the other on body ``body_id`` (not one of those links); -1 for
+    every other pair. ``geom_link``: cached :func:`link_of_geom`."""
+    lookup = link_of_geom(model, hand) if geom_link is None else geom_link
+    on_hand, on_body = lookup >= 0, model.geom_bodyid == body_id
+    table = np.full((model.ngeom, model.ngeom), -1, dtype=np.int64)
+    table[np.ix_(on_hand, on_body)] = lookup[on_hand, None]
+    table[np.ix_(on_body, on_hand)] = lookup[None, on_hand]
+    return table
+
+
 def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand: HandIndex, body_id: int,
                   geom_link: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Contacts of the hand's links with body ``body_id`` (not one of those links).
@@ -23,25 +36,33 @@ def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand: HandIndex, b
     Returns flags (16,) bool and force magnitudes (16,) [N] (norm of the contact force, summed over
     a link's contacts). ``geom_link``: cached :func:`link_of_geom` for speed.
     """
-    lookup = link_of_geom(model, hand) if geom_link is None else geom_link
-    flags, forces = np.zeros(16, dtype=bool), np.zeros(16)
-    n = data.ncon
-    if n == 0:
-        return flags, forces
-    geoms = data.contact.geom.ravel()  # contact i's two geoms at 2 i and 2 i + 1 (the ncon contacts)
-    links = lookup[geoms]
-    where = np.flatnonzero(links >= 0)  # the sides on a hand link, in contact order
-    if len(where):  # ... whose other side (2 i + 1 - s) is on the body
-        where = where[model.geom_bodyid[geoms[where ^ 1]] == body_id]
+    links, forces = link_contacts(model, data, contact_pair_links(model, hand, body_id, geom_link))
+    flags = np.zeros(16, dtype=bool)
+    flags[links] = True
+    return flags, forces
+
+
+_NO_LINKS = np.zeros(0, dtype=np.int64)
+_NO_LINKS.setflags(write=False)
+
+
+def link_contacts(model: mujoco.MjModel, data: mujoco.MjData,
+                  pair_links: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The contact link of each of the current contacts that :func:`contact_pair_links`
+    (``pair_links``) maps to one, in contact order (k,), and the force magnitudes per link (16,) [N]."""
+    if data.ncon == 0:
+        return _NO_LINKS, np.zeros(16)
+    geom = data.contact.geom  # (ncon, 2)
+    links = pair_links[geom[:, 0], geom[:, 1]]
+    where = np.flatnonzero(links >= 0)
     if len(where) == 0:
-        return flags, forces
+        return _NO_LINKS, np.zeros(16)
     link = links[where]
     wrench = np.empty((len(where), 6))
-    for row, i in zip(wrench, (where >> 1).tolist()):
+    for row, i in zip(wrench, where.tolist()):
         mujoco.mj_contactForce(model, data, i, row)
-    flags[link] = True
     # bincount sums in contact order, as a loop of forces[link] += ‖f‖ would
-    return flags, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=16)
+    return link, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=16)
 
 
 def link_distances(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.ndarray, geom_link: np.ndarray,
