@@ -37,7 +37,8 @@ TABLE_DEFAULT = (1, 1)
 # MuJoCo's warnings for NaN / huge qpos, qvel and qacc (consecutive in mjtWarning)
 _BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
 assert _BAD.stop - _BAD.start == 3
-_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
+_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])
+_CONTACT_TERM = task.REWARD_TERMS.index("contact")  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 
 
 class _DataViews(NamedTuple):
@@ -105,7 +106,7 @@ class DGraspEnv(gym.Env, EzPickle):
         weights = reward_weights or task.RewardWeights()
         if not contact_reward:
             weights = task.RewardWeights(**{**vars(weights), "contact": 0.0, "impulse": 0.0})
-        self.reward_weights = weights
+        self.reward_weights, self._weights = weights, task.weight_values(weights)
         self.references = list(references) if references is not None else load_reference_set(collection, side, split)
         if not self.references:
             raise ValueError("DGraspEnv: no grasp references to draw episodes from")
@@ -265,10 +266,10 @@ class DGraspEnv(gym.Env, EzPickle):
             return self._last_obs, 0.0, False, True, info
         state = self._state()
         errors = task.goal_errors(state, self.goal)  # shared by the reward and Φ
-        terms = task.reward_terms(state, self.goal, self.asset.mass, errors=errors)
-        total, weighted = task.reward(terms, self.reward_weights)
+        terms = task._reward_terms(state, self.goal, self.asset.mass, task.IMPULSE_CAP_PER_KG, errors)
+        total, weighted = task._reward(terms, self._weights)
         self._last_obs = self._observe(state, errors)
-        info = self._info(state, weighted, errors.touching, terms["contact"])
+        info = self._info(state, weighted, errors.touching, terms[_CONTACT_TERM])
         truncated = self._after_step(state, info)
         self._show()
         return self._last_obs, total, False, truncated, info
@@ -283,9 +284,9 @@ class DGraspEnv(gym.Env, EzPickle):
             return self._hold.copy()
         wrist = None
         if self.wrist_guidance:
-            wrist = task.wrist_guidance_target(self.goal.wrist_pos, self._object_xpos, self._object_xmat)
+            wrist = task._wrist_guidance_target(self.goal.wrist_pos, self._object_xpos, self._object_xmat)
         # the checks of task.pd_targets are step()'s
-        return task._pd_targets(a, task.action_base(self._views.qpos[self._joints], wrist), self._lower,
+        return task._pd_targets(a, task._action_base(self._views.qpos[self._joints], wrist), self._lower,
                                 self._upper, task.ACTION_SCALE)
 
     def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
@@ -317,7 +318,8 @@ class DGraspEnv(gym.Env, EzPickle):
     def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
         if self.features == "raw":
             return task.raw_features(state)
-        obs = task.dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT, errors)
+        obs = task._dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT,
+                                    errors or task.goal_errors(state, self.goal))
         if not self.goal_space:
             for block in ("keypoint_goal", "pose_goal", "target_contacts", "matched_contacts"):
                 obs[task.FEATURE_LAYOUT[block]] = 0.0

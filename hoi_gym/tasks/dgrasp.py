@@ -141,7 +141,7 @@ _KEYPOINT_WEIGHTS = keypoint_weights()
 def keypoint_offsets(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     """(21, 3) x̄ − x in the WORLD frame: the object-frame targets mapped through the current object
     pose, minus the current keypoints."""
-    return frames.to_world(goal.keypoints, state.object_pos, state.object_rot) - state.keypoints
+    return frames._to_world(goal.keypoints, state.object_pos, state.object_rot) - state.keypoints
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
@@ -281,17 +281,19 @@ def reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float,
     ``errors``: this step's :func:`goal_errors`, if already computed."""
     # interpretation: "object velocity in wrist frame" is the object's world linear velocity rotated
     # into the wrist frame (as the reference code), not its velocity relative to the moving wrist
-    errors = errors or goal_errors(state, goal)
+    return dict(zip(REWARD_TERMS, _reward_terms(state, goal, object_mass, impulse_cap_per_kg,
+                                                errors or goal_errors(state, goal))))
+
+
+def _reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float, impulse_cap_per_kg: float,
+                  errors: GoalErrors) -> tuple[float, ...]:
+    """:func:`reward_terms` as a tuple of floats in :data:`REWARD_TERMS` order."""
     object_vel, wrist_vel = state.object_vel.tolist(), state.wrist_vel.tolist()
-    return {
-        "position": _position_reward(errors.offsets),
-        "pose": _pose_reward(errors.pose),
-        "contact": _contact_reward(goal.target_contacts, errors.matched),
-        "impulse": _impulse_reward(goal.target_contacts, state.link_forces, object_mass, impulse_cap_per_kg),
-        "object_velocity": _velocity_penalty(*object_vel[:3]),
-        "wrist_linear_velocity": _velocity_penalty(*wrist_vel[:3]),
-        "wrist_angular_velocity": _velocity_penalty(*wrist_vel[3:]),
-    }
+    return (_position_reward(errors.offsets), _pose_reward(errors.pose),
+            _contact_reward(goal.target_contacts, errors.matched),
+            _impulse_reward(goal.target_contacts, state.link_forces, object_mass, impulse_cap_per_kg),
+            _velocity_penalty(*object_vel[:3]), _velocity_penalty(*wrist_vel[:3]),
+            _velocity_penalty(*wrist_vel[3:]))
 
 
 _REWARD_KEYS = {name: f"reward_{name}" for name in REWARD_TERMS}
@@ -302,7 +304,17 @@ def reward(terms: dict[str, float],
     """Total reward and the weighted terms as ``reward_<term>`` (the same keys every step)."""
     if terms.keys() != _REWARD_KEYS.keys():
         raise ValueError(f"reward terms: expected keys {REWARD_TERMS}, got {tuple(terms)}")
-    weighted = {key: getattr(weights, name) * float(terms[name]) for name, key in _REWARD_KEYS.items()}
+    return _reward(tuple(float(terms[name]) for name in REWARD_TERMS), weight_values(weights))
+
+
+def weight_values(weights: RewardWeights) -> tuple[float, ...]:
+    """The weights in :data:`REWARD_TERMS` order."""
+    return tuple(getattr(weights, name) for name in REWARD_TERMS)
+
+
+def _reward(terms: tuple[float, ...], weights: tuple[float, ...]) -> tuple[float, dict[str, float]]:
+    """:func:`reward` on the terms and the :func:`weight_values`, both in :data:`REWARD_TERMS` order."""
+    weighted = {key: w * t for key, w, t in zip(_REWARD_KEYS.values(), weights, terms)}
     return float(sum(weighted.values())), weighted
 
 
@@ -361,13 +373,18 @@ def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.n
     object_start_pos (3,): object position at the episode start (world). table_height: world z of
     the supporting surface's top. errors: this step's :func:`goal_errors`, if already computed.
     """
-    errors = errors or goal_errors(state, goal)
-    start = _array("object_start_pos", object_start_pos, (3,))
+    return _dgrasp_features(state, goal, _array("object_start_pos", object_start_pos, (3,)), float(table_height),
+                            errors or goal_errors(state, goal))
+
+
+def _dgrasp_features(state: DGraspState, goal: DGraspGoal, start: np.ndarray, table_height: float,
+                     errors: GoalErrors) -> np.ndarray:
+    """:func:`dgrasp_features` on a checked (3,) start position and a float table height."""
     # interpretation: "height above table" is the wrist's, as in the reference code: the world
     # vertical (0, 0, wrist z − table z) in the wrist frame (with wrist−object it gives the object's)
     world = np.concatenate([state.wrist_vel, errors.offsets.ravel(), state.wrist_pos - state.object_pos,
                             state.object_vel, state.object_pos - start,
-                            (0.0, 0.0, state.wrist_pos[2] - float(table_height))])
+                            (0.0, 0.0, state.wrist_pos[2] - table_height)])
     to_wrist = state.wrist_rot  # world row vectors v -> wrist frame: v @ R = (Rᵀ vᵀ)ᵀ
     return np.concatenate([
         world.reshape(-1, 3).dot(to_wrist).ravel(), state.qpos, state.finger_vel, errors.pose,
@@ -401,19 +418,33 @@ def wrist_guidance_target(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
     rot = np.asarray(object_rot, dtype=np.float64)
     if rot.shape not in ((4,), (3, 3)):
         raise ValueError(f"object_rot: expected shape (4,) or (3, 3), got {rot.shape}")
-    return frames.to_world(_array("wrist_pos_object", wrist_pos_object, (3,)),
-                           _array("object_pos", object_pos, (3,)), rot)
+    return _wrist_guidance_target(_array("wrist_pos_object", wrist_pos_object, (3,)),
+                                  _array("object_pos", object_pos, (3,)), frames._matrix(rot))
+
+
+def _wrist_guidance_target(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
+                           object_mat: np.ndarray) -> np.ndarray:
+    """:func:`wrist_guidance_target` on float64 arrays, the object's (3, 3) rotation matrix."""
+    return frames._to_world(wrist_pos_object, object_pos, object_mat)
 
 
 def action_base(qpos: np.ndarray, wrist: np.ndarray | None = None) -> np.ndarray:
     """(51,) PD bias q_b: the current joint vector, its first 3 (wrist position) or 6 (wrist
     position and Euler) entries replaced by ``wrist`` when given (wrist guidance, motion synthesis)."""
-    base = _array("qpos", qpos, (HAND_DOF,), copy=True)
+    q = _array("qpos", qpos, (HAND_DOF,))
+    if wrist is None:
+        return _action_base(q, None)
+    w = np.asarray(wrist, dtype=np.float64)
+    if w.shape not in ((3,), (6,)):
+        raise ValueError(f"wrist: expected shape (3,) or (6,), got {w.shape}")
+    return _action_base(q, w)
+
+
+def _action_base(qpos: np.ndarray, wrist: np.ndarray | None) -> np.ndarray:
+    """:func:`action_base` on a checked qpos and wrist (a copy of qpos, the wrist written in)."""
+    base = qpos.copy()
     if wrist is not None:
-        w = np.asarray(wrist, dtype=np.float64)
-        if w.shape not in ((3,), (6,)):
-            raise ValueError(f"wrist: expected shape (3,) or (6,), got {w.shape}")
-        base[:len(w)] = w
+        base[:len(wrist)] = wrist
     return base
 
 
