@@ -54,7 +54,7 @@ def link_contacts(model: mujoco.MjModel, data: mujoco.MjData,
         return _NO_LINKS, np.zeros(16)
     geom = data.contact.geom  # (ncon, 2)
     links = pair_links[geom[:, 0], geom[:, 1]]
-    where = np.flatnonzero(links >= 0)
+    where = (links >= 0).nonzero()[0]  # np.flatnonzero less its wrapper
     if len(where) == 0:
         return _NO_LINKS, np.zeros(16)
     link = links[where]

@@ -146,8 +146,11 @@ def keypoint_offsets(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
     """Angles (an array, or one float: then plain float math) wrapped to [-pi, pi)."""
-    if not isinstance(angle, float):
-        angle = np.asarray(angle)
+    return _wrap(angle if isinstance(angle, float) else np.asarray(angle))
+
+
+def _wrap(angle: np.ndarray | float) -> np.ndarray | float:
+    """:func:`wrap_angle` of a float or an array."""
     return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
@@ -159,8 +162,10 @@ def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     """
     # interpretation: the reference code does not wrap this difference; wrapping removes 2*pi jumps
     current = frames.relative_euler_xyz(state.object_quat, state.wrist_quat)
-    wrist = [wrap_angle(g - c) for g, c in zip(goal.wrist_euler.tolist(), current)]  # floats: cheaper for 3
-    return np.concatenate([wrist, goal.finger_pose - state.qpos[6:]])
+    error = np.empty(3 + N_FINGER_DOF)
+    error[:3] = [_wrap(g - c) for g, c in zip(goal.wrist_euler.tolist(), current)]  # floats: cheaper for 3
+    np.subtract(goal.finger_pose, state.qpos[6:], out=error[3:])
+    return error
 
 
 def matched_contacts(target_contacts: np.ndarray, link_forces: np.ndarray) -> np.ndarray:
