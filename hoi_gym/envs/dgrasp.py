@@ -37,8 +37,8 @@ TABLE_DEFAULT = (1, 1)
 # MuJoCo's warnings for NaN / huge qpos, qvel and qacc (consecutive in mjtWarning)
 _BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
 assert _BAD.stop - _BAD.start == 3
-_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])
-_CONTACT_TERM = task.REWARD_TERMS.index("contact")  # mj_objectVelocity's (angular, linear) -> (linear, angular)
+_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
+_CONTACT_TERM = task.REWARD_TERMS.index("contact")  # r_c's place in the reward terms
 
 
 class _DataViews(NamedTuple):

@@ -284,8 +284,6 @@ def reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float,
                  errors: GoalErrors | None = None) -> dict[str, float]:
     """The unweighted, clipped reward terms of SPEC §1, keyed by :data:`REWARD_TERMS`.
     ``errors``: this step's :func:`goal_errors`, if already computed."""
-    # interpretation: "object velocity in wrist frame" is the object's world linear velocity rotated
-    # into the wrist frame (as the reference code), not its velocity relative to the moving wrist
     return dict(zip(REWARD_TERMS, _reward_terms(state, goal, object_mass, impulse_cap_per_kg,
                                                 errors or goal_errors(state, goal))))
 
@@ -293,6 +291,8 @@ def reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float,
 def _reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float, impulse_cap_per_kg: float,
                   errors: GoalErrors) -> tuple[float, ...]:
     """:func:`reward_terms` as a tuple of floats in :data:`REWARD_TERMS` order."""
+    # interpretation: "object velocity in wrist frame" is the object's world linear velocity rotated
+    # into the wrist frame (as the reference code), not its velocity relative to the moving wrist
     object_vel, wrist_vel = state.object_vel.tolist(), state.wrist_vel.tolist()
     return (_position_reward(errors.offsets), _pose_reward(errors.pose),
             _contact_reward(goal.target_contacts, errors.matched),
