@@ -22,7 +22,7 @@ from hoi_gym import frames
 from hoi_gym.grasps import GraspReference, generate, load_reference_set
 from hoi_gym.hand import HAND_DOF, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object
-from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, build_scene, hand_contacts, link_of_geom
+from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, build_scene, contact_pair_links, link_contacts
 from hoi_gym.sim.scene import TABLE_HEIGHT
 from hoi_gym.tasks import dgrasp as task
 
@@ -38,6 +38,7 @@ TABLE_DEFAULT = (1, 1)
 _BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
 assert _BAD.stop - _BAD.start == 3
 _LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
+_CONTACT_TERM = task.REWARD_TERMS.index("contact")  # r_c's place in the reward terms
 
 
 class _DataViews(NamedTuple):
@@ -110,7 +111,7 @@ class DGraspEnv(gym.Env, EzPickle):
         weights = reward_weights or task.RewardWeights()
         if not contact_reward:
             weights = task.RewardWeights(**{**vars(weights), "contact": 0.0, "impulse": 0.0})
-        self.reward_weights = weights
+        self.reward_weights, self._weights = weights, task.weight_values(weights)
         self.references = list(references) if references is not None else load_reference_set(collection, side, split)
         if not self.references:
             raise ValueError("DGraspEnv: no grasp references to draw episodes from")
@@ -167,7 +168,7 @@ class DGraspEnv(gym.Env, EzPickle):
             _as_slice(self._hand.qpos), _as_slice(self._hand.dof[6:]), _as_slice(self._hand.actuators))
         self._velocity = np.empty((2, 6))  # mj_objectVelocity's output for the palm and the object
         self._velocity_rows = tuple(zip(self._velocity, self._frame_bodies.tolist()))
-        self._geom_link = link_of_geom(self.model, self._hand)
+        self._pair_links = contact_pair_links(self.model, self._hand, self._body)
         self._table_geom = self.model.geom("table_col").id
         self._free_qpos = self.model.jnt_qposadr[self.model.body_jntadr[self._body]]
         self.goal = task.DGraspGoal.from_reference(ref)
@@ -273,10 +274,10 @@ class DGraspEnv(gym.Env, EzPickle):
             return self._last_obs, 0.0, False, True, info
         state = self._state()
         errors = task.goal_errors(state, self.goal)  # shared by the reward and Φ
-        terms = task.reward_terms(state, self.goal, self.asset.mass, errors=errors)
-        total, weighted = task.reward(terms, self.reward_weights)
+        terms = task._reward_terms(state, self.goal, self.asset.mass, task.IMPULSE_CAP_PER_KG, errors)
+        total, weighted = task._reward(terms, self._weights)
         self._last_obs = self._observe(state, errors)
-        info = self._info(state, weighted, errors.touching, terms["contact"])
+        info = self._info(state, weighted, errors.touching, terms[_CONTACT_TERM])
         truncated = self._after_step(state, info)
         self._show()
         return self._last_obs, total, False, truncated, info
@@ -291,9 +292,9 @@ class DGraspEnv(gym.Env, EzPickle):
             return self._hold.copy()
         wrist = None
         if self.wrist_guidance:
-            wrist = task.wrist_guidance_target(self.goal.wrist_pos, self._object_xpos, self._object_xmat)
+            wrist = task._wrist_guidance_target(self.goal.wrist_pos, self._object_xpos, self._object_xmat)
         # the checks of task.pd_targets are step()'s
-        return task._pd_targets(a, task.action_base(self._views.qpos[self._joints], wrist), self._lower,
+        return task._pd_targets(a, task._action_base(self._views.qpos[self._joints], wrist), self._lower,
                                 self._upper, task.ACTION_SCALE)
 
     def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
@@ -312,7 +313,7 @@ class DGraspEnv(gym.Env, EzPickle):
         vel = self._velocity.take(_LINEAR_FIRST, axis=1)
         pos, quat = v.xpos.take(bodies, axis=0), v.xquat.take(bodies, axis=0)
         rot = v.xmat.take(bodies, axis=0).reshape(2, 3, 3)  # mju_quat2Mat of xquat
-        _, forces = hand_contacts(m, d, self._hand, self._body, self._geom_link)
+        _, forces = link_contacts(m, d, self._pair_links)
         return task.DGraspState.trusted(
             qpos=v.qpos[self._joints].copy(), wrist_vel=vel[0], finger_vel=v.qvel[self._finger_dof].copy(),
             wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1], object_vel=vel[1],
@@ -325,7 +326,8 @@ class DGraspEnv(gym.Env, EzPickle):
     def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
         if self.features == "raw":
             return task.raw_features(state)
-        obs = task.dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT, errors)
+        obs = task._dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT,
+                                    errors or task.goal_errors(state, self.goal))
         if not self.goal_space:
             for block in ("keypoint_goal", "pose_goal", "target_contacts", "matched_contacts"):
                 obs[task.FEATURE_LAYOUT[block]] = 0.0
