@@ -125,3 +125,19 @@ def test_bundled_reference_sets_cover_every_proxy_and_hand():
         touching, depth, _ = independent_check(load_object(ref.object_name), ref)
         fingers = touching[1:].reshape(5, 3).any(axis=1)
         assert fingers[4] and fingers.sum() >= 3 and depth <= 0.005 + 1e-4
+
+
+def test_hold_test_is_recorded_and_drops_an_ungrasped_object():
+    from hoi_gym.grasps import generator
+
+    obj = load_object("ycb/005_tomato_soup_can")
+    cfg = GeneratorConfig()
+    ref = generate(obj, n=1, seed=2, config=cfg)[0]
+    assert np.isfinite(ref.quality["hold_slip_mm"]) and ref.quality["hold_slip_mm"] >= 0
+    hold = generator._scene_for(obj, "right", cfg).hold
+    away = ref.qpos.copy()
+    away[:3] += 0.1 * frames.rotation(ref.wrist_quat).apply([0.0, 1.0, 0.0])  # 10 cm back (the palm faces -y)
+    slip = generator.hold_slip(hold, "right", away, (ref.object_pos, ref.object_quat), cfg.hold_time)
+    assert slip > 1.0  # free fall for 1 s: about 4.9 m
+    with pytest.raises(RuntimeError, match="passed the quality"):
+        generate(obj, n=1, config=GeneratorConfig(hold_slip=-1.0, max_attempts=2))

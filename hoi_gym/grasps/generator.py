@@ -8,7 +8,12 @@ torque-capped fingers until the palm touches, stops, and the fingers head for a 
 the torque cap, so every joint flexes until its link or one further out rests on the surface and
 presses lightly (a compliant GraspIt-style auto-grasp). The settled state becomes the reference. Candidates are kept only if the thumb and at
 least ``min_fingers`` fingers in all touch the object and the deepest penetration of the collision
-geometry is at most ``max_penetration_mm``; each reference reports these figures in ``quality``.
+geometry is at most ``max_penetration_mm``. A hold test then measures each candidate: the object
+free, the table gone, gravity on, the wrist held, and the fingers keep closing under ``hold_torque``;
+``quality["hold_slip_mm"]`` is how far the object moves relative to the palm in ``hold_time``.
+Candidates that slip more than ``hold_slip`` are rejected; the default (inf) only records the
+figure, because as of this strategy almost no candidate holds (the closing fingers curl into a
+fist beside the object and push it out). Each reference reports these figures in ``quality``.
 
 Frames: the object rests in its canonical pose on the table, its origin (bottom centre) at
 (0, 0, table_height). ``approach`` is a unit vector in the object frame pointing from the object
@@ -28,6 +33,7 @@ from hoi_gym import frames
 from hoi_gym.grasps import synthesis_poses
 from hoi_gym.grasps.reference import GraspReference
 from hoi_gym.hand import joint_limits, qpos_from_pose
+from hoi_gym.hand.builder import KD
 from hoi_gym.hand.skeleton import MIRROR
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.contacts import hand_contacts, link_distances, link_of_geom
@@ -63,6 +69,10 @@ class GeneratorConfig:
     max_penetration_mm: float = 5.0
     min_opposition: float = 0.3  # the thumb must push against another link from the other side
     max_attempts: int = 25  # per requested reference
+    hold_time: float = 1.0  # hold test (module docstring) [s]; 0 skips the test
+    hold_torque: float = 0.3  # finger torque cap while holding [N m] (a policy's residual reaches 0.75)
+    hold_slip: float = float("inf")  # largest accepted object displacement relative to the palm [m]
+    hold_wrist_kp: float = 300.0  # wrist rotation gain while holding (translation: wrist_kp)
     table: bool = True
     table_height: float = TABLE_HEIGHT
 
@@ -97,6 +107,7 @@ class _SynthesisScene:
         self.top = float(self.object_pos[2] + asset.height)
         hull = asset.visual.convex_hull.vertices
         self.hull_points = frames.to_world(hull, self.object_pos, self.object_quat)
+        self.hold = _hold_scene(asset, side, pose, cfg) if cfg.hold_time > 0 else None
 
     def min_distance(self, geoms_b, distmax: float = 0.5) -> float:
         m, d = self.scene.model, self.scene.data
@@ -107,6 +118,42 @@ class _SynthesisScene:
         """(16,) link distances to the object and (16, 3) directions, see sim.link_distances."""
         return link_distances(self.scene.model, self.scene.data, self.hand_geoms, self.geom_link,
                               self.object_geoms, distmax)
+
+
+def _hold_scene(asset: ObjectAsset, side: str, pose: tuple, cfg: GeneratorConfig) -> Scene:
+    """The hold test's scene: the hand and the object, free, at ``pose``; no table, no floor. The
+    wrist is stiff (translation ``wrist_kp``, rotation ``hold_wrist_kp``), the fingers close with
+    ``finger_kp`` under ``hold_torque``; joint damping and contacts as in the environments (damping 1,
+    elliptic cones)."""
+    scene = build_scene(hands=(side,), objects=[asset], object_poses=[pose], table=False, floor=False)
+    model, hand = scene.model, scene.hands[side]
+    set_pd_gains(model, hand.actuators[:3], cfg.wrist_kp, critical_damping(model, hand, cfg.wrist_kp))
+    set_pd_gains(model, hand.actuators[3:6], cfg.hold_wrist_kp, KD)  # with the joint damping 1: about critical
+    fingers = hand.actuators[6:]
+    set_pd_gains(model, fingers, cfg.finger_kp, 0.0)
+    model.actuator_forcelimited[fingers] = 1
+    model.actuator_forcerange[fingers] = (-cfg.hold_torque, cfg.hold_torque)
+    return scene
+
+
+def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float) -> float:
+    """The hold test (module docstring) of hand pose ``q`` (51,) on the scene's one object placed
+    at ``object_pose`` (pos (3,), quat (4,)): the object's displacement [m] in the palm frame after
+    ``hold_time`` seconds, inf if the physics blew up."""
+    m, d = scene.model, scene.data
+    body = next(iter(scene.objects.values()))
+    palm = scene.hands[side].palm_body
+    free = m.jnt_qposadr[m.body_jntadr[body]]
+    mujoco.mj_resetData(m, d)
+    d.qpos[free:free + 7] = np.concatenate(object_pose)
+    scene.set_hand_qpos(side, q)  # also holds the wrist at q
+    d.ctrl[scene.hands[side].actuators[6:]] = synthesis_poses.closed()
+    start = frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm])
+    unstable_before = sum(d.warning[w].number for w in _INSTABILITY)
+    mujoco.mj_step(m, d, int(round(hold_time / m.opt.timestep)))
+    if sum(d.warning[w].number for w in _INSTABILITY) > unstable_before:
+        return float("inf")
+    return float(np.linalg.norm(frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm]) - start))
 
 
 _SCENES: dict[tuple[str, str, GeneratorConfig], tuple[ObjectAsset, _SynthesisScene]] = {}
@@ -300,6 +347,11 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
                 or quality["penetration_mm"] > cfg.max_penetration_mm
                 or quality["opposition"] < cfg.min_opposition):
             continue
+        if ss.hold is not None:
+            slip = hold_slip(ss.hold, side, q, (ss.object_pos, ss.object_quat), cfg.hold_time)
+            quality["hold_slip_mm"] = 1000.0 * slip
+            if slip > cfg.hold_slip:
+                continue
         quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
         quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
         refs.append(_reference(ss, side, obj.name, q, quality))
