@@ -9,8 +9,9 @@ the torque cap, so every joint flexes until its link or one further out rests on
 presses lightly (a compliant GraspIt-style auto-grasp). The settled state becomes the reference. Candidates are kept only if the thumb and at
 least ``min_fingers`` fingers in all touch the object and the deepest penetration of the collision
 geometry is at most ``max_penetration_mm``. A hold test then measures each candidate: the object
-free, the table gone, gravity on, the wrist held, and the fingers keep closing under ``hold_torque``;
-``quality["hold_slip_mm"]`` is how far the object moves relative to the palm in ``hold_time``.
+free, the table gone, the wrist held, and the fingers keep closing under ``hold_torque``, first for
+0.3 s without gravity (the squeeze settles), then for ``hold_time`` with it;
+``quality["hold_slip_mm"]`` is how far the object has moved relative to the palm by then.
 Candidates that slip more than ``hold_slip`` are rejected; the default (inf) only records the
 figure, because as of this strategy almost no candidate holds (the closing fingers curl into a
 fist beside the object and push it out). Each reference reports these figures in ``quality``.
@@ -122,24 +123,27 @@ class _SynthesisScene:
 
 def _hold_scene(asset: ObjectAsset, side: str, pose: tuple, cfg: GeneratorConfig) -> Scene:
     """The hold test's scene: the hand and the object, free, at ``pose``; no table, no floor. The
-    wrist is stiff (translation ``wrist_kp``, rotation ``hold_wrist_kp``), the fingers close with
-    ``finger_kp`` under ``hold_torque``; joint damping and contacts as in the environments (damping 1,
-    elliptic cones)."""
+    wrist is stiff (translation ``wrist_kp``, rotation ``hold_wrist_kp``), the fingers close as in
+    synthesis (``finger_kp``, ``finger_damping``) but under ``hold_torque``; contacts as in the
+    environments (elliptic cones)."""
     scene = build_scene(hands=(side,), objects=[asset], object_poses=[pose], table=False, floor=False)
     model, hand = scene.model, scene.hands[side]
     set_pd_gains(model, hand.actuators[:3], cfg.wrist_kp, critical_damping(model, hand, cfg.wrist_kp))
     set_pd_gains(model, hand.actuators[3:6], cfg.hold_wrist_kp, KD)  # with the joint damping 1: about critical
     fingers = hand.actuators[6:]
     set_pd_gains(model, fingers, cfg.finger_kp, 0.0)
+    model.dof_damping[hand.dof[6:]] = cfg.finger_damping
     model.actuator_forcelimited[fingers] = 1
     model.actuator_forcerange[fingers] = (-cfg.hold_torque, cfg.hold_torque)
     return scene
 
 
-def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float) -> float:
+def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float,
+              settle: float = 0.3) -> float:
     """The hold test (module docstring) of hand pose ``q`` (51,) on the scene's one object placed
-    at ``object_pose`` (pos (3,), quat (4,)): the object's displacement [m] in the palm frame after
-    ``hold_time`` seconds, inf if the physics blew up."""
+    at ``object_pose`` (pos (3,), quat (4,)): the fingers first squeeze for ``settle`` seconds without
+    gravity, then hold for ``hold_time`` seconds with it; returns the object's displacement [m] in
+    the palm frame since the start, inf if the physics blew up."""
     m, d = scene.model, scene.data
     body = next(iter(scene.objects.values()))
     palm = scene.hands[side].palm_body
@@ -150,6 +154,10 @@ def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_t
     d.ctrl[scene.hands[side].actuators[6:]] = synthesis_poses.closed()
     start = frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm])
     unstable_before = sum(d.warning[w].number for w in _INSTABILITY)
+    gravity = m.opt.gravity.copy()
+    m.opt.gravity[:] = 0.0  # let the fingers settle the squeeze first
+    mujoco.mj_step(m, d, int(round(settle / m.opt.timestep)))
+    m.opt.gravity[:] = gravity
     mujoco.mj_step(m, d, int(round(hold_time / m.opt.timestep)))
     if sum(d.warning[w].number for w in _INSTABILITY) > unstable_before:
         return float("inf")
