@@ -93,6 +93,11 @@ def train(args: argparse.Namespace) -> None:
     start = time.perf_counter()
     try:
         trainer.train(progress=not args.quiet)
+    except KeyboardInterrupt:  # Ctrl-C: the checkpoint holds the last finished interval
+        saved = ("no checkpoint yet" if trainer.saved_iteration is None else
+                 f"{run_dir / CHECKPOINT} holds iteration {trainer.saved_iteration}; continue with --resume")
+        print(f"hoi: interrupted during iteration {trainer.iteration + 1}; {saved}", file=sys.stderr)
+        raise SystemExit(130) from None
     finally:
         trainer.close()
     print(f"trained to iteration {trainer.iteration} ({trainer.frames} frames) in {time.perf_counter() - start:.0f} s; "

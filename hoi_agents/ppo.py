@@ -83,6 +83,7 @@ class PPOTrainer:
         self.iteration, self.frames = 0, 0
         if state is not None:
             self._load_state(state)
+        self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
         self.collector = self._make_collector()
 
     # ------------------------------------------------------------------ state
@@ -100,7 +101,9 @@ class PPOTrainer:
         self.iteration, self.frames, self.lr = state["iteration"], state["frames"], state["lr"]
 
     def save(self) -> Path:
-        return checkpoint.save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
+        path = checkpoint.save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
+        self.saved_iteration = self.iteration
+        return path
 
     # ------------------------------------------------------------------ collection
 

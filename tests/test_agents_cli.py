@@ -68,3 +68,38 @@ def test_bad_input_is_named(tmp_path):
     assert r.returncode != 0 and "no checkpoint" in r.stderr
     r = hoi("plot", str(tmp_path), cwd=tmp_path)
     assert r.returncode != 0 and "progress.csv" in r.stderr
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_training_and_keeps_the_checkpoint(tmp_path):
+    """SIGINT (Ctrl-C) while two collector workers run: the command exits with 130, names the
+    checkpointed iteration, and the run resumes from that checkpoint."""
+    import signal
+    import time
+
+    run = tmp_path / "run"
+    flags = [*TINY[:-4], "--workers", "2", "--checkpoint-every", "1", "--quiet"]
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    proc = subprocess.Popen(  # SIGINT restored to the default, whatever the test runner's parent set
+        [sys.executable, "-m", "hoi_agents.cli", "train", "dgrasp", "--run-dir", str(run), "--iterations",
+         "100000", *flags], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        progress = run / "progress.csv"
+        deadline = time.monotonic() + 240
+        while not (progress.exists() and len(progress.read_text().splitlines()) > 3):
+            assert proc.poll() is None and time.monotonic() < deadline, "training did not get going"
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    saved = int(err.rsplit("holds iteration ", 1)[1].split(";")[0])
+    assert saved >= 3 and "--resume" in err
+    import torch
+    assert torch.load(run / "checkpoint.pt", weights_only=False)["iteration"] == saved
+    r = hoi("train", "dgrasp", "--run-dir", str(run), "--resume", "--iterations", str(saved + 1), "--quiet",
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert f"trained to iteration {saved + 1}" in r.stdout
