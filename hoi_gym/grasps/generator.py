@@ -156,8 +156,10 @@ def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_t
     unstable_before = sum(d.warning[w].number for w in _INSTABILITY)
     gravity = m.opt.gravity.copy()
     m.opt.gravity[:] = 0.0  # let the fingers settle the squeeze first
-    mujoco.mj_step(m, d, int(round(settle / m.opt.timestep)))
-    m.opt.gravity[:] = gravity
+    try:
+        mujoco.mj_step(m, d, int(round(settle / m.opt.timestep)))
+    finally:
+        m.opt.gravity[:] = gravity
     mujoco.mj_step(m, d, int(round(hold_time / m.opt.timestep)))
     if sum(d.warning[w].number for w in _INSTABILITY) > unstable_before:
         return float("inf")
