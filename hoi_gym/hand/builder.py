@@ -13,7 +13,11 @@ Deviations from the reference (MuJoCo is not RaiSim), each also noted in CHANGEL
 - finger-link inertia from the collision capsules at the link's table mass (the reference has 0);
 - armature 2e-5 kg m² on the three wrist hinges: at wrist y = ±pi/2 the x and z hinge axes align and
   the joint-space inertia turns singular (MuJoCo flags QACC and the episode blows up); 2e-5 is
-  1-5% of the hand's rotational inertia about the wrist axes (4e-4 to 1.5e-3).
+  1-5% of the hand's rotational inertia about the wrist axes (4e-4 to 1.5e-3);
+- armature 3e-5 kg m² on every finger hinge, about a whole finger's inertia about its knuckle: the
+  bare links' inertias go down to a few 1e-8 (a capsule about its own axis), and with them contact
+  friction turns the phalanges instead of holding the object, so grasps slip out. Measured with
+  Label+PD on 20 bundled references: success 0.05 without, 0.15 / 0.20 / 0.20 with 1e-5 / 3e-5 / 1e-4.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ HAND_FRICTION = (0.8, 0.005, 0.0001)  # D-Grasp: hand-object friction 0.8
 HAND_SOLREF = (0.005, 1.0)  # time constant >= 2 dt at dt = 2.22 ms
 HAND_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 LIMIT_SOLREF = (0.005, 1.0)  # joint limits as stiff as the contacts, so contacts cannot force joints past them
+FINGER_ARMATURE = 3e-5  # [kg m²] on every finger hinge: grasps hold (module docstring)
 WRIST_HINGE_ARMATURE = 2e-5  # [kg m²] keeps the Euler-hinge chain regular at y = ±pi/2 (module docstring)
 
 
@@ -130,7 +135,7 @@ def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = KP, kd_wrist_
         bodies[fb.link] = body
         for name, axis, (lo, hi), hinge in zip(fb.joints, fb.axes, fb.limits, "xyz"):
             body.add_joint(name=p + name, type=mujoco.mjtJoint.mjJNT_HINGE, range=[lo, hi],
-                           axis=_mirror_axis(axis, hinge, side), damping=damping,
+                           axis=_mirror_axis(axis, hinge, side), damping=damping, armature=FINGER_ARMATURE,
                            limited=mujoco.mjtLimited.mjLIMITED_TRUE, solref_limit=LIMIT_SOLREF)
         add_collision(body, fb.link)
         child = children.get(fb.link)
