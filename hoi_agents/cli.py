@@ -82,6 +82,16 @@ def _validate(cfg: TrainConfig) -> None:
 
 # ----------------------------------------------------------------------------- commands
 
+def _is_interrupt(exc: BaseException | None) -> bool:
+    """Ctrl-C, also when a library turned it into another error while unwinding (tensordict raises
+    a RuntimeError if the KeyboardInterrupt lands inside the PPO loss)."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__context__
+    return False
+
+
 def train(args: argparse.Namespace) -> None:
     from hoi_agents.ppo import CHECKPOINT, PPOTrainer
 
@@ -93,7 +103,9 @@ def train(args: argparse.Namespace) -> None:
     start = time.perf_counter()
     try:
         trainer.train(progress=not args.quiet)
-    except KeyboardInterrupt:  # Ctrl-C: the checkpoint holds the last finished interval
+    except BaseException as exc:  # Ctrl-C: the checkpoint holds the last finished interval
+        if not _is_interrupt(exc):
+            raise
         saved = ("no checkpoint yet" if trainer.saved_iteration is None else
                  f"{run_dir / CHECKPOINT} holds iteration {trainer.saved_iteration}; continue with --resume")
         print(f"hoi: interrupted during iteration {trainer.iteration + 1}; {saved}", file=sys.stderr)
