@@ -37,7 +37,7 @@ from hoi_gym.hand import joint_limits, qpos_from_pose
 from hoi_gym.hand.builder import KD
 from hoi_gym.hand.skeleton import MIRROR
 from hoi_gym.objects.asset import ObjectAsset
-from hoi_gym.sim.contacts import hand_contacts, link_distances, link_of_geom
+from hoi_gym.sim.contacts import contact_pair_links, hand_contacts, link_distances, link_of_geom
 from hoi_gym.sim.control import critical_damping, set_pd_gains
 from hoi_gym.sim.scene import TABLE_HEIGHT, Scene, build_scene
 
@@ -91,6 +91,7 @@ class _SynthesisScene:
         self.body = self.scene.object_body_id(asset.name)
         self.object_pos, self.object_quat = np.array(pose[0]), np.array(pose[1])
         self.geom_link = link_of_geom(model, self.hand)
+        self.pair_links = contact_pair_links(model, self.hand, self.body, self.geom_link)
         collide = (model.geom_contype > 0) | (model.geom_conaffinity > 0)
         self.hand_geoms = np.flatnonzero((self.geom_link >= 0) & collide)
         self.object_geoms = np.flatnonzero((model.geom_bodyid == self.body) & collide)
@@ -285,7 +286,7 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray,
     # creep in with compliant (torque-capped) open fingers until the palm touches
     step = cfg.advance_speed * ctrl_dt
     for _ in range(int(np.ceil(cfg.palm_advance / step))):
-        if hand_contacts(m, d, idx, ss.body, ss.geom_link)[0][0]:
+        if hand_contacts(m, d, idx, ss.body, ss.pair_links)[0][0]:
             break
         target[:3] -= a_world * step
         d.ctrl[idx.actuators] = target
@@ -302,7 +303,7 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray,
     mujoco.mj_forward(m, d)
     q = d.qpos[idx.qpos].copy()
     dist, normal = ss.link_distances(0.05)
-    touch = hand_contacts(m, d, idx, ss.body, ss.geom_link)[0]  # MuJoCo's own contacts at this pose
+    touch = hand_contacts(m, d, idx, ss.body, ss.pair_links)[0]  # MuJoCo's own contacts at this pose
     per_finger = touch[1:].reshape(5, 3).any(axis=1)
     quality = {
         "n_contact_fingers": float(per_finger.sum()),

@@ -30,13 +30,16 @@ def contact_pair_links(model: mujoco.MjModel, hand: HandIndex, body_id: int,
 
 
 def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand: HandIndex, body_id: int,
-                  geom_link: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  pair_links: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Contacts of the hand's links with body ``body_id`` (not one of those links).
 
     Returns flags (16,) bool and force magnitudes (16,) [N] (norm of the contact force, summed over
-    a link's contacts). ``geom_link``: cached :func:`link_of_geom` for speed.
+    a link's contacts). ``pair_links``: cached :func:`contact_pair_links` of (hand, body_id), for
+    callers in a loop (building it costs an (ngeom, ngeom) table).
     """
-    links, forces = link_contacts(model, data, contact_pair_links(model, hand, body_id, geom_link))
+    if pair_links is None:
+        pair_links = contact_pair_links(model, hand, body_id)
+    links, forces = link_contacts(model, data, pair_links)
     flags = np.zeros(16, dtype=bool)
     flags[links] = True
     return flags, forces
