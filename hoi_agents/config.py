@@ -24,6 +24,7 @@ class EnvConfig:
     contact_reward: bool = True
     wrist_guidance: bool = True
     label_start_prob: float = 0.0    # curriculum: fraction of episodes starting at the label (0: reference)
+    action_bound: float = 1.0        # action space [-b, b]^51; the reference leaves the network output unbounded
     flat: bool = False               # Flat-RL: HOI/DGraspMotion-v0 with the wrist learned (no phase split)
     max_episode_steps: int = 0       # 0: the env id's own episode length (195; Flat-RL 234)
     gym_id: str = ""                 # any other Gymnasium id instead (e.g. Pendulum-v1, to check a setup);

@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> dict:
           f"goal: random {args.goal_range} (seed {args.seed})")
     args.out.mkdir(parents=True, exist_ok=True)
     env = DGraspMotionEnv(side=side, references=refs, goal_range=args.goal_range, render_mode="rgb_array",
-                          width=args.size[0], height=args.size[1], features=policy.config.env.features)
+                          width=args.size[0], height=args.size[1], **policy.env_kwargs)
     stills, frames = [], []
     try:
         ours = run_episode(env, policy, ref, False, args.seed, images=stills, goal=None, video=frames,

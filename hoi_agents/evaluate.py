@@ -32,8 +32,7 @@ def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"
     policy = load_policy(None if str(policy_spec) == "bundled" else policy_spec)
     if policy.config.env.flat:
         raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
-    env_kwargs = dict(features=policy.config.env.features, goal_space=policy.config.env.goal_space,
-                      wrist_guidance=policy.config.env.wrist_guidance)
+    env_kwargs = policy.env_kwargs
     start = time.perf_counter()
     rows: dict[str, dict] = {POLICY_ROW: {}}
     for split in splits:

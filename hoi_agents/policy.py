@@ -44,6 +44,14 @@ class TrainedPolicy:
         actor.load_state_dict(state["actor"])
         self._module = collection_policy(norm, actor).eval()
 
+    @property
+    def env_kwargs(self) -> dict:
+        """The D-Grasp env kwargs the policy was trained with that evaluation must match (its
+        observation layout and how its actions are read)."""
+        env = self.config.env
+        return dict(features=env.features, goal_space=env.goal_space, wrist_guidance=env.wrist_guidance,
+                    action_bound=env.action_bound)
+
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         """obs (obs_dim,) or (N, obs_dim) → deterministic action(s), float32."""

@@ -28,6 +28,7 @@ from hoi_gym.envs.dgrasp_motion import GRASP_STEPS, DGraspMotionEnv
 from hoi_gym.grasps import GraspReference
 from hoi_gym.grasps.correction import correct_reference
 from hoi_gym.objects import ObjectAsset, load_object
+from hoi_gym.tasks import dgrasp as task
 
 Policy = Callable[[DGraspMotionEnv, np.ndarray], np.ndarray]
 
@@ -35,6 +36,17 @@ Policy = Callable[[DGraspMotionEnv, np.ndarray], np.ndarray]
 def zero_policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
     """No residual (with ``hold=True`` the env ignores actions anyway)."""
     return np.zeros(env.action_space.shape, np.float32)
+
+
+def label_tracking_policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
+    """Scripted imitation of the label: residuals that drive the wrist rotation and the fingers
+    straight at the label's angles, as far as the env's action bound allows; none on the wrist
+    position (wrist guidance already aims it at the label). What a policy that only copies the
+    label achieves when it has to approach from the start pose."""
+    q = env.data.qpos[env._joints]
+    a = np.zeros(env.action_space.shape)
+    a[3:] = (env.reference.qpos[3:] - q[3:]) / task.ACTION_SCALE[3:]
+    return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
 
 
 def hand_interpenetration(env: DGraspMotionEnv, pitch: float = 0.002) -> float:

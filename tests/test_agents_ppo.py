@@ -142,14 +142,19 @@ def test_checkpoint_errors_are_clear(tmp_path):
 
 
 def test_exported_policy_acts_like_the_trainer(tmp_path):
-    trainer = PPOTrainer(tiny(iterations=1), tmp_path / "run")
+    cfg = tiny(iterations=1)
+    cfg.env.action_bound = 5.0
+    trainer = PPOTrainer(cfg, tmp_path / "run")
     try:
+        assert float(trainer.collector.env.action_spec.space.high.max()) == 5.0
         trainer.train(progress=False)
     finally:
         trainer.close()
     out = export_policy(tmp_path / "run" / CHECKPOINT, tmp_path / "policy.pt", meta={"note": "test"})
     policy = load_policy(out)
     assert policy.meta == {"note": "test"} and policy.config.env.objects == MUG
+    # evaluation builds its env with the training's observation and action settings
+    assert policy.env_kwargs == dict(features="dgrasp", goal_space=True, wrist_guidance=True, action_bound=5.0)
     obs = np.random.default_rng(0).normal(size=(5, 279)).astype(np.float32) * 3
     from tensordict import TensorDict
     with torch.no_grad():

@@ -9,7 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hoi_gym  # noqa: F401  (registers the ids)
-from hoi_gym.envs import DGraspEnv
+from hoi_gym.envs import DGraspEnv, DGraspMotionEnv
 from hoi_gym.grasps import load_reference_set
 from hoi_gym.tasks import dgrasp as task
 
@@ -134,6 +134,31 @@ def test_label_start_curriculum(refs):
     assert 10 <= sum(at_label) <= 30
     with pytest.raises(ValueError, match="label_start_prob"):
         DGraspEnv(label_start_prob=1.5)
+
+
+def test_action_bound_widens_the_residual(refs):
+    """action_bound b: the action space is [-b, b]^51 and a residual of a reaches a · scale (the
+    default b = 1 stops at one scale unit); the motion env reads its finger residuals the same way."""
+    wide = DGraspEnv(references=refs[:4], action_bound=20.0)
+    assert np.all(wide.action_space.high == 20.0) and np.all(wide.action_space.low == -20.0)
+    narrow = DGraspEnv(references=refs[:4])
+    a = np.zeros(51, np.float32)
+    a[6:] = 10.0
+    for env, reach in ((wide, 10.0), (narrow, 1.0)):
+        env.reset(seed=0, options={"reference": 0})
+        q = env.data.qpos[env._joints].copy()
+        targets = env._targets(a.astype(np.float64))
+        expected = np.clip(q[6:] + reach * task.ACTION_SCALE[6:], env._lower[6:], env._upper[6:])
+        np.testing.assert_allclose(targets[6:], expected, atol=1e-12)
+    motion = DGraspMotionEnv(references=refs[:4], action_bound=20.0, grasp_steps=1)
+    motion.reset(seed=0, options={"reference": 0})
+    motion.step(np.zeros(51, np.float32))  # now in the motion phase
+    q = motion.data.qpos[motion._joints].copy()
+    expected = np.clip(q[6:] + 10.0 * task.ACTION_SCALE[6:], motion._lower[6:], motion._upper[6:])
+    np.testing.assert_allclose(motion._targets(a.astype(np.float64))[6:], expected, atol=1e-12)
+    for bad in (0.0, -1.0, np.inf):
+        with pytest.raises(ValueError, match="action_bound"):
+            DGraspEnv(references=refs[:4], action_bound=bad)
 
 
 def test_wrist_guidance_brings_the_wrist_to_the_label(refs):

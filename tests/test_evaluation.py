@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hoi_gym.envs import DGraspMotionEnv
-from hoi_gym.evaluation import (evaluate, evaluate_motion, hand_interpenetration, markdown_motion_table,
-                                markdown_table, summarize, write_results, zero_policy)
+from hoi_gym.evaluation import (evaluate, evaluate_motion, hand_interpenetration, label_tracking_policy,
+                                markdown_motion_table, markdown_table, summarize, write_results, zero_policy)
 from hoi_gym.grasps import load_reference_set
 
 
@@ -98,3 +98,21 @@ def test_label_pd_holds_some_grasps_only_with_finger_armature(finger_armature):
                 break
         held += info["success"] == 1.0
     assert held >= 3 if finger_armature is None else held <= 1
+
+
+def test_label_tracking_policy_drives_the_hand_to_the_label():
+    """Its residuals head straight for the label's wrist rotation and finger angles, capped by the
+    env's action bound: with a wide bound the hand is at the label well within the grasp phase."""
+    ref = load_reference_set("ycb", "right", "train")[3]
+    errors = {}
+    for bound in (1.0, 100.0):
+        env = DGraspMotionEnv(references=[ref], action_bound=bound)
+        obs, _ = env.reset(seed=0, options={"reference": ref})
+        start = np.abs(env.data.qpos[env._joints][3:] - ref.qpos[3:]).max()
+        a = label_tracking_policy(env, obs)
+        assert np.abs(a).max() <= bound and not a[:3].any()
+        for _ in range(40):
+            obs, *_ = env.step(label_tracking_policy(env, obs))
+        errors[bound] = np.abs(env.data.qpos[env._joints][3:] - ref.qpos[3:]).max()
+        env.close()
+    assert errors[100.0] < 0.1 * start and errors[100.0] < errors[1.0]

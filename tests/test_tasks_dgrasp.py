@@ -241,6 +241,12 @@ def test_pd_targets_scale_and_clip():
                                -dg.ACTION_SCALE, atol=1e-12)  # actions clipped to [-1, 1]
     at_upper = dg.pd_targets(np.ones(51), limits[:, 1], limits)
     np.testing.assert_array_equal(at_upper, limits[:, 1])  # targets clipped to the joint limits
+    np.testing.assert_allclose(dg.pd_targets(np.full(51, -7.0), base, limits, bound=5.0) - base,
+                               -5.0 * dg.ACTION_SCALE, atol=1e-12)  # a wider action space
+    np.testing.assert_allclose(dg.pd_targets(np.full(51, 7.0), base, limits, bound=20.0) - base,
+                               7.0 * dg.ACTION_SCALE, atol=1e-12)
+    with pytest.raises(ValueError, match="bound"):
+        dg.pd_targets(np.zeros(51), base, limits, bound=0.0)
     np.testing.assert_allclose(dg.action_scale(wrist_pos=0.01)[:3], 0.01)  # w/o wrist guidance
     with pytest.raises(ValueError, match="NaN"):
         dg.pd_targets(np.full(51, np.nan), base, limits)

@@ -80,6 +80,10 @@ class DGraspEnv(gym.Env, EzPickle):
     reset_noise_pos [m] (wrist x, y) and reset_noise_rot [rad] (wrist Euler): uniform half-widths.
     label_start_prob: fraction of episodes that start at the label itself, no noise (reference state
     initialization, a training curriculum not in the reference; 0 keeps the reference protocol).
+    action_bound: the action space is [-action_bound, action_bound]^51. The reference does not bound
+    the network output (only the PD targets are clipped to the joint limits); the default 1 keeps
+    Gymnasium's normalized convention, which caps a residual at one scale unit per step (the wrist
+    at 1 mm from its guidance target, a finger at 0.015 rad past its current angle).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
@@ -90,15 +94,18 @@ class DGraspEnv(gym.Env, EzPickle):
                  reward_weights: task.RewardWeights | None = None, start_distance: float = 0.1,
                  reset_noise_pos: float = 0.02, reset_noise_rot: float = 0.05,
                  frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
-                 width: int = 480, height: int = 360, label_start_prob: float = 0.0):
+                 width: int = 480, height: int = 360, label_start_prob: float = 0.0,
+                 action_bound: float = 1.0):
         EzPickle.__init__(self, side, collection, split, references, features, goal_space, contact_reward,
                           wrist_guidance, reward_weights, start_distance, reset_noise_pos, reset_noise_rot,
-                          frame_skip, render_mode, width, height, label_start_prob)
+                          frame_skip, render_mode, width, height, label_start_prob, action_bound)
         if features not in ("dgrasp", "raw"):
             raise ValueError(f"features must be 'dgrasp' or 'raw', got {features!r}")
         if not 0.0 <= label_start_prob <= 1.0:
             raise ValueError(f"label_start_prob must be in [0, 1], got {label_start_prob}")
-        self.label_start_prob = label_start_prob
+        if not (np.isfinite(action_bound) and action_bound > 0):
+            raise ValueError(f"action_bound must be a positive finite number, got {action_bound}")
+        self.label_start_prob, self.action_bound = label_start_prob, float(action_bound)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         if render_mode == "human" and not has_display():
@@ -125,7 +132,7 @@ class DGraspEnv(gym.Env, EzPickle):
         dim = task.FEATURE_DIM if features == "dgrasp" else task.RAW_DIM
         big = np.finfo(np.float32).max  # every finite float32: Φ is unnormalized (SPEC), but never inf
         self.observation_space = spaces.Box(-big, big, (dim,), np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, (HAND_DOF,), np.float32)
+        self.action_space = spaces.Box(-self.action_bound, self.action_bound, (HAND_DOF,), np.float32)
         self._load(self.references[0], self.references[0].object_name)
         self._renderer: SceneRenderer | None = None
 
@@ -295,7 +302,7 @@ class DGraspEnv(gym.Env, EzPickle):
             wrist = task._wrist_guidance_target(self.goal.wrist_pos, self._object_xpos, self._object_xmat)
         # the checks of task.pd_targets are step()'s
         return task._pd_targets(a, task._action_base(self._views.qpos[self._joints], wrist), self._lower,
-                                self._upper, task.ACTION_SCALE)
+                                self._upper, task.ACTION_SCALE, self.action_bound)
 
     def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
         """Hook after every step (``state`` None after a blow-up); may add to ``info``; returns

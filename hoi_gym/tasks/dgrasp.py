@@ -454,20 +454,24 @@ def _action_base(qpos: np.ndarray, wrist: np.ndarray | None) -> np.ndarray:
 
 
 def pd_targets(action: np.ndarray, base: np.ndarray, limits: np.ndarray,
-               scale: np.ndarray = ACTION_SCALE) -> np.ndarray:
+               scale: np.ndarray = ACTION_SCALE, bound: float = 1.0) -> np.ndarray:
     """(51,) PD targets q_ref = q_b + scale · a, clipped to the joint ``limits`` (51, 2).
 
-    ``action`` (51,) is clipped to the action space [-1, 1] first; NaN or inf raises ValueError.
+    ``action`` (51,) is clipped to the action space [-bound, bound] first; NaN or inf raises
+    ValueError. (The reference scales the raw network output and clips only the targets: a large
+    ``bound`` is its behaviour.)
     """
     a = _array("action", action, (HAND_DOF,))
     if not all_finite(a):
         raise ValueError("action: contains NaN or inf")
     lim = _array("limits", limits, (HAND_DOF, 2))
+    if not bound > 0:
+        raise ValueError(f"bound: expected a positive action bound, got {bound}")
     return _pd_targets(a, _array("base", base, (HAND_DOF,)), lim[:, 0], lim[:, 1],
-                       _array("scale", scale, (HAND_DOF,)))
+                       _array("scale", scale, (HAND_DOF,)), bound)
 
 
-_NO_ACTION, _ACTION_LOW, _ACTION_HIGH = np.zeros(HAND_DOF), np.full(HAND_DOF, -1.0), np.ones(HAND_DOF)
+_NO_ACTION = np.zeros(HAND_DOF)
 
 
 def all_finite(action: np.ndarray) -> bool:
@@ -477,10 +481,10 @@ def all_finite(action: np.ndarray) -> bool:
 
 
 def _pd_targets(action: np.ndarray, base: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                scale: np.ndarray) -> np.ndarray:
+                scale: np.ndarray, bound: float = 1.0) -> np.ndarray:
     """:func:`pd_targets` on checked, finite arrays, the limits as (51,) lower and upper bounds."""
     # np.minimum(np.maximum(...)) is np.clip less its dispatch overhead
-    clipped = np.minimum(np.maximum(action, _ACTION_LOW), _ACTION_HIGH)
+    clipped = np.minimum(np.maximum(action, -bound), bound)
     return np.minimum(np.maximum(base + scale * clipped, lower), upper)
 
 
