@@ -1,7 +1,8 @@
 """Regenerate the bundled grasp reference sets: hoi_gym/grasps/data/ycb_{right,left}.npz.
 
 For each of the 21 YCB proxies and each hand, synthesize ``--train + --test`` references with
-hoi_gym.grasps.generate (random approach directions, a seed per object and hand) and split them.
+hoi_gym.grasps.generate (random approach directions; two references per call, from successive seeds
+of the (object, hand)) and split them.
 Work is spread over ``--workers`` processes and checkpointed per (object, hand) under ``--work``,
 so an interrupted run continues where it stopped.
 
@@ -23,21 +24,42 @@ from hoi_gym.grasps.reference_sets import reference_set_file
 from hoi_gym.objects import list_objects, load_object
 
 
+CHUNK = 2  # references per generate() call: a run of rejected placements costs one chunk, not the object
+TRIES_PER_CHUNK = 4  # seeds tried per chunk (each first on the table, then without it)
+
+
 def _job(name: str, side: str, n: int, out: Path) -> str:
     """Synthesize the references of one (object, hand) into ``out``, unless it exists; returns a
-    note when the object needed the table-free fallback. Objects that cannot be grasped on the
-    table often enough (thin ones lying flat: scissors, marker) are synthesized without the table, as
-    the thesis does for labels with no notion of support; their quality records ``table = 0``."""
-    note = ""
-    if not out.exists():
-        obj, seed = load_object(name), zlib.crc32(f"{name}/{side}".encode())
+    note on the chunks that needed the table-free fallback. References come ``CHUNK`` at a time,
+    each chunk from the next seed of the (object, hand) that yields one: on the table first, then
+    without it, as the thesis does for labels with no notion of support (thin objects lying flat
+    cannot be grasped on the table often enough); those record ``quality["table"] = 0``."""
+    if out.exists():
+        return ""
+    obj, base = load_object(name), zlib.crc32(f"{name}/{side}".encode())
+    refs, table_free, seed = [], 0, base
+    while len(refs) < n:
+        k = min(CHUNK, n - len(refs))
+        for _ in range(TRIES_PER_CHUNK):
+            seed += 1
+            chunk = _chunk(obj, side, k, seed)
+            if chunk is not None:
+                break
+        else:
+            raise RuntimeError(f"{name} ({side}): no {k} grasps from {TRIES_PER_CHUNK} seeds, with or without the table")
+        refs += chunk
+        table_free += sum(r.quality["table"] == 0 for r in chunk)
+    save_references(out, refs)
+    return f"{name} ({side}): {table_free} of {n} synthesized without the table" if table_free else ""
+
+
+def _chunk(obj, side: str, k: int, seed: int) -> list | None:
+    for config in (None, GeneratorConfig(table=False)):
         try:
-            refs = generate(obj, side=side, n=n, seed=seed)
-        except RuntimeError as err:
-            note = f"{name} ({side}): {err}; synthesized without the table"
-            refs = generate(obj, side=side, n=n, seed=seed, config=GeneratorConfig(table=False))
-        save_references(out, refs)
-    return note
+            return generate(obj, side=side, n=k, seed=seed, config=config)
+        except RuntimeError:
+            continue
+    return None
 
 
 def main() -> None:
