@@ -2,19 +2,26 @@
 
 For each reference: orient the palm to face the object along the approach direction (palm normal =
 -approach, a roll about it that prefers the object's narrow side), aim at a point near the object's
-centre, slide the open, thumb-opposed hand in until its first geom is ``gap`` from the object (or the
-table), then act in simulation with the object fixed: the wrist creeps forward with compliant,
-torque-capped fingers until the palm touches, stops, and the fingers head for a closed pose under
-the torque cap, so every joint flexes until its link or one further out rests on the surface and
-presses lightly (a compliant GraspIt-style auto-grasp). The settled state becomes the reference. Candidates are kept only if the thumb and at
-least ``min_fingers`` fingers in all touch the object and the deepest penetration of the collision
-geometry is at most ``max_penetration_mm``. A hold test then measures each candidate: the object
-free, the table gone, the wrist held, and the fingers keep closing under ``hold_torque``, first for
-0.3 s without gravity (the squeeze settles), then for ``hold_time`` with it;
-``quality["hold_slip_mm"]`` is how far the object has moved relative to the palm by then.
-Candidates that slip more than ``hold_slip`` are rejected; the default (inf) only records the
-figure, because as of this strategy almost no candidate holds (the closing fingers curl into a
-fist beside the object and push it out). Each reference reports these figures in ``quality``.
+centre, slide the open hand (thumb flat in the palm plane, out of the way) in until its first geom
+is ``gap`` from the object (or the table), and let the wrist creep in, the object fixed, with
+compliant torque-capped fingers until the palm touches; back off to ``clearance``. Then, for each
+thumb stand-off (:func:`synthesis_poses.thumb_standoff`: the thumb in front of the palm beside the
+wrist, so that closing sweeps it forwards against what the fingers pull towards the wrist), the
+fingers close exactly as in the hold test below, but on the free object without gravity and with
+the object damped, so that it drifts instead of being flung and comes to rest where the hand's
+forces on it balance (:func:`close_on_free_object`). A label closed on a fixed object is not in
+balance, and the hold test's squeeze pushes the released object out of the hand. The settled hand
+is carried with the object back to its canonical pose (:func:`relabel`) and measured there.
+
+Candidates are kept only if the thumb and at least ``min_fingers`` fingers in all touch the object,
+the deepest penetration of the collision geometry is at most ``max_penetration_mm``, and the hand
+stays clear of the table. The hold test then measures each: the object free, the table gone, the
+wrist held, and the fingers keep closing towards :func:`synthesis_poses.closed` under
+``hold_torque``, first for 0.3 s without gravity (the squeeze settles), then for ``hold_time`` with
+it; ``quality["hold_slip_mm"]`` is how far the object has moved relative to the palm by then.
+Selection: a candidate that slips at most ``hold_select`` is taken at once; otherwise the one that
+slipped least of ``hold_candidates`` candidates is. Candidates that slip more than ``hold_slip``
+are rejected outright (default inf). Each reference reports these figures in ``quality``.
 
 Frames: the object rests in its canonical pose on the table, its origin (bottom centre) at
 (0, 0, table_height). ``approach`` is a unit vector in the object frame pointing from the object
@@ -24,6 +31,7 @@ towards the hand.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import mujoco
@@ -33,7 +41,7 @@ from scipy.spatial.transform import Rotation
 from hoi_gym import frames
 from hoi_gym.grasps import synthesis_poses
 from hoi_gym.grasps.reference import GraspReference
-from hoi_gym.hand import joint_limits, qpos_from_pose
+from hoi_gym.hand import joint_limits, pose_from_qpos, qpos_from_pose
 from hoi_gym.hand.builder import KD
 from hoi_gym.hand.skeleton import MIRROR
 from hoi_gym.objects.asset import ObjectAsset
@@ -53,15 +61,18 @@ class GeneratorConfig:
     gap: float = 0.004  # distance of the first hand geom to the surface after the slide-in [m]
     palm_advance: float = 0.06  # how far the wrist may creep in to reach palm contact [m]
     advance_speed: float = 0.15  # [m/s]
-    # Closing dynamics: fingers head for the closed pose with a torque cap, so each joint flexes
-    # until its link or one further out rests on the surface and then presses lightly (the
-    # reference kp 50 would drive the 3 g distal links centimetres into MuJoCo's soft contacts).
+    # Finger dynamics: position control towards the target with a torque cap, so each joint flexes
+    # until its link or one further out rests on the surface and then presses with at most the cap
+    # (the reference kp 50 would drive the 3 g distal links centimetres into MuJoCo's soft contacts).
     finger_kp: float = 5.0
     finger_damping: float = 0.1
-    finger_torque: float = 0.1  # [N m]
-    close_time: float = 1.25  # [s]
+    finger_torque: float = 0.1  # torque cap while creeping in [N m]
+    clearance: float = 0.001  # palm-to-object gap the hand backs off to before closing [m]
+    thumb_oppositions: tuple[float, ...] = (0.6, 0.9, 1.2, 1.57)  # thumb stand-offs tried per placement [rad]
+    close_time: float = 1.0  # closing on the free object, without gravity [s]
+    close_damping: tuple[float, float] = (30.0, 0.1)  # object damping while closing [N s/m], [N m s/rad]
     control_substeps: int = 4
-    wrist_kp: float = 3000.0  # stiff wrist translation while closing (the object is fixed)
+    wrist_kp: float = 3000.0  # stiff wrist translation
     aim_jitter: float = 0.25  # aim point spread, fraction of the object's extents
     max_finger_tilt: float = 0.5  # |z| of the finger direction (sine of its elevation)
     roll_width_scale: float = 0.03  # [m], see _sample_roll
@@ -69,9 +80,11 @@ class GeneratorConfig:
     min_fingers: int = 3  # fingers (thumb included) that must touch
     max_penetration_mm: float = 5.0
     min_opposition: float = 0.3  # the thumb must push against another link from the other side
-    max_attempts: int = 25  # per requested reference
-    hold_time: float = 1.0  # hold test (module docstring) [s]; 0 skips the test
-    hold_torque: float = 0.3  # finger torque cap while holding [N m] (a policy's residual reaches 0.75)
+    max_attempts: int = 25  # placements per requested reference
+    hold_time: float = 1.0  # hold test (module docstring) [s]; 0 skips the test and the selection
+    hold_torque: float = 0.3  # finger torque cap while holding, and closing [N m] (a policy's residual reaches 0.75)
+    hold_select: float = 0.02  # a candidate that slips at most this is taken at once [m]
+    hold_candidates: int = 4  # otherwise the best of this many candidates is taken
     hold_slip: float = float("inf")  # largest accepted object displacement relative to the palm [m]
     hold_wrist_kp: float = 300.0  # wrist rotation gain while holding (translation: wrist_kp)
     table: bool = True
@@ -79,7 +92,8 @@ class GeneratorConfig:
 
 
 class _SynthesisScene:
-    """Hand + fixed object (+ table) with the index arrays the generator needs."""
+    """Hand + fixed object (+ table) with the index arrays the generator needs, and the hold
+    test's scene (``hold``), where the hand closes."""
 
     def __init__(self, asset: ObjectAsset, side: str, cfg: GeneratorConfig):
         pose = ((0.0, 0.0, cfg.table_height), (1.0, 0.0, 0.0, 0.0))
@@ -109,7 +123,7 @@ class _SynthesisScene:
         self.top = float(self.object_pos[2] + asset.height)
         hull = asset.visual.convex_hull.vertices
         self.hull_points = frames.to_world(hull, self.object_pos, self.object_quat)
-        self.hold = _hold_scene(asset, side, pose, cfg) if cfg.hold_time > 0 else None
+        self.hold = _hold_scene(asset, side, pose, cfg)
 
     def min_distance(self, geoms_b, distmax: float = 0.5) -> float:
         m, d = self.scene.model, self.scene.data
@@ -146,25 +160,79 @@ def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_t
     gravity, then hold for ``hold_time`` seconds with it; returns the object's displacement [m] in
     the palm frame since the start, inf if the physics blew up."""
     m, d = scene.model, scene.data
-    body = next(iter(scene.objects.values()))
+    body = _squeeze(scene, side, q, object_pose)
     palm = scene.hands[side].palm_body
+    start = frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm])
+    unstable_before = _instabilities(d)
+    _step_without_gravity(m, d, settle)  # let the fingers settle the squeeze first
+    mujoco.mj_step(m, d, int(round(hold_time / m.opt.timestep)))
+    if _instabilities(d) > unstable_before:
+        return float("inf")
+    return float(np.linalg.norm(frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm]) - start))
+
+
+def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tuple,
+                         cfg: GeneratorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Close the fingers as the hold test does, from hand pose ``q`` (51,) on the hold-type
+    ``scene``'s free object at ``object_pose``, for ``close_time`` without gravity and with the
+    object damped (``close_damping``), so that it comes to rest where the hand's forces on it
+    balance (or out of reach). Returns the settled hand pose (51,) and object pos (3,), quat (4,)
+    (world), None if the physics blew up."""
+    m, d = scene.model, scene.data
+    body = next(iter(scene.objects.values()))
+    dof = slice(m.body_dofadr[body], m.body_dofadr[body] + 6)
+    free = m.jnt_qposadr[m.body_jntadr[body]]
+    saved = m.dof_damping[dof].copy()
+    m.dof_damping[dof] = np.repeat(cfg.close_damping, 3)
+    try:
+        _squeeze(scene, side, q, object_pose)
+        unstable_before = _instabilities(d)
+        _step_without_gravity(m, d, cfg.close_time)
+    finally:
+        m.dof_damping[dof] = saved
+    if _instabilities(d) > unstable_before:
+        return None
+    return d.qpos[scene.hands[side].qpos].copy(), d.qpos[free:free + 3].copy(), d.qpos[free + 3:free + 7].copy()
+
+
+def _squeeze(scene: Scene, side: str, q: np.ndarray, object_pose: tuple) -> int:
+    """Reset the hold-type ``scene`` to hand pose ``q`` (51,), the wrist held there, and its one
+    object free at ``object_pose`` (pos (3,), quat (4,)), the fingers heading for
+    :func:`synthesis_poses.closed`; returns the object's body id."""
+    m, d = scene.model, scene.data
+    body = next(iter(scene.objects.values()))
     free = m.jnt_qposadr[m.body_jntadr[body]]
     mujoco.mj_resetData(m, d)
     d.qpos[free:free + 7] = np.concatenate(object_pose)
     scene.set_hand_qpos(side, q)  # also holds the wrist at q
     d.ctrl[scene.hands[side].actuators[6:]] = synthesis_poses.closed()
-    start = frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm])
-    unstable_before = sum(d.warning[w].number for w in _INSTABILITY)
+    mujoco.mj_forward(m, d)
+    return body
+
+
+def _instabilities(d: mujoco.MjData) -> int:
+    """How many times MuJoCo has reset the data for bad qpos/qvel/qacc so far."""
+    return sum(d.warning[w].number for w in _INSTABILITY)
+
+
+def _step_without_gravity(m: mujoco.MjModel, d: mujoco.MjData, seconds: float) -> None:
+    """Step ``seconds`` of simulated time with gravity switched off."""
     gravity = m.opt.gravity.copy()
-    m.opt.gravity[:] = 0.0  # let the fingers settle the squeeze first
+    m.opt.gravity[:] = 0.0
     try:
-        mujoco.mj_step(m, d, int(round(settle / m.opt.timestep)))
+        mujoco.mj_step(m, d, int(round(seconds / m.opt.timestep)))
     finally:
         m.opt.gravity[:] = gravity
-    mujoco.mj_step(m, d, int(round(hold_time / m.opt.timestep)))
-    if sum(d.warning[w].number for w in _INSTABILITY) > unstable_before:
-        return float("inf")
-    return float(np.linalg.norm(frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm]) - start))
+
+
+def relabel(q: np.ndarray, object_pos: np.ndarray, object_quat: np.ndarray, pos: np.ndarray,
+            quat: np.ndarray) -> np.ndarray:
+    """Hand pose ``q`` (51,) carried rigidly with the object from (object_pos (3,), object_quat (4,))
+    to (pos, quat) (world), so the hand-object relative pose is unchanged; fingers unchanged."""
+    wrist_pos, wrist_quat, fingers = pose_from_qpos(q)
+    move = frames.rotation(quat) * frames.rotation(object_quat).inv()
+    return qpos_from_pose(pos + move.apply(wrist_pos - object_pos), frames.quat_of(move * frames.rotation(wrist_quat)),
+                          fingers)
 
 
 _SCENES: dict[tuple[str, str, GeneratorConfig], tuple[ObjectAsset, _SynthesisScene]] = {}
@@ -217,16 +285,18 @@ def _sample_roll(ss: _SynthesisScene, a_world: np.ndarray, rng: np.random.Genera
     return rots[rng.choice(len(rots), p=weight / weight.sum())]
 
 
-def _attempt(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.random.Generator,
-             cfg: GeneratorConfig) -> tuple[np.ndarray, dict] | None:
-    """One placement + closing; returns (qpos (51,), quality) or None if either fails."""
+def _candidates(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.random.Generator,
+                cfg: GeneratorConfig) -> Iterator[tuple[np.ndarray, dict]]:
+    """One placement and its closings, (qpos (51,), quality) per thumb stand-off; none if the
+    placement failed."""
     a_world = frames.rotation(ss.object_quat).apply(approach)
-    return _close(ss, side, a_world, cfg) if _place(ss, side, a_world, rng, cfg) else None
+    if _place(ss, side, a_world, rng, cfg):
+        yield from _close(ss, side, a_world, cfg)
 
 
 def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.Generator,
            cfg: GeneratorConfig) -> bool:
-    """Put the open, thumb-opposed hand ``gap`` from the object along ``a_world`` (world unit
+    """Put the open hand (thumb flat) ``gap`` from the object along ``a_world`` (world unit
     vector, object -> hand), clear of the table; False if no such placement was found."""
     rot = _sample_roll(ss, a_world, rng, cfg)
     if rot is None:
@@ -235,7 +305,7 @@ def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.G
     jitter -= a_world * (jitter @ a_world)
     aim = ss.centre + jitter
     palm_centre = MIRROR @ PALM_CENTRE if side == "left" else PALM_CENTRE
-    fingers = synthesis_poses.preshape(rng.uniform(-cfg.max_spread, cfg.max_spread))
+    fingers = synthesis_poses.preshape(rng.uniform(-cfg.max_spread, cfg.max_spread), thumb_flat=True)
     quat = frames.quat_of(rot)
     standoff = float(np.linalg.norm(ss.extents)) + 0.15
 
@@ -275,29 +345,47 @@ def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.G
 
 
 def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray,
-           cfg: GeneratorConfig) -> tuple[np.ndarray, dict] | None:
-    """From the placement: creep in until the palm touches, close the fingers under the torque
-    cap, and measure the settled pose; None if the physics blew up."""
+           cfg: GeneratorConfig) -> Iterator[tuple[np.ndarray, dict]]:
+    """From the placement: creep in along -``a_world`` with compliant (torque-capped) open fingers
+    until the palm touches the fixed object (at most ``palm_advance``), back off to ``clearance``;
+    then per thumb stand-off that clears the object, close on the free object
+    (:func:`close_on_free_object`), carry the settled hand with the object back to its canonical
+    pose and measure it there (skipped if it crosses the table or the physics blew up)."""
     m, d = ss.scene.model, ss.scene.data
     idx = ss.hand
-    unstable_before = sum(d.warning[w].number for w in _INSTABILITY)
+    unstable_before = _instabilities(d)
     target = d.qpos[idx.qpos].copy()
-    ctrl_dt = cfg.control_substeps * m.opt.timestep
-    # creep in with compliant (torque-capped) open fingers until the palm touches
-    step = cfg.advance_speed * ctrl_dt
+    step = cfg.advance_speed * cfg.control_substeps * m.opt.timestep
     for _ in range(int(np.ceil(cfg.palm_advance / step))):
         if hand_contacts(m, d, idx, ss.body, ss.pair_links)[0][0]:
             break
         target[:3] -= a_world * step
         d.ctrl[idx.actuators] = target
         mujoco.mj_step(m, d, cfg.control_substeps)
-    # hold the wrist where it is (no preload into the object) and close the fingers
-    target[:3] = d.qpos[idx.qpos[:3]]
-    target[6:] = synthesis_poses.closed()
-    d.ctrl[idx.actuators] = target
-    mujoco.mj_step(m, d, int(cfg.close_time / m.opt.timestep))
-    if sum(d.warning[w].number for w in _INSTABILITY) > unstable_before:
-        return None  # the physics blew up (MuJoCo reset the data): discard the attempt
+    if _instabilities(d) > unstable_before:
+        return  # the physics blew up (MuJoCo reset the data): discard the placement
+    q = d.qpos[idx.qpos].copy()
+    ss.scene.set_hand_qpos(side, q)
+    q[:3] += a_world * max(0.0, cfg.clearance - ss.min_distance(ss.object_geoms, 0.05))
+    pose = (ss.object_pos, ss.object_quat)
+    for opposition in cfg.thumb_oppositions:
+        q[6:] = synthesis_poses.thumb_standoff(q[6:], opposition)
+        ss.scene.set_hand_qpos(side, q)
+        if ss.min_distance(ss.object_geoms, 0.05) < 0.0:
+            continue
+        settled = close_on_free_object(ss.hold, side, q, pose, cfg)
+        if settled is None:
+            continue
+        ss.scene.set_hand_qpos(side, relabel(*settled, *pose))
+        if ss.table_geoms and ss.min_distance(ss.table_geoms, 0.05) < 0.0:
+            continue
+        yield _measure(ss, side)
+
+
+def _measure(ss: _SynthesisScene, side: str) -> tuple[np.ndarray, dict]:
+    """The synthesis scene's hand pose, clipped into the joint limits (51,), and its quality."""
+    m, d = ss.scene.model, ss.scene.data
+    idx = ss.hand
     # MuJoCo's joint limits are soft: clip the recorded pose into them, then measure it
     d.qpos[idx.qpos] = np.clip(d.qpos[idx.qpos], *joint_limits(side).T)
     mujoco.mj_forward(m, d)
@@ -344,33 +432,47 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
         approach = approach / np.linalg.norm(approach)
     rng = np.random.default_rng(seed)
     ss = _scene_for(obj, side, cfg)
+    pose = (ss.object_pos, ss.object_quat)
     refs: list[GraspReference] = []
-    start = time.perf_counter()
+    best: tuple[float, np.ndarray, dict] | None = None  # the least slipping candidate of this reference
+    tried, start = 0, time.perf_counter()
     for _ in range(n * cfg.max_attempts):
         if len(refs) == n:
             break
         direction = approach if approach is not None else sample_approach(rng)
-        result = _attempt(ss, side, direction, rng, cfg)
-        if result is None:
-            continue
-        q, quality = result
-        if (quality["thumb_contact"] < 1 or quality["n_contact_fingers"] < cfg.min_fingers
-                or quality["penetration_mm"] > cfg.max_penetration_mm
-                or quality["opposition"] < cfg.min_opposition):
-            continue
-        if ss.hold is not None:
-            slip = hold_slip(ss.hold, side, q, (ss.object_pos, ss.object_quat), cfg.hold_time)
-            quality["hold_slip_mm"] = 1000.0 * slip
+        for q, quality in _candidates(ss, side, direction, rng, cfg):
+            if not _plausible(quality, cfg):
+                continue
+            slip = hold_slip(ss.hold, side, q, pose, cfg.hold_time) if cfg.hold_time > 0 else 0.0
             if slip > cfg.hold_slip:
                 continue
-        quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
-        quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
+            if cfg.hold_time > 0:
+                quality["hold_slip_mm"] = 1000.0 * slip
+            tried += 1
+            if best is None or slip < best[0]:
+                best = (slip, q, quality)
+            if slip <= cfg.hold_select or tried >= cfg.hold_candidates:
+                slip, q, quality = best
+                quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
+                quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
+                refs.append(_reference(ss, side, obj.name, q, quality))
+                best, tried, start = None, 0, time.perf_counter()
+                break  # on to the next placement
+    if len(refs) < n and best is not None:  # out of attempts: settle for the best candidate so far
+        slip, q, quality = best
+        quality["table"] = float(cfg.table)
+        quality["time_s"] = time.perf_counter() - start
         refs.append(_reference(ss, side, obj.name, q, quality))
-        start = time.perf_counter()
     if len(refs) < n:
         raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "
                            f"checks in {n * cfg.max_attempts} attempts")
     return refs
+
+
+def _plausible(quality: dict, cfg: GeneratorConfig) -> bool:
+    """The contact checks (module docstring) of a candidate's ``quality``."""
+    return (quality["thumb_contact"] >= 1 and quality["n_contact_fingers"] >= cfg.min_fingers
+            and quality["penetration_mm"] <= cfg.max_penetration_mm and quality["opposition"] >= cfg.min_opposition)
 
 
 def _reference(ss: _SynthesisScene, side: str, name: str, q: np.ndarray, quality: dict) -> GraspReference:

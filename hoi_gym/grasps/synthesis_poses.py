@@ -1,5 +1,6 @@
 """Finger poses (45,) of the grasp reference generator: the open pre-shape with the thumb in
-opposition, and the fully closed pose the closing motion heads for (see hoi_gym.hand.poses for
+opposition (or flat in the palm plane), the thumb standing off the palm, and the fully closed pose
+the closing motion heads for (see hoi_gym.hand.poses for
 the index layout; z is flexion for the four fingers, the thumb opposes with J2 x and flexes with
 its x/z hinges)."""
 
@@ -13,17 +14,35 @@ from hoi_gym.hand.poses import finger_index as fi
 THUMB = 4
 
 
-def preshape(spread: float = 0.0) -> np.ndarray:
-    """Open hand ready to grasp: fingers lightly flexed, thumb opposed; ``spread`` [rad] fans the
-    fingers apart (index +, little -)."""
+def preshape(spread: float = 0.0, thumb_flat: bool = False) -> np.ndarray:
+    """Open hand ready to grasp: fingers lightly flexed, thumb opposed (``thumb_flat``: all thumb
+    joints 0, the thumb in the palm plane, out of the way); ``spread`` [rad] fans the fingers
+    apart (index +, little -)."""
     pose = np.zeros(45)
     for f, fan in zip(range(4), (1.0, 0.3, -0.4, -1.0)):
         pose[fi(f, 0, 1)] = spread * fan
         pose[fi(f, 0, 2)] = 0.15
         pose[fi(f, 1, 2)] = 0.15
         pose[fi(f, 2, 2)] = 0.1
-    pose[fi(THUMB, 0, 0)] = 0.9
-    pose[fi(THUMB, 0, 1)] = -0.35
+    if not thumb_flat:
+        pose[fi(THUMB, 0, 0)] = 0.9
+        pose[fi(THUMB, 0, 1)] = -0.35
+    return clip_fingers(pose)
+
+
+def thumb_standoff(fingers: np.ndarray, opposition: float) -> np.ndarray:
+    """``fingers`` (45,) with the thumb at the closed pose except CMC opposition (J2 x) =
+    ``opposition`` [rad] and its three y hinges raised to 0.8, 0.5, 0.5, past the closed pose. The
+    tip then stands 7-10 cm in front of the palm beside the wrist (palm frame x ~ +0.02), and
+    heading for :func:`closed` sweeps it forwards along -x (to x ~ -0.11), against an object that
+    the curling fingers push towards the wrist (+x)."""
+    pose = fingers.copy()
+    thumb = slice(fi(THUMB, 0, 0), fi(THUMB, 2, 2) + 1)
+    pose[thumb] = closed()[thumb]
+    pose[fi(THUMB, 0, 0)] = opposition
+    pose[fi(THUMB, 0, 1)] = 0.8
+    pose[fi(THUMB, 1, 1)] = 0.5
+    pose[fi(THUMB, 2, 1)] = 0.5
     return clip_fingers(pose)
 
 
