@@ -84,7 +84,7 @@ class GeneratorConfig:
     hold_time: float = 1.0  # hold test (module docstring) [s]; 0 skips the test and the selection
     hold_torque: float = 0.3  # finger torque cap while holding, and closing [N m] (a policy's residual reaches 0.75)
     hold_select: float = 0.02  # a candidate that slips at most this is taken at once [m]
-    hold_candidates: int = 4  # otherwise the best of this many candidates is taken
+    hold_candidates: int = 6  # otherwise the least slipping of this many candidates is taken
     hold_slip: float = float("inf")  # largest accepted object displacement relative to the palm [m]
     hold_wrist_kp: float = 300.0  # wrist rotation gain while holding (translation: wrist_kp)
     table: bool = True
@@ -432,13 +432,36 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
         approach = approach / np.linalg.norm(approach)
     rng = np.random.default_rng(seed)
     ss = _scene_for(obj, side, cfg)
-    pose = (ss.object_pos, ss.object_quat)
     refs: list[GraspReference] = []
-    best: tuple[float, np.ndarray, dict] | None = None  # the least slipping candidate of this reference
-    tried, start = 0, time.perf_counter()
-    for _ in range(n * cfg.max_attempts):
-        if len(refs) == n:
+    left = n * cfg.max_attempts
+    while len(refs) < n and left > 0:
+        start = time.perf_counter()
+        found = _search(ss, side, approach, rng, cfg, left)
+        if found is None:
             break
+        q, quality, used = found
+        left -= used
+        quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
+        quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
+        refs.append(_reference(ss, side, obj.name, q, quality))
+    if len(refs) < n:
+        raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "
+                           f"checks in {n * cfg.max_attempts} attempts")
+    return refs
+
+
+def _search(ss: _SynthesisScene, side: str, approach: np.ndarray | None, rng: np.random.Generator,
+            cfg: GeneratorConfig, placements: int) -> tuple[np.ndarray, dict, int] | None:
+    """One reference's search: placements until a candidate passes the checks (at most
+    ``placements``), then on until one slips at most ``hold_select`` or ``hold_candidates`` have
+    passed (at most ``max_attempts`` placements more); the first that holds, else the least
+    slipping. Returns its qpos (51,), quality and the placements it took to find the first
+    candidate (the selection does not count against the caller's attempts); None if none passed."""
+    pose = (ss.object_pos, ss.object_quat)
+    best: tuple[float, np.ndarray, dict] | None = None
+    tried = first = passed = 0  # placements tried, the one that gave the first candidate, candidates passed
+    while tried < (placements if first == 0 else first + cfg.max_attempts):
+        tried += 1
         direction = approach if approach is not None else sample_approach(rng)
         for q, quality in _candidates(ss, side, direction, rng, cfg):
             if not _plausible(quality, cfg):
@@ -448,25 +471,12 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
                 continue
             if cfg.hold_time > 0:
                 quality["hold_slip_mm"] = 1000.0 * slip
-            tried += 1
+            first, passed = first or tried, passed + 1
             if best is None or slip < best[0]:
                 best = (slip, q, quality)
-            if slip <= cfg.hold_select or tried >= cfg.hold_candidates:
-                slip, q, quality = best
-                quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
-                quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
-                refs.append(_reference(ss, side, obj.name, q, quality))
-                best, tried, start = None, 0, time.perf_counter()
-                break  # on to the next placement
-    if len(refs) < n and best is not None:  # out of attempts: settle for the best candidate so far
-        slip, q, quality = best
-        quality["table"] = float(cfg.table)
-        quality["time_s"] = time.perf_counter() - start
-        refs.append(_reference(ss, side, obj.name, q, quality))
-    if len(refs) < n:
-        raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "
-                           f"checks in {n * cfg.max_attempts} attempts")
-    return refs
+            if slip <= cfg.hold_select or passed >= cfg.hold_candidates:
+                return best[1], best[2], first
+    return None if best is None else (best[1], best[2], first)
 
 
 def _plausible(quality: dict, cfg: GeneratorConfig) -> bool:
