@@ -71,12 +71,12 @@ def test_approach_direction_is_respected():
         assert to_hand @ approach / np.linalg.norm(to_hand) > 0.5
 
 
-def test_one_reference_takes_at_most_one_second():
+def test_one_reference_takes_at_most_three_seconds():
     obj = load_object("ycb/006_mustard_bottle")
     generate(obj, n=1, seed=0)  # builds and caches the synthesis scene
     start = time.perf_counter()
-    refs = generate(obj, n=5, seed=11)
-    assert (time.perf_counter() - start) / len(refs) < 1.0
+    refs = generate(obj, n=5, seed=11)  # hold-test selection included
+    assert (time.perf_counter() - start) / len(refs) < 3.0
 
 
 def test_generation_is_deterministic_and_validates_input():
@@ -141,3 +141,46 @@ def test_hold_test_is_recorded_and_drops_an_ungrasped_object():
     assert slip > 1.0  # free fall for 1 s: about 4.9 m
     with pytest.raises(RuntimeError, match="passed the quality"):
         generate(obj, n=1, config=GeneratorConfig(hold_slip=-1.0, max_attempts=2))
+
+
+HOLD_MM = 20.0  # a reference holds if the object slips less than this in the hold test
+
+
+def test_candidates_closed_on_the_free_object_hold():
+    """Without the hold selection (the first candidate that passes the contact checks), labels
+    closed on the free object hold on most of these fixed (object, seed) pairs; labels closed on
+    the fixed object held on about 1 in 10 (benchmarks/generator_hold.py)."""
+    pairs = [("ycb/005_tomato_soup_can", 0), ("ycb/005_tomato_soup_can", 1), ("ycb/005_tomato_soup_can", 2),
+             ("ycb/008_pudding_box", 0), ("ycb/008_pudding_box", 3), ("ycb/010_potted_meat_can", 1),
+             ("ycb/004_sugar_box", 1), ("ycb/021_bleach_cleanser", 3)]
+    cfg = GeneratorConfig(hold_candidates=1)
+    slips = [generate(load_object(name), n=1, seed=seed, config=cfg)[0].quality["hold_slip_mm"] for name, seed in pairs]
+    assert sum(s < HOLD_MM for s in slips) >= 6, slips
+
+
+def test_hold_selection_finds_holding_grasps():
+    """The mustard bottle's first candidates slip out; the selection finds ones that hold, and
+    re-running the hold test on the label gives the recorded figure."""
+    from hoi_gym.grasps import generator
+
+    obj = load_object("ycb/006_mustard_bottle")
+    refs = [generate(obj, n=1, seed=seed)[0] for seed in range(4)]
+    slips = [ref.quality["hold_slip_mm"] for ref in refs]
+    assert sum(s < HOLD_MM for s in slips) >= 3, slips
+    hold = generator._scene_for(obj, "right", GeneratorConfig()).hold
+    best = refs[int(np.argmin(slips))]
+    again = generator.hold_slip(hold, "right", best.qpos, (best.object_pos, best.object_quat), 1.0)
+    assert 1000.0 * again < HOLD_MM
+
+
+def test_relabel_keeps_the_hand_object_relative_pose():
+    from hoi_gym.grasps.generator import relabel
+
+    rng = np.random.default_rng(0)
+    q = np.concatenate([rng.normal(0, 0.1, 3) + [0, 0, 0.6], rng.uniform(-1, 1, 3), np.zeros(45)])
+    a_pos, a_quat = np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0, 0.0])
+    b_pos, b_quat = np.array([0.03, -0.02, 0.55]), frames.quat_of(frames.rotation(rng.normal(size=4)))
+    moved = relabel(q, a_pos, a_quat, b_pos, b_quat)
+    np.testing.assert_allclose(frames.to_local(keypoints_fk("right", moved), b_pos, b_quat),
+                               frames.to_local(keypoints_fk("right", q), a_pos, a_quat), atol=1e-9)
+    np.testing.assert_array_equal(moved[6:], q[6:])

@@ -206,7 +206,6 @@ def _squeeze(scene: Scene, side: str, q: np.ndarray, object_pose: tuple) -> int:
     d.qpos[free:free + 7] = np.concatenate(object_pose)
     scene.set_hand_qpos(side, q)  # also holds the wrist at q
     d.ctrl[scene.hands[side].actuators[6:]] = synthesis_poses.closed()
-    mujoco.mj_forward(m, d)
     return body
 
 
