@@ -2,7 +2,7 @@
 
 For each reference: orient the palm to face the object along the approach direction (palm normal =
 -approach, a roll about it that prefers the object's narrow side), aim at a point near the object's
-centre, slide the open hand (thumb flat in the palm plane, out of the way) in until its first geom
+centre, slide the open hand (thumb flat alongside the index finger) in until its first geom
 is ``gap`` from the object (or the table), and let the wrist creep in, the object fixed, with
 compliant torque-capped fingers until the palm touches; back off to ``clearance``. Then, for each
 thumb stand-off (:func:`synthesis_poses.thumb_standoff`: the thumb in front of the palm beside the

@@ -1,8 +1,7 @@
 """Finger poses (45,) of the grasp reference generator: the open pre-shape with the thumb in
 opposition (or flat in the palm plane), the thumb standing off the palm, and the fully closed pose
-the closing motion heads for (see hoi_gym.hand.poses for
-the index layout; z is flexion for the four fingers, the thumb opposes with J2 x and flexes with
-its x/z hinges)."""
+the closing motion heads for (see hoi_gym.hand.poses for the index layout; z is flexion for the
+four fingers, the thumb opposes with J2 x and flexes with its x/z hinges)."""
 
 from __future__ import annotations
 
@@ -15,18 +14,17 @@ THUMB = 4
 
 
 def preshape(spread: float = 0.0, thumb_flat: bool = False) -> np.ndarray:
-    """Open hand ready to grasp: fingers lightly flexed, thumb opposed (``thumb_flat``: all thumb
-    joints 0, the thumb in the palm plane, out of the way); ``spread`` [rad] fans the fingers
-    apart (index +, little -)."""
+    """Open hand ready to grasp: fingers lightly flexed, thumb opposed (``thumb_flat``: in the palm
+    plane, adducted alongside the index finger, out of the way of palm contact and of the table);
+    ``spread`` [rad] fans the fingers apart (index +, little -)."""
     pose = np.zeros(45)
     for f, fan in zip(range(4), (1.0, 0.3, -0.4, -1.0)):
         pose[fi(f, 0, 1)] = spread * fan
         pose[fi(f, 0, 2)] = 0.15
         pose[fi(f, 1, 2)] = 0.15
         pose[fi(f, 2, 2)] = 0.1
-    if not thumb_flat:
-        pose[fi(THUMB, 0, 0)] = 0.9
-        pose[fi(THUMB, 0, 1)] = -0.35
+    pose[fi(THUMB, 0, 0)] = 0.0 if thumb_flat else 0.9
+    pose[fi(THUMB, 0, 1)] = -0.8 if thumb_flat else -0.35
     return clip_fingers(pose)
 
 
