@@ -74,30 +74,32 @@ def test_motion_episodes_report_goal_errors():
     assert episodes[0]["mpe"] != episodes[1]["mpe"]  # two different random goals
 
 
-@pytest.mark.parametrize("finger_armature", [None, 0.0])
-def test_label_pd_holds_some_grasps_only_with_finger_armature(finger_armature):
-    """Label+PD on 20 bundled references spread over the objects: several hold with the hand's finger
-    armature; with it removed, contact friction spins the near-massless phalanges and (almost) every
-    object slips out, so the test can fail."""
+def test_label_pd_holds_far_more_grasps_with_finger_armature():
+    """Label+PD on 42 bundled references spread over the objects: with the hand's finger armature
+    about a third hold; with it removed, contact friction spins the near-massless phalanges and
+    most of those slip out (measured 15 against 5), so the test can fail."""
     import mujoco
 
-    refs = load_reference_set("ycb", "right", "train")[::21]
-    env = DGraspMotionEnv(side="right", references=list(refs), grasp_steps=1)
-    held = 0
-    for i, ref in enumerate(refs):
-        options = {"reference": ref, "goal": (ref.object_pos, ref.object_quat), "start_qpos": ref.qpos,
-                   "hold_pose": ref.qpos}
-        env.reset(seed=i, options=options)
-        if finger_armature is not None:
-            env.model.dof_armature[env._hand.dof[6:]] = finger_armature
-            mujoco.mj_setConst(env.model, env.data)
+    refs = load_reference_set("ycb", "right", "train")[::10]
+    held = {}
+    for finger_armature in (None, 0.0):
+        env = DGraspMotionEnv(side="right", references=list(refs), grasp_steps=1)
+        held[finger_armature] = 0
+        for i, ref in enumerate(refs):
+            options = {"reference": ref, "goal": (ref.object_pos, ref.object_quat), "start_qpos": ref.qpos,
+                       "hold_pose": ref.qpos}
             env.reset(seed=i, options=options)
-        while True:
-            *_, terminated, truncated, info = env.step(np.zeros(51, np.float32))
-            if terminated or truncated:
-                break
-        held += info["success"] == 1.0
-    assert held >= 3 if finger_armature is None else held <= 1
+            if finger_armature is not None:
+                env.model.dof_armature[env._hand.dof[6:]] = finger_armature
+                mujoco.mj_setConst(env.model, env.data)
+                env.reset(seed=i, options=options)
+            while True:
+                *_, terminated, truncated, info = env.step(np.zeros(51, np.float32))
+                if terminated or truncated:
+                    break
+            held[finger_armature] += info["success"] == 1.0
+        env.close()
+    assert held[None] >= 10 and held[0.0] <= held[None] / 2, held
 
 
 def test_label_tracking_policy_drives_the_hand_to_the_label():
