@@ -13,7 +13,10 @@ if [ ! -f "$RUN/checkpoint.pt" ] && [ -f "$SAVED/checkpoint.pt" ]; then
 fi
 # reward scale 0.01: the reference's absolute value clip (0.2) lets a critic starting at 0 move only
 # 0.2 per update towards returns of about -250; scaled, it converges in a few iterations
-FLAGS=(--iterations "$ITERATIONS" --envs-per-worker 12 --ppo.reward-scale 0.01 --checkpoint-every 10 --quiet)
+# a fresh run (a resumed one keeps its own config): half the episodes start at the label, and the
+# action space is widened to [-20, 20] (residuals up to 2 cm on the wrist, 0.3 rad on a finger)
+FLAGS=(--iterations "$ITERATIONS" --envs-per-worker 12 --ppo.reward-scale 0.01 --checkpoint-every 10 --quiet
+       --env.label-start-prob 0.5 --env.action-bound 20)
 if [ -f "$RUN/checkpoint.pt" ]; then
   .venv/bin/hoi train dgrasp --run-dir "$RUN" --resume "${FLAGS[@]}"
 else
