@@ -179,13 +179,12 @@ def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tu
     balance (or out of reach). Returns the settled hand pose (51,) and object pos (3,), quat (4,)
     (world), None if the physics blew up."""
     m, d = scene.model, scene.data
-    body = next(iter(scene.objects.values()))
+    body = _squeeze(scene, side, q, object_pose)
     dof = slice(m.body_dofadr[body], m.body_dofadr[body] + 6)
     free = m.jnt_qposadr[m.body_jntadr[body]]
     saved = m.dof_damping[dof].copy()
     m.dof_damping[dof] = np.repeat(cfg.close_damping, 3)
     try:
-        _squeeze(scene, side, q, object_pose)
         unstable_before = _instabilities(d)
         _step_without_gravity(m, d, cfg.close_time)
     finally:
