@@ -5,7 +5,7 @@ on them can reach, on a spread subset of one reference split.
   at the label (MuJoCo's contacts at that pose), against the label's target contacts;
   ``contact_links_after_hold``: still touching after PD has held the label for 10 control steps
   (object free on the table): labels whose fingers merely rest on the surface lose their contacts.
-- ``hold_rate_generator``: the fraction that passed the generator's hold test (slip < 20 mm), from
+- ``hold_rate_generator``: the fraction that passed the generator's hold test (slip < ``hold_select``), from
   the references' own ``quality["hold_slip_mm"]`` (NaN where a set predates the test).
 - ``success_label_pd``: Label+PD (start at the label, PD holds it, table removed at once).
 - ``success_tracking_bound_<b>``: :func:`hoi_gym.evaluation.label_tracking_policy` through the full
@@ -27,10 +27,10 @@ import numpy as np
 
 from hoi_gym.envs import DGraspEnv
 from hoi_gym.evaluation import evaluate, label_tracking_policy, summarize, zero_policy
-from hoi_gym.grasps import load_reference_set
+from hoi_gym.grasps import GeneratorConfig, load_reference_set
 from hoi_gym.sim import link_contacts
 
-HOLD_SLIP_MM = 20.0
+HOLD_SLIP_MM = 1000.0 * GeneratorConfig().hold_select  # what the generator's selection counts as holding
 
 
 def label_contacts(refs, hold_steps: int = 10) -> tuple[float, float, float]:

@@ -54,6 +54,7 @@ def _job(name: str, side: str, n: int, out: Path) -> str:
 
 
 def _chunk(obj, side: str, k: int, seed: int) -> list | None:
+    """``k`` references from ``seed``, on the table, else without it; None if neither works."""
     for config in (None, GeneratorConfig(table=False)):
         try:
             return generate(obj, side=side, n=k, seed=seed, config=config)
