@@ -87,7 +87,8 @@ def test_ctrl_c_stops_training_and_keeps_the_checkpoint(tmp_path):
     try:
         progress = run / "progress.csv"
         deadline = time.monotonic() + 240
-        while not (progress.exists() and len(progress.read_text().splitlines()) > 3):
+        # header + 4 rows: row 4 is appended after checkpoint 3 is saved, so at least 3 is on disk
+        while not (progress.exists() and len(progress.read_text().splitlines()) > 4):
             assert proc.poll() is None and time.monotonic() < deadline, "training did not get going"
             time.sleep(0.5)
         proc.send_signal(signal.SIGINT)

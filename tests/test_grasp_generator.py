@@ -2,7 +2,6 @@
 
 import time
 
-import mujoco
 import numpy as np
 import pytest
 
