@@ -1,5 +1,6 @@
-"""HOI/DGrasp-v0 step throughput against the raw physics of the same model, and against
-gymnasium-robotics' HandManipulateBlock-v1, in simulated seconds per wall-clock second.
+"""HOI/DGrasp-v0 and HOI/DGraspMotion-v0 (grasp, then motion synthesis) step throughput against the
+raw physics of the same model, and HOI/DGrasp-v0 against gymnasium-robotics'
+HandManipulateBlock-v1, in simulated seconds per wall-clock second.
 
 Raw physics = the time the env spends inside mj_step (its frame_skip substeps on its own model), timed
 within the same run, so both figures come from the same states. Only env.step is timed: the resets
@@ -59,14 +60,15 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     args = parser.parse_args()
 
-    env = gym.make("HOI/DGrasp-v0")
-    with PhysicsTimer() as physics:
-        env_rate, env_sim = sim_seconds_per_second(env, args.steps)
-    raw_rate = args.steps / physics.seconds
-    print(f"dgrasp_env_steps_per_s: {env_rate:.0f}")
-    print(f"dgrasp_raw_physics_steps_per_s: {raw_rate:.0f}")
-    print(f"dgrasp_env_overhead: {raw_rate / env_rate - 1:.2f}")
-    print(f"dgrasp_sim_s_per_s: {env_sim:.1f}")
+    sim_speed = {}
+    for name, env_id in (("dgrasp", "HOI/DGrasp-v0"), ("dgrasp_motion", "HOI/DGraspMotion-v0")):
+        with PhysicsTimer() as physics:
+            env_rate, sim_speed[name] = sim_seconds_per_second(gym.make(env_id), args.steps)
+        raw_rate = args.steps / physics.seconds
+        print(f"{name}_env_steps_per_s: {env_rate:.0f}")
+        print(f"{name}_raw_physics_steps_per_s: {raw_rate:.0f}")
+        print(f"{name}_env_overhead: {raw_rate / env_rate - 1:.2f}")
+        print(f"{name}_sim_s_per_s: {sim_speed[name]:.1f}")
 
     import gymnasium_robotics
 
@@ -74,7 +76,7 @@ def main() -> None:
     block = gym.make("HandManipulateBlock-v1")
     _, block_sim = sim_seconds_per_second(block, args.steps)
     print(f"hand_manipulate_block_sim_s_per_s: {block_sim:.1f}")
-    print(f"dgrasp_vs_block_sim_speed: {env_sim / block_sim:.2f}")
+    print(f"dgrasp_vs_block_sim_speed: {sim_speed['dgrasp'] / block_sim:.2f}")
 
 
 if __name__ == "__main__":

@@ -288,6 +288,11 @@ def test_motion_synthesis_target_moves_wrist_with_object_delta():
     pos, quat = target(0)
     np.testing.assert_allclose(pos, wrist_pos)
     assert frames.geodesic_angle(quat, wrist_quat) < 1e-9
+    # the object already at its goal orientation: the wrist keeps its own
+    _, quat = dg.motion_synthesis_target(wrist_pos, wrist_quat, object_pos, object_quat, goal_pos, object_quat, 1500)
+    assert frames.geodesic_angle(quat, wrist_quat) < 1e-12
+    with pytest.raises(ValueError, match="goal_quat"):
+        dg.motion_synthesis_target(wrist_pos, wrist_quat, object_pos, object_quat, goal_pos, np.zeros(4), 10)
 
 
 def test_euler_xyz_near_picks_the_closest_solution():

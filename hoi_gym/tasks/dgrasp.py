@@ -21,8 +21,8 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
+import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames
 from hoi_gym.grasps.reference import N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, GraspReference
@@ -511,11 +511,28 @@ def motion_synthesis_target(wrist_pos: np.ndarray, wrist_quat: np.ndarray, objec
     beta_pos, beta_rot = motion_ramps(k)
     pos = (_array("wrist_pos", wrist_pos, (3,))
            + beta_pos * (_array("goal_pos", goal_pos, (3,)) - _array("object_pos", object_pos, (3,))))
-    delta = (frames.rotation(_array("goal_quat", goal_quat, (4,)))
-             * frames.rotation(_array("object_quat", object_quat, (4,))).inv())
-    wrist_rot = frames.rotation(_array("wrist_quat", wrist_quat, (4,)))
-    rot = Rotation.from_rotvec(beta_rot * delta.as_rotvec()) * wrist_rot
-    return pos, frames.quat_of(rot)
+    # MuJoCo's quaternion functions, not scipy: this runs every motion step (about 10x cheaper)
+    inverse, delta, turn, quat = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    mujoco.mju_negQuat(inverse, _unit("object_quat", object_quat))
+    mujoco.mju_mulQuat(delta, _unit("goal_quat", goal_quat), inverse)
+    rotvec = np.empty(3)
+    mujoco.mju_quat2Vel(rotvec, delta, 1.0)  # axis * angle, angle in [-pi, pi]
+    angle = float(np.linalg.norm(rotvec))
+    if angle > 0.0:
+        mujoco.mju_axisAngle2Quat(turn, rotvec / angle, beta_rot * angle)
+    else:
+        turn[:] = (1.0, 0.0, 0.0, 0.0)
+    mujoco.mju_mulQuat(quat, turn, _unit("wrist_quat", wrist_quat))
+    return pos, quat
+
+
+def _unit(name: str, quat) -> np.ndarray:
+    """A (4,) wxyz quaternion, normalized (scipy's Rotation normalizes its input too)."""
+    q = _array(name, quat, (4,), copy=True)
+    norm = np.linalg.norm(q)
+    if not norm > 0:
+        raise ValueError(f"{name}: not a rotation quaternion, got {q}")
+    return q / norm
 
 
 def euler_xyz_near(quat: np.ndarray, near: np.ndarray) -> np.ndarray:

@@ -1,0 +1,130 @@
+"""Can a scripted controller grasp from the D-Grasp start pose? Ceilings for "copy the label".
+
+Every controller runs the full evaluation protocol of :mod:`hoi_gym.evaluation` (start pose
+``start_distance`` behind the label in the open pose, 60 grasping steps on the table, table removed,
+5 s hold) on a spread subset of a bundled reference split, with the action space [-b, b]:
+
+- ``zero``: wrist guidance alone; the fingers stay open.
+- ``tracking``: :func:`hoi_gym.evaluation.label_tracking_policy` (wrist rotation and fingers driven
+  straight at the label).
+- ``staged``: open until the wrist has arrived (step ``wait``), then the finger targets interpolate
+  from the open pose to the label over ``1 / rate`` steps.
+- ``staged_pinned``: as ``staged``, with the wrist held at the label's world position from then on
+  (instead of wrist guidance, which follows the object as the fingers push it).
+- ``squeeze``: a constant closing residual ``c`` on every closing joint, heading for the
+  generator's fully closed pose (torque-like: the residual is on the current angles), as the
+  generator's compliant closing does.
+
+Per controller: ``success``, ``contact_ratio`` and, at the last grasping step, the medians of the
+object's displacement from its start and the wrist's distance from the label (both in cm, world).
+``label_pd``: Label+PD on the same references (start at the label). Prints ``name: value`` lines.
+
+    python benchmarks/approach_controllers.py [--every 21] [--bound 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Callable
+
+import numpy as np
+
+from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
+from hoi_gym.evaluation import Policy, evaluate, label_tracking_policy, run_episode, summarize, zero_policy
+from hoi_gym.grasps import load_reference_set, synthesis_poses
+from hoi_gym.tasks import dgrasp as task
+
+
+def _joints(env: DGraspMotionEnv) -> np.ndarray:
+    return env.data.qpos[env._joints]
+
+
+def _wrist_rotation_to_label(env: DGraspMotionEnv, a: np.ndarray) -> None:
+    a[3:6] = (env.reference.qpos[3:6] - _joints(env)[3:6]) / task.ACTION_SCALE[3:6]
+
+
+def staged(wait: int, rate: float, pinned: bool = False) -> Policy:
+    """Fingers open until step ``wait``, then interpolated to the label at ``rate`` per step;
+    ``pinned``: the wrist held at the label's world position from ``wait`` on."""
+    start: dict[str, np.ndarray] = {}
+
+    def policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
+        q, a, t = _joints(env), np.zeros(env.action_space.shape), env._steps
+        _wrist_rotation_to_label(env, a)
+        if t >= wait:
+            if t == wait:  # the finger angles the interpolation starts from, once per episode
+                start["q"] = q[6:].copy()
+            q0 = start["q"]
+            goal = q0 + min(1.0, (t - wait + 1) * rate) * (env.reference.qpos[6:] - q0)
+            a[6:] = (goal - q[6:]) / task.ACTION_SCALE[6:]
+            if pinned:
+                guide = task._wrist_guidance_target(env.goal.wrist_pos, env._object_xpos, env._object_xmat)
+                a[:3] = (env.reference.qpos[:3] - guide) / task.ACTION_SCALE[:3]
+        return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
+
+    return policy
+
+
+def squeeze(c: float) -> Policy:
+    """A constant residual ``c`` on every joint that closes, towards :func:`synthesis_poses.closed`."""
+    closed = synthesis_poses.closed()
+    closing = np.abs(closed - synthesis_poses.preshape()) > 1e-6
+
+    def policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
+        a = np.zeros(env.action_space.shape)
+        _wrist_rotation_to_label(env, a)
+        a[6:] = np.where(closing, c * np.sign(closed - _joints(env)[6:]), 0.0)
+        return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
+
+    return policy
+
+
+def measured(policy: Policy, rows: list) -> Policy:
+    """``policy``, recording (object displacement, wrist distance from the label) [cm] at the last
+    grasping step of each episode into ``rows``."""
+    def wrapped(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
+        if env._steps == env.grasp_steps - 1:
+            moved = np.linalg.norm(env.data.xpos[env._body] - env.reference.object_pos)
+            rows.append((100 * moved, 100 * np.linalg.norm(_joints(env)[:3] - env.reference.qpos[:3])))
+        return policy(env, obs)
+
+    return wrapped
+
+
+CONTROLLERS: dict[str, Callable[[], Policy]] = {
+    "zero": lambda: zero_policy,
+    "tracking": lambda: label_tracking_policy,
+    "staged": lambda: staged(wait=35, rate=0.1),
+    "staged_pinned": lambda: staged(wait=35, rate=0.1, pinned=True),
+    "squeeze": lambda: squeeze(3.0),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--side", default="right")
+    parser.add_argument("--split", default="train")
+    parser.add_argument("--every", type=int, default=21, help="take every n-th reference of the split")
+    parser.add_argument("--bound", type=float, default=20.0, help="action space [-b, b]")
+    args = parser.parse_args()
+    refs = load_reference_set("ycb", args.side, args.split)[::args.every]
+    t0 = time.perf_counter()
+    print(f"references: {len(refs)}")
+    print(f"label_pd_success: {summarize(evaluate(zero_policy, refs, from_label=True))['success']:.3f}")
+    env = DGraspMotionEnv(side=args.side, references=refs, action_bound=args.bound)
+    for name, make in CONTROLLERS.items():
+        rows: list = []
+        policy = measured(make(), rows)
+        s = summarize([run_episode(env, policy, ref, False, i) for i, ref in enumerate(refs)])
+        moved, wrist = np.median(np.array(rows), axis=0)
+        print(f"{name}_success: {s['success']:.3f}")
+        print(f"{name}_contact_ratio: {s['contact_ratio']:.3f}")
+        print(f"{name}_object_moved_cm: {moved:.1f}")
+        print(f"{name}_wrist_from_label_cm: {wrist:.1f}")
+    env.close()
+    print(f"seconds: {time.perf_counter() - t0:.0f}")
+
+
+if __name__ == "__main__":
+    main()
