@@ -184,7 +184,12 @@ def test_ablations_change_observation_and_reward(refs):
     assert obs.shape == (task.RAW_DIM,) and raw.observation_space.shape == (task.RAW_DIM,)
     no_goal = DGraspEnv(goal_space=False)
     obs, _ = no_goal.reset(seed=0)
-    assert not obs[task.FEATURE_LAYOUT["keypoint_goal"]].any()
+    full, _ = DGraspEnv().reset(seed=0)
+    goals = np.zeros(task.FEATURE_DIM, bool)
+    for block in ("keypoint_goal", "pose_goal", "target_contacts", "matched_contacts"):
+        goals[task.FEATURE_LAYOUT[block]] = True
+    assert not obs[goals].any() and full[goals].any()
+    np.testing.assert_array_equal(obs[~goals], full[~goals])  # only the goal space is gone
     no_contact = DGraspEnv(contact_reward=False)
     no_contact.reset(seed=0)
     _, _, _, _, info = no_contact.step(np.zeros(51, np.float32))

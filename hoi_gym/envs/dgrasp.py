@@ -39,6 +39,9 @@ _BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN
 assert _BAD.stop - _BAD.start == 3
 _LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 _CONTACT_TERM = task.REWARD_TERMS.index("contact")  # r_c's place in the reward terms
+# the feature-layer entries the "w/o goal space" ablation zeroes: the goals G and what depends on them
+_GOAL_FEATURES = np.concatenate([np.arange(task.FEATURE_LAYOUT[b].start, task.FEATURE_LAYOUT[b].stop) for b in
+                                 ("keypoint_goal", "pose_goal", "target_contacts", "matched_contacts")])
 
 
 class _DataViews(NamedTuple):
@@ -336,8 +339,7 @@ class DGraspEnv(gym.Env, EzPickle):
         obs = task._dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT,
                                     errors or task.goal_errors(state, self.goal))
         if not self.goal_space:
-            for block in ("keypoint_goal", "pose_goal", "target_contacts", "matched_contacts"):
-                obs[task.FEATURE_LAYOUT[block]] = 0.0
+            obs[_GOAL_FEATURES] = 0.0
         return obs
 
     def _info(self, state: task.DGraspState | None, weighted: dict | None = None,
