@@ -528,7 +528,7 @@ def motion_synthesis_target(wrist_pos: np.ndarray, wrist_quat: np.ndarray, objec
 
 def _unit(name: str, quat) -> np.ndarray:
     """A (4,) wxyz quaternion, normalized (scipy's Rotation normalizes its input too)."""
-    q = _array(name, quat, (4,), copy=True)
+    q = _array(name, quat, (4,))
     norm = np.linalg.norm(q)
     if not norm > 0:
         raise ValueError(f"{name}: not a rotation quaternion, got {q}")
