@@ -17,7 +17,9 @@ Every controller runs the full evaluation protocol of :mod:`hoi_gym.evaluation` 
 
 Per controller: ``success``, ``contact_ratio`` and, at the last grasping step, the medians of the
 object's displacement from its start and the wrist's distance from the label (both in cm, world).
-``label_pd``: Label+PD on the same references (start at the label). Prints ``name: value`` lines.
+``label_pd``: Label+PD on the same references (start at the label, the table removed at once).
+``<name>_at_label`` (zero and tracking): the same protocol started at the label without reset noise:
+the 60 grasping steps on the table with wrist guidance, then the hold. Prints ``name: value`` lines.
 
     python benchmarks/approach_controllers.py [--every 21] [--bound 20]
 """
@@ -25,6 +27,7 @@ object's displacement from its start and the wrist's distance from the label (bo
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from typing import Callable
 
@@ -123,6 +126,12 @@ def main() -> None:
         print(f"{name}_object_moved_cm: {moved:.1f}")
         print(f"{name}_wrist_from_label_cm: {wrist:.1f}")
     env.close()
+    at_label = [dataclasses.replace(ref, start_qpos=ref.qpos) for ref in refs]
+    for name in ("zero", "tracking"):
+        s = summarize(evaluate(CONTROLLERS[name](), at_label, action_bound=args.bound, reset_noise_pos=0.0,
+                               reset_noise_rot=0.0))
+        print(f"{name}_at_label_success: {s['success']:.3f}")
+        print(f"{name}_at_label_contact_ratio: {s['contact_ratio']:.3f}")
     print(f"seconds: {time.perf_counter() - t0:.0f}")
 
 
