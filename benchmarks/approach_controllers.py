@@ -27,7 +27,6 @@ the 60 grasping steps on the table with wrist guidance, then the hold. Prints ``
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 from typing import Callable
 
@@ -43,8 +42,8 @@ def _joints(env: DGraspMotionEnv) -> np.ndarray:
     return env.data.qpos[env._joints]
 
 
-def _wrist_rotation_to_label(env: DGraspMotionEnv, a: np.ndarray) -> None:
-    a[3:6] = (env.reference.qpos[3:6] - _joints(env)[3:6]) / task.ACTION_SCALE[3:6]
+def _bounded(env: DGraspMotionEnv, a: np.ndarray) -> np.ndarray:
+    return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
 
 
 def staged(wait: int, rate: float, pinned: bool = False) -> Policy:
@@ -53,8 +52,9 @@ def staged(wait: int, rate: float, pinned: bool = False) -> Policy:
     start: dict[str, np.ndarray] = {}
 
     def policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
-        q, a, t = _joints(env), np.zeros(env.action_space.shape), env._steps
-        _wrist_rotation_to_label(env, a)
+        q, t = _joints(env), env._steps
+        a = label_tracking_policy(env, obs).astype(np.float64)  # the wrist rotation heads for the label
+        a[6:] = 0.0
         if t >= wait:
             if t == wait:  # the finger angles the interpolation starts from, once per episode
                 start["q"] = q[6:].copy()
@@ -64,7 +64,7 @@ def staged(wait: int, rate: float, pinned: bool = False) -> Policy:
             if pinned:
                 guide = task._wrist_guidance_target(env.goal.wrist_pos, env._object_xpos, env._object_xmat)
                 a[:3] = (env.reference.qpos[:3] - guide) / task.ACTION_SCALE[:3]
-        return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
+        return _bounded(env, a)
 
     return policy
 
@@ -75,10 +75,9 @@ def squeeze(c: float) -> Policy:
     closing = np.abs(closed - synthesis_poses.preshape()) > 1e-6
 
     def policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
-        a = np.zeros(env.action_space.shape)
-        _wrist_rotation_to_label(env, a)
+        a = label_tracking_policy(env, obs).astype(np.float64)  # the wrist rotation heads for the label
         a[6:] = np.where(closing, c * np.sign(closed - _joints(env)[6:]), 0.0)
-        return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
+        return _bounded(env, a)
 
     return policy
 
@@ -126,7 +125,7 @@ def main() -> None:
         print(f"{name}_object_moved_cm: {moved:.1f}")
         print(f"{name}_wrist_from_label_cm: {wrist:.1f}")
     env.close()
-    at_label = [dataclasses.replace(ref, start_qpos=ref.qpos) for ref in refs]
+    at_label = [ref.replace(start_qpos=ref.qpos) for ref in refs]
     for name in ("zero", "tracking"):
         s = summarize(evaluate(CONTROLLERS[name](), at_label, action_bound=args.bound, reset_noise_pos=0.0,
                                reset_noise_rot=0.0))

@@ -62,8 +62,10 @@ def main() -> None:
 
     sim_speed = {}
     for name, env_id in (("dgrasp", "HOI/DGrasp-v0"), ("dgrasp_motion", "HOI/DGraspMotion-v0")):
+        env = gym.make(env_id)
         with PhysicsTimer() as physics:
-            env_rate, sim_speed[name] = sim_seconds_per_second(gym.make(env_id), args.steps)
+            env_rate, sim_speed[name] = sim_seconds_per_second(env, args.steps)
+        env.close()
         raw_rate = args.steps / physics.seconds
         print(f"{name}_env_steps_per_s: {env_rate:.0f}")
         print(f"{name}_raw_physics_steps_per_s: {raw_rate:.0f}")

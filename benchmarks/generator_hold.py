@@ -20,7 +20,7 @@ import numpy as np
 from hoi_gym.grasps import GeneratorConfig, generate
 from hoi_gym.objects import list_objects, load_object
 
-HOLD_MM = 20.0  # a reference holds if the object slips less than this in the hold test
+HOLD_MM = 1000.0 * GeneratorConfig().hold_select  # a reference holds if it slips at most this in the hold test
 
 
 def main() -> None:
@@ -51,8 +51,8 @@ def main() -> None:
     every = np.concatenate([np.asarray(s) for s in slips.values()])
     print(f"references: {made}")
     print(f"failed_objects: {failed}")
-    print(f"hold_pass_rate: {np.mean(every < HOLD_MM):.3f}")
-    print(f"objects_with_a_hold: {sum(min(s) < HOLD_MM for s in slips.values())}/{len(slips)}")
+    print(f"hold_pass_rate: {np.mean(every <= HOLD_MM):.3f}")
+    print(f"objects_with_a_hold: {sum(min(s) <= HOLD_MM for s in slips.values())}/{len(slips)}")
     print(f"median_hold_slip_mm: {np.median(every):.1f}")
     print(f"seconds_per_reference: {wall / max(made, 1):.2f}")
 

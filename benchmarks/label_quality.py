@@ -66,7 +66,7 @@ def main() -> None:
     print(f"contact_links_after_hold: {held:.2f}")
     print(f"target_links: {targets:.2f}")
     slips = np.array([r.quality.get("hold_slip_mm", np.nan) for r in refs])
-    print(f"hold_rate_generator: {np.mean(slips < HOLD_SLIP_MM) if np.isfinite(slips).all() else float('nan'):.3f}")
+    print(f"hold_rate_generator: {float('nan') if np.isnan(slips).any() else np.mean(slips <= HOLD_SLIP_MM):.3f}")
     print(f"success_label_pd: {summarize(evaluate(zero_policy, refs, from_label=True))['success']:.3f}")
     for bound in (1.0, 100.0):
         result = summarize(evaluate(label_tracking_policy, refs, action_bound=bound))

@@ -1,18 +1,19 @@
 """Export a training run as the bundled policy: hoi_agents/policies/dgrasp_right_ycb.{pt,json,png}.
 
-    python scripts/export_bundled_policy.py runs/bundled_right
+    python scripts/export_bundled_policy.py runs/bundled_right [--save-run-only]
 
 The .pt holds the config, normalizer and actor; the .json the training config and figures (frames,
 iterations, wall-clock of collection + learning from progress.csv); the .png the learning curves.
 The run itself (checkpoint, progress.csv, config.json) is copied to results/bundled_policy_run so
-that ``scripts/train_bundled_policy.sh`` can continue it from a fresh clone.
+that ``scripts/train_bundled_policy.sh`` can continue it from a fresh clone; ``--save-run-only``
+does only that, leaving the shipped policy as it is.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import torch
@@ -28,7 +29,17 @@ POLICIES = ROOT / "hoi_agents" / "policies"
 SAVED_RUN = ROOT / "results" / "bundled_policy_run"
 
 
-def main(run: Path) -> None:
+def save_run(run: Path) -> None:
+    """Copy the run's checkpoint, progress.csv and config.json to ``SAVED_RUN``."""
+    SAVED_RUN.mkdir(parents=True, exist_ok=True)
+    for name in (CHECKPOINT, PROGRESS, "config.json"):
+        if (run / name).is_file() and (run / name).resolve() != (SAVED_RUN / name).resolve():
+            shutil.copy2(run / name, SAVED_RUN / name)
+    print(f"run saved in {SAVED_RUN}")
+
+
+def export(run: Path) -> None:
+    """Write the package's bundled policy files from the run's checkpoint."""
     state = checkpoint.load(run / CHECKPOINT)
     cols = read_progress(run / PROGRESS)
     n = state["iteration"]
@@ -41,12 +52,14 @@ def main(run: Path) -> None:
     out = export_policy(run / CHECKPOINT, POLICIES / BUNDLED, meta)
     (POLICIES / BUNDLED).with_suffix(".json").write_text(json.dumps({"meta": meta, "config": state["config"]}, indent=2))
     plot_progress(run, (POLICIES / BUNDLED).with_name(BUNDLED.replace(".pt", "_curves.png")))
-    SAVED_RUN.mkdir(parents=True, exist_ok=True)
-    for name in (CHECKPOINT, PROGRESS, "config.json"):
-        if (run / name).is_file() and (run / name).resolve() != (SAVED_RUN / name).resolve():
-            shutil.copy2(run / name, SAVED_RUN / name)
-    print(f"exported {out} ({out.stat().st_size / 1024:.0f} kB): {meta}; run saved in {SAVED_RUN}")
+    print(f"exported {out} ({out.stat().st_size / 1024:.0f} kB): {meta}")
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1] if len(sys.argv) > 1 else "runs/bundled_right"))
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run", type=Path, nargs="?", default=Path("runs/bundled_right"))
+    parser.add_argument("--save-run-only", action="store_true", help="copy the run; leave the shipped policy")
+    args = parser.parse_args()
+    if not args.save_run_only:
+        export(args.run)
+    save_run(args.run)

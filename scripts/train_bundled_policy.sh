@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Train (or continue) the bundled right-hand grasping policy, then export it into the package.
-#   bash scripts/train_bundled_policy.sh [ITERATIONS]     # resumes runs/bundled_right if it exists
+# Train (or continue) the bundled right-hand grasping policy and save the run in results/; it is
+# exported into the package only on request (EXPORT=1), once it beats Label+PD.
+#   [EXPORT=1] bash scripts/train_bundled_policy.sh [ITERATIONS]   # resumes runs/bundled_right if it exists
 # The run is checkpointed every 10 iterations; rerunning continues where it stopped, also on a
 # fresh clone (from the copy that the export step keeps in results/bundled_policy_run).
 set -euo pipefail
@@ -22,4 +23,4 @@ if [ -f "$RUN/checkpoint.pt" ]; then
 else
   .venv/bin/hoi train dgrasp --run-dir "$RUN" "${FLAGS[@]}"
 fi
-.venv/bin/python scripts/export_bundled_policy.py "$RUN"
+.venv/bin/python scripts/export_bundled_policy.py "$RUN" $([ "${EXPORT:-0}" = 1 ] || echo --save-run-only)

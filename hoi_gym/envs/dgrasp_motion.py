@@ -129,8 +129,9 @@ class DGraspMotionEnv(DGraspEnv):
         # module's target angles jump, and a PD step across such a jump blows the wrist up
         euler = q[3:6] + np.clip(task.euler_xyz_near(quat, q[3:6]) - q[3:6], -MAX_WRIST_TURN, MAX_WRIST_TURN)
         wrist = np.concatenate([pos, euler])
-        targets = (self._hold.copy() if self._hold is not None
-                   else task.pd_targets(a, task.action_base(q, wrist), self._limits, bound=self.action_bound))
+        targets = (self._hold.copy() if self._hold is not None  # step() has checked the action
+                   else task._pd_targets(a, task._action_base(q, wrist), self._lower, self._upper,
+                                         task.ACTION_SCALE, self.action_bound))
         targets[:6] = np.clip(wrist, self._limits[:6, 0], self._limits[:6, 1])  # the module, not the policy
         if self._frozen is not None:
             targets[6:] = self._frozen

@@ -465,7 +465,7 @@ def _search(ss: _SynthesisScene, side: str, approach: np.ndarray | None, rng: np
             if not _plausible(quality, cfg):
                 continue
             slip = hold_slip(ss.hold, side, q, pose, cfg.hold_time) if cfg.hold_time > 0 else 0.0
-            if slip > cfg.hold_slip:
+            if slip > cfg.hold_slip or slip == float("inf"):  # inf: the hold test blew up
                 continue
             if cfg.hold_time > 0:
                 quality["hold_slip_mm"] = 1000.0 * slip

@@ -523,7 +523,7 @@ def motion_synthesis_target(wrist_pos: np.ndarray, wrist_quat: np.ndarray, objec
     else:
         turn[:] = (1.0, 0.0, 0.0, 0.0)
     mujoco.mju_mulQuat(quat, turn, _unit("wrist_quat", wrist_quat))
-    return pos, quat
+    return pos, quat if quat[0] >= 0 else -quat  # w >= 0, as frames.quat_of
 
 
 def _unit(name: str, quat) -> np.ndarray:
