@@ -58,8 +58,9 @@ def _chunk(obj, side: str, k: int, seed: int) -> list | None:
     for config in (None, GeneratorConfig(table=False)):
         try:
             return generate(obj, side=side, n=k, seed=seed, config=config)
-        except RuntimeError:
-            continue
+        except RuntimeError as err:  # too few candidates passed; anything else is a real error
+            if "passed the quality" not in str(err):
+                raise
     return None
 
 
