@@ -33,17 +33,14 @@ from typing import Callable
 import numpy as np
 
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
-from hoi_gym.evaluation import Policy, evaluate, label_tracking_policy, run_episode, summarize, zero_policy
+from hoi_gym.evaluation import (Policy, bounded_action, evaluate, label_tracking_policy, run_episode, summarize,
+                                zero_policy)
 from hoi_gym.grasps import load_reference_set, synthesis_poses
 from hoi_gym.tasks import dgrasp as task
 
 
 def _joints(env: DGraspMotionEnv) -> np.ndarray:
     return env.data.qpos[env._joints]
-
-
-def _bounded(env: DGraspMotionEnv, a: np.ndarray) -> np.ndarray:
-    return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
 
 
 def staged(wait: int, rate: float, pinned: bool = False) -> Policy:
@@ -64,7 +61,7 @@ def staged(wait: int, rate: float, pinned: bool = False) -> Policy:
             if pinned:
                 guide = task._wrist_guidance_target(env.goal.wrist_pos, env._object_xpos, env._object_xmat)
                 a[:3] = (env.reference.qpos[:3] - guide) / task.ACTION_SCALE[:3]
-        return _bounded(env, a)
+        return bounded_action(env, a)
 
     return policy
 
@@ -77,7 +74,7 @@ def squeeze(c: float) -> Policy:
     def policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
         a = label_tracking_policy(env, obs).astype(np.float64)  # the wrist rotation heads for the label
         a[6:] = np.where(closing, c * np.sign(closed - _joints(env)[6:]), 0.0)
-        return _bounded(env, a)
+        return bounded_action(env, a)
 
     return policy
 

@@ -46,6 +46,11 @@ def label_tracking_policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
     q = env.data.qpos[env._joints]
     a = np.zeros(env.action_space.shape)
     a[3:] = (env.reference.qpos[3:] - q[3:]) / task.ACTION_SCALE[3:]
+    return bounded_action(env, a)
+
+
+def bounded_action(env: DGraspMotionEnv, a: np.ndarray) -> np.ndarray:
+    """Action ``a`` (51,) clipped into the env's action space, as float32."""
     return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
 
 

@@ -2,9 +2,9 @@
 
 One hand (right by default) and one rigid object resting on the table. Each episode picks a grasp
 reference (label) and starts the hand a fixed distance behind the label's wrist pose, fingers open,
-with reset noise. The policy outputs residual PD targets (51, in [-action_bound, action_bound], default [-1, 1], scaled
-per SPEC) on the current joint angles; with wrist guidance the wrist-position bias is the label wrist position carried
-by the current object pose. Observation: the feature layer Φ (279, float32) or the raw state.
+with reset noise. The policy outputs residual PD targets (51, in [-action_bound, action_bound],
+default [-1, 1], scaled per SPEC) on the current joint angles; with wrist guidance the wrist-position
+bias is the label wrist position carried by the current object pose. Observation: the feature layer Φ (279, float32) or the raw state.
 Reward: w_x r_x + w_q r_q + w_c r_c + w_i r_i + regularisers, each term in ``info`` as ``reward_*``.
 """
 
