@@ -25,7 +25,8 @@ from tqdm import tqdm
 
 from hoi_gym import frames, metrics
 from hoi_gym.envs.dgrasp_motion import GRASP_STEPS, DGraspMotionEnv
-from hoi_gym.grasps import GraspReference
+from hoi_gym.grasps import GeneratorConfig, GraspReference, synthesis_poses
+from hoi_gym.hand.builder import KP
 from hoi_gym.grasps.correction import correct_reference
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.tasks import dgrasp as task
@@ -47,6 +48,44 @@ def label_tracking_policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
     a = np.zeros(env.action_space.shape)
     a[3:] = (env.reference.qpos[3:] - q[3:]) / task.ACTION_SCALE[3:]
     return bounded_action(env, a)
+
+
+class ApproachClosePolicy:
+    """Scripted approach+close from a pre-grasp start (:mod:`hoi_gym.grasps.pregrasp`), the
+    acceptance test of references and physics and the "Scripted approach+close" baseline.
+
+    Approach: wrist guidance brings the wrist to the label (no residual on it), the wrist rotation
+    heads for the label's, the fingers stay compliant (zero residual: PD on the current angles, so a
+    link that meets the object yields instead of pushing it). Close: once the wrist is within
+    ``arrive`` [m] of the label's wrist position (or at step ``latest``), every finger joint heads
+    for :func:`hoi_gym.grasps.synthesis_poses.closed` with gain ``finger_kp`` [N m/rad] under a
+    torque cap ``torque`` [N m], through the residual (torque = kp · scale · a), as the generator's
+    closing and hold test do (defaults: theirs); the fingers stop where the object stops them and
+    press with at most the cap. Works within the default action space [-1, 1] (cap 0.4)."""
+
+    def __init__(self, arrive: float = 0.003, latest: int = 15, finger_kp: float | None = None,
+                 torque: float | None = None):
+        cfg = GeneratorConfig()
+        self.arrive, self.latest = arrive, latest
+        scale = KP * task.ACTION_SCALE[6:]  # torque per unit of finger action [N m]
+        self._gain = (cfg.finger_kp if finger_kp is None else finger_kp) / scale
+        self._cap = (cfg.hold_torque if torque is None else torque) / scale
+        self._closing_from: int | None = None
+
+    def __call__(self, env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
+        q, t, label = env.data.qpos[env._joints], env._steps, env.reference.qpos
+        if t == 0:
+            self._closing_from = None
+        a = np.zeros(env.action_space.shape)
+        a[3:6] = (label[3:6] - q[3:6]) / task.ACTION_SCALE[3:6]
+        if self._closing_from is None and (np.linalg.norm(q[:3] - label[:3]) < self.arrive or t >= self.latest):
+            self._closing_from = t
+        if self._closing_from is not None:
+            a[6:] = np.clip(self._gain * (_CLOSED - q[6:]), -self._cap, self._cap)
+        return bounded_action(env, a)
+
+
+_CLOSED = synthesis_poses.closed()
 
 
 def bounded_action(env: DGraspMotionEnv, a: np.ndarray) -> np.ndarray:

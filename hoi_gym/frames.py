@@ -33,6 +33,18 @@ def quat_from_euler_xyz(euler: np.ndarray) -> np.ndarray:
     return quat_of(Rotation.from_euler("XYZ", euler))
 
 
+def nearest_euler_xyz(rot: Rotation, near: np.ndarray) -> np.ndarray:
+    """Intrinsic XYZ Euler angles (3,) of ``rot`` closest to ``near`` (3,): of the two branches
+    (a, b, c) and (a + pi, pi - b, c + pi), each angle shifted by whole turns to lie within pi of
+    ``near``'s, the one nearer in the max norm. Three nested hinges driven from ``near`` to it then
+    turn the short way (``as_euler``'s canonical triple can be a different branch, or a turn off)."""
+    near = np.asarray(near, dtype=np.float64)
+    a, b, c = rot.as_euler("XYZ")
+    branches = np.array([[a, b, c], [a + pi, pi - b, c + pi]])
+    branches += 2 * pi * np.round((near - branches) / (2 * pi))
+    return branches[np.argmin(np.abs(branches - near).max(axis=1))]
+
+
 def euler_xyz_from_quat(quat: np.ndarray) -> np.ndarray:
     """Intrinsic XYZ Euler angles (3,) of one wxyz quaternion (4,), each in [-pi, pi].
 

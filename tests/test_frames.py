@@ -54,7 +54,9 @@ def test_euler_and_relative_quaternion_give_scipy_and_mujoco_values():
         conj, expected = np.zeros(4), np.zeros(4)
         mujoco.mju_negQuat(conj, a)
         mujoco.mju_mulQuat(expected, conj, b)
-        np.testing.assert_array_equal(frames.relative_quat(a, b), expected)
-        np.testing.assert_array_equal(frames.relative_euler_xyz(a, b), frames.euler_xyz_from_quat(expected))
+        # to the last bit: mujoco 4.1's mju_mulQuat and the numpy product round differently (1 ulp seen)
+        np.testing.assert_allclose(frames.relative_quat(a, b), expected, rtol=0, atol=4e-16)
+        np.testing.assert_allclose(frames.relative_euler_xyz(a, b), frames.euler_xyz_from_quat(expected),
+                                   rtol=0, atol=1e-14)
     pts, pos, quat = rng.normal(size=(5, 3)), rng.normal(size=3), frames.quat_from_euler_xyz([0.1, 0.2, 0.3])
     np.testing.assert_array_equal(frames.to_world(pts, pos, quat), frames.to_world(pts, pos, frames.matrix(quat)))

@@ -19,10 +19,11 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from hoi_gym import frames
-from hoi_gym.grasps import GraspReference, generate, load_reference_set
+from hoi_gym.grasps import GraspReference, generate, load_reference_set, pregrasp
 from hoi_gym.hand import HAND_DOF, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, build_scene, contact_pair_links, link_contacts
+from hoi_gym.sim.objects import OBJECT_INERTIAS
 from hoi_gym.sim.scene import TABLE_HEIGHT
 from hoi_gym.tasks import dgrasp as task
 
@@ -32,6 +33,14 @@ EPISODE_STEPS = 195
 # objects (bit 0) but not with either hand (hands are contype 2 / 4, see hoi_gym.hand.builder).
 TABLE_NO_HAND = (8, 1)
 TABLE_DEFAULT = (1, 1)
+START_POSES = ("pregrasp", "open")
+RESET_LIFT = 0.01  # the reference runner's constant +1 cm on the start wrist z [m]
+
+
+def _median_pregrasp(ref: GraspReference) -> np.ndarray:
+    """(51,) the start of a reference without ``start_qpos``: 4.6 cm back along its approach, fingers
+    78% of the way to the label (the reference's medians), the label's wrist rotation."""
+    return pregrasp.pregrasp_qpos(ref.qpos, 0.046 * pregrasp.approach_direction(ref.wrist_quat), 0.78)
 
 
 # MuJoCo's warnings for NaN / huge qpos, qvel and qacc (consecutive in mjtWarning)
@@ -79,10 +88,16 @@ class DGraspEnv(gym.Env, EzPickle):
     'raw' (the state, 138: the "w/o feature layer" ablation). goal_space=False zeroes the goal blocks
     of Φ (g_x, g_q, target and matched contacts: the "w/o goal space" ablation). contact_reward=False
     drops r_c and the impulse term. wrist_guidance=False biases the wrist on its current position.
-    start_distance [m]: how far behind the label wrist the hand starts (along object -> wrist).
-    reset_noise_pos [m] (wrist x, y) and reset_noise_rot [rad] (wrist Euler): uniform half-widths.
+    start_pose: 'pregrasp' (default) starts at the reference's ``start_qpos`` (D-Grasp's
+    ``qpos_reset``; a reference without one gets :func:`hoi_gym.grasps.pregrasp.pregrasp_qpos` at
+    the reference's median figures), with the reference's reset noise: wrist x, y ±reset_noise_pos,
+    z +reset_lift, ±reset_noise_rot on all 48 angles, fingers included. 'open' is the earlier start:
+    the open hand start_distance [m] behind the label wrist (along object -> wrist), noise on the
+    wrist x, y and Euler angles only.
     label_start_prob: fraction of episodes that start at the label itself, no noise (reference state
     initialization, a training curriculum not in the reference; 0 keeps the reference protocol).
+    object_inertia: 'real' (default: the mesh's inertia at the object's mass) or 'unit' (the
+    reference's identity inertia, 1 kg m², for comparisons with the thesis).
     action_bound: the action space is [-action_bound, action_bound]^51. The reference does not bound
     the network output (only the PD targets are clipped to the joint limits); the default 1 keeps
     Gymnasium's normalized convention, which caps a residual at one scale unit per step (the wrist
@@ -98,10 +113,17 @@ class DGraspEnv(gym.Env, EzPickle):
                  reset_noise_pos: float = 0.02, reset_noise_rot: float = 0.05,
                  frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
                  width: int = 480, height: int = 360, label_start_prob: float = 0.0,
-                 action_bound: float = 1.0):
+                 action_bound: float = 1.0, start_pose: str = "pregrasp", reset_lift: float = RESET_LIFT,
+                 object_inertia: str = "real"):
         EzPickle.__init__(self, side, collection, split, references, features, goal_space, contact_reward,
                           wrist_guidance, reward_weights, start_distance, reset_noise_pos, reset_noise_rot,
-                          frame_skip, render_mode, width, height, label_start_prob, action_bound)
+                          frame_skip, render_mode, width, height, label_start_prob, action_bound, start_pose,
+                          reset_lift, object_inertia)
+        if start_pose not in START_POSES:
+            raise ValueError(f"start_pose must be one of {START_POSES}, got {start_pose!r}")
+        if object_inertia not in OBJECT_INERTIAS:
+            raise ValueError(f"object_inertia must be one of {OBJECT_INERTIAS}, got {object_inertia!r}")
+        self.start_pose, self.reset_lift, self.object_inertia = start_pose, float(reset_lift), object_inertia
         if features not in ("dgrasp", "raw"):
             raise ValueError(f"features must be 'dgrasp' or 'raw', got {features!r}")
         if not 0.0 <= label_start_prob <= 1.0:
@@ -159,7 +181,8 @@ class DGraspEnv(gym.Env, EzPickle):
         cached = self._scenes.get(asset.name)
         if cached is None or cached[0] is not asset:  # a new asset under a known name gets its own scene
             scene = build_scene(hands=(self.side,), objects=[asset], table_height=TABLE_HEIGHT,
-                                object_poses=[(ref.object_pos, ref.object_quat)], timestep=TIMESTEP)
+                                object_poses=[(ref.object_pos, ref.object_quat)], timestep=TIMESTEP,
+                                object_inertia=self.object_inertia)
             self._scenes[asset.name] = (asset, scene)
         scene = self._scenes[asset.name][1]
         if getattr(self, "scene", None) is not scene and getattr(self, "_renderer", None) is not None:
@@ -244,9 +267,10 @@ class DGraspEnv(gym.Env, EzPickle):
         return ref, obj if obj is not None else ref.object_name
 
     def _start_pose(self, ref: GraspReference) -> np.ndarray:
-        """Open hand ``start_distance`` behind the label wrist (away from the object), with noise."""
-        if ref.start_qpos is not None:
-            q = ref.start_qpos.copy()
+        """The episode's start (see ``start_pose`` in the class docstring), with its reset noise."""
+        if self.start_pose == "pregrasp":
+            q = ref.start_qpos.copy() if ref.start_qpos is not None else _median_pregrasp(ref)
+            q[2] += self.reset_lift
         else:
             centre = ref.object_pos + frames.rotation(ref.object_quat).apply(self.asset.visual.bounds.mean(axis=0))
             away = ref.wrist_pos - centre
@@ -254,8 +278,9 @@ class DGraspEnv(gym.Env, EzPickle):
             q = ref.qpos.copy()
             q[:3] += self.start_distance * away
             q[6:] = open_pose()
+        angles = HAND_DOF - 3 if self.start_pose == "pregrasp" else 3  # with the fingers, or the wrist only
         q[:2] += self.np_random.uniform(-self.reset_noise_pos, self.reset_noise_pos, 2)
-        q[3:6] += self.np_random.uniform(-self.reset_noise_rot, self.reset_noise_rot, 3)
+        q[3:3 + angles] += self.np_random.uniform(-self.reset_noise_rot, self.reset_noise_rot, angles)
         return np.clip(q, self._limits[:, 0], self._limits[:, 1])
 
     def step(self, action):

@@ -40,10 +40,12 @@ from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames
 from hoi_gym.grasps import synthesis_poses
+from hoi_gym.grasps.pregrasp import PregraspConfig, sample_pregrasp
 from hoi_gym.grasps.reference import GraspReference
 from hoi_gym.hand import joint_limits, pose_from_qpos, qpos_from_pose
 from hoi_gym.hand.builder import KD
 from hoi_gym.hand.skeleton import MIRROR
+from hoi_gym.objects import load_object
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.contacts import contact_pair_links, hand_contacts, link_distances, link_of_geom
 from hoi_gym.sim.control import critical_damping, set_pd_gains
@@ -429,6 +431,7 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
             raise ValueError(f"generate: approach must be a finite non-zero (3,) vector, got {approach}")
         approach = approach / np.linalg.norm(approach)
     rng = np.random.default_rng(seed)
+    starts = np.random.default_rng((seed, 1))  # start poses from their own stream: the grasps stay those of `seed`
     ss = _scene_for(obj, side, cfg)
     refs: list[GraspReference] = []
     left = n * cfg.max_attempts
@@ -441,7 +444,7 @@ def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None 
         left -= used
         quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
         quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
-        refs.append(_reference(ss, side, obj.name, q, quality))
+        refs.append(_reference(ss, side, obj.name, q, quality, starts))
     if len(refs) < n:
         raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "
                            f"checks in {n * cfg.max_attempts} attempts")
@@ -483,11 +486,52 @@ def _plausible(quality: dict, cfg: GeneratorConfig) -> bool:
             and quality["penetration_mm"] <= cfg.max_penetration_mm and quality["opposition"] >= cfg.min_opposition)
 
 
-def _reference(ss: _SynthesisScene, side: str, name: str, q: np.ndarray, quality: dict) -> GraspReference:
-    """Package the settled state as a label: keypoints in the object frame, target contacts."""
+def start_pose(ss: _SynthesisScene, side: str, q: np.ndarray, rng: np.random.Generator,
+               config: PregraspConfig | None = None, clearance: float = 0.002, tries: int = 8) -> np.ndarray:
+    """A pre-grasp start (51,) for the label ``q`` (51,) drawn by :func:`pregrasp.sample_pregrasp`,
+    clear of the object by ``clearance`` [m] and of the table: each colliding draw is redrawn with
+    the back-off scaled up by a quarter. Labels synthesized without the table (the hand may cross
+    it) are checked against the object only."""
+    supported = bool(ss.table_geoms)
+    wrist_quat = frames.quat_from_euler_xyz(q[3:6])
+    for k in range(tries):
+        start = np.clip(sample_pregrasp(q, wrist_quat, rng, supported, config, scale=1.0 + 0.25 * k),
+                        *joint_limits(side).T)
+        ss.scene.set_hand_qpos(side, start)
+        if ss.min_distance(ss.object_geoms, 0.05) >= clearance and (
+                not supported or ss.min_distance(ss.table_geoms, 0.05) >= 0.0):
+            return start
+    return start  # the last, farthest draw: the episode's first steps resolve what little overlaps
+
+
+def with_start_poses(refs: list[GraspReference], seed: int = 0,
+                     config: PregraspConfig | None = None) -> list[GraspReference]:
+    """``refs`` with a pre-grasp start (:func:`start_pose`) where they have none, drawn from
+    ``seed`` and the reference's index (labels in the generator's frame: the object at rest in its
+    canonical pose on the table at the default height; ValueError otherwise)."""
+    out = []
+    for i, ref in enumerate(refs):
+        if ref.start_qpos is not None:
+            out.append(ref)
+            continue
+        canonical = (0.0, 0.0, TABLE_HEIGHT)
+        if not (np.allclose(ref.object_pos, canonical) and np.allclose(np.abs(ref.object_quat[0]), 1.0)):
+            raise ValueError(f"with_start_poses: reference {i} ({ref.object_name}) is not in the generator's "
+                             f"frame (object at {canonical}, identity rotation)")
+        cfg = GeneratorConfig(table=ref.quality.get("table", 1.0) > 0)
+        ss = _scene_for(load_object(ref.object_name), ref.side, cfg)
+        out.append(ref.replace(start_qpos=start_pose(ss, ref.side, ref.qpos, np.random.default_rng((seed, i)), config)))
+    return out
+
+
+def _reference(ss: _SynthesisScene, side: str, name: str, q: np.ndarray, quality: dict,
+               rng: np.random.Generator) -> GraspReference:
+    """Package the settled state as a label: keypoints in the object frame, target contacts, a
+    pre-grasp start pose (:func:`start_pose`)."""
+    start = start_pose(ss, side, q, rng)
     ss.scene.set_hand_qpos(side, q)
     keypoints = frames.to_local(ss.scene.keypoints(side), ss.object_pos, ss.object_quat)
     targets = ss.link_distances(TARGET_CONTACT_DISTANCE)[0] < TARGET_CONTACT_DISTANCE
     targets[15] = True  # the reference code always sets the thumb distal target
     return GraspReference.from_qpos(side, name, q, ss.object_pos, ss.object_quat, keypoints, targets,
-                                    quality=quality)
+                                    quality=quality, start_qpos=start)

@@ -31,6 +31,7 @@ ROLLING_FRICTION = 0.0001
 SOLREF = (0.01, 1.0)
 SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
 MARGIN = 1e-4
+OBJECT_INERTIAS = ("real", "unit")
 
 _GEOM_TYPES = {
     "box": mujoco.mjtGeom.mjGEOM_BOX,
@@ -49,6 +50,7 @@ def add_object(
     quat=(1.0, 0.0, 0.0, 0.0),
     free: bool = True,
     parent: mujoco.MjsBody | None = None,
+    inertia: str = "real",
 ) -> mujoco.MjsBody:
     """Add ``asset`` as body ``name`` at ``pos`` / ``quat`` (wxyz) of its object frame.
 
@@ -56,15 +58,19 @@ def add_object(
     otherwise the body is fixed to ``parent`` (default the world: static).
     Geoms: collision pieces ``{name}_col{i}`` in group 3 and the visual mesh ``{name}_visual`` in
     group 2 (no contacts, no mass); meshes ``{name}_part{i}`` / ``{name}_visual`` so that several
-    objects can share one spec. Inertia: explicit (asset mass, com, full inertia).
+    objects can share one spec. Inertia: explicit (asset mass, com); ``inertia`` 'real' is the
+    asset's full inertia tensor, 'unit' the D-Grasp reference's identity (1 kg m² about every axis:
+    the object barely turns; for comparisons with the thesis).
     """
+    if inertia not in OBJECT_INERTIAS:
+        raise ValueError(f"object {name!r}: inertia must be one of {OBJECT_INERTIAS}, got {inertia!r}")
     if free and parent is not None:
         raise ValueError(f"object {name!r}: a free body must be a child of the world, not of {parent.name!r}")
     body = (parent or spec.worldbody).add_body(name=name, pos=list(pos), quat=list(quat))
     body.explicitinertial = True
     body.mass = asset.mass
     body.ipos = list(asset.com)
-    i = asset.inertia
+    i = asset.inertia if inertia == "real" else np.eye(3)
     body.fullinertia = [i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]]
     if free:
         body.add_freejoint(name=f"{name}_free")

@@ -130,13 +130,14 @@ def build_scene(hands: Sequence[str] = ("right",), objects: Sequence[ObjectAsset
                 object_poses: Sequence[tuple[Sequence[float], Sequence[float]]] | None = None,
                 table: bool = True, table_height: float = TABLE_HEIGHT, fixed_objects: bool = False,
                 floor: bool = True, timestep: float = TIMESTEP, integrator: str = "implicitfast",
-                hand_kwargs: dict | None = None) -> Scene:
+                hand_kwargs: dict | None = None, object_inertia: str = "real") -> Scene:
     """Compose and compile a scene.
 
     objects: assets, named in the model by ``asset.name``; object_poses: (pos (3,), quat (4, wxyz))
     per object in the world (default: resting on the table centre, spaced along x).
     fixed_objects: weld objects to the world (no freejoint), e.g. for grasp synthesis.
     hand_kwargs: passed to :func:`hoi_gym.hand.add_hand` (gains, damping).
+    object_inertia: 'real' (the mesh's at the asset's mass) or 'unit' (the D-Grasp reference's identity).
     """
     spec = new_spec(timestep, integrator)
     if floor:
@@ -159,7 +160,7 @@ def build_scene(hands: Sequence[str] = ("right",), objects: Sequence[ObjectAsset
     if len(object_poses) != len(objects):
         raise ValueError(f"build_scene: {len(objects)} objects but {len(object_poses)} poses")
     for asset, (pos, quat) in zip(objects, object_poses):
-        add_object(spec, asset, asset.name, pos=pos, quat=quat, free=not fixed_objects)
+        add_object(spec, asset, asset.name, pos=pos, quat=quat, free=not fixed_objects, inertia=object_inertia)
     model = spec.compile()
     scene = Scene(
         model=model, data=mujoco.MjData(model),

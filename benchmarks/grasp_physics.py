@@ -1,0 +1,85 @@
+"""Which physics lets a closing hand hold? Scripted approach+close and Label+PD per model variant.
+
+Each variant changes one thing of the default model and runs, on a spread subset of a bundled
+reference split, the evaluation protocol of :mod:`hoi_gym.evaluation` twice: the scripted
+approach+close controller (:class:`hoi_gym.evaluation.ApproachClosePolicy`) from the references'
+pre-grasp starts (60 grasping steps on the table, table removed, 5 s hold), and Label+PD (start at
+the label, the table removed at once). Prints ``<variant>_<method>_success: value`` lines and the
+mean contacts per step of the scripted episodes' hold (a proxy for what the variant costs).
+
+    python benchmarks/grasp_physics.py [--every 21] [--variants default unit_inertia noslip]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
+from hoi_gym.evaluation import ApproachClosePolicy, run_episode, summarize, zero_policy
+from hoi_gym.grasps import load_reference_set
+from hoi_gym.grasps.generator import with_start_poses
+
+Hook = Callable[[mujoco.MjModel], None]
+
+
+def _noslip(model: mujoco.MjModel) -> None:
+    model.opt.noslip_iterations = 4
+
+
+def _pyramidal(model: mujoco.MjModel) -> None:
+    model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+
+
+# variant -> (env kwargs, model hook applied to every scene the env builds)
+VARIANTS: dict[str, tuple[dict, Hook | None]] = {
+    "default": ({}, None),
+    "unit_inertia": ({"object_inertia": "unit"}, None),
+    "noslip": ({}, _noslip),
+    "pyramidal": ({}, _pyramidal),
+}
+
+
+def run(variant: str, refs: list, side: str) -> dict[str, float]:
+    kwargs, hook = VARIANTS[variant]
+    env = DGraspMotionEnv(side=side, references=refs, **kwargs)
+    out: dict[str, float] = {}
+    try:
+        for method, policy, from_label in (("scripted", None, False), ("label_pd", zero_policy, True)):
+            episodes = []
+            for i, ref in enumerate(refs):
+                env._load(ref, ref.object_name)  # the scene this episode runs in, for the hook
+                if hook is not None:
+                    hook(env.model)
+                episodes.append(run_episode(env, policy or ApproachClosePolicy(), ref, from_label, i))
+            s = summarize(episodes)
+            out[f"{method}_success"] = s["success"]
+            out[f"{method}_contact_ratio"] = s["contact_ratio"]
+    finally:
+        env.close()
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--side", default="right")
+    parser.add_argument("--split", default="train")
+    parser.add_argument("--every", type=int, default=21, help="take every n-th reference of the split")
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    args = parser.parse_args()
+    refs = with_start_poses(load_reference_set("ycb", args.side, args.split)[::args.every])
+    print(f"mujoco: {mujoco.__version__}")
+    print(f"references: {len(refs)}")
+    for variant in args.variants:
+        t0 = time.perf_counter()
+        for key, value in run(variant, refs, args.side).items():
+            print(f"{variant}_{key}: {value:.3f}")
+        print(f"{variant}_seconds: {time.perf_counter() - t0:.0f}")
+
+
+if __name__ == "__main__":
+    main()
