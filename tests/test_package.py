@@ -25,3 +25,33 @@ def test_gymnasium_robotics_envs_still_step(env_id):
         obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
     assert np.all(np.isfinite(obs["observation"])) and np.isfinite(reward)
     env.close()
+
+
+def _pyproject() -> dict:
+    import tomllib
+    from pathlib import Path
+
+    return tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
+
+
+def test_license_is_an_spdx_string_with_a_setuptools_that_reads_it():
+    # a TOML table (license = {text = ...}) is deprecated in setuptools >= 77, which reads the string
+    meta = _pyproject()
+    assert meta["project"]["license"] == "MIT"
+    assert "setuptools>=77" in meta["build-system"]["requires"]
+
+
+def test_pettingzoo_is_pinned_because_gymnasium_robotics_requires_and_imports_it():
+    # hoi-gym itself never imports pettingzoo; gymnasium-robotics declares and imports it (its
+    # MaMuJoCo envs load with `gym.register_envs(gymnasium_robotics)`), so the pin stays
+    import re
+    from importlib.metadata import requires
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    ours = "\n".join(p.read_text() for d in ("hoi_gym", "hoi_agents") for p in (root / d).rglob("*.py"))
+    assert not re.search(r"^\s*(import|from) pettingzoo\b", ours, re.M)
+    assert any(r.lower().startswith("pettingzoo") for r in requires("gymnasium-robotics"))
+    assert "pettingzoo==1.28.0" in _pyproject()["project"]["dependencies"]
+    code = "import sys, gymnasium as gym, gymnasium_robotics; gym.register_envs(gymnasium_robotics); assert 'pettingzoo' in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
