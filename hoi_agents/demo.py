@@ -11,10 +11,10 @@ object, ``--reference I`` shows the I-th of them without a search.
 
 Prints the D-Grasp metrics of both episodes (success, SimDist, MPE, geodesic error, interpenetration,
 contact ratio) and writes to ``--out``: ``demo.gif`` (the policy's episode, then Label+PD's, each
-labelled, at the simulation's rate, from one fixed camera that keeps hand, object and goal in view;
-the goal pose is the green sphere with its axes), ``grasp.png`` (the end of the grasping phase, seen
-from the side of the contact) and ``goal.png`` (the end of the motion), both of the method shown
-first that holds.
+labelled, at the simulation's rate, each from a fixed camera that keeps hand, object and goal in
+view; the goal pose is the green sphere with its axes), ``grasp.png`` (the end of the grasping phase,
+seen from the side of the contact) and ``goal.png`` (the end of the motion), both of the first method
+that holds (else of the policy).
 """
 
 from __future__ import annotations
@@ -221,7 +221,7 @@ def _label(image: np.ndarray, lines: list[tuple[str, tuple[int, int, int]]], fon
 
 def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path, width: int, height: int,
                  every: int = VIDEO_EVERY) -> dict:
-    """Write ``demo.gif`` (one labelled segment per episode, one fixed camera), ``grasp.png`` and
+    """Write ``demo.gif`` (one labelled segment per episode, each from its fixed camera), ``grasp.png`` and
     ``goal.png`` (of the first episode that holds, else the first); returns the GIF's layout."""
     model = env.model
     data = mujoco.MjData(model)
