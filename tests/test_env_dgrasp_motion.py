@@ -20,7 +20,7 @@ def test_check_env_passes_without_warnings(kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(env.unwrapped, skip_render_check=True)
-    assert env.spec.max_episode_steps is None and env.unwrapped.max_steps == 60 + 174  # >= 5 s at 28.86 ms
+    assert env.spec.max_episode_steps == env.unwrapped.max_steps == 60 + 174  # >= 5 s at 28.86 ms
 
 
 def test_episode_phases_table_removal_and_metrics():

@@ -19,8 +19,9 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from hoi_gym import frames
+from hoi_gym.envs import checks
 from hoi_gym.grasps import GraspReference, generate, load_reference_set
-from hoi_gym.hand import HAND_DOF, joint_limits, open_pose
+from hoi_gym.hand import HAND_DOF, SIDES, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, build_scene, contact_pair_links, link_contacts
 from hoi_gym.sim.scene import TABLE_HEIGHT
@@ -71,6 +72,34 @@ def _as_slice(index: np.ndarray) -> slice | np.ndarray:
     return slice(start, stop) if np.array_equal(index, np.arange(start, stop)) else index
 
 
+def _check_kwargs(side, features, goal_space, contact_reward, wrist_guidance, reward_weights, start_distance,
+                  reset_noise_pos, reset_noise_rot, frame_skip, width, height, label_start_prob, action_bound,
+                  episode_steps) -> None:
+    """The domain checks of DGraspEnv's kwargs (render_mode, collection / split and references
+    are checked where they are used)."""
+    checks.check_choice("side", side, SIDES)
+    checks.check_choice("features", features, ("dgrasp", "raw"))
+    for name, flag in (("goal_space", goal_space), ("contact_reward", contact_reward),
+                       ("wrist_guidance", wrist_guidance)):
+        checks.check_bool(name, flag)
+    if reward_weights is not None:
+        if not isinstance(reward_weights, task.RewardWeights):
+            raise TypeError(f"reward_weights must be a hoi_gym.tasks.dgrasp.RewardWeights, e.g. "
+                            f"RewardWeights(position=2.0), got {type(reward_weights).__name__}")
+        for name, weight in vars(reward_weights).items():  # the terms carry their signs (penalties <= 0)
+            checks.check_non_negative(f"reward_weights.{name}", weight)
+    checks.check_non_negative("start_distance", start_distance)
+    checks.check_non_negative("reset_noise_pos", reset_noise_pos)
+    checks.check_non_negative("reset_noise_rot", reset_noise_rot)
+    checks.check_int("frame_skip", frame_skip, 1)
+    checks.check_int("width", width, 1)
+    checks.check_int("height", height, 1)
+    checks.check_in_range("label_start_prob", label_start_prob, 0.0, 1.0)
+    checks.check_positive("action_bound", action_bound)
+    if episode_steps is not None:
+        checks.check_int("episode_steps", episode_steps, 1)
+
+
 class DGraspEnv(gym.Env, EzPickle):
     """D-Grasp grasping phase. See the module docstring; every weight and switch is a kwarg.
 
@@ -87,7 +116,13 @@ class DGraspEnv(gym.Env, EzPickle):
     the network output (only the PD targets are clipped to the joint limits); the default 1 keeps
     Gymnasium's normalized convention, which caps a residual at one scale unit per step (the wrist
     at 1 mm from its guidance target, a finger at 0.015 rad past its current angle).
+    episode_steps: the env truncates episodes after this many steps (195, as the registered id);
+    None: no limit of its own (``gym.make("HOI/DGrasp-v0")`` passes None: its TimeLimit, 195 or
+    gym.make's ``max_episode_steps``, ends the episodes). Every kwarg is checked at construction
+    (ValueError / TypeError naming it).
     """
+
+    RESET_OPTIONS = ("reference", "object", "start_qpos", "hold_pose")  # the keys reset() accepts
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
 
@@ -98,17 +133,19 @@ class DGraspEnv(gym.Env, EzPickle):
                  reset_noise_pos: float = 0.02, reset_noise_rot: float = 0.05,
                  frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
                  width: int = 480, height: int = 360, label_start_prob: float = 0.0,
-                 action_bound: float = 1.0):
+                 action_bound: float = 1.0, episode_steps: int | None = EPISODE_STEPS):
         EzPickle.__init__(self, side, collection, split, references, features, goal_space, contact_reward,
                           wrist_guidance, reward_weights, start_distance, reset_noise_pos, reset_noise_rot,
-                          frame_skip, render_mode, width, height, label_start_prob, action_bound)
-        if features not in ("dgrasp", "raw"):
-            raise ValueError(f"features must be 'dgrasp' or 'raw', got {features!r}")
-        if not 0.0 <= label_start_prob <= 1.0:
-            raise ValueError(f"label_start_prob must be in [0, 1], got {label_start_prob}")
-        if not (np.isfinite(action_bound) and action_bound > 0):
-            raise ValueError(f"action_bound must be a positive finite number, got {action_bound}")
+                          frame_skip, render_mode, width, height, label_start_prob, action_bound, episode_steps)
+        _check_kwargs(side=side, features=features, goal_space=goal_space, contact_reward=contact_reward,
+                      wrist_guidance=wrist_guidance, reward_weights=reward_weights, start_distance=start_distance,
+                      reset_noise_pos=reset_noise_pos, reset_noise_rot=reset_noise_rot, frame_skip=frame_skip,
+                      width=width, height=height, label_start_prob=label_start_prob, action_bound=action_bound,
+                      episode_steps=episode_steps)
+        if references is not None:
+            references = checks.check_instances("references", references, GraspReference)
         self.label_start_prob, self.action_bound = label_start_prob, float(action_bound)
+        self.episode_steps = episode_steps
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         if render_mode == "human" and not has_display():
@@ -137,6 +174,10 @@ class DGraspEnv(gym.Env, EzPickle):
         self.observation_space = spaces.Box(-big, big, (dim,), np.float32)
         self.action_space = spaces.Box(-self.action_bound, self.action_bound, (HAND_DOF,), np.float32)
         self._load(self.references[0], self.references[0].object_name)
+        for name, size, buffer in (("width", width, self.model.vis.global_.offwidth),
+                                   ("height", height, self.model.vis.global_.offheight)):
+            if size > buffer:
+                raise ValueError(f"{name} must be <= {buffer} (the scene's offscreen buffer), got {size}")
         self._renderer: SceneRenderer | None = None
 
     # ------------------------------------------------------------------ scene handling
@@ -193,9 +234,11 @@ class DGraspEnv(gym.Env, EzPickle):
         """options: 'reference' (GraspReference or index into the env's references), 'object'
         (name or ObjectAsset; with no reference, one is drawn from the references of that object or
         synthesized), 'start_qpos' (51,) to start the hand there (no noise), 'hold_pose' (51,): PD
-        targets fixed there and actions ignored (the Label+PD baseline holds the label this way)."""
+        targets fixed there and actions ignored (the Label+PD baseline holds the label this way).
+        Another key, a bool or out-of-range index, a non-finite or wrong-shaped pose raise
+        ValueError / TypeError before anything changes."""
+        options = self._check_options(options)
         super().reset(seed=seed)
-        options = dict(options or {})
         ref, obj = self._choose(options)
         self._load(ref, obj)
         m, d = self.model, self.data
@@ -220,6 +263,20 @@ class DGraspEnv(gym.Env, EzPickle):
         self._last_obs = self._observe(state)
         self._show()
         return self._last_obs, self._info(state)
+
+    def _check_options(self, options) -> dict:
+        """``options`` of reset(), checked (see reset), as a new dict."""
+        options = checks.check_options("options", options, self.RESET_OPTIONS)
+        ref = options.get("reference")
+        if ref is not None and not isinstance(ref, GraspReference):
+            options["reference"] = checks.check_index("options['reference']", ref, len(self.references),
+                                                      "a GraspReference")
+        if options.get("object") is not None:
+            options["object"] = checks.check_object("options['object']", options["object"], ObjectAsset)
+        for key in ("start_qpos", "hold_pose"):
+            if options.get(key) is not None:
+                options[key] = checks.check_array(f"options[{key!r}]", options[key], (HAND_DOF,))
+        return options
 
     def _choose(self, options: dict) -> tuple[GraspReference, str | ObjectAsset]:
         ref, obj = options.get("reference"), options.get("object")
@@ -292,6 +349,11 @@ class DGraspEnv(gym.Env, EzPickle):
         self._show()
         return self._last_obs, total, False, truncated, info
 
+    def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
+        """Hook after every step (``state`` None after a blow-up); may add to ``info``; returns
+        whether to truncate (here: after ``episode_steps``)."""
+        return self.episode_steps is not None and self._steps >= self.episode_steps
+
     def _before_step(self) -> None:
         """Hook before the PD targets are set (phase switches in subclasses)."""
 
@@ -306,11 +368,6 @@ class DGraspEnv(gym.Env, EzPickle):
         # the checks of task.pd_targets are step()'s
         return task._pd_targets(a, task._action_base(self._views.qpos[self._joints], wrist), self._lower,
                                 self._upper, task.ACTION_SCALE, self.action_bound)
-
-    def _after_step(self, state: task.DGraspState | None, info: dict) -> bool:
-        """Hook after every step (``state`` None after a blow-up); may add to ``info``; returns
-        whether to truncate."""
-        return False
 
     # ------------------------------------------------------------------ state, observation, info
 

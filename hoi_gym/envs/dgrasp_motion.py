@@ -18,6 +18,7 @@ from gymnasium.utils import EzPickle
 from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames, metrics
+from hoi_gym.envs import checks
 from hoi_gym.envs.dgrasp import DGraspEnv
 from hoi_gym.hand.builder import KD_WRIST_POS, KP
 from hoi_gym.sim import critical_damping, set_pd_gains
@@ -38,14 +39,27 @@ class DGraspMotionEnv(DGraspEnv):
     """Grasp, remove the table, move the object to a goal. Keyword arguments of DGraspEnv apply.
 
     goal_range: 'easy' or 'hard' (the SPEC's random goal sets, relative to the object's start).
-    reset(options={"goal": (pos (3,), quat (4,))}) fixes the world goal pose of the object.
+    reset(options={"goal": (pos (3,), quat (4,))}) fixes the world goal pose of the object: a finite
+    position and a unit wxyz quaternion (a norm within 1e-3 of 1 is normalized; a zero, non-finite
+    or clearly non-unit one raises ValueError).
+    The episode ends (truncated) after ``max_steps`` = grasp_steps + the window's steps, 234 by
+    default, the registered id's TimeLimit; with other grasp_steps / window_s / frame_skip, make it
+    with ``gym.make(..., max_episode_steps=-1)`` so that the TimeLimit does not cut the window short.
     """
+
+    RESET_OPTIONS = (*DGraspEnv.RESET_OPTIONS, "goal")
 
     def __init__(self, grasp_steps: int = GRASP_STEPS, window_s: float = metrics.WINDOW_S,
                  goal_range: str = "easy", flat: bool = False, static_grasp: bool = False,
                  motion_wrist_kp: float = MOTION_WRIST_KP, **kwargs):
-        if goal_range not in GOAL_RANGES:
-            raise ValueError(f"goal_range must be one of {tuple(GOAL_RANGES)}, got {goal_range!r}")
+        checks.check_int("grasp_steps", grasp_steps, 0)
+        checks.check_positive("window_s", window_s)
+        checks.check_choice("goal_range", goal_range, tuple(GOAL_RANGES))
+        checks.check_bool("flat", flat)
+        checks.check_bool("static_grasp", static_grasp)
+        checks.check_positive("motion_wrist_kp", motion_wrist_kp)
+        if "episode_steps" in kwargs:
+            raise TypeError("DGraspMotionEnv takes no episode_steps: its episodes last grasp_steps + window_s")
         if flat and static_grasp:
             raise ValueError("flat=True has no motion synthesis phase to freeze the fingers in")
         guidance = kwargs.pop("wrist_guidance", True)
@@ -55,15 +69,17 @@ class DGraspMotionEnv(DGraspEnv):
                           wrist_guidance=guidance, **kwargs)
         self.grasp_steps, self.window_s, self.goal_range = grasp_steps, window_s, goal_range
         self.flat, self.static_grasp, self.motion_wrist_kp = flat, static_grasp, motion_wrist_kp
-        self.max_steps = grasp_steps + metrics.window_steps(self.dt, window_s)
+        self.max_steps = self.episode_steps = grasp_steps + metrics.window_steps(self.dt, window_s)
         if flat:  # Flat-RL must see the 6D goal: object->goal position and rotation, wrist frame
             big = np.finfo(np.float32).max
             dim = self.observation_space.shape[0] + GOAL_FEATURES
             self.observation_space = spaces.Box(-big, big, (dim,), np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        options = dict(options or {})
+        options = self._check_options(options)
         goal = options.pop("goal", None)
+        if goal is not None:
+            goal = self._check_goal(goal)
         self.goal_pos = self.goal_quat = None  # drawn once the object is placed
         obs, info = super().reset(seed=seed, options=options)
         set_pd_gains(self.model, self._hand.actuators[:3], KP, KD_WRIST_POS)  # undo the last motion phase
@@ -78,12 +94,18 @@ class DGraspMotionEnv(DGraspEnv):
         self.phase = "grasp"
         return obs, self._extend(info)
 
+    @staticmethod
+    def _check_goal(goal) -> tuple[np.ndarray, np.ndarray]:
+        """options['goal'] as (position (3,), unit quaternion (4,)), checked (see the class)."""
+        if isinstance(goal, (str, bytes)) or not hasattr(goal, "__len__") or len(goal) != 2:
+            raise ValueError("options['goal']: expected a pair (position (3,), quaternion wxyz (4,)), "
+                             f"got {type(goal).__name__} {goal!r:.80}")
+        return (checks.check_array("options['goal'] position", goal[0], (3,)),
+                checks.check_unit_quat("options['goal'] quaternion", goal[1]))
+
     def _goal(self, goal) -> tuple[np.ndarray, np.ndarray]:
-        if goal is not None:
-            pos, quat = (np.asarray(g, dtype=np.float64) for g in goal)
-            if pos.shape != (3,) or quat.shape != (4,) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
-                raise ValueError("options['goal']: expected (position (3,), quaternion (4,)), finite")
-            return pos, quat / np.linalg.norm(quat)
+        if goal is not None:  # checked by reset
+            return goal
         r = GOAL_RANGES[self.goal_range]
         rng = self.np_random
         radius, angle = r["xy"] * np.sqrt(rng.uniform()), rng.uniform(0, 2 * np.pi)

@@ -3,9 +3,13 @@
 import gymnasium as gym
 
 ENVIRONMENTS = {
-    "HOI/DGrasp-v0": dict(entry_point="hoi_gym.envs.dgrasp:DGraspEnv", max_episode_steps=195),
-    # grasp steps + the 5 s stability window (234 steps by default); the env ends episodes itself
-    "HOI/DGraspMotion-v0": dict(entry_point="hoi_gym.envs.dgrasp_motion:DGraspMotionEnv"),
+    # the TimeLimit ends the episodes (also at gym.make's max_episode_steps): the env's own limit is off
+    "HOI/DGrasp-v0": dict(entry_point="hoi_gym.envs.dgrasp:DGraspEnv", max_episode_steps=195,
+                          kwargs={"episode_steps": None}),
+    # grasp steps + the 5 s stability window at the default kwargs (60 + 174); the env also ends its
+    # episodes there itself, with the metrics. Other grasp_steps / window_s / frame_skip change that
+    # length: pass gym.make(..., max_episode_steps=-1) (no TimeLimit; the env still ends them)
+    "HOI/DGraspMotion-v0": dict(entry_point="hoi_gym.envs.dgrasp_motion:DGraspMotionEnv", max_episode_steps=234),
 }
 
 

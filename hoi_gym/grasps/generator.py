@@ -30,6 +30,7 @@ towards the hand.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -44,6 +45,7 @@ from hoi_gym.grasps.reference import GraspReference
 from hoi_gym.hand import joint_limits, pose_from_qpos, qpos_from_pose
 from hoi_gym.hand.builder import KD
 from hoi_gym.hand.skeleton import MIRROR
+from hoi_gym.objects import load_object
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.contacts import contact_pair_links, hand_contacts, link_distances, link_of_geom
 from hoi_gym.sim.control import critical_damping, set_pd_gains
@@ -412,14 +414,21 @@ def opposition(normal: np.ndarray, touch: np.ndarray) -> float:
     return float(-(normal[thumb] @ normal[rest].T).min())
 
 
-def generate(obj: ObjectAsset, side: str = "right", approach: np.ndarray | None = None, n: int = 1,
+def generate(obj: ObjectAsset | str, side: str = "right", approach: np.ndarray | None = None, n: int = 1,
              seed: int = 0, config: GeneratorConfig | None = None) -> list[GraspReference]:
     """Synthesize ``n`` grasp references on ``obj`` (see the module docstring).
 
-    approach: (3,) unit vector in the object frame from the object towards the hand; None samples
-    one per reference. Raises RuntimeError if fewer than ``n`` candidates pass the quality checks
-    within ``n * config.max_attempts`` attempts.
+    obj: an ObjectAsset, or a name that :func:`hoi_gym.objects.load_object` loads ("ycb/025_mug",
+    "procedural/0/3", a mesh path). approach: (3,) unit vector in the object frame from the object
+    towards the hand; None samples one per reference. Raises RuntimeError if fewer than ``n``
+    candidates pass the quality checks within ``n * config.max_attempts`` attempts.
     """
+    if isinstance(obj, (str, os.PathLike)):
+        obj = load_object(os.fspath(obj))
+    if not isinstance(obj, ObjectAsset):
+        raise TypeError(f"generate: obj must be an ObjectAsset or an object name, got {type(obj).__name__}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise TypeError(f"generate: n must be an integer, got {type(n).__name__} {n!r}")
     cfg = config or GeneratorConfig()
     if n < 1:
         raise ValueError(f"generate: n must be >= 1, got {n}")

@@ -17,6 +17,10 @@ from hoi_gym.hand import joint_limits, keypoints_fk, qpos_from_pose
 
 # standard deviations at noise scale 1.0: finger angles [rad], wrist position [m], wrist rotation [rad]
 UNIT_NOISE = {"finger": 0.1, "wrist_pos": 0.01, "wrist_rot": 0.1}
+# largest standard deviations accepted: a finger hinge's whole range (pi rad), about a hand's length
+# (10 cm: beyond it the noisy hand no longer reaches the object), a half turn (the rotation vector
+# wraps at pi rad). A scale s is bounded by the tightest of them: s <= 10.
+MAX_NOISE = {"finger": np.pi, "wrist_pos": 0.1, "wrist_rot": np.pi}
 
 
 def perturb(ref: GraspReference, noise: float | Mapping[str, float],
@@ -34,7 +38,12 @@ def perturb(ref: GraspReference, noise: float | Mapping[str, float],
     target_contacts and start_qpos are kept: the label's intent, not the perturbed geometry.
     quality is replaced by the noise levels used (``noise_finger_rad``, ``noise_wrist_pos_m``,
     ``noise_wrist_rot_rad``), since the original figures describe the unperturbed grasp.
+
+    Raises TypeError if ``ref`` is not a GraspReference, ValueError for a negative, non-finite or
+    absurd noise level (a standard deviation above MAX_NOISE: a scale above 10).
     """
+    if not isinstance(ref, GraspReference):
+        raise TypeError(f"perturb: ref must be a GraspReference, got {type(ref).__name__}")
     sigma = _noise_levels(noise)
     rng = np.random.default_rng(seed)
     lower, upper = joint_limits(ref.side)[6:].T
@@ -63,4 +72,8 @@ def _noise_levels(noise: float | Mapping[str, float]) -> dict[str, float]:
     bad = {key: value for key, value in levels.items() if not (np.isfinite(value) and value >= 0)}
     if bad:
         raise ValueError(f"noise: standard deviations must be finite and >= 0, got {bad}")
+    large = {key: value for key, value in levels.items() if value > MAX_NOISE[key]}
+    if large:
+        raise ValueError(f"noise: standard deviations {large} exceed the physical bounds {MAX_NOISE} "
+                         f"(rad, m, rad; a scale may be at most 10); the wrist would end up far from the object")
     return levels
