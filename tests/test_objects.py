@@ -1,7 +1,6 @@
 """Objects: YCB proxies, procedural objects, names, and their behaviour in MuJoCo."""
 
 import dataclasses
-import time
 
 import mujoco
 import numpy as np
@@ -210,12 +209,13 @@ def test_procedural_is_deterministic_however_requested():
     assert other.metadata["material_density"] != batch[0].metadata["material_density"]
 
 
-def test_procedural_2000_distinct_diverse_and_fast():
+def test_procedural_2000_distinct_diverse_and_built_once_each():
+    """Its time is a benchmark (benchmarks/object_loading.py); here: each object is built once."""
     procedural.procedural_object.cache_clear()
-    start = time.perf_counter()
-    objects = procedural_objects(2000, seed=11)
-    elapsed = time.perf_counter() - start
-    assert elapsed < 30, f"2,000 procedural objects took {elapsed:.1f} s"
+    objects = procedural_objects(2000, seed=11, progress=False)
+    assert procedural.procedural_object.cache_info().misses == 2000
+    assert procedural_objects(2000, seed=11, progress=False)[1999] is objects[1999]  # cached, not rebuilt
+    assert procedural.procedural_object.cache_info().misses == 2000
     keys = {(o.metadata["family"], *np.round(o.extents, 5), round(o.mass, 6)) for o in objects}
     assert len(keys) == 2000
     assert {o.metadata["family"] for o in objects} == set(FAMILIES)

@@ -1,6 +1,5 @@
 """User meshes through from_mesh / load_object: repair, decimation, decomposition, errors."""
 
-import time
 
 import mujoco
 import numpy as np
@@ -115,22 +114,26 @@ def test_open_sheet_falls_back_to_its_hull(tmp_path):
     assert asset.metadata["repair"] == "convex_hull" and asset.visual.is_volume
 
 
-def test_many_faces_load_in_seconds_with_a_light_simulation_copy(tmp_path):
+def test_many_faces_load_with_a_light_simulation_copy_and_a_cached_decomposition(tmp_path, monkeypatch):
+    """Load times are a benchmark (benchmarks/object_loading.py); here: the work done."""
     torus = trimesh.creation.torus(0.05, 0.015, major_sections=400, minor_sections=200)  # 160,000 faces
     path = tmp_path / "torus.ply"
     torus.export(path)
-    start = time.perf_counter()
+    decomposed = []  # the faces of each mesh CoACD is run on (the real CoACD)
+    run_coacd = mesh_import.coacd.run_coacd
+    monkeypatch.setattr(mesh_import.coacd, "run_coacd",
+                        lambda mesh, **kw: decomposed.append(len(mesh.indices)) or run_coacd(mesh, **kw))
     asset = from_mesh(path)
-    first = time.perf_counter() - start
-    assert first < 20, f"{first:.1f} s"
     assert len(asset.visual.faces) == len(torus.faces)  # full resolution kept for metrics
     assert len(asset.sim_visual.faces) <= mesh_import.SIM_FACES
+    assert asset.metadata["decomposition"] == "coacd" and len(decomposed) == 1
+    assert 0 < decomposed[0] <= mesh_import.DECOMPOSE_FACES  # CoACD sees the coarse copy only
     np.testing.assert_allclose(asset.sim_visual.bounds, asset.visual.bounds, atol=1e-3)  # same frame
     recall, precision = coverage(asset)
     assert recall > 0.9 and precision > 0.9, (recall, precision)
-    start = time.perf_counter()
-    from_mesh(path)
-    assert time.perf_counter() - start < first
+    again = from_mesh(path)
+    assert len(decomposed) == 1  # the second load reads the decomposition from the cache
+    assert len(again.collision) == len(asset.collision)
 
     spec = mujoco.MjSpec()
     add_object(spec, asset, "torus")
