@@ -1,6 +1,6 @@
 """HOI/DGrasp-v0 and HOI/DGraspMotion-v0 (grasp, then motion synthesis) step throughput against the
-raw physics of the same model, and HOI/DGrasp-v0 against gymnasium-robotics'
-HandManipulateBlock-v1, in simulated seconds per wall-clock second.
+raw physics of the same model, and HOI/DGrasp-v0 against the raw physics of gymnasium-robotics'
+HandManipulateBlock model, in simulated seconds per wall-clock second.
 
 Raw physics = the time the env spends inside mj_step (its frame_skip substeps on its own model), timed
 within the same run, so both figures come from the same states. Only env.step is timed: the resets
@@ -20,6 +20,27 @@ import mujoco
 import numpy as np
 
 import hoi_gym  # noqa: F401  (registers HOI/DGrasp-v0)
+
+
+def block_sim_seconds_per_second(steps: int, seed: int = 0) -> float:
+    """Simulated seconds per wall-clock second of gymnasium-robotics' HandManipulateBlock model
+    (``hand/manipulate_block.xml``) stepped raw, 20 substeps per random control as its env does:
+    its own envs need mujoco < 3.12, so the comparison is with its physics alone (an env on top of
+    it can only be slower)."""
+    from pathlib import Path
+
+    import gymnasium_robotics
+
+    path = Path(gymnasium_robotics.__file__).parent / "envs" / "assets" / "hand" / "manipulate_block.xml"
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    lo, hi = model.actuator_ctrlrange.T
+    controls = np.random.default_rng(seed).uniform(lo, hi, (steps, model.nu))
+    start = time.perf_counter()
+    for ctrl in controls:
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data, 20)
+    return steps * 20 * model.opt.timestep / (time.perf_counter() - start)
 
 
 def sim_seconds_per_second(env: gym.Env, steps: int, seed: int = 0) -> tuple[float, float]:
@@ -72,12 +93,8 @@ def main() -> None:
         print(f"{name}_env_overhead: {raw_rate / env_rate - 1:.2f}")
         print(f"{name}_sim_s_per_s: {sim_speed[name]:.1f}")
 
-    import gymnasium_robotics
-
-    gym.register_envs(gymnasium_robotics)
-    block = gym.make("HandManipulateBlock-v1")
-    _, block_sim = sim_seconds_per_second(block, args.steps)
-    print(f"hand_manipulate_block_sim_s_per_s: {block_sim:.1f}")
+    block_sim = block_sim_seconds_per_second(args.steps)
+    print(f"hand_manipulate_block_raw_sim_s_per_s: {block_sim:.1f}")
     print(f"dgrasp_vs_block_sim_speed: {sim_speed['dgrasp'] / block_sim:.2f}")
 
 

@@ -1,9 +1,8 @@
-"""Packaging: hoi_gym stays torch-free, and gymnasium-robotics' own envs work in the same install."""
+"""Packaging: hoi_gym stays torch-free, gymnasium-robotics' assets load, the pins' reasons hold."""
 
 import subprocess
 import sys
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -14,17 +13,22 @@ def test_hoi_gym_does_not_import_torch():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-@pytest.mark.parametrize("env_id", ["HandManipulateBlock-v1", "FetchPickAndPlace-v4"])
-def test_gymnasium_robotics_envs_still_step(env_id):
-    import gymnasium_robotics
+@pytest.mark.parametrize("asset, bodies", [("hand/manipulate_block.xml", "robot0:ffproximal"),
+                                           ("kitchen_franka/kitchen_assets/kitchen_env_model.xml", "panda0_link7")])
+def test_gymnasium_robotics_assets_load_and_step(asset, bodies):
+    """What hoi-gym uses gymnasium-robotics for: its MJCF assets (the Shadow hand of the throughput
+    comparison, the Panda of the handover scene) compile and step with the pinned mujoco. Its own
+    MuJoCo envs need mujoco < 3.12 (README)."""
+    from pathlib import Path
 
-    gym.register_envs(gymnasium_robotics)
-    env = gym.make(env_id)
-    obs, _ = env.reset(seed=0)
-    for _ in range(5):
-        obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
-    assert np.all(np.isfinite(obs["observation"])) and np.isfinite(reward)
-    env.close()
+    import gymnasium_robotics
+    import mujoco
+
+    path = Path(gymnasium_robotics.__file__).parent / "envs" / "assets" / asset
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, 20)
+    assert model.body(bodies).id > 0 and np.all(np.isfinite(data.qpos))
 
 
 def _pyproject() -> dict:
