@@ -1,8 +1,9 @@
 """Can a scripted controller grasp from the D-Grasp start pose? Ceilings for "copy the label".
 
-Every controller runs the full evaluation protocol of :mod:`hoi_gym.evaluation` (start pose
-``start_distance`` behind the label in the open pose, 60 grasping steps on the table, table removed,
-5 s hold) on a spread subset of a bundled reference split, with the action space [-b, b]:
+Every controller runs the full evaluation protocol of :mod:`hoi_gym.evaluation` (the earlier start
+pose, ``start_pose="open"``: ``start_distance`` behind the label in the open pose; 60 grasping steps
+on the table, table removed, 5 s hold) on a spread subset of a bundled reference split, with the
+action space [-b, b]:
 
 - ``zero``: wrist guidance alone; the fingers stay open.
 - ``tracking``: :func:`hoi_gym.evaluation.label_tracking_policy` (wrist rotation and fingers driven
@@ -14,6 +15,8 @@ Every controller runs the full evaluation protocol of :mod:`hoi_gym.evaluation` 
 - ``squeeze``: a constant closing residual ``c`` on every closing joint, heading for the
   generator's fully closed pose (torque-like: the residual is on the current angles), as the
   generator's compliant closing does.
+- ``approach_close``: :class:`hoi_gym.evaluation.ApproachClosePolicy` from the references'
+  pre-grasp starts (``start_pose="pregrasp"``, the env's default), for comparison.
 
 Per controller: ``success``, ``contact_ratio`` and, at the last grasping step, the medians of the
 object's displacement from its start and the wrist's distance from the label (both in cm, world).
@@ -33,8 +36,8 @@ from typing import Callable
 import numpy as np
 
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
-from hoi_gym.evaluation import (Policy, bounded_action, evaluate, label_tracking_policy, run_episode, summarize,
-                                zero_policy)
+from hoi_gym.evaluation import (ApproachClosePolicy, Policy, bounded_action, evaluate, label_tracking_policy,
+                                run_episode, summarize, zero_policy)
 from hoi_gym.grasps import load_reference_set, synthesis_poses
 from hoi_gym.tasks import dgrasp as task
 
@@ -111,21 +114,21 @@ def main() -> None:
     t0 = time.perf_counter()
     print(f"references: {len(refs)}")
     print(f"label_pd_success: {summarize(evaluate(zero_policy, refs, from_label=True))['success']:.3f}")
-    env = DGraspMotionEnv(side=args.side, references=refs, action_bound=args.bound)
-    for name, make in CONTROLLERS.items():
+    runs = [(name, make, "open") for name, make in CONTROLLERS.items()] + [("approach_close", ApproachClosePolicy, "pregrasp")]
+    for name, make, start in runs:
+        env = DGraspMotionEnv(side=args.side, references=refs, action_bound=args.bound, start_pose=start)
         rows: list = []
-        policy = measured(make(), rows)
-        s = summarize([run_episode(env, policy, ref, False, i) for i, ref in enumerate(refs)])
+        s = summarize([run_episode(env, measured(make(), rows), ref, False, i) for i, ref in enumerate(refs)])
+        env.close()
         moved, wrist = np.median(np.array(rows), axis=0)
         print(f"{name}_success: {s['success']:.3f}")
         print(f"{name}_contact_ratio: {s['contact_ratio']:.3f}")
         print(f"{name}_object_moved_cm: {moved:.1f}")
         print(f"{name}_wrist_from_label_cm: {wrist:.1f}")
-    env.close()
     at_label = [ref.replace(start_qpos=ref.qpos) for ref in refs]
     for name in ("zero", "tracking"):
         s = summarize(evaluate(CONTROLLERS[name](), at_label, action_bound=args.bound, reset_noise_pos=0.0,
-                               reset_noise_rot=0.0))
+                               reset_noise_rot=0.0, reset_lift=0.0))
         print(f"{name}_at_label_success: {s['success']:.3f}")
         print(f"{name}_at_label_contact_ratio: {s['contact_ratio']:.3f}")
     print(f"seconds: {time.perf_counter() - t0:.0f}")

@@ -4,10 +4,10 @@ Each variant changes one thing of the default model and runs, on a spread subset
 reference split, the evaluation protocol of :mod:`hoi_gym.evaluation` twice: the scripted
 approach+close controller (:class:`hoi_gym.evaluation.ApproachClosePolicy`) from the references'
 pre-grasp starts (60 grasping steps on the table, table removed, 5 s hold), and Label+PD (start at
-the label, the table removed at once). Prints ``<variant>_<method>_success: value`` lines and the
-mean contacts per step of the scripted episodes' hold (a proxy for what the variant costs).
+the label, the table removed at once). Prints ``<variant>_<method>_success`` and
+``_contact_ratio`` lines, and each variant's wall-clock seconds (what it costs).
 
-    python benchmarks/grasp_physics.py [--every 21] [--variants default unit_inertia noslip]
+    python benchmarks/grasp_physics.py [--every 21] [--variants default unit_inertia noslip no_start_rotation]
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ import numpy as np
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 from hoi_gym.evaluation import ApproachClosePolicy, run_episode, summarize, zero_policy
 from hoi_gym.grasps import load_reference_set
-from hoi_gym.grasps.generator import with_start_poses
+from hoi_gym.grasps.generator import complete_references
+from hoi_gym.grasps.pregrasp import PregraspConfig
 
 Hook = Callable[[mujoco.MjModel], None]
 
@@ -35,17 +36,21 @@ def _pyramidal(model: mujoco.MjModel) -> None:
     model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
 
 
-# variant -> (env kwargs, model hook applied to every scene the env builds)
-VARIANTS: dict[str, tuple[dict, Hook | None]] = {
-    "default": ({}, None),
-    "unit_inertia": ({"object_inertia": "unit"}, None),
-    "noslip": ({}, _noslip),
-    "pyramidal": ({}, _pyramidal),
+# variant -> (env kwargs, model hook applied to every scene the env builds, start poses redrawn
+# from this distribution instead of the references' own)
+VARIANTS: dict[str, tuple[dict, Hook | None, PregraspConfig | None]] = {
+    "default": ({}, None, None),
+    "unit_inertia": ({"object_inertia": "unit"}, None, None),
+    "noslip": ({}, _noslip, None),
+    "pyramidal": ({}, _pyramidal, None),
+    "no_start_rotation": ({}, None, PregraspConfig(rotation=(0.0, 0.0))),
 }
 
 
 def run(variant: str, refs: list, side: str) -> dict[str, float]:
-    kwargs, hook = VARIANTS[variant]
+    kwargs, hook, starts = VARIANTS[variant]
+    if starts is not None:
+        refs = complete_references([r.replace(start_qpos=None) for r in refs], config=starts)
     env = DGraspMotionEnv(side=side, references=refs, **kwargs)
     out: dict[str, float] = {}
     try:
@@ -71,7 +76,7 @@ def main() -> None:
     parser.add_argument("--every", type=int, default=21, help="take every n-th reference of the split")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     args = parser.parse_args()
-    refs = with_start_poses(load_reference_set("ycb", args.side, args.split)[::args.every])
+    refs = complete_references(load_reference_set("ycb", args.side, args.split)[::args.every])
     print(f"mujoco: {mujoco.__version__}")
     print(f"references: {len(refs)}")
     for variant in args.variants:

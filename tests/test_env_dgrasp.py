@@ -10,7 +10,8 @@ from gymnasium.utils.env_checker import check_env
 
 import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym.envs import DGraspEnv, DGraspMotionEnv
-from hoi_gym.grasps import load_reference_set
+from hoi_gym.grasps import load_reference_set, pregrasp
+from hoi_gym.hand import open_pose
 from hoi_gym.tasks import dgrasp as task
 
 
@@ -325,3 +326,24 @@ def test_torchrl_gym_wrapper_specs():
     env = GymEnv("HOI/DGrasp-v0")
     check_env_specs(env)
     env.close()
+
+
+def test_start_pose_pregrasp_with_the_reference_noise_or_the_open_hand():
+    ref = load_reference_set("ycb", "right", "train")[0]
+    env = DGraspEnv(references=[ref])
+    env.reset(seed=3)
+    q = env.data.qpos[env._joints].copy()
+    delta = q - ref.start_qpos
+    assert np.all(np.abs(delta[:2]) <= 0.02) and delta[2] == pytest.approx(0.01)  # x, y noise; z +1 cm
+    assert np.all(np.abs(delta[3:]) <= 0.05 + 1e-12) and np.abs(delta[6:]).max() > 0.01  # fingers too
+    bare = ref.replace(start_qpos=None)  # no start of its own: the reference's median pre-grasp
+    env.reset(seed=3, options={"reference": bare})
+    median = pregrasp.pregrasp_qpos(ref.qpos, 0.046 * pregrasp.approach_direction(ref.wrist_quat), 0.78)
+    assert np.abs(env.data.qpos[env._joints][6:] - median[6:]).max() <= 0.05 + 1e-12
+    opened = DGraspEnv(references=[ref], start_pose="open", reset_noise_pos=0.0, reset_noise_rot=0.0)
+    opened.reset(seed=3)
+    q = opened.data.qpos[opened._joints]
+    np.testing.assert_allclose(q[6:], open_pose())
+    assert np.linalg.norm(q[:3] - ref.qpos[:3]) == pytest.approx(opened.start_distance)
+    with pytest.raises(ValueError, match="start_pose"):
+        DGraspEnv(references=[ref], start_pose="label")

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from hoi_gym.envs import DGraspMotionEnv
-from hoi_gym.evaluation import (evaluate, evaluate_motion, hand_interpenetration, label_tracking_policy,
+from hoi_gym.evaluation import (ApproachClosePolicy, evaluate, evaluate_motion, hand_interpenetration, label_tracking_policy,
+                                run_episode,
                                 markdown_motion_table, markdown_table, summarize, write_results, zero_policy)
 from hoi_gym.grasps import load_reference_set
 
@@ -108,7 +109,7 @@ def test_label_tracking_policy_drives_the_hand_to_the_label():
     ref = load_reference_set("ycb", "right", "train")[3]
     errors = {}
     for bound in (1.0, 100.0):
-        env = DGraspMotionEnv(references=[ref], action_bound=bound)
+        env = DGraspMotionEnv(references=[ref], action_bound=bound, start_pose="open")  # far from the label
         obs, _ = env.reset(seed=0, options={"reference": ref})
         start = np.abs(env.data.qpos[env._joints][3:] - ref.qpos[3:]).max()
         a = label_tracking_policy(env, obs)
@@ -118,3 +119,17 @@ def test_label_tracking_policy_drives_the_hand_to_the_label():
         errors[bound] = np.abs(env.data.qpos[env._joints][3:] - ref.qpos[3:]).max()
         env.close()
     assert errors[100.0] < 0.1 * start and errors[100.0] < errors[1.0]
+
+
+def test_scripted_approach_close_holds_a_reference_from_its_start():
+    """The scripted controller grasps from the reference's pre-grasp start (the env's default, with
+    reset noise) through the whole protocol; without its closing phase the same start holds nothing."""
+    ref = load_reference_set("ycb", "right", "train")[12 * 21]  # ycb/024_bowl
+    env = DGraspMotionEnv(references=[ref])
+    try:
+        held = run_episode(env, ApproachClosePolicy(), ref, False, seed=0)
+        open_hand = run_episode(env, ApproachClosePolicy(latest=10**6, arrive=-1.0), ref, False, seed=0)
+    finally:
+        env.close()
+    assert held["success"] == 1.0 and held["contact_ratio"] > 0.5
+    assert open_hand["success"] == 0.0

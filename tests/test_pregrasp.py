@@ -6,7 +6,7 @@ import pytest
 
 from hoi_gym import frames
 from hoi_gym.grasps import load_reference_set, synthesis_poses
-from hoi_gym.grasps.generator import GeneratorConfig, _scene_for, with_start_poses
+from hoi_gym.grasps.generator import GeneratorConfig, _scene_for, complete_references, hold_test
 from hoi_gym.grasps.pregrasp import (
     PregraspConfig, approach_direction, opening_pose, pregrasp_qpos, sample_pregrasp,
 )
@@ -73,20 +73,27 @@ def test_sampled_starts_follow_the_reference_distribution(label):
     assert np.mean(lifted - flat) == pytest.approx(np.mean(PregraspConfig().lift), abs=0.002)
 
 
-def test_generator_starts_are_clear_of_the_object_and_kept_when_present():
-    refs = load_reference_set("ycb", "right", "train")[:3]
-    filled = with_start_poses(refs, seed=0)
+def test_completed_references_start_clear_of_the_object_and_target_the_force_carrying_links():
+    refs = [r.replace(start_qpos=None, quality={k: v for k, v in r.quality.items() if k != "force_targets"})
+            for r in load_reference_set("ycb", "right", "train")[:3]]
+    filled = complete_references(refs, seed=0)
     for ref, out in zip(refs, filled):
-        assert out.start_qpos is not None and out.allclose(ref.replace(start_qpos=out.start_qpos))
+        assert out.allclose(ref.replace(start_qpos=out.start_qpos, target_contacts=out.target_contacts,
+                                        quality=out.quality))
         ss = _scene_for(load_object(ref.object_name), "right", GeneratorConfig(table=ref.quality["table"] > 0))
         ss.scene.set_hand_qpos("right", out.start_qpos)
         assert ss.min_distance(ss.object_geoms, 0.05) >= 0.002
         assert 0.01 < np.linalg.norm(out.start_qpos[:3] - ref.qpos[:3]) < 0.2
-    assert with_start_poses(filled, seed=5)[0].start_qpos is filled[0].start_qpos  # kept as it is
-    np.testing.assert_array_equal(with_start_poses(refs, seed=0)[1].start_qpos, filled[1].start_qpos)
+        _, carrying = hold_test(ss.hold, "right", ref.qpos, (ref.object_pos, ref.object_quat), 1.0)
+        carrying[15] = True
+        np.testing.assert_array_equal(out.target_contacts, carrying)
+        assert out.quality["force_targets"] == 1.0 and "hold_slip_mm" in out.quality
+    again = complete_references(filled, seed=5)
+    assert again[0].start_qpos is filled[0].start_qpos and again[0].target_contacts is filled[0].target_contacts
+    np.testing.assert_array_equal(complete_references(refs, seed=0)[1].start_qpos, filled[1].start_qpos)
     moved = refs[0].replace(object_pos=refs[0].object_pos + 0.1)
     with pytest.raises(ValueError, match="not in the generator's frame"):
-        with_start_poses([moved])
+        complete_references([moved])
 
 
 def test_unit_inertia_switch():

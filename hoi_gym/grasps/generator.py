@@ -156,22 +156,33 @@ def _hold_scene(asset: ObjectAsset, side: str, pose: tuple, cfg: GeneratorConfig
     return scene
 
 
-def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float,
-              settle: float = 0.3) -> float:
+def hold_test(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float,
+              settle: float = 0.3) -> tuple[float, np.ndarray]:
     """The hold test (module docstring) of hand pose ``q`` (51,) on the scene's one object placed
     at ``object_pose`` (pos (3,), quat (4,)): the fingers first squeeze for ``settle`` seconds without
-    gravity, then hold for ``hold_time`` seconds with it; returns the object's displacement [m] in
-    the palm frame since the start, inf if the physics blew up."""
+    gravity, then hold for ``hold_time`` seconds with it. Returns the object's displacement [m] in
+    the palm frame since the start (inf if the physics blew up) and the links (16,) bool that carry
+    force on the object at the end (those of the settled squeeze if the object has left the hand)."""
     m, d = scene.model, scene.data
     body = _squeeze(scene, side, q, object_pose)
-    palm = scene.hands[side].palm_body
-    start = frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm])
+    hand = scene.hands[side]
+    pairs = contact_pair_links(m, hand, body)
+    start = frames.to_local(d.xpos[body], d.xpos[hand.palm_body], d.xquat[hand.palm_body])
     unstable_before = _instabilities(d)
     _step_without_gravity(m, d, settle)  # let the fingers settle the squeeze first
+    squeezed = hand_contacts(m, d, hand, body, pairs)[0]
     mujoco.mj_step(m, d, int(round(hold_time / m.opt.timestep)))
     if _instabilities(d) > unstable_before:
-        return float("inf")
-    return float(np.linalg.norm(frames.to_local(d.xpos[body], d.xpos[palm], d.xquat[palm]) - start))
+        return float("inf"), squeezed
+    held = hand_contacts(m, d, hand, body, pairs)[0]
+    slip = np.linalg.norm(frames.to_local(d.xpos[body], d.xpos[hand.palm_body], d.xquat[hand.palm_body]) - start)
+    return float(slip), held if held.any() else squeezed
+
+
+def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float,
+              settle: float = 0.3) -> float:
+    """The object's displacement [m] in the hold test (:func:`hold_test`)."""
+    return hold_test(scene, side, q, object_pose, hold_time, settle)[0]
 
 
 def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tuple,
@@ -448,11 +459,11 @@ def generate(obj: ObjectAsset | str, side: str = "right", approach: np.ndarray |
         found = _search(ss, side, approach, rng, cfg, left)
         if found is None:
             break
-        q, quality, used = found
+        q, quality, carrying, used = found
         left -= used
         quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
         quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
-        refs.append(_reference(ss, side, obj.name, q, quality, starts))
+        refs.append(_reference(ss, side, obj.name, q, quality, starts, carrying))
     if len(refs) < n:
         raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "
                            f"checks in {n * cfg.max_attempts} attempts")
@@ -460,12 +471,13 @@ def generate(obj: ObjectAsset | str, side: str = "right", approach: np.ndarray |
 
 
 def _search(ss: _SynthesisScene, side: str, approach: np.ndarray | None, rng: np.random.Generator,
-            cfg: GeneratorConfig, placements: int) -> tuple[np.ndarray, dict, int] | None:
+            cfg: GeneratorConfig, placements: int) -> tuple[np.ndarray, dict, np.ndarray | None, int] | None:
     """One reference's search: placements until a candidate passes the checks (at most
     ``placements``), then on until one slips at most ``hold_select`` or ``hold_candidates`` have
     passed (at most ``max_attempts`` placements more); the first that holds, else the least
-    slipping. Returns its qpos (51,), quality and the placements it took to find the first
-    candidate (the selection does not count against the caller's attempts); None if none passed."""
+    slipping. Returns its qpos (51,), quality, the links (16,) that carried force in its hold test
+    (None without the test) and the placements it took to find the first candidate (the selection
+    does not count against the caller's attempts); None if none passed."""
     pose = (ss.object_pos, ss.object_quat)
     best: tuple[float, np.ndarray, dict] | None = None
     tried = first = passed = 0  # placements tried, the one that gave the first candidate, candidates passed
@@ -475,17 +487,17 @@ def _search(ss: _SynthesisScene, side: str, approach: np.ndarray | None, rng: np
         for q, quality in _candidates(ss, side, direction, rng, cfg):
             if not _plausible(quality, cfg):
                 continue
-            slip = hold_slip(ss.hold, side, q, pose, cfg.hold_time) if cfg.hold_time > 0 else 0.0
+            slip, carrying = hold_test(ss.hold, side, q, pose, cfg.hold_time) if cfg.hold_time > 0 else (0.0, None)
             if slip > cfg.hold_slip or slip == float("inf"):  # inf: the hold test blew up
                 continue
             if cfg.hold_time > 0:
                 quality["hold_slip_mm"] = 1000.0 * slip
             first, passed = first or tried, passed + 1
             if best is None or slip < best[0]:
-                best = (slip, q, quality)
+                best = (slip, q, quality, carrying)
             if slip <= cfg.hold_select or passed >= cfg.hold_candidates:
-                return best[1], best[2], first
-    return None if best is None else (best[1], best[2], first)
+                return *best[1:], first
+    return None if best is None else (*best[1:], first)
 
 
 def _plausible(quality: dict, cfg: GeneratorConfig) -> bool:
@@ -512,34 +524,46 @@ def start_pose(ss: _SynthesisScene, side: str, q: np.ndarray, rng: np.random.Gen
     return start  # the last, farthest draw: the episode's first steps resolve what little overlaps
 
 
-def with_start_poses(refs: list[GraspReference], seed: int = 0,
-                     config: PregraspConfig | None = None) -> list[GraspReference]:
-    """``refs`` with a pre-grasp start (:func:`start_pose`) where they have none, drawn from
-    ``seed`` and the reference's index (labels in the generator's frame: the object at rest in its
-    canonical pose on the table at the default height; ValueError otherwise)."""
+def complete_references(refs: list[GraspReference], seed: int = 0,
+                        config: PregraspConfig | None = None) -> list[GraspReference]:
+    """``refs`` with what the generator now records, where a reference lacks it: a pre-grasp start
+    (:func:`start_pose`, drawn from ``seed`` and the reference's index) and force-derived target
+    contacts (the links that carry force in the hold test, :func:`hold_test`; ``quality`` then has
+    ``force_targets`` 1 and the test's ``hold_slip_mm``). Labels must be in the generator's frame
+    (the object at rest in its canonical pose on the table at the default height; ValueError)."""
     out = []
     for i, ref in enumerate(refs):
-        if ref.start_qpos is not None:
-            out.append(ref)
-            continue
         canonical = (0.0, 0.0, TABLE_HEIGHT)
         if not (np.allclose(ref.object_pos, canonical) and np.allclose(np.abs(ref.object_quat[0]), 1.0)):
-            raise ValueError(f"with_start_poses: reference {i} ({ref.object_name}) is not in the generator's "
+            raise ValueError(f"complete_references: reference {i} ({ref.object_name}) is not in the generator's "
                              f"frame (object at {canonical}, identity rotation)")
         cfg = GeneratorConfig(table=ref.quality.get("table", 1.0) > 0)
         ss = _scene_for(load_object(ref.object_name), ref.side, cfg)
-        out.append(ref.replace(start_qpos=start_pose(ss, ref.side, ref.qpos, np.random.default_rng((seed, i)), config)))
+        changes = {}
+        if ref.start_qpos is None:
+            changes["start_qpos"] = start_pose(ss, ref.side, ref.qpos, np.random.default_rng((seed, i)), config)
+        if not ref.quality.get("force_targets"):
+            slip, carrying = hold_test(ss.hold, ref.side, ref.qpos, (ref.object_pos, ref.object_quat), cfg.hold_time)
+            carrying[15] = True  # the reference code always sets the thumb distal target
+            changes["target_contacts"] = carrying
+            changes["quality"] = {**ref.quality, "force_targets": 1.0, "hold_slip_mm": 1000.0 * slip}
+        out.append(ref.replace(**changes) if changes else ref)
     return out
 
 
 def _reference(ss: _SynthesisScene, side: str, name: str, q: np.ndarray, quality: dict,
-               rng: np.random.Generator) -> GraspReference:
-    """Package the settled state as a label: keypoints in the object frame, target contacts, a
-    pre-grasp start pose (:func:`start_pose`)."""
+               rng: np.random.Generator, carrying: np.ndarray | None) -> GraspReference:
+    """Package the settled state as a label: keypoints in the object frame, a pre-grasp start pose
+    (:func:`start_pose`), and as target contacts the links that carried force in the hold test
+    (``carrying`` (16,); without the test, those within TARGET_CONTACT_DISTANCE of the surface)."""
     start = start_pose(ss, side, q, rng)
     ss.scene.set_hand_qpos(side, q)
     keypoints = frames.to_local(ss.scene.keypoints(side), ss.object_pos, ss.object_quat)
-    targets = ss.link_distances(TARGET_CONTACT_DISTANCE)[0] < TARGET_CONTACT_DISTANCE
+    if carrying is None:
+        targets = ss.link_distances(TARGET_CONTACT_DISTANCE)[0] < TARGET_CONTACT_DISTANCE
+    else:
+        targets = carrying.copy()
+        quality["force_targets"] = 1.0
     targets[15] = True  # the reference code always sets the thumb distal target
     return GraspReference.from_qpos(side, name, q, ss.object_pos, ss.object_quat, keypoints, targets,
                                     quality=quality, start_qpos=start)
