@@ -5,7 +5,8 @@
 The trainer is built from TorchRL parts (GymEnv + SerialEnv in each collector worker,
 MultiSyncCollector, GAE, ClipPPOLoss); every hyper-parameter is a field of ``TrainConfig``. The run
 folder gets ``checkpoint.pt`` (resumable), ``progress.csv``, ``tb/`` (TensorBoard) and ``curves.png``;
-the trained policy then runs the D-Grasp evaluation protocol on a few test references.
+the trained policy then runs the D-Grasp evaluation protocol on a few test references. Rerunning
+with the same ``--run-dir`` continues the run (a larger ``--iterations``); other settings are refused.
 """
 
 from __future__ import annotations
@@ -36,12 +37,13 @@ def main() -> None:
     cfg = TrainConfig(env=EnvConfig(objects=tuple(args.objects), max_episode_steps=args.steps),
                       ppo=PPOConfig(reward_scale=0.01), iterations=args.iterations, steps_per_env=args.steps,
                       envs_per_worker=args.envs_per_worker, workers=args.workers)
-    resume = (args.run_dir / CHECKPOINT).is_file()  # rerunning continues the run
-    trainer = PPOTrainer(cfg, args.run_dir, resume=resume)
+    resume = (args.run_dir / CHECKPOINT).is_file()  # rerunning continues the run, with the same settings
     try:
+        trainer = PPOTrainer(cfg, args.run_dir, resume=resume)
+    except ValueError as exc:  # e.g. other --objects than the run in --run-dir was trained on
+        raise SystemExit(f"error: {exc}") from None
+    with trainer:  # stops the collector's worker processes however training ends
         rows = trainer.train()
-    finally:
-        trainer.close()
     if rows:
         print(f"iteration {rows[-1]['iteration']}: episode return {rows[-1]['episode_return']:.1f}, "
               f"{rows[-1]['fps']:.0f} frames/s")

@@ -4,26 +4,46 @@
                      [--env.objects ycb/025_mug ycb/006_mustard_bottle] [--env.contact-reward false]
                      [--env.flat true] [--ppo.lr 3e-4] [--workers 2] ...
     hoi eval dgrasp [--policy runs/dgrasp/checkpoint.pt | bundled] [--splits train test]
-                    [--baselines] [--motion --goals 100] [--out results/dgrasp_policy]
+                    [--baselines] [--motion --goals 100] [--out runs/dgrasp/dgrasp_eval]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
 
 Every field of ``hoi_agents.config.TrainConfig`` is a flag (nested fields as ``--env.x`` and
-``--ppo.x``, underscores written as dashes).
+``--ppo.x``, underscores written as dashes). Bad input ends with one line ``hoi: error: ...`` and exit
+code 1 before any work starts; training stops its worker processes on every way out.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import copy
 import dataclasses
+import inspect
+import io
 import json
 import sys
 import time
+import tokenize
 import typing
 from pathlib import Path
 
-from hoi_agents.config import EnvConfig, PPOConfig, TrainConfig, to_dict
+from hoi_agents.config import EnvConfig, PPOConfig, TrainConfig, differences, problems, to_dict
 
 _NESTED = {"env": EnvConfig, "ppo": PPOConfig}
+AGENT_DEPS = {"torch", "torchrl", "tensordict", "tensorboard", "matplotlib", "ray"}  # the "agents" extra
+
+
+class CLIError(Exception):
+    """An expected failure (bad input, a missing file): ``main`` prints it as one line."""
+
+
+@contextlib.contextmanager
+def expected(*types: type[BaseException]):
+    """Turn ``types`` raised inside the block into ``CLIError`` (one line, no traceback)."""
+    try:
+        yield
+    except types as exc:
+        raise CLIError(str(exc)) from exc
 
 
 def _bool(text: str) -> bool:
@@ -35,25 +55,60 @@ def _bool(text: str) -> bool:
     raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
 
 
+def flag(name: str) -> str:
+    """The flag of a dotted config field: ``ppo.max_grad_norm`` → ``--ppo.max-grad-norm``."""
+    return "--" + name.replace("_", "-")
+
+
+def field_comments(cls: type) -> dict[str, str]:
+    """The ``# comment`` after each field of a dataclass in its source (with continuation lines),
+    so ``hoi train --help`` says what config.py says."""
+    comments: dict[str, str] = {}
+    current = None
+    tokens = tokenize.generate_tokens(io.StringIO(inspect.getsource(cls)).readline)
+    for tok in tokens:
+        if tok.type == tokenize.NAME and current is None and tok.line[:tok.start[1]].strip() == "":
+            current = tok.string if ":" in tok.line else None
+        elif tok.type == tokenize.COMMENT:
+            name = current or (list(comments)[-1] if comments and tok.line.strip().startswith("#") else None)
+            if name is not None:
+                comments[name] = (comments.get(name, "") + " " + tok.string.lstrip("# ")).strip()
+        elif tok.type == tokenize.NEWLINE:
+            current = None
+    return comments
+
+
+def _show(value) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, tuple):
+        return " ".join(map(str, value)) if value else "none"
+    return repr(value) if value == "" else str(value)
+
+
 def _add_fields(parser: argparse.ArgumentParser, cls: type, prefix: str = "") -> None:
-    hints = typing.get_type_hints(cls)
+    hints, comments, defaults = typing.get_type_hints(cls), field_comments(cls), cls()
     for f in dataclasses.fields(cls):
         if f.name in _NESTED and not prefix:
             _add_fields(parser, _NESTED[f.name], f"{f.name}.")
             continue
-        hint, flag = hints[f.name], "--" + prefix + f.name.replace("_", "-")
+        hint = hints[f.name]
         dest = (prefix + f.name).replace(".", "__")
+        help_ = f"{comments.get(f.name, f.name.replace('_', ' '))} (default: {_show(getattr(defaults, f.name))})"
         if typing.get_origin(hint) is tuple:
             item = typing.get_args(hint)[0]
-            parser.add_argument(flag, dest=dest, nargs="*", type=item, default=None, metavar=item.__name__.upper())
+            parser.add_argument(flag(prefix + f.name), dest=dest, nargs="*", type=item, default=None,
+                                metavar=item.__name__.upper(), help=help_)
         else:
             kind = _bool if hint is bool else hint
-            parser.add_argument(flag, dest=dest, type=kind, default=None, metavar=hint.__name__.upper())
+            parser.add_argument(flag(prefix + f.name), dest=dest, type=kind, default=None,
+                                metavar=hint.__name__.upper(), help=help_)
 
 
 def config_from_args(args: argparse.Namespace, base: TrainConfig | None = None) -> TrainConfig:
-    """``base`` (default TrainConfig()) with every flag that was given applied."""
-    cfg = base or TrainConfig()
+    """A copy of ``base`` (default TrainConfig()) with every flag that was given applied; exits
+    with ``hoi: error: --flag ...`` for a value outside its domain."""
+    cfg = copy.deepcopy(base) if base is not None else TrainConfig()
     values = vars(args)
     for name in list(_NESTED):
         sub = getattr(cfg, name)
@@ -62,22 +117,22 @@ def config_from_args(args: argparse.Namespace, base: TrainConfig | None = None) 
         setattr(cfg, name, dataclasses.replace(sub, **{k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}))
     top = {f.name: values[f.name] for f in dataclasses.fields(cfg) if f.name not in _NESTED and values.get(f.name) is not None}
     cfg = dataclasses.replace(cfg, **top)
-    _validate(cfg)
+    bad = problems(cfg)
+    if bad:
+        raise SystemExit("hoi: error: " + "; ".join(f"{flag(name)} {message}" for name, message in bad))
     return cfg
 
 
-def _validate(cfg: TrainConfig) -> None:
-    checks = [(cfg.env.side in ("right", "left"), f"--env.side must be right or left, got {cfg.env.side!r}"),
-              (cfg.env.features in ("dgrasp", "raw"), f"--env.features must be dgrasp or raw, got {cfg.env.features!r}"),
-              (cfg.env.split in ("train", "test", "all"), f"--env.split must be train, test or all, got {cfg.env.split!r}"),
-              (cfg.iterations > 0, "--iterations must be positive"),
-              (cfg.steps_per_env > 0 and cfg.envs_per_worker > 0 and cfg.workers > 0,
-               "--steps-per-env, --envs-per-worker and --workers must be positive"),
-              (cfg.checkpoint_every > 0, "--checkpoint-every must be positive"),
-              (cfg.ppo.minibatches > 0 and cfg.ppo.epochs > 0, "--ppo.epochs and --ppo.minibatches must be positive")]
-    for ok, message in checks:
-        if not ok:
-            raise SystemExit(f"hoi: error: {message}")
+def _writable_dir(path: Path, what: str) -> None:
+    """Create ``path`` if needed and prove a file can be written in it (CLIError if not)."""
+    import tempfile
+
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise CLIError(f"{what} {path} is not a writable folder ({exc.strerror or exc})") from None
 
 
 # ----------------------------------------------------------------------------- commands
@@ -93,35 +148,60 @@ def _is_interrupt(exc: BaseException | None) -> bool:
 
 
 def train(args: argparse.Namespace) -> None:
+    import gymnasium
+
+    from hoi_agents import checkpoint
+    from hoi_agents.config import from_dict
     from hoi_agents.ppo import CHECKPOINT, PPOTrainer
 
     run_dir = Path(args.run_dir)
-    cfg = config_from_args(args)
-    trainer = PPOTrainer(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
-    run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "config.json").write_text(json.dumps(to_dict(trainer.cfg), indent=2))
-    start = time.perf_counter()
-    try:
-        trainer.train(progress=not args.quiet)
-    except BaseException as exc:  # Ctrl-C: the checkpoint holds the last finished interval
-        if not _is_interrupt(exc):
+    if run_dir.exists() and not run_dir.is_dir():
+        raise CLIError(f"--run-dir {run_dir} is a file, not a folder")
+    if args.resume:  # the run's own settings; flags that would change them are refused
+        with expected(ValueError):
+            saved = from_dict(TrainConfig, checkpoint.load(run_dir / CHECKPOINT)["config"])
+        cfg = config_from_args(args, base=saved)
+        changed = differences(saved, cfg, ignore=PPOTrainer.RESUMABLE)
+        if changed:
+            raise CLIError(f"--resume continues {run_dir} with its own settings; these flags would change them: "
+                           + ", ".join(f"{flag(n)} {_show(b)} (the run's: {_show(a)})" for n, a, b in changed)
+                           + "; drop them, or start a new run in another --run-dir")
+    else:
+        cfg = config_from_args(args)
+    with expected(ValueError, gymnasium.error.Error):  # bad env settings, unknown gym id, ...
+        trainer = PPOTrainer(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
+    with trainer:  # every way out of this block stops the collector's workers
+        if trainer.iteration >= cfg.iterations:
+            print(f"{run_dir / CHECKPOINT} already holds iteration {trainer.iteration} (--iterations "
+                  f"{cfg.iterations}): nothing to train; pass a larger --iterations to continue")
+            return
+        _writable_dir(run_dir, "--run-dir")
+        checkpoint.write_text_atomic(json.dumps(to_dict(trainer.cfg), indent=2), run_dir / "config.json")
+        start = time.perf_counter()
+        try:
+            trainer.train(progress=not args.quiet)
+        except BaseException as exc:  # Ctrl-C or a failed write: the checkpoint holds the last finished interval
+            saved_msg = ("no checkpoint yet" if trainer.saved_iteration is None else
+                         f"{run_dir / CHECKPOINT} holds iteration {trainer.saved_iteration}; continue with --resume")
+            if _is_interrupt(exc):
+                print(f"hoi: interrupted during iteration {trainer.iteration + 1}; {saved_msg}", file=sys.stderr)
+                raise SystemExit(130) from None
+            if isinstance(exc, OSError):  # disk full, folder removed, ...
+                raise CLIError(f"{exc} (during iteration {trainer.iteration + 1}); {saved_msg}") from None
             raise
-        saved = ("no checkpoint yet" if trainer.saved_iteration is None else
-                 f"{run_dir / CHECKPOINT} holds iteration {trainer.saved_iteration}; continue with --resume")
-        print(f"hoi: interrupted during iteration {trainer.iteration + 1}; {saved}", file=sys.stderr)
-        raise SystemExit(130) from None
-    finally:
-        trainer.close()
     print(f"trained to iteration {trainer.iteration} ({trainer.frames} frames) in {time.perf_counter() - start:.0f} s; "
           f"checkpoint {run_dir / CHECKPOINT}")
 
 
 def evaluate(args: argparse.Namespace) -> None:
-    from hoi_agents.evaluate import evaluate_dgrasp
+    from hoi_agents import evaluate as ev
 
-    out = evaluate_dgrasp(args.policy, splits=args.splits, baselines=args.baselines, motion=args.motion,
-                          goals=args.goals, limit=args.limit, out=Path(args.out), seed=args.seed,
-                          compare=args.compare)
+    compare = Path(args.compare) if args.compare else None
+    with expected(ValueError):  # every input is checked before the first episode
+        policy, compare_rows, out = ev.prepare(args.policy, args.splits, compare, Path(args.out) if args.out else None,
+                                               args.limit, args.goals)
+    ev.run(policy, args.policy, args.splits, args.baselines, args.motion, args.goals, args.limit, out, args.seed,
+           compare, compare_rows)
     print(out.with_suffix(".md").read_text())
     print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")
 
@@ -129,7 +209,8 @@ def evaluate(args: argparse.Namespace) -> None:
 def plot(args: argparse.Namespace) -> None:
     from hoi_agents.plot import plot_progress
 
-    out = plot_progress(Path(args.run_dir), Path(args.out) if args.out else None)
+    with expected(ValueError):  # a malformed progress.csv
+        out = plot_progress(Path(args.run_dir), Path(args.out) if args.out else None)
     print(f"wrote {out}")
 
 
@@ -138,28 +219,35 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train a policy").add_subparsers(dest="task", required=True)
-    td = t.add_parser("dgrasp", help="PPO on HOI/DGrasp-v0 (or the Flat-RL motion env)")
+    td = t.add_parser("dgrasp", help="PPO on HOI/DGrasp-v0 (or the Flat-RL motion env)",
+                      description="PPO on HOI/DGrasp-v0 (or the Flat-RL motion env). Each config flag defaults to "
+                                  "hoi_agents.config.TrainConfig; with --resume, to the run's own config.")
     td.add_argument("--run-dir", required=True, help="output folder: checkpoint.pt, progress.csv, tb/, config.json")
-    td.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its checkpoint")
+    td.add_argument("--resume", action="store_true",
+                    help="continue the run in --run-dir from its checkpoint, with its own settings (only "
+                         "--iterations and --checkpoint-every may change)")
     td.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_fields(td, TrainConfig)
     td.set_defaults(func=train)
 
     e = sub.add_parser("eval", help="evaluate a policy").add_subparsers(dest="task", required=True)
     ed = e.add_parser("dgrasp", help="the D-Grasp evaluation table (success, SimDist, interpenetration; MPE, geodesic)")
-    ed.add_argument("--policy", default="bundled", help="checkpoint or policy file, or 'bundled'")
-    ed.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test", "all"])
+    ed.add_argument("--policy", default="bundled", help="checkpoint or policy file, or 'bundled' (default)")
+    ed.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test", "all"],
+                    help="reference splits of the policy's training collection (default: train test)")
     ed.add_argument("--baselines", action="store_true", help="add the Label+PD and Label+IK rows")
     ed.add_argument("--compare", default=None, help="add the rows of an earlier results JSON (e.g. results/dgrasp_baselines.json)")
     ed.add_argument("--motion", action="store_true", help="add the motion table over random easy and hard goals")
-    ed.add_argument("--goals", type=int, default=100, help="goals per motion set (SPEC: 100)")
-    ed.add_argument("--limit", type=int, default=None, help="evaluate only the first N references of each split")
-    ed.add_argument("--seed", type=int, default=0)
-    ed.add_argument("--out", default="results/dgrasp_policy", help="output stem: <out>.json and <out>.md")
+    ed.add_argument("--goals", type=int, default=100, help="goals per motion set (default: 100, as SPEC)")
+    ed.add_argument("--limit", type=int, default=None, help="evaluate only the first N references of each split (default: all)")
+    ed.add_argument("--seed", type=int, default=0, help="seed of the episodes and goals (default: 0)")
+    ed.add_argument("--out", default=None,
+                    help="output stem: <out>.json and <out>.md (default: <run>/dgrasp_eval for a run's checkpoint.pt, "
+                         "else out/dgrasp_eval_<policy name>)")
     ed.set_defaults(func=evaluate)
 
     pl = sub.add_parser("plot", help="learning-curve PNG from a run's progress.csv")
-    pl.add_argument("run_dir")
+    pl.add_argument("run_dir", help="a run folder of hoi train")
     pl.add_argument("--out", default=None, help="PNG path (default <run_dir>/curves.png)")
     pl.set_defaults(func=plot)
     return p
@@ -169,8 +257,17 @@ def main(argv: list[str] | None = None) -> None:
     args = parser().parse_args(argv)
     try:
         args.func(args)
-    except (FileNotFoundError, FileExistsError, ValueError) as exc:
+    except CLIError as exc:
         raise SystemExit(f"hoi: error: {exc}") from None
+    except OSError as exc:  # missing, unwritable or full: the message names the path
+        raise SystemExit(f"hoi: error: {exc}") from None
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").split(".")[0] not in AGENT_DEPS:
+            raise
+        raise SystemExit(f"hoi: error: hoi {args.command} needs {exc.name}, which is not installed; install the "
+                         f'agents extra: pip install "hoi-gym[agents]"') from None
+    except KeyboardInterrupt:
+        raise SystemExit(130) from None
 
 
 if __name__ == "__main__":

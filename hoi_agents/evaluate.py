@@ -4,6 +4,7 @@ D-Grasp evaluation protocol of ``hoi_gym.evaluation``; writes <out>.json and <ou
 from __future__ import annotations
 
 import json
+import tempfile
 import time
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from hoi_agents.policy import TrainedPolicy, load_policy
 
 POLICY_ROW = "Ours (PPO)"
 STATIC_ROW = "Ours + static grasp"
+CHECKPOINT = "checkpoint.pt"  # hoi_agents.ppo.CHECKPOINT (not imported: that pulls in torchrl)
 
 
 def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:
@@ -21,17 +23,58 @@ def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:
     return refs[:limit] if limit else refs
 
 
+def default_out(policy_spec: str | Path) -> Path:
+    """Where results go without ``out``: ``<run>/dgrasp_eval`` for a run's checkpoint, else
+    ``out/dgrasp_eval_<policy file stem>`` (``out/dgrasp_eval_bundled``); never a tracked file."""
+    if str(policy_spec) == "bundled":
+        return Path("out") / "dgrasp_eval_bundled"
+    path = Path(policy_spec)
+    return path.parent / "dgrasp_eval" if path.name == CHECKPOINT else Path("out") / f"dgrasp_eval_{path.stem}"
+
+
+def check_out(out: Path) -> None:
+    """Make sure <out>.json and <out>.md can be written (the folder is created); OSError if not."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for path in (out.with_suffix(".json"), out.with_suffix(".md")):
+        if path.is_dir():
+            raise IsADirectoryError(f"--out: {path} is a folder")
+    with tempfile.TemporaryFile(dir=out.parent):
+        pass
+
+
+def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compare: Path | None = None,
+            out: Path | None = None, limit: int | None = None, goals: int = 100) -> tuple[TrainedPolicy, dict | None, Path]:
+    """Every input check of ``evaluate_dgrasp``, before any episode runs: the policy (loaded),
+    ``compare`` (read), ``out`` (writable; default ``default_out``). ValueError / OSError on bad input."""
+    if limit is not None and limit < 1:
+        raise ValueError(f"--limit must be positive, got {limit}")
+    if goals < 1:
+        raise ValueError(f"--goals must be positive, got {goals}")
+    policy = load_policy(None if str(policy_spec) == "bundled" else policy_spec)
+    if policy.config.env.flat:
+        raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
+    rows = None if compare is None else _rows_from(Path(compare), splits)
+    out = Path(out) if out is not None else default_out(policy_spec)
+    check_out(out)
+    return policy, rows, out
+
+
 def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"), baselines: bool = False,
                     motion: bool = False, goals: int = 100, limit: int | None = None,
-                    out: Path = Path("results/dgrasp_policy"), seed: int = 0, compare: Path | None = None) -> Path:
+                    out: Path | None = None, seed: int = 0, compare: Path | None = None) -> Path:
     """Evaluate the policy (``policy_spec``: a checkpoint / policy file, or 'bundled') on each
     reference split of its training collection; ``baselines`` adds Label+PD and Label+IK rows,
     ``motion`` the easy / hard goal table (policy, and the policy with fingers frozen in motion);
     ``compare``: a results JSON written earlier (e.g. results/dgrasp_baselines.json) whose rows are
-    added to the table for the same splits."""
-    policy = load_policy(None if str(policy_spec) == "bundled" else policy_spec)
-    if policy.config.env.flat:
-        raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
+    added to the table for the same splits. ``out``: the output stem (default ``default_out``).
+    Inputs are checked first (``prepare``). Returns the stem written."""
+    policy, compare_rows, out = prepare(policy_spec, splits, compare, out, limit, goals)
+    return run(policy, policy_spec, splits, baselines, motion, goals, limit, out, seed, compare, compare_rows)
+
+
+def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: bool, goals: int, limit: int | None,
+        out: Path, seed: int, compare: Path | None, compare_rows: dict | None) -> Path:
+    """The evaluation itself, on inputs ``prepare`` checked."""
     env_kwargs = policy.env_kwargs
     start = time.perf_counter()
     rows: dict[str, dict] = {POLICY_ROW: {}}
@@ -39,11 +82,11 @@ def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"
         refs = _references(policy, split, limit)
         rows[POLICY_ROW][split] = summarize(evaluate(policy, refs, seed=seed, desc=f"policy {split}", **env_kwargs))
         if baselines:
-            for name, prepare in BASELINES.items():
+            for name, prepare_refs in BASELINES.items():
                 rows.setdefault(name, {})[split] = summarize(
-                    evaluate(zero_policy, prepare(refs), from_label=True, seed=seed, desc=f"{name} {split}"))
-    if compare is not None:
-        rows.update(_rows_from(Path(compare), splits))
+                    evaluate(zero_policy, prepare_refs(refs), from_label=True, seed=seed, desc=f"{name} {split}"))
+    if compare_rows is not None:
+        rows.update(compare_rows)
     motion_rows = None
     if motion:
         refs = _references(policy, "test" if "test" in splits else splits[0], limit)
@@ -60,10 +103,16 @@ def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"
 
 
 def _rows_from(path: Path, splits) -> dict[str, dict]:
-    """The rows of a results JSON for ``splits``; a clear error when it lacks one."""
+    """The rows of a results JSON for ``splits``; a clear error when it is missing, unreadable or
+    lacks one."""
     if not path.is_file():
         raise FileNotFoundError(f"--compare: no results file {path}")
-    rows = json.loads(path.read_text())["results"]
+    try:
+        rows = json.loads(path.read_text())["results"]
+        if not isinstance(rows, dict) or not all(isinstance(v, dict) for v in rows.values()):
+            raise TypeError("'results' is not a table of methods")
+    except (ValueError, KeyError, TypeError) as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        raise ValueError(f"--compare: {path} is not a results JSON of hoi eval / evaluate_baselines ({exc!r})") from None
     for method, by_split in rows.items():
         missing = [s for s in splits if s not in by_split]
         if missing:

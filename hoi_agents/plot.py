@@ -11,12 +11,26 @@ PANELS = (("episode_return", "episode return"), ("step_reward", "mean step rewar
 
 
 def read_progress(path: Path) -> dict[str, list[float]]:
-    """Columns of a progress.csv as float lists."""
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
+    """Columns of a progress.csv as float lists; ValueError naming the file and what is wrong
+    (no rows, a missing column, a short row, a value that is not a number)."""
+    try:
+        with path.open(newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path} is not a progress.csv of hoi train: {exc}") from None
     if not rows:
         raise ValueError(f"{path} has no rows yet")
-    return {k: [float(r[k]) for r in rows] for k in rows[0]}
+    missing = [k for k in ("frames", *(key for key, _ in PANELS)) if k not in rows[0]]
+    if missing:
+        raise ValueError(f"{path} is not a progress.csv of hoi train: no column {', '.join(missing)}")
+    cols = {k: [] for k in rows[0] if k is not None}
+    for line, row in enumerate(rows, start=2):
+        for k in cols:
+            try:
+                cols[k].append(float(row[k]))
+            except (TypeError, ValueError):  # None: a short row; text: not a number
+                raise ValueError(f"{path} line {line}: column {k!r} holds {row[k]!r}, not a number") from None
+    return cols
 
 
 def plot_progress(run_dir: Path, out: Path | None = None) -> Path:

@@ -26,7 +26,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from hoi_agents import checkpoint
-from hoi_agents.config import TrainConfig, from_dict, to_dict
+from hoi_agents.config import TrainConfig, differences, from_dict, problems, to_dict
 from hoi_agents.envs import make_batched_env, make_env
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
 
@@ -49,28 +49,42 @@ def iteration_seed(seed: int, iteration: int) -> int:
 
 
 class PPOTrainer:
-    """Builds the agent, collector and loss for ``cfg``; ``train()`` runs to ``cfg.iterations``,
-    checkpointing into ``run_dir`` every ``cfg.checkpoint_every`` iterations and at the end.
+    """Builds the agent and loss for ``cfg``; ``train()`` runs to ``cfg.iterations``, checkpointing
+    into ``run_dir`` every ``cfg.checkpoint_every`` iterations and at the end.
 
-    ``resume=True`` continues from ``run_dir/checkpoint.pt`` (its config wins over ``cfg``, except
-    ``iterations``, so a finished run can be extended)."""
+    ``resume=True`` continues from ``run_dir/checkpoint.pt``; ``cfg`` must match the checkpoint's
+    config except ``iterations`` and ``checkpoint_every`` (ValueError naming the other fields), so a
+    finished run can be extended but not silently changed. The collector (and its worker processes)
+    starts on the first ``collect()``; ``close()``, or leaving a ``with`` block, stops it."""
+
+    RESUMABLE = ("iterations", "checkpoint_every")  # fields a resumed run may change
 
     def __init__(self, cfg: TrainConfig, run_dir: str | Path, resume: bool = False):
         self.run_dir = Path(run_dir)
+        self._collector, self._schemes = None, []
+        bad = problems(cfg)
+        if bad:
+            raise ValueError("; ".join(f"{name} {message}" for name, message in bad))
         state = None
         if resume:
             state = checkpoint.load(self.run_dir / CHECKPOINT)
-            iterations = cfg.iterations
-            cfg = from_dict(TrainConfig, state["config"])
-            cfg.iterations = iterations
+            saved = from_dict(TrainConfig, state["config"])
+            changed = differences(saved, cfg, ignore=self.RESUMABLE)
+            if changed:
+                raise ValueError(f"{self.run_dir} holds a run with other settings ("
+                                 + ", ".join(f"{n}: {a!r} in the run, {b!r} asked" for n, a, b in changed)
+                                 + "); resume it with its own settings or start a new run in another folder")
         elif (self.run_dir / CHECKPOINT).exists():
             raise FileExistsError(f"{self.run_dir} already holds a run; pass resume=True (--resume) or pick a new folder")
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
+        probe = make_env(cfg.env)  # bad env settings fail here, in this process, before any worker starts
+        try:
+            probe.reset()
+            self.obs_dim, self.act_dim = probe.observation_spec[OBS].shape[-1], probe.action_spec.shape[-1]
+        finally:
+            probe.close()
         torch.manual_seed(cfg.seed)
-        probe = make_env(cfg.env)
-        self.obs_dim, self.act_dim = probe.observation_spec[OBS].shape[-1], probe.action_spec.shape[-1]
-        probe.close()
         self.norm, self.actor, self.critic = make_agent(self.obs_dim, self.act_dim, cfg.ppo)
         self.policy = collection_policy(self.norm, self.actor)
         p = cfg.ppo
@@ -84,7 +98,12 @@ class PPOTrainer:
         if state is not None:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
-        self.collector = self._make_collector()
+
+    def __enter__(self) -> "PPOTrainer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     # ------------------------------------------------------------------ state
 
@@ -107,6 +126,14 @@ class PPOTrainer:
 
     # ------------------------------------------------------------------ collection
 
+    @property
+    def collector(self):
+        """The collector, started on first use (for the local backend with ``workers`` > 1: that many
+        worker processes)."""
+        if self._collector is None:
+            self._collector = self._make_collector()
+        return self._collector
+
     def _make_collector(self):
         cfg = self.cfg
         make = _EnvFactory(cfg)
@@ -118,9 +145,10 @@ class PPOTrainer:
             return Collector(make, self.policy, frames_per_batch=cfg.frames_per_batch, total_frames=-1,
                              auto_register_policy_transforms=False)  # a feed-forward policy: no transforms
         # atomic: workers read weights only at update_policy_weights_(), never a half-updated mix
+        scheme = SharedMemWeightSyncScheme(atomic=True)
+        self._schemes.append(scheme)  # close() shuts it down (the collector's shutdown does not)
         return MultiSyncCollector([make] * cfg.workers, self.policy, frames_per_batch=cfg.frames_per_batch,
-                                  total_frames=-1, cat_results="stack",
-                                  weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)})
+                                  total_frames=-1, cat_results="stack", weight_sync_schemes={"policy": scheme})
 
     def collect(self) -> TensorDict:
         """One batch (envs, steps) collected with the current policy, seeded by the iteration."""
@@ -221,7 +249,18 @@ class PPOTrainer:
             return float(self.actor(probe)["scale"].mean())
 
     def close(self) -> None:
-        self.collector.shutdown()
+        """Stop the collector and its workers; safe to call more than once, also when nothing started.
+
+        The weight-sync scheme is shut down here too: left to its ``__del__`` at interpreter exit, it
+        starts a queue thread that never runs and the process never exits."""
+        collector, self._collector = self._collector, None
+        try:
+            if collector is not None:
+                collector.shutdown()
+        finally:
+            for scheme in self._schemes:
+                scheme.shutdown()
+            self._schemes = []
 
 
 def _ray_collector(cfg: TrainConfig, make, policy):
