@@ -48,7 +48,8 @@ def load(path: str | Path) -> dict:
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated / foreign file
-        raise ValueError(f"{path} is not a readable hoi-agents checkpoint: {exc}") from exc
+        first = next((line.strip() for line in str(exc).splitlines() if line.strip()), type(exc).__name__)
+        raise ValueError(f"{path} is not a readable hoi-agents checkpoint ({first})") from exc
     if not isinstance(state, dict) or "config" not in state:
         raise ValueError(f"{path} is not a hoi-agents checkpoint (no 'config' entry)")
     return state

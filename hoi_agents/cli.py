@@ -187,7 +187,7 @@ def train(args: argparse.Namespace) -> None:
                 print(f"hoi: interrupted during iteration {trainer.iteration + 1}; {saved_msg}", file=sys.stderr)
                 raise SystemExit(130) from None
             if isinstance(exc, OSError):  # disk full, folder removed, ...
-                raise CLIError(f"{exc} (during iteration {trainer.iteration + 1}); {saved_msg}") from None
+                raise CLIError(f"{exc}; {saved_msg}") from None
             raise
     print(f"trained to iteration {trainer.iteration} ({trainer.frames} frames) in {time.perf_counter() - start:.0f} s; "
           f"checkpoint {run_dir / CHECKPOINT}")

@@ -34,12 +34,15 @@ def default_out(policy_spec: str | Path) -> Path:
 
 def check_out(out: Path) -> None:
     """Make sure <out>.json and <out>.md can be written (the folder is created); OSError if not."""
-    out.parent.mkdir(parents=True, exist_ok=True)
     for path in (out.with_suffix(".json"), out.with_suffix(".md")):
         if path.is_dir():
-            raise IsADirectoryError(f"--out: {path} is a folder")
-    with tempfile.TemporaryFile(dir=out.parent):
-        pass
+            raise IsADirectoryError(f"--out {out}: {path} is a folder")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out.parent):
+            pass
+    except OSError as exc:
+        raise OSError(exc.errno, f"--out {out}: cannot write in {out.parent} ({exc.strerror})") from None
 
 
 def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compare: Path | None = None,

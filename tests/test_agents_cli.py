@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -16,10 +17,11 @@ TINY = ["--env.objects", "ycb/025_mug", "--env.max-episode-steps", "10", "--step
         "--envs-per-worker", "1", "--workers", "1", "--checkpoint-every", "1"]
 
 
-def hoi(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+def hoi(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``python -m hoi_agents.cli *args``; TimeoutExpired if it has not exited after ``timeout`` s."""
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     return subprocess.run([sys.executable, "-m", "hoi_agents.cli", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=timeout)
 
 
 def test_every_config_field_is_a_flag():
@@ -32,6 +34,35 @@ def test_every_config_field_is_a_flag():
         config_from_args(parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--env.side", "middle"]))
     with pytest.raises(SystemExit):
         parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--env.goal-space", "maybe"])
+
+
+def test_train_help_shows_every_flag_with_help_and_default(monkeypatch, capsys):
+    import dataclasses
+    from hoi_agents.cli import flag
+    from hoi_agents.config import TrainConfig
+
+    monkeypatch.setenv("COLUMNS", "400")  # one line per flag
+    with pytest.raises(SystemExit):
+        parser().parse_args(["train", "dgrasp", "--help"])
+    lines = capsys.readouterr().out.splitlines()
+    names = [f"{f.name}.{g.name}" if dataclasses.is_dataclass(f.default_factory) else f.name
+             for f in dataclasses.fields(TrainConfig)
+             for g in (dataclasses.fields(f.default_factory) if dataclasses.is_dataclass(f.default_factory) else [f])]
+    assert "ppo.gamma" in names and "log_every" not in names  # nothing reads log_every: no flag
+    for name in names:
+        line = next(l for l in lines if l.strip().startswith(flag(name) + " "))
+        text = re.split(r"\s{2,}", line.strip(), maxsplit=1)[1]  # after the flag and its metavar
+        assert len(text) > len("(default: x)") + 5 and "(default: " in text, line
+    assert any("--ppo.gamma" in l and "discount, in (0, 1] (default: 0.996)" in l for l in lines)
+
+
+def test_results_files_are_tracked_or_ignored_not_both():
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    both = subprocess.run(["git", "ls-files", "--cached", "--ignored", "--exclude-standard"], cwd=root,
+                          capture_output=True, text=True, check=True).stdout.split()
+    assert both == []
 
 
 @pytest.mark.slow
