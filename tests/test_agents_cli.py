@@ -41,7 +41,7 @@ def test_train_help_shows_every_flag_with_help_and_default(monkeypatch, capsys):
     from hoi_agents.cli import flag
     from hoi_agents.config import TrainConfig
 
-    monkeypatch.setenv("COLUMNS", "400")  # one line per flag
+    monkeypatch.setenv("COLUMNS", "400")  # no wrapped help
     with pytest.raises(SystemExit):
         parser().parse_args(["train", "dgrasp", "--help"])
     lines = capsys.readouterr().out.splitlines()
@@ -50,8 +50,10 @@ def test_train_help_shows_every_flag_with_help_and_default(monkeypatch, capsys):
              for g in (dataclasses.fields(f.default_factory) if dataclasses.is_dataclass(f.default_factory) else [f])]
     assert "ppo.gamma" in names and "log_every" not in names  # nothing reads log_every: no flag
     for name in names:
-        line = next(l for l in lines if l.strip().startswith(flag(name) + " "))
-        text = re.split(r"\s{2,}", line.strip(), maxsplit=1)[1]  # after the flag and its metavar
+        i = next(i for i, l in enumerate(lines) if l.strip().startswith(flag(name) + " "))
+        parts = re.split(r"\s{2,}", lines[i].strip(), maxsplit=1)  # the flag (+ metavar), then its help
+        text = parts[1] if len(parts) > 1 else lines[i + 1].strip()  # a long flag has its help below
+        line = lines[i]
         assert len(text) > len("(default: x)") + 5 and "(default: " in text, line
     assert any("--ppo.gamma" in l and "discount, in (0, 1] (default: 0.996)" in l for l in lines)
 

@@ -4,6 +4,7 @@ checkpoint resume equality, and policy export / loading."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 
 import numpy as np
@@ -70,6 +71,7 @@ def test_config_round_trip_and_unknown_keys():
     assert from_dict(TrainConfig, to_dict(cfg)) == cfg
     with pytest.raises(ValueError, match="unknown config keys"):
         from_dict(TrainConfig, {**to_dict(cfg), "lr": 1.0})
+    assert from_dict(TrainConfig, {**to_dict(cfg), "log_every": 1}) == cfg  # removed field of older checkpoints
 
 
 def test_short_run_end_to_end(tmp_path):
@@ -92,6 +94,10 @@ def test_short_run_end_to_end(tmp_path):
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2]
     with pytest.raises(FileExistsError):  # never overwrite a run by accident
         PPOTrainer(tiny(), tmp_path)
+    with pytest.raises(ValueError, match=r"other settings \(ppo.gamma: 0.996 in the run, 0.9 asked, .*workers: 1 in"):
+        PPOTrainer(tiny(workers=2, ppo=PPOConfig(gamma=0.9)), tmp_path, resume=True)  # resume changes nothing
+    with PPOTrainer(dataclasses.replace(cfg, iterations=5), tmp_path, resume=True) as resumed:  # a longer run may continue
+        assert resumed.iteration == 2 and resumed._collector is None  # no worker before the first batch
 
 
 def _weights(trainer: PPOTrainer) -> dict:
@@ -178,6 +184,27 @@ def test_ppo_learns_a_small_control_task(tmp_path):
         trainer.close()
     first, last = np.mean(returns[:5]), np.mean(returns[-5:])
     assert first < -900 and last > first + 400, (first, last)
+
+
+def test_disk_full_while_checkpointing_keeps_the_previous_checkpoint(tmp_path, monkeypatch):
+    import errno
+
+    saves = []
+    real_save = torch.save
+
+    def save(obj, f, *a, **k):
+        saves.append(obj["iteration"])
+        if len(saves) > 1:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_save(obj, f, *a, **k)
+
+    monkeypatch.setattr(torch, "save", save)
+    with PPOTrainer(tiny(iterations=2), tmp_path) as trainer, pytest.raises(OSError, match="No space left"):
+        trainer.train(progress=False)
+    assert saves == [1, 2] and trainer.saved_iteration == 1
+    monkeypatch.setattr(torch, "save", real_save)
+    assert torch.load(tmp_path / CHECKPOINT, weights_only=False)["iteration"] == 1
+    assert not list(tmp_path.glob(".*"))  # no temporary file left
 
 
 def test_a_failed_save_keeps_the_previous_checkpoint(tmp_path):
