@@ -13,12 +13,21 @@ import torch
 
 def save_atomic(obj: Any, path: str | Path) -> Path:
     """``torch.save(obj)`` to ``path`` atomically (the old file stays valid until the rename)."""
+    return _write_atomic(path, lambda f: torch.save(obj, f))
+
+
+def write_text_atomic(text: str, path: str | Path) -> Path:
+    """``text`` (UTF-8) to ``path`` atomically, as ``save_atomic``."""
+    return _write_atomic(path, lambda f: f.write(text.encode()))
+
+
+def _write_atomic(path: str | Path, write) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
+            write(f)
             f.flush()
             os.fsync(f.fileno())
         umask = os.umask(0)
@@ -39,7 +48,8 @@ def load(path: str | Path) -> dict:
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated / foreign file
-        raise ValueError(f"{path} is not a readable hoi-agents checkpoint: {exc}") from exc
+        first = next((line.strip() for line in str(exc).splitlines() if line.strip()), type(exc).__name__)
+        raise ValueError(f"{path} is not a readable hoi-agents checkpoint ({first})") from exc
     if not isinstance(state, dict) or "config" not in state:
         raise ValueError(f"{path} is not a hoi-agents checkpoint (no 'config' entry)")
     return state
