@@ -25,6 +25,8 @@ class EnvConfig:
     wrist_guidance: bool = True      # wrist PD target biased toward the label (false: the ablation)
     label_start_prob: float = 0.0    # curriculum: fraction of episodes starting at the label (0: reference)
     action_bound: float = 1.0        # action space [-b, b]^51; the reference leaves the network output unbounded
+    start_pose: str = "pregrasp"     # episode start: the reference's pre-grasp ("pregrasp") or the open hand 10 cm back ("open")
+    object_inertia: str = "real"     # object inertia: the mesh's ("real") or the reference's identity ("unit")
     flat: bool = False               # Flat-RL: HOI/DGraspMotion-v0 with the wrist learned (no phase split)
     max_episode_steps: int = 0       # 0: the env id's own episode length (195; Flat-RL 234)
     gym_id: str = ""                 # any other Gymnasium id instead (e.g. Pendulum-v1, to check a setup);
@@ -86,6 +88,8 @@ _CHECKS = (
     ("env.side", lambda c: c.env.side in ("right", "left"), "must be right or left"),
     ("env.features", lambda c: c.env.features in ("dgrasp", "raw"), "must be dgrasp or raw"),
     ("env.split", lambda c: c.env.split in ("train", "test", "all"), "must be train, test or all"),
+    ("env.start_pose", lambda c: c.env.start_pose in ("pregrasp", "open"), "must be pregrasp or open"),
+    ("env.object_inertia", lambda c: c.env.object_inertia in ("real", "unit"), "must be real or unit"),
     ("env.max_episode_steps", lambda c: c.env.max_episode_steps >= 0, "must be 0 (the env's own) or positive"),
     ("ppo.hidden", lambda c: len(c.ppo.hidden) > 0 and min(c.ppo.hidden) > 0, "needs one or more positive layer sizes"),
     ("ppo.init_std", lambda c: c.ppo.init_std > 0, "must be positive"),
@@ -136,12 +140,14 @@ def to_dict(cfg: Any) -> dict:
 
 
 _REMOVED = {"log_every"}  # fields that older checkpoints still hold; nothing read them
+# fields added later, with the value that runs saved before them had (not today's default)
+_ADDED = {EnvConfig: {"start_pose": "open"}}
 
 
 def from_dict(cls: type, values: dict) -> Any:
     """Inverse of ``to_dict``; unknown keys raise ValueError naming them."""
     names = {f.name: f for f in dataclasses.fields(cls)}
-    values = {k: v for k, v in values.items() if k not in _REMOVED}
+    values = {**_ADDED.get(cls, {}), **{k: v for k, v in values.items() if k not in _REMOVED}}
     unknown = set(values) - set(names)
     if unknown:
         raise ValueError(f"{cls.__name__}: unknown config keys {sorted(unknown)}")

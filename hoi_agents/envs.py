@@ -27,7 +27,8 @@ def env_kwargs(cfg: EnvConfig) -> dict:
         return {"max_episode_steps": cfg.max_episode_steps} if cfg.max_episode_steps else {}
     kwargs = dict(side=cfg.side, collection=cfg.collection, split=cfg.split, features=cfg.features,
                   goal_space=cfg.goal_space, contact_reward=cfg.contact_reward, wrist_guidance=cfg.wrist_guidance,
-                  label_start_prob=cfg.label_start_prob, action_bound=cfg.action_bound)
+                  label_start_prob=cfg.label_start_prob, action_bound=cfg.action_bound, start_pose=cfg.start_pose,
+                  object_inertia=cfg.object_inertia)
     if cfg.flat:
         kwargs["flat"] = True
     if cfg.max_episode_steps:

@@ -50,7 +50,7 @@ class TrainedPolicy:
         observation layout and how its actions are read)."""
         env = self.config.env
         return dict(features=env.features, goal_space=env.goal_space, wrist_guidance=env.wrist_guidance,
-                    action_bound=env.action_bound)
+                    action_bound=env.action_bound, object_inertia=env.object_inertia)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
