@@ -4,7 +4,9 @@
 
 Label+PD: the hand starts at each label and PD holds it; the table is removed after the first step
 and the object must stay in the hand for 5 s (SPEC §1). Label+IK: the same, on labels first corrected
-offline so their target-contact links rest on the surface (hoi_gym.grasps.correction). Writes
+offline so their target-contact links rest on the surface (hoi_gym.grasps.correction). Scripted
+approach+close: hoi_gym.evaluation.ApproachClosePolicy from each reference's pre-grasp start, the full
+protocol (60 grasping steps on the table, then the table removed and the 5 s hold). Writes
 <out>.json and <out>.md.
 """
 
@@ -14,7 +16,9 @@ import argparse
 import time
 from pathlib import Path
 
-from hoi_gym.evaluation import BASELINES, evaluate, summarize, write_results, zero_policy
+import mujoco
+
+from hoi_gym.evaluation import BASELINES, ApproachClosePolicy, evaluate, summarize, write_results, zero_policy
 from hoi_gym.grasps import load_reference_set
 
 
@@ -30,7 +34,12 @@ def main() -> None:
             refs = prepare(load_reference_set("ycb", args.side, split))
             rows[name][split] = summarize(evaluate(zero_policy, refs, from_label=True, desc=f"{name} {split}"))
             print(name, split, rows[name][split])
-    meta = {"side": args.side, "references": "bundled ycb", "wall_clock_s": round(time.perf_counter() - start, 1),
+    rows["Scripted approach+close"] = {
+        split: summarize(evaluate(ApproachClosePolicy(), load_reference_set("ycb", args.side, split),
+                                  desc=f"scripted {split}"))
+        for split in ("train", "test")}
+    print("Scripted approach+close", rows["Scripted approach+close"])
+    meta = {"side": args.side, "references": "bundled ycb", "mujoco": mujoco.__version__, "wall_clock_s": round(time.perf_counter() - start, 1),
             "command": "python scripts/evaluate_baselines.py"}
     write_results(rows, args.out, meta)
     print(f"wrote {args.out.with_suffix('.json')} and {args.out.with_suffix('.md')}")
