@@ -45,15 +45,14 @@ BAD_FIELDS = [
     ("object_name", "", "object_name: expected a non-empty string"),
     ("object_name", 3, "object_name: expected a non-empty string"),
     ("finger_pose", np.zeros(44), "finger_pose: expected shape (45,), got (44,)"),
-    ("finger_pose", np.full(45, np.nan), "finger_pose: contains NaN or inf"),
-    ("finger_pose", ["a"] * 45, "finger_pose: expected an array of numbers"),
+    ("finger_pose", np.full(45, np.nan), "finger_pose contains NaN or inf"),
     ("wrist_pos", np.zeros(2), "wrist_pos: expected shape (3,), got (2,)"),
-    ("wrist_pos", [0.0, np.inf, 0.0], "wrist_pos: contains NaN or inf"),
+    ("wrist_pos", [0.0, np.inf, 0.0], "wrist_pos contains NaN or inf"),
     ("wrist_quat", [0.5, 0.0, 0.0, 0.0], "wrist_quat: expected a unit quaternion (wxyz), got norm 0.5"),
     ("wrist_quat", np.zeros(3), "wrist_quat: expected shape (4,), got (3,)"),
     ("object_pos", np.zeros((3, 1)), "object_pos: expected shape (3,), got (3, 1)"),
     ("object_quat", [1.0, 0.0, 0.0, 0.1], "object_quat: expected a unit quaternion"),
-    ("object_quat", [np.nan, 0, 0, 1], "object_quat: contains NaN or inf"),
+    ("object_quat", [np.nan, 0, 0, 1], "object_quat contains NaN or inf"),
     ("keypoints", np.zeros(63), "keypoints: expected shape (21, 3), got (63,)"),
     ("target_contacts", np.zeros(15, bool), "target_contacts: expected shape (16,), got (15,)"),
     ("target_contacts", np.full(16, 0.5), "target_contacts: expected booleans or 0/1 values"),
@@ -75,6 +74,11 @@ def test_invalid_field_raises_naming_it(name, value, message):
     fields = {f: getattr(ref, f) for f in ref.__dataclass_fields__}
     with pytest.raises(ValueError, match=re.escape(message)):
         GraspReference(**{**fields, name: value})
+
+
+def test_non_numeric_field_raises_type_error_naming_it():
+    with pytest.raises(TypeError, match=re.escape("finger_pose must be an array of numbers")):
+        make_ref().replace(finger_pose=["a"] * 45)
 
 
 def test_from_qpos_rejects_bad_qpos():

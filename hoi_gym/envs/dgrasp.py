@@ -19,7 +19,7 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from hoi_gym import frames
-from hoi_gym.envs import checks
+from hoi_gym import checks
 from hoi_gym.grasps import GraspReference, generate, load_reference_set, pregrasp
 from hoi_gym.hand import HAND_DOF, SIDES, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object

@@ -18,7 +18,7 @@ from gymnasium.utils import EzPickle
 from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames, metrics
-from hoi_gym.envs import checks
+from hoi_gym import checks
 from hoi_gym.envs.dgrasp import DGraspEnv
 from hoi_gym.hand.builder import KD_WRIST_POS, KP
 from hoi_gym.sim import critical_damping, set_pd_gains

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from hoi_gym import frames
+from hoi_gym.checks import QUAT_TOLERANCE, check_array
 from hoi_gym.io import save_npz_atomic
 from hoi_gym.hand import HAND_DOF, SIDES, pose_from_qpos, qpos_from_pose
 
@@ -33,7 +34,6 @@ N_FINGER_DOF = HAND_DOF - 6
 N_KEYPOINTS = 21
 N_CONTACT_LINKS = 16
 SPLITS = ("train", "test")
-_QUAT_TOLERANCE = 1e-3
 
 # per-reference array fields, in file order, with their per-reference shapes
 _ARRAY_SHAPES = {
@@ -83,14 +83,14 @@ class GraspReference:
             raise ValueError(f"side: expected one of {SIDES}, got {self.side!r}")
         if not isinstance(self.object_name, str) or not self.object_name:
             raise ValueError(f"object_name: expected a non-empty string, got {self.object_name!r}")
-        values = {name: _float_array(name, getattr(self, name), shape)
+        values = {name: check_array(name, getattr(self, name), shape)
                   for name, shape in _ARRAY_SHAPES.items() if name != "target_contacts"}
         for name in ("wrist_quat", "object_quat"):
             values[name] = _unit_quat(name, values[name])
         values["target_contacts"] = _bool_array("target_contacts", self.target_contacts,
                                                 (N_CONTACT_LINKS,))
         if self.start_qpos is not None:
-            values["start_qpos"] = _float_array("start_qpos", self.start_qpos, (HAND_DOF,))
+            values["start_qpos"] = check_array("start_qpos", self.start_qpos, (HAND_DOF,))
         for name, value in values.items():
             object.__setattr__(self, name, value)
         object.__setattr__(self, "quality", _quality(self.quality))
@@ -111,7 +111,7 @@ class GraspReference:
                   quality: Mapping[str, float] | None = None,
                   start_qpos: np.ndarray | None = None) -> GraspReference:
         """Build from a (51,) hand joint vector (wrist position, intrinsic XYZ Euler, 45 fingers)."""
-        wrist_pos, wrist_quat, finger_pose = pose_from_qpos(_float_array("qpos", qpos, (HAND_DOF,)))
+        wrist_pos, wrist_quat, finger_pose = pose_from_qpos(check_array("qpos", qpos, (HAND_DOF,)))
         return cls(side, object_name, finger_pose, wrist_pos, wrist_quat, object_pos, object_quat,
                    keypoints, target_contacts, start_qpos, {} if quality is None else quality)
 
@@ -231,7 +231,7 @@ def load_references(path: str | os.PathLike, split: str | None = None) -> list[G
                 start_qpos=None if np.isnan(start).all() else start,
                 quality=quality[i],
             ))
-        except ValueError as err:
+        except (TypeError, ValueError) as err:  # a field of the wrong kind or value: a corrupt file
             raise ValueError(f"{path}: reference {i}: {err}") from None
     return refs
 
@@ -248,21 +248,9 @@ def _read_npz(path: Path) -> dict[str, np.ndarray]:
             raise ValueError(f"{path}: not a readable grasp reference file (.npz): {err}") from None
 
 
-def _float_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected an array of numbers, got {type(value).__name__}") from None
-    if arr.shape != shape:
-        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: contains NaN or inf")
-    return arr
-
-
 def _unit_quat(name: str, quat: np.ndarray) -> np.ndarray:
     norm = float(np.linalg.norm(quat))
-    if abs(norm - 1.0) > _QUAT_TOLERANCE:
+    if abs(norm - 1.0) > QUAT_TOLERANCE:
         raise ValueError(f"{name}: expected a unit quaternion (wxyz), got norm {norm:.6g}")
     quat = quat / norm
     return -quat if quat[0] < 0 else quat

@@ -1,4 +1,5 @@
-"""Argument checks shared by the hoi-gym environments (called at the top of ``__init__`` / ``reset``).
+"""Argument checks shared by hoi-gym (the environments call them at the top of ``__init__`` /
+``reset``; the grasp reference type validates its arrays with them).
 
 Pure functions: each takes the argument's name (as the user wrote it) and value, raises TypeError
 (wrong kind of value) or ValueError (right kind, outside its domain) with a message that names the
@@ -130,7 +131,7 @@ def check_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     return arr
 
 
-QUAT_TOLERANCE = 1e-3  # as GraspReference: |‖q‖ − 1| up to this is rounding and gets normalized
+QUAT_TOLERANCE = 1e-3  # |‖q‖ − 1| up to this is rounding and gets normalized (GraspReference too)
 
 
 def check_unit_quat(name: str, value) -> np.ndarray:
