@@ -118,22 +118,16 @@ def test_no_torch_tells_how_to_install(tmp_path):
     (["--env.max-episode-steps", "-1"], "--env.max-episode-steps"),
     (["--backend", "slurm"], "--backend must be local or ray"),
     (["--workers", "0"], "--workers must be positive"),
+    (["--env.start-pose", "label"], "--env.start-pose must be pregrasp or open"),
+    # accepted by the config, refused by the env (one line, before any worker starts)
+    (["--env.gym-id", "NoSuchEnv-v0"], "NoSuchEnv"),
+    (["--env.objects", "ycb/no_such_object"], "ycb/no_such_object"),
+    (["--env.collection", "nope"], "collection 'nope'"),
 ])
 def test_values_outside_their_domain_are_named(tmp_path, flags, named):
     run = tmp_path / "run"
     assert named in error(["train", "dgrasp", "--run-dir", str(run), *flags])
     assert not run.exists()  # refused before any work
-
-
-@pytest.mark.parametrize("flags, named", [
-    (["--env.gym-id", "NoSuchEnv-v0"], "NoSuchEnv"),
-    (["--env.objects", "ycb/no_such_object"], "ycb/no_such_object"),
-    (["--env.collection", "nope"], "collection 'nope'"),
-])
-def test_bad_env_settings_are_one_line(tmp_path, flags, named):
-    run = tmp_path / "run"
-    assert named in error(["train", "dgrasp", "--run-dir", str(run), *flags])
-    assert not run.exists()
 
 
 def test_invalid_run_dirs(tmp_path):
