@@ -4,7 +4,7 @@ The hand is held by PD at a synthesized grasp reference on the object resting on
 (hand-object and object-table contacts every step); the same scene is also timed with the hand
 lifted clear of the object (object-table contacts only). Prints ``name: value`` lines.
 
-    python benchmarks/physics_throughput.py [--object ycb/005_tomato_soup_can] [--steps 20000]
+    python benchmarks/physics_throughput.py [--object ycb/005_tomato_soup_can] [--steps 20000] [--noslip 4]
 """
 
 from __future__ import annotations
@@ -33,11 +33,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--object", default="ycb/005_tomato_soup_can")
     parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--noslip", type=int, default=0, help="MuJoCo noslip solver iterations (0: off, the default model)")
     args = parser.parse_args()
     obj = load_object(args.object)
     ref = generate(obj, n=1, seed=0)[0]
     scene = build_scene(hands=("right",), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)])
     m, d = scene.model, scene.data
+    m.opt.noslip_iterations = args.noslip
     q = ref.qpos.copy()
     scene.set_hand_qpos("right", q)
     grasp_rate, grasp_contacts = steps_per_second(m, d, args.steps)
