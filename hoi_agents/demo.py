@@ -286,6 +286,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--size", type=int, nargs=2, default=(480, 360), metavar=("W", "H"))
     parser.add_argument("--out", type=Path, default=Path("out"))
     args = parser.parse_args(argv)
+    width, height = args.size
+    if not (0 < width <= 1280 and 0 < height <= 960):  # the scene's offscreen buffer (hoi_gym.sim.scene)
+        parser.error(f"--size {width} {height}: width must be in 1..1280 and height in 1..960")
+    if not args.window > 0 or args.budget < 0:
+        parser.error("--window must be positive and --budget at least 0")
 
     policy = load_policy(None if args.policy == "bundled" else args.policy)
     side = policy.config.env.side

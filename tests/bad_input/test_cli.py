@@ -227,3 +227,16 @@ def test_unexpected_errors_keep_their_traceback(monkeypatch, tmp_path):
     monkeypatch.setattr(hoi_agents.plot, "plot_progress", bug)
     with pytest.raises(RuntimeError, match="a bug"):
         cli.main(["plot", str(tmp_path)])
+
+
+@pytest.mark.parametrize("flags, named", [
+    (["--size", "0", "360"], "--size 0 360"),
+    (["--size", "4000", "360"], "width must be in 1..1280"),
+    (["--window", "0"], "--window must be positive"),
+])
+def test_demo_refuses_bad_sizes_before_any_work(flags, named, capsys):
+    from hoi_agents import demo
+
+    with pytest.raises(SystemExit) as exit_info:
+        demo.main([*flags, "--out", "/nonexistent/never-written"])
+    assert exit_info.value.code == 2 and named in capsys.readouterr().err
