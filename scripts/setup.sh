@@ -75,5 +75,11 @@ echo "setup: [2/3] upgrading pip"
 pip_install --upgrade pip
 echo "setup: [3/3] installing hoi-gym with its pinned dependencies (first run: about 5 minutes)"
 pip_install -e ".[agents,test]"
+# an upgrade from the single mujoco 3.x wheel leaves mujoco 4's core bindings broken: reinstall them
+if ! .venv/bin/python -c "import mujoco" 2>/dev/null; then
+  v=$(.venv/bin/python -c "from importlib.metadata import version; print(version('mujoco'))")
+  echo "setup: repairing mujoco $v (upgraded over a 3.x install)"
+  pip_install --force-reinstall --no-deps "mujoco==$v" "mujoco-core==$v" "mujoco-studio==$v"
+fi
 echo "$want" >"$STAMP"
 echo "setup: .venv ready (pip's log: $LOG)"
