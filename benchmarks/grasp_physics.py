@@ -7,7 +7,7 @@ pre-grasp starts (60 grasping steps on the table, table removed, 5 s hold), and 
 the label, the table removed at once). Prints ``<variant>_<method>_success`` and
 ``_contact_ratio`` lines, and each variant's wall-clock seconds (what it costs).
 
-    python benchmarks/grasp_physics.py [--every 21] [--variants default unit_inertia noslip no_start_rotation]
+    python benchmarks/grasp_physics.py [--every 21] [--variants default unit_inertia without_noslip no_start_rotation]
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from hoi_gym.grasps.pregrasp import PregraspConfig
 Hook = Callable[[mujoco.MjModel], None]
 
 
-def _noslip(model: mujoco.MjModel) -> None:
-    model.opt.noslip_iterations = 4
+def _no_noslip(model: mujoco.MjModel) -> None:
+    model.opt.noslip_iterations = 0  # the model before the noslip solver was the default
 
 
 def _pyramidal(model: mujoco.MjModel) -> None:
@@ -41,7 +41,7 @@ def _pyramidal(model: mujoco.MjModel) -> None:
 VARIANTS: dict[str, tuple[dict, Hook | None, PregraspConfig | None]] = {
     "default": ({}, None, None),
     "unit_inertia": ({"object_inertia": "unit"}, None, None),
-    "noslip": ({}, _noslip, None),
+    "without_noslip": ({}, _no_noslip, None),
     "pyramidal": ({}, _pyramidal, None),
     "no_start_rotation": ({}, None, PregraspConfig(rotation=(0.0, 0.0))),
 }

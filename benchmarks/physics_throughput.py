@@ -4,7 +4,7 @@ The hand is held by PD at a synthesized grasp reference on the object resting on
 (hand-object and object-table contacts every step); the same scene is also timed with the hand
 lifted clear of the object (object-table contacts only). Prints ``name: value`` lines.
 
-    python benchmarks/physics_throughput.py [--object ycb/005_tomato_soup_can] [--steps 20000] [--noslip 4]
+    python benchmarks/physics_throughput.py [--object ycb/005_tomato_soup_can] [--steps 20000] [--noslip 0]
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import mujoco
 from hoi_gym.grasps import generate
 from hoi_gym.objects import load_object
 from hoi_gym.sim import build_scene
+from hoi_gym.sim.scene import NOSLIP_ITERATIONS
 
 def steps_per_second(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> tuple[float, float]:
     """(mj_step calls per wall-clock second, mean number of contacts) over ``steps`` steps."""
@@ -33,7 +34,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--object", default="ycb/005_tomato_soup_can")
     parser.add_argument("--steps", type=int, default=20000)
-    parser.add_argument("--noslip", type=int, default=0, help="MuJoCo noslip solver iterations (0: off, the default model)")
+    parser.add_argument("--noslip", type=int, default=NOSLIP_ITERATIONS, help="MuJoCo noslip solver iterations (0: off)")
     args = parser.parse_args()
     obj = load_object(args.object)
     ref = generate(obj, n=1, seed=0)[0]

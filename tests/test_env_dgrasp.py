@@ -164,7 +164,7 @@ def test_action_bound_widens_the_residual(refs):
 
 def test_wrist_guidance_brings_the_wrist_to_the_label(refs):
     ref = refs[0]
-    env = DGraspEnv()
+    env = DGraspEnv(start_pose="open")  # the open hand 10 cm back: guidance alone, no finger in the way
     env.reset(seed=0, options={"reference": ref})
     palm = env.scene.hands["right"].palm_body
     before = np.linalg.norm(env.data.xpos[palm] - ref.wrist_pos)
@@ -172,7 +172,7 @@ def test_wrist_guidance_brings_the_wrist_to_the_label(refs):
         env.step(np.zeros(51, np.float32))
     after = np.linalg.norm(env.data.xpos[palm] - ref.wrist_pos)
     assert before > 0.05 and after < 0.3 * before
-    unguided = DGraspEnv(wrist_guidance=False)
+    unguided = DGraspEnv(wrist_guidance=False, start_pose="open")
     unguided.reset(seed=0, options={"reference": ref})
     for _ in range(60):
         unguided.step(np.zeros(51, np.float32))

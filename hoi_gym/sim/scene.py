@@ -21,6 +21,7 @@ TABLE_HEIGHT = 0.5  # default table top [m]
 TABLE_HALF_SIZE = (0.4, 0.4, 0.025)
 TABLE_RGBA = (0.62, 0.48, 0.34, 1.0)
 HOME_X = {"right": 0.15, "left": -0.15}  # home wrist x of each hand [m]
+NOSLIP_ITERATIONS = 4
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,9 @@ def new_spec(timestep: float = TIMESTEP, integrator: str = "implicitfast") -> mu
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0  # stiffer friction: objects do not creep out of a grasp
     spec.option.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE  # ~30% faster than dense at nv ~ 57 with contacts
+    # MuJoCo's noslip solver (RaiSim's contacts are hard): Label+PD holds 0.50 instead of 0.27 of 60
+    # spread references, the scripted approach+close 0.15 instead of 0.08; the grasp steps 21-29% slower
+    spec.option.noslip_iterations = NOSLIP_ITERATIONS
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
