@@ -56,8 +56,10 @@ progress() {
   [ "$TTY" = 1 ] && printf '\r\033[K' || true
 }
 
-pip_install() {
-  if ! .venv/bin/python -m pip install --progress-bar raw "$@" 2>&1 | progress; then
+pip_install() {  # pip's raw progress needs pip >= 24.1: a new venv's pip is upgraded first without it
+  local bar=(--progress-bar raw)
+  [ "$1" = "--upgrade" ] && [ "$2" = "pip" ] && bar=()
+  if ! .venv/bin/python -m pip install "${bar[@]}" "$@" 2>&1 | progress; then
     echo "setup: pip failed; the end of its output ($LOG):" >&2
     tail -n 30 "$LOG" >&2
     exit 1
