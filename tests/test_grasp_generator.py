@@ -49,7 +49,7 @@ def test_references_are_human_like_grasps(name, side):
         assert penetration <= 0.005 + 1e-4
         assert ref.quality["penetration_mm"] <= 5.0 and ref.quality["opposition"] >= 0.3
         assert ref.target_contacts[15]
-        assert ref.target_contacts[touching].all()  # touching links are within 1.5 cm
+        assert ref.quality["force_targets"] == 1.0 and ref.target_contacts.sum() >= 2  # links that carried force
         # keypoints are the hand's FK at the reference pose, in the object frame
         world = keypoints_fk(side, ref.qpos)
         np.testing.assert_allclose(ref.keypoints, frames.to_local(world, ref.object_pos, ref.object_quat), atol=1e-9)
@@ -136,7 +136,7 @@ def test_hold_test_is_recorded_and_drops_an_ungrasped_object():
 def test_a_candidate_whose_hold_test_blew_up_is_never_taken(monkeypatch):
     from hoi_gym.grasps import generator
 
-    monkeypatch.setattr(generator, "hold_slip", lambda *args, **kwargs: float("inf"))
+    monkeypatch.setattr(generator, "hold_test", lambda *args, **kwargs: (float("inf"), np.zeros(16, bool)))
     with pytest.raises(RuntimeError, match="passed the quality"):
         generate(load_object("ycb/005_tomato_soup_can"), n=1, config=GeneratorConfig(max_attempts=2))
 
@@ -182,3 +182,20 @@ def test_relabel_keeps_the_hand_object_relative_pose():
     np.testing.assert_allclose(frames.to_local(keypoints_fk("right", moved), b_pos, b_quat),
                                frames.to_local(keypoints_fk("right", q), a_pos, a_quat), atol=1e-9)
     np.testing.assert_array_equal(moved[6:], q[6:])
+
+
+def test_targets_are_the_links_that_carried_force_in_the_hold_test():
+    from hoi_gym.grasps import generator
+
+    obj = load_object("ycb/005_tomato_soup_can")
+    ref = generate(obj, n=1, seed=3)[0]
+    ss = generator._scene_for(obj, "right", GeneratorConfig())
+    carrying = np.zeros(16, bool)
+    carrying[[0, 4]] = True
+    out = generator._reference(ss, "right", obj.name, ref.qpos, dict(ref.quality), np.random.default_rng(0), carrying)
+    np.testing.assert_array_equal(np.flatnonzero(out.target_contacts), [0, 4, 15])  # + thumb distal, always
+    near = generator._reference(ss, "right", obj.name, ref.qpos, {}, np.random.default_rng(0), None)
+    ss.scene.set_hand_qpos("right", ref.qpos)
+    within = ss.link_distances(generator.TARGET_CONTACT_DISTANCE)[0] < generator.TARGET_CONTACT_DISTANCE
+    within[15] = True
+    np.testing.assert_array_equal(near.target_contacts, within)  # without a hold test: the distance rule
