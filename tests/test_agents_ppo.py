@@ -160,7 +160,8 @@ def test_exported_policy_acts_like_the_trainer(tmp_path):
     policy = load_policy(out)
     assert policy.meta == {"note": "test"} and policy.config.env.objects == MUG
     # evaluation builds its env with the training's observation and action settings
-    assert policy.env_kwargs == dict(features="dgrasp", goal_space=True, wrist_guidance=True, action_bound=5.0)
+    assert policy.env_kwargs == dict(features="dgrasp", goal_space=True, wrist_guidance=True, action_bound=5.0,
+                                     object_inertia="real")
     obs = np.random.default_rng(0).normal(size=(5, 279)).astype(np.float32) * 3
     from tensordict import TensorDict
     with torch.no_grad():
