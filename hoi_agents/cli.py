@@ -125,14 +125,12 @@ def config_from_args(args: argparse.Namespace, base: TrainConfig | None = None) 
 
 def _writable_dir(path: Path, what: str) -> None:
     """Create ``path`` if needed and prove a file can be written in it (CLIError if not)."""
-    import tempfile
+    from hoi_gym.io import check_writable_dir
 
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path):
-            pass
+        check_writable_dir(path)
     except OSError as exc:
-        raise CLIError(f"{what} {path} is not a writable folder ({exc.strerror or exc})") from None
+        raise CLIError(f"{what} {exc.strerror}") from None
 
 
 # ----------------------------------------------------------------------------- commands

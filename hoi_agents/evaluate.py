@@ -4,11 +4,11 @@ D-Grasp evaluation protocol of ``hoi_gym.evaluation``; writes <out>.json and <ou
 from __future__ import annotations
 
 import json
-import tempfile
 import time
 from pathlib import Path
 
 from hoi_gym.evaluation import BASELINES, evaluate, evaluate_motion, summarize, write_results, zero_policy
+from hoi_gym.io import check_writable_dir
 
 from hoi_agents.envs import references
 from hoi_agents.policy import TrainedPolicy, load_policy
@@ -38,11 +38,9 @@ def check_out(out: Path) -> None:
         if path.is_dir():
             raise IsADirectoryError(f"--out {out}: {path} is a folder")
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out.parent):
-            pass
+        check_writable_dir(out.parent)
     except OSError as exc:
-        raise OSError(exc.errno, f"--out {out}: cannot write in {out.parent} ({exc.strerror})") from None
+        raise OSError(exc.errno, f"--out {out}: {exc.strerror}") from None
 
 
 def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compare: Path | None = None,

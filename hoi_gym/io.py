@@ -24,3 +24,17 @@ def save_npz_atomic(path: str | os.PathLike, arrays: dict[str, np.ndarray], comp
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def check_writable_dir(path: str | os.PathLike) -> None:
+    """Create the folder ``path`` if needed and prove a file can be written in it; OSError (with
+    the folder and the reason in its message) if not."""
+    import tempfile
+
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise OSError(exc.errno, f"{path} is not a writable folder ({exc.strerror or exc})") from None

@@ -45,7 +45,8 @@ progress() {
         [ "$TTY" = 1 ] && printf '\r\033[K'
         local count
         count=$(printf '%s\n' "${line#*:}" | tr ',' '\n' | grep -c .)
-        echo "  $n packages resolved; installing $count (torch and ray take a minute or two)" ;;
+        if [ "$count" -gt 1 ]; then echo "  $n packages resolved; installing $count (torch and ray take a minute or two)"
+        else echo "  installing ${line#*: }"; fi ;;
       Successfully\ installed*)
         echo "  done" ;;
       ERROR:*|error:*)

@@ -175,7 +175,7 @@ def test_eval_checks_its_inputs_before_evaluating(tmp_path, no_evaluation):
     assert "is not a results JSON" in error([*base, "--compare", str(garbage)])
     afile = tmp_path / "file"
     afile.write_text("")
-    assert f"--out {afile / 'table'}: cannot write in {afile}" in error(
+    assert f"--out {afile / 'table'}: {afile} is not a writable folder" in error(
         ["eval", "dgrasp", "--splits", "test", "--out", str(afile / "table")])
     (tmp_path / "dir.json").mkdir()
     assert "is a folder" in error(["eval", "dgrasp", "--splits", "test", "--out", str(tmp_path / "dir")])
