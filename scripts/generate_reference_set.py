@@ -3,8 +3,8 @@
 For each of the 21 YCB proxies and each hand, synthesize ``--train + --test`` references with
 hoi_gym.grasps.generate (random approach directions; two references per call, from successive seeds
 of the (object, hand)) and split them.
-Work is spread over ``--workers`` processes and checkpointed per (object, hand) under ``--work``,
-so an interrupted run continues where it stopped.
+Work is spread over ``--workers`` processes and checkpointed per (object, hand) and per finished
+chunk under ``--work``, so an interrupted run continues where it stopped.
 
     python scripts/generate_reference_set.py            # both hands, 20 train + 6 test each
 """
@@ -25,32 +25,40 @@ from hoi_gym.objects import list_objects, load_object
 
 
 CHUNK = 2  # references per generate() call: a run of rejected placements costs one chunk, not the object
-TRIES_PER_CHUNK = 4  # seeds tried per chunk (each first on the table, then without it)
+SEEDS_PER_REFERENCE = 8  # seeds an (object, hand) may try per reference before it ends short
 
 
 def _job(name: str, side: str, n: int, out: Path) -> str:
     """Synthesize the references of one (object, hand) into ``out``, unless it exists; returns a
-    note on the chunks that needed the table-free fallback. References come ``CHUNK`` at a time,
-    each chunk from the next seed of the (object, hand) that yields one: on the table first, then
+    note on the table-free fallback and on a short set. References come ``CHUNK`` at a time, each
+    chunk from the next seed of the (object, hand) that yields one: on the table first, then
     without it, as the thesis does for labels with no notion of support (thin objects lying flat
-    cannot be grasped on the table often enough); those record ``quality["table"] = 0``."""
+    cannot be grasped on the table often enough); those record ``quality["table"] = 0``. A seed
+    that yields neither is skipped; after ``SEEDS_PER_REFERENCE * n`` seeds the set ends with what
+    it has. Every finished chunk is saved at once (``<out>.partial.npz``, each reference recording
+    its ``seed``), so a failure or a kill loses no finished chunk and a rerun continues after it."""
     if out.exists():
         return ""
+    partial = out.with_name(out.stem + ".partial.npz")
     obj, base = load_object(name), zlib.crc32(f"{name}/{side}".encode())
-    refs, table_free, seed = [], 0, base
-    while len(refs) < n:
-        k = min(CHUNK, n - len(refs))
-        for _ in range(TRIES_PER_CHUNK):
-            seed += 1
-            chunk = _chunk(obj, side, k, seed)
-            if chunk is not None:
-                break
-        else:
-            raise RuntimeError(f"{name} ({side}): no {k} grasps from {TRIES_PER_CHUNK} seeds, with or without the table")
-        refs += chunk
-        table_free += sum(r.quality["table"] == 0 for r in chunk)
+    refs = load_references(partial) if partial.exists() else []
+    seed = max((int(r.quality["seed"]) for r in refs), default=base)
+    while len(refs) < n and seed < base + SEEDS_PER_REFERENCE * n:
+        seed += 1
+        chunk = _chunk(obj, side, min(CHUNK, n - len(refs)), seed)
+        if chunk is None:
+            continue
+        refs += [r.replace(quality={**r.quality, "seed": float(seed)}) for r in chunk]
+        save_references(partial, refs)
+    if not refs:
+        return f"{name} ({side}): no references from {seed - base} seeds, with or without the table"
     save_references(out, refs)
-    return f"{name} ({side}): {table_free} of {n} synthesized without the table" if table_free else ""
+    partial.unlink(missing_ok=True)
+    table_free = sum(r.quality["table"] == 0 for r in refs)
+    notes = [f"{table_free} of {len(refs)} synthesized without the table"] if table_free else []
+    if len(refs) < n:
+        notes.append(f"only {len(refs)} of {n} references from {seed - base} seeds")
+    return f"{name} ({side}): " + "; ".join(notes) if notes else ""
 
 
 def _chunk(obj, side: str, k: int, seed: int) -> list | None:
@@ -85,9 +93,12 @@ def main() -> None:
     for side in args.sides:
         refs, splits = [], []
         for name in names:
+            if not parts[name, side].exists():  # no references at all (its note says so)
+                continue
             chunk = load_references(parts[name, side])
             refs += chunk
-            splits += ["train"] * args.train + ["test"] * (len(chunk) - args.train)
+            train = min(args.train, len(chunk))  # a short set fills its train split first
+            splits += ["train"] * train + ["test"] * (len(chunk) - train)
         with resources.as_file(reference_set_file("ycb", side)) as path:
             save_references(path, refs, splits=splits)
             print(f"{path}: {len(refs)} references ({splits.count('train')} train, {splits.count('test')} test)")

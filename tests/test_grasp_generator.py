@@ -91,6 +91,8 @@ def test_perturbed_references_keep_their_label_but_move():
     np.testing.assert_array_equal(noisy.target_contacts, ref.target_contacts)
     np.testing.assert_allclose(noisy.keypoints, frames.to_local(keypoints_fk("right", noisy.qpos),
                                                                  ref.object_pos, ref.object_quat), atol=1e-9)
+    free = perturb(ref.replace(quality={**ref.quality, "table": 0.0}), 1.0, seed=0)
+    assert free.quality["table"] == 0.0 and "hold_slip_mm" not in free.quality  # the envs read "table"
 
 
 def test_bundled_reference_sets_cover_every_proxy_and_hand():

@@ -37,7 +37,8 @@ def perturb(ref: GraspReference, noise: float | Mapping[str, float],
     keypoints are recomputed by forward kinematics of the new pose, in the object frame.
     target_contacts and start_qpos are kept: the label's intent, not the perturbed geometry.
     quality is replaced by the noise levels used (``noise_finger_rad``, ``noise_wrist_pos_m``,
-    ``noise_wrist_rot_rad``), since the original figures describe the unperturbed grasp.
+    ``noise_wrist_rot_rad``), since the original figures describe the unperturbed grasp; ``table``
+    (whether the label rests on the table, which the envs read) is kept.
 
     Raises TypeError if ``ref`` is not a GraspReference, ValueError for a negative, non-finite or
     absurd noise level (a standard deviation above MAX_NOISE: a scale above 10).
@@ -56,7 +57,8 @@ def perturb(ref: GraspReference, noise: float | Mapping[str, float],
     return ref.replace(
         finger_pose=finger, wrist_pos=wrist_pos, wrist_quat=wrist_quat,
         keypoints=frames.to_local(world, ref.object_pos, ref.object_quat),
-        quality={"noise_finger_rad": sigma["finger"], "noise_wrist_pos_m": sigma["wrist_pos"],
+        quality={**{k: ref.quality[k] for k in ("table",) if k in ref.quality},  # whether the label rests on the table
+                 "noise_finger_rad": sigma["finger"], "noise_wrist_pos_m": sigma["wrist_pos"],
                  "noise_wrist_rot_rad": sigma["wrist_rot"]},
     )
 

@@ -1,0 +1,56 @@
+"""scripts/generate_reference_set.py's bookkeeping: finished chunks survive failing seeds and kills."""
+
+import importlib.util
+import zlib
+from pathlib import Path
+
+import pytest
+
+from hoi_gym.grasps import load_reference_set, load_references
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "generate_reference_set.py"
+NAME = "ycb/061_foam_brick"
+
+
+@pytest.fixture()
+def script(monkeypatch):
+    """The script as a module, its generator replaced by bundled references that fail on the
+    seeds in ``fail`` and raise KeyboardInterrupt on ``kill``; ``calls`` records the seeds asked."""
+    spec = importlib.util.spec_from_file_location("generate_reference_set", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    stock = [r for r in load_reference_set("ycb", "right", "all") if r.object_name == NAME]
+    base = zlib.crc32(f"{NAME}/right".encode())
+    module.fail, module.kill, module.calls = set(), set(), []
+
+    def fake_chunk(obj, side, k, seed):
+        module.calls.append(seed - base)
+        if seed - base in module.kill:
+            raise KeyboardInterrupt
+        if seed - base in module.fail:
+            return None
+        return [stock[(seed - base + i) % len(stock)] for i in range(k)]
+
+    monkeypatch.setattr(module, "_chunk", fake_chunk)
+    return module
+
+
+def test_failing_seeds_are_skipped_and_kills_lose_no_finished_chunk(script, tmp_path):
+    out = tmp_path / "brick.npz"
+    script.fail, script.kill = {2, 3, 4, 5, 6}, {8}  # five failing seeds in a row used to end the run
+    with pytest.raises(KeyboardInterrupt):
+        script._job(NAME, "right", 7, out)
+    partial = tmp_path / "brick.partial.npz"
+    assert not out.exists() and len(load_references(partial)) == 4  # seeds 1 and 7, two each
+    script.kill, script.calls = set(), []
+    assert script._job(NAME, "right", 7, out) == ""
+    assert script.calls == [8, 9]  # continued after the last saved seed
+    refs = load_references(out)
+    assert len(refs) == 7 and [r.quality["seed"] for r in refs][-1] > 0 and not partial.exists()
+
+
+def test_a_set_that_runs_out_of_seeds_ends_short_with_a_note(script, tmp_path):
+    script.fail = set(range(2, 1000))
+    note = script._job(NAME, "right", 3, tmp_path / "short.npz")
+    assert "only 2 of 3 references" in note and len(load_references(tmp_path / "short.npz")) == 2
+    assert max(script.calls) == script.SEEDS_PER_REFERENCE * 3
