@@ -181,6 +181,19 @@ def evaluate_motion(policy: Policy, references: Sequence[GraspReference], goal_r
         env.close()
 
 
+def scripted_holds(reference: GraspReference, seeds: Sequence[int] = (0,), asset: ObjectAsset | None = None) -> float:
+    """Reachability of ``reference``: the fraction of ``seeds`` (reset noise) on which
+    :class:`ApproachClosePolicy` holds it from its pre-grasp start through the whole protocol (60
+    grasping steps on the table, table removed, 5 s). ``asset``: the object, when it is not
+    loadable by the reference's name."""
+    env = DGraspMotionEnv(side=reference.side, references=[reference])
+    try:
+        return float(np.mean([run_episode(env, ApproachClosePolicy(), reference, False, seed, asset)["success"]
+                              for seed in seeds]))
+    finally:
+        env.close()
+
+
 def summarize(episodes: Sequence[dict]) -> dict:
     """Success rate, SimDist mean and std [mm/s], interpenetration mean [cm³], contact ratio, MPE [m]
     and geodesic error [rad] means (over the episodes that did not blow up), blow-up count."""

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from hoi_gym.evaluation import scripted_holds
 from hoi_gym.grasps import GeneratorConfig, generate, load_references, save_references
 from hoi_gym.grasps.reference_sets import reference_set_file
 from hoi_gym.objects import list_objects, load_object
@@ -28,12 +29,13 @@ CHUNK = 2  # references per generate() call: a run of rejected placements costs 
 SEEDS_PER_REFERENCE = 8  # seeds an (object, hand) may try per reference before it ends short
 
 
-def _job(name: str, side: str, n: int, out: Path) -> str:
+def _job(name: str, side: str, n: int, out: Path, reachable: bool = True) -> str:
     """Synthesize the references of one (object, hand) into ``out``, unless it exists; returns a
     note on the table-free fallback and on a short set. References come ``CHUNK`` at a time, each
     chunk from the next seed of the (object, hand) that yields one: on the table first, then
     without it, as the thesis does for labels with no notion of support (thin objects lying flat
-    cannot be grasped on the table often enough); those record ``quality["table"] = 0``. A seed
+    cannot be grasped on the table often enough); those record ``quality["table"] = 0``. With
+    ``reachable``, only references the scripted approach+close holds from their start count. A seed
     that yields neither is skipped; after ``SEEDS_PER_REFERENCE * n`` seeds the set ends with what
     it has. Every finished chunk is saved at once (``<out>.partial.npz``, each reference recording
     its ``seed``), so a failure or a kill loses no finished chunk and a rerun continues after it."""
@@ -45,7 +47,7 @@ def _job(name: str, side: str, n: int, out: Path) -> str:
     seed = max((int(r.quality["seed"]) for r in refs), default=base)
     while len(refs) < n and seed < base + SEEDS_PER_REFERENCE * n:
         seed += 1
-        chunk = _chunk(obj, side, min(CHUNK, n - len(refs)), seed)
+        chunk = _chunk(obj, side, min(CHUNK, n - len(refs)), seed, reachable)
         if chunk is None:
             continue
         refs += [r.replace(quality={**r.quality, "seed": float(seed)}) for r in chunk]
@@ -61,14 +63,21 @@ def _job(name: str, side: str, n: int, out: Path) -> str:
     return f"{name} ({side}): " + "; ".join(notes) if notes else ""
 
 
-def _chunk(obj, side: str, k: int, seed: int) -> list | None:
-    """``k`` references from ``seed``, on the table, else without it; None if neither works."""
+def _chunk(obj, side: str, k: int, seed: int, reachable: bool = True) -> list | None:
+    """Up to ``k`` references from ``seed``, on the table, else without it; with ``reachable``
+    only those the scripted approach+close holds from their own start (issue 12's selection by
+    reachability: hoi_gym.evaluation.scripted_holds); None if none."""
     for config in (None, GeneratorConfig(table=False)):
         try:
-            return generate(obj, side=side, n=k, seed=seed, config=config)
+            refs = generate(obj, side=side, n=k, seed=seed, config=config)
         except RuntimeError as err:  # too few candidates passed; anything else is a real error
             if "passed the quality" not in str(err):
                 raise
+            continue
+        if reachable:
+            refs = [r for r in refs if scripted_holds(r, asset=obj) > 0]
+        if refs:
+            return refs
     return None
 
 
@@ -79,6 +88,8 @@ def main() -> None:
     parser.add_argument("--test", type=int, default=6)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--work", type=Path, default=Path("out/reference_set_work"))
+    parser.add_argument("--no-reachability", dest="reachable", action="store_false",
+                        help="keep references the scripted approach+close does not hold from their start")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     names = list_objects("ycb")
@@ -86,7 +97,7 @@ def main() -> None:
     parts = {(name, side): args.work / f"{name.replace('/', '_')}_{side}_n{n}.npz"
              for side in args.sides for name in names}
     with ProcessPoolExecutor(args.workers) as pool:
-        futures = [pool.submit(_job, name, side, n, path) for (name, side), path in parts.items()]
+        futures = [pool.submit(_job, name, side, n, path, args.reachable) for (name, side), path in parts.items()]
         notes = [f.result() for f in tqdm(as_completed(futures), total=len(futures), desc="objects x hands")]
     for note in filter(None, notes):
         print(note)

@@ -7,7 +7,7 @@ import pytest
 
 from hoi_gym.envs import DGraspMotionEnv
 from hoi_gym.evaluation import (ApproachClosePolicy, evaluate, evaluate_motion, hand_interpenetration, label_tracking_policy,
-                                run_episode,
+                                run_episode, scripted_holds,
                                 markdown_motion_table, markdown_table, summarize, write_results, zero_policy)
 from hoi_gym.grasps import load_reference_set
 
@@ -133,3 +133,9 @@ def test_scripted_approach_close_holds_a_reference_from_its_start():
         env.close()
     assert held["success"] == 1.0 and held["contact_ratio"] > 0.5
     assert open_hand["success"] == 0.0
+
+
+def test_scripted_holds_is_the_reachability_of_a_reference():
+    refs = load_reference_set("ycb", "right", "train")
+    assert scripted_holds(refs[12 * 21], seeds=(0, 1)) == 1.0  # ycb/024_bowl
+    assert scripted_holds(refs[0]) == 0.0  # ycb/002_master_chef_can: the closing hand pushes it away

@@ -23,7 +23,7 @@ def script(monkeypatch):
     base = zlib.crc32(f"{NAME}/right".encode())
     module.fail, module.kill, module.calls = set(), set(), []
 
-    def fake_chunk(obj, side, k, seed):
+    def fake_chunk(obj, side, k, seed, reachable=True):
         module.calls.append(seed - base)
         if seed - base in module.kill:
             raise KeyboardInterrupt
@@ -54,3 +54,15 @@ def test_a_set_that_runs_out_of_seeds_ends_short_with_a_note(script, tmp_path):
     note = script._job(NAME, "right", 3, tmp_path / "short.npz")
     assert "only 2 of 3 references" in note and len(load_references(tmp_path / "short.npz")) == 2
     assert max(script.calls) == script.SEEDS_PER_REFERENCE * 3
+
+
+def test_chunks_keep_only_references_the_scripted_controller_holds(monkeypatch):
+    spec = importlib.util.spec_from_file_location("generate_reference_set", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    bowl = load_reference_set("ycb", "right", "train")[12 * 21]  # held from its start (test_evaluation)
+    brick = load_reference_set("ycb", "right", "train")[0]  # ycb/002_master_chef_can: not held
+    monkeypatch.setattr(module, "generate", lambda obj, side, n, seed, config=None: [bowl, brick][:n])
+    monkeypatch.setattr(module, "scripted_holds", lambda ref, asset=None: float(ref is bowl))
+    assert module._chunk(None, "right", 2, 0) == [bowl]
+    assert module._chunk(None, "right", 2, 0, reachable=False) == [bowl, brick]
