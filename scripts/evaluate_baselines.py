@@ -27,10 +27,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--side", default="right", choices=["right", "left"])
     parser.add_argument("--out", type=Path, default=None,
-                        help="default: results/dgrasp_baselines, with --perturb results/dgrasp_baselines_perturbed")
+                        help="default: results/dgrasp_baselines[_left][_perturbed]")
     parser.add_argument("--perturb", type=float, default=0.0, help="label noise scale (0: the references as they are)")
     args = parser.parse_args()
-    out = args.out or Path("results/dgrasp_baselines" + ("_perturbed" if args.perturb else ""))
+    out = args.out or Path("results/dgrasp_baselines" + ("_left" if args.side == "left" else "")
+                           + ("_perturbed" if args.perturb else ""))
 
     def references(split: str) -> list:
         refs = load_reference_set("ycb", args.side, split)
@@ -49,7 +50,8 @@ def main() -> None:
     print("Scripted approach+close", rows["Scripted approach+close"])
     meta = {"side": args.side, "references": "bundled ycb", "perturb": args.perturb, "mujoco": mujoco.__version__,
             "wall_clock_s": round(time.perf_counter() - start, 1),
-            "command": "python scripts/evaluate_baselines.py" + (f" --perturb {args.perturb}" if args.perturb else "")}
+            "command": "python scripts/evaluate_baselines.py" + (" --side left" if args.side == "left" else "")
+                       + (f" --perturb {args.perturb}" if args.perturb else "")}
     write_results(rows, out, meta)
     print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")
 
