@@ -338,7 +338,7 @@ def test_start_pose_pregrasp_with_the_reference_noise_or_the_open_hand():
     assert np.all(np.abs(delta[3:]) <= 0.05 + 1e-12) and np.abs(delta[6:]).max() > 0.01  # fingers too
     bare = ref.replace(start_qpos=None)  # no start of its own: the reference's median pre-grasp
     env.reset(seed=3, options={"reference": bare})
-    median = pregrasp.pregrasp_qpos(ref.qpos, 0.046 * pregrasp.approach_direction(ref.wrist_quat), 0.78)
+    median = pregrasp.median_pregrasp(ref.qpos, ref.wrist_quat)
     assert np.abs(env.data.qpos[env._joints][6:] - median[6:]).max() <= 0.05 + 1e-12
     opened = DGraspEnv(references=[ref], start_pose="open", reset_noise_pos=0.0, reset_noise_rot=0.0)
     opened.reset(seed=3)

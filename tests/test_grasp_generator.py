@@ -129,7 +129,7 @@ def test_hold_test_is_recorded_and_drops_an_ungrasped_object():
     hold = generator._scene_for(obj, "right", cfg).hold
     away = ref.qpos.copy()
     away[:3] += 0.1 * frames.rotation(ref.wrist_quat).apply([0.0, 1.0, 0.0])  # 10 cm back (the palm faces -y)
-    slip = generator.hold_slip(hold, "right", away, (ref.object_pos, ref.object_quat), cfg.hold_time)
+    slip = generator.hold_test(hold, "right", away, (ref.object_pos, ref.object_quat), cfg.hold_time)[0]
     assert slip > 1.0  # free fall for 1 s: about 4.9 m
     with pytest.raises(RuntimeError, match="passed the quality"):
         generate(obj, n=1, config=GeneratorConfig(hold_slip=-1.0, max_attempts=2))
@@ -169,7 +169,7 @@ def test_hold_selection_finds_holding_grasps():
     assert sum(s <= HOLD_MM for s in slips) >= 3, slips
     hold = generator._scene_for(obj, "right", GeneratorConfig()).hold
     best = refs[int(np.argmin(slips))]
-    again = generator.hold_slip(hold, "right", best.qpos, (best.object_pos, best.object_quat), 1.0)
+    again = generator.hold_test(hold, "right", best.qpos, (best.object_pos, best.object_quat), 1.0)[0]
     assert 1000.0 * again == pytest.approx(best.quality["hold_slip_mm"], abs=1.0)
 
 

@@ -38,12 +38,6 @@ START_POSES = ("pregrasp", "open")
 RESET_LIFT = 0.01  # the reference runner's constant +1 cm on the start wrist z [m]
 
 
-def _median_pregrasp(ref: GraspReference) -> np.ndarray:
-    """(51,) the start of a reference without ``start_qpos``: 4.6 cm back along its approach, fingers
-    78% of the way to the label (the reference's medians), the label's wrist rotation."""
-    return pregrasp.pregrasp_qpos(ref.qpos, 0.046 * pregrasp.approach_direction(ref.wrist_quat), 0.78)
-
-
 # MuJoCo's warnings for NaN / huge qpos, qvel and qacc (consecutive in mjtWarning)
 _BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
 assert _BAD.stop - _BAD.start == 3
@@ -118,8 +112,7 @@ class DGraspEnv(gym.Env, EzPickle):
     of Φ (g_x, g_q, target and matched contacts: the "w/o goal space" ablation). contact_reward=False
     drops r_c and the impulse term. wrist_guidance=False biases the wrist on its current position.
     start_pose: 'pregrasp' (default) starts at the reference's ``start_qpos`` (D-Grasp's
-    ``qpos_reset``; a reference without one gets :func:`hoi_gym.grasps.pregrasp.pregrasp_qpos` at
-    the reference's median figures), with the reference's reset noise: wrist x, y ±reset_noise_pos,
+    ``qpos_reset``; a reference without one gets :func:`hoi_gym.grasps.pregrasp.median_pregrasp`), with the reference's reset noise: wrist x, y ±reset_noise_pos,
     z +reset_lift, ±reset_noise_rot on all 48 angles, fingers included. 'open' is the earlier start:
     the open hand start_distance [m] behind the label wrist (along object -> wrist), noise on the
     wrist x, y and Euler angles only.
@@ -325,7 +318,7 @@ class DGraspEnv(gym.Env, EzPickle):
     def _start_pose(self, ref: GraspReference) -> np.ndarray:
         """The episode's start (see ``start_pose`` in the class docstring), with its reset noise."""
         if self.start_pose == "pregrasp":
-            q = ref.start_qpos.copy() if ref.start_qpos is not None else _median_pregrasp(ref)
+            q = ref.start_qpos.copy() if ref.start_qpos is not None else pregrasp.median_pregrasp(ref.qpos, ref.wrist_quat)
             q[2] += self.reset_lift
         else:
             centre = ref.object_pos + frames.rotation(ref.object_quat).apply(self.asset.visual.bounds.mean(axis=0))

@@ -179,12 +179,6 @@ def hold_test(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_t
     return float(slip), held if held.any() else squeezed
 
 
-def hold_slip(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float,
-              settle: float = 0.3) -> float:
-    """The object's displacement [m] in the hold test (:func:`hold_test`)."""
-    return hold_test(scene, side, q, object_pose, hold_time, settle)[0]
-
-
 def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tuple,
                          cfg: GeneratorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """Close the fingers as the hold test does, from hand pose ``q`` (51,) on the hold-type

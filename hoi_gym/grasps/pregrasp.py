@@ -90,3 +90,10 @@ def sample_pregrasp(qpos: np.ndarray, wrist_quat: np.ndarray, rng: np.random.Gen
     turn = rng.normal(size=3)
     turn *= rng.uniform(*cfg.rotation) / np.linalg.norm(turn)
     return pregrasp_qpos(qpos, offset, rng.uniform(*cfg.preshape), turn)
+
+
+def median_pregrasp(qpos: np.ndarray, wrist_quat: np.ndarray, config: PregraspConfig | None = None) -> np.ndarray:
+    """(51,) the start at the middle of ``config``'s draws for the label ``qpos`` (51,) with wrist
+    orientation ``wrist_quat`` (4,): straight back along the approach, no lift, no wrist turn."""
+    cfg = config or PregraspConfig()
+    return pregrasp_qpos(qpos, float(np.mean(cfg.distance)) * approach_direction(wrist_quat), float(np.mean(cfg.preshape)))
