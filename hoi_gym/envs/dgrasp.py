@@ -112,7 +112,8 @@ class DGraspEnv(gym.Env, EzPickle):
     of Φ (g_x, g_q, target and matched contacts: the "w/o goal space" ablation). contact_reward=False
     drops r_c and the impulse term. wrist_guidance=False biases the wrist on its current position.
     start_pose: 'pregrasp' (default) starts at the reference's ``start_qpos`` (D-Grasp's
-    ``qpos_reset``; a reference without one gets :func:`hoi_gym.grasps.pregrasp.median_pregrasp`), with the reference's reset noise: wrist x, y ±reset_noise_pos,
+    ``qpos_reset``; a reference without one gets :func:`hoi_gym.grasps.pregrasp.median_pregrasp`),
+    with the reference's reset noise: wrist x, y ±reset_noise_pos,
     z +reset_lift, ±reset_noise_rot on all 48 angles, fingers included. 'open' is the earlier start:
     the open hand start_distance [m] behind the label wrist (along object -> wrist), noise on the
     wrist x, y and Euler angles only.
