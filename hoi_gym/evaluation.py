@@ -114,14 +114,16 @@ BASELINES: dict[str, Callable[[list[GraspReference]], list[GraspReference]]] = {
 
 def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference, from_label: bool,
                 seed: int, asset: ObjectAsset | None = None, images: list | None = None,
-                goal: str | tuple | None = "label", video: list | None = None, video_every: int = 2) -> dict:
+                goal: str | tuple | None = "label", video: list | None = None, video_every: int = 2,
+                stop_on_failure: bool = False) -> dict:
     """One evaluation episode on ``reference``; returns its figures. ``from_label``: start at the
     label and hold it by PD (the Label+PD protocol; ``policy`` is then not consulted). ``asset``: the
     object, when it is not loadable by the reference's name. ``images``: if given, receives
     ``env.render()`` at the last grasping step and at the end. ``goal``: "label" (the object's label
     pose: the motion module holds the wrist still), a (pos, quat) world pose, or None (drawn from
     the env's ``goal_range``). ``video``: if given, receives ``env.render()`` every ``video_every``
-    steps."""
+    steps. ``stop_on_failure``: end the episode at its first failure after the table is removed
+    (success 0, the other metrics NaN), which is all a success test needs."""
     options = {"reference": reference}
     if goal is not None:
         options["goal"] = (reference.object_pos, reference.object_quat) if isinstance(goal, str) and goal == "label" else goal
@@ -142,18 +144,25 @@ def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference,
                 images.append(env.render())
         if terminated or truncated:
             break
+        if stop_on_failure and info["phase"] == "motion" and not info["is_success"]:
+            return _failed(reference, interp, unstable=False)
     if images is not None:
         images.append(env.render())
     if info["sim_unstable"]:
-        nan = float("nan")
-        return {"object": reference.object_name, "success": 0.0, "sim_dist": nan, "drop_m": nan,
-                "interpenetration_cm3": interp, "contact_ratio": nan, "mpe": nan, "geodesic": nan,
-                "sim_unstable": True}
+        return _failed(reference, interp, unstable=True)
     return {"object": reference.object_name, "success": info["success"], "sim_dist": info["sim_dist"],
             "drop_m": float(reference.object_pos[2] - env.data.xpos[env._body, 2]),
             "interpenetration_cm3": interp,
             "contact_ratio": metrics.contact_ratio(np.array(achieved), reference.target_contacts),
             "mpe": info["mpe"], "geodesic": info["geodesic"], "sim_unstable": False}
+
+
+def _failed(reference: GraspReference, interp: float, unstable: bool) -> dict:
+    """The figures of an episode that blew up (``unstable``) or was ended at its failure."""
+    nan = float("nan")
+    return {"object": reference.object_name, "success": 0.0, "sim_dist": nan, "drop_m": nan,
+            "interpenetration_cm3": interp, "contact_ratio": nan, "mpe": nan, "geodesic": nan,
+            "sim_unstable": unstable}
 
 
 def evaluate(policy: Policy, references: Sequence[GraspReference], from_label: bool = False,
@@ -185,10 +194,11 @@ def scripted_holds(reference: GraspReference, seeds: Sequence[int] = (0,), asset
     """Reachability of ``reference``: the fraction of ``seeds`` (reset noise) on which
     :class:`ApproachClosePolicy` holds it from its pre-grasp start through the whole protocol (60
     grasping steps on the table, table removed, 5 s). ``asset``: the object, when it is not
-    loadable by the reference's name."""
+    loadable by the reference's name. Each episode ends at its failure (``stop_on_failure``)."""
     env = DGraspMotionEnv(side=reference.side, references=[reference])
     try:
-        return float(np.mean([run_episode(env, ApproachClosePolicy(), reference, False, seed, asset)["success"]
+        return float(np.mean([run_episode(env, ApproachClosePolicy(), reference, False, seed, asset,
+                                          stop_on_failure=True)["success"]
                               for seed in seeds]))
     finally:
         env.close()

@@ -139,3 +139,17 @@ def test_scripted_holds_is_the_reachability_of_a_reference():
     refs = load_reference_set("ycb", "right", "train")
     assert scripted_holds(refs[12 * 21], seeds=(0, 1)) == 1.0  # ycb/024_bowl
     assert scripted_holds(refs[0]) == 0.0  # ycb/002_master_chef_can: the closing hand pushes it away
+
+
+def test_stop_on_failure_ends_a_failing_episode_early_with_the_same_success():
+    refs = load_reference_set("ycb", "right", "train")
+    chef_can, bowl = refs[0], refs[12 * 21]  # the scripted controller drops the first, holds the second
+    env = DGraspMotionEnv(references=[chef_can, bowl])
+    try:
+        for ref, held in ((chef_can, 0.0), (bowl, 1.0)):
+            full = run_episode(env, ApproachClosePolicy(), ref, False, seed=0)
+            early = run_episode(env, ApproachClosePolicy(), ref, False, seed=0, stop_on_failure=True)
+            assert full["success"] == early["success"] == held
+            assert (env._steps < env.max_steps) == (held == 0.0)  # the failing one stopped before its end
+    finally:
+        env.close()
