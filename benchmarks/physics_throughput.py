@@ -16,7 +16,7 @@ import mujoco
 
 from hoi_gym.grasps import generate
 from hoi_gym.objects import load_object
-from hoi_gym.sim import build_scene
+from hoi_gym.sim import hand_object_scene
 from hoi_gym.sim.scene import NOSLIP_ITERATIONS
 
 def steps_per_second(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> tuple[float, float]:
@@ -38,7 +38,7 @@ def main() -> None:
     args = parser.parse_args()
     obj = load_object(args.object)
     ref = generate(obj, n=1, seed=0)[0]
-    scene = build_scene(hands=("right",), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)])
+    scene = hand_object_scene(hands=("right",), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)])
     m, d = scene.model, scene.data
     m.opt.noslip_iterations = args.noslip
     q = ref.qpos.copy()

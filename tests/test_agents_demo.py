@@ -15,7 +15,7 @@ from hoi_gym.envs.dgrasp import FRAME_SKIP
 from hoi_gym.envs.dgrasp_motion import GRASP_STEPS
 from hoi_gym.grasps import load_reference_set
 from hoi_gym.metrics import window_steps
-from hoi_gym.sim import build_scene
+from hoi_gym.sim import hand_object_scene
 from hoi_gym.sim.scene import TIMESTEP
 from hoi_gym.sim.render import SceneRenderer, goal_markers
 from hoi_gym.objects import load_object
@@ -126,7 +126,7 @@ def test_demo_reference_option_skips_the_search(tmp_path, capsys):
 
 def test_renderer_draws_goal_markers_and_colour_overrides_without_touching_the_model():
     mug = load_object("ycb/025_mug")
-    scene = build_scene(hands=("right",), objects=[mug])
+    scene = hand_object_scene(hands=("right",), objects=[mug])
     model, data = scene.model, scene.data
     mujoco.mj_forward(model, data)
     obj = np.flatnonzero(model.geom_bodyid == scene.object_body_id(mug.name))

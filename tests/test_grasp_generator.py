@@ -8,7 +8,7 @@ from hoi_gym import frames
 from hoi_gym.grasps import GeneratorConfig, generate, perturb
 from hoi_gym.hand import keypoints_fk
 from hoi_gym.objects import load_object
-from hoi_gym.sim import build_scene
+from hoi_gym.sim import hand_object_scene
 
 OBJECTS = ["ycb/005_tomato_soup_can", "ycb/003_cracker_box", "ycb/025_mug", "ycb/006_mustard_bottle"]
 
@@ -17,7 +17,7 @@ def independent_check(obj, ref):
     """Rebuild the scene, set the reference pose and read MuJoCo's contact list directly.
 
     Returns the touching links (16,) bool, the deepest hand-object penetration [m] and the scene."""
-    scene = build_scene(hands=(ref.side,), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)],
+    scene = hand_object_scene(hands=(ref.side,), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)],
                         fixed_objects=True)
     scene.set_hand_qpos(ref.side, ref.qpos)
     m, d = scene.model, scene.data

@@ -11,6 +11,7 @@ from hoi_gym.hand import (
     HAND_DOF, add_hand, contact_link_names, fist_pose, joint_limits, joint_names, keypoint_names,
     keypoints_fk, mirror_qpos, open_pose, pose_from_qpos, qpos_from_pose,
 )
+from hoi_gym.sim.collision import HAND
 
 
 def compiled(*sides, **kw):
@@ -19,7 +20,7 @@ def compiled(*sides, **kw):
     spec.option.timestep = 0.00222
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     for side in sides:
-        add_hand(spec, side, **kw)
+        add_hand(spec, side, collision=HAND[side], **kw)
     return spec.compile()
 
 
@@ -177,10 +178,10 @@ def test_random_pd_targets_for_10_s_stay_finite():
 def test_adding_a_hand_twice_or_with_degrees_is_an_error():
     spec = mujoco.MjSpec()
     with pytest.raises(ValueError, match="degree"):
-        add_hand(spec, "right")
+        add_hand(spec, "right", collision=HAND["right"])
     spec.compiler.degree = False
-    add_hand(spec, "right")
+    add_hand(spec, "right", collision=HAND["right"])
     with pytest.raises(ValueError, match="already"):
-        add_hand(spec, "right")
+        add_hand(spec, "right", collision=HAND["right"])
     with pytest.raises(ValueError, match="side"):
-        add_hand(spec, "middle")
+        add_hand(spec, "middle", collision=(0, 0))

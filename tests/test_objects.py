@@ -12,7 +12,7 @@ from hoi_gym.objects import procedural, shapes
 from hoi_gym.objects.assembly import assemble
 from hoi_gym.objects.ycb import ycb_table
 from hoi_gym.sim.objects import add_object
-from hoi_gym.sim.scene import build_scene
+from hoi_gym.sim.scene import hand_object_scene
 from object_checks import assert_object_frame, coverage
 
 DT = 0.00222
@@ -33,12 +33,12 @@ def settle(assets, seconds=2.0, after=1.0, per_scene=4):
     for start in range(0, len(assets), per_scene):
         group = assets[start : start + per_scene]
         poses = [((x, y, TABLE + 0.01), (1, 0, 0, 0)) for (x, y), _ in zip(corners, group)]
-        scene = build_scene(hands=(), objects=group, object_poses=poses, table_height=TABLE)
+        scene = hand_object_scene(hands=(), objects=group, object_poses=poses, table_height=TABLE)
         model, data = scene.model, scene.data
         assert model.opt.timestep == pytest.approx(DT)
         assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         bodies = [scene.object_body_id(a.name) for a in group]
-        table = model.geom("table_col").id
+        table = scene.table.geom
         depth = dict.fromkeys(bodies, 0.0)
         speed = dict.fromkeys(bodies, 0.0)
         for step in range(round(seconds / DT)):
@@ -160,7 +160,7 @@ def test_bowl_holds_a_small_sphere():
     floor = 0.005
     poses = [((-0.2, 0, TABLE), (1, 0, 0, 0)), ((0.2, 0, TABLE), (1, 0, 0, 0)),
              ((-0.2, 0, TABLE + floor + 0.01), (1, 0, 0, 0)), ((0.22, 0.01, TABLE + bowl.height + 0.02), (1, 0, 0, 0))]
-    scene = build_scene(hands=(), objects=bowls + balls, object_poses=poses, table_height=TABLE)
+    scene = hand_object_scene(hands=(), objects=bowls + balls, object_poses=poses, table_height=TABLE)
     model, data = scene.model, scene.data
     pairs = [(scene.object_body_id(f"ball_{k}"), scene.object_body_id(f"bowl_{k}")) for k in "ab"]
     path = []

@@ -6,7 +6,7 @@ import pytest
 
 from hoi_gym.hand import keypoints_fk, open_pose
 from hoi_gym.objects import load_object
-from hoi_gym.sim import SceneRenderer, build_scene, hand_contacts, link_of_geom
+from hoi_gym.sim import SceneRenderer, hand_object_scene, hand_contacts, link_of_geom
 from hoi_gym.sim.control import set_pd_gains
 
 
@@ -17,7 +17,7 @@ def brick():
 
 def test_two_hands_and_objects_in_one_scene(brick):
     can = load_object("ycb/005_tomato_soup_can")
-    scene = build_scene(hands=("right", "left"), objects=[brick, can])
+    scene = hand_object_scene(hands=("right", "left"), objects=[brick, can])
     m = scene.model
     assert m.nu == 102 and scene.table_top_z == 0.5
     for side in ("right", "left"):
@@ -28,11 +28,11 @@ def test_two_hands_and_objects_in_one_scene(brick):
     with pytest.raises(ValueError, match="no object"):
         scene.object_body_id("ycb/nothing")
     with pytest.raises(ValueError, match="duplicate"):
-        build_scene(hands=("right", "right"))
+        hand_object_scene(hands=("right", "right"))
 
 
 def test_scene_keypoints_equal_forward_kinematics():
-    scene = build_scene(hands=("left",), table=False)
+    scene = hand_object_scene(hands=("left",), table=False)
     q = np.zeros(51)
     q[:3] = (0.1, 0.2, 0.3)
     q[3:6] = (0.2, -0.1, 0.5)
@@ -42,7 +42,7 @@ def test_scene_keypoints_equal_forward_kinematics():
 
 
 def test_objects_rest_on_the_table_and_fall_when_it_is_removed(brick):
-    scene = build_scene(hands=(), objects=[brick])
+    scene = hand_object_scene(hands=(), objects=[brick])
     m, d = scene.model, scene.data
     body = scene.object_body_id(brick.name)
     mujoco.mj_step(m, d, 300)
@@ -55,7 +55,7 @@ def test_objects_rest_on_the_table_and_fall_when_it_is_removed(brick):
 
 
 def test_hand_contacts_report_exactly_the_touching_links(brick):
-    scene = build_scene(hands=("right",), objects=[brick], fixed_objects=True)
+    scene = hand_object_scene(hands=("right",), objects=[brick], fixed_objects=True)
     m, d = scene.model, scene.data
     hand = scene.hands["right"]
     body = scene.object_body_id(brick.name)
@@ -85,7 +85,7 @@ def test_hand_contacts_report_exactly_the_touching_links(brick):
 
 
 def test_pd_gains_change_at_run_time():
-    scene = build_scene(hands=("right",), table=False)
+    scene = hand_object_scene(hands=("right",), table=False)
     m, d = scene.model, scene.data
     hand = scene.hands["right"]
     set_pd_gains(m, hand.actuators[:3], 500.0, 3.0)
@@ -100,7 +100,7 @@ def test_pd_gains_change_at_run_time():
 
 
 def test_render_shows_the_hand():
-    scene = build_scene(hands=("right",), table=False, floor=False)
+    scene = hand_object_scene(hands=("right",), table=False, floor=False)
     q = np.zeros(51)
     q[6:] = open_pose()
     scene.set_hand_qpos("right", q)
@@ -118,14 +118,15 @@ def test_render_shows_the_hand():
 def test_hand_object_friction_is_0_8(brick, tilt, slides):
     """A brick on a slab with the hand's contact parameters sticks below atan(0.8) and slides above."""
     from hoi_gym import frames
-    from hoi_gym.hand.builder import HAND_CONAFFINITY, HAND_CONTYPE, HAND_FRICTION, HAND_SOLIMP, HAND_SOLREF
+    from hoi_gym.hand.builder import HAND_FRICTION, HAND_SOLIMP, HAND_SOLREF
+    from hoi_gym.sim.collision import HAND
     from hoi_gym.sim import new_spec
     from hoi_gym.sim.objects import add_object
 
     spec = new_spec()
     quat = frames.quat_from_rpy([tilt, 0.0, 0.0])
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.2, 0.2, 0.01], quat=quat,
-                            contype=HAND_CONTYPE["right"], conaffinity=HAND_CONAFFINITY["right"], condim=4,
+                            contype=HAND["right"][0], conaffinity=HAND["right"][1], condim=4,
                             friction=HAND_FRICTION, priority=1, solref=HAND_SOLREF, solimp=HAND_SOLIMP)
     normal = np.array([0.0, -np.sin(tilt), np.cos(tilt)])
     add_object(spec, brick, "brick", pos=normal * 0.0101, quat=quat)
@@ -136,3 +137,31 @@ def test_hand_object_friction_is_0_8(brick, tilt, slides):
     mujoco.mj_step(m, d, 900)
     moved = np.linalg.norm(d.xpos[m.body("brick").id] - start)
     assert (moved > 0.1) if slides else (moved < 0.002)
+
+
+def test_build_scene_composes_parts_and_indexes_each(brick):
+    from hoi_gym.sim import Floor, Hand, Light, RigidObject, Table, build_scene
+
+    scene = build_scene([Floor(), Light(), Table(height=0.7, half_size=(0.3, 0.2, 0.02), xy=(0.1, 0.0)),
+                         Hand("left"), RigidObject(brick, pos=(0.1, 0.0, 0.7))])
+    m = scene.model
+    assert set(scene.parts) == {"floor", "top", "table", "left_hand", brick.name}
+    assert scene.table.top_z == 0.7 and m.geom_size[scene.table.geom] == pytest.approx([0.3, 0.2, 0.02])
+    top = scene.data.geom_xpos[scene.table.geom, 2] + m.geom_size[scene.table.geom, 2]
+    assert top == pytest.approx(0.7)
+    obj = scene.parts[brick.name]
+    assert scene.objects[brick.name] == obj.body and scene.data.qpos[obj.free_qpos + 2] == pytest.approx(0.7)
+    assert scene.home["left"][2] == pytest.approx(0.95)  # 25 cm above the table
+    with pytest.raises(ValueError, match="duplicate part names"):
+        build_scene([Floor(), Floor()])
+
+
+def test_collision_table():
+    from hoi_gym.sim import collision as c
+
+    assert c.collides(c.HAND["right"], c.OBJECT) and c.collides(c.HAND["right"], c.HAND["left"])
+    assert c.collides(c.TABLE, c.HAND["left"]) and c.collides(c.TABLE, c.OBJECT)
+    assert not c.collides(c.TABLE_WITHOUT_HANDS, c.HAND["right"]) and not c.collides(c.TABLE_WITHOUT_HANDS, c.HAND["left"])
+    assert c.collides(c.TABLE_WITHOUT_HANDS, c.OBJECT)
+    assert not c.collides(c.HAND["right"], c.HAND["right"])  # a hand's own links
+    assert not any(c.collides(c.VISUAL, b) for b in (c.OBJECT, c.TABLE, c.HAND["right"], c.FLOOR))

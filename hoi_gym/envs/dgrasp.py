@@ -23,17 +23,14 @@ from hoi_gym import checks
 from hoi_gym.grasps import GraspReference, generate, load_reference_set, pregrasp
 from hoi_gym.hand import HAND_DOF, SIDES, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object
-from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, build_scene, contact_pair_links, link_contacts
+from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, hand_object_scene, contact_pair_links, link_contacts
+from hoi_gym.sim import collision
 from hoi_gym.sim.objects import OBJECT_INERTIAS
-from hoi_gym.sim.scene import TABLE_HEIGHT
+from hoi_gym.sim.parts import TABLE_HEIGHT
 from hoi_gym.tasks import dgrasp as task
 
 FRAME_SKIP = 13  # control every 13 sim steps, about 30 ms (34.6 Hz)
 EPISODE_STEPS = 195
-# Collision bits of the table when a label has no notion of support: it keeps colliding with
-# objects (bit 0) but not with either hand (hands are contype 2 / 4, see hoi_gym.hand.builder).
-TABLE_NO_HAND = (8, 1)
-TABLE_DEFAULT = (1, 1)
 START_POSES = ("pregrasp", "open")
 RESET_LIFT = 0.01  # the reference runner's constant +1 cm on the start wrist z [m]
 
@@ -214,7 +211,7 @@ class DGraspEnv(gym.Env, EzPickle):
         asset = self._asset(obj)
         cached = self._scenes.get(asset.name)
         if cached is None or cached[0] is not asset:  # a new asset under a known name gets its own scene
-            scene = build_scene(hands=(self.side,), objects=[asset], table_height=TABLE_HEIGHT,
+            scene = hand_object_scene(hands=(self.side,), objects=[asset], table_height=TABLE_HEIGHT,
                                 object_poses=[(ref.object_pos, ref.object_quat)], timestep=TIMESTEP,
                                 object_inertia=self.object_inertia)
             self._scenes[asset.name] = (asset, scene)
@@ -236,7 +233,7 @@ class DGraspEnv(gym.Env, EzPickle):
         self._velocity = np.empty((2, 6))  # mj_objectVelocity's output for the palm and the object
         self._velocity_rows = tuple(zip(self._velocity, self._frame_bodies.tolist()))
         self._pair_links = contact_pair_links(self.model, self._hand, self._body)
-        self._table_geom = self.model.geom("table_col").id
+        self._table_geom = scene.table.geom
         self._free_qpos = self.model.jnt_qposadr[self.model.body_jntadr[self._body]]
         self.goal = task.DGraspGoal.from_reference(ref)
 
@@ -260,9 +257,8 @@ class DGraspEnv(gym.Env, EzPickle):
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[self._free_qpos:self._free_qpos + 7] = np.concatenate([ref.object_pos, ref.object_quat])
-        supported = ref.quality.get("table", 1.0) > 0
-        m.geom_contype[self._table_geom], m.geom_conaffinity[self._table_geom] = (
-            TABLE_DEFAULT if supported else TABLE_NO_HAND)
+        supported = ref.quality.get("table", 1.0) > 0  # else the table carries the object, not the hand
+        collision.set_bits(m, self._table_geom, collision.TABLE if supported else collision.TABLE_WITHOUT_HANDS)
         start = options.get("start_qpos")
         # the draw only when the curriculum is on, so label_start_prob=0 keeps the reference's RNG stream
         if start is None and self.label_start_prob > 0 and self.np_random.uniform() < self.label_start_prob:
@@ -411,7 +407,7 @@ class DGraspEnv(gym.Env, EzPickle):
     def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
         if self.features == "raw":
             return task.raw_features(state)
-        obs = task._dgrasp_features(state, self.goal, self._object_start, TABLE_HEIGHT,
+        obs = task._dgrasp_features(state, self.goal, self._object_start, self.scene.table.top_z,
                                     errors or task.goal_errors(state, self.goal))
         if not self.goal_space:
             obs[_GOAL_FEATURES] = 0.0

@@ -15,7 +15,7 @@ from hoi_gym.grasps.reference import GraspReference
 from hoi_gym.hand import joint_limits
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.contacts import link_distances, link_of_geom
-from hoi_gym.sim.scene import build_scene
+from hoi_gym.sim.scene import hand_object_scene
 
 REACH = 0.015  # only target links within this distance of the surface are pulled onto it [m]
 
@@ -25,7 +25,7 @@ def correct_reference(ref: GraspReference, obj: ObjectAsset, iterations: int = 1
     """The label with finger angles corrected so its target-contact links touch the object; its
     keypoints are recomputed and ``quality`` gains ``ik_gap_before_mm`` / ``ik_gap_after_mm`` (mean
     absolute distance of those links to the surface)."""
-    scene = build_scene(hands=(ref.side,), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)],
+    scene = hand_object_scene(hands=(ref.side,), objects=[obj], object_poses=[(ref.object_pos, ref.object_quat)],
                         table=False, floor=False, fixed_objects=True)
     m, d = scene.model, scene.data
     hand = scene.hands[ref.side]

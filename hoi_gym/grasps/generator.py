@@ -50,7 +50,8 @@ from hoi_gym.objects import load_object
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.sim.contacts import contact_pair_links, hand_contacts, link_distances, link_of_geom
 from hoi_gym.sim.control import critical_damping, set_pd_gains
-from hoi_gym.sim.scene import TABLE_HEIGHT, Scene, build_scene
+from hoi_gym.sim.parts import TABLE_HEIGHT
+from hoi_gym.sim.scene import Scene, hand_object_scene
 
 _INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 TARGET_CONTACT_DISTANCE = 0.015  # SPEC §0.3: a link within 1.5 cm of the surface is a target contact
@@ -100,7 +101,7 @@ class _SynthesisScene:
 
     def __init__(self, asset: ObjectAsset, side: str, cfg: GeneratorConfig):
         pose = ((0.0, 0.0, cfg.table_height), (1.0, 0.0, 0.0, 0.0))
-        self.scene: Scene = build_scene(hands=(side,), objects=[asset], object_poses=[pose],
+        self.scene: Scene = hand_object_scene(hands=(side,), objects=[asset], object_poses=[pose],
                                         table=cfg.table, table_height=cfg.table_height,
                                         fixed_objects=True, floor=False)
         model = self.scene.model
@@ -112,7 +113,7 @@ class _SynthesisScene:
         collide = (model.geom_contype > 0) | (model.geom_conaffinity > 0)
         self.hand_geoms = np.flatnonzero((self.geom_link >= 0) & collide)
         self.object_geoms = np.flatnonzero((model.geom_bodyid == self.body) & collide)
-        self.table_geoms = [model.geom("table_col").id] if cfg.table else []
+        self.table_geoms = [self.scene.table.geom] if cfg.table else []
         set_pd_gains(model, self.hand.actuators[:3], cfg.wrist_kp, critical_damping(model, self.hand, cfg.wrist_kp))
         fingers = self.hand.actuators[6:]
         set_pd_gains(model, fingers, cfg.finger_kp, 0.0)
@@ -144,7 +145,7 @@ def _hold_scene(asset: ObjectAsset, side: str, pose: tuple, cfg: GeneratorConfig
     wrist is stiff (translation ``wrist_kp``, rotation ``hold_wrist_kp``), the fingers close as in
     synthesis (``finger_kp``, ``finger_damping``) but under ``hold_torque``; contacts as in the
     environments (elliptic cones)."""
-    scene = build_scene(hands=(side,), objects=[asset], object_poses=[pose], table=False, floor=False)
+    scene = hand_object_scene(hands=(side,), objects=[asset], object_poses=[pose], table=False, floor=False)
     model, hand = scene.model, scene.hands[side]
     set_pd_gains(model, hand.actuators[:3], cfg.wrist_kp, critical_damping(model, hand, cfg.wrist_kp))
     set_pd_gains(model, hand.actuators[3:6], cfg.hold_wrist_kp, KD)  # with the joint damping 1: about critical

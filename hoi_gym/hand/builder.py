@@ -36,10 +36,6 @@ from hoi_gym.hand.tables import collision_rows, link_masses
 KP, KD_WRIST_POS, KD = 50.0, 0.1, 0.2  # SPEC §0.1 PD gains: kp, kd on wrist translation, kd elsewhere
 SKIN_RGBA = (0.86, 0.70, 0.58, 1.0)
 COLLISION_RGBA = (0.2, 0.5, 0.9, 0.5)
-# Collision bits: a hand's geoms never collide with its own other links; the two hands collide with
-# each other and with everything on bit 0 (objects, table, robot).
-HAND_CONTYPE = {"right": 2, "left": 4}
-HAND_CONAFFINITY = {"right": 1 | 4, "left": 1 | 2}
 HAND_FRICTION = (0.8, 0.005, 0.0001)  # D-Grasp: hand-object friction 0.8
 # Hand contacts are stiff: MuJoCo's soft contacts scale with the effective mass, and the 1.5-3 g
 # distal links would otherwise sink centimetres under a few newtons. Priority 1 as the objects' geoms:
@@ -82,11 +78,13 @@ def palm_visual_mesh(side: str = "right") -> trimesh.Trimesh:
 
 def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = KP, kd_wrist_pos: float = KD_WRIST_POS,
              kd: float = KD, damping_wrist_pos: float = 10.0, damping: float = 1.0,
-             parent: mujoco.MjsBody | None = None) -> mujoco.MjsBody:
+             parent: mujoco.MjsBody | None = None, *, collision: tuple[int, int]) -> mujoco.MjsBody:
     """Add a hand to ``spec`` (under ``parent``, default the world body); returns its palm body.
 
     kp: position gain of every actuator; kd_wrist_pos / kd: actuator velocity gains (wrist slides /
     other joints); damping_wrist_pos / damping: passive joint damping. ctrlrange = joint range.
+    collision: (contype, conaffinity) of the collision geoms, from the scene's bit table
+    (:mod:`hoi_gym.sim.collision`; ``HAND[side]`` in a scene, ``NONE`` for kinematics only).
     """
     p = prefix(side)
     if spec.compiler.degree:
@@ -106,7 +104,7 @@ def add_hand(spec: mujoco.MjSpec, side: str = "right", kp: float = KP, kd_wrist_
                 size=list(row.size) + [0.0] * (3 - len(row.size)),
                 pos=_mirror_pos(row.pos, side), quat=_mirror_quat(quat_from_rpy(row.rpy), side),
                 mass=masses[link] * vol / sum(volumes), group=3, rgba=COLLISION_RGBA,
-                contype=HAND_CONTYPE[side], conaffinity=HAND_CONAFFINITY[side],
+                contype=collision[0], conaffinity=collision[1],
                 condim=4, friction=HAND_FRICTION, priority=1, solref=HAND_SOLREF, solimp=HAND_SOLIMP,
             )
 

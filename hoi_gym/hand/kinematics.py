@@ -30,7 +30,7 @@ def pose_from_qpos(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
 def _hand_model(side: str) -> tuple[mujoco.MjModel, np.ndarray]:
     spec = mujoco.MjSpec()
     spec.compiler.degree = False
-    add_hand(spec, side)
+    add_hand(spec, side, collision=(0, 0))  # kinematics only: no contacts
     model = spec.compile()
     p = prefix(side)
     sites = np.array([model.site(p + "kp_" + k).id for k in keypoint_names()])

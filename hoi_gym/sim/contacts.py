@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from hoi_gym.sim.scene import HandIndex
+from hoi_gym.sim.parts import HandIndex
 
 
 def link_of_geom(model: mujoco.MjModel, hand: HandIndex) -> np.ndarray:

@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from hoi_gym.objects.asset import CollisionPrimitive, ObjectAsset
+from hoi_gym.sim.collision import OBJECT, VISUAL
 
 COLLISION_GROUP = 3
 VISUAL_GROUP = 2
@@ -77,8 +78,8 @@ def add_object(
 
     contact = dict(
         group=COLLISION_GROUP,
-        contype=1,
-        conaffinity=1,
+        contype=OBJECT[0],
+        conaffinity=OBJECT[1],
         condim=CONDIM,
         priority=1,
         friction=[asset.friction, TORSIONAL_FRICTION, ROLLING_FRICTION],
@@ -101,5 +102,5 @@ def add_object(
     spec.add_mesh(name=f"{name}_visual", uservert=np.ravel(mesh.vertices).tolist(),
                   userface=np.ravel(mesh.faces).tolist())
     body.add_geom(name=f"{name}_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{name}_visual",
-                  group=VISUAL_GROUP, contype=0, conaffinity=0, density=0.0, mass=0.0, rgba=[0.7, 0.6, 0.5, 1])
+                  group=VISUAL_GROUP, contype=VISUAL[0], conaffinity=VISUAL[1], density=0.0, mass=0.0, rgba=[0.7, 0.6, 0.5, 1])
     return body

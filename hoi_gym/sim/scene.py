@@ -1,6 +1,8 @@
-"""Scene assembly with MjSpec: floor, table, one or two hands and objects (later the robot).
+"""Scene assembly with MjSpec: :func:`build_scene` composes parts (:mod:`hoi_gym.sim.parts`: floor,
+light, table, hands, objects; later the robot and cameras) into a compiled :class:`Scene`;
+:func:`hand_object_scene` is the hands-and-objects-on-a-table scene of D-Grasp and the generator.
 
-World frame: z up, floor at z = 0, table top at ``table_height``. The table is a mocap body so an
+World frame: z up, floor at z = 0, table top at its ``height``. The table is a mocap body so an
 environment can move it away (D-Grasp evaluation removes it at the phase switch).
 """
 
@@ -12,56 +14,30 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-from hoi_gym.hand import HAND_DOF, add_hand, contact_link_names, joint_names, keypoint_names, open_pose, prefix
+from hoi_gym.hand import HAND_DOF
 from hoi_gym.objects.asset import ObjectAsset
-from hoi_gym.sim.objects import add_object
+from hoi_gym.sim.parts import TABLE_HEIGHT, Floor, Hand, HandIndex, Light, Part, RigidObject, Table, TableIndex
 
 TIMESTEP = 0.00222  # D-Grasp reference sim dt [s]
-TABLE_HEIGHT = 0.5  # default table top [m]
-TABLE_HALF_SIZE = (0.4, 0.4, 0.025)
-TABLE_RGBA = (0.62, 0.48, 0.34, 1.0)
-HOME_X = {"right": 0.15, "left": -0.15}  # home wrist x of each hand [m]
 NOSLIP_ITERATIONS = 4
-
-
-@dataclass(frozen=True)
-class HandIndex:
-    """Index arrays of one hand in a compiled model (all in SPEC order)."""
-
-    side: str
-    qpos: np.ndarray  # (51,) qpos addresses
-    dof: np.ndarray  # (51,) qvel addresses
-    actuators: np.ndarray  # (51,) actuator ids (ctrl indices)
-    keypoint_sites: np.ndarray  # (21,) site ids
-    link_bodies: np.ndarray  # (16,) contact-link body ids
-    palm_body: int
-
-    @classmethod
-    def of(cls, model: mujoco.MjModel, side: str) -> "HandIndex":
-        """Look the hand ``side`` up in a compiled model (built with :func:`hoi_gym.hand.add_hand`)."""
-        p = prefix(side)
-        joints = [model.joint(n) for n in joint_names(side)]
-        return cls(
-            side=side,
-            qpos=np.array([j.qposadr[0] for j in joints]),
-            dof=np.array([j.dofadr[0] for j in joints]),
-            actuators=np.array([model.actuator(p + "A_" + n[len(p):]).id for n in joint_names(side)]),
-            keypoint_sites=np.array([model.site(p + "kp_" + k).id for k in keypoint_names()]),
-            link_bodies=np.array([model.body(p + link).id for link in contact_link_names()]),
-            palm_body=model.body(p + "palm").id,
-        )
 
 
 @dataclass
 class Scene:
-    """A compiled scene: ``model``, ``data``, and name -> index lookups."""
+    """A compiled scene: ``model``, ``data``, each part's index by part name (``parts``), and the
+    lookups by kind: hands by side, objects (name -> body id), the table (None if there is none)."""
 
     model: mujoco.MjModel
     data: mujoco.MjData
+    parts: dict[str, object] = field(default_factory=dict)
     hands: dict[str, HandIndex] = field(default_factory=dict)
     objects: dict[str, int] = field(default_factory=dict)  # object name -> body id
-    table_top_z: float | None = None
+    table: TableIndex | None = None
     home: dict[str, np.ndarray] = field(default_factory=dict)  # side -> (51,) home joint vector
+
+    @property
+    def table_top_z(self) -> float | None:
+        return None if self.table is None else self.table.top_z
 
     def object_body_id(self, name: str) -> int:
         """Body id of the object ``name``; ValueError listing the scene's objects if absent."""
@@ -94,8 +70,7 @@ class Scene:
 
     def remove_table(self, drop: float = 1.0) -> None:
         """Move the table ``drop`` metres down, out of reach (D-Grasp evaluation)."""
-        body = self.model.body("table")
-        self.data.mocap_pos[body.mocapid[0], 2] -= drop
+        self.data.mocap_pos[self.table.mocap, 2] -= drop
 
 
 def new_spec(timestep: float = TIMESTEP, integrator: str = "implicitfast") -> mujoco.MjSpec:
@@ -119,23 +94,38 @@ def new_spec(timestep: float = TIMESTEP, integrator: str = "implicitfast") -> mu
     return spec
 
 
-def add_table(spec: mujoco.MjSpec, height: float, xy: Sequence[float] = (0.0, 0.0)) -> mujoco.MjsBody:
-    """A mocap table whose top surface is at z = height; collision box in group 3, visual in group 2."""
-    hx, hy, hz = TABLE_HALF_SIZE
-    body = spec.worldbody.add_body(name="table", mocap=True, pos=[xy[0], xy[1], height - hz])
-    body.add_geom(name="table_col", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz], group=3,
-                  friction=[0.5, 0.005, 0.0001], condim=3)
-    body.add_geom(name="table_vis", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz], group=2,
-                  contype=0, conaffinity=0, rgba=TABLE_RGBA)
-    return body
+def build_scene(parts: Sequence[Part], timestep: float = TIMESTEP, integrator: str = "implicitfast") -> Scene:
+    """Compose ``parts`` (in this order) into a spec (:func:`new_spec`), compile it, and reset it
+    with every hand at its home pose (above the first table, else the floor)."""
+    names = [p.name for p in parts]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ValueError(f"build_scene: duplicate part names {duplicates}")
+    spec = new_spec(timestep, integrator)
+    for part in parts:
+        part.add(spec)
+    model = spec.compile()
+    indices = {p.name: p.index(model) for p in parts}
+    tables = [indices[p.name] for p in parts if isinstance(p, Table)]
+    hands = [p for p in parts if isinstance(p, Hand)]
+    scene = Scene(
+        model=model, data=mujoco.MjData(model), parts=indices,
+        hands={h.side: indices[h.name] for h in hands},
+        objects={p.name: indices[p.name].body for p in parts if isinstance(p, RigidObject)},
+        table=tables[0] if tables else None,
+    )
+    base_z = scene.table_top_z or 0.0
+    scene.home = {h.side: h.home(base_z) for h in hands}
+    scene.reset()
+    return scene
 
 
-def build_scene(hands: Sequence[str] = ("right",), objects: Sequence[ObjectAsset] = (),
-                object_poses: Sequence[tuple[Sequence[float], Sequence[float]]] | None = None,
-                table: bool = True, table_height: float = TABLE_HEIGHT, fixed_objects: bool = False,
-                floor: bool = True, timestep: float = TIMESTEP, integrator: str = "implicitfast",
-                hand_kwargs: dict | None = None, object_inertia: str = "real") -> Scene:
-    """Compose and compile a scene.
+def hand_object_scene(hands: Sequence[str] = ("right",), objects: Sequence[ObjectAsset] = (),
+                      object_poses: Sequence[tuple[Sequence[float], Sequence[float]]] | None = None,
+                      table: bool = True, table_height: float = TABLE_HEIGHT, fixed_objects: bool = False,
+                      floor: bool = True, timestep: float = TIMESTEP, integrator: str = "implicitfast",
+                      hand_kwargs: dict | None = None, object_inertia: str = "real") -> Scene:
+    """Hands and objects on a table (D-Grasp's scene, the generator's).
 
     objects: assets, named in the model by ``asset.name``; object_poses: (pos (3,), quat (4, wxyz))
     per object in the world (default: resting on the table centre, spaced along x).
@@ -143,39 +133,22 @@ def build_scene(hands: Sequence[str] = ("right",), objects: Sequence[ObjectAsset
     hand_kwargs: passed to :func:`hoi_gym.hand.add_hand` (gains, damping).
     object_inertia: 'real' (the mesh's at the asset's mass) or 'unit' (the D-Grasp reference's identity).
     """
-    spec = new_spec(timestep, integrator)
-    if floor:
-        spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[2, 2, 0.05],
-                                rgba=[0.8, 0.8, 0.8, 1])
-    spec.worldbody.add_light(name="top", pos=[0, 0, 2.5], dir=[0, 0, -1], castshadow=False)
-    if table:
-        add_table(spec, table_height)
     if len(set(hands)) != len(hands):
-        raise ValueError(f"build_scene: duplicate hand side in {hands}")
-    for side in hands:
-        add_hand(spec, side, **(hand_kwargs or {}))
+        raise ValueError(f"hand_object_scene: duplicate hand side in {hands}")
     names = [o.name for o in objects]
     if len(set(names)) != len(names):
-        raise ValueError(f"build_scene: duplicate object names in {names}")
+        raise ValueError(f"hand_object_scene: duplicate object names in {names}")
     if object_poses is None:
         base = table_height if table else 0.0
         object_poses = [((0.25 * (i - (len(objects) - 1) / 2), 0.0, base), (1.0, 0.0, 0.0, 0.0))
                         for i in range(len(objects))]
     if len(object_poses) != len(objects):
-        raise ValueError(f"build_scene: {len(objects)} objects but {len(object_poses)} poses")
-    for asset, (pos, quat) in zip(objects, object_poses):
-        add_object(spec, asset, asset.name, pos=pos, quat=quat, free=not fixed_objects, inertia=object_inertia)
-    model = spec.compile()
-    scene = Scene(
-        model=model, data=mujoco.MjData(model),
-        hands={side: HandIndex.of(model, side) for side in hands},
-        objects={name: model.body(name).id for name in names},
-        table_top_z=table_height if table else None,
-    )
-    for side in scene.hands:  # home: open hand 25 cm above the table, clear of objects
-        home = np.zeros(HAND_DOF)
-        home[:3] = (HOME_X[side], 0.0, (table_height if table else 0.0) + 0.25)
-        home[6:] = open_pose()
-        scene.home[side] = home
-    scene.reset()
-    return scene
+        raise ValueError(f"hand_object_scene: {len(objects)} objects but {len(object_poses)} poses")
+    parts: list[Part] = [Floor()] if floor else []
+    parts.append(Light())
+    if table:
+        parts.append(Table(height=table_height))
+    parts += [Hand(side, dict(hand_kwargs or {})) for side in hands]
+    parts += [RigidObject(asset, pos=tuple(pos), quat=tuple(quat), free=not fixed_objects, inertia=object_inertia)
+              for asset, (pos, quat) in zip(objects, object_poses)]
+    return build_scene(parts, timestep=timestep, integrator=integrator)

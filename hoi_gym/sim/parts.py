@@ -1,0 +1,188 @@
+"""Scene parts: each adds itself to an ``MjSpec`` and, once the spec is compiled, looks itself up
+in the model as an index object (ids, qpos / dof addresses, actuators, sites).
+
+A part is any object with ``name``, ``add(spec)`` and ``index(model)``; :func:`hoi_gym.sim.scene.build_scene`
+composes them in the order given (the order fixes the model's body and geom order, hence contact
+order). Collision bits come from :mod:`hoi_gym.sim.collision`. World frame: z up, floor at z = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, Sequence
+
+import mujoco
+import numpy as np
+
+from hoi_gym.hand import HAND_DOF, add_hand, contact_link_names, joint_names, keypoint_names, open_pose, prefix
+from hoi_gym.objects.asset import ObjectAsset
+from hoi_gym.sim import collision
+from hoi_gym.sim.objects import add_object
+
+TABLE_HEIGHT = 0.5  # D-Grasp's table top [m]
+TABLE_HALF_SIZE = (0.4, 0.4, 0.025)  # D-Grasp's table [m]
+TABLE_RGBA = (0.62, 0.48, 0.34, 1.0)
+HOME_X = {"right": 0.15, "left": -0.15}  # home wrist x of each hand [m]
+HOME_HEIGHT = 0.25  # home wrist height above the table (or the floor) [m]
+
+
+class Part(Protocol):
+    """What :func:`~hoi_gym.sim.scene.build_scene` needs of a part."""
+
+    name: str
+
+    def add(self, spec: mujoco.MjSpec) -> None: ...
+
+    def index(self, model: mujoco.MjModel): ...
+
+
+@dataclass(frozen=True)
+class Floor:
+    """A plane at z = 0."""
+
+    size: float = 2.0
+    name: str = "floor"
+
+    def add(self, spec: mujoco.MjSpec) -> None:
+        spec.worldbody.add_geom(name=self.name, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[self.size, self.size, 0.05],
+                                rgba=[0.8, 0.8, 0.8, 1], contype=collision.FLOOR[0], conaffinity=collision.FLOOR[1])
+
+    def index(self, model: mujoco.MjModel) -> int:
+        return model.geom(self.name).id
+
+
+@dataclass(frozen=True)
+class Light:
+    """A directional light, not casting shadows."""
+
+    pos: tuple[float, float, float] = (0.0, 0.0, 2.5)
+    dir: tuple[float, float, float] = (0.0, 0.0, -1.0)
+    name: str = "top"
+
+    def add(self, spec: mujoco.MjSpec) -> None:
+        spec.worldbody.add_light(name=self.name, pos=list(self.pos), dir=list(self.dir), castshadow=False)
+
+    def index(self, model: mujoco.MjModel) -> int:
+        return model.light(self.name).id
+
+
+@dataclass(frozen=True)
+class TableIndex:
+    """A table in a compiled model: its mocap body, collision geom, mocap slot and top height [m]."""
+
+    body: int
+    geom: int
+    mocap: int
+    top_z: float
+
+
+@dataclass(frozen=True)
+class Table:
+    """A mocap box table (an env can move it away) with its top at z = ``height``, centred at ``xy``;
+    collision box in group 3, visual in group 2."""
+
+    height: float = TABLE_HEIGHT
+    half_size: tuple[float, float, float] = TABLE_HALF_SIZE
+    xy: tuple[float, float] = (0.0, 0.0)
+    name: str = "table"
+
+    def add(self, spec: mujoco.MjSpec) -> None:
+        hx, hy, hz = self.half_size
+        body = spec.worldbody.add_body(name=self.name, mocap=True, pos=[self.xy[0], self.xy[1], self.height - hz])
+        body.add_geom(name=f"{self.name}_col", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz], group=3,
+                      friction=[0.5, 0.005, 0.0001], condim=3, contype=collision.TABLE[0],
+                      conaffinity=collision.TABLE[1])
+        body.add_geom(name=f"{self.name}_vis", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz], group=2,
+                      contype=collision.VISUAL[0], conaffinity=collision.VISUAL[1], rgba=TABLE_RGBA)
+
+    def index(self, model: mujoco.MjModel) -> TableIndex:
+        body = model.body(self.name)
+        return TableIndex(body=body.id, geom=model.geom(f"{self.name}_col").id, mocap=int(body.mocapid[0]),
+                          top_z=float(self.height))
+
+
+@dataclass(frozen=True)
+class HandIndex:
+    """Index arrays of one hand in a compiled model (all in SPEC order)."""
+
+    side: str
+    qpos: np.ndarray  # (51,) qpos addresses
+    dof: np.ndarray  # (51,) qvel addresses
+    actuators: np.ndarray  # (51,) actuator ids (ctrl indices)
+    keypoint_sites: np.ndarray  # (21,) site ids
+    link_bodies: np.ndarray  # (16,) contact-link body ids
+    palm_body: int
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, side: str) -> "HandIndex":
+        """Look the hand ``side`` up in a compiled model (built with :func:`hoi_gym.hand.add_hand`)."""
+        p = prefix(side)
+        joints = [model.joint(n) for n in joint_names(side)]
+        return cls(
+            side=side,
+            qpos=np.array([j.qposadr[0] for j in joints]),
+            dof=np.array([j.dofadr[0] for j in joints]),
+            actuators=np.array([model.actuator(p + "A_" + n[len(p):]).id for n in joint_names(side)]),
+            keypoint_sites=np.array([model.site(p + "kp_" + k).id for k in keypoint_names()]),
+            link_bodies=np.array([model.body(p + link).id for link in contact_link_names()]),
+            palm_body=model.body(p + "palm").id,
+        )
+
+
+@dataclass(frozen=True)
+class Hand:
+    """A 51-DoF hand (:func:`hoi_gym.hand.add_hand`, prefix ``rh_`` / ``lh_``); ``options``: its
+    keyword arguments (gains, damping)."""
+
+    side: str = "right"
+    options: dict = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return f"{self.side}_hand"
+
+    def add(self, spec: mujoco.MjSpec) -> None:
+        add_hand(spec, self.side, collision=collision.HAND[self.side], **self.options)
+
+    def index(self, model: mujoco.MjModel) -> HandIndex:
+        return HandIndex.of(model, self.side)
+
+    def home(self, base_z: float) -> np.ndarray:
+        """(51,) home joint vector: the open hand ``HOME_HEIGHT`` above ``base_z``, clear of objects."""
+        q = np.zeros(HAND_DOF)
+        q[:3] = (HOME_X[self.side], 0.0, base_z + HOME_HEIGHT)
+        q[6:] = open_pose()
+        return q
+
+
+@dataclass(frozen=True)
+class ObjectIndex:
+    """A rigid object in a compiled model: body id, free joint's qpos address (None if fixed)."""
+
+    body: int
+    free_qpos: int | None
+
+
+@dataclass(frozen=True)
+class RigidObject:
+    """An :class:`~hoi_gym.objects.ObjectAsset` at ``pos`` / ``quat`` (wxyz) of its object frame,
+    named ``asset.name``; ``free``: a free joint, else welded to the world; ``inertia``: 'real' or
+    'unit' (see :func:`hoi_gym.sim.objects.add_object`)."""
+
+    asset: ObjectAsset
+    pos: Sequence[float] = (0.0, 0.0, 0.0)
+    quat: Sequence[float] = (1.0, 0.0, 0.0, 0.0)
+    free: bool = True
+    inertia: str = "real"
+
+    @property
+    def name(self) -> str:
+        return self.asset.name
+
+    def add(self, spec: mujoco.MjSpec) -> None:
+        add_object(spec, self.asset, self.asset.name, pos=self.pos, quat=self.quat, free=self.free, inertia=self.inertia)
+
+    def index(self, model: mujoco.MjModel) -> ObjectIndex:
+        body = model.body(self.asset.name).id
+        free = int(model.jnt_qposadr[model.body_jntadr[body]]) if self.free else None
+        return ObjectIndex(body=body, free_qpos=free)
