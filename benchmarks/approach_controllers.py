@@ -42,17 +42,13 @@ from hoi_gym.grasps import load_reference_set, synthesis_poses
 from hoi_gym.tasks import dgrasp as task
 
 
-def _joints(env: DGraspMotionEnv) -> np.ndarray:
-    return env.data.qpos[env._joints]
-
-
 def staged(wait: int, rate: float, pinned: bool = False) -> Policy:
     """Fingers open until step ``wait``, then interpolated to the label at ``rate`` per step;
     ``pinned``: the wrist held at the label's world position from ``wait`` on."""
     start: dict[str, np.ndarray] = {}
 
     def policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
-        q, t = _joints(env), env._steps
+        q, t = env.hand_qpos(), env.steps
         a = label_tracking_policy(env, obs).astype(np.float64)  # the wrist rotation heads for the label
         a[6:] = 0.0
         if t >= wait:
@@ -62,7 +58,7 @@ def staged(wait: int, rate: float, pinned: bool = False) -> Policy:
             goal = q0 + min(1.0, (t - wait + 1) * rate) * (env.reference.qpos[6:] - q0)
             a[6:] = (goal - q[6:]) / task.ACTION_SCALE[6:]
             if pinned:
-                guide = task._wrist_guidance_target(env.goal.wrist_pos, env._object_xpos, env._object_xmat)
+                guide = task.wrist_guidance_target(env.goal.wrist_pos, *env.object_pose())
                 a[:3] = (env.reference.qpos[:3] - guide) / task.ACTION_SCALE[:3]
         return bounded_action(env, a)
 
@@ -76,7 +72,7 @@ def squeeze(c: float) -> Policy:
 
     def policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
         a = label_tracking_policy(env, obs).astype(np.float64)  # the wrist rotation heads for the label
-        a[6:] = np.where(closing, c * np.sign(closed - _joints(env)[6:]), 0.0)
+        a[6:] = np.where(closing, c * np.sign(closed - env.hand_qpos()[6:]), 0.0)
         return bounded_action(env, a)
 
     return policy
@@ -86,9 +82,9 @@ def measured(policy: Policy, rows: list) -> Policy:
     """``policy``, recording (object displacement, wrist distance from the label) [cm] at the last
     grasping step of each episode into ``rows``."""
     def wrapped(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
-        if env._steps == env.grasp_steps - 1:
-            moved = np.linalg.norm(env.data.xpos[env._body] - env.reference.object_pos)
-            rows.append((100 * moved, 100 * np.linalg.norm(_joints(env)[:3] - env.reference.qpos[:3])))
+        if env.steps == env.grasp_steps - 1:
+            moved = np.linalg.norm(env.data.xpos[env.object_body] - env.reference.object_pos)
+            rows.append((100 * moved, 100 * np.linalg.norm(env.hand_qpos()[:3] - env.reference.qpos[:3])))
         return policy(env, obs)
 
     return wrapped

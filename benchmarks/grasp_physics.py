@@ -57,7 +57,7 @@ def run(variant: str, refs: list, side: str) -> dict[str, float]:
         for method, policy, from_label in (("scripted", None, False), ("label_pd", zero_policy, True)):
             episodes = []
             for i, ref in enumerate(refs):
-                env._load(ref, ref.object_name)  # the scene this episode runs in, for the hook
+                env.reset(seed=i, options={"reference": ref})  # the scene this episode runs in, for the hook
                 if hook is not None:
                     hook(env.model)
                 episodes.append(run_episode(env, policy or ApproachClosePolicy(), ref, from_label, i))

@@ -28,7 +28,6 @@ import numpy as np
 from hoi_gym.envs import DGraspEnv
 from hoi_gym.evaluation import evaluate, label_tracking_policy, summarize, zero_policy
 from hoi_gym.grasps import GeneratorConfig, load_reference_set
-from hoi_gym.sim import link_contacts
 
 HOLD_SLIP_MM = 1000.0 * GeneratorConfig().hold_select  # what the generator's selection counts as holding
 
@@ -37,7 +36,7 @@ def label_contacts(refs, hold_steps: int = 10) -> tuple[float, float, float]:
     """Means over ``refs`` of (links touching the object with the hand exactly at the label, the
     same after PD has held the label ``hold_steps`` control steps, target links)."""
     env = DGraspEnv(side=refs[0].side, references=list(refs))
-    touching = lambda: np.count_nonzero(link_contacts(env.model, env.data, env._pair_links)[0])
+    touching = lambda: np.count_nonzero(env.state().link_forces > 0)
     at_label, held, targets = [], [], []
     for i, ref in enumerate(refs):
         env.reset(seed=i, options={"reference": ref, "start_qpos": ref.qpos, "hold_pose": ref.qpos})

@@ -159,14 +159,14 @@ def _camera(model, data, env: DGraspMotionEnv, episode: Episode, goal, width: in
     grasping phase, then as long as the palm stays near the object: after a drop the motion module
     carries the empty hand away upwards, out of the picture). Its lookat is the centre of their
     bounding box; its distance fits the box's sphere into the narrower field of view."""
-    hand = np.flatnonzero(np.isin(model.geom_bodyid, env._hand.link_bodies) | (model.geom_bodyid == env._hand.palm_body))
-    obj = np.flatnonzero(model.geom_bodyid == env._body)
-    palm = env._hand.palm_body
+    hand = np.flatnonzero(np.isin(model.geom_bodyid, env.hand.link_bodies) | (model.geom_bodyid == env.hand.palm_body))
+    obj = np.flatnonzero(model.geom_bodyid == env.object_body)
+    palm = env.hand.palm_body
     lo, hi = np.array(goal[0]) - 0.04, np.array(goal[0]) + 0.04
     reach = None
     for k in range(len(episode.qpos)):
         _set_state(model, data, episode, k)
-        gap = float(np.linalg.norm(data.xpos[palm] - data.xpos[env._body]))
+        gap = float(np.linalg.norm(data.xpos[palm] - data.xpos[env.object_body]))
         if k == min(env.grasp_steps, len(episode.qpos) - 1):
             reach = gap + 0.05
         near = k <= env.grasp_steps or (reach is not None and gap <= reach)
@@ -188,14 +188,14 @@ def _contact_view(model, data, env: DGraspMotionEnv, episode: Episode, k: int) -
     object (object centre → mean contact point, or → palm without contacts), turned 60° about the
     vertical so the fingers around the object are not hidden behind the back of the hand."""
     _set_state(model, data, episode, k)
-    centre = data.xipos[env._body].copy()
-    hand_bodies = set(env._hand.link_bodies.tolist()) | {env._hand.palm_body}
+    centre = data.xipos[env.object_body].copy()
+    hand_bodies = set(env.hand.link_bodies.tolist()) | {env.hand.palm_body}
     points = [data.contact[i].pos.copy() for i in range(data.ncon)
               if {model.geom_bodyid[data.contact[i].geom1], model.geom_bodyid[data.contact[i].geom2]} & hand_bodies
-              and env._body in (model.geom_bodyid[data.contact[i].geom1], model.geom_bodyid[data.contact[i].geom2])]
-    side = (np.mean(points, axis=0) if points else data.xpos[env._hand.palm_body]) - centre
+              and env.object_body in (model.geom_bodyid[data.contact[i].geom1], model.geom_bodyid[data.contact[i].geom2])]
+    side = (np.mean(points, axis=0) if points else data.xpos[env.hand.palm_body]) - centre
     azimuth = math.degrees(math.atan2(-side[1], -side[0])) + 60.0  # MuJoCo's camera looks along its azimuth
-    obj = np.flatnonzero(model.geom_bodyid == env._body)
+    obj = np.flatnonzero(model.geom_bodyid == env.object_body)
     size = max(float(model.geom_rbound[obj].max()), 0.05)
     return dict(lookat=centre, distance=4.0 * size, azimuth=azimuth, elevation=-30.0)
 
@@ -225,7 +225,7 @@ def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path,
     ``goal.png`` (of the first episode that holds, else the first); returns the GIF's layout."""
     model = env.model
     data = mujoco.MjData(model)
-    obj_geoms = np.flatnonzero(model.geom_bodyid == env._body)
+    obj_geoms = np.flatnonzero(model.geom_bodyid == env.object_body)
     renderer = SceneRenderer(model, width, height, geom_rgba={int(g): OBJECT_RGBA for g in obj_geoms})
     markers = goal_markers(*goal, radius=0.025)
     font = _font(height)

@@ -44,7 +44,7 @@ def label_tracking_policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
     straight at the label's angles, as far as the env's action bound allows; none on the wrist
     position (wrist guidance already aims it at the label). What a policy that only copies the
     label achieves when it has to approach from the start pose."""
-    q = env.data.qpos[env._joints]
+    q = env.hand_qpos()
     a = np.zeros(env.action_space.shape)
     a[3:] = (env.reference.qpos[3:] - q[3:]) / task.ACTION_SCALE[3:]
     return bounded_action(env, a)
@@ -73,7 +73,7 @@ class ApproachClosePolicy:
         self._closing_from: int | None = None
 
     def __call__(self, env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
-        q, t, label = env.data.qpos[env._joints], env._steps, env.reference.qpos
+        q, t, label = env.hand_qpos(), env.steps, env.reference.qpos
         if t == 0:
             self._closing_from = None
         a = np.zeros(env.action_space.shape)
@@ -96,12 +96,12 @@ def bounded_action(env: DGraspMotionEnv, a: np.ndarray) -> np.ndarray:
 def hand_interpenetration(env: DGraspMotionEnv, pitch: float = 0.002) -> float:
     """Volume [cm³] of the hand's collision geometry inside the object's full-resolution mesh, now."""
     m, d = env.model, env.data
-    geoms = np.flatnonzero(np.isin(m.geom_bodyid, env._hand.link_bodies) & (m.geom_contype > 0))
+    geoms = np.flatnonzero(np.isin(m.geom_bodyid, env.hand.link_bodies) & (m.geom_contype > 0))
     hand = metrics.hand_collision_meshes(m.geom_type[geoms], m.geom_size[geoms], d.geom_xpos[geoms],
                                          d.geom_xmat[geoms])
     mesh = env.asset.visual.copy()
     transform = np.eye(4)
-    transform[:3, :3], transform[:3, 3] = frames.matrix(d.xquat[env._body]), d.xpos[env._body]
+    transform[:3, :3], transform[:3, 3] = frames.matrix(d.xquat[env.object_body]), d.xpos[env.object_body]
     return metrics.interpenetration_volume(hand, mesh.apply_transform(transform), pitch)
 
 
@@ -136,9 +136,9 @@ def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference,
     while True:
         obs, _, terminated, truncated, info = env.step(policy(env, obs))
         achieved.append(info["achieved_contacts"])
-        if video is not None and env._steps % video_every == 0:
+        if video is not None and env.steps % video_every == 0:
             video.append(env.render())
-        if env._steps == env.grasp_steps:
+        if env.steps == env.grasp_steps:
             interp = hand_interpenetration(env)
             if images is not None:
                 images.append(env.render())
@@ -151,7 +151,7 @@ def run_episode(env: DGraspMotionEnv, policy: Policy, reference: GraspReference,
     if info["sim_unstable"]:
         return _failed(reference, interp, unstable=True)
     return {"object": reference.object_name, "success": info["success"], "sim_dist": info["sim_dist"],
-            "drop_m": float(reference.object_pos[2] - env.data.xpos[env._body, 2]),
+            "drop_m": float(reference.object_pos[2] - env.data.xpos[env.object_body, 2]),
             "interpenetration_cm3": interp,
             "contact_ratio": metrics.contact_ratio(np.array(achieved), reference.target_contacts),
             "mpe": info["mpe"], "geodesic": info["geodesic"], "sim_unstable": False}

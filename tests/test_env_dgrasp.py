@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym.envs import DGraspEnv, DGraspMotionEnv
 from hoi_gym.grasps import load_reference_set, pregrasp
-from hoi_gym.hand import open_pose
+from hoi_gym.hand import joint_limits, open_pose
 from hoi_gym.tasks import dgrasp as task
 
 
@@ -62,7 +62,7 @@ def test_per_step_state_equals_the_checked_one():
     env.reset(seed=3)
     for _ in range(20):
         env.step(np.random.default_rng(0).uniform(-1, 1, 51).astype(np.float32))
-    state = env._state()
+    state = env.state()
     checked = task.DGraspState(**{f: getattr(state, f) for f in task.DGraspState.__dataclass_fields__
                                   if f not in ("wrist_rot", "object_rot")})
     for name in task.DGraspState.__dataclass_fields__:
@@ -85,7 +85,7 @@ def test_plain_resets_simulate_the_reference_object():
     names = set()
     for seed in range(8):
         env.reset(seed=seed)
-        assert env.asset.name == env.reference.object_name == env.scene.model.body(env._body).name
+        assert env.asset.name == env.reference.object_name == env.scene.model.body(env.object_body).name
         names.add(env.asset.name)
     assert len(names) > 1
 
@@ -145,18 +145,23 @@ def test_action_bound_widens_the_residual(refs):
     narrow = DGraspEnv(references=refs[:4])
     a = np.zeros(51, np.float32)
     a[6:] = 10.0
+    lower, upper = joint_limits("right")[6:].T
+
+    def finger_targets(env) -> tuple[np.ndarray, np.ndarray]:
+        """The finger PD targets a step with action ``a`` sets, and the joints they start from."""
+        q = env.hand_qpos()
+        env.step(a)
+        return env.data.ctrl[env.hand.actuators[6:]], q
+
     for env, reach in ((wide, 10.0), (narrow, 1.0)):
         env.reset(seed=0, options={"reference": 0})
-        q = env.data.qpos[env._joints].copy()
-        targets = env._targets(a.astype(np.float64))
-        expected = np.clip(q[6:] + reach * task.ACTION_SCALE[6:], env._lower[6:], env._upper[6:])
-        np.testing.assert_allclose(targets[6:], expected, atol=1e-12)
+        targets, q = finger_targets(env)
+        np.testing.assert_allclose(targets, np.clip(q[6:] + reach * task.ACTION_SCALE[6:], lower, upper), atol=1e-12)
     motion = DGraspMotionEnv(references=refs[:4], action_bound=20.0, grasp_steps=1)
     motion.reset(seed=0, options={"reference": 0})
     motion.step(np.zeros(51, np.float32))  # now in the motion phase
-    q = motion.data.qpos[motion._joints].copy()
-    expected = np.clip(q[6:] + 10.0 * task.ACTION_SCALE[6:], motion._lower[6:], motion._upper[6:])
-    np.testing.assert_allclose(motion._targets(a.astype(np.float64))[6:], expected, atol=1e-12)
+    targets, q = finger_targets(motion)
+    np.testing.assert_allclose(targets, np.clip(q[6:] + 10.0 * task.ACTION_SCALE[6:], lower, upper), atol=1e-12)
     for bad in (0.0, -1.0, np.inf):
         with pytest.raises(ValueError, match="action_bound"):
             DGraspEnv(references=refs[:4], action_bound=bad)
@@ -242,7 +247,7 @@ def test_wrist_at_the_euler_singularity_stays_stable(refs, armature):
         q[2] += 0.3  # clear of the object and the table
         env.reset(seed=i, options={"reference": ref, "start_qpos": q})
         if armature is not None:
-            env.model.dof_armature[env._hand.dof[3:6]] = armature
+            env.model.dof_armature[env.hand.dof[3:6]] = armature
         for _ in range(100):
             truncated, info = env.step(rng.uniform(-1, 1, 51).astype(np.float32))[3:]
             if truncated:
@@ -332,14 +337,14 @@ def test_start_pose_pregrasp_with_the_reference_noise_or_the_open_hand():
     ref = load_reference_set("ycb", "right", "train")[0]
     env = DGraspEnv(references=[ref])
     env.reset(seed=3)
-    q = env.data.qpos[env._joints].copy()
+    q = env.hand_qpos()
     delta = q - ref.start_qpos
     assert np.all(np.abs(delta[:2]) <= 0.02) and delta[2] == pytest.approx(0.01)  # x, y noise; z +1 cm
     assert np.all(np.abs(delta[3:]) <= 0.05 + 1e-12) and np.abs(delta[6:]).max() > 0.01  # fingers too
     bare = ref.replace(start_qpos=None)  # no start of its own: the reference's median pre-grasp
     env.reset(seed=3, options={"reference": bare})
     median = pregrasp.median_pregrasp(ref.qpos, ref.wrist_quat)
-    assert np.abs(env.data.qpos[env._joints][6:] - median[6:]).max() <= 0.05 + 1e-12
+    assert np.abs(env.hand_qpos()[6:] - median[6:]).max() <= 0.05 + 1e-12
     opened = DGraspEnv(references=[ref], start_pose="open", reset_noise_pos=0.0, reset_noise_rot=0.0)
     opened.reset(seed=3)
     q = opened.data.qpos[opened._joints]

@@ -38,28 +38,28 @@ def test_episode_phases_table_removal_and_metrics():
             assert info["phase"] == "motion" and env.data.mocap_pos[table, 2] < top - 0.5
         if step < 234:
             assert not truncated and "mpe" not in info
-    assert truncated and len(env._track) == 175  # the removal instant plus 174 window steps
+    assert truncated and len(env.object_track) == 175  # the removal instant plus 174 window steps
     assert info["success"] in (0.0, 1.0) and info["is_success"] == (info["success"] == 1.0)
     assert np.isfinite(info["sim_dist"]) and info["sim_dist"] >= 0
-    np.testing.assert_allclose(info["mpe"], np.linalg.norm(env.data.xpos[env._body] - info["goal_pos"]))
+    np.testing.assert_allclose(info["mpe"], np.linalg.norm(env.data.xpos[env.object_body] - info["goal_pos"]))
     assert 0.0 <= info["geodesic"] <= np.pi
 
 
 def test_motion_synthesis_drives_the_wrist_towards_the_goal():
     env = DGraspMotionEnv()
     env.reset(seed=1)
-    goal = (env.data.xpos[env._body] + [0.0, 0.0, 0.3], env.data.xquat[env._body].copy())
+    goal = (env.data.xpos[env.object_body] + [0.0, 0.0, 0.3], env.data.xquat[env.object_body].copy())
     env.reset(seed=1, options={"goal": goal})
-    palm = env._hand.palm_body
+    palm = env.hand.palm_body
     for _ in range(60):
         env.step(ZERO)
     z0 = env.data.xpos[palm, 2]
     for _ in range(60):
         env.step(ZERO)
     assert env.data.xpos[palm, 2] > z0 + 0.05  # the object is still below its goal: the wrist rises
-    assert env.model.actuator_gainprm[env._hand.actuators[0], 0] == 500.0
+    assert env.model.actuator_gainprm[env.hand.actuators[0], 0] == 500.0
     env.reset(seed=1)
-    assert env.model.actuator_gainprm[env._hand.actuators[0], 0] == 50.0  # restored for the next episode
+    assert env.model.actuator_gainprm[env.hand.actuators[0], 0] == 50.0  # restored for the next episode
 
 
 def test_static_grasp_freezes_the_fingers_and_flat_has_no_module():
@@ -125,8 +125,8 @@ def test_flat_rl_observes_the_goal():
     obs, _ = env.reset(seed=0)
     goal = obs[-6:]
     np.testing.assert_allclose(
-        goal[:3], (env.goal_pos - env.data.xpos[env._body]) @ env.data.xmat[env._hand.palm_body].reshape(3, 3),
+        goal[:3], (env.goal_pos - env.data.xpos[env.object_body]) @ env.data.xmat[env.hand.palm_body].reshape(3, 3),
         atol=1e-5)
-    obs2, _ = env.reset(seed=0, options={"goal": (env.data.xpos[env._body].copy(), env.data.xquat[env._body].copy())})
+    obs2, _ = env.reset(seed=0, options={"goal": (env.data.xpos[env.object_body].copy(), env.data.xquat[env.object_body].copy())})
     np.testing.assert_allclose(obs2[-6:], 0.0, atol=1e-5)
     assert DGraspMotionEnv().observation_space.shape == (279,)

@@ -58,7 +58,7 @@ def test_interpenetration_of_a_hand_pushed_into_the_object():
     touching = hand_interpenetration(env)
     q = ref.qpos.copy()
     centre = ref.object_pos + [0.0, 0.0, env.asset.height / 2]
-    q[:3] += 0.5 * (centre - env.data.xpos[env._hand.palm_body])  # halfway into the object
+    q[:3] += 0.5 * (centre - env.data.xpos[env.hand.palm_body])  # halfway into the object
     env.scene.set_hand_qpos("right", q)
     assert hand_interpenetration(env) > touching + 1.0
     q[2] += 1.0
@@ -91,7 +91,7 @@ def test_label_pd_holds_far_more_grasps_with_finger_armature():
                        "hold_pose": ref.qpos}
             env.reset(seed=i, options=options)
             if finger_armature is not None:
-                env.model.dof_armature[env._hand.dof[6:]] = finger_armature
+                env.model.dof_armature[env.hand.dof[6:]] = finger_armature
                 mujoco.mj_setConst(env.model, env.data)
                 env.reset(seed=i, options=options)
             while True:
@@ -111,12 +111,12 @@ def test_label_tracking_policy_drives_the_hand_to_the_label():
     for bound in (1.0, 100.0):
         env = DGraspMotionEnv(references=[ref], action_bound=bound, start_pose="open")  # far from the label
         obs, _ = env.reset(seed=0, options={"reference": ref})
-        start = np.abs(env.data.qpos[env._joints][3:] - ref.qpos[3:]).max()
+        start = np.abs(env.hand_qpos()[3:] - ref.qpos[3:]).max()
         a = label_tracking_policy(env, obs)
         assert np.abs(a).max() <= bound and not a[:3].any()
         for _ in range(40):
             obs, *_ = env.step(label_tracking_policy(env, obs))
-        errors[bound] = np.abs(env.data.qpos[env._joints][3:] - ref.qpos[3:]).max()
+        errors[bound] = np.abs(env.hand_qpos()[3:] - ref.qpos[3:]).max()
         env.close()
     assert errors[100.0] < 0.1 * start and errors[100.0] < errors[1.0]
 
@@ -150,6 +150,6 @@ def test_stop_on_failure_ends_a_failing_episode_early_with_the_same_success():
             full = run_episode(env, ApproachClosePolicy(), ref, False, seed=0)
             early = run_episode(env, ApproachClosePolicy(), ref, False, seed=0, stop_on_failure=True)
             assert full["success"] == early["success"] == held
-            assert (env._steps < env.max_steps) == (held == 0.0)  # the failing one stopped before its end
+            assert (env.steps < env.max_steps) == (held == 0.0)  # the failing one stopped before its end
     finally:
         env.close()

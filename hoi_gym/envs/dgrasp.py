@@ -10,7 +10,7 @@ Reward: w_x r_x + w_q r_q + w_c r_c + w_i r_i + regularisers, each term in ``inf
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import gymnasium as gym
 import mujoco
@@ -23,7 +23,8 @@ from hoi_gym import checks
 from hoi_gym.grasps import GraspReference, generate, load_reference_set, pregrasp
 from hoi_gym.hand import HAND_DOF, SIDES, joint_limits, open_pose
 from hoi_gym.objects import ObjectAsset, load_object
-from hoi_gym.sim import TIMESTEP, HumanViewer, SceneRenderer, has_display, hand_object_scene, contact_pair_links, link_contacts
+from hoi_gym.envs.base import RENDER_MODES, SimCore
+from hoi_gym.sim import TIMESTEP, HandIndex, contact_pair_links, hand_object_scene, link_contacts
 from hoi_gym.sim import collision
 from hoi_gym.sim.objects import OBJECT_INERTIAS
 from hoi_gym.sim.parts import TABLE_HEIGHT
@@ -34,10 +35,6 @@ EPISODE_STEPS = 195
 START_POSES = ("pregrasp", "open")
 RESET_LIFT = 0.01  # the reference runner's constant +1 cm on the start wrist z [m]
 
-
-# MuJoCo's warnings for NaN / huge qpos, qvel and qacc (consecutive in mjtWarning)
-_BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
-assert _BAD.stop - _BAD.start == 3
 _LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 _CONTACT_TERM = task.REWARD_TERMS.index("contact")  # r_c's place in the reward terms
 # the feature-layer entries the "w/o goal space" ablation zeroes: the goals G and what depends on them
@@ -56,12 +53,10 @@ class _DataViews(NamedTuple):
     xquat: np.ndarray
     xmat: np.ndarray
     site_xpos: np.ndarray
-    bad_warnings: np.ndarray  # how often MuJoCo flagged each of the _BAD warnings
 
     @classmethod
     def of(cls, data: mujoco.MjData) -> _DataViews:
-        return cls(data.qpos, data.qvel, data.ctrl, data.xpos, data.xquat, data.xmat, data.site_xpos,
-                   data.warning.number[_BAD])
+        return cls(data.qpos, data.qvel, data.ctrl, data.xpos, data.xquat, data.xmat, data.site_xpos)
 
 
 def _as_slice(index: np.ndarray) -> slice | np.ndarray:
@@ -130,7 +125,7 @@ class DGraspEnv(gym.Env, EzPickle):
 
     RESET_OPTIONS = ("reference", "object", "start_qpos", "hold_pose")  # the keys reset() accepts
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
 
     def __init__(self, side: str = "right", collection: str = "ycb", split: str = "train",
                  references: list[GraspReference] | None = None, features: str = "dgrasp",
@@ -158,11 +153,7 @@ class DGraspEnv(gym.Env, EzPickle):
             references = checks.check_instances("references", references, GraspReference)
         self.label_start_prob, self.action_bound = label_start_prob, float(action_bound)
         self.episode_steps = episode_steps
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        if render_mode == "human" and not has_display():
-            raise ValueError("render_mode='human' needs a display (neither DISPLAY nor WAYLAND_DISPLAY is set); "
-                             "use render_mode='rgb_array' on a headless machine")
+        self.sim = SimCore(frame_skip, render_mode, (width, height))  # checks render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / (TIMESTEP * frame_skip))}
         self.side, self.features, self.goal_space = side, features, goal_space
         self.wrist_guidance, self.frame_skip = wrist_guidance, frame_skip
@@ -176,9 +167,8 @@ class DGraspEnv(gym.Env, EzPickle):
             raise ValueError("DGraspEnv: no grasp references to draw episodes from")
         for ref in self.references:
             self._check_side(ref)
-        self.render_mode, self._render_size = render_mode, (width, height)
+        self.render_mode = render_mode
         self._assets: dict[str, ObjectAsset] = {}
-        self._scenes: dict[str, Any] = {}
         self._limits = joint_limits(side)
         self._lower, self._upper = self._limits.T.copy()
         dim = task.FEATURE_DIM if features == "dgrasp" else task.RAW_DIM
@@ -190,7 +180,6 @@ class DGraspEnv(gym.Env, EzPickle):
                                    ("height", height, self.model.vis.global_.offheight)):
             if size > buffer:
                 raise ValueError(f"{name} must be <= {buffer} (the scene's offscreen buffer), got {size}")
-        self._renderer: SceneRenderer | None = None
 
     # ------------------------------------------------------------------ scene handling
 
@@ -209,16 +198,10 @@ class DGraspEnv(gym.Env, EzPickle):
     def _load(self, ref: GraspReference, obj: str | ObjectAsset) -> None:
         """Make the scene of ``ref``'s object current (built once per object, then reused)."""
         asset = self._asset(obj)
-        cached = self._scenes.get(asset.name)
-        if cached is None or cached[0] is not asset:  # a new asset under a known name gets its own scene
-            scene = hand_object_scene(hands=(self.side,), objects=[asset], table_height=TABLE_HEIGHT,
-                                object_poses=[(ref.object_pos, ref.object_quat)], timestep=TIMESTEP,
-                                object_inertia=self.object_inertia)
-            self._scenes[asset.name] = (asset, scene)
-        scene = self._scenes[asset.name][1]
-        if getattr(self, "scene", None) is not scene and getattr(self, "_renderer", None) is not None:
-            self._renderer.close()
-            self._renderer = None
+        # a new asset under a known name gets its own scene
+        scene = self.sim.use(asset.name, asset, lambda: hand_object_scene(
+            hands=(self.side,), objects=[asset], table_height=TABLE_HEIGHT,
+            object_poses=[(ref.object_pos, ref.object_quat)], timestep=TIMESTEP, object_inertia=self.object_inertia))
         self.scene, self.asset, self.reference = scene, asset, ref
         self.model, self.data = scene.model, scene.data
         self._opt, self._views = self.model.opt, _DataViews.of(self.data)
@@ -239,7 +222,36 @@ class DGraspEnv(gym.Env, EzPickle):
 
     @property
     def dt(self) -> float:
-        return self.model.opt.timestep * self.frame_skip
+        return self.sim.dt
+
+    # ------------------------------------------------------------------ read-only accessors
+
+    @property
+    def hand(self) -> HandIndex:
+        """The hand's index arrays in the current model (qpos / dof addresses, actuators, sites)."""
+        return self._hand
+
+    @property
+    def object_body(self) -> int:
+        """Body id of the episode's object in the current model."""
+        return self._body
+
+    @property
+    def steps(self) -> int:
+        """Control steps since the last reset."""
+        return self._steps
+
+    def hand_qpos(self) -> np.ndarray:
+        """(51,) the hand's joint vector now (wrist position, wrist XYZ Euler angles, fingers)."""
+        return self._views.qpos[self._joints].copy()
+
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The object's world position (3,) and wxyz quaternion (4,) now."""
+        return self._views.xpos[self._body].copy(), self._views.xquat[self._body].copy()
+
+    def state(self) -> task.DGraspState:
+        """The simulation state the features and rewards are computed from (copies)."""
+        return self._state()
 
     # ------------------------------------------------------------------ gymnasium API
 
@@ -252,13 +264,16 @@ class DGraspEnv(gym.Env, EzPickle):
         ValueError / TypeError before anything changes."""
         options = self._check_options(options)
         super().reset(seed=seed)
+        self.sim.restore()  # model fields the last episode changed
         ref, obj = self._choose(options)
         self._load(ref, obj)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[self._free_qpos:self._free_qpos + 7] = np.concatenate([ref.object_pos, ref.object_quat])
-        supported = ref.quality.get("table", 1.0) > 0  # else the table carries the object, not the hand
-        collision.set_bits(m, self._table_geom, collision.TABLE if supported else collision.TABLE_WITHOUT_HANDS)
+        if ref.quality.get("table", 1.0) == 0:  # a label without support: the table carries the object, not the hand
+            self.sim.keep("geom_contype", self._table_geom)
+            self.sim.keep("geom_conaffinity", self._table_geom)
+            collision.set_bits(m, self._table_geom, collision.TABLE_WITHOUT_HANDS)
         start = options.get("start_qpos")
         # the draw only when the curriculum is on, so label_start_prob=0 keeps the reference's RNG stream
         if start is None and self.label_start_prob > 0 and self.np_random.uniform() < self.label_start_prob:
@@ -336,16 +351,10 @@ class DGraspEnv(gym.Env, EzPickle):
         if not task.all_finite(a):
             raise ValueError("action: contains NaN or inf")
         self._before_step()
-        views = self._views
-        views.ctrl[self._actuators] = self._targets(a)
-        warnings_before = sum(views.bad_warnings.tolist())
-        try:
-            mujoco.mj_step(self.model, self.data, self.frame_skip)
-            fatal = False
-        except mujoco.FatalError:  # e.g. "rank-deficient sparse Hessian" once the state has diverged
-            fatal = True
+        self._views.ctrl[self._actuators] = self._targets(a)
+        stable = self.sim.step()
         self._steps += 1
-        if fatal or sum(views.bad_warnings.tolist()) > warnings_before:
+        if not stable:
             # physics blew up (MuJoCo resets the data when it does): end the episode, keep the
             # last valid observation; the next reset() starts clean
             self._unstable = True
@@ -435,19 +444,13 @@ class DGraspEnv(gym.Env, EzPickle):
     def render(self):
         """rgb_array: (height, width, 3) uint8 of the current state; human: update the viewer window
         (done after every reset and step, as Gymnasium's human mode does); None without a mode."""
-        if self.render_mode is None:
-            return None
-        if self._renderer is None:
-            self._renderer = (HumanViewer(self.model, self.data) if self.render_mode == "human"
-                              else SceneRenderer(self.model, *self._render_size))
         centre = self.data.xpos[self._body] + np.array([0.0, 0.0, self.asset.height / 2])
-        return self._renderer.render(self.data, lookat=centre, distance=0.55, azimuth=150.0, elevation=-25.0)
+        return self.sim.render(lookat=centre, distance=0.55, azimuth=150.0, elevation=-25.0)
 
     def _show(self) -> None:
         if self.render_mode == "human":
             self.render()
 
     def close(self):
-        if getattr(self, "_renderer", None) is not None:
-            self._renderer.close()
-            self._renderer = None
+        if hasattr(self, "sim"):  # a constructor that failed early has none
+            self.sim.close()

@@ -20,7 +20,6 @@ from scipy.spatial.transform import Rotation
 from hoi_gym import frames, metrics
 from hoi_gym import checks
 from hoi_gym.envs.dgrasp import DGraspEnv
-from hoi_gym.hand.builder import KD_WRIST_POS, KP
 from hoi_gym.sim import critical_damping, set_pd_gains
 from hoi_gym.tasks import dgrasp as task
 
@@ -81,8 +80,7 @@ class DGraspMotionEnv(DGraspEnv):
         if goal is not None:
             goal = self._check_goal(goal)
         self.goal_pos = self.goal_quat = None  # drawn once the object is placed
-        obs, info = super().reset(seed=seed, options=options)
-        set_pd_gains(self.model, self._hand.actuators[:3], KP, KD_WRIST_POS)  # undo the last motion phase
+        obs, info = super().reset(seed=seed, options=options)  # undoes the last motion phase's gains
         self.goal_pos, self.goal_quat = self._goal(goal)
         if self.flat:  # now that the goal is known
             obs = self._last_obs = self._observe(self._state())
@@ -132,8 +130,10 @@ class DGraspMotionEnv(DGraspEnv):
         self.scene.remove_table()  # the thesis evaluation removes the table at the phase switch
         self._record()
         if not self.flat:
-            kp = self.motion_wrist_kp
-            set_pd_gains(self.model, self._hand.actuators[:3], kp, critical_damping(self.model, self._hand, kp))
+            kp, wrist = self.motion_wrist_kp, self._hand.actuators[:3]
+            self.sim.keep("actuator_gainprm", wrist)
+            self.sim.keep("actuator_biasprm", wrist)
+            set_pd_gains(self.model, wrist, kp, critical_damping(self.model, self._hand, kp))
             self.data.xfrc_applied[self._hand.palm_body, 2] = FEED_FORWARD_PER_KG * self.asset.mass
         if self.static_grasp:
             self._frozen = self.data.qpos[self._hand.qpos[6:]].copy()
@@ -158,6 +158,12 @@ class DGraspMotionEnv(DGraspEnv):
         if self._frozen is not None:
             targets[6:] = self._frozen
         return targets
+
+    @property
+    def object_track(self) -> np.ndarray:
+        """(T, 3) the object's position in the palm frame at each control step since the table was
+        removed (the removal instant first), what success and SimDist are computed from."""
+        return np.array(self._track).reshape(-1, 3)
 
     def _record(self) -> None:
         d, palm = self.data, self._hand.palm_body

@@ -1,0 +1,41 @@
+"""Guarded stepping: advance the physics and tell whether it blew up.
+
+MuJoCo answers a diverging state (NaN or huge qpos, qvel, qacc) by resetting the data and counting a
+warning; a few states make it raise ``mujoco.FatalError`` instead (e.g. "rank-deficient sparse
+Hessian"). Environments truncate the episode then (``info["sim_unstable"]``); the grasp generator
+discards the candidate.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+# MuJoCo's warnings for bad qpos, qvel and qacc (consecutive in mjtWarning)
+BAD_WARNINGS = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
+assert BAD_WARNINGS.stop - BAD_WARNINGS.start == 3
+
+
+def warning_counts(data: mujoco.MjData) -> np.ndarray:
+    """(3,) live view of how often MuJoCo has flagged bad qpos, qvel, qacc in ``data`` (fetch it
+    once per MjData: each attribute access makes a new array)."""
+    return data.warning.number[BAD_WARNINGS]
+
+
+def instabilities(data: mujoco.MjData, counts: np.ndarray | None = None) -> int:
+    """How many times the physics of ``data`` has blown up so far (``counts``: its
+    :func:`warning_counts`, if fetched)."""
+    return sum((warning_counts(data) if counts is None else counts).tolist())
+
+
+def guarded_step(model: mujoco.MjModel, data: mujoco.MjData, nstep: int = 1,
+                 counts: np.ndarray | None = None) -> bool:
+    """``mj_step`` ``nstep`` times; False if the physics blew up meanwhile (MuJoCo reset the data or
+    raised FatalError). ``counts``: the data's :func:`warning_counts`, if fetched."""
+    counts = warning_counts(data) if counts is None else counts
+    before = sum(counts.tolist())
+    try:
+        mujoco.mj_step(model, data, nstep)
+    except mujoco.FatalError:
+        return False
+    return sum(counts.tolist()) == before
