@@ -127,6 +127,11 @@ class PPOTrainer:
     # ------------------------------------------------------------------ collection
 
     @property
+    def workers_started(self) -> bool:
+        """Whether the collector (and its worker processes) has been started."""
+        return self._collector is not None
+
+    @property
     def collector(self):
         """The collector, started on first use (for the local backend with ``workers`` > 1: that many
         worker processes)."""

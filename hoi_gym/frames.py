@@ -109,21 +109,21 @@ def _relative(quat_a: np.ndarray, quat_b: np.ndarray) -> tuple[float, float, flo
 def to_local(points: np.ndarray, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
     """Express world points (..., 3) in the frame (pos, rot); rot: its (4,) wxyz quaternion or
     (3, 3) rotation matrix."""
-    return (np.asarray(points, dtype=np.float64) - pos).dot(_matrix(rot))  # .dot: @, less overhead
+    return (np.asarray(points, dtype=np.float64) - pos).dot(as_matrix(rot))  # .dot: @, less overhead
 
 
 def to_world(points: np.ndarray, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
     """Express points (..., 3) given in the frame (pos, rot) in the world; rot: its (4,) wxyz
     quaternion or (3, 3) rotation matrix."""
-    return _to_world(np.asarray(points, dtype=np.float64), np.asarray(pos), _matrix(rot))
+    return to_world_unchecked(np.asarray(points, dtype=np.float64), np.asarray(pos), as_matrix(rot))
 
 
-def _to_world(points: np.ndarray, pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
+def to_world_unchecked(points: np.ndarray, pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
     """:func:`to_world` on float64 arrays, ``mat`` the (3, 3) rotation matrix."""
     return points.dot(mat.T) + pos  # .dot: @, less overhead
 
 
-def _matrix(rot: np.ndarray) -> np.ndarray:
+def as_matrix(rot: np.ndarray) -> np.ndarray:
     """The (3, 3) rotation matrix of ``rot``: a (4,) wxyz quaternion, or that matrix already."""
     rot = np.asarray(rot, dtype=np.float64)
     return matrix(rot) if rot.shape == (4,) else rot

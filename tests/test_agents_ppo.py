@@ -97,7 +97,7 @@ def test_short_run_end_to_end(tmp_path):
     with pytest.raises(ValueError, match=r"other settings \(ppo.gamma: 0.996 in the run, 0.9 asked, .*workers: 1 in"):
         PPOTrainer(tiny(workers=2, ppo=PPOConfig(gamma=0.9)), tmp_path, resume=True)  # resume changes nothing
     with PPOTrainer(dataclasses.replace(cfg, iterations=5), tmp_path, resume=True) as resumed:  # a longer run may continue
-        assert resumed.iteration == 2 and resumed._collector is None  # no worker before the first batch
+        assert resumed.iteration == 2 and not resumed.workers_started  # no worker before the first batch
 
 
 def _weights(trainer: PPOTrainer) -> dict:

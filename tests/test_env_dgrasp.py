@@ -347,7 +347,7 @@ def test_start_pose_pregrasp_with_the_reference_noise_or_the_open_hand():
     assert np.abs(env.hand_qpos()[6:] - median[6:]).max() <= 0.05 + 1e-12
     opened = DGraspEnv(references=[ref], start_pose="open", reset_noise_pos=0.0, reset_noise_rot=0.0)
     opened.reset(seed=3)
-    q = opened.data.qpos[opened._joints]
+    q = opened.hand_qpos()
     np.testing.assert_allclose(q[6:], open_pose())
     assert np.linalg.norm(q[:3] - ref.qpos[:3]) == pytest.approx(opened.start_distance)
     with pytest.raises(ValueError, match="start_pose"):

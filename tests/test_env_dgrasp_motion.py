@@ -67,17 +67,17 @@ def test_static_grasp_freezes_the_fingers_and_flat_has_no_module():
     static.reset(seed=2)
     for _ in range(61):
         static.step(np.ones(51, np.float32))
-    frozen = static.data.ctrl[static._hand.actuators[6:]].copy()
+    frozen = static.data.ctrl[static.hand.actuators[6:]].copy()
     static.step(np.ones(51, np.float32))
-    np.testing.assert_array_equal(static.data.ctrl[static._hand.actuators[6:]], frozen)
+    np.testing.assert_array_equal(static.data.ctrl[static.hand.actuators[6:]], frozen)
 
     flat = DGraspMotionEnv(flat=True)
     flat.reset(seed=2)
     for _ in range(70):
-        q = flat.data.qpos[flat._hand.qpos].copy()
+        q = flat.data.qpos[flat.hand.qpos].copy()
         flat.step(ZERO)
-    np.testing.assert_allclose(flat.data.ctrl[flat._hand.actuators[:3]], q[:3])  # no guidance, no module
-    assert flat.model.actuator_gainprm[flat._hand.actuators[0], 0] == 50.0
+    np.testing.assert_allclose(flat.data.ctrl[flat.hand.actuators[:3]], q[:3])  # no guidance, no module
+    assert flat.model.actuator_gainprm[flat.hand.actuators[0], 0] == 50.0
 
 
 def test_bad_options_and_pickling():

@@ -101,7 +101,7 @@ def test_unit_inertia_switch():
 
     refs = load_reference_set("ycb", "right", "train")[:1]
     real, unit = DGraspEnv(references=refs), DGraspEnv(references=refs, object_inertia="unit")
-    body = real._body
+    body = real.object_body
     np.testing.assert_allclose(unit.model.body_inertia[body], np.ones(3))
     asset = load_object(refs[0].object_name)
     np.testing.assert_allclose(np.sort(real.model.body_inertia[body]), np.sort(np.linalg.eigvalsh(asset.inertia)),

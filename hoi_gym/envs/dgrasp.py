@@ -364,8 +364,8 @@ class DGraspEnv(gym.Env, EzPickle):
             return self._last_obs, 0.0, False, True, info
         state = self._state()
         errors = task.goal_errors(state, self.goal)  # shared by the reward and Φ
-        terms = task._reward_terms(state, self.goal, self.asset.mass, task.IMPULSE_CAP_PER_KG, errors)
-        total, weighted = task._reward(terms, self._weights)
+        terms = task.reward_terms_unchecked(state, self.goal, self.asset.mass, task.IMPULSE_CAP_PER_KG, errors)
+        total, weighted = task.reward_unchecked(terms, self._weights)
         self._last_obs = self._observe(state, errors)
         info = self._info(state, weighted, errors.touching, terms[_CONTACT_TERM])
         truncated = self._after_step(state, info)
@@ -387,9 +387,9 @@ class DGraspEnv(gym.Env, EzPickle):
             return self._hold.copy()
         wrist = None
         if self.wrist_guidance:
-            wrist = task._wrist_guidance_target(self.goal.wrist_pos, self._object_xpos, self._object_xmat)
+            wrist = task.wrist_guidance_target_unchecked(self.goal.wrist_pos, self._object_xpos, self._object_xmat)
         # the checks of task.pd_targets are step()'s
-        return task._pd_targets(a, task._action_base(self._views.qpos[self._joints], wrist), self._lower,
+        return task.pd_targets_unchecked(a, task.action_base_unchecked(self._views.qpos[self._joints], wrist), self._lower,
                                 self._upper, task.ACTION_SCALE, self.action_bound)
 
     # ------------------------------------------------------------------ state, observation, info
@@ -416,7 +416,7 @@ class DGraspEnv(gym.Env, EzPickle):
     def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
         if self.features == "raw":
             return task.raw_features(state)
-        obs = task._dgrasp_features(state, self.goal, self._object_start, self.scene.table.top_z,
+        obs = task.dgrasp_features_unchecked(state, self.goal, self._object_start, self.scene.table.top_z,
                                     errors or task.goal_errors(state, self.goal))
         if not self.goal_space:
             obs[_GOAL_FEATURES] = 0.0

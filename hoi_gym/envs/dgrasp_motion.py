@@ -152,7 +152,7 @@ class DGraspMotionEnv(DGraspEnv):
         euler = q[3:6] + np.clip(task.euler_xyz_near(quat, q[3:6]) - q[3:6], -MAX_WRIST_TURN, MAX_WRIST_TURN)
         wrist = np.concatenate([pos, euler])
         targets = (self._hold.copy() if self._hold is not None  # step() has checked the action
-                   else task._pd_targets(a, task._action_base(q, wrist), self._lower, self._upper,
+                   else task.pd_targets_unchecked(a, task.action_base_unchecked(q, wrist), self._lower, self._upper,
                                          task.ACTION_SCALE, self.action_bound))
         targets[:6] = np.clip(wrist, self._limits[:6, 0], self._limits[:6, 1])  # the module, not the policy
         if self._frozen is not None:

@@ -5,13 +5,15 @@ Frames: *world* is the simulation frame; the *wrist frame* is the palm body fram
 ``wrist_quat`` in the world); the *object frame* is the object body frame. Quaternions are (4,)
 wxyz; metres, radians, seconds, kilograms. Keypoints follow ``hoi_gym.hand.keypoint_names()``
 (wrist, 15 joints, then the 5 tips), contact links ``contact_link_names()`` (palm, then
-proximal/middle/distal per finger). No MuJoCo here: an env reads its simulation into a
-:class:`DGraspState` and calls these functions.
+proximal/middle/distal per finger). No simulation here: an env reads its simulation into a
+:class:`DGraspState` and calls these functions (which use MuJoCo's ``mju_*`` quaternion math only).
 
 Every step runs through this module, so the per-step math is lean: the public functions check their
-arguments and call an unchecked twin (leading underscore) with the same math, which the composites
-(:func:`goal_errors`, :func:`reward_terms`, :func:`dgrasp_features`) and the env call on a state's
-and a goal's arrays, checked when those were built. Constant operands are arrays, not Python
+arguments and call an unchecked twin (``*_unchecked``, or a leading underscore where only this
+module calls it) with the same math, which the composites (:func:`goal_errors`, :func:`reward_terms`,
+:func:`dgrasp_features`) and the env call on a state's and a goal's arrays, checked when those were
+built. The twins save about 60 µs of an env step's ~300 µs of non-physics work (pd_targets 18 → 11 µs,
+wrist guidance 5 → 1, reward terms 36 → 16, features 47 → 19, by timeit on a loaded 2-core machine). Constant operands are arrays, not Python
 scalars (numpy converts a scalar operand on every call), and 3-vectors often go through plain floats.
 """
 
@@ -141,7 +143,7 @@ _KEYPOINT_WEIGHTS = keypoint_weights()
 def keypoint_offsets(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     """(21, 3) x̄ − x in the WORLD frame: the object-frame targets mapped through the current object
     pose, minus the current keypoints."""
-    return frames._to_world(goal.keypoints, state.object_pos, state.object_rot) - state.keypoints
+    return frames.to_world_unchecked(goal.keypoints, state.object_pos, state.object_rot) - state.keypoints
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
@@ -284,11 +286,11 @@ def reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float,
                  errors: GoalErrors | None = None) -> dict[str, float]:
     """The unweighted, clipped reward terms of SPEC §1, keyed by :data:`REWARD_TERMS`.
     ``errors``: this step's :func:`goal_errors`, if already computed."""
-    return dict(zip(REWARD_TERMS, _reward_terms(state, goal, object_mass, impulse_cap_per_kg,
+    return dict(zip(REWARD_TERMS, reward_terms_unchecked(state, goal, object_mass, impulse_cap_per_kg,
                                                 errors or goal_errors(state, goal))))
 
 
-def _reward_terms(state: DGraspState, goal: DGraspGoal, object_mass: float, impulse_cap_per_kg: float,
+def reward_terms_unchecked(state: DGraspState, goal: DGraspGoal, object_mass: float, impulse_cap_per_kg: float,
                   errors: GoalErrors) -> tuple[float, ...]:
     """:func:`reward_terms` as a tuple of floats in :data:`REWARD_TERMS` order."""
     # interpretation: "object velocity in wrist frame" is the object's world linear velocity rotated
@@ -309,7 +311,7 @@ def reward(terms: dict[str, float],
     """Total reward and the weighted terms as ``reward_<term>`` (the same keys every step)."""
     if terms.keys() != _REWARD_KEYS.keys():
         raise ValueError(f"reward terms: expected keys {REWARD_TERMS}, got {tuple(terms)}")
-    return _reward(tuple(float(terms[name]) for name in REWARD_TERMS), weight_values(weights))
+    return reward_unchecked(tuple(float(terms[name]) for name in REWARD_TERMS), weight_values(weights))
 
 
 def weight_values(weights: RewardWeights) -> tuple[float, ...]:
@@ -317,7 +319,7 @@ def weight_values(weights: RewardWeights) -> tuple[float, ...]:
     return tuple(getattr(weights, name) for name in REWARD_TERMS)
 
 
-def _reward(terms: tuple[float, ...], weights: tuple[float, ...]) -> tuple[float, dict[str, float]]:
+def reward_unchecked(terms: tuple[float, ...], weights: tuple[float, ...]) -> tuple[float, dict[str, float]]:
     """:func:`reward` on the terms and the :func:`weight_values`, both in :data:`REWARD_TERMS` order."""
     weighted = {key: w * t for key, w, t in zip(_REWARD_KEYS.values(), weights, terms)}
     return float(sum(weighted.values())), weighted
@@ -378,11 +380,11 @@ def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.n
     object_start_pos (3,): object position at the episode start (world). table_height: world z of
     the supporting surface's top. errors: this step's :func:`goal_errors`, if already computed.
     """
-    return _dgrasp_features(state, goal, _array("object_start_pos", object_start_pos, (3,)), float(table_height),
+    return dgrasp_features_unchecked(state, goal, _array("object_start_pos", object_start_pos, (3,)), float(table_height),
                             errors or goal_errors(state, goal))
 
 
-def _dgrasp_features(state: DGraspState, goal: DGraspGoal, start: np.ndarray, table_height: float,
+def dgrasp_features_unchecked(state: DGraspState, goal: DGraspGoal, start: np.ndarray, table_height: float,
                      errors: GoalErrors) -> np.ndarray:
     """:func:`dgrasp_features` on a checked (3,) start position and a float table height."""
     # interpretation: "height above table" is the wrist's, as in the reference code: the world
@@ -423,14 +425,14 @@ def wrist_guidance_target(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
     rot = np.asarray(object_rot, dtype=np.float64)
     if rot.shape not in ((4,), (3, 3)):
         raise ValueError(f"object_rot: expected shape (4,) or (3, 3), got {rot.shape}")
-    return _wrist_guidance_target(_array("wrist_pos_object", wrist_pos_object, (3,)),
-                                  _array("object_pos", object_pos, (3,)), frames._matrix(rot))
+    return wrist_guidance_target_unchecked(_array("wrist_pos_object", wrist_pos_object, (3,)),
+                                  _array("object_pos", object_pos, (3,)), frames.as_matrix(rot))
 
 
-def _wrist_guidance_target(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
+def wrist_guidance_target_unchecked(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
                            object_mat: np.ndarray) -> np.ndarray:
     """:func:`wrist_guidance_target` on float64 arrays, the object's (3, 3) rotation matrix."""
-    return frames._to_world(wrist_pos_object, object_pos, object_mat)
+    return frames.to_world_unchecked(wrist_pos_object, object_pos, object_mat)
 
 
 def action_base(qpos: np.ndarray, wrist: np.ndarray | None = None) -> np.ndarray:
@@ -438,14 +440,14 @@ def action_base(qpos: np.ndarray, wrist: np.ndarray | None = None) -> np.ndarray
     position and Euler) entries replaced by ``wrist`` when given (wrist guidance, motion synthesis)."""
     q = _array("qpos", qpos, (HAND_DOF,))
     if wrist is None:
-        return _action_base(q, None)
+        return action_base_unchecked(q, None)
     w = np.asarray(wrist, dtype=np.float64)
     if w.shape not in ((3,), (6,)):
         raise ValueError(f"wrist: expected shape (3,) or (6,), got {w.shape}")
-    return _action_base(q, w)
+    return action_base_unchecked(q, w)
 
 
-def _action_base(qpos: np.ndarray, wrist: np.ndarray | None) -> np.ndarray:
+def action_base_unchecked(qpos: np.ndarray, wrist: np.ndarray | None) -> np.ndarray:
     """:func:`action_base` on a checked qpos and wrist (a copy of qpos, the wrist written in)."""
     base = qpos.copy()
     if wrist is not None:
@@ -467,7 +469,7 @@ def pd_targets(action: np.ndarray, base: np.ndarray, limits: np.ndarray,
     lim = _array("limits", limits, (HAND_DOF, 2))
     if not bound > 0:
         raise ValueError(f"bound: expected a positive action bound, got {bound}")
-    return _pd_targets(a, _array("base", base, (HAND_DOF,)), lim[:, 0], lim[:, 1],
+    return pd_targets_unchecked(a, _array("base", base, (HAND_DOF,)), lim[:, 0], lim[:, 1],
                        _array("scale", scale, (HAND_DOF,)), bound)
 
 
@@ -480,7 +482,7 @@ def all_finite(action: np.ndarray) -> bool:
     return not math.isnan(action.dot(_NO_ACTION))
 
 
-def _pd_targets(action: np.ndarray, base: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+def pd_targets_unchecked(action: np.ndarray, base: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                 scale: np.ndarray, bound: float = 1.0) -> np.ndarray:
     """:func:`pd_targets` on checked, finite arrays, the limits as (51,) lower and upper bounds."""
     # np.minimum(np.maximum(...)) is np.clip less its dispatch overhead
