@@ -17,7 +17,6 @@ import time
 from typing import Callable
 
 import mujoco
-import numpy as np
 
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 from hoi_gym.evaluation import ApproachClosePolicy, run_episode, summarize, zero_policy

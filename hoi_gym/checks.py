@@ -118,6 +118,16 @@ def check_options(name: str, options, allowed: Collection[str]) -> dict:
     return dict(options)
 
 
+def as_array(name: str, value, shape: tuple[int, ...], dtype=np.float64,
+           copy: bool | None = None) -> np.ndarray:
+    """``value`` as a ``dtype`` array (a copy if ``copy``, else only where a conversion needs one);
+    ValueError naming ``name`` if its shape is not ``shape``."""
+    arr = np.array(value, dtype=dtype, copy=copy)
+    if arr.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
+    return arr
+
+
 def check_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     """A finite float64 array of ``shape`` (a new array)."""
     try:

@@ -66,7 +66,7 @@ def test_joint_types_limits_and_actuators_follow_the_table():
 
 def test_zero_pose_keypoints_equal_the_skeleton_table():
     """At q = 0 every keypoint is the sum of the table offsets along its chain."""
-    expected, pos, current = {"wrist": np.zeros(3)}, {}, np.zeros(3)
+    expected, current = {"wrist": np.zeros(3)}, np.zeros(3)
     for name, kind, offset, *_ in table_rows()[6:]:
         off = np.array([float(v) for v in offset.split()])
         finger = name[:2]

@@ -8,8 +8,10 @@ from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames
 from hoi_gym.grasps import GraspReference
-from hoi_gym.hand import joint_limits
+from hoi_gym.grasps import load_reference_set
+from hoi_gym.hand import joint_limits, open_pose
 from hoi_gym.tasks import dgrasp as dg
+from hoi_gym.tasks import imitation as im
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 BASE_W, TIP_W = 63 / 108, 4 * 63 / 108  # 16 keypoints x 3 at 1 + 5 tips x 3 at 4 = 108
@@ -46,7 +48,7 @@ def block(features: np.ndarray, name: str) -> np.ndarray:
 # ----------------------------------------------------------------------------------- weights
 
 def test_keypoint_weights_sum_63_tips_4x():
-    w = dg.keypoint_weights().reshape(21, 3)
+    w = im.keypoint_weights().reshape(21, 3)
     assert np.isclose(w.sum(), 63.0)
     np.testing.assert_allclose(w[:16], BASE_W)
     np.testing.assert_allclose(w[16:], TIP_W)
@@ -57,19 +59,19 @@ def test_keypoint_weights_sum_63_tips_4x():
 def test_position_reward_one_keypoint_one_cm():
     offsets = np.zeros((21, 3))
     offsets[3, 1] = 0.01  # a joint
-    assert np.isclose(dg.position_reward(offsets), -BASE_W * 1e-4)
+    assert np.isclose(im.position_reward(offsets), -BASE_W * 1e-4)
     offsets[3, 1], offsets[18, 2] = 0.0, -0.01  # a tip, flat layout accepted too
-    assert np.isclose(dg.position_reward(offsets.ravel()), -TIP_W * 1e-4)
-    assert dg.position_reward(np.ones((21, 3))) == -10.0  # clipped
+    assert np.isclose(im.position_reward(offsets.ravel()), -TIP_W * 1e-4)
+    assert im.position_reward(np.ones((21, 3))) == -10.0  # clipped
     with pytest.raises(ValueError, match="offsets"):
-        dg.position_reward(np.zeros((20, 3)))
+        im.position_reward(np.zeros((20, 3)))
 
 
 def test_pose_reward_is_norm_not_squared_and_clipped():
     err = np.zeros(48)
     err[[0, 10]] = [3.0, 4.0]
-    assert dg.pose_reward(err) == -5.0
-    assert dg.pose_reward(np.full(48, 10.0)) == -10.0
+    assert im.pose_reward(err) == -5.0
+    assert im.pose_reward(np.full(48, 10.0)) == -10.0
 
 
 def test_contact_and_impulse_rewards():
@@ -77,13 +79,13 @@ def test_contact_and_impulse_rewards():
     forces = np.zeros(16)
     forces[[0, 3, 15]] = [0.2, 0.4, 0.6]
     forces[5] = 9.0  # not a target link: counts for neither term
-    assert dg.contact_reward(target, forces) == 0.75
-    assert dg.contact_reward(np.zeros(16, bool), forces) == 0.0
-    assert np.isclose(dg.impulse_reward(target, forces, object_mass=1.0), 1.2)
-    assert np.isclose(dg.impulse_reward(target, forces, object_mass=0.1), 0.5)  # capped at 5 m_o
-    np.testing.assert_array_equal(dg.matched_contacts(target, forces), np.isin(np.arange(16), [0, 3, 15]))
+    assert im.contact_reward(target, forces) == 0.75
+    assert im.contact_reward(np.zeros(16, bool), forces) == 0.0
+    assert np.isclose(im.impulse_reward(target, forces, object_mass=1.0), 1.2)
+    assert np.isclose(im.impulse_reward(target, forces, object_mass=0.1), 0.5)  # capped at 5 m_o
+    np.testing.assert_array_equal(im.matched_contacts(target, forces), np.isin(np.arange(16), [0, 3, 15]))
     with pytest.raises(ValueError, match="link_forces"):
-        dg.contact_reward(target, np.zeros(15))
+        im.contact_reward(target, np.zeros(15))
 
 
 def test_reward_terms_and_weighted_total():
@@ -303,3 +305,42 @@ def test_euler_xyz_near_picks_the_closest_solution():
     wrapped = np.array([3.0, 0.1, -3.0])
     near = dg.euler_xyz_near(frames.quat_from_euler_xyz(wrapped), [-3.1, 0.1, 3.1])
     np.testing.assert_allclose(near, wrapped + [-2 * np.pi, 0, 2 * np.pi], atol=1e-9)
+
+
+def test_grasp_success_needs_the_thumb_and_half_the_targets():
+    achieved = np.zeros(16, bool)
+    achieved[[0, 3]] = True
+    assert not dg.grasp_success(achieved, 1.0)  # no thumb link
+    achieved[15] = True
+    assert dg.grasp_success(achieved, 0.5) and not dg.grasp_success(achieved, 0.49)
+
+
+def test_start_pose_rules():
+    ref = load_reference_set("ycb", "right", "train")[0]
+    limits = joint_limits("right")
+    start = ref.qpos.copy()
+    start[:3] += (0.0, 0.04, 0.0)
+    ref = ref.replace(start_qpos=start)
+    rng = np.random.default_rng(0)
+    q = dg.start_pose("pregrasp", ref, ref.object_pos, limits, rng, noise_pos=0.02, noise_rot=0.05, lift=0.01)
+    assert q[2] == pytest.approx(start[2] + 0.01)
+    assert np.all(np.abs(q[:2] - start[:2]) <= 0.02) and np.all(np.abs(q[3:] - np.clip(start, *limits.T)[3:]) <= 0.05 + 1e-12)
+    assert np.abs(q[6:] - start[6:]).max() > 0  # the fingers get noise too
+    centre = ref.wrist_pos + np.array([0.0, 0.0, -0.1])  # the object 10 cm below the wrist
+    q = dg.start_pose("open", ref, centre, limits, rng, noise_pos=0.0, noise_rot=0.0, distance=0.1)
+    np.testing.assert_allclose(q[:3], ref.qpos[:3] + [0.0, 0.0, 0.1], atol=1e-12)
+    np.testing.assert_allclose(q[6:], np.clip(open_pose(), *limits[6:].T))
+
+
+def test_sample_goal_stays_in_its_set():
+    rng = np.random.default_rng(1)
+    pos, quat = np.array([0.1, 0.2, 0.5]), np.array([1.0, 0.0, 0.0, 0.0])
+    for name, r in dg.GOAL_RANGES.items():
+        for _ in range(200):
+            goal, turn = dg.sample_goal(rng, pos, quat, name)
+            assert np.hypot(*(goal - pos)[:2]) <= r["xy"] + 1e-12 and r["z"][0] <= goal[2] - pos[2] <= r["z"][1]
+            assert frames.geodesic_angle(turn, quat) <= r["rotation"] + 1e-9
+
+
+def test_rate_limited_euler():
+    np.testing.assert_allclose(dg.rate_limited_euler(np.zeros(3), np.array([0.2, -0.01, -3.0])), [0.05, -0.01, -0.05])

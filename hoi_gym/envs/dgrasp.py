@@ -20,8 +20,8 @@ from gymnasium.utils import EzPickle
 
 from hoi_gym import frames
 from hoi_gym import checks
-from hoi_gym.grasps import GraspReference, generate, load_reference_set, pregrasp
-from hoi_gym.hand import HAND_DOF, SIDES, joint_limits, open_pose
+from hoi_gym.grasps import GraspReference, generate, load_reference_set
+from hoi_gym.hand import HAND_DOF, SIDES, joint_limits
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.envs.base import RENDER_MODES, SimCore
 from hoi_gym.sim import TIMESTEP, HandIndex, contact_pair_links, hand_object_scene, link_contacts
@@ -29,11 +29,10 @@ from hoi_gym.sim import collision
 from hoi_gym.sim.objects import OBJECT_INERTIAS
 from hoi_gym.sim.parts import TABLE_HEIGHT
 from hoi_gym.tasks import dgrasp as task
+from hoi_gym.tasks import imitation
 
 FRAME_SKIP = 13  # control every 13 sim steps, about 30 ms (34.6 Hz)
 EPISODE_STEPS = 195
-START_POSES = ("pregrasp", "open")
-RESET_LIFT = 0.01  # the reference runner's constant +1 cm on the start wrist z [m]
 
 _LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 _CONTACT_TERM = task.REWARD_TERMS.index("contact")  # r_c's place in the reward terms
@@ -135,7 +134,7 @@ class DGraspEnv(gym.Env, EzPickle):
                  frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
                  width: int = 480, height: int = 360, label_start_prob: float = 0.0,
                  action_bound: float = 1.0, episode_steps: int | None = EPISODE_STEPS,
-                 start_pose: str = "pregrasp", reset_lift: float = RESET_LIFT, object_inertia: str = "real"):
+                 start_pose: str = "pregrasp", reset_lift: float = task.RESET_LIFT, object_inertia: str = "real"):
         EzPickle.__init__(self, side, collection, split, references, features, goal_space, contact_reward,
                           wrist_guidance, reward_weights, start_distance, reset_noise_pos, reset_noise_rot,
                           frame_skip, render_mode, width, height, label_start_prob, action_bound, episode_steps,
@@ -145,7 +144,7 @@ class DGraspEnv(gym.Env, EzPickle):
                       reset_noise_pos=reset_noise_pos, reset_noise_rot=reset_noise_rot, frame_skip=frame_skip,
                       width=width, height=height, label_start_prob=label_start_prob, action_bound=action_bound,
                       episode_steps=episode_steps)
-        checks.check_choice("start_pose", start_pose, START_POSES)
+        checks.check_choice("start_pose", start_pose, task.START_POSES)
         checks.check_non_negative("reset_lift", reset_lift)
         checks.check_choice("object_inertia", object_inertia, OBJECT_INERTIAS)
         self.start_pose, self.reset_lift, self.object_inertia = start_pose, float(reset_lift), object_inertia
@@ -329,20 +328,9 @@ class DGraspEnv(gym.Env, EzPickle):
 
     def _start_pose(self, ref: GraspReference) -> np.ndarray:
         """The episode's start (see ``start_pose`` in the class docstring), with its reset noise."""
-        if self.start_pose == "pregrasp":
-            q = ref.start_qpos.copy() if ref.start_qpos is not None else pregrasp.median_pregrasp(ref.qpos, ref.wrist_quat)
-            q[2] += self.reset_lift
-        else:
-            centre = ref.object_pos + frames.rotation(ref.object_quat).apply(self.asset.visual.bounds.mean(axis=0))
-            away = ref.wrist_pos - centre
-            away /= max(np.linalg.norm(away), 1e-9)
-            q = ref.qpos.copy()
-            q[:3] += self.start_distance * away
-            q[6:] = open_pose()
-        angles = HAND_DOF - 3 if self.start_pose == "pregrasp" else 3  # with the fingers, or the wrist only
-        q[:2] += self.np_random.uniform(-self.reset_noise_pos, self.reset_noise_pos, 2)
-        q[3:3 + angles] += self.np_random.uniform(-self.reset_noise_rot, self.reset_noise_rot, angles)
-        return np.clip(q, self._limits[:, 0], self._limits[:, 1])
+        centre = ref.object_pos + frames.rotation(ref.object_quat).apply(self.asset.visual.bounds.mean(axis=0))
+        return task.start_pose(self.start_pose, ref, centre, self._limits, self.np_random, self.reset_noise_pos,
+                               self.reset_noise_rot, self.reset_lift, self.start_distance)
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64)
@@ -364,7 +352,7 @@ class DGraspEnv(gym.Env, EzPickle):
             return self._last_obs, 0.0, False, True, info
         state = self._state()
         errors = task.goal_errors(state, self.goal)  # shared by the reward and Φ
-        terms = task.reward_terms_unchecked(state, self.goal, self.asset.mass, task.IMPULSE_CAP_PER_KG, errors)
+        terms = task.reward_terms_unchecked(state, self.goal, self.asset.mass, imitation.IMPULSE_CAP_PER_KG, errors)
         total, weighted = task.reward_unchecked(terms, self._weights)
         self._last_obs = self._observe(state, errors)
         info = self._info(state, weighted, errors.touching, terms[_CONTACT_TERM])
@@ -430,12 +418,12 @@ class DGraspEnv(gym.Env, EzPickle):
         if achieved is None:
             achieved = np.zeros(16, bool) if state is None else state.link_forces > 0
         if ratio is None:
-            ratio = task.contact_reward(target, achieved.astype(float))
+            ratio = imitation.contact_reward(target, achieved.astype(float))
         return {
             **(weighted or {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}),
             "achieved_contacts": achieved, "target_contacts": target.copy(), "contact_ratio": ratio,
             # grasp phase: the thumb and at least half of the target links touch the object
-            "is_success": bool(np.count_nonzero(achieved[13:]) and ratio >= 0.5),
+            "is_success": task.grasp_success(achieved, ratio),
             "phase": "grasp", "object_name": self.asset.name, "sim_unstable": self._unstable,
         }
 

@@ -24,14 +24,7 @@ from hoi_gym.sim import critical_damping, set_pd_gains
 from hoi_gym.tasks import dgrasp as task
 
 GRASP_STEPS = 60  # the table drops away at step 61 (SPEC §1)
-MOTION_WRIST_KP = 500.0
-MAX_WRIST_TURN = 0.05  # largest change of a wrist Euler target per control step [rad] (1.7 rad/s)
-FEED_FORWARD_PER_KG = 10.0  # upward force on the palm during motion synthesis [N / kg of object]
 GOAL_FEATURES = 6  # Flat-RL only: goal - object position and rotation vector, in the wrist frame
-GOAL_RANGES = {  # SPEC motion test: |xy| <= 0.2 m, z 0.01-0.3 m above the start, rotation bound
-    "easy": dict(xy=0.2, z=(0.01, 0.3), rotation=0.5),
-    "hard": dict(xy=0.2, z=(0.01, 0.3), rotation=1.2),
-}
 
 
 class DGraspMotionEnv(DGraspEnv):
@@ -50,10 +43,10 @@ class DGraspMotionEnv(DGraspEnv):
 
     def __init__(self, grasp_steps: int = GRASP_STEPS, window_s: float = metrics.WINDOW_S,
                  goal_range: str = "easy", flat: bool = False, static_grasp: bool = False,
-                 motion_wrist_kp: float = MOTION_WRIST_KP, **kwargs):
+                 motion_wrist_kp: float = task.MOTION_WRIST_KP, **kwargs):
         checks.check_int("grasp_steps", grasp_steps, 0)
         checks.check_positive("window_s", window_s)
-        checks.check_choice("goal_range", goal_range, tuple(GOAL_RANGES))
+        checks.check_choice("goal_range", goal_range, tuple(task.GOAL_RANGES))
         checks.check_bool("flat", flat)
         checks.check_bool("static_grasp", static_grasp)
         checks.check_positive("motion_wrist_kp", motion_wrist_kp)
@@ -104,13 +97,7 @@ class DGraspMotionEnv(DGraspEnv):
     def _goal(self, goal) -> tuple[np.ndarray, np.ndarray]:
         if goal is not None:  # checked by reset
             return goal
-        r = GOAL_RANGES[self.goal_range]
-        rng = self.np_random
-        radius, angle = r["xy"] * np.sqrt(rng.uniform()), rng.uniform(0, 2 * np.pi)
-        offset = np.array([radius * np.cos(angle), radius * np.sin(angle), rng.uniform(*r["z"])])
-        axis = rng.normal(size=3)
-        turn = Rotation.from_rotvec(axis / np.linalg.norm(axis) * rng.uniform(0, r["rotation"]))
-        return self._object_start + offset, frames.quat_of(turn * frames.rotation(self.data.xquat[self._body]))
+        return task.sample_goal(self.np_random, self._object_start, self.data.xquat[self._body], self.goal_range)
 
     def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
         obs = super()._observe(state, errors)
@@ -134,7 +121,7 @@ class DGraspMotionEnv(DGraspEnv):
             self.sim.keep("actuator_gainprm", wrist)
             self.sim.keep("actuator_biasprm", wrist)
             set_pd_gains(self.model, wrist, kp, critical_damping(self.model, self._hand, kp))
-            self.data.xfrc_applied[self._hand.palm_body, 2] = FEED_FORWARD_PER_KG * self.asset.mass
+            self.data.xfrc_applied[self._hand.palm_body, 2] = task.FEED_FORWARD_PER_KG * self.asset.mass
         if self.static_grasp:
             self._frozen = self.data.qpos[self._hand.qpos[6:]].copy()
 
@@ -147,9 +134,7 @@ class DGraspMotionEnv(DGraspEnv):
                                                  d.xquat[self._body], self.goal_pos, self.goal_quat,
                                                  self._steps - self.grasp_steps)
         q = d.qpos[hand.qpos]
-        # rate-limit the wrist rotation target: near the XYZ-Euler singularity (y = +-pi/2) the
-        # module's target angles jump, and a PD step across such a jump blows the wrist up
-        euler = q[3:6] + np.clip(task.euler_xyz_near(quat, q[3:6]) - q[3:6], -MAX_WRIST_TURN, MAX_WRIST_TURN)
+        euler = task.rate_limited_euler(q[3:6], task.euler_xyz_near(quat, q[3:6]))
         wrist = np.concatenate([pos, euler])
         targets = (self._hold.copy() if self._hold is not None  # step() has checked the action
                    else task.pd_targets_unchecked(a, task.action_base_unchecked(q, wrist), self._lower, self._upper,

@@ -25,31 +25,22 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames
+from hoi_gym.checks import as_array
+from hoi_gym.tasks import imitation
+from hoi_gym.tasks.imitation import IMPULSE_CAP_PER_KG, wrap_angle
+from hoi_gym.grasps import pregrasp
 from hoi_gym.grasps.reference import N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, GraspReference
-from hoi_gym.hand import HAND_DOF
+from hoi_gym.hand import HAND_DOF, open_pose
 
-TIP_KEYPOINTS = slice(16, 21)  # the 5 fingertips in keypoint_names() order
-TIP_WEIGHT = 4.0  # fingertips weigh 4x the other keypoints in r_x
-TERM_CLIP = -10.0  # every reward term is clipped at >= -10
-IMPULSE_CAP_PER_KG = 5.0  # lambda: the impulse term saturates at lambda * m_o
 BETA_RATES = (0.001, 0.0005)  # motion-synthesis ramps per step: position, rotation
-
-
-def _array(name: str, value, shape: tuple[int, ...], dtype=np.float64,
-           copy: bool | None = None) -> np.ndarray:
-    """``value`` as a ``dtype`` array (a copy if ``copy``, else only where a conversion needs one);
-    ValueError naming ``name`` if its shape is not ``shape``."""
-    arr = np.array(value, dtype=dtype, copy=copy)
-    if arr.shape != shape:
-        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
-    return arr
 
 
 def _set_arrays(obj, shapes: dict[str, tuple[int, ...]], dtype=np.float64) -> None:
     for name, shape in shapes.items():
-        value = _array(f"{type(obj).__name__}.{name}", getattr(obj, name), shape, dtype, copy=True)
+        value = as_array(f"{type(obj).__name__}.{name}", getattr(obj, name), shape, dtype, copy=True)
         object.__setattr__(obj, name, value)
 
 
@@ -130,30 +121,10 @@ class DGraspState:
 
 # ---------------------------------------------------------------------------------------- goals
 
-def keypoint_weights() -> np.ndarray:
-    """(63,) per-coordinate weights of r_x, keypoint-major (x, y, z each): tips 4x the rest, sum 63."""
-    w = np.ones((N_KEYPOINTS, 3))
-    w[TIP_KEYPOINTS] = TIP_WEIGHT
-    return (w * (w.size / w.sum())).ravel()
-
-
-_KEYPOINT_WEIGHTS = keypoint_weights()
-
-
 def keypoint_offsets(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     """(21, 3) x̄ − x in the WORLD frame: the object-frame targets mapped through the current object
     pose, minus the current keypoints."""
     return frames.to_world_unchecked(goal.keypoints, state.object_pos, state.object_rot) - state.keypoints
-
-
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Angles (an array, or one float: then plain float math) wrapped to [-pi, pi)."""
-    return _wrap(angle if isinstance(angle, float) else np.asarray(angle))
-
-
-def _wrap(angle: np.ndarray | float) -> np.ndarray | float:
-    """:func:`wrap_angle` of a float or an array."""
-    return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
 def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
@@ -165,86 +136,12 @@ def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     # interpretation: the reference code does not wrap this difference; wrapping removes 2*pi jumps
     current = frames.relative_euler_xyz(state.object_quat, state.wrist_quat)
     error = np.empty(3 + N_FINGER_DOF)
-    error[:3] = [_wrap(g - c) for g, c in zip(goal.wrist_euler.tolist(), current)]  # floats: cheaper for 3
+    error[:3] = [wrap_angle(g - c) for g, c in zip(goal.wrist_euler.tolist(), current)]  # floats: cheaper for 3
     np.subtract(goal.finger_pose, state.qpos[6:], out=error[3:])
     return error
 
 
-def matched_contacts(target_contacts: np.ndarray, link_forces: np.ndarray) -> np.ndarray:
-    """(16,) bool 1[f > 0 ∧ ḡ_c]: target links that touch the object."""
-    return (_array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
-            & _touching(_array("link_forces", link_forces, (N_CONTACT_LINKS,))))
-
-
-_NO_FORCE = np.zeros(N_CONTACT_LINKS)
-
-
-def _touching(link_forces: np.ndarray) -> np.ndarray:
-    """(16,) bool 1[f > 0]: the links that touch the object."""
-    return link_forces > _NO_FORCE
-
-
 # -------------------------------------------------------------------------------------- rewards
-
-def position_reward(offsets: np.ndarray) -> float:
-    """r_x = −Σ_i w_i d_i² over the 63 keypoint coordinates, clipped at >= -10.
-
-    offsets: (21, 3) or (63,) x̄ − x, all in one frame (r_x does not depend on which: each keypoint's
-    three coordinates share a weight).
-    """
-    d = np.asarray(offsets, dtype=np.float64)
-    if d.shape not in ((N_KEYPOINTS, 3), (3 * N_KEYPOINTS,)):
-        raise ValueError(f"offsets: expected shape ({N_KEYPOINTS}, 3) or ({3 * N_KEYPOINTS},), got {d.shape}")
-    return _position_reward(d)
-
-
-def _position_reward(offsets: np.ndarray) -> float:
-    return max(TERM_CLIP, -float(_KEYPOINT_WEIGHTS.dot(offsets.ravel() ** 2)))  # .dot: @, less overhead
-
-
-def pose_reward(pose_err: np.ndarray) -> float:
-    """r_q = −‖g̃_q‖ (not squared) of the (48,) pose error, clipped at >= -10."""
-    return _pose_reward(_array("pose_err", pose_err, (3 + N_FINGER_DOF,)))
-
-
-def _pose_reward(pose_err: np.ndarray) -> float:
-    return max(TERM_CLIP, -math.sqrt(pose_err.dot(pose_err)))  # np.linalg.norm's formula
-
-
-def contact_reward(target_contacts: np.ndarray, link_forces: np.ndarray) -> float:
-    """Matched target contacts / target contacts, in [0, 1]; 0 for a label with no target contact."""
-    target = _array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool)
-    return _contact_reward(target, matched_contacts(target, link_forces))
-
-
-def _contact_reward(target: np.ndarray, matched: np.ndarray) -> float:
-    """From the target and the :func:`matched_contacts`."""
-    n_target = int(np.count_nonzero(target))
-    return int(np.count_nonzero(matched)) / n_target if n_target else 0.0
-
-
-def impulse_reward(target_contacts: np.ndarray, link_forces: np.ndarray, object_mass: float,
-                   cap_per_kg: float = IMPULSE_CAP_PER_KG) -> float:
-    """min(ḡ_cᵀ f, λ m_o): force (or impulse) on the target links, capped at λ = ``cap_per_kg``
-    times the object mass [kg]."""
-    return _impulse_reward(_array("target_contacts", target_contacts, (N_CONTACT_LINKS,), bool),
-                           _array("link_forces", link_forces, (N_CONTACT_LINKS,)), object_mass, cap_per_kg)
-
-
-def _impulse_reward(target: np.ndarray, link_forces: np.ndarray, object_mass: float,
-                    cap_per_kg: float) -> float:
-    return max(TERM_CLIP, float(min(np.add.reduce(link_forces[target]), cap_per_kg * object_mass)))
-
-
-def velocity_penalty(velocity: np.ndarray) -> float:
-    """−‖v‖² of a (3,) velocity, clipped at >= -10 (rotations do not change it, so any frame)."""
-    return _velocity_penalty(*_array("velocity", velocity, (3,)).tolist())
-
-
-def _velocity_penalty(x: float, y: float, z: float) -> float:
-    """From the velocity's components (floats)."""
-    return max(TERM_CLIP, -(x * x + y * y + z * z))  # np.sum's order for three terms
-
 
 @dataclass(frozen=True)
 class RewardWeights:
@@ -276,7 +173,7 @@ class GoalErrors(NamedTuple):
 
 def goal_errors(state: DGraspState, goal: DGraspGoal) -> GoalErrors:
     """:class:`GoalErrors` of ``state`` against ``goal``."""
-    touching = _touching(state.link_forces)
+    touching = imitation.touching(state.link_forces)
     return GoalErrors(keypoint_offsets(state, goal), pose_error(state, goal), touching,
                       goal.target_contacts & touching)
 
@@ -296,11 +193,11 @@ def reward_terms_unchecked(state: DGraspState, goal: DGraspGoal, object_mass: fl
     # interpretation: "object velocity in wrist frame" is the object's world linear velocity rotated
     # into the wrist frame (as the reference code), not its velocity relative to the moving wrist
     object_vel, wrist_vel = state.object_vel.tolist(), state.wrist_vel.tolist()
-    return (_position_reward(errors.offsets), _pose_reward(errors.pose),
-            _contact_reward(goal.target_contacts, errors.matched),
-            _impulse_reward(goal.target_contacts, state.link_forces, object_mass, impulse_cap_per_kg),
-            _velocity_penalty(*object_vel[:3]), _velocity_penalty(*wrist_vel[:3]),
-            _velocity_penalty(*wrist_vel[3:]))
+    return (imitation.position_reward_unchecked(errors.offsets), imitation.pose_reward_unchecked(errors.pose),
+            imitation.contact_reward_unchecked(goal.target_contacts, errors.matched),
+            imitation.impulse_reward_unchecked(goal.target_contacts, state.link_forces, object_mass, impulse_cap_per_kg),
+            imitation.velocity_penalty_unchecked(*object_vel[:3]), imitation.velocity_penalty_unchecked(*wrist_vel[:3]),
+            imitation.velocity_penalty_unchecked(*wrist_vel[3:]))
 
 
 _REWARD_KEYS = {name: f"reward_{name}" for name in REWARD_TERMS}
@@ -380,7 +277,7 @@ def dgrasp_features(state: DGraspState, goal: DGraspGoal, object_start_pos: np.n
     object_start_pos (3,): object position at the episode start (world). table_height: world z of
     the supporting surface's top. errors: this step's :func:`goal_errors`, if already computed.
     """
-    return dgrasp_features_unchecked(state, goal, _array("object_start_pos", object_start_pos, (3,)), float(table_height),
+    return dgrasp_features_unchecked(state, goal, as_array("object_start_pos", object_start_pos, (3,)), float(table_height),
                             errors or goal_errors(state, goal))
 
 
@@ -425,8 +322,8 @@ def wrist_guidance_target(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
     rot = np.asarray(object_rot, dtype=np.float64)
     if rot.shape not in ((4,), (3, 3)):
         raise ValueError(f"object_rot: expected shape (4,) or (3, 3), got {rot.shape}")
-    return wrist_guidance_target_unchecked(_array("wrist_pos_object", wrist_pos_object, (3,)),
-                                  _array("object_pos", object_pos, (3,)), frames.as_matrix(rot))
+    return wrist_guidance_target_unchecked(as_array("wrist_pos_object", wrist_pos_object, (3,)),
+                                  as_array("object_pos", object_pos, (3,)), frames.as_matrix(rot))
 
 
 def wrist_guidance_target_unchecked(wrist_pos_object: np.ndarray, object_pos: np.ndarray,
@@ -438,7 +335,7 @@ def wrist_guidance_target_unchecked(wrist_pos_object: np.ndarray, object_pos: np
 def action_base(qpos: np.ndarray, wrist: np.ndarray | None = None) -> np.ndarray:
     """(51,) PD bias q_b: the current joint vector, its first 3 (wrist position) or 6 (wrist
     position and Euler) entries replaced by ``wrist`` when given (wrist guidance, motion synthesis)."""
-    q = _array("qpos", qpos, (HAND_DOF,))
+    q = as_array("qpos", qpos, (HAND_DOF,))
     if wrist is None:
         return action_base_unchecked(q, None)
     w = np.asarray(wrist, dtype=np.float64)
@@ -463,14 +360,14 @@ def pd_targets(action: np.ndarray, base: np.ndarray, limits: np.ndarray,
     ValueError. (The reference scales the raw network output and clips only the targets: a large
     ``bound`` is its behaviour.)
     """
-    a = _array("action", action, (HAND_DOF,))
+    a = as_array("action", action, (HAND_DOF,))
     if not all_finite(a):
         raise ValueError("action: contains NaN or inf")
-    lim = _array("limits", limits, (HAND_DOF, 2))
+    lim = as_array("limits", limits, (HAND_DOF, 2))
     if not bound > 0:
         raise ValueError(f"bound: expected a positive action bound, got {bound}")
-    return pd_targets_unchecked(a, _array("base", base, (HAND_DOF,)), lim[:, 0], lim[:, 1],
-                       _array("scale", scale, (HAND_DOF,)), bound)
+    return pd_targets_unchecked(a, as_array("base", base, (HAND_DOF,)), lim[:, 0], lim[:, 1],
+                       as_array("scale", scale, (HAND_DOF,)), bound)
 
 
 _NO_ACTION = np.zeros(HAND_DOF)
@@ -511,8 +408,8 @@ def motion_synthesis_target(wrist_pos: np.ndarray, wrist_quat: np.ndarray, objec
     """
     # interpretation: the reference adds Euler differences to the wrist Euler angles; we compose rotations
     beta_pos, beta_rot = motion_ramps(k)
-    pos = (_array("wrist_pos", wrist_pos, (3,))
-           + beta_pos * (_array("goal_pos", goal_pos, (3,)) - _array("object_pos", object_pos, (3,))))
+    pos = (as_array("wrist_pos", wrist_pos, (3,))
+           + beta_pos * (as_array("goal_pos", goal_pos, (3,)) - as_array("object_pos", object_pos, (3,))))
     # MuJoCo's quaternion functions, not scipy: this runs every motion step (about 10x cheaper)
     inverse, delta, turn, quat = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     mujoco.mju_negQuat(inverse, _unit("object_quat", object_quat))
@@ -530,7 +427,7 @@ def motion_synthesis_target(wrist_pos: np.ndarray, wrist_quat: np.ndarray, objec
 
 def _unit(name: str, quat) -> np.ndarray:
     """A (4,) wxyz quaternion, normalized (scipy's Rotation normalizes its input too)."""
-    q = _array(name, quat, (4,))
+    q = as_array(name, quat, (4,))
     norm = np.linalg.norm(q)
     if not norm > 0:
         raise ValueError(f"{name}: not a rotation quaternion, got {q}")
@@ -544,8 +441,76 @@ def euler_xyz_near(quat: np.ndarray, near: np.ndarray) -> np.ndarray:
     Picks between the two Euler solutions (a, b, c) and (a + pi, pi − b, c + pi), each angle
     shifted by a multiple of 2 pi to lie within pi of ``near``.
     """
-    ref = _array("near", near, (3,))
-    a, b, c = frames.euler_xyz_from_quat(_array("quat", quat, (4,)))
+    ref = as_array("near", near, (3,))
+    a, b, c = frames.euler_xyz_from_quat(as_array("quat", quat, (4,)))
     candidates = np.array([[a, b, c], [a + np.pi, np.pi - b, c + np.pi]])
     candidates = ref + wrap_angle(candidates - ref)
     return candidates[np.argmin(np.linalg.norm(candidates - ref, axis=1))]
+
+
+# ------------------------------------------------------------------------------ episode rules
+
+START_POSES = ("pregrasp", "open")
+RESET_LIFT = 0.01  # the reference runner's constant +1 cm on the start wrist z [m]
+MOTION_WRIST_KP = 500.0  # wrist translation gain during motion synthesis
+MAX_WRIST_TURN = 0.05  # largest change of a wrist Euler target per control step [rad] (1.7 rad/s)
+FEED_FORWARD_PER_KG = 10.0  # upward force on the palm during motion synthesis [N / kg of object]
+GOAL_RANGES = {  # SPEC motion test: |xy| <= 0.2 m, z 0.01-0.3 m above the start, rotation bound
+    "easy": dict(xy=0.2, z=(0.01, 0.3), rotation=0.5),
+    "hard": dict(xy=0.2, z=(0.01, 0.3), rotation=1.2),
+}
+THUMB_LINKS = slice(13, 16)  # the thumb's proximal, middle, distal links in contact_link_names()
+
+
+def grasp_success(achieved: np.ndarray, contact_ratio: float) -> bool:
+    """The grasp phase's success: the thumb and at least half of the target links touch the
+    object. achieved (16,) bool: the links touching; contact_ratio: matched / target links."""
+    return bool(np.count_nonzero(achieved[THUMB_LINKS]) and contact_ratio >= 0.5)
+
+
+def start_pose(mode: str, reference: GraspReference, object_centre: np.ndarray, limits: np.ndarray,
+               rng: np.random.Generator, noise_pos: float, noise_rot: float, lift: float = RESET_LIFT,
+               distance: float = 0.1) -> np.ndarray:
+    """(51,) an episode's start joint vector on ``reference``, with its reset noise, clipped to the
+    joint ``limits`` (51, 2).
+
+    'pregrasp': the reference's ``start_qpos`` (D-Grasp's ``qpos_reset``; the median pre-grasp of
+    :mod:`hoi_gym.grasps.pregrasp` when it has none), the wrist ``lift`` [m] higher; noise: wrist
+    x, y ±``noise_pos``, all 48 angles ±``noise_rot``. 'open': the open hand ``distance`` [m]
+    behind the label wrist along ``object_centre`` (world, (3,)) → wrist; noise on the wrist x, y and
+    its three angles only. ``rng`` draws the position noise first, then the angles.
+    """
+    if mode == "pregrasp":
+        q = (reference.start_qpos.copy() if reference.start_qpos is not None
+             else pregrasp.median_pregrasp(reference.qpos, reference.wrist_quat))
+        q[2] += lift
+    else:
+        away = reference.wrist_pos - object_centre
+        away /= max(np.linalg.norm(away), 1e-9)
+        q = reference.qpos.copy()
+        q[:3] += distance * away
+        q[6:] = open_pose()
+    angles = HAND_DOF - 3 if mode == "pregrasp" else 3  # with the fingers, or the wrist only
+    q[:2] += rng.uniform(-noise_pos, noise_pos, 2)
+    q[3:3 + angles] += rng.uniform(-noise_rot, noise_rot, angles)
+    return np.clip(q, limits[:, 0], limits[:, 1])
+
+
+def sample_goal(rng: np.random.Generator, object_pos: np.ndarray, object_quat: np.ndarray,
+                goal_range: str = "easy") -> tuple[np.ndarray, np.ndarray]:
+    """A random motion goal of the SPEC's ``goal_range`` set around the object's start pose (world
+    position (3,), wxyz quaternion (4,)): uniform over the disc |xy| <= r and the height band above
+    it, turned by a uniform angle up to the set's bound about a uniform axis. Returns (pos, quat)."""
+    r = GOAL_RANGES[goal_range]
+    radius, angle = r["xy"] * np.sqrt(rng.uniform()), rng.uniform(0, 2 * np.pi)
+    offset = np.array([radius * np.cos(angle), radius * np.sin(angle), rng.uniform(*r["z"])])
+    axis = rng.normal(size=3)
+    turn = Rotation.from_rotvec(axis / np.linalg.norm(axis) * rng.uniform(0, r["rotation"]))
+    return object_pos + offset, frames.quat_of(turn * frames.rotation(object_quat))
+
+
+def rate_limited_euler(current: np.ndarray, target: np.ndarray, max_turn: float = MAX_WRIST_TURN) -> np.ndarray:
+    """(3,) wrist Euler targets moved from ``current`` towards ``target`` by at most ``max_turn``
+    per angle: near the XYZ-Euler singularity (y = ±pi/2) a target's angles jump, and a PD step
+    across such a jump blows the wrist up."""
+    return current + np.clip(target - current, -max_turn, max_turn)

@@ -14,7 +14,6 @@ from pathlib import Path
 import pytest
 
 from hoi_agents import cli
-from hoi_agents.config import TrainConfig, from_dict
 from test_agents_cli import TINY, hoi
 
 HANG = 180  # s: generous bound for a command that must exit (a hang never ends)
