@@ -14,6 +14,8 @@ code 1 before any work starts; training stops its worker processes on every way 
 
 from __future__ import annotations
 
+import hoi_agents.headless  # noqa: F401  (first: MUJOCO_GL before mujoco is imported)
+
 import argparse
 import contextlib
 import copy

@@ -19,6 +19,8 @@ that holds (else of the policy).
 
 from __future__ import annotations
 
+import hoi_agents.headless  # noqa: F401  (first: MUJOCO_GL before mujoco is imported)
+
 import argparse
 import math
 from dataclasses import dataclass, field

@@ -4,9 +4,9 @@
 
 The .pt holds the config, normalizer and actor; the .json the training config and figures (frames,
 iterations, wall-clock of collection + learning from progress.csv); the .png the learning curves.
-The run itself (checkpoint, progress.csv, config.json) is copied to results/bundled_policy_run so
-that ``scripts/train_bundled_policy.sh`` can continue it from a fresh clone; ``--save-run-only``
-does only that, leaving the shipped policy as it is.
+The run's record (progress.csv, config.json) is copied to results/bundled_policy_run; its checkpoint
+stays in the run directory, out of git (``scripts/train_bundled_policy.sh`` continues a run from
+there). ``--save-run-only`` does only the copy, leaving the shipped policy as it is.
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ SAVED_RUN = ROOT / "results" / "bundled_policy_run"
 
 
 def save_run(run: Path) -> None:
-    """Copy the run's checkpoint, progress.csv and config.json to ``SAVED_RUN``."""
+    """Copy the run's progress.csv and config.json to ``SAVED_RUN`` (checkpoints stay out of git)."""
     SAVED_RUN.mkdir(parents=True, exist_ok=True)
-    for name in (CHECKPOINT, PROGRESS, "config.json"):
+    for name in (PROGRESS, "config.json"):
         if (run / name).is_file() and (run / name).resolve() != (SAVED_RUN / name).resolve():
             shutil.copy2(run / name, SAVED_RUN / name)
     print(f"run saved in {SAVED_RUN}")

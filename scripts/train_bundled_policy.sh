@@ -2,16 +2,12 @@
 # Train (or continue) the bundled right-hand grasping policy and save the run in results/; it is
 # exported into the package only on request (EXPORT=1), once it beats Label+PD.
 #   [EXPORT=1] bash scripts/train_bundled_policy.sh [ITERATIONS]   # resumes runs/bundled_right if it exists
-# The run is checkpointed every 10 iterations; rerunning continues where it stopped, also on a
-# fresh clone (from the copy that the export step keeps in results/bundled_policy_run).
+# The run is checkpointed every 10 iterations in runs/bundled_right (not in git); rerunning continues
+# where it stopped. The export step copies its progress.csv and config to results/bundled_policy_run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ITERATIONS=${1:-3000}
 RUN=runs/bundled_right
-SAVED=results/bundled_policy_run  # the committed copy of the run (checkpoint, progress.csv, config)
-if [ ! -f "$RUN/checkpoint.pt" ] && [ -f "$SAVED/checkpoint.pt" ]; then
-  mkdir -p "$RUN" && cp "$SAVED"/* "$RUN"/  # continue the committed run on a fresh clone
-fi
 # reward scale 0.01: the reference's absolute value clip (0.2) lets a critic starting at 0 move only
 # 0.2 per update towards returns of about -250; scaled, it converges in a few iterations
 # a fresh run (a resumed one keeps its own config): half the episodes start at the label, and the

@@ -1,5 +1,6 @@
 """Packaging: hoi_gym stays torch-free, gymnasium-robotics' assets load, the pins' reasons hold."""
 
+import os
 import subprocess
 import sys
 
@@ -59,3 +60,18 @@ def test_pettingzoo_is_pinned_because_gymnasium_robotics_requires_and_imports_it
     assert "pettingzoo==1.28.0" in _pyproject()["project"]["dependencies"]
     code = "import sys, gymnasium as gym, gymnasium_robotics; gym.register_envs(gymnasium_robotics); assert 'pettingzoo' in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_import_leaves_the_gl_backend_to_the_user_and_rendering_says_what_to_set():
+    """``import hoi_gym`` does not set MUJOCO_GL; without a display or a backend, rendering fails
+    with an error that names MUJOCO_GL; the ``hoi`` application picks EGL itself."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    code = ("import os, hoi_gym; print(os.environ.get('MUJOCO_GL'));\n"
+            "from hoi_gym.sim import SceneRenderer, hand_object_scene\n"
+            "try:\n    SceneRenderer(hand_object_scene().model, 32, 24)\nexcept RuntimeError as e:\n    print(e)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    first, message = out.stdout.splitlines()[:2]
+    assert first == "None" and "MUJOCO_GL=egl" in message
+    app = subprocess.run([sys.executable, "-c", "import os, hoi_agents.cli; print(os.environ['MUJOCO_GL'])"],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert app.stdout.strip() == "egl"

@@ -84,7 +84,11 @@ class SceneRenderer:
 
     def __init__(self, model: mujoco.MjModel, width: int = 640, height: int = 480,
                  geom_rgba: Mapping[int, Sequence[float]] | None = None):
-        self._renderer = mujoco.Renderer(model, height=height, width=width)
+        try:
+            self._renderer = mujoco.Renderer(model, height=height, width=width)
+        except mujoco.FatalError as err:  # no OpenGL context: MuJoCo tried GLFW without a display
+            raise RuntimeError(f"offscreen rendering needs an OpenGL backend ({err}); on a machine without a display, "
+                               "set MUJOCO_GL=egl (or osmesa) before mujoco is first imported") from None
         self._camera = mujoco.MjvCamera()
         self._option = mujoco.MjvOption()
         self._rgba = {int(g): np.asarray(c, dtype=np.float32) for g, c in (geom_rgba or {}).items()}
