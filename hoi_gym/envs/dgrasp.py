@@ -21,7 +21,7 @@ from gymnasium.utils import EzPickle
 from hoi_gym import frames
 from hoi_gym import checks
 from hoi_gym.grasps import GraspReference, generate, load_reference_set
-from hoi_gym.hand import HAND_DOF, SIDES, joint_limits
+from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, SIDES, joint_limits
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.envs.base import RENDER_MODES, SimCore
 from hoi_gym.sim import TIMESTEP, HandIndex, contact_pair_links, hand_object_scene, link_contacts
@@ -416,7 +416,7 @@ class DGraspEnv(gym.Env, EzPickle):
         the unweighted r_c): this step's, if already known."""
         target = self.goal.target_contacts
         if achieved is None:
-            achieved = np.zeros(16, bool) if state is None else state.link_forces > 0
+            achieved = np.zeros(N_CONTACT_LINKS, bool) if state is None else state.link_forces > 0
         if ratio is None:
             ratio = imitation.contact_reward(target, achieved.astype(float))
         return {

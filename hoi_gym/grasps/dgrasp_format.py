@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hoi_gym.grasps.reference import N_CONTACT_LINKS, N_KEYPOINTS, GraspReference
+from hoi_gym.grasps.reference import GraspReference
+from hoi_gym.hand import N_CONTACT_LINKS, N_KEYPOINTS
 from hoi_gym.hand import HAND_DOF
 from hoi_gym.objects.ycb import ycb_table
 

@@ -27,12 +27,9 @@ import numpy as np
 from hoi_gym import frames
 from hoi_gym.checks import QUAT_TOLERANCE, check_array
 from hoi_gym.io import save_npz_atomic
-from hoi_gym.hand import HAND_DOF, SIDES, pose_from_qpos, qpos_from_pose
+from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, SIDES, pose_from_qpos, qpos_from_pose
 
 FORMAT_VERSION = 1
-N_FINGER_DOF = HAND_DOF - 6
-N_KEYPOINTS = 21
-N_CONTACT_LINKS = 16
 SPLITS = ("train", "test")
 
 # per-reference array fields, in file order, with their per-reference shapes

@@ -16,7 +16,12 @@ import numpy as np
 from hoi_gym.hand.tables import FINGER_JOINTS, FINGERS, LINK_PARTS, skeleton_rows
 
 SIDES = ("right", "left")
-HAND_DOF = 51
+HAND_DOF = 51  # wrist position (3), wrist XYZ Euler angles (3), 15 finger joints x 3 hinges
+N_FINGER_DOF = HAND_DOF - 6
+N_KEYPOINTS = 21  # keypoint_names(): wrist, 15 joints, 5 tips
+N_CONTACT_LINKS = 16  # contact_link_names(): palm, then proximal/middle/distal per finger
+TIP_KEYPOINTS = slice(16, 21)  # the 5 fingertips among the keypoints
+THUMB_LINKS = slice(13, 16)  # the thumb's proximal, middle, distal links among the contact links
 MIRROR = np.diag([1.0, 1.0, -1.0])  # right-hand palm frame -> left-hand palm frame
 
 

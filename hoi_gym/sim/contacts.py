@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from hoi_gym.hand import N_CONTACT_LINKS
 from hoi_gym.sim.parts import HandIndex
 
 
@@ -40,7 +41,7 @@ def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand: HandIndex, b
     if pair_links is None:
         pair_links = contact_pair_links(model, hand, body_id)
     links, forces = link_contacts(model, data, pair_links)
-    flags = np.zeros(16, dtype=bool)
+    flags = np.zeros(N_CONTACT_LINKS, dtype=bool)
     flags[links] = True
     return flags, forces
 
@@ -54,18 +55,18 @@ def link_contacts(model: mujoco.MjModel, data: mujoco.MjData,
     """The contact link of each of the current contacts that :func:`contact_pair_links`
     (``pair_links``) maps to one, in contact order (k,), and the force magnitudes per link (16,) [N]."""
     if data.ncon == 0:
-        return _NO_LINKS, np.zeros(16)
+        return _NO_LINKS, np.zeros(N_CONTACT_LINKS)
     geom = data.contact.geom  # (ncon, 2)
     links = pair_links[geom[:, 0], geom[:, 1]]
     where = (links >= 0).nonzero()[0]  # np.flatnonzero less its wrapper
     if len(where) == 0:
-        return _NO_LINKS, np.zeros(16)
+        return _NO_LINKS, np.zeros(N_CONTACT_LINKS)
     link = links[where]
     wrench = np.empty((len(where), 6))
     for row, i in zip(wrench, where.tolist()):
         mujoco.mj_contactForce(model, data, i, row)
     # bincount sums in contact order, as a loop of forces[link] += ‖f‖ would
-    return link, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=16)
+    return link, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=N_CONTACT_LINKS)
 
 
 def link_distances(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.ndarray, geom_link: np.ndarray,
@@ -76,8 +77,8 @@ def link_distances(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.nd
 
     hand_geoms: the hand's collision geom ids; geom_link: :func:`link_of_geom`. Returns (16,), (16, 3).
     """
-    dist = np.full(16, float(distmax))
-    normal = np.zeros((16, 3))
+    dist = np.full(N_CONTACT_LINKS, float(distmax))
+    normal = np.zeros((N_CONTACT_LINKS, 3))
     fromto = np.zeros(6)
     for g in hand_geoms:
         link = geom_link[g]

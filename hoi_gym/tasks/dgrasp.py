@@ -32,8 +32,8 @@ from hoi_gym.checks import as_array
 from hoi_gym.tasks import imitation
 from hoi_gym.tasks.imitation import IMPULSE_CAP_PER_KG, wrap_angle
 from hoi_gym.grasps import pregrasp
-from hoi_gym.grasps.reference import N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, GraspReference
-from hoi_gym.hand import HAND_DOF, open_pose
+from hoi_gym.grasps.reference import GraspReference
+from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, THUMB_LINKS, open_pose
 
 BETA_RATES = (0.001, 0.0005)  # motion-synthesis ramps per step: position, rotation
 
@@ -459,7 +459,6 @@ GOAL_RANGES = {  # SPEC motion test: |xy| <= 0.2 m, z 0.01-0.3 m above the start
     "easy": dict(xy=0.2, z=(0.01, 0.3), rotation=0.5),
     "hard": dict(xy=0.2, z=(0.01, 0.3), rotation=1.2),
 }
-THUMB_LINKS = slice(13, 16)  # the thumb's proximal, middle, distal links in contact_link_names()
 
 
 def grasp_success(achieved: np.ndarray, contact_ratio: float) -> bool:

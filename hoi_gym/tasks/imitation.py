@@ -14,9 +14,8 @@ import math
 import numpy as np
 
 from hoi_gym.checks import as_array
-from hoi_gym.grasps.reference import N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS
+from hoi_gym.hand import N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, TIP_KEYPOINTS
 
-TIP_KEYPOINTS = slice(16, 21)  # the 5 fingertips in keypoint_names() order
 TIP_WEIGHT = 4.0  # fingertips weigh 4x the other keypoints in r_x
 TERM_CLIP = -10.0  # every reward term is clipped at >= -10
 IMPULSE_CAP_PER_KG = 5.0  # lambda: the impulse term saturates at lambda * m_o
