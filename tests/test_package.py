@@ -8,7 +8,8 @@ import pytest
 
 
 def test_hoi_gym_does_not_import_torch():
-    code = ("import sys, hoi_gym, hoi_gym.hand, hoi_gym.objects, hoi_gym.grasps, hoi_gym.sim, hoi_gym.envs, hoi_gym.evaluation; "
+    code = ("import sys, hoi_gym, hoi_gym.hand, hoi_gym.objects, hoi_gym.grasps, hoi_gym.robot, hoi_gym.sim, "
+            "hoi_gym.sim.pointcloud, hoi_gym.envs, hoi_gym.evaluation; "
             "assert 'torch' not in sys.modules, 'torch imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
 

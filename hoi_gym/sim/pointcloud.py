@@ -1,0 +1,167 @@
+"""Segmented point clouds from a model camera (SPEC §3: the Panda's wrist camera).
+
+Two paths give the same cloud for the same state, pixel for pixel:
+- :class:`RayCastCamera` (the default; no OpenGL): one ray per pixel centre from the camera
+  through ``mujoco.mj_multiRay``;
+- :class:`RenderedCamera`: MuJoCo's renderer, depth + segmentation images, deprojected.
+Both see only the classed geoms (``geom_classes``: e.g. the visual geoms of the object and of the
+human hand) and the given ``occluders`` (e.g. the table or the robot's fingers), which hide what is
+behind them but give no points; every other geom is transparent to both (so the table is never in
+a cloud). Ray casting costs little per seen geom, except for meshes next to the camera: the
+Panda's hand housing, which the wrist camera sits beside, triples its time as an occluder.
+
+Camera frame (MuJoCo's): x right, y up, the camera looks along -z. Pixels are row-major from the
+top-left corner; intrinsics from the camera's vertical field of view ``fovy`` and the image's
+aspect, as MuJoCo renders it.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Iterator, Sequence
+
+import mujoco
+import numpy as np
+
+from hoi_gym.frames import to_local, to_world
+
+VISUAL_GROUP = 2
+_SEEN, _HIDDEN = 0, 5  # geom groups the seen / the other geoms get for the duration of a call
+_ONLY_SEEN = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """Points seen by a camera, one per classed pixel."""
+
+    points: np.ndarray  # (n, 3) float64 [m], in the camera frame or the camera's ``frame_body``'s
+    classes: np.ndarray  # (n,) int32 >= 1, the geom's class
+    geoms: np.ndarray  # (n,) int32 geom ids
+    pixels: np.ndarray  # (n,) int64 flat pixel indices (row * width + column)
+
+
+def geom_classes(model: mujoco.MjModel, bodies_per_class: Sequence[Sequence[int]],
+                 geomgroup: int = VISUAL_GROUP) -> np.ndarray:
+    """(ngeom,) int32 class of each geom: k + 1 for the geoms in group ``geomgroup`` of the bodies
+    ``bodies_per_class[k]``, 0 (not in clouds) for the others."""
+    classes = np.zeros(model.ngeom, dtype=np.int32)
+    for k, bodies in enumerate(bodies_per_class):
+        classes[body_geoms(model, bodies, geomgroup)] = k + 1
+    return classes
+
+
+def body_geoms(model: mujoco.MjModel, bodies: Sequence[int], geomgroup: int = VISUAL_GROUP) -> np.ndarray:
+    """Ids of the geoms in group ``geomgroup`` of ``bodies``, e.g. occluders."""
+    of_bodies = np.isin(model.geom_bodyid, np.asarray(bodies, dtype=np.int64))
+    return np.flatnonzero(of_bodies & (model.geom_group == geomgroup))
+
+
+def pixel_rays(fovy: float, width: int, height: int) -> np.ndarray:
+    """(height * width, 3) directions through the pixel centres in the camera frame, scaled to
+    z = -1 (so a point at depth z along the optical axis is z times its ray); fovy in degrees."""
+    f = 0.5 * height / np.tan(np.deg2rad(fovy) / 2.0)
+    x = (np.arange(width) + 0.5 - 0.5 * width) / f
+    y = (0.5 * height - np.arange(height) - 0.5) / f
+    xx, yy = np.meshgrid(x, y)
+    return np.stack([xx.ravel(), yy.ravel(), -np.ones(width * height)], axis=1)
+
+
+class _Camera:
+    """What both paths share: the camera, the geom classes and the geom groups that show only the
+    seen geoms (mj_multiRay and mjvOption filter geoms by group alone, so for the length of a call
+    the seen geoms get group 0 and the others group 5; the model's groups are restored after)."""
+
+    def __init__(self, model: mujoco.MjModel, camera: int | str, width: int, height: int, geom_class: np.ndarray,
+                 occluders: Sequence[int], frame_body: int | None):
+        self.model, self.camera, self.frame_body = model, model.camera(camera).id, frame_body
+        self.geom_class = np.asarray(geom_class, dtype=np.int32)
+        if self.geom_class.shape != (model.ngeom,):
+            raise ValueError(f"geom_class: expected shape ({model.ngeom},), got {self.geom_class.shape}")
+        seen = self.geom_class > 0
+        seen[np.asarray(occluders, dtype=np.int64)] = True
+        self._groups = np.where(seen, _SEEN, _HIDDEN).astype(model.geom_group.dtype)
+        self._rays = pixel_rays(model.cam_fovy[self.camera], width, height)
+
+    @contextmanager
+    def _only_seen(self) -> Iterator[None]:
+        groups = self.model.geom_group.copy()
+        self.model.geom_group[:] = self._groups
+        try:
+            yield
+        finally:
+            self.model.geom_group[:] = groups
+
+    def _cloud(self, data: mujoco.MjData, pixels: np.ndarray, geoms: np.ndarray, points: np.ndarray) -> PointCloud:
+        """The classed ones of the hits (pixels (n,), geoms (n,), points (n, 3) in the camera frame)."""
+        keep = self.geom_class[geoms] > 0
+        points = points[keep]
+        if self.frame_body is not None:
+            world = to_world(points, data.cam_xpos[self.camera], data.cam_xmat[self.camera].reshape(3, 3))
+            points = to_local(world, data.xpos[self.frame_body], data.xmat[self.frame_body].reshape(3, 3))
+        return PointCloud(points=points, classes=self.geom_class[geoms[keep]], geoms=geoms[keep], pixels=pixels[keep])
+
+
+class RayCastCamera(_Camera):
+    """Point clouds of camera ``camera`` (id or name) at width x height by ray casting, no OpenGL.
+
+    geom_class: (ngeom,) from :func:`geom_classes`; occluders: geom ids that hide but give no
+    points; frame_body: express the points in this body's frame (e.g. the end-effector) instead
+    of the camera's; cutoff: no hits beyond it [m].
+    """
+
+    def __init__(self, model: mujoco.MjModel, camera: int | str, width: int, height: int, geom_class: np.ndarray,
+                 occluders: Sequence[int] = (), frame_body: int | None = None, cutoff: float = 10.0):
+        super().__init__(model, camera, width, height, geom_class, occluders, frame_body)
+        self._unit = self._rays / np.linalg.norm(self._rays, axis=1, keepdims=True)
+        self._cutoff = cutoff
+        self._vec = np.empty_like(self._unit)
+        self._geomid = np.empty(len(self._unit), dtype=np.int32)
+        self._dist = np.empty(len(self._unit))
+
+    def __call__(self, data: mujoco.MjData) -> PointCloud:
+        """The cloud of the current state (after mj_forward / mj_step: camera poses are current)."""
+        np.matmul(self._unit, data.cam_xmat[self.camera].reshape(3, 3).T, out=self._vec)
+        with self._only_seen():
+            mujoco.mj_multiRay(self.model, data, data.cam_xpos[self.camera], self._vec.ravel(), _ONLY_SEEN, 1, -1,
+                               self._geomid, self._dist, None, len(self._dist), self._cutoff)
+        pixels = np.flatnonzero(self._geomid >= 0)
+        return self._cloud(data, pixels, self._geomid[pixels], self._unit[pixels] * self._dist[pixels, None])
+
+
+class RenderedCamera(_Camera):
+    """Point clouds of camera ``camera`` from rendered depth + segmentation images (needs OpenGL,
+    e.g. ``MUJOCO_GL=egl``); arguments as :class:`RayCastCamera`. The same cloud up to the depth
+    buffer's precision and the tessellation of curved primitives. Call :meth:`close` (or use
+    ``with``) when done."""
+
+    def __init__(self, model: mujoco.MjModel, camera: int | str, width: int, height: int, geom_class: np.ndarray,
+                 occluders: Sequence[int] = (), frame_body: int | None = None):
+        super().__init__(model, camera, width, height, geom_class, occluders, frame_body)
+        self._renderer = mujoco.Renderer(model, height=height, width=width)
+        self._option = mujoco.MjvOption()
+        self._option.geomgroup[:] = _ONLY_SEEN
+        self._option.sitegroup[:] = 0
+
+    def __call__(self, data: mujoco.MjData) -> PointCloud:
+        """The cloud of the current state."""
+        r = self._renderer
+        with self._only_seen():
+            r.update_scene(data, camera=self.camera, scene_option=self._option)
+        r.enable_depth_rendering()
+        depth = r.render().ravel()  # distance along the optical axis [m]
+        r.disable_depth_rendering()
+        r.enable_segmentation_rendering()
+        seg = r.render().reshape(-1, 2)  # (object id, object type) per pixel, -1 for the background
+        r.disable_segmentation_rendering()
+        pixels = np.flatnonzero(seg[:, 1] == mujoco.mjtObj.mjOBJ_GEOM)
+        return self._cloud(data, pixels, seg[pixels, 0].astype(np.int32), self._rays[pixels] * depth[pixels, None])
+
+    def close(self) -> None:
+        self._renderer.close()
+
+    def __enter__(self) -> "RenderedCamera":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

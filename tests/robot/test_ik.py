@@ -1,0 +1,103 @@
+"""Delta end-effector pose actions, differential IK (mink) and the joint PD that tracks it."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from hoi_gym.frames import geodesic_angle, quat_from_rpy
+from hoi_gym.robot import PandaController, action_to_delta, action_to_target, gripper_targets
+from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION
+from hoi_gym.robot.layout import ACTION_PERIOD, FINGER_OPEN, TIMESTEP
+from hoi_gym.robot.panda import JOINT_LIMITS
+
+STEPS = round(ACTION_PERIOD / TIMESTEP)
+
+
+def test_action_scales_to_the_reference_bounds_and_clips():
+    dpos, dquat = action_to_delta(np.array([1.0, -0.5, 0.0, 1.0, 0.0, -1.0]))
+    np.testing.assert_allclose(dpos, [0.06, -0.03, 0.0])
+    np.testing.assert_allclose(dquat, quat_from_rpy([np.pi / 6, 0.0, -np.pi / 6]))
+    clipped = action_to_delta(np.array([3.0, -0.5, 0.0, 1.5, 0.0, -9.0]))
+    np.testing.assert_allclose(clipped[0], dpos)
+    np.testing.assert_allclose(clipped[1], dquat)
+    assert MAX_TRANSLATION == 0.06 and MAX_ROTATION == np.pi / 6
+    with pytest.raises(ValueError, match="non-finite"):
+        action_to_delta(np.array([np.nan, 0, 0, 0, 0, 0]))
+    with pytest.raises(ValueError, match="shape"):
+        action_to_delta(np.zeros(7))
+
+
+def test_action_applies_in_the_end_effector_frame():
+    # the end-effector turned +90 deg about the world z: its x axis is the world's +y
+    ee_pos, ee_quat = np.array([0.5, 0.0, 1.0]), np.array([np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)])
+    pos, quat = action_to_target(np.array([1.0, 0.0, 0.5, 0.0, 0.0, 1.0]), ee_pos, ee_quat)
+    np.testing.assert_allclose(pos, [0.5, 0.06, 1.03], atol=1e-12)
+    turned = np.radians(90 + 30) / 2  # the half angle of the end-effector's 90 deg and the action's 30
+    np.testing.assert_allclose(quat, [np.cos(turned), 0.0, 0.0, np.sin(turned)], atol=1e-12)
+
+
+def test_gripper_targets():
+    np.testing.assert_array_equal(gripper_targets(closed=True), [0.0, 0.0])
+    np.testing.assert_array_equal(gripper_targets(closed=False), [FINGER_OPEN, FINGER_OPEN])
+
+
+def test_ik_tracks_a_reachable_delta_pose(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    controller = PandaController(m, p)
+    target_pos, target_quat = action_to_target(np.array([0.8, -0.6, 1.0, 0.5, -0.4, 0.7]), *controller.ee_pose(d))
+    for _ in range(4):
+        d.ctrl[p.arm_actuators] = controller.joint_targets(d, target_pos, target_quat)
+        mujoco.mj_step(m, d, STEPS)
+    pos, quat = controller.ee_pose(d)
+    assert np.linalg.norm(pos - target_pos) < 1e-3
+    assert geodesic_angle(quat, target_quat) < 5e-3
+
+
+def test_actions_move_the_hand_in_its_own_frame(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    controller = PandaController(m, p)
+    start, rot = d.xpos[p.hand_body].copy(), d.xmat[p.hand_body].reshape(3, 3).copy()
+    for _ in range(3):  # "forward" along the gripper's approach axis, 3 x 6 cm
+        controller.apply(d, np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
+        mujoco.mj_step(m, d, STEPS)
+    moved = rot.T @ (d.xpos[p.hand_body] - start)  # in the start's hand frame
+    # each target is 6 cm ahead of where the hand is when the action comes; the PD (time constant
+    # 0.1 s, HandoverSim's) covers about 1 - exp(-1.5) = 78% of it within the 0.15 s
+    assert 0.13 < moved[2] < 0.18 and np.linalg.norm(moved[:2]) < 0.01
+
+
+def test_unreachable_target_saturates_within_limits(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    controller = PandaController(m, p)
+    target_pos, target_quat = np.array([0.61, 1.8, 1.0]), controller.ee_pose(d)[1]  # 2.2 m from the base
+    lo, hi = np.array(JOINT_LIMITS).T
+    distances = []
+    for _ in range(30):
+        q = controller.joint_targets(d, target_pos, target_quat)
+        assert np.all((lo <= q) & (q <= hi))
+        d.ctrl[p.arm_actuators] = q
+        mujoco.mj_step(m, d, STEPS)
+        assert np.all((lo - 1e-3 <= d.qpos[p.arm_qpos]) & (d.qpos[p.arm_qpos] <= hi + 1e-3))
+        distances.append(np.linalg.norm(d.xpos[p.hand_body] - target_pos))
+    assert distances[-1] < distances[0] - 0.5  # it went towards the target ...
+    assert abs(distances[-1] - distances[-4]) < 2e-3  # ... and stopped at the edge of the workspace
+    shoulder = d.xpos[p.bodies[2]]
+    assert np.linalg.norm(d.xpos[p.hand_body] - shoulder) > 0.8  # the arm is stretched out
+
+
+def test_ik_keeps_the_hand_off_the_arm(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    controller = PandaController(m, p)
+    target_pos = d.xpos[p.bodies[0]] + [0.0, 0.0, 0.25]  # inside link 1, at the shoulder
+    target_quat = controller.ee_pose(d)[1]
+    ik = mujoco.MjData(controller.ik_model)
+    for _ in range(20):
+        d.ctrl[p.arm_actuators] = controller.joint_targets(d, target_pos, target_quat)
+        ik.qpos[:] = controller.configuration.q
+        mujoco.mj_forward(controller.ik_model, ik)
+        assert ik.ncon == 0, "the IK solution collides with itself"
+        mujoco.mj_step(m, d, STEPS)
+    robot = set(p.bodies)
+    self_contacts = [c for c in d.contact[:d.ncon] if {m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]} <= robot]
+    assert not self_contacts
+    assert np.linalg.norm(d.xpos[p.hand_body] - target_pos) > 0.1

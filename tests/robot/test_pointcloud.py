@@ -1,0 +1,69 @@
+"""Wrist-camera point clouds: ray casting (no OpenGL) and rendered depth + segmentation agree on
+the same state; only classed geoms give points; occluders hide what is behind them."""
+
+import numpy as np
+
+from hoi_gym.sim.pointcloud import RayCastCamera, RenderedCamera, body_geoms, geom_classes, pixel_rays
+
+from .conftest import CAN_POS
+
+OBJECT, HAND = 1, 2
+
+
+def classes(scene):
+    m = scene.model
+    cans, hand = [m.body("can").id, m.body("hidden_can").id], [scene.hand.palm_body, *scene.hand.link_bodies]
+    return geom_classes(m, [cans, hand])
+
+
+def test_pixel_rays_go_through_pixel_centres():
+    # fovy 90: the focal length is half the image height; a 2 x 2 image's pixels sit at +-0.5 / f
+    np.testing.assert_allclose(pixel_rays(90.0, 2, 2),
+                               [[-0.5, 0.5, -1], [0.5, 0.5, -1], [-0.5, -0.5, -1], [0.5, -0.5, -1]])
+    rays = pixel_rays(90.0, 3, 5)  # odd sizes: the centre pixel looks straight ahead
+    np.testing.assert_allclose(rays[7], [0.0, 0.0, -1.0], atol=1e-12)
+    np.testing.assert_allclose(rays[0], [-0.4, 0.8, -1.0])  # f = 2.5: the top-left centre at (-1, 2) pixels
+
+
+def test_ray_cast_and_rendered_clouds_agree(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    occluders = body_geoms(m, [m.body("table").id, *p.finger_bodies])
+    ray = RayCastCamera(m, p.camera, 96, 96, classes(scene), occluders)(d)
+    with RenderedCamera(m, p.camera, 96, 96, classes(scene), occluders) as camera:
+        rendered = camera(d)
+    assert np.sum(ray.classes == OBJECT) > 50 and np.sum(ray.classes == HAND) > 50
+    common, i, j = np.intersect1d(ray.pixels, rendered.pixels, return_indices=True)
+    assert len(common) >= 0.98 * len(np.union1d(ray.pixels, rendered.pixels))  # silhouettes may differ by a pixel
+    np.testing.assert_array_equal(ray.geoms[i], rendered.geoms[j])
+    error = np.linalg.norm(ray.points[i] - rendered.points[j], axis=1)
+    assert np.percentile(error, 95) < 5e-4 and error.max() < 3e-3
+
+
+def test_only_classed_geoms_give_points_and_occluders_hide(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    cls, hidden = classes(scene), m.body("hidden_can").id
+    table = body_geoms(m, [m.body("table").id])
+    see_through = RayCastCamera(m, p.camera, 64, 64, cls)(d)
+    occluded = RayCastCamera(m, p.camera, 64, 64, cls, occluders=table)(d)
+    robot = np.isin(m.geom_bodyid, p.bodies)
+    for cloud in (see_through, occluded):
+        assert np.all(cls[cloud.geoms] > 0)
+        assert not np.any(np.isin(cloud.geoms, table)) and not np.any(robot[cloud.geoms])
+    assert np.sum(m.geom_bodyid[see_through.geoms] == hidden) > 5  # the can under the table, seen through it
+    assert not np.any(m.geom_bodyid[occluded.geoms] == hidden)  # ... and hidden by it
+    visible = m.geom_bodyid[see_through.geoms] != hidden
+    np.testing.assert_array_equal(see_through.pixels[visible], occluded.pixels)
+
+
+def test_points_lie_on_the_geoms_they_hit(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    cloud = RayCastCamera(m, p.camera, 64, 64, classes(scene), frame_body=0)(d)  # the world body: world coordinates
+    on_can = cloud.classes == OBJECT
+    can = cloud.points[on_can & (m.geom_bodyid[cloud.geoms] == m.body("can").id)]
+    radius = np.linalg.norm(can[:, :2] - CAN_POS[:2], axis=1)  # the can's visual mesh: r 3.3 cm, 10.1 cm tall
+    height = can[:, 2] - CAN_POS[2]
+    assert len(can) > 20 and np.all(radius < 0.0335) and np.all((height > -1e-6) & (height < 0.1015))
+    in_ee = RayCastCamera(m, p.camera, 64, 64, classes(scene), frame_body=p.hand_body)(d)
+    hand_pos, hand_rot = d.xpos[p.hand_body], d.xmat[p.hand_body].reshape(3, 3)
+    np.testing.assert_allclose(hand_pos + in_ee.points @ hand_rot.T, cloud.points, atol=1e-12)
+    assert np.all(in_ee.points[:, 2] > 0.0)  # in front of the gripper, along its approach axis
