@@ -27,8 +27,9 @@ HandoverSim loads) or HandoverSim:
   hand sag 1.7 mm at home, 8 mm with the asset's gains).
 
 Names (prefix ``panda_`` by default): bodies ``link0``-``link7``, ``hand``, ``leftfinger``,
-``rightfinger``; joints ``joint1``-``joint7``, ``finger_joint1`` (left, opens along the hand's +y)
-and ``finger_joint2`` (right, along -y), 0 closed, 0.04 m open; position actuators
+``rightfinger`` (finger frames as the URDF's: the right one turned pi about z); joints
+``joint1``-``joint7``, ``finger_joint1`` (left, opens along the hand's +y) and ``finger_joint2``
+(right, along -y), 0 closed, 0.04 m open; position actuators
 ``A_<joint>`` (ctrlrange = joint range); geoms ``<link>_vis`` (group 2, no contacts, no mass),
 ``<link>_col`` (group 3), ``leftfinger_pad`` / ``rightfinger_pad``; site ``tcp`` (between the
 fingertips, 0.1034 m along the hand's z); camera ``wrist_camera`` (0.036 m forward along the hand's
@@ -66,13 +67,13 @@ CAMERA_POS = (0.036, 0.0, 0.036)  # in the hand frame [m]
 CAMERA_XYAXES = (0.0, 1.0, 0.0, 1.0, 0.0, 0.0)  # image right = hand +y, image up = hand +x: it looks along hand +z
 CAMERA_FOVY = 90.0  # [deg] (MuJoCo's fovy is in degrees whatever the compiler's angle unit)
 PAD_HALF_SIZE = (0.0085, 0.0015, 0.0095)  # finger pad box [m], its inner face 0.5 mm proud of the mesh
-PAD_POS = (0.0, 0.001, 0.0445)  # in the left finger's frame (the right one is turned pi about z)
+PAD_POS = (0.0, 0.001, 0.0445)  # in the finger's frame
 FINGER_FRICTION = (1.0, 0.005, 0.0001)
 VISUAL_RGBA = (0.95, 0.96, 0.92, 1.0)
 COLLISION_RGBA = (0.5, 0.6, 0.7, 0.5)
 _RX90 = (np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0)  # URDF rpy (pi/2, 0, 0) of links 6 and 7
 _RZ_MINUS45 = (np.cos(np.pi / 8), 0.0, 0.0, -np.sin(np.pi / 8))  # the hand on the flange
-_RZ180 = (0.0, 0.0, 0.0, 1.0)  # the right finger's geoms
+_RZ180 = (0.0, 0.0, 0.0, 1.0)  # the right finger on the hand
 
 
 def _asset_spec() -> mujoco.MjSpec:
@@ -135,16 +136,15 @@ def add_panda(spec: mujoco.MjSpec, base_pos: Sequence[float] = PANDA_BASE_POS,
         mesh.scale = [1.0, 1.0, 1.0]
     asset.mesh("finger_viz").file = str(ASSET_DIR / "meshes" / "visual" / "finger.stl")
 
-    for side, joint_name, sign in (("left", FINGER_JOINTS[0], 1.0), ("right", FINGER_JOINTS[1], -1.0)):
-        finger = hand.add_body(name=side + "finger", pos=[0.0, 0.0, HAND_TO_FINGER], gravcomp=1.0)
-        finger.add_joint(name=joint_name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, sign, 0.0],
+    for side, joint_name, quat in zip(("left", "right"), FINGER_JOINTS, ((1.0, 0.0, 0.0, 0.0), _RZ180)):
+        finger = hand.add_body(name=side + "finger", pos=[0.0, 0.0, HAND_TO_FINGER], quat=list(quat), gravcomp=1.0)
+        finger.add_joint(name=joint_name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 1.0, 0.0],
                          range=[0.0, FINGER_OPEN], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                          damping=finger_damping, armature=finger_armature)
-        quat = [1.0, 0.0, 0.0, 0.0] if sign > 0 else list(_RZ180)
-        finger.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="finger_viz", quat=quat)
-        finger.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="finger_col", quat=quat, mass=finger_mass)
+        finger.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="finger_viz")
+        finger.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="finger_col", mass=finger_mass)
         finger.add_geom(name=side + "finger_pad", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PAD_HALF_SIZE),
-                        pos=[PAD_POS[0], sign * PAD_POS[1], PAD_POS[2]], density=0.0)
+                        pos=list(PAD_POS), density=0.0)
     hand.add_site(name="tcp", pos=[0.0, 0.0, TCP_OFFSET], size=[0.005, 0, 0], group=4)
     camera = hand.add_camera(name="wrist_camera", pos=list(CAMERA_POS), fovy=CAMERA_FOVY)
     camera.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES

@@ -47,6 +47,10 @@ def test_part_compiles_at_the_handover_layout(scene):
     np.testing.assert_allclose(-cam_rot[:, 2], hand_rot[:, 2], atol=1e-9)
     assert m.cam_fovy[p.camera] == 90.0
     assert [m.geom(g).name for g in p.pad_geoms] == ["panda_leftfinger_pad", "panda_rightfinger_pad"]
+    for pad in p.pad_geoms:  # inside HandoverSim's finger-pad region (finger frame): x +-0.011, y +-0.009, z 0-0.055
+        low, high = m.geom_pos[pad] - m.geom_size[pad], m.geom_pos[pad] + m.geom_size[pad]
+        assert np.all(low >= [-0.011, -0.009, 0.0]) and np.all(high <= [0.011, 0.009, 0.055])
+        assert np.allclose(m.geom_quat[pad], [1, 0, 0, 0])
     robot_geoms = np.flatnonzero(np.isin(m.geom_bodyid, p.bodies))
     visual = robot_geoms[m.geom_group[robot_geoms] == 2]
     assert len(visual) == 11 and np.all(m.geom_contype[visual] == 0) and np.all(m.geom_conaffinity[visual] == 0)
