@@ -15,11 +15,11 @@ import time
 import mujoco
 import numpy as np
 
-from hoi_gym.hand import add_hand, open_pose
+from hoi_gym.hand import open_pose
 from hoi_gym.objects import load_object
-from hoi_gym.robot import PandaController, PandaIndex, action_to_target, add_panda, reset_panda
-from hoi_gym.robot.layout import TABLE_CENTER_XY, TABLE_TOP_Z, TIMESTEP
-from hoi_gym.sim import HandIndex, add_object, add_table, new_spec
+from hoi_gym.robot import PandaController, PandaIndex, action_to_target, reset_panda
+from hoi_gym.robot.layout import TABLE_CENTER_XY, TABLE_TOP_HALF_SIZE, TABLE_TOP_Z, TIMESTEP
+from hoi_gym.sim import Hand, HandIndex, Panda, Table, add_object, new_spec
 from hoi_gym.sim.pointcloud import RayCastCamera, RenderedCamera, body_geoms, geom_classes
 
 
@@ -40,10 +40,10 @@ def main() -> None:
     args = parser.parse_args()
 
     spec = new_spec(timestep=TIMESTEP)
-    add_table(spec, TABLE_TOP_Z, TABLE_CENTER_XY)
-    add_hand(spec, "right")
+    Table(height=TABLE_TOP_Z, half_size=TABLE_TOP_HALF_SIZE, xy=TABLE_CENTER_XY).add(spec)
+    Hand("right").add(spec)
     add_object(spec, load_object("ycb/005_tomato_soup_can"), "can", pos=(0.63, -0.14, 1.20), free=False)
-    add_panda(spec)
+    Panda().add(spec)
     model = spec.compile()
     data = mujoco.MjData(model)
     panda, hand = PandaIndex.of(model), HandIndex.of(model, "right")

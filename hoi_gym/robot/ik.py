@@ -77,9 +77,14 @@ class PandaController:
         p = index.prefix
         spec = mujoco.MjSpec()
         spec.compiler.degree = False
-        add_panda(spec, base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0), prefix=p)
+        add_panda(spec, base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0), prefix=p, collision=(0, 0),
+                  finger_collision=(0, 0))
         self.ik_model = spec.compile()
         self._ik = PandaIndex.of(self.ik_model, p)
+        for g in range(self.ik_model.ngeom):  # the scene's collision bits, which the self-collision limit reads
+            scene_geom = model.geom(self.ik_model.geom(g).name).id
+            self.ik_model.geom_contype[g] = model.geom_contype[scene_geom]
+            self.ik_model.geom_conaffinity[g] = model.geom_conaffinity[scene_geom]
         self.configuration = mink.Configuration(self.ik_model)
         self.task = mink.FrameTask(p + "hand", "body", position_cost=1.0, orientation_cost=orientation_cost,
                                    lm_damping=lm_damping)

@@ -34,9 +34,9 @@ Names (prefix ``panda_`` by default): bodies ``link0``-``link7``, ``hand``, ``le
 ``<link>_col`` (group 3), ``leftfinger_pad`` / ``rightfinger_pad``; site ``tcp`` (between the
 fingertips, 0.1034 m along the hand's z); camera ``wrist_camera`` (0.036 m forward along the hand's
 x and 0.036 m up its z, looking along +z, the approach axis; vertical FOV 90°; HandoverSim's
-``t3d_hand_to_camera``). Collision bits: robot geoms contype 1 / conaffinity 1 (they collide with
-objects, table, hands and the arm's own non-adjacent links); the fingers have conaffinity 0, so
-they do not collide with each other.
+``t3d_hand_to_camera``). Collision bits come from the scene's table (:mod:`hoi_gym.sim.collision`:
+``ROBOT`` for the links, which collide with objects, table, hands and the arm's own non-adjacent
+links; ``ROBOT_FINGER`` for the fingers, which do not collide with each other).
 """
 
 from __future__ import annotations
@@ -91,10 +91,13 @@ def _asset_spec() -> mujoco.MjSpec:
 
 def add_panda(spec: mujoco.MjSpec, base_pos: Sequence[float] = PANDA_BASE_POS,
               base_quat: Sequence[float] = PANDA_BASE_QUAT, prefix: str = "panda_",
-              parent: mujoco.MjsBody | None = None) -> mujoco.MjsBody:
+              parent: mujoco.MjsBody | None = None, *, collision: tuple[int, int],
+              finger_collision: tuple[int, int]) -> mujoco.MjsBody:
     """Add a Panda with its base (``link0``) at ``base_pos`` / ``base_quat`` (wxyz) in ``parent``
-    (default the world body); returns the base body. Resolve it on the compiled model with
-    :meth:`PandaIndex.of`. The arm starts at zero joints: :func:`reset_panda` puts it at home."""
+    (default the world body); returns the base body. ``collision`` / ``finger_collision``:
+    (contype, conaffinity) of the link and finger collision geoms (``hoi_gym.sim.collision.ROBOT`` /
+    ``ROBOT_FINGER`` in a scene). Resolve it on the compiled model with :meth:`PandaIndex.of`. The
+    arm starts at zero joints: :func:`reset_panda` puts it at home."""
     if spec.compiler.degree:
         raise ValueError("add_panda: set spec.compiler.degree = False (joint ranges are in radians)")
     if spec.body(prefix + "link0") is not None:
@@ -159,7 +162,8 @@ def add_panda(spec: mujoco.MjSpec, base_pos: Sequence[float] = PANDA_BASE_POS,
             is_finger = body.endswith("finger")
             if not geom.name:
                 geom.name = body + "_col"
-            geom.group, geom.contype, geom.conaffinity, geom.rgba = 3, 1, 0 if is_finger else 1, list(COLLISION_RGBA)
+            geom.contype, geom.conaffinity = finger_collision if is_finger else collision
+            geom.group, geom.rgba = 3, list(COLLISION_RGBA)
             if is_finger:
                 geom.condim, geom.priority, geom.friction = 4, 1, list(FINGER_FRICTION)
 

@@ -1,7 +1,7 @@
 """Every collision bit of the project's scenes, in one table.
 
 MuJoCo lets geoms a and b collide iff (contype_a & conaffinity_b) or (contype_b & conaffinity_a).
-Bit 0 is the world of rigid things (objects, table, floor; the robot later), bits 1 and 2 the right
+Bit 0 is the world of rigid things (objects, table, floor, the robot), bits 1 and 2 the right
 and left hand, bit 3 a table that must not touch the hands. A hand's geoms never collide with its
 own other links; the two hands collide with each other and with everything on bit 0. Visual geoms
 collide with nothing.
@@ -25,6 +25,8 @@ TABLE: Bits = (WORLD, WORLD)
 TABLE_WITHOUT_HANDS: Bits = (TABLE_ONLY, WORLD)
 FLOOR: Bits = (WORLD, WORLD)
 HAND: dict[str, Bits] = {"right": (RIGHT_HAND, WORLD | LEFT_HAND), "left": (LEFT_HAND, WORLD | RIGHT_HAND)}
+ROBOT: Bits = (WORLD, WORLD)  # the Panda's links
+ROBOT_FINGER: Bits = (WORLD, 0)  # the Panda's fingers: not with each other, with everything the links meet
 NONE: Bits = (0, 0)  # a model built for kinematics only (forward kinematics of the hand)
 
 

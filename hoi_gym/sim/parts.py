@@ -16,6 +16,8 @@ import numpy as np
 
 from hoi_gym.hand import HAND_DOF, add_hand, contact_link_names, joint_names, keypoint_names, open_pose, prefix
 from hoi_gym.objects.asset import ObjectAsset
+from hoi_gym.robot import PandaIndex, add_panda
+from hoi_gym.robot.layout import PANDA_BASE_POS, PANDA_BASE_QUAT
 from hoi_gym.sim import collision
 from hoi_gym.sim.objects import add_object
 
@@ -186,3 +188,24 @@ class RigidObject:
         body = model.body(self.asset.name).id
         free = int(model.jnt_qposadr[model.body_jntadr[body]]) if self.free else None
         return ObjectIndex(body=body, free_qpos=free)
+
+
+@dataclass(frozen=True)
+class Panda:
+    """A Franka Panda (:func:`hoi_gym.robot.add_panda`) with its base at ``base_pos`` / ``base_quat``
+    (default: HandoverSim's), names prefixed ``prefix``."""
+
+    base_pos: tuple[float, float, float] = tuple(PANDA_BASE_POS)
+    base_quat: tuple[float, float, float, float] = tuple(PANDA_BASE_QUAT)
+    prefix: str = "panda_"
+
+    @property
+    def name(self) -> str:
+        return self.prefix.rstrip("_")
+
+    def add(self, spec: mujoco.MjSpec) -> None:
+        add_panda(spec, self.base_pos, self.base_quat, self.prefix, collision=collision.ROBOT,
+                  finger_collision=collision.ROBOT_FINGER)
+
+    def index(self, model: mujoco.MjModel) -> PandaIndex:
+        return PandaIndex.of(model, self.prefix)

@@ -6,11 +6,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from hoi_gym.hand import add_hand, open_pose
+from hoi_gym.hand import open_pose
 from hoi_gym.objects import load_object
-from hoi_gym.robot import PandaIndex, add_panda, reset_panda
+from hoi_gym.robot import PandaIndex, reset_panda
 from hoi_gym.robot.layout import TABLE_CENTER_XY, TABLE_TOP_HALF_SIZE, TABLE_TOP_Z, TIMESTEP
-from hoi_gym.sim import HandIndex, add_object, new_spec
+from hoi_gym.sim import Hand, HandIndex, Panda, add_object, new_spec
 
 CAN_POS = (0.63, -0.14, 1.20)  # in front of the wrist camera at home, 0.3 m away
 HAND_WRIST = (0.52, -0.10, 1.18)  # beside it
@@ -43,13 +43,13 @@ def handover_scene() -> HandoverScene:
     table.add_geom(name="table_col", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_TOP_HALF_SIZE), group=3)
     table.add_geom(name="table_vis", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_TOP_HALF_SIZE), group=2,
                    contype=0, conaffinity=0)
-    add_hand(spec, "right")
+    Hand("right").add(spec)
     can = load_object("ycb/005_tomato_soup_can")
     add_object(spec, can, "can", pos=CAN_POS, free=False)
     add_object(spec, can, "hidden_can", pos=UNDER_TABLE, free=False)
     probe = spec.worldbody.add_body(name="probe", mocap=True, pos=list(PROBE_PARK))
     probe.add_geom(name="probe", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PROBE_HALF_SIZE), group=3)
-    add_panda(spec)
+    Panda().add(spec)
     model = spec.compile()
     scene = HandoverScene(model, mujoco.MjData(model), PandaIndex.of(model), HandIndex.of(model, "right"))
     scene.reset()

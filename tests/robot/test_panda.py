@@ -5,10 +5,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from hoi_gym.robot import PandaController, PandaIndex, add_panda, reset_panda
+from hoi_gym.robot import PandaController, PandaIndex, reset_panda
 from hoi_gym.robot.layout import FINGER_OPEN, HOME_JOINTS, PANDA_BASE_POS, PANDA_BASE_QUAT, TIMESTEP
 from hoi_gym.robot.panda import JOINT_LIMITS
-from hoi_gym.sim import new_spec
+from hoi_gym.sim import Panda, new_spec
 
 from .conftest import PROBE_HALF_SIZE
 
@@ -62,7 +62,7 @@ def test_part_compiles_at_the_handover_layout(scene):
 
 def test_joints_follow_franka_kinematics_and_limits():
     spec = new_spec()
-    add_panda(spec, base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0))
+    Panda(base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0)).add(spec)
     m = spec.compile()
     d, p = mujoco.MjData(m), PandaIndex.of(m)
     lo, hi = np.array(JOINT_LIMITS).T
@@ -77,14 +77,14 @@ def test_joints_follow_franka_kinematics_and_limits():
 
 def test_part_rejects_a_second_panda_with_the_same_prefix_and_degrees():
     spec = new_spec()
-    add_panda(spec)
+    Panda().add(spec)
     with pytest.raises(ValueError, match="already has a Panda"):
-        add_panda(spec)
-    add_panda(spec, prefix="panda2_", base_pos=(1.5, 0.0, 0.0))
+        Panda().add(spec)
+    Panda(prefix="panda2_", base_pos=(1.5, 0.0, 0.0)).add(spec)
     assert PandaIndex.of(spec.compile(), "panda2_").arm_qpos.tolist() == list(range(9, 16))
     degrees = mujoco.MjSpec()
     with pytest.raises(ValueError, match="degree"):
-        add_panda(degrees)
+        Panda().add(degrees)
 
 
 def test_home_holds_under_gravity(scene):
