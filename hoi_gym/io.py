@@ -1,9 +1,11 @@
-"""Safe file writing shared by the packages."""
+"""Safe file writing and reading shared by the packages."""
 
 from __future__ import annotations
 
 import os
 import secrets
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -38,3 +40,17 @@ def check_writable_dir(path: str | os.PathLike) -> None:
             pass
     except OSError as exc:
         raise OSError(exc.errno, f"{path} is not a writable folder ({exc.strerror or exc})") from None
+
+
+def read_npz(path: Path, what: str) -> dict[str, np.ndarray]:
+    """Every array of the .npz file ``path`` (no pickles); ValueError naming the file as a ``what``
+    (e.g. "grasp reference file") when it is not a readable .npz archive."""
+    with open(path, "rb") as f:  # our handle: np.load leaks its own when the archive is corrupt
+        if f.read(4) != b"PK\x03\x04":  # np.load would otherwise try .npy or pickle
+            raise ValueError(f"{path}: not a {what} (expected an .npz archive)")
+        f.seek(0)
+        try:
+            with np.load(f, allow_pickle=False) as npz:
+                return {key: npz[key] for key in npz.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+            raise ValueError(f"{path}: not a readable {what} (.npz): {err}") from None

@@ -16,8 +16,6 @@ import dataclasses
 import json
 import math
 import os
-import zipfile
-import zlib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +24,7 @@ import numpy as np
 
 from hoi_gym import frames
 from hoi_gym.checks import QUAT_TOLERANCE, check_array
-from hoi_gym.io import save_npz_atomic
+from hoi_gym.io import read_npz, save_npz_atomic
 from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, SIDES, pose_from_qpos, qpos_from_pose
 
 FORMAT_VERSION = 1
@@ -190,7 +188,7 @@ def load_references(path: str | os.PathLike, split: str | None = None) -> list[G
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"grasp reference file not found: {path}")
-    data = _read_npz(path)
+    data = read_npz(path, "grasp reference file")
 
     def get(key: str) -> np.ndarray:
         if key not in data:
@@ -231,18 +229,6 @@ def load_references(path: str | os.PathLike, split: str | None = None) -> list[G
         except (TypeError, ValueError) as err:  # a field of the wrong kind or value: a corrupt file
             raise ValueError(f"{path}: reference {i}: {err}") from None
     return refs
-
-
-def _read_npz(path: Path) -> dict[str, np.ndarray]:
-    with open(path, "rb") as f:  # our handle: np.load leaks its own when the archive is corrupt
-        if f.read(4) != b"PK\x03\x04":  # np.load would otherwise try .npy or pickle
-            raise ValueError(f"{path}: not a grasp reference file (expected an .npz archive)")
-        f.seek(0)
-        try:
-            with np.load(f, allow_pickle=False) as npz:
-                return {key: npz[key] for key in npz.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
-            raise ValueError(f"{path}: not a readable grasp reference file (.npz): {err}") from None
 
 
 def _unit_quat(name: str, quat: np.ndarray) -> np.ndarray:

@@ -15,9 +15,10 @@ from .asset import PRIMITIVE_KINDS, CollisionPrimitive, ConvexPart, ObjectAsset
 from .cache import cache_dir
 from .mesh_import import from_mesh
 from .procedural import FAMILIES, procedural_objects
-from .registry import COLLECTIONS, list_objects, load_object
+from .registry import COLLECTIONS, check_object_name, list_objects, load_object
 
 __all__ = [
+    "check_object_name",
     "COLLECTIONS",
     "FAMILIES",
     "PRIMITIVE_KINDS",

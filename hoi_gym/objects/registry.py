@@ -41,14 +41,20 @@ def load_object(name: str, **kw) -> ObjectAsset:
     return dataclasses.replace(asset, **kw) if kw else asset
 
 
-def _builtin(name: str) -> ObjectAsset:
+def check_object_name(name: str) -> None:
+    """ValueError (with suggestions) if ``name`` is no object :func:`load_object` knows, without
+    building it; FileNotFoundError for a mesh path that does not exist."""
+    if Path(name).suffix.lower() in MESH_SUFFIXES:
+        if not Path(name).is_file():
+            raise FileNotFoundError(f"object mesh not found: {name}")
+        return
     collection, _, rest = name.partition("/")
     if collection == ycb.COLLECTION and name in ycb.ycb_names():
-        return ycb.ycb_proxy(rest)
+        return
     if collection == procedural.COLLECTION:
         seed, _, index = rest.partition("/")
         if seed.isdigit() and index.isdigit():
-            return procedural.procedural_object(int(seed), int(index))
+            return
         raise ValueError(f"malformed procedural object name {name!r}: expected 'procedural/<seed>/<index>', "
                          "both non-negative integers")
     close = difflib.get_close_matches(name, ycb.ycb_names(), n=3, cutoff=0.5)
@@ -58,3 +64,12 @@ def _builtin(name: str) -> ObjectAsset:
     hint = f"did you mean {', '.join(map(repr, close))}? " if close else ""
     raise ValueError(f"unknown object {name!r}; {hint}names are 'ycb/<name>' (list_objects('ycb')), "
                      f"'procedural/<seed>/<index>' or a mesh file path ({', '.join(MESH_SUFFIXES)})")
+
+
+def _builtin(name: str) -> ObjectAsset:
+    check_object_name(name)
+    collection, _, rest = name.partition("/")
+    if collection == ycb.COLLECTION:
+        return ycb.ycb_proxy(rest)
+    seed, _, index = rest.partition("/")
+    return procedural.procedural_object(int(seed), int(index))
