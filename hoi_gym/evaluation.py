@@ -17,6 +17,7 @@ baselines share the runner.
 from __future__ import annotations
 
 import json
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -166,14 +167,32 @@ def _failed(reference: GraspReference, interp: float, unstable: bool) -> dict:
 
 
 def evaluate(policy: Policy, references: Sequence[GraspReference], from_label: bool = False,
-             grasp_steps: int | None = None, seed: int = 0, desc: str = "episodes", **env_kwargs) -> list[dict]:
+             grasp_steps: int | None = None, seed: int = 0, desc: str = "episodes", workers: int = 1,
+             **env_kwargs) -> list[dict]:
     """Run ``policy`` once on every reference (progress bar); ``from_label`` starts at the label
-    with the table removed after the first step (the baselines' protocol)."""
+    with the table removed after the first step (the baselines' protocol). Episode i is seeded
+    ``seed + i``; ``workers`` > 1 runs contiguous slices of the references in that many processes
+    (``policy`` must pickle) with the same results."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"evaluate: workers must be a positive integer, got {workers!r}")
+    refs = list(references)
+    if workers == 1 or len(refs) < 2:
+        return _evaluate_slice(policy, refs, from_label, grasp_steps, seed, desc, env_kwargs)
+    bounds = np.linspace(0, len(refs), min(workers, len(refs)) + 1).round().astype(int).tolist()
+    with ProcessPoolExecutor(len(bounds) - 1) as pool:
+        jobs = [pool.submit(_evaluate_slice, policy, refs[a:b], from_label, grasp_steps, seed + a, None, env_kwargs)
+                for a, b in zip(bounds[:-1], bounds[1:])]
+        return [e for job in tqdm(jobs, desc=f"{desc} ({len(jobs)} workers)", leave=False) for e in job.result()]
+
+
+def _evaluate_slice(policy: Policy, refs: list[GraspReference], from_label: bool, grasp_steps: int | None,
+                    seed: int, desc: str | None, env_kwargs: dict) -> list[dict]:
+    """:func:`evaluate` on ``refs`` in this process (a progress bar unless ``desc`` is None)."""
     steps = 1 if from_label else (grasp_steps or GRASP_STEPS)
-    env = DGraspMotionEnv(side=references[0].side, references=list(references), grasp_steps=steps, **env_kwargs)
+    env = DGraspMotionEnv(side=refs[0].side, references=refs, grasp_steps=steps, **env_kwargs)
     try:
         return [run_episode(env, policy, ref, from_label, seed + i)
-                for i, ref in enumerate(tqdm(references, desc=desc, leave=False))]
+                for i, ref in enumerate(tqdm(refs, desc=desc, leave=False, **({"disable": True} if desc is None else {})))]
     finally:
         env.close()
 

@@ -29,6 +29,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None,
                         help="default: results/dgrasp_baselines[_left][_perturbed]")
     parser.add_argument("--perturb", type=float, default=0.0, help="label noise scale (0: the references as they are)")
+    parser.add_argument("--workers", type=int, default=2, help="processes (the results do not depend on it)")
     args = parser.parse_args()
     out = args.out or Path("results/dgrasp_baselines" + ("_left" if args.side == "left" else "")
                            + ("_perturbed" if args.perturb else ""))
@@ -42,10 +43,12 @@ def main() -> None:
         rows[name] = {}
         for split in ("train", "test"):
             refs = prepare(references(split))
-            rows[name][split] = summarize(evaluate(zero_policy, refs, from_label=True, desc=f"{name} {split}"))
+            rows[name][split] = summarize(evaluate(zero_policy, refs, from_label=True, desc=f"{name} {split}",
+                                                    workers=args.workers))
             print(name, split, rows[name][split])
     rows["Scripted approach+close"] = {
-        split: summarize(evaluate(ApproachClosePolicy(), references(split), desc=f"scripted {split}"))
+        split: summarize(evaluate(ApproachClosePolicy(), references(split), desc=f"scripted {split}",
+                                                    workers=args.workers))
         for split in ("train", "test")}
     print("Scripted approach+close", rows["Scripted approach+close"])
     meta = {"side": args.side, "references": "bundled ycb", "perturb": args.perturb, "mujoco": mujoco.__version__,

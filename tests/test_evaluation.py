@@ -153,3 +153,13 @@ def test_stop_on_failure_ends_a_failing_episode_early_with_the_same_success():
             assert (env.steps < env.max_steps) == (held == 0.0)  # the failing one stopped before its end
     finally:
         env.close()
+
+
+def test_evaluate_in_worker_processes_gives_the_same_episodes():
+    refs = load_reference_set("ycb", "right", "test")[:3]
+    one = evaluate(ApproachClosePolicy(), refs, seed=5)
+    two = evaluate(ApproachClosePolicy(), refs, seed=5, workers=2)
+    assert [e["success"] for e in one] == [e["success"] for e in two]
+    np.testing.assert_array_equal([e["sim_dist"] for e in one], [e["sim_dist"] for e in two])
+    with pytest.raises(ValueError, match="workers"):
+        evaluate(zero_policy, refs, workers=0)
