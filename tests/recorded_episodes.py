@@ -7,7 +7,7 @@ the whole ``qpos``. ``tests/test_recorded_episodes.py`` replays the cases and co
 being pinned. The cases cover both envs, both start poses, both feature layers, the ablation
 switches, the Label+PD hold, a label without support (the table stops colliding with the hand), the
 motion phase (table removed, wrist gains raised) and the episode after it in the same env (its
-changes undone).
+changes undone). The three references are stored beside the episodes (``recorded_references.npz``).
 """
 
 from __future__ import annotations
@@ -19,21 +19,22 @@ import numpy as np
 
 from hoi_gym.envs import DGraspEnv
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
-from hoi_gym.grasps import load_reference_set
+from hoi_gym.grasps import load_reference_set, load_references, save_references
 
 FILE = Path(__file__).parent / "data" / "recorded_episodes.npz"
+REFERENCES = Path(__file__).parent / "data" / "recorded_references.npz"  # kept, so a new bundled set changes nothing
 
 
-def _refs():
+def _pick_from_bundled() -> list:
+    """A can, the bowl and the first label without support, from the bundled right-hand set."""
     refs = load_reference_set("ycb", "right", "train")
     unsupported = next(i for i, r in enumerate(refs) if r.quality.get("table", 1.0) == 0)
-    return refs, unsupported
+    return [refs[i] for i in (0, 12 * 21, unsupported)]
 
 
 def cases() -> dict[str, tuple]:
     """name -> (env factory, [(reset seed, reset options, steps, action scale)] episodes in one env)."""
-    refs, free = _refs()
-    pick = [refs[i] for i in (0, 12 * 21, free)]
+    pick = load_references(REFERENCES)
     return {
         "grasp_default": (lambda: DGraspEnv(references=pick), [(3, {"reference": 0}, 25, 1.0),
                                                              (4, {"reference": 2}, 20, 0.5)]),
@@ -86,6 +87,8 @@ def run(name: str) -> dict[str, np.ndarray]:
 if __name__ == "__main__":
     if "--write" not in sys.argv:
         sys.exit("usage: python tests/recorded_episodes.py --write   (overwrites " + str(FILE) + ")")
+    if not REFERENCES.exists():
+        save_references(REFERENCES, _pick_from_bundled())
     arrays = {f"{name}/{k}": v for name in cases() for k, v in run(name).items()}
     np.savez_compressed(FILE, **arrays)
     print(f"{FILE}: {len(cases())} cases, {FILE.stat().st_size / 1024:.0f} KiB")
