@@ -9,6 +9,7 @@ from hoi_gym.envs import DGraspMotionEnv
 from hoi_gym.evaluation import (ApproachClosePolicy, evaluate, evaluate_motion, hand_interpenetration, label_tracking_policy,
                                 run_episode, scripted_holds,
                                 markdown_motion_table, markdown_table, summarize, write_results, zero_policy)
+import pinned
 from hoi_gym.grasps import load_reference_set
 
 
@@ -124,7 +125,7 @@ def test_label_tracking_policy_drives_the_hand_to_the_label():
 def test_scripted_approach_close_holds_a_reference_from_its_start():
     """The scripted controller grasps from the reference's pre-grasp start (the env's default, with
     reset noise) through the whole protocol; without its closing phase the same start holds nothing."""
-    ref = load_reference_set("ycb", "right", "train")[12 * 21]  # ycb/024_bowl
+    ref = pinned.bowl()
     env = DGraspMotionEnv(references=[ref])
     try:
         held = run_episode(env, ApproachClosePolicy(), ref, False, seed=0)
@@ -136,14 +137,12 @@ def test_scripted_approach_close_holds_a_reference_from_its_start():
 
 
 def test_scripted_holds_is_the_reachability_of_a_reference():
-    refs = load_reference_set("ycb", "right", "train")
-    assert scripted_holds(refs[12 * 21], seeds=(0, 1)) == 1.0  # ycb/024_bowl
-    assert scripted_holds(refs[0]) == 0.0  # ycb/002_master_chef_can: the closing hand pushes it away
+    assert scripted_holds(pinned.bowl(), seeds=(0, 1)) == 1.0
+    assert scripted_holds(pinned.chef_can()) == 0.0  # the closing hand pushes it away
 
 
 def test_stop_on_failure_ends_a_failing_episode_early_with_the_same_success():
-    refs = load_reference_set("ycb", "right", "train")
-    chef_can, bowl = refs[0], refs[12 * 21]  # the scripted controller drops the first, holds the second
+    chef_can, bowl = pinned.chef_can(), pinned.bowl()  # the scripted controller drops the first, holds the second
     env = DGraspMotionEnv(references=[chef_can, bowl])
     try:
         for ref, held in ((chef_can, 0.0), (bowl, 1.0)):

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from hoi_gym.grasps import load_reference_set, load_references
+import pinned
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "generate_reference_set.py"
 NAME = "ycb/061_foam_brick"
@@ -60,8 +61,7 @@ def test_chunks_keep_only_references_the_scripted_controller_holds(monkeypatch):
     spec = importlib.util.spec_from_file_location("generate_reference_set", SCRIPT)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    bowl = load_reference_set("ycb", "right", "train")[12 * 21]  # held from its start (test_evaluation)
-    brick = load_reference_set("ycb", "right", "train")[0]  # ycb/002_master_chef_can: not held
+    bowl, brick = pinned.bowl(), pinned.chef_can()  # held from its start (test_evaluation), not held
     monkeypatch.setattr(module, "generate", lambda obj, side, n, seed, config=None: [bowl, brick][:n])
     monkeypatch.setattr(module, "scripted_holds", lambda ref, asset=None: float(ref is bowl))
     assert module._chunk(None, "right", 2, 0) == [bowl]
