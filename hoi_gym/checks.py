@@ -118,6 +118,16 @@ def check_options(name: str, options, allowed: Collection[str]) -> dict:
     return dict(options)
 
 
+def check_keywords(owner: str, kwargs: Mapping[str, object], allowed: Collection[str]) -> None:
+    """TypeError for a key of ``kwargs`` that ``owner`` (a class) does not take, worded as Python's
+    own (libraries such as TorchRL's GymEnv recognize it: "got an unexpected keyword argument
+    'frameskip'"), with a close match and the keys ``allowed``."""
+    unknown = [key for key in kwargs if key not in allowed]
+    if unknown:
+        raise TypeError(f"{owner}.__init__() got an unexpected keyword argument {unknown[0]!r}"
+                        f"{_did_you_mean(unknown[0], allowed)}; it takes: {', '.join(allowed)}")
+
+
 def as_array(name: str, value, shape: tuple[int, ...], dtype=np.float64,
            copy: bool | None = None) -> np.ndarray:
     """``value`` as a ``dtype`` array (a copy if ``copy``, else only where a conversion needs one);

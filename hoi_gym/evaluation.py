@@ -24,7 +24,8 @@ import numpy as np
 from tqdm import tqdm
 
 from hoi_gym import frames, metrics
-from hoi_gym.envs.dgrasp_motion import GRASP_STEPS, DGraspMotionEnv
+from hoi_gym.envs.dgrasp import GRASP_STEPS
+from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 from hoi_gym.grasps import GeneratorConfig, GraspReference, synthesis_poses
 from hoi_gym.grasps.correction import correct_reference
 from hoi_gym.hand.builder import KP

@@ -11,8 +11,7 @@ from PIL import Image
 
 from hoi_agents import demo
 from hoi_agents.policy import bundled_policy_path, load_policy
-from hoi_gym.envs.dgrasp import FRAME_SKIP
-from hoi_gym.envs.dgrasp_motion import GRASP_STEPS
+from hoi_gym.envs.dgrasp import FRAME_SKIP, GRASP_STEPS
 from hoi_gym.grasps import load_reference_set
 from hoi_gym.metrics import window_steps
 from hoi_gym.sim import hand_object_scene

@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym.envs import DGraspEnv, DGraspMotionEnv
+from hoi_gym.envs.dgrasp import GRASP_STEPS, DGraspConfig
 from hoi_gym.grasps import load_reference_set, pregrasp
 from hoi_gym.hand import joint_limits, open_pose
 from hoi_gym.tasks import dgrasp as task
@@ -53,6 +54,26 @@ def test_same_seed_same_episode():
     np.testing.assert_array_equal(a[1], b[1])
     c = rollout(env, 8)
     assert not np.array_equal(a[0][0], c[0][0])
+
+
+def test_an_env_from_its_config_is_the_env_from_kwargs(refs):
+    """DGraspEnv.from_config / config_kwargs (what gym.make gets) and the same kwargs written out
+    make the same env: same config, same first observation and steps for a seed."""
+    cfg = DGraspConfig(features="raw", goal_space=False, start_pose="open", frame_skip=10,
+                       reward_weights=task.RewardWeights(position=3.0), grasp_steps=4, goal_range="hard")
+    grasp_kwargs = dict(features="raw", goal_space=False, start_pose="open", frame_skip=10,
+                        reward_weights=task.RewardWeights(position=3.0))
+    for cls, kwargs, config in ((DGraspEnv, grasp_kwargs, DGraspConfig(**grasp_kwargs)),
+                                (DGraspMotionEnv, {**grasp_kwargs, "grasp_steps": 4, "goal_range": "hard"}, cfg)):
+        by_kwargs = cls(references=refs[:3], **kwargs)
+        by_config = cls.from_config(cfg, references=refs[:3])
+        assert by_kwargs.config == by_config.config == config  # the grasp env keeps the motion defaults
+        a, b = rollout(by_kwargs, 5, steps=6), rollout(by_config, 5, steps=6)
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])
+    made = gym.make("HOI/DGrasp-v0", references=refs[:3], **DGraspEnv.config_kwargs(cfg))
+    np.testing.assert_array_equal(made.reset(seed=5)[0], rollout(DGraspEnv(references=refs[:3], **grasp_kwargs), 5)[0][0])
+    assert made.unwrapped.episode_steps == 195 and DGraspConfig().grasp_steps == GRASP_STEPS
 
 
 def test_per_step_state_equals_the_checked_one():

@@ -10,7 +10,8 @@ Reward: w_x r_x + w_q r_q + w_c r_c + w_i r_i + regularisers, each term in ``inf
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass, fields
+from typing import Callable, NamedTuple
 
 import gymnasium as gym
 import mujoco
@@ -18,8 +19,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from hoi_gym import frames
-from hoi_gym import checks
+from hoi_gym import checks, frames, metrics
 from hoi_gym.grasps import GraspReference, generate, load_reference_set
 from hoi_gym.hand import HAND_DOF, SIDES, joint_limits
 from hoi_gym.objects import ObjectAsset, load_object
@@ -33,6 +33,7 @@ from hoi_gym.tasks import imitation
 
 FRAME_SKIP = 13  # control every 13 sim steps, about 30 ms (34.6 Hz)
 EPISODE_STEPS = 195
+GRASP_STEPS = 60  # the motion env's grasping phase: the table drops away at step 61 (SPEC §1)
 
 _LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 _CONTACT_TERM = task.REWARD_TERMS.index("contact")  # r_c's place in the reward terms
@@ -66,119 +67,170 @@ def _as_slice(index: np.ndarray) -> slice | np.ndarray:
     return slice(start, stop) if np.array_equal(index, np.arange(start, stop)) else index
 
 
-def _check_kwargs(side, features, goal_space, contact_reward, wrist_guidance, reward_weights, start_distance,
-                  reset_noise_pos, reset_noise_rot, frame_skip, width, height, label_start_prob, action_bound,
-                  episode_steps) -> None:
-    """The domain checks of DGraspEnv's kwargs (render_mode, collection / split and references
-    are checked where they are used)."""
-    checks.check_choice("side", side, SIDES)
-    checks.check_choice("features", features, ("dgrasp", "raw"))
-    for name, flag in (("goal_space", goal_space), ("contact_reward", contact_reward),
-                       ("wrist_guidance", wrist_guidance)):
-        checks.check_bool(name, flag)
-    if reward_weights is not None:
-        if not isinstance(reward_weights, task.RewardWeights):
-            raise TypeError(f"reward_weights must be a hoi_gym.tasks.dgrasp.RewardWeights, e.g. "
-                            f"RewardWeights(position=2.0), got {type(reward_weights).__name__}")
-        for name, weight in vars(reward_weights).items():  # the terms carry their signs (penalties <= 0)
-            checks.check_non_negative(f"reward_weights.{name}", weight)
-    checks.check_non_negative("start_distance", start_distance)
-    checks.check_non_negative("reset_noise_pos", reset_noise_pos)
-    checks.check_non_negative("reset_noise_rot", reset_noise_rot)
-    checks.check_int("frame_skip", frame_skip, 1)
-    checks.check_int("width", width, 1)
-    checks.check_int("height", height, 1)
-    checks.check_in_range("label_start_prob", label_start_prob, 0.0, 1.0)
-    checks.check_positive("action_bound", action_bound)
-    if episode_steps is not None:
-        checks.check_int("episode_steps", episode_steps, 1)
+@dataclass(frozen=True)
+class DGraspConfig:
+    """Every option of the D-Grasp envs with its SPEC default: the family's one typed config.
+
+    ``HOI/DGrasp-v0`` (:class:`DGraspEnv`) takes the fields but the motion env's (those from
+    ``grasp_steps`` on); ``HOI/DGraspMotion-v0`` (:class:`~hoi_gym.envs.dgrasp_motion.DGraspMotionEnv`)
+    takes all but ``episode_steps``. Either env takes them as kwargs (``gym.make(id, side="left")``)
+    or from a config (``DGraspEnv.from_config(cfg)``) and checks them once, with :meth:`validate`.
+
+    start_pose 'pregrasp' starts at the reference's ``start_qpos`` (D-Grasp's ``qpos_reset``; a
+    reference without one gets :func:`hoi_gym.grasps.pregrasp.median_pregrasp`) with the reference's
+    reset noise: wrist x, y ±reset_noise_pos, z +reset_lift, ±reset_noise_rot on all 48 angles,
+    fingers included; 'open', the earlier start, the open hand start_distance behind the label wrist
+    (along object -> wrist), noise on the wrist x, y and Euler angles only. label_start_prob is
+    reference state initialization, a training curriculum not in the reference. action_bound: the
+    reference does not bound the network output (only the PD targets are clipped to the joint
+    limits); the default 1 keeps Gymnasium's normalized convention, which caps a residual at one
+    scale unit per step (the wrist at 1 mm from its guidance target, a finger at 0.015 rad past its
+    current angle). episode_steps: ``gym.make("HOI/DGrasp-v0")`` passes None, so that its TimeLimit
+    (195, or gym.make's ``max_episode_steps``) ends the episodes.
+    """
+
+    side: str = "right"                    # hand: 'right' or 'left'
+    collection: str = "ycb"                # bundled reference set the episodes draw from (unless references are given)
+    split: str = "train"                   # its split: 'train', 'test' or 'all'
+    features: str = "dgrasp"               # observation: 'dgrasp' (Φ, 279) or 'raw' (the state, 138: w/o feature layer)
+    goal_space: bool = True                # goal blocks of Φ (false: zeroed, the w/o goal-space ablation)
+    contact_reward: bool = True            # contact reward r_c and the impulse term (false: dropped, the ablation)
+    wrist_guidance: bool = True            # wrist PD target biased toward the label (false: the ablation)
+    reward_weights: task.RewardWeights = task.RewardWeights()  # weights of the reward terms
+    start_pose: str = "pregrasp"           # episode start: the reference's pre-grasp ('pregrasp') or the open hand ('open')
+    start_distance: float = 0.1            # 'open' start: the hand this far behind the label wrist [m]
+    reset_noise_pos: float = 0.02          # reset noise on the wrist x, y: uniform in ± this [m]
+    reset_noise_rot: float = 0.05          # reset noise on the angles (pregrasp: all 48; open: the wrist's): ± this [rad]
+    reset_lift: float = task.RESET_LIFT    # 'pregrasp' start: the wrist this much higher [m]
+    label_start_prob: float = 0.0          # curriculum: fraction of episodes starting at the label, no noise (0: reference)
+    action_bound: float = 1.0              # action space [-b, b]^51; the reference leaves the network output unbounded
+    object_inertia: str = "real"           # object inertia: the mesh's ('real') or the reference's identity ('unit')
+    frame_skip: int = FRAME_SKIP           # simulation steps per control step (13: about 30 ms)
+    episode_steps: int | None = EPISODE_STEPS  # grasp env: truncate after this many steps (none: no limit of its own)
+    width: int = 480                       # rgb_array frame width [px]
+    height: int = 360                      # rgb_array frame height [px]
+    grasp_steps: int = GRASP_STEPS         # motion env: control steps of the grasping phase before the table drops
+    window_s: float = metrics.WINDOW_S     # motion env: the object must be held this long after the table drops [s]
+    goal_range: str = "easy"               # motion env: the SPEC's random goal set, 'easy' or 'hard'
+    flat: bool = False                     # motion env: Flat-RL, the policy drives the wrist throughout (no motion module)
+    static_grasp: bool = False             # motion env: fingers frozen at the phase switch
+    motion_wrist_kp: float = task.MOTION_WRIST_KP  # motion env: wrist translation gain during motion synthesis
+
+    def validate(self, spell: Callable[[str], str] = str) -> None:
+        """Raise ValueError / TypeError naming the first field outside its domain as ``spell(field)``
+        (default: the field's name; the ``hoi`` CLI passes its flag). collection and split are
+        checked where the references are loaded (not at all when the env is given references)."""
+        checks.check_choice(spell("side"), self.side, SIDES)
+        checks.check_choice(spell("features"), self.features, ("dgrasp", "raw"))
+        for name in ("goal_space", "contact_reward", "wrist_guidance", "flat", "static_grasp"):
+            checks.check_bool(spell(name), getattr(self, name))
+        if not isinstance(self.reward_weights, task.RewardWeights):
+            raise TypeError(f"{spell('reward_weights')} must be a hoi_gym.tasks.dgrasp.RewardWeights, e.g. "
+                            f"RewardWeights(position=2.0), got {type(self.reward_weights).__name__}")
+        for name, weight in vars(self.reward_weights).items():  # the terms carry their signs (penalties <= 0)
+            checks.check_non_negative(spell(f"reward_weights.{name}"), weight)
+        checks.check_choice(spell("start_pose"), self.start_pose, task.START_POSES)
+        for name in ("start_distance", "reset_noise_pos", "reset_noise_rot", "reset_lift"):
+            checks.check_non_negative(spell(name), getattr(self, name))
+        checks.check_in_range(spell("label_start_prob"), self.label_start_prob, 0.0, 1.0)
+        checks.check_positive(spell("action_bound"), self.action_bound)
+        checks.check_choice(spell("object_inertia"), self.object_inertia, OBJECT_INERTIAS)
+        for name in ("frame_skip", "width", "height"):
+            checks.check_int(spell(name), getattr(self, name), 1)
+        if self.episode_steps is not None:
+            checks.check_int(spell("episode_steps"), self.episode_steps, 1)
+        checks.check_int(spell("grasp_steps"), self.grasp_steps, 0)
+        checks.check_positive(spell("window_s"), self.window_s)
+        checks.check_choice(spell("goal_range"), self.goal_range, tuple(task.GOAL_RANGES))
+        checks.check_positive(spell("motion_wrist_kp"), self.motion_wrist_kp)
+        if self.flat and self.static_grasp:
+            raise ValueError(f"{spell('flat')}=True has no motion synthesis phase to freeze the fingers in "
+                             f"({spell('static_grasp')}=True)")
+
+    def policy_kwargs(self) -> dict:
+        """The options a policy trained with this config depends on (what it observes, what its
+        actions do, the physics it acts in): an evaluation of the policy keeps them. The others are
+        the episode protocol (start, noise, length, goals) and the reward, the evaluation's own."""
+        return {name: getattr(self, name) for name in _POLICY_KWARGS}
+
+
+MOTION_KWARGS = ("grasp_steps", "window_s", "goal_range", "flat", "static_grasp", "motion_wrist_kp")  # motion env only
+_POLICY_KWARGS = ("features", "goal_space", "wrist_guidance", "action_bound", "object_inertia", "frame_skip")
 
 
 class DGraspEnv(gym.Env, EzPickle):
-    """D-Grasp grasping phase. See the module docstring; every weight and switch is a kwarg.
+    """D-Grasp grasping phase. See the module docstring.
 
-    side: 'right' or 'left'. collection / split: the bundled reference set the episodes draw from,
-    or ``references`` (a list of GraspReference) to use instead. features: 'dgrasp' (Φ, 279) or
-    'raw' (the state, 138: the "w/o feature layer" ablation). goal_space=False zeroes the goal blocks
-    of Φ (g_x, g_q, target and matched contacts: the "w/o goal space" ablation). contact_reward=False
-    drops r_c and the impulse term. wrist_guidance=False biases the wrist on its current position.
-    start_pose: 'pregrasp' (default) starts at the reference's ``start_qpos`` (D-Grasp's
-    ``qpos_reset``; a reference without one gets :func:`hoi_gym.grasps.pregrasp.median_pregrasp`),
-    with the reference's reset noise: wrist x, y ±reset_noise_pos,
-    z +reset_lift, ±reset_noise_rot on all 48 angles, fingers included. 'open' is the earlier start:
-    the open hand start_distance [m] behind the label wrist (along object -> wrist), noise on the
-    wrist x, y and Euler angles only.
-    label_start_prob: fraction of episodes that start at the label itself, no noise (reference state
-    initialization, a training curriculum not in the reference; 0 keeps the reference protocol).
-    object_inertia: 'real' (default: the mesh's inertia at the object's mass) or 'unit' (the
-    reference's identity inertia, 1 kg m², for comparisons with the thesis).
-    action_bound: the action space is [-action_bound, action_bound]^51. The reference does not bound
-    the network output (only the PD targets are clipped to the joint limits); the default 1 keeps
-    Gymnasium's normalized convention, which caps a residual at one scale unit per step (the wrist
-    at 1 mm from its guidance target, a finger at 0.015 rad past its current angle).
-    episode_steps: the env truncates episodes after this many steps (195, as the registered id);
-    None: no limit of its own (``gym.make("HOI/DGrasp-v0")`` passes None: its TimeLimit, 195 or
-    gym.make's ``max_episode_steps``, ends the episodes). Every kwarg is checked at construction
-    (ValueError / TypeError naming it).
+    kwargs: the fields of :class:`DGraspConfig` but the motion env's (``KWARGS``), checked at
+    construction (ValueError / TypeError naming them), plus ``references`` (a list of
+    GraspReference, instead of the bundled set of collection / split) and ``render_mode``.
     """
 
+    KWARGS = tuple(f.name for f in fields(DGraspConfig) if f.name not in MOTION_KWARGS)  # the config fields it takes
     RESET_OPTIONS = ("reference", "object", "start_qpos", "hold_pose")  # the keys reset() accepts
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP))}
 
-    def __init__(self, side: str = "right", collection: str = "ycb", split: str = "train",
-                 references: list[GraspReference] | None = None, features: str = "dgrasp",
-                 goal_space: bool = True, contact_reward: bool = True, wrist_guidance: bool = True,
-                 reward_weights: task.RewardWeights | None = None, start_distance: float = 0.1,
-                 reset_noise_pos: float = 0.02, reset_noise_rot: float = 0.05,
-                 frame_skip: int = FRAME_SKIP, render_mode: str | None = None,
-                 width: int = 480, height: int = 360, label_start_prob: float = 0.0,
-                 action_bound: float = 1.0, episode_steps: int | None = EPISODE_STEPS,
-                 start_pose: str = "pregrasp", reset_lift: float = task.RESET_LIFT, object_inertia: str = "real"):
-        EzPickle.__init__(self, side, collection, split, references, features, goal_space, contact_reward,
-                          wrist_guidance, reward_weights, start_distance, reset_noise_pos, reset_noise_rot,
-                          frame_skip, render_mode, width, height, label_start_prob, action_bound, episode_steps,
-                          start_pose, reset_lift, object_inertia)
-        _check_kwargs(side=side, features=features, goal_space=goal_space, contact_reward=contact_reward,
-                      wrist_guidance=wrist_guidance, reward_weights=reward_weights, start_distance=start_distance,
-                      reset_noise_pos=reset_noise_pos, reset_noise_rot=reset_noise_rot, frame_skip=frame_skip,
-                      width=width, height=height, label_start_prob=label_start_prob, action_bound=action_bound,
-                      episode_steps=episode_steps)
-        checks.check_choice("start_pose", start_pose, task.START_POSES)
-        checks.check_non_negative("reset_lift", reset_lift)
-        checks.check_choice("object_inertia", object_inertia, OBJECT_INERTIAS)
-        self.start_pose, self.reset_lift, self.object_inertia = start_pose, float(reset_lift), object_inertia
+    def __init__(self, *, references: list[GraspReference] | None = None, render_mode: str | None = None,
+                 **kwargs):
+        EzPickle.__init__(self, references=references, render_mode=render_mode, **kwargs)
+        self.config = config = self._config(kwargs)
+        self.start_pose, self.reset_lift, self.object_inertia = (
+            config.start_pose, float(config.reset_lift), config.object_inertia)
         if references is not None:
             references = checks.check_instances("references", references, GraspReference)
-        self.label_start_prob, self.action_bound = label_start_prob, float(action_bound)
-        self.episode_steps = episode_steps
-        self.sim = SimCore(frame_skip, render_mode, (width, height))  # checks render_mode
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / (TIMESTEP * frame_skip))}
-        self.side, self.features, self.goal_space = side, features, goal_space
-        self.wrist_guidance, self.frame_skip = wrist_guidance, frame_skip
-        self.start_distance, self.reset_noise_pos, self.reset_noise_rot = start_distance, reset_noise_pos, reset_noise_rot
-        weights = reward_weights or task.RewardWeights()
-        if not contact_reward:
+        self.label_start_prob, self.action_bound = config.label_start_prob, float(config.action_bound)
+        self.episode_steps = config.episode_steps
+        self.sim = SimCore(config.frame_skip, render_mode, (config.width, config.height))  # checks render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / (TIMESTEP * config.frame_skip))}
+        self.side, self.features, self.goal_space = config.side, config.features, config.goal_space
+        self.wrist_guidance, self.frame_skip = config.wrist_guidance, config.frame_skip
+        self.start_distance, self.reset_noise_pos, self.reset_noise_rot = (
+            config.start_distance, config.reset_noise_pos, config.reset_noise_rot)
+        weights = config.reward_weights
+        if not config.contact_reward:
             weights = task.RewardWeights(**{**vars(weights), "contact": 0.0, "impulse": 0.0})
         self.reward_weights, self._weights = weights, task.weight_values(weights)
-        self.references = list(references) if references is not None else load_reference_set(collection, side, split)
+        self.references = (list(references) if references is not None
+                           else load_reference_set(config.collection, config.side, config.split))
         if not self.references:
             raise ValueError("DGraspEnv: no grasp references to draw episodes from")
         for ref in self.references:
             self._check_side(ref)
         self.render_mode = render_mode
         self._assets: dict[str, ObjectAsset] = {}
-        self._limits = joint_limits(side)
+        self._limits = joint_limits(config.side)
         self._lower, self._upper = self._limits.T.copy()
-        dim = task.FEATURE_DIM if features == "dgrasp" else task.RAW_DIM
+        dim = task.FEATURE_DIM if config.features == "dgrasp" else task.RAW_DIM
         big = np.finfo(np.float32).max  # every finite float32: Φ is unnormalized (SPEC), but never inf
         self.observation_space = spaces.Box(-big, big, (dim,), np.float32)
         self.action_space = spaces.Box(-self.action_bound, self.action_bound, (HAND_DOF,), np.float32)
         self._load(self.references[0], self.references[0].object_name)
-        for name, size, buffer in (("width", width, self.model.vis.global_.offwidth),
-                                   ("height", height, self.model.vis.global_.offheight)):
+        for name, size, buffer in (("width", config.width, self.model.vis.global_.offwidth),
+                                   ("height", config.height, self.model.vis.global_.offheight)):
             if size > buffer:
                 raise ValueError(f"{name} must be <= {buffer} (the scene's offscreen buffer), got {size}")
+
+    @classmethod
+    def _config(cls, kwargs: dict) -> DGraspConfig:
+        """``kwargs`` as a checked DGraspConfig (TypeError for one this env does not take)."""
+        checks.check_keywords(cls.__name__, kwargs, ("references", "render_mode", *cls.KWARGS))
+        config = DGraspConfig(**kwargs)
+        config.validate()
+        return config
+
+    @classmethod
+    def config_kwargs(cls, config: DGraspConfig) -> dict:
+        """The kwargs of this env that ``config`` sets (its fields in ``KWARGS``), e.g. for gym.make."""
+        if not isinstance(config, DGraspConfig):
+            raise TypeError(f"config must be a DGraspConfig, got {type(config).__name__}")
+        return {name: getattr(config, name) for name in cls.KWARGS}
+
+    @classmethod
+    def from_config(cls, config: DGraspConfig, *, references: list[GraspReference] | None = None,
+                    render_mode: str | None = None):
+        """The env ``config`` describes (the same as passing its fields as kwargs)."""
+        return cls(references=references, render_mode=render_mode, **cls.config_kwargs(config))
 
     # ------------------------------------------------------------------ scene handling
 

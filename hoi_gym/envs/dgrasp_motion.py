@@ -12,23 +12,23 @@ at the phase switch).
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import EzPickle
 from scipy.spatial.transform import Rotation
 
-from hoi_gym import frames, metrics
-from hoi_gym import checks
-from hoi_gym.envs.dgrasp import DGraspEnv
+from hoi_gym import checks, frames, metrics
+from hoi_gym.envs.dgrasp import DGraspConfig, DGraspEnv
 from hoi_gym.sim import critical_damping, set_pd_gains
 from hoi_gym.tasks import dgrasp as task
 
-GRASP_STEPS = 60  # the table drops away at step 61 (SPEC §1)
 GOAL_FEATURES = 6  # Flat-RL only: goal - object position and rotation vector, in the wrist frame
 
 
 class DGraspMotionEnv(DGraspEnv):
-    """Grasp, remove the table, move the object to a goal. Keyword arguments of DGraspEnv apply.
+    """Grasp, remove the table, move the object to a goal. kwargs: the fields of DGraspConfig but
+    ``episode_steps`` (``KWARGS``), with ``references`` and ``render_mode`` as for DGraspEnv.
 
     goal_range: 'easy' or 'hard' (the SPEC's random goal sets, relative to the object's start).
     reset(options={"goal": (pos (3,), quat (4,))}) fixes the world goal pose of the object: a finite
@@ -41,28 +41,16 @@ class DGraspMotionEnv(DGraspEnv):
 
     RESET_OPTIONS = (*DGraspEnv.RESET_OPTIONS, "goal")
 
-    def __init__(self, grasp_steps: int = GRASP_STEPS, window_s: float = metrics.WINDOW_S,
-                 goal_range: str = "easy", flat: bool = False, static_grasp: bool = False,
-                 motion_wrist_kp: float = task.MOTION_WRIST_KP, **kwargs):
-        checks.check_int("grasp_steps", grasp_steps, 0)
-        checks.check_positive("window_s", window_s)
-        checks.check_choice("goal_range", goal_range, tuple(task.GOAL_RANGES))
-        checks.check_bool("flat", flat)
-        checks.check_bool("static_grasp", static_grasp)
-        checks.check_positive("motion_wrist_kp", motion_wrist_kp)
-        if "episode_steps" in kwargs:
-            raise TypeError("DGraspMotionEnv takes no episode_steps: its episodes last grasp_steps + window_s")
-        if flat and static_grasp:
-            raise ValueError("flat=True has no motion synthesis phase to freeze the fingers in")
-        guidance = kwargs.pop("wrist_guidance", True)
-        super().__init__(wrist_guidance=guidance and not flat, **kwargs)
-        EzPickle.__init__(self, grasp_steps=grasp_steps, window_s=window_s, goal_range=goal_range,
-                          flat=flat, static_grasp=static_grasp, motion_wrist_kp=motion_wrist_kp,
-                          wrist_guidance=guidance, **kwargs)
-        self.grasp_steps, self.window_s, self.goal_range = grasp_steps, window_s, goal_range
-        self.flat, self.static_grasp, self.motion_wrist_kp = flat, static_grasp, motion_wrist_kp
-        self.max_steps = self.episode_steps = grasp_steps + metrics.window_steps(self.dt, window_s)
-        if flat:  # Flat-RL must see the 6D goal: object->goal position and rotation, wrist frame
+    KWARGS = tuple(f.name for f in fields(DGraspConfig) if f.name != "episode_steps")  # the config fields it takes
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)  # checks every kwarg
+        c = self.config
+        self.wrist_guidance = c.wrist_guidance and not c.flat  # Flat-RL: the policy drives the wrist
+        self.grasp_steps, self.window_s, self.goal_range = c.grasp_steps, c.window_s, c.goal_range
+        self.flat, self.static_grasp, self.motion_wrist_kp = c.flat, c.static_grasp, c.motion_wrist_kp
+        self.max_steps = self.episode_steps = c.grasp_steps + metrics.window_steps(self.dt, c.window_s)
+        if c.flat:  # Flat-RL must see the 6D goal: object->goal position and rotation, wrist frame
             big = np.finfo(np.float32).max
             dim = self.observation_space.shape[0] + GOAL_FEATURES
             self.observation_space = spaces.Box(-big, big, (dim,), np.float32)

@@ -9,7 +9,7 @@ import pytest
 
 import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym.envs import DGraspEnv, DGraspMotionEnv
-from hoi_gym.envs.dgrasp import EPISODE_STEPS
+from hoi_gym.envs.dgrasp import EPISODE_STEPS, DGraspConfig
 from hoi_gym.grasps import load_reference_set
 from hoi_gym.objects import load_object
 from hoi_gym.tasks.dgrasp import RewardWeights
@@ -55,10 +55,45 @@ def env():
     ({"action_bound": True}, TypeError, "action_bound must be a number"),
     ({"episode_steps": 0}, ValueError, "episode_steps must be an integer >= 1"),
     ({"split": "val"}, ValueError, "unknown split 'val'"),
+    ({"grasp_steps": 10}, TypeError, r"DGraspEnv.__init__\(\) got an unexpected keyword argument 'grasp_steps'"),
+    ({"frameskip": 2}, TypeError, r"unexpected keyword argument 'frameskip' \(did you mean 'frame_skip'\?\)"),
 ])
 def test_dgrasp_kwargs_are_checked_at_construction(kwargs, error, match):
     with pytest.raises(error, match=match):
         DGraspEnv(**kwargs)
+
+
+@pytest.mark.parametrize(("field", "value", "error", "match"), [
+    ("side", "middle", ValueError, r"side must be one of \('right', 'left'\), got 'middle'"),
+    ("start_pose", "label", ValueError, r"start_pose must be one of \('pregrasp', 'open'\)"),
+    ("object_inertia", "heavy", ValueError, r"object_inertia must be one of \('real', 'unit'\)"),
+    ("frame_skip", 0, ValueError, "frame_skip must be an integer >= 1, got 0"),
+    ("reset_lift", -0.01, ValueError, "reset_lift must be >= 0"),
+    ("contact_reward", "no", TypeError, "contact_reward must be True or False"),
+    ("reward_weights", RewardWeights(impulse=-2.0), ValueError, "reward_weights.impulse must be >= 0"),
+    ("episode_steps", 0, ValueError, "episode_steps must be an integer >= 1"),
+    ("grasp_steps", 1.5, TypeError, "grasp_steps must be an integer"),
+    ("window_s", -1.0, ValueError, "window_s must be > 0"),
+    ("goal_range", "far", ValueError, "goal_range must be one of"),
+])
+def test_config_validation_names_the_field(field, value, error, match):
+    bad = DGraspConfig(**{field: value})
+    with pytest.raises(error, match=match):
+        bad.validate()
+    flag = "--env." + match.replace("_", "-")  # spelled as the caller names its fields (the CLI: flags)
+    with pytest.raises(error, match=flag):
+        bad.validate(spell=lambda name: "--env." + name.replace("_", "-"))
+    assert DGraspConfig(episode_steps=None).validate() is None  # None: no limit of the env's own
+
+
+def test_the_envs_check_their_kwargs_once_through_the_config(monkeypatch):
+    checked = []
+    validate = DGraspConfig.validate
+    monkeypatch.setattr(DGraspConfig, "validate", lambda self, spell=str: (checked.append(self), validate(self, spell))[1])
+    DGraspMotionEnv(grasp_steps=3, side="right")
+    assert checked == [DGraspConfig(grasp_steps=3)]
+    with pytest.raises(ValueError, match=r"flat=True has no motion synthesis phase .*\(static_grasp=True\)"):
+        DGraspMotionEnv(flat=True, static_grasp=True)
 
 
 def test_a_single_reference_must_be_wrapped_in_a_list(refs):
@@ -76,7 +111,7 @@ def test_a_single_reference_must_be_wrapped_in_a_list(refs):
     ({"goal_range": "medium"}, ValueError, r"goal_range must be one of \('easy', 'hard'\)"),
     ({"flat": "yes"}, TypeError, "flat must be True or False"),
     ({"static_grasp": 0}, TypeError, "static_grasp must be True or False"),
-    ({"episode_steps": 100}, TypeError, "takes no episode_steps"),
+    ({"episode_steps": 100}, TypeError, "unexpected keyword argument 'episode_steps'"),  # its episodes: grasp + window
     ({"frame_skip": 0}, ValueError, "frame_skip"),  # DGraspEnv's checks apply
 ])
 def test_motion_kwargs_are_checked_at_construction(kwargs, error, match):
