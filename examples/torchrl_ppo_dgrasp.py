@@ -17,7 +17,7 @@ from pathlib import Path
 from hoi_gym.evaluation import evaluate, summarize
 from hoi_gym.grasps import load_reference_set
 
-from hoi_agents.config import EnvConfig, PPOConfig, TrainConfig
+from hoi_agents.config import DGraspTask, PPOConfig, TrainConfig
 from hoi_agents.plot import plot_progress
 from hoi_agents.policy import load_policy
 from hoi_agents.ppo import CHECKPOINT, PPOTrainer
@@ -34,7 +34,7 @@ def main() -> None:
     parser.add_argument("--run-dir", type=Path, default=Path("runs/example_torchrl"))
     args = parser.parse_args()
 
-    cfg = TrainConfig(env=EnvConfig(objects=tuple(args.objects), max_episode_steps=args.steps),
+    cfg = TrainConfig(env=DGraspTask(objects=tuple(args.objects), max_episode_steps=args.steps),
                       ppo=PPOConfig(reward_scale=0.01), iterations=args.iterations, steps_per_env=args.steps,
                       envs_per_worker=args.envs_per_worker, workers=args.workers)
     resume = (args.run_dir / CHECKPOINT).is_file()  # rerunning continues the run, with the same settings

@@ -1,15 +1,17 @@
-"""The ``hoi`` command line: ``hoi train dgrasp``, ``hoi eval dgrasp``, ``hoi plot``.
+"""The ``hoi`` command line: ``hoi train <task>``, ``hoi eval <task>``, ``hoi plot``.
 
-    hoi train dgrasp --run-dir runs/dgrasp [--resume] [--iterations 300] [--env.split train]
+    hoi train dgrasp --run-dir runs/dgrasp [--algo ppo] [--resume] [--iterations 300] [--env.split train]
                      [--env.objects ycb/025_mug ycb/006_mustard_bottle] [--env.contact-reward false]
                      [--env.flat true] [--ppo.lr 3e-4] [--workers 2] ...
     hoi eval dgrasp [--policy runs/dgrasp/checkpoint.pt | bundled] [--splits train test]
                     [--baselines] [--motion --goals 100] [--out runs/dgrasp/dgrasp_eval]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
 
-Every field of ``hoi_agents.config.TrainConfig`` is a flag (nested fields as ``--env.x`` and
-``--ppo.x``, underscores written as dashes). Bad input ends with one line ``hoi: error: ...`` and exit
-code 1 before any work starts; training stops its worker processes on every way out.
+The tasks and algorithms are those of ``hoi_agents.registry``. Every field of the algorithm's run
+config (PPO: ``hoi_agents.config.TrainConfig``) and of the task's env config is a flag (nested
+fields as ``--env.x``, ``--ppo.x``, underscores written as dashes). Bad input ends with one line
+``hoi: error: ...`` and exit code 1 before any work starts; training stops its worker processes on
+every way out.
 """
 
 from __future__ import annotations
@@ -18,20 +20,21 @@ import hoi_agents.headless  # noqa: F401  (first: MUJOCO_GL before mujoco is imp
 
 import argparse
 import contextlib
-import copy
 import dataclasses
 import inspect
 import io
 import json
 import sys
+import textwrap
 import time
 import tokenize
+import types
 import typing
 from pathlib import Path
 
-from hoi_agents.config import EnvConfig, PPOConfig, TrainConfig, differences, problems, to_dict
+from hoi_agents import registry
+from hoi_agents.config import differences, to_dict
 
-_NESTED = {"env": EnvConfig, "ppo": PPOConfig}
 AGENT_DEPS = {"torch", "torchrl", "tensordict", "tensorboard", "matplotlib", "ray"}  # the "agents" extra
 
 
@@ -63,24 +66,29 @@ def flag(name: str) -> str:
 
 
 def field_comments(cls: type) -> dict[str, str]:
-    """The ``# comment`` after each field of a dataclass in its source (with continuation lines),
-    so ``hoi train --help`` says what config.py says."""
+    """The ``# comment`` after each field of a dataclass in its source (with the comment lines right
+    below it), its bases' too, so ``hoi train --help`` says what the config says."""
     comments: dict[str, str] = {}
-    current = None
-    tokens = tokenize.generate_tokens(io.StringIO(inspect.getsource(cls)).readline)
-    for tok in tokens:
-        if tok.type == tokenize.NAME and current is None and tok.line[:tok.start[1]].strip() == "":
-            current = tok.string if ":" in tok.line else None
-        elif tok.type == tokenize.COMMENT:
-            name = current or (list(comments)[-1] if comments and tok.line.strip().startswith("#") else None)
-            if name is not None:
-                comments[name] = (comments.get(name, "") + " " + tok.string.lstrip("# ")).strip()
-        elif tok.type == tokenize.NEWLINE:
-            current = None
+    for klass in reversed(cls.__mro__):
+        if not dataclasses.is_dataclass(klass):
+            continue
+        names, field, row = set(vars(klass).get("__annotations__", {})), None, -1
+        for tok in tokenize.generate_tokens(io.StringIO(textwrap.dedent(inspect.getsource(klass))).readline):
+            if tok.type != tokenize.COMMENT:
+                continue
+            code, text = tok.line[:tok.start[1]].strip(), tok.string.lstrip("# ").strip()
+            if code:  # a comment after code: a field's if the code declares one
+                field = code.split(":", 1)[0].strip() if ":" in code else None
+                if field in names:
+                    comments[field], row = text, tok.start[0]
+            elif field in names and tok.start[0] == row + 1:  # continues the field's comment
+                comments[field], row = f"{comments[field]} {text}", tok.start[0]
     return comments
 
 
 def _show(value) -> str:
+    if value is None:
+        return "none"
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, tuple):
@@ -88,40 +96,62 @@ def _show(value) -> str:
     return repr(value) if value == "" else str(value)
 
 
-def _add_fields(parser: argparse.ArgumentParser, cls: type, prefix: str = "") -> None:
-    hints, comments, defaults = typing.get_type_hints(cls), field_comments(cls), cls()
-    for f in dataclasses.fields(cls):
-        if f.name in _NESTED and not prefix:
-            _add_fields(parser, _NESTED[f.name], f"{f.name}.")
+def _parse(hint) -> tuple[typing.Callable[[str], object], str]:
+    """The argparse type and metavar of a field annotated ``hint`` (``X | None``: also 'none')."""
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType) and type(None) in args:
+        (kind,) = [a for a in args if a is not type(None)]
+        parse_kind, metavar = _parse(kind)
+
+        def parse(text: str):
+            return None if text.strip().lower() == "none" else parse_kind(text)
+        parse.__name__ = getattr(parse_kind, "__name__", kind.__name__)  # argparse's "invalid int value"
+        return parse, f"{metavar}|none"
+    return (_bool if hint is bool else hint), hint.__name__.upper()
+
+
+def _add_fields(parser: argparse.ArgumentParser, cfg, prefix: str = "") -> None:
+    """A flag for every leaf field of the dataclass ``cfg`` (a nested one's as ``--field.name``),
+    with the field's comment and ``cfg``'s value as its default."""
+    hints, comments = typing.get_type_hints(type(cfg)), field_comments(type(cfg))
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(value):
+            _add_fields(parser, value, f"{prefix}{f.name}.")
             continue
         hint = hints[f.name]
-        dest = (prefix + f.name).replace(".", "__")
-        help_ = f"{comments.get(f.name, f.name.replace('_', ' '))} (default: {_show(getattr(defaults, f.name))})"
+        common = dict(dest=(prefix + f.name).replace(".", "__"), default=argparse.SUPPRESS,
+                      help=f"{comments.get(f.name, f.name.replace('_', ' '))} (default: {_show(value)})")
         if typing.get_origin(hint) is tuple:
             item = typing.get_args(hint)[0]
-            parser.add_argument(flag(prefix + f.name), dest=dest, nargs="*", type=item, default=None,
-                                metavar=item.__name__.upper(), help=help_)
+            parser.add_argument(flag(prefix + f.name), nargs="*", type=item, metavar=item.__name__.upper(), **common)
         else:
-            kind = _bool if hint is bool else hint
-            parser.add_argument(flag(prefix + f.name), dest=dest, type=kind, default=None,
-                                metavar=hint.__name__.upper(), help=help_)
+            kind, metavar = _parse(hint)
+            parser.add_argument(flag(prefix + f.name), type=kind, metavar=metavar, **common)
 
 
-def config_from_args(args: argparse.Namespace, base: TrainConfig | None = None) -> TrainConfig:
-    """A copy of ``base`` (default TrainConfig()) with every flag that was given applied; exits
-    with ``hoi: error: --flag ...`` for a value outside its domain."""
-    cfg = copy.deepcopy(base) if base is not None else TrainConfig()
-    values = vars(args)
-    for name in list(_NESTED):
-        sub = getattr(cfg, name)
-        changes = {f.name: values[f"{name}__{f.name}"] for f in dataclasses.fields(sub)
-                   if values.get(f"{name}__{f.name}") is not None}
-        setattr(cfg, name, dataclasses.replace(sub, **{k: tuple(v) if isinstance(v, list) else v for k, v in changes.items()}))
-    top = {f.name: values[f.name] for f in dataclasses.fields(cfg) if f.name not in _NESTED and values.get(f.name) is not None}
-    cfg = dataclasses.replace(cfg, **top)
-    bad = problems(cfg)
-    if bad:
-        raise SystemExit("hoi: error: " + "; ".join(f"{flag(name)} {message}" for name, message in bad))
+def _apply(cfg, values: dict, prefix: str = ""):
+    """``cfg`` with the flags in ``values`` (argparse's dests) applied, nested dataclasses too."""
+    changes = {}
+    for f in dataclasses.fields(cfg):
+        value, dest = getattr(cfg, f.name), (prefix + f.name).replace(".", "__")
+        if dataclasses.is_dataclass(value):
+            changes[f.name] = _apply(value, values, f"{prefix}{f.name}.")
+        elif dest in values:
+            changes[f.name] = tuple(values[dest]) if isinstance(values[dest], list) else values[dest]
+    return dataclasses.replace(cfg, **changes)
+
+
+def config_from_args(args: argparse.Namespace, base=None):
+    """``base`` (default: the run config of the command's task and algorithm) with every flag that
+    was given applied; exits with ``hoi: error: --flag ...`` for a value outside its domain."""
+    if base is None:
+        base = registry.run_config(registry.TASKS[args.task], registry.ALGORITHMS[args.algo])
+    cfg = _apply(base, vars(args))
+    try:
+        cfg.validate(spell=flag)
+    except (TypeError, ValueError) as exc:
+        raise SystemExit(f"hoi: error: {exc}") from None
     return cfg
 
 
@@ -151,28 +181,28 @@ def train(args: argparse.Namespace) -> None:
     import gymnasium
 
     from hoi_agents import checkpoint
-    from hoi_agents.config import from_dict
-    from hoi_agents.ppo import CHECKPOINT, PPOTrainer
 
+    task, algorithm = registry.TASKS[args.task], registry.ALGORITHMS[args.algo]
+    trainer_class = algorithm.trainer_class()
     run_dir = Path(args.run_dir)
     if run_dir.exists() and not run_dir.is_dir():
         raise CLIError(f"--run-dir {run_dir} is a file, not a folder")
     if args.resume:  # the run's own settings; flags that would change them are refused
         with expected(ValueError):
-            saved = from_dict(TrainConfig, checkpoint.load(run_dir / CHECKPOINT)["config"])
+            saved = trainer_class.saved_config(run_dir)
         cfg = config_from_args(args, base=saved)
-        changed = differences(saved, cfg, ignore=PPOTrainer.RESUMABLE)
+        changed = differences(saved, cfg, ignore=trainer_class.RESUMABLE)
         if changed:
             raise CLIError(f"--resume continues {run_dir} with its own settings; these flags would change them: "
                            + ", ".join(f"{flag(n)} {_show(b)} (the run's: {_show(a)})" for n, a, b in changed)
                            + "; drop them, or start a new run in another --run-dir")
     else:
-        cfg = config_from_args(args)
+        cfg = config_from_args(args, base=registry.run_config(task, algorithm))
     with expected(ValueError, gymnasium.error.Error):  # bad env settings, unknown gym id, ...
-        trainer = PPOTrainer(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
+        trainer = trainer_class(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
     with trainer:  # every way out of this block stops the collector's workers
         if trainer.iteration >= cfg.iterations:
-            print(f"{run_dir / CHECKPOINT} already holds iteration {trainer.iteration} (--iterations "
+            print(f"{trainer.checkpoint_path} already holds iteration {trainer.iteration} (--iterations "
                   f"{cfg.iterations}): nothing to train; pass a larger --iterations to continue")
             return
         _writable_dir(run_dir, "--run-dir")
@@ -182,7 +212,7 @@ def train(args: argparse.Namespace) -> None:
             trainer.train(progress=not args.quiet)
         except BaseException as exc:  # Ctrl-C or a failed write: the checkpoint holds the last finished interval
             saved_msg = ("no checkpoint yet" if trainer.saved_iteration is None else
-                         f"{run_dir / CHECKPOINT} holds iteration {trainer.saved_iteration}; continue with --resume")
+                         f"{trainer.checkpoint_path} holds iteration {trainer.saved_iteration}; continue with --resume")
             if _is_interrupt(exc):
                 print(f"hoi: interrupted during iteration {trainer.iteration + 1}; {saved_msg}", file=sys.stderr)
                 raise SystemExit(130) from None
@@ -190,20 +220,14 @@ def train(args: argparse.Namespace) -> None:
                 raise CLIError(f"{exc}; {saved_msg}") from None
             raise
     print(f"trained to iteration {trainer.iteration} ({trainer.frames} frames) in {time.perf_counter() - start:.0f} s; "
-          f"checkpoint {run_dir / CHECKPOINT}")
+          f"checkpoint {trainer.checkpoint_path}")
 
 
 def evaluate(args: argparse.Namespace) -> None:
-    from hoi_agents import evaluate as ev
-
-    compare = Path(args.compare) if args.compare else None
+    evaluation = registry.TASKS[args.task].evaluation
     with expected(ValueError):  # every input is checked before the first episode
-        policy, compare_rows, out = ev.prepare(args.policy, args.splits, compare, Path(args.out) if args.out else None,
-                                               args.limit, args.goals)
-    ev.run(policy, args.policy, args.splits, args.baselines, args.motion, args.goals, args.limit, out, args.seed,
-           compare, compare_rows)
-    print(out.with_suffix(".md").read_text())
-    print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")
+        prepared = evaluation.prepare(args)
+    evaluation.run(args, prepared)
 
 
 def plot(args: argparse.Namespace) -> None:
@@ -214,37 +238,38 @@ def plot(args: argparse.Namespace) -> None:
     print(f"wrote {out}")
 
 
-def parser() -> argparse.ArgumentParser:
+def parser(algorithm: str = registry.DEFAULT_ALGORITHM) -> argparse.ArgumentParser:
+    """``hoi``'s parser: ``train`` and ``eval`` subcommands for the registered tasks (the train
+    flags those of ``algorithm``, which decides them), and ``plot``."""
+    algo = registry.ALGORITHMS[algorithm]
     p = argparse.ArgumentParser(prog="hoi", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train a policy").add_subparsers(dest="task", required=True)
-    td = t.add_parser("dgrasp", help="PPO on HOI/DGrasp-v0 (or the Flat-RL motion env)",
-                      description="PPO on HOI/DGrasp-v0 (or the Flat-RL motion env). Each config flag defaults to "
-                                  "hoi_agents.config.TrainConfig; with --resume, to the run's own config.")
-    td.add_argument("--run-dir", required=True, help="output folder: checkpoint.pt, progress.csv, tb/, config.json")
-    td.add_argument("--resume", action="store_true",
-                    help="continue the run in --run-dir from its checkpoint, with its own settings (only "
-                         "--iterations and --checkpoint-every may change)")
-    td.add_argument("--quiet", action="store_true", help="no progress bar")
-    _add_fields(td, TrainConfig)
-    td.set_defaults(func=train)
+    for task in registry.TASKS.values():
+        cfg = registry.run_config(task, algo)
+        tp = t.add_parser(task.name, help=f"{task.summary}: {', '.join(task.gym_ids)}",
+                          description=f"{algo.summary} on {task.summary} ({', '.join(task.gym_ids)}). Each config "
+                                      f"flag defaults to {type(cfg).__name__} (--env.*: {task.config.__name__}); "
+                                      "with --resume, to the run's own config.")
+        tp.add_argument("--algo", default=algorithm, choices=list(registry.ALGORITHMS),
+                        help="training algorithm, whose flags follow: "
+                             + ", ".join(f"{a.name} ({a.summary})" for a in registry.ALGORITHMS.values())
+                             + f" (default: {registry.DEFAULT_ALGORITHM})")
+        tp.add_argument("--run-dir", required=True, help="output folder: checkpoint.pt, progress.csv, tb/, config.json")
+        tp.add_argument("--resume", action="store_true",
+                        help="continue the run in --run-dir from its checkpoint, with its own settings (only "
+                             "--iterations and --checkpoint-every may change)")
+        tp.add_argument("--quiet", action="store_true", help="no progress bar")
+        _add_fields(tp, cfg)
+        tp.set_defaults(func=train)
 
     e = sub.add_parser("eval", help="evaluate a policy").add_subparsers(dest="task", required=True)
-    ed = e.add_parser("dgrasp", help="the D-Grasp evaluation table (success, SimDist, interpenetration; MPE, geodesic)")
-    ed.add_argument("--policy", default="bundled", help="checkpoint or policy file, or 'bundled' (default)")
-    ed.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test", "all"],
-                    help="reference splits of the policy's training collection (default: train test)")
-    ed.add_argument("--baselines", action="store_true", help="add the Label+PD and Label+IK rows")
-    ed.add_argument("--compare", default=None, help="add the rows of an earlier results JSON (e.g. results/dgrasp_baselines.json)")
-    ed.add_argument("--motion", action="store_true", help="add the motion table over random easy and hard goals")
-    ed.add_argument("--goals", type=int, default=100, help="goals per motion set (default: 100, as SPEC)")
-    ed.add_argument("--limit", type=int, default=None, help="evaluate only the first N references of each split (default: all)")
-    ed.add_argument("--seed", type=int, default=0, help="seed of the episodes and goals (default: 0)")
-    ed.add_argument("--out", default=None,
-                    help="output stem: <out>.json and <out>.md (default: <run>/dgrasp_eval for a run's checkpoint.pt, "
-                         "else out/dgrasp_eval_<policy name>)")
-    ed.set_defaults(func=evaluate)
+    for task in registry.TASKS.values():
+        if task.evaluation is not None:
+            ep = e.add_parser(task.name, help=task.evaluation.summary)
+            task.evaluation.arguments(ep)
+            ep.set_defaults(func=evaluate)
 
     pl = sub.add_parser("plot", help="learning-curve PNG from a run's progress.csv")
     pl.add_argument("run_dir", help="a run folder of hoi train")
@@ -253,8 +278,30 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _chosen_algorithm(argv: list[str]) -> str:
+    """The algorithm a command line asks for (the train flags depend on it), after checking its
+    task and algorithm against the registry (CLIError listing the registered ones)."""
+    command = argv[0] if argv else None
+    if command in ("train", "eval") and len(argv) > 1 and not argv[1].startswith("-"):
+        names = [t.name for t in registry.TASKS.values() if command == "train" or t.evaluation is not None]
+        if argv[1] not in names:
+            raise CLIError(f"unknown task {argv[1]!r} for hoi {command}; registered: {', '.join(names)}")
+    if command != "train":
+        return registry.DEFAULT_ALGORITHM
+    pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    pre.add_argument("--algo", default=registry.DEFAULT_ALGORITHM)
+    name = pre.parse_known_args(argv)[0].algo
+    if name not in registry.ALGORITHMS:
+        raise CLIError(f"unknown algorithm {name!r} (--algo); registered: {', '.join(registry.ALGORITHMS)}")
+    return name
+
+
 def main(argv: list[str] | None = None) -> None:
-    args = parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = parser(_chosen_algorithm(argv)).parse_args(argv)
+    except CLIError as exc:
+        raise SystemExit(f"hoi: error: {exc}") from None
     try:
         args.func(args)
     except CLIError as exc:

@@ -1,36 +1,80 @@
-"""Typed training configuration: the D-Grasp environment choice and the PPO hyper-parameters.
+"""Typed training configuration: the task's env, the PPO hyper-parameters and the run.
 
-Defaults are the D-Grasp reference values (SPEC §1, "PPO (reference)"); every field is overridable
-from the CLI (``hoi train dgrasp --ppo.lr 3e-4 ...``, see ``hoi_agents.cli``).
+The env part is the env family's own config, ``hoi_gym.envs.dgrasp.DGraspConfig`` (its fields,
+defaults and checks, not restated here), extended by the agent's selectors in ``DGraspTask``.
+Defaults are the D-Grasp reference values (SPEC §1, "PPO (reference)"); every field is a flag of
+``hoi train`` (``hoi train dgrasp --ppo.lr 3e-4 --env.side left ...``, see ``hoi_agents.cli``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import typing
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable, ClassVar
+
+from hoi_gym import checks
+from hoi_gym.envs.dgrasp import MOTION_KWARGS, DGraspConfig, DGraspEnv
+from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 
 
-@dataclass
-class EnvConfig:
-    """Which D-Grasp environment to train on: kwargs of ``HOI/DGrasp-v0`` (``hoi_gym.envs.dgrasp``)."""
+@dataclass(frozen=True)
+class DGraspTask(DGraspConfig):
+    """The env of a D-Grasp run: every option of the family's DGraspConfig, plus what picks the env
+    and its episodes, which are gym.make's arguments or the agent's, not options of the env (so
+    they extend the config instead of living in it)."""
 
-    side: str = "right"             # hand: right or left
-    collection: str = "ycb"          # bundled reference set
-    split: str = "train"             # reference split: train / test / all
+    ENVS: ClassVar[dict[str, type]] = {"HOI/DGrasp-v0": DGraspEnv, "HOI/DGraspMotion-v0": DGraspMotionEnv}
+
+    episode_steps: int | None = None  # the grasp env's own limit; none: the TimeLimit (max_episode_steps)
+                                      # ends the episodes, as for gym.make("HOI/DGrasp-v0")
     objects: tuple[str, ...] = ()    # restrict to these object names (empty: every object of the set)
-    features: str = "dgrasp"         # "dgrasp" (Φ) or "raw" (w/o feature layer)
-    goal_space: bool = True          # goal blocks of Φ (false: zeroed, the w/o goal-space ablation)
-    contact_reward: bool = True      # contact reward r_c and the impulse term (false: the ablation)
-    wrist_guidance: bool = True      # wrist PD target biased toward the label (false: the ablation)
-    label_start_prob: float = 0.0    # curriculum: fraction of episodes starting at the label (0: reference)
-    action_bound: float = 1.0        # action space [-b, b]^51; the reference leaves the network output unbounded
-    start_pose: str = "pregrasp"     # episode start: the reference's pre-grasp ("pregrasp") or the open hand 10 cm back ("open")
-    object_inertia: str = "real"     # object inertia: the mesh's ("real") or the reference's identity ("unit")
-    flat: bool = False               # Flat-RL: HOI/DGraspMotion-v0 with the wrist learned (no phase split)
-    max_episode_steps: int = 0       # 0: the env id's own episode length (195; Flat-RL 234)
+    max_episode_steps: int = 0       # gym.make's TimeLimit: 0 the id's own (195; Flat-RL 234)
     gym_id: str = ""                 # any other Gymnasium id instead (e.g. Pendulum-v1, to check a setup);
                                      # the D-Grasp fields above then do not apply
+
+    def env_id(self) -> str:
+        """The Gymnasium id the run trains on: ``gym_id``, else D-Grasp's (Flat-RL: the motion env)."""
+        return self.gym_id or ("HOI/DGraspMotion-v0" if self.flat else "HOI/DGrasp-v0")
+
+    def env_kwargs(self) -> dict:
+        """gym.make's kwargs for ``env_id()``: the env's options from this config, ``references``
+        when ``objects`` restricts the set, ``max_episode_steps`` when set."""
+        limit = {"max_episode_steps": self.max_episode_steps} if self.max_episode_steps else {}
+        if self.gym_id:
+            return limit
+        kwargs = self.ENVS[self.env_id()].config_kwargs(self)
+        if self.objects:
+            kwargs["references"] = self.references(self.split)
+        return {**kwargs, **limit}
+
+    def references(self, split: str) -> list:
+        """The bundled references of the collection and side in ``split``, restricted to
+        ``objects`` when given (an object without references there raises ValueError)."""
+        from hoi_gym.grasps import load_reference_set
+
+        refs = load_reference_set(self.collection, self.side, split)
+        if not self.objects:
+            return refs
+        refs = [r for r in refs if r.object_name in self.objects]
+        missing = set(self.objects) - {r.object_name for r in refs}
+        if missing:
+            raise ValueError(f"no {split} references of {self.collection!r} for objects {sorted(missing)}")
+        return refs
+
+    def validate(self, spell: Callable[[str], str] = str) -> None:
+        """DGraspConfig's checks, the selectors', and that no option is set for the env the run
+        does not train on (the motion env's without Flat-RL; episode_steps with it)."""
+        super().validate(spell)
+        if not isinstance(self.objects, tuple) or not all(isinstance(o, str) for o in self.objects):
+            raise TypeError(f"{spell('objects')} must be a tuple of object names, got {self.objects!r}")
+        checks.check_int(spell("max_episode_steps"), self.max_episode_steps, 0)
+        if not isinstance(self.gym_id, str):
+            raise TypeError(f"{spell('gym_id')} must be a Gymnasium id (str), got {self.gym_id!r}")
+        default = DGraspTask()
+        for name in () if self.gym_id else ("episode_steps",) if self.flat else MOTION_KWARGS:
+            if getattr(self, name) != getattr(default, name):
+                raise ValueError(f"{spell(name)} is not an option of {self.env_id()}, the env this run trains on")
 
 
 @dataclass
@@ -56,9 +100,9 @@ class PPOConfig:
 
 @dataclass
 class TrainConfig:
-    """One training run: env, PPO, collection layout, length, seed, output."""
+    """One PPO training run: the task's env, PPO, collection layout, length, seed, output."""
 
-    env: EnvConfig = field(default_factory=EnvConfig)
+    env: DGraspTask = field(default_factory=DGraspTask)  # the task's env config (hoi_agents.registry)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     iterations: int = 300             # train until this many PPO iterations (on --resume: the new total)
     steps_per_env: int = 195          # frames per env per update: one whole 195-step episode (reference)
@@ -74,9 +118,16 @@ class TrainConfig:
     def frames_per_batch(self) -> int:
         return self.steps_per_env * self.envs_per_worker * max(self.workers, 1)
 
+    def validate(self, spell: Callable[[str], str] = str) -> None:
+        """ValueError naming every run and PPO field outside its domain as ``spell(dotted name)``
+        (default: the name; the CLI: its flag), then the env's checks (ValueError / TypeError)."""
+        bad = [f"{spell(name)} {message}, got {get(self, name)!r}" for name, ok, message in _CHECKS if not ok(self)]
+        if bad:
+            raise ValueError("; ".join(bad))
+        self.env.validate(lambda name: spell(f"env.{name}"))
 
-# (field, test, message) for the values with an obvious domain; the env's own kwargs are checked by
-# the env itself (hoi_gym raises ValueError naming them)
+
+# (field, test, message) for the run's and PPO's values with an obvious domain (the env's: its config's validate)
 _CHECKS = (
     ("iterations", lambda c: c.iterations > 0, "must be positive"),
     ("steps_per_env", lambda c: c.steps_per_env > 0, "must be positive"),
@@ -85,12 +136,6 @@ _CHECKS = (
     ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
     ("torch_threads", lambda c: c.torch_threads > 0, "must be positive"),
     ("checkpoint_every", lambda c: c.checkpoint_every > 0, "must be positive"),
-    ("env.side", lambda c: c.env.side in ("right", "left"), "must be right or left"),
-    ("env.features", lambda c: c.env.features in ("dgrasp", "raw"), "must be dgrasp or raw"),
-    ("env.split", lambda c: c.env.split in ("train", "test", "all"), "must be train, test or all"),
-    ("env.start_pose", lambda c: c.env.start_pose in ("pregrasp", "open"), "must be pregrasp or open"),
-    ("env.object_inertia", lambda c: c.env.object_inertia in ("real", "unit"), "must be real or unit"),
-    ("env.max_episode_steps", lambda c: c.env.max_episode_steps >= 0, "must be 0 (the env's own) or positive"),
     ("ppo.hidden", lambda c: len(c.ppo.hidden) > 0 and min(c.ppo.hidden) > 0, "needs one or more positive layer sizes"),
     ("ppo.init_std", lambda c: c.ppo.init_std > 0, "must be positive"),
     ("ppo.min_std", lambda c: 0 < c.ppo.min_std <= c.ppo.init_std, "must be positive and at most ppo.init_std"),
@@ -116,11 +161,6 @@ def get(cfg: Any, name: str) -> Any:
     return cfg
 
 
-def problems(cfg: "TrainConfig") -> list[tuple[str, str]]:
-    """(dotted field, what is wrong) for each value of ``cfg`` outside its domain (NaN included)."""
-    return [(name, f"{message}, got {get(cfg, name)!r}") for name, ok, message in _CHECKS if not ok(cfg)]
-
-
 def differences(old: Any, new: Any, ignore: tuple[str, ...] = ()) -> list[tuple[str, Any, Any]]:
     """(dotted field, old value, new value) for every leaf field that differs, except ``ignore``."""
     out = []
@@ -140,22 +180,25 @@ def to_dict(cfg: Any) -> dict:
 
 
 _REMOVED = {"log_every"}  # fields that older checkpoints still hold; nothing read them
-# fields added later, with the value that runs saved before them had (not today's default)
-_ADDED = {EnvConfig: {"start_pose": "open"}}
+# fields added later, with the value that runs saved before them had (not today's default); every
+# other field an older run lacks had today's default then
+_ADDED = {DGraspTask: {"start_pose": "open"}}
 
 
 def from_dict(cls: type, values: dict) -> Any:
-    """Inverse of ``to_dict``; unknown keys raise ValueError naming them."""
-    names = {f.name: f for f in dataclasses.fields(cls)}
+    """Inverse of ``to_dict``, also for the configs of older runs (``_REMOVED``, ``_ADDED``; the env
+    fields of the EnvConfig they were saved from are DGraspTask's); unknown keys raise ValueError
+    naming them."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
     values = {**_ADDED.get(cls, {}), **{k: v for k, v in values.items() if k not in _REMOVED}}
-    unknown = set(values) - set(names)
+    unknown = set(values) - names
     if unknown:
         raise ValueError(f"{cls.__name__}: unknown config keys {sorted(unknown)}")
     kwargs = {}
     for name, value in values.items():
-        f = names[name]
-        if dataclasses.is_dataclass(f.default_factory if f.default_factory is not dataclasses.MISSING else None):
-            kwargs[name] = from_dict(f.default_factory, value)
+        if dataclasses.is_dataclass(hints[name]):
+            kwargs[name] = from_dict(hints[name], value)
         elif isinstance(value, list):
             kwargs[name] = tuple(value)
         else:

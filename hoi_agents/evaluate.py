@@ -1,25 +1,30 @@
 """``hoi eval dgrasp``: a trained policy (and optionally the non-learned baselines) through the
-D-Grasp evaluation protocol of ``hoi_gym.evaluation``; writes <out>.json and <out>.md."""
+D-Grasp evaluation protocol of ``hoi_gym.evaluation``; writes <out>.json and <out>.md.
+
+Imports no torch until a policy is loaded: the CLI builds its flags from here (``add_arguments``).
+"""
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hoi_gym.evaluation import BASELINES, evaluate, evaluate_motion, summarize, write_results, zero_policy
 from hoi_gym.io import check_writable_dir
 
-from hoi_agents.envs import references
-from hoi_agents.policy import TrainedPolicy, load_policy
+if TYPE_CHECKING:
+    from hoi_agents.policy import TrainedPolicy
 
 POLICY_ROW = "Ours (PPO)"
 STATIC_ROW = "Ours + static grasp"
-CHECKPOINT = "checkpoint.pt"  # hoi_agents.ppo.CHECKPOINT (not imported: that pulls in torchrl)
+CHECKPOINT = "checkpoint.pt"  # hoi_agents.ppo.CHECKPOINT (not imported: that pulls in torch)
 
 
 def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:
-    refs = references(policy.config.env, split)
+    refs = policy.config.env.references(split)
     return refs[:limit] if limit else refs
 
 
@@ -51,6 +56,8 @@ def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compa
         raise ValueError(f"--limit must be positive, got {limit}")
     if goals < 1:
         raise ValueError(f"--goals must be positive, got {goals}")
+    from hoi_agents.policy import load_policy
+
     policy = load_policy(None if str(policy_spec) == "bundled" else policy_spec)
     if policy.config.env.flat:
         raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
@@ -119,3 +126,38 @@ def _rows_from(path: Path, splits) -> dict[str, dict]:
         if missing:
             raise ValueError(f"--compare: {path} has no {missing} results for {method!r}")
     return {method: {s: by_split[s] for s in splits} for method, by_split in rows.items()}
+
+
+# ----------------------------------------------------------------------------- hoi eval dgrasp
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of ``hoi eval dgrasp``."""
+    parser.add_argument("--policy", default="bundled", help="checkpoint or policy file, or 'bundled' (default)")
+    parser.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test", "all"],
+                        help="reference splits of the policy's training collection (default: train test)")
+    parser.add_argument("--baselines", action="store_true", help="add the Label+PD and Label+IK rows")
+    parser.add_argument("--compare", default=None,
+                        help="add the rows of an earlier results JSON (e.g. results/dgrasp_baselines.json)")
+    parser.add_argument("--motion", action="store_true", help="add the motion table over random easy and hard goals")
+    parser.add_argument("--goals", type=int, default=100, help="goals per motion set (default: 100, as SPEC)")
+    parser.add_argument("--limit", type=int, default=None,
+                        help="evaluate only the first N references of each split (default: all)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the episodes and goals (default: 0)")
+    parser.add_argument("--out", default=None,
+                        help="output stem: <out>.json and <out>.md (default: <run>/dgrasp_eval for a run's "
+                             "checkpoint.pt, else out/dgrasp_eval_<policy name>)")
+
+
+def prepare_args(args: argparse.Namespace) -> tuple[TrainedPolicy, dict | None, Path]:
+    """``prepare`` on the parsed flags."""
+    return prepare(args.policy, args.splits, Path(args.compare) if args.compare else None,
+                   Path(args.out) if args.out else None, args.limit, args.goals)
+
+
+def run_args(args: argparse.Namespace, prepared: tuple[TrainedPolicy, dict | None, Path]) -> None:
+    """``run`` on the parsed flags and what ``prepare_args`` checked; prints the table."""
+    policy, compare_rows, out = prepared
+    run(policy, args.policy, args.splits, args.baselines, args.motion, args.goals, args.limit, out, args.seed,
+        Path(args.compare) if args.compare else None, compare_rows)
+    print(out.with_suffix(".md").read_text())
+    print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")

@@ -46,11 +46,9 @@ class TrainedPolicy:
 
     @property
     def env_kwargs(self) -> dict:
-        """The D-Grasp env kwargs the policy was trained with that evaluation must match (its
-        observation layout and how its actions are read)."""
-        env = self.config.env
-        return dict(features=env.features, goal_space=env.goal_space, wrist_guidance=env.wrist_guidance,
-                    action_bound=env.action_bound, object_inertia=env.object_inertia)
+        """The env kwargs the policy was trained with that evaluation must match (what it observes,
+        how its actions act, the physics: ``DGraspConfig.policy_kwargs``)."""
+        return self.config.env.policy_kwargs()
 
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from hoi_agents import checkpoint
-from hoi_agents.config import TrainConfig, differences, from_dict, problems, to_dict
+from hoi_agents.config import TrainConfig, differences, from_dict, to_dict
 from hoi_agents.envs import make_batched_env, make_env
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
 
@@ -62,19 +62,17 @@ class PPOTrainer:
     def __init__(self, cfg: TrainConfig, run_dir: str | Path, resume: bool = False):
         self.run_dir = Path(run_dir)
         self._collector, self._schemes = None, []
-        bad = problems(cfg)
-        if bad:
-            raise ValueError("; ".join(f"{name} {message}" for name, message in bad))
+        cfg.validate()
         state = None
         if resume:
-            state = checkpoint.load(self.run_dir / CHECKPOINT)
+            state = checkpoint.load(self.checkpoint_path)
             saved = from_dict(TrainConfig, state["config"])
             changed = differences(saved, cfg, ignore=self.RESUMABLE)
             if changed:
                 raise ValueError(f"{self.run_dir} holds a run with other settings ("
                                  + ", ".join(f"{n}: {a!r} in the run, {b!r} asked" for n, a, b in changed)
                                  + "); resume it with its own settings or start a new run in another folder")
-        elif (self.run_dir / CHECKPOINT).exists():
+        elif self.checkpoint_path.exists():
             raise FileExistsError(f"{self.run_dir} already holds a run; pass resume=True (--resume) or pick a new folder")
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
@@ -99,6 +97,16 @@ class PPOTrainer:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
 
+    @classmethod
+    def saved_config(cls, run_dir: str | Path) -> TrainConfig:
+        """The config of the run in ``run_dir`` (FileNotFoundError / ValueError: no readable checkpoint)."""
+        return from_dict(TrainConfig, checkpoint.load(Path(run_dir) / CHECKPOINT)["config"])
+
+    @property
+    def checkpoint_path(self) -> Path:
+        """The run's checkpoint file."""
+        return self.run_dir / CHECKPOINT
+
     def __enter__(self) -> "PPOTrainer":
         return self
 
@@ -120,7 +128,7 @@ class PPOTrainer:
         self.iteration, self.frames, self.lr = state["iteration"], state["frames"], state["lr"]
 
     def save(self) -> Path:
-        path = checkpoint.save_atomic(self.state_dict(), self.run_dir / CHECKPOINT)
+        path = checkpoint.save_atomic(self.state_dict(), self.checkpoint_path)
         self.saved_iteration = self.iteration
         return path
 

@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
 import subprocess
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
 
-from hoi_agents.cli import config_from_args, parser
+from hoi_agents import registry
+from hoi_agents.cli import config_from_args, flag, main, parser
 
 TINY = ["--env.objects", "ycb/025_mug", "--env.max-episode-steps", "10", "--steps-per-env", "10",
         "--envs-per-worker", "1", "--workers", "1", "--checkpoint-every", "1"]
@@ -36,26 +39,106 @@ def test_every_config_field_is_a_flag():
         parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--env.goal-space", "maybe"])
 
 
-def test_train_help_shows_every_flag_with_help_and_default(monkeypatch, capsys):
-    import dataclasses
-    from hoi_agents.cli import flag
-    from hoi_agents.config import TrainConfig
+def leaves(cfg, prefix: str = "") -> list[str]:
+    """The dotted names of every leaf field of the dataclass ``cfg``."""
+    return [name for f in dataclasses.fields(cfg) for name in (
+        leaves(getattr(cfg, f.name), f"{prefix}{f.name}.") if dataclasses.is_dataclass(getattr(cfg, f.name))
+        else [prefix + f.name])]
 
+
+def help_lines(monkeypatch, capsys, argv: list[str], algorithm: str = "ppo") -> list[str]:
     monkeypatch.setenv("COLUMNS", "400")  # no wrapped help
     with pytest.raises(SystemExit):
-        parser().parse_args(["train", "dgrasp", "--help"])
-    lines = capsys.readouterr().out.splitlines()
-    names = [f"{f.name}.{g.name}" if dataclasses.is_dataclass(f.default_factory) else f.name
-             for f in dataclasses.fields(TrainConfig)
-             for g in (dataclasses.fields(f.default_factory) if dataclasses.is_dataclass(f.default_factory) else [f])]
-    assert "ppo.gamma" in names and "log_every" not in names  # nothing reads log_every: no flag
+        parser(algorithm).parse_args([*argv, "--help"])
+    return capsys.readouterr().out.splitlines()
+
+
+def help_text(lines: list[str], flag_: str) -> str:
+    """The help text of ``flag_`` in ``--help``'s ``lines``."""
+    i = next(i for i, l in enumerate(lines) if l.strip().startswith(flag_ + " "))
+    parts = re.split(r"\s{2,}", lines[i].strip(), maxsplit=1)  # the flag (+ metavar), then its help
+    return parts[1] if len(parts) > 1 else lines[i + 1].strip()  # a long flag has its help below
+
+
+def test_train_help_shows_every_flag_with_help_and_default(monkeypatch, capsys):
+    lines = help_lines(monkeypatch, capsys, ["train", "dgrasp"])
+    names = leaves(registry.run_config(registry.TASKS["dgrasp"], registry.ALGORITHMS["ppo"]))
+    assert {"ppo.gamma", "env.side", "env.reward_weights.contact", "env.grasp_steps"} <= set(names)
+    assert "log_every" not in names  # nothing reads log_every: no flag
     for name in names:
-        i = next(i for i, l in enumerate(lines) if l.strip().startswith(flag(name) + " "))
-        parts = re.split(r"\s{2,}", lines[i].strip(), maxsplit=1)  # the flag (+ metavar), then its help
-        text = parts[1] if len(parts) > 1 else lines[i + 1].strip()  # a long flag has its help below
-        line = lines[i]
-        assert len(text) > len("(default: x)") + 5 and "(default: " in text, line
-    assert any("--ppo.gamma" in l and "discount, in (0, 1] (default: 0.996)" in l for l in lines)
+        text = help_text(lines, flag(name))
+        assert len(text) > len("(default: x)") + 5 and "(default: " in text, name
+    for flag_, text in (("--ppo.gamma", "discount, in (0, 1] (default: 0.996)"),
+                        ("--env.side", "hand: 'right' or 'left' (default: right)"),  # hoi_gym's DGraspConfig says it
+                        ("--env.episode-steps", "ends the episodes, as for gym.make(\"HOI/DGrasp-v0\") (default: none)"),
+                        ("--env.reward-weights.position", "w_x: keypoint position reward r_x (default: 2.0)"),
+                        ("--algo", "(default: ppo)")):
+        assert text in help_text(lines, flag_), flag_
+
+
+def test_optional_fields_take_none():
+    cfg = config_from_args(parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--env.episode-steps", "50"]))
+    assert cfg.env.episode_steps == 50
+    cfg = config_from_args(parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--env.episode-steps", "None"]))
+    assert cfg.env.episode_steps is None
+    with pytest.raises(SystemExit):  # argparse: invalid int value
+        parser().parse_args(["train", "dgrasp", "--run-dir", "x", "--env.episode-steps", "many"])
+
+
+@dataclass(frozen=True)
+class ToyEnv:
+    speed: float = 1.0               # how fast the toy runs
+    names: tuple[str, ...] = ()      # the toys
+
+    def validate(self, spell=str):
+        if not self.speed > 0:
+            raise ValueError(f"{spell('speed')} must be > 0, got {self.speed}")
+
+
+@dataclass(frozen=True)
+class ToyHyper:
+    rate: float = 0.1                # the toy algorithm's step size
+
+
+@dataclass
+class ToyRun:
+    env: ToyEnv = field(default_factory=ToyEnv)
+    toy: ToyHyper = field(default_factory=ToyHyper)
+    iterations: int = 2              # toy iterations
+
+    def validate(self, spell=str):
+        self.env.validate(lambda name: spell(f"env.{name}"))
+
+
+def test_a_registered_task_and_algorithm_get_their_subcommands_and_flags(monkeypatch, capsys):
+    """Registering a task and an algorithm (no change to the CLI) adds ``hoi train toy``, ``--algo
+    toyalgo`` and their flags; unknown names are one line listing the registered ones."""
+    monkeypatch.setattr(registry, "TASKS", dict(registry.TASKS))
+    monkeypatch.setattr(registry, "ALGORITHMS", dict(registry.ALGORITHMS))
+    registry.register_task(registry.Task("toy", "a toy task", ToyEnv, ("Toy-v0",)))
+    registry.register_algorithm(registry.Algorithm("toyalgo", "a toy algorithm", ToyRun, "toys:Trainer"))
+    with pytest.raises(ValueError, match="'toy' is registered already"):
+        registry.register_task(registry.Task("toy", "another", ToyEnv, ()))
+    args = parser("toyalgo").parse_args(["train", "toy", "--algo", "toyalgo", "--run-dir", "x", "--env.speed", "2",
+                                         "--env.names", "a", "b", "--toy.rate", "0.5"])
+    assert config_from_args(args) == ToyRun(env=ToyEnv(2.0, ("a", "b")), toy=ToyHyper(0.5))
+    with pytest.raises(SystemExit, match=r"^hoi: error: --env.speed must be > 0, got 0.0$"):
+        config_from_args(parser("toyalgo").parse_args(["train", "toy", "--algo", "toyalgo", "--run-dir", "x",
+                                                       "--env.speed", "0"]))
+    ppo = config_from_args(parser().parse_args(["train", "toy", "--run-dir", "x", "--ppo.lr", "1e-3"]))
+    assert ppo.env == ToyEnv() and ppo.ppo.lr == 1e-3  # PPO's run config with the toy's env
+    lines = help_lines(monkeypatch, capsys, ["train", "toy", "--algo", "toyalgo"], "toyalgo")
+    assert help_text(lines, "--env.speed") == "how fast the toy runs (default: 1.0)"
+    assert help_text(lines, "--toy.rate") == "the toy algorithm's step size (default: 0.1)"
+    assert "toyalgo (a toy algorithm)" in help_text(lines, "--algo")
+    assert not any("--ppo." in l for l in lines)  # the flags are the chosen algorithm's
+    for argv, message in ((["train", "nope"], "unknown task 'nope' for hoi train; registered: dgrasp, toy"),
+                          (["train", "toy", "--algo", "sac", "--run-dir", "x"],
+                           "unknown algorithm 'sac' (--algo); registered: ppo, toyalgo"),
+                          (["eval", "toy"], "unknown task 'toy' for hoi eval; registered: dgrasp")):  # no evaluation
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        assert info.value.code == f"hoi: error: {message}"
 
 
 def test_results_files_are_tracked_or_ignored_not_both():

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from hoi_agents.config import EnvConfig, TrainConfig
+from hoi_agents.config import DGraspTask, TrainConfig
 from hoi_agents.ppo import PPOTrainer
 
 pytest.importorskip("ray")
@@ -15,7 +15,7 @@ pytest.importorskip("ray")
 
 @pytest.mark.slow
 def test_ray_collector_trains_and_syncs_weights(tmp_path):
-    env = EnvConfig(objects=("ycb/025_mug",), max_episode_steps=12)
+    env = DGraspTask(objects=("ycb/025_mug",), max_episode_steps=12)
     cfg = TrainConfig(env=env, iterations=2, steps_per_env=12, envs_per_worker=2, workers=2, backend="ray")
     trainer = PPOTrainer(cfg, tmp_path)
     try:

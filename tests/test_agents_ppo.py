@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import torch
 
-from hoi_agents.config import EnvConfig, PPOConfig, TrainConfig, from_dict, to_dict
+from hoi_agents.config import DGraspTask, PPOConfig, TrainConfig, from_dict, to_dict
+from hoi_agents.envs import make_env
 from hoi_agents.models import RunningNorm, make_agent
 from hoi_agents.policy import export_policy, load_policy
 from hoi_agents.ppo import CHECKPOINT, PROGRESS, PPOTrainer, adapt_lr
@@ -20,7 +21,7 @@ MUG = ("ycb/025_mug",)
 
 
 def tiny(workers: int = 1, iterations: int = 2, **kw) -> TrainConfig:
-    env = EnvConfig(objects=MUG, max_episode_steps=12)
+    env = DGraspTask(objects=MUG, max_episode_steps=12)
     return TrainConfig(env=env, iterations=iterations, steps_per_env=12, envs_per_worker=2, workers=workers,
                        checkpoint_every=1, **kw)
 
@@ -72,6 +73,40 @@ def test_config_round_trip_and_unknown_keys():
     with pytest.raises(ValueError, match="unknown config keys"):
         from_dict(TrainConfig, {**to_dict(cfg), "lr": 1.0})
     assert from_dict(TrainConfig, {**to_dict(cfg), "log_every": 1}) == cfg  # removed field of older checkpoints
+
+
+def test_configs_of_older_runs_load():
+    """Their EnvConfig keys are DGraspTask's fields; a field added later gets the value those runs
+    had (start_pose 'open'), every other one its default: the env they trained on."""
+    from hoi_gym.envs.dgrasp import DGraspConfig, DGraspEnv
+    from hoi_gym.tasks.dgrasp import RewardWeights
+
+    old = {"env": {"side": "left", "collection": "ycb", "split": "train", "objects": [], "features": "raw",
+                   "goal_space": False, "contact_reward": True, "wrist_guidance": True, "flat": False,
+                   "max_episode_steps": 0},
+           "ppo": to_dict(PPOConfig()), "iterations": 3, "log_every": 1}
+    cfg = from_dict(TrainConfig, old)
+    assert cfg == TrainConfig(env=DGraspTask(side="left", features="raw", goal_space=False, start_pose="open"),
+                              iterations=3)
+    # what gym.make("HOI/DGrasp-v0") gets: the saved values, the env's defaults, and the id's own episode_steps
+    assert cfg.env.env_kwargs() == {**DGraspEnv.config_kwargs(DGraspConfig()), "side": "left", "features": "raw",
+                                    "goal_space": False, "start_pose": "open", "episode_steps": None}
+    bundled = load_policy().config  # saved before start_pose, action_bound, object_inertia existed
+    assert bundled.env.start_pose == "open" and bundled.env.action_bound == 1.0 and bundled.ppo.reward_scale == 0.01
+    weighted = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, reward_weights=RewardWeights(pose=0.5)))
+    assert from_dict(TrainConfig, to_dict(weighted)) == weighted  # nested configs round-trip
+
+
+def test_every_env_option_reaches_the_env():
+    """frame_skip too, which TorchRL's GymEnv would take as its own (repeating each action)."""
+    env = make_env(DGraspTask(objects=MUG, frame_skip=10, max_episode_steps=3, start_pose="open"))
+    try:
+        made = env.base_env._env.unwrapped
+        assert (made.frame_skip, made.start_pose, env.base_env.frame_skip) == (10, "open", 1)
+        steps = env.rollout(4, break_when_any_done=False)["next", "step_count"].squeeze(-1).tolist()
+        assert steps == [1, 2, 3, 1]  # one env step per action; the TimeLimit at 3
+    finally:
+        env.close()
 
 
 def test_short_run_end_to_end(tmp_path):
@@ -149,7 +184,7 @@ def test_checkpoint_errors_are_clear(tmp_path):
 
 def test_exported_policy_acts_like_the_trainer(tmp_path):
     cfg = tiny(iterations=1)
-    cfg.env.action_bound = 5.0
+    cfg.env = dataclasses.replace(cfg.env, action_bound=5.0)
     trainer = PPOTrainer(cfg, tmp_path / "run")
     try:
         assert float(trainer.collector.env.action_spec.space.high.max()) == 5.0
@@ -161,7 +196,7 @@ def test_exported_policy_acts_like_the_trainer(tmp_path):
     assert policy.meta == {"note": "test"} and policy.config.env.objects == MUG
     # evaluation builds its env with the training's observation and action settings
     assert policy.env_kwargs == dict(features="dgrasp", goal_space=True, wrist_guidance=True, action_bound=5.0,
-                                     object_inertia="real")
+                                     object_inertia="real", frame_skip=13)
     obs = np.random.default_rng(0).normal(size=(5, 279)).astype(np.float32) * 3
     from tensordict import TensorDict
     with torch.no_grad():
@@ -176,7 +211,7 @@ def test_ppo_learns_a_small_control_task(tmp_path):
     """The trainer with the reference PPO defaults (γ 0.99 for the 200-step task) raises the return
     of Pendulum-v1 by a clear margin within about a minute: the learning machinery works end to end.
     (On HOI/DGrasp-v0 a rise takes far more frames than a test allows: see the bundled policy's curve.)"""
-    cfg = TrainConfig(env=EnvConfig(gym_id="Pendulum-v1"), ppo=PPOConfig(reward_scale=0.1, gamma=0.99),
+    cfg = TrainConfig(env=DGraspTask(gym_id="Pendulum-v1"), ppo=PPOConfig(reward_scale=0.1, gamma=0.99),
                       iterations=50, steps_per_env=200, envs_per_worker=8, workers=1, checkpoint_every=1000)
     trainer = PPOTrainer(cfg, tmp_path)
     try:

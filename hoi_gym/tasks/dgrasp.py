@@ -148,13 +148,13 @@ class RewardWeights:
     """Weights of r = Σ w_term r_term, SPEC defaults. r_reg is split into its three parts: the object
     linear velocity (1.0) and the wrist linear and angular velocities (0.5 each), with w_reg = 1."""
 
-    position: float = 2.0
-    pose: float = 0.1
-    contact: float = 1.0
-    impulse: float = 2.0
-    object_velocity: float = 1.0
-    wrist_linear_velocity: float = 0.5
-    wrist_angular_velocity: float = 0.5
+    position: float = 2.0                  # w_x: keypoint position reward r_x
+    pose: float = 0.1                      # w_q: joint pose reward r_q
+    contact: float = 1.0                   # w_c: contact reward r_c
+    impulse: float = 2.0                   # w_i: impulse reward on the target links, capped at λ m_o
+    object_velocity: float = 1.0           # w_reg part: object linear velocity penalty
+    wrist_linear_velocity: float = 0.5     # w_reg part: wrist linear velocity penalty
+    wrist_angular_velocity: float = 0.5    # w_reg part: wrist angular velocity penalty
 
 
 REWARD_TERMS = tuple(f.name for f in fields(RewardWeights))

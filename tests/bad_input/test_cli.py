@@ -117,7 +117,10 @@ def test_no_torch_tells_how_to_install(tmp_path):
     (["--env.max-episode-steps", "-1"], "--env.max-episode-steps"),
     (["--backend", "slurm"], "--backend must be local or ray"),
     (["--workers", "0"], "--workers must be positive"),
-    (["--env.start-pose", "label"], "--env.start-pose must be pregrasp or open"),
+    (["--env.start-pose", "label"], "--env.start-pose must be one of ('pregrasp', 'open'), got 'label'"),
+    (["--env.reward-weights.pose", "-1"], "--env.reward-weights.pose must be >= 0, got -1.0"),  # hoi_gym's checks
+    (["--env.grasp-steps", "30"], "--env.grasp-steps is not an option of HOI/DGrasp-v0, the env this run trains on"),
+    (["--env.flat", "true", "--env.episode-steps", "100"], "--env.episode-steps is not an option of HOI/DGraspMotion-v0"),
     # accepted by the config, refused by the env (one line, before any worker starts)
     (["--env.gym-id", "NoSuchEnv-v0"], "NoSuchEnv"),
     (["--env.objects", "ycb/no_such_object"], "ycb/no_such_object"),

@@ -1,0 +1,94 @@
+"""The tasks and algorithms of ``hoi train <task> [--algo <algorithm>]`` and ``hoi eval <task>``.
+
+A task names its env config class (a dataclass: the run config's ``env``, its fields the
+``--env.*`` flags; it makes its env with ``env_id()`` / ``env_kwargs()`` and checks itself with
+``validate(spell)``), the Gymnasium ids it trains on and, if it has one, its evaluation. An algorithm
+names its run config class (a dataclass with an ``env`` field for the task's config, ``iterations``
+and ``validate(spell)``; its other fields are the flags, a nested dataclass's as ``--<field>.<name>``)
+and its trainer. Registering one adds its subcommand or ``--algo`` choice, with its flags, to ``hoi``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from hoi_agents import evaluate
+from hoi_agents.config import DGraspTask, TrainConfig
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """``hoi eval <task>``: ``arguments(parser)`` adds its flags; ``prepare(args)`` checks every input
+    before any work (ValueError / OSError: bad input, reported as one line) and returns what
+    ``run(args, prepared)`` evaluates."""
+
+    summary: str
+    arguments: Callable[[argparse.ArgumentParser], None]
+    prepare: Callable[[argparse.Namespace], Any]
+    run: Callable[[argparse.Namespace, Any], None]
+
+
+@dataclass(frozen=True)
+class Task:
+    """A task of ``hoi train`` (and ``hoi eval`` with an ``evaluation``)."""
+
+    name: str                        # the subcommand: hoi train <name>, hoi eval <name>
+    summary: str                     # one line for --help
+    config: type                     # its env config class, nested as the run config's env
+    gym_ids: tuple[str, ...]         # the Gymnasium ids it trains on
+    evaluation: Evaluation | None = None
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """An algorithm of ``hoi train <task> --algo``. ``trainer``: "module:Class", imported on use (it pulls in torch); built as
+    ``Trainer(cfg, run_dir, resume=)``, a context manager with ``train(progress=)``, ``iteration``,
+    ``frames``, ``saved_iteration``, ``checkpoint_path`` and ``cfg``; class attributes ``RESUMABLE``
+    (the fields a resumed run may change) and ``saved_config(run_dir)``."""
+
+    name: str                        # hoi train <task> --algo <name>
+    summary: str                     # one line for --help
+    config: type                     # its run config class
+    trainer: str
+
+    def trainer_class(self) -> type:
+        module, _, name = self.trainer.partition(":")
+        return getattr(importlib.import_module(module), name)
+
+
+TASKS: dict[str, Task] = {}
+ALGORITHMS: dict[str, Algorithm] = {}
+DEFAULT_ALGORITHM = "ppo"
+
+
+def register_task(task: Task) -> Task:
+    """Add ``task`` (ValueError if its name is taken)."""
+    return _register(TASKS, task)
+
+
+def register_algorithm(algorithm: Algorithm) -> Algorithm:
+    """Add ``algorithm`` (ValueError if its name is taken)."""
+    return _register(ALGORITHMS, algorithm)
+
+
+def _register(table: dict, entry):
+    if entry.name in table:
+        raise ValueError(f"{entry.name!r} is registered already")
+    table[entry.name] = entry
+    return entry
+
+
+def run_config(task: Task, algorithm: Algorithm) -> Any:
+    """The default run config of ``algorithm`` on ``task``."""
+    return algorithm.config(env=task.config())
+
+
+register_task(Task(
+    "dgrasp", "D-Grasp grasping", DGraspTask, tuple(DGraspTask.ENVS),
+    Evaluation("the D-Grasp evaluation table (success, SimDist, interpenetration; MPE, geodesic)",
+               evaluate.add_arguments, evaluate.prepare_args, evaluate.run_args)))
+register_algorithm(Algorithm("ppo", "PPO, the D-Grasp reference's", TrainConfig,
+                             "hoi_agents.ppo:PPOTrainer"))
