@@ -1,6 +1,6 @@
 """Gymnasium environments of hoi-gym (registered under the ``HOI/`` namespace on ``import hoi_gym``)."""
 
-from hoi_gym.envs.dgrasp import DGraspEnv
+from hoi_gym.envs.dgrasp import DGraspConfig, DGraspEnv
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 
-__all__ = ["DGraspEnv", "DGraspMotionEnv"]
+__all__ = ["DGraspConfig", "DGraspEnv", "DGraspMotionEnv"]
