@@ -187,3 +187,29 @@ def test_bad_parameters(tmp_path, kwargs):
     trimesh.creation.box((0.05, 0.05, 0.05)).export(path)
     with pytest.raises(ValueError, match=next(iter(kwargs))):
         from_mesh(path, **kwargs)
+
+
+def test_the_unseen_mesh_set_is_varied_and_loads_like_a_users_files(tmp_path):
+    """hoi_gym.objects.unseen: at least 20 distinct watertight meshes of 1 to 30 cm at everyday
+    masses, thin, non-convex and tiny ones among them, the same on every build, loaded through
+    from_mesh from the files it writes."""
+    from hoi_gym.objects.unseen import UNSEEN_MESHES, unseen_objects
+
+    assert len(UNSEEN_MESHES) >= 20 and len({m.name for m in UNSEEN_MESHES}) == len(UNSEEN_MESHES)
+    meshes = {m.name: m.build() for m in UNSEEN_MESHES}
+    for entry in UNSEEN_MESHES:
+        mesh = meshes[entry.name]
+        assert mesh.is_volume and 0.01 <= mesh.extents.max() <= 0.3 + 1e-6, entry.name
+        assert 0.005 <= entry.density * mesh.volume <= 1.0, entry.name  # 5 g to 1 kg
+    largest = sorted(m.extents.max() for m in meshes.values())
+    assert largest[0] == pytest.approx(0.01) and largest[-1] == pytest.approx(0.3)
+    assert min(m.extents.min() for m in meshes.values()) == pytest.approx(0.002)  # the 2 mm plate
+    assert sum(m.volume < 0.9 * m.convex_hull.volume for m in meshes.values()) >= 12  # handles, rings, channels
+    assert {m.suffix for m in UNSEEN_MESHES} == {".obj", ".stl", ".ply", ".off"}
+    pebble = next(m for m in UNSEEN_MESHES if m.name == "pebble")
+    np.testing.assert_array_equal(pebble.build().vertices, meshes["pebble"].vertices)  # seeded
+    (cube,) = unseen_objects(tmp_path, ["cube_1cm"])
+    assert cube.name == "mesh/cube_1cm" and (tmp_path / "cube_1cm.ply").is_file()
+    assert cube.mass == pytest.approx(7800.0 * 1e-6, rel=1e-6) and cube.metadata["repair"] == "none"
+    with pytest.raises(ValueError, match=r"unknown unseen meshes \['teapot'\]"):
+        unseen_objects(tmp_path, ["teapot"])

@@ -7,6 +7,7 @@ at the centre of the bottom face of the bounding box) and has a name (see :func:
     load_object("ycb/025_mug")
     load_object("procedural/0/17")           # == procedural_objects(18, seed=0)[17]
     from_mesh("part.stl", scale=0.001)       # a file in millimetres
+    unseen.unseen_objects()                  # 24 user-style test meshes (hoi_gym.objects.unseen)
 
 Assets are cached per process and shared: copy before mutating one.
 """
