@@ -58,7 +58,8 @@ class ApproachClosePolicy:
     heads for the label's, the fingers stay compliant (zero residual: PD on the current angles, so a
     link that meets the object yields instead of pushing it). Close: once the wrist is within
     ``arrive`` [m] of the label's wrist position (or at step ``latest``), every finger joint heads
-    for :func:`hoi_gym.grasps.synthesis_poses.closed` with gain ``finger_kp`` [N m/rad] under a
+    for :func:`hoi_gym.grasps.synthesis_poses.closed` (:func:`~hoi_gym.grasps.synthesis_poses.pinch`
+    for the generator's pinch references, ``quality["pinch"]``) with gain ``finger_kp`` [N m/rad] under a
     torque cap ``torque`` [N m], through the residual (torque = kp · scale · a), as the generator's
     closing and hold test do (defaults: theirs); the fingers stop where the object stops them and
     press with at most the cap. Works within the default action space [-1, 1] (cap 0.4)."""
@@ -81,11 +82,12 @@ class ApproachClosePolicy:
         if self._closing_from is None and (np.linalg.norm(q[:3] - label[:3]) < self.arrive or t >= self.latest):
             self._closing_from = t
         if self._closing_from is not None:
-            a[6:] = np.clip(self._gain * (_CLOSED - q[6:]), -self._cap, self._cap)
+            target = _PINCH if env.reference.quality.get("pinch", 0.0) > 0 else _CLOSED
+            a[6:] = np.clip(self._gain * (target - q[6:]), -self._cap, self._cap)
         return bounded_action(env, a)
 
 
-_CLOSED = synthesis_poses.closed()
+_CLOSED, _PINCH = synthesis_poses.closed(), synthesis_poses.pinch()
 
 
 def bounded_action(env: DGraspMotionEnv, a: np.ndarray) -> np.ndarray:

@@ -10,8 +10,9 @@ from gymnasium.utils.env_checker import check_env
 
 import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym.envs import DGraspEnv, DGraspMotionEnv
-from hoi_gym.grasps import load_reference_set, pregrasp
+from hoi_gym.grasps import ShortfallWarning, load_reference_set, pregrasp
 from hoi_gym.hand import open_pose
+from hoi_gym.objects.unseen import unseen_objects
 from hoi_gym.tasks import dgrasp as task
 
 
@@ -113,6 +114,14 @@ def test_options_choose_object_and_reference(refs):
     start = ref.qpos.copy()
     env.reset(options={"reference": ref, "start_qpos": start})
     np.testing.assert_allclose(env.data.qpos[env.scene.hands["right"].qpos], start)
+
+
+def test_an_object_the_generator_finds_no_grasp_on_raises_saying_so(refs):
+    """A 1 cm cube on the table: the generator's ShortfallWarning says why, the reset says what to do."""
+    env = DGraspEnv(references=refs[:1])
+    with (pytest.warns(ShortfallWarning, match="0 of 1 references on 'mesh/cube_1cm'"),
+          pytest.raises(RuntimeError, match=r"no grasp reference on 'mesh/cube_1cm'.*GeneratorConfig\(table=False\)")):
+        env.reset(seed=0, options={"object": unseen_objects(names=["cube_1cm"])[0]})
 
 
 def test_label_start_curriculum(refs):

@@ -5,11 +5,14 @@ import json
 import numpy as np
 import pytest
 
+from hoi_gym import evaluation
 from hoi_gym.envs import DGraspMotionEnv
 from hoi_gym.evaluation import (ApproachClosePolicy, evaluate, evaluate_motion, hand_interpenetration, label_tracking_policy,
                                 run_episode, scripted_holds,
                                 markdown_motion_table, markdown_table, summarize, write_results, zero_policy)
-from hoi_gym.grasps import load_reference_set
+from hoi_gym.grasps import GeneratorConfig, generate, load_reference_set
+from hoi_gym.objects import from_mesh
+from hoi_gym.objects.unseen import write_unseen_meshes
 
 
 def test_summarize_and_table_on_constructed_episodes(tmp_path):
@@ -153,3 +156,15 @@ def test_stop_on_failure_ends_a_failing_episode_early_with_the_same_success():
             assert (env._steps < env.max_steps) == (held == 0.0)  # the failing one stopped before its end
     finally:
         env.close()
+
+
+def test_scripted_close_heads_for_the_pinch_on_pinch_references(tmp_path, monkeypatch):
+    """A pinch reference (the generator's fallback on small objects: a 3.5 cm nut) is held by the
+    scripted approach+close only because it closes towards the pinch, as the generator did."""
+    ((entry, path),) = write_unseen_meshes(tmp_path, ["hex_nut"])
+    nut = from_mesh(path, density=entry.density, name=str(path))  # the env loads it by this name
+    ref = generate(nut, n=1, seed=0, config=GeneratorConfig(table=False))[0]
+    assert ref.quality["pinch"] == 1.0
+    assert scripted_holds(ref, asset=nut) == 1.0
+    monkeypatch.setattr(evaluation, "_PINCH", evaluation._CLOSED)
+    assert scripted_holds(ref, asset=nut) == 0.0

@@ -1,13 +1,15 @@
-"""The SynH2R-style grasp reference generator: quality, approach conditioning, speed, determinism."""
+"""The SynH2R-style grasp reference generator: quality, approach conditioning, determinism, unseen meshes,
+short calls."""
 
 
 import numpy as np
 import pytest
 
 from hoi_gym import frames
-from hoi_gym.grasps import GeneratorConfig, generate, perturb
+from hoi_gym.grasps import GeneratorConfig, ShortfallWarning, generate, perturb
 from hoi_gym.hand import keypoints_fk
 from hoi_gym.objects import load_object
+from hoi_gym.objects.unseen import unseen_objects
 from hoi_gym.sim import build_scene
 
 OBJECTS = ["ycb/005_tomato_soup_can", "ycb/003_cracker_box", "ycb/025_mug", "ycb/006_mustard_bottle"]
@@ -79,8 +81,8 @@ def test_generation_is_deterministic_and_validates_input():
         generate(obj, approach=np.zeros(3))
     with pytest.raises(ValueError, match="n must"):
         generate(obj, n=0)
-    with pytest.raises(RuntimeError, match="passed the quality"):
-        generate(obj, n=1, config=GeneratorConfig(max_penetration_mm=-1.0, max_attempts=2))
+    with pytest.warns(ShortfallWarning, match=r"0 of 1 references on 'ycb/061_foam_brick' \(right hand, on the table\)"):
+        assert generate(obj, n=1, config=GeneratorConfig(max_penetration_mm=-1.0, max_attempts=2)) == []
 
 
 def test_perturbed_references_keep_their_label_but_move():
@@ -131,16 +133,17 @@ def test_hold_test_is_recorded_and_drops_an_ungrasped_object():
     away[:3] += 0.1 * frames.rotation(ref.wrist_quat).apply([0.0, 1.0, 0.0])  # 10 cm back (the palm faces -y)
     slip = generator.hold_test(hold, "right", away, (ref.object_pos, ref.object_quat), cfg.hold_time)[0]
     assert slip > 1.0  # free fall for 1 s: about 4.9 m
-    with pytest.raises(RuntimeError, match="passed the quality"):
-        generate(obj, n=1, config=GeneratorConfig(hold_slip=-1.0, max_attempts=2))
+    with pytest.warns(ShortfallWarning, match="slipped more than -1000 mm in the hold test"):
+        assert generate(obj, n=1, config=GeneratorConfig(hold_slip=-1.0, max_attempts=2)) == []
 
 
 def test_a_candidate_whose_hold_test_blew_up_is_never_taken(monkeypatch):
     from hoi_gym.grasps import generator
 
     monkeypatch.setattr(generator, "hold_test", lambda *args, **kwargs: (float("inf"), np.zeros(16, bool)))
-    with pytest.raises(RuntimeError, match="passed the quality"):
-        generate(load_object("ycb/005_tomato_soup_can"), n=1, config=GeneratorConfig(max_attempts=2))
+    with pytest.warns(ShortfallWarning, match="the physics blew up") as caught:
+        assert generate(load_object("ycb/005_tomato_soup_can"), n=1, config=GeneratorConfig(max_attempts=2)) == []
+    assert caught[0].message.rejected["unstable"] >= 1
 
 
 HOLD_MM = 1000.0 * GeneratorConfig().hold_select  # a reference holds if it slips at most this in the hold test
@@ -201,3 +204,52 @@ def test_targets_are_the_links_that_carried_force_in_the_hold_test():
     within = ss.link_distances(generator.TARGET_CONTACT_DISTANCE)[0] < generator.TARGET_CONTACT_DISTANCE
     within[15] = True
     np.testing.assert_array_equal(near.target_contacts, within)  # without a hold test: the distance rule
+
+
+@pytest.mark.parametrize(("name", "table"), [("angle_bracket", True), ("hook", False), ("cube_1cm", False)])
+def test_unseen_meshes_get_valid_references(name, table):
+    """User meshes the generator was not tuned on (hoi_gym.objects.unseen, through from_mesh): a
+    non-convex bracket on the table, a steel hook lying flat and a 1 cm cube (by pinches) without it."""
+    obj = unseen_objects(names=[name])[0]
+    refs = generate(obj, n=2, seed=0, config=GeneratorConfig(table=table))
+    assert len(refs) == 2
+    for ref in refs:
+        touching, penetration, scene = independent_check(obj, ref)
+        fingers = touching[1:].reshape(5, 3).any(axis=1)
+        assert fingers[4] and fingers.sum() >= 3 and penetration <= 0.005 + 1e-4
+        assert ref.quality["table"] == float(table) and ref.quality["hold_slip_mm"] <= HOLD_MM
+        assert ref.quality.get("pinch", 0.0) == float(name == "cube_1cm")  # power grasps miss a 1 cm cube
+        if table:
+            assert scene.keypoints("right")[:, 2].min() > 0.5 - 0.002
+
+
+def test_pinch_references_replay_their_hold_test_with_the_pinch():
+    """complete_references and the hold selection close a pinch reference towards the pinch, as it
+    was synthesized: the recorded slip is reproduced; closing towards the power grasp's closed pose
+    instead drops the cube."""
+    from hoi_gym.grasps import generator
+
+    obj = unseen_objects(names=["cube_1cm"])[0]
+    cfg = GeneratorConfig(table=False)
+    ref = generate(obj, n=1, seed=0, config=cfg)[0]
+    hold, pose = generator._scene_for(obj, "right", cfg).hold, (ref.object_pos, ref.object_quat)
+    again = generator.hold_test(hold, "right", ref.qpos, pose, cfg.hold_time, pinch=True)[0]
+    assert 1000.0 * again == pytest.approx(ref.quality["hold_slip_mm"], abs=1.0)
+    assert generator.hold_test(hold, "right", ref.qpos, pose, cfg.hold_time)[0] > 1.0  # free fall
+
+
+def test_a_short_call_returns_what_it_found_and_warns_why():
+    """No raise after the work: fewer references and a ShortfallWarning with the counts. Power
+    grasps alone never touch a 1 cm cube with the thumb (it closes 4.5 cm in front of the
+    fingertips); the pinch fallback finds one of two in one placement each."""
+    cube = unseen_objects(names=["cube_1cm"])[0]
+    power = GeneratorConfig(table=False, pinch=False, max_attempts=3)
+    with pytest.warns(ShortfallWarning, match=r"0 of 2 references on 'mesh/cube_1cm' \(right hand, without the "
+                                              r"table\): 6 placements tried .*the thumb does not touch") as caught:
+        assert generate(cube, n=2, seed=0, config=power) == []
+    warning = caught[0].message
+    assert (warning.requested, warning.delivered, warning.placements) == (2, 0, 6)
+    assert max(warning.rejected, key=warning.rejected.get) == "thumb"
+    with pytest.warns(ShortfallWarning, match=r"1 of 2 references .*: 2 placements \+ 2 pinch placements tried") as caught:
+        refs = generate(cube, n=2, seed=0, config=GeneratorConfig(table=False, max_attempts=1))
+    assert len(refs) == caught[0].message.delivered == 1 and refs[0].quality["pinch"] == 1.0

@@ -312,6 +312,9 @@ class DGraspEnv(gym.Env, EzPickle):
         if not pool:  # an object without references: synthesize one, kept for later episodes
             seed = int(self.np_random.integers(2**31))
             pool = generate(self._asset(obj), side=self.side, n=1, seed=seed)
+            if not pool:  # the generator's ShortfallWarning has said why
+                raise RuntimeError(f"no grasp reference on {name!r}: the generator found none on the table; "
+                                   "pass options['reference'] (e.g. one of generate(obj, config=GeneratorConfig(table=False)))")
             self.references += pool
         ref = pool[int(self.np_random.integers(len(pool)))]
         return ref, obj if obj is not None else ref.object_name

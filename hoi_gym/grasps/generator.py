@@ -23,6 +23,15 @@ Selection: a candidate that slips at most ``hold_select`` is taken at once; othe
 slipped least of ``hold_candidates`` candidates is. Candidates that slip more than ``hold_slip``
 are rejected outright (default inf). Each reference reports these figures in ``quality``.
 
+Small objects: the closing thumb tip never comes within 4.5 cm of the curling fingertips, so power
+grasps miss objects of a few centimetres (a 1 cm cube, a 2 cm marble, a 3.5 cm nut: no candidate
+in 100 placements without the table, ``hoi_gym.objects.unseen``). When the power grasps fall short, each missing
+reference gets up to ``max_attempts`` precision-pinch placements (``pinch``): the open pinch
+(:func:`synthesis_poses.pinch_open`) with :data:`synthesis_poses.PINCH_POINT` on the aim point,
+closed towards :func:`synthesis_poses.pinch` (thumb, index and middle tips meeting there), then
+the same checks and hold test; those references record ``quality["pinch"] = 1``. Whatever still
+falls short is returned with a :class:`ShortfallWarning` that counts why candidates were rejected.
+
 Frames: the object rests in its canonical pose on the table, its origin (bottom centre) at
 (0, 0, table_height). ``approach`` is a unit vector in the object frame pointing from the object
 towards the hand.
@@ -32,6 +41,8 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -84,6 +95,7 @@ class GeneratorConfig:
     max_penetration_mm: float = 5.0
     min_opposition: float = 0.3  # the thumb must push against another link from the other side
     max_attempts: int = 25  # placements per requested reference
+    pinch: bool = True  # if the power grasps fall short, up to max_attempts pinch placements per missing reference
     hold_time: float = 1.0  # hold test (module docstring) [s]; 0 skips the test and the selection
     hold_torque: float = 0.3  # finger torque cap while holding, and closing [N m] (a policy's residual reaches 0.75)
     hold_select: float = 0.02  # a candidate that slips at most this is taken at once [m]
@@ -157,14 +169,15 @@ def _hold_scene(asset: ObjectAsset, side: str, pose: tuple, cfg: GeneratorConfig
 
 
 def hold_test(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float,
-              settle: float = 0.3) -> tuple[float, np.ndarray]:
+              settle: float = 0.3, pinch: bool = False) -> tuple[float, np.ndarray]:
     """The hold test (module docstring) of hand pose ``q`` (51,) on the scene's one object placed
     at ``object_pose`` (pos (3,), quat (4,)): the fingers first squeeze for ``settle`` seconds without
-    gravity, then hold for ``hold_time`` seconds with it. Returns the object's displacement [m] in
+    gravity, then hold for ``hold_time`` seconds with it (heading for :func:`synthesis_poses.pinch`
+    with ``pinch``, else :func:`synthesis_poses.closed`). Returns the object's displacement [m] in
     the palm frame since the start (inf if the physics blew up) and the links (16,) bool that carry
     force on the object at the end (those of the settled squeeze if the object has left the hand)."""
     m, d = scene.model, scene.data
-    body = _squeeze(scene, side, q, object_pose)
+    body = _squeeze(scene, side, q, object_pose, pinch)
     hand = scene.hands[side]
     pairs = contact_pair_links(m, hand, body)
     start = frames.to_local(d.xpos[body], d.xpos[hand.palm_body], d.xquat[hand.palm_body])
@@ -179,15 +192,15 @@ def hold_test(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_t
     return float(slip), held if held.any() else squeezed
 
 
-def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tuple,
-                         cfg: GeneratorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Close the fingers as the hold test does, from hand pose ``q`` (51,) on the hold-type
+def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, cfg: GeneratorConfig,
+                         pinch: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Close the fingers as the hold test does (``pinch`` as there), from hand pose ``q`` (51,) on the hold-type
     ``scene``'s free object at ``object_pose``, for ``close_time`` without gravity and with the
     object damped (``close_damping``), so that it comes to rest where the hand's forces on it
     balance (or out of reach). Returns the settled hand pose (51,) and object pos (3,), quat (4,)
     (world), None if the physics blew up."""
     m, d = scene.model, scene.data
-    body = _squeeze(scene, side, q, object_pose)
+    body = _squeeze(scene, side, q, object_pose, pinch)
     dof = slice(m.body_dofadr[body], m.body_dofadr[body] + 6)
     free = m.jnt_qposadr[m.body_jntadr[body]]
     saved = m.dof_damping[dof].copy()
@@ -202,17 +215,18 @@ def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tu
     return d.qpos[scene.hands[side].qpos].copy(), d.qpos[free:free + 3].copy(), d.qpos[free + 3:free + 7].copy()
 
 
-def _squeeze(scene: Scene, side: str, q: np.ndarray, object_pose: tuple) -> int:
+def _squeeze(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, pinch: bool = False) -> int:
     """Reset the hold-type ``scene`` to hand pose ``q`` (51,), the wrist held there, and its one
     object free at ``object_pose`` (pos (3,), quat (4,)), the fingers heading for
-    :func:`synthesis_poses.closed`; returns the object's body id."""
+    :func:`synthesis_poses.closed` (:func:`synthesis_poses.pinch` with ``pinch``); returns the
+    object's body id."""
     m, d = scene.model, scene.data
     body = next(iter(scene.objects.values()))
     free = m.jnt_qposadr[m.body_jntadr[body]]
     mujoco.mj_resetData(m, d)
     d.qpos[free:free + 7] = np.concatenate(object_pose)
     scene.set_hand_qpos(side, q)  # also holds the wrist at q
-    d.ctrl[scene.hands[side].actuators[6:]] = synthesis_poses.closed()
+    d.ctrl[scene.hands[side].actuators[6:]] = synthesis_poses.pinch() if pinch else synthesis_poses.closed()
     return body
 
 
@@ -292,36 +306,52 @@ def _sample_roll(ss: _SynthesisScene, a_world: np.ndarray, rng: np.random.Genera
 
 
 def _candidates(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.random.Generator,
-                cfg: GeneratorConfig) -> Iterator[tuple[np.ndarray, dict]]:
-    """One placement and its closings, (qpos (51,), quality) per thumb stand-off; none if the
-    placement failed."""
+                cfg: GeneratorConfig, rejected: Counter, pinch: bool = False) -> Iterator[tuple[np.ndarray, dict]]:
+    """One placement and its closings, (qpos (51,), quality) per thumb stand-off (``pinch``: the
+    one pinch closing, quality["pinch"] = 1); none if the placement failed. Counts what it
+    discards in ``rejected`` (keys of REJECTIONS)."""
     a_world = frames.rotation(ss.object_quat).apply(approach)
-    if _place(ss, side, a_world, rng, cfg):
-        yield from _close(ss, side, a_world, cfg)
+    failure = _place(ss, side, a_world, rng, cfg, pinch)
+    if failure is not None:
+        rejected[failure] += 1
+    elif pinch:
+        yield from _close_pinch(ss, side, cfg, rejected)
+    else:
+        yield from _close(ss, side, a_world, cfg, rejected)
 
 
 def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.Generator,
-           cfg: GeneratorConfig) -> bool:
+           cfg: GeneratorConfig, pinch: bool = False) -> str | None:
     """Put the open hand (thumb flat) ``gap`` from the object along ``a_world`` (world unit
-    vector, object -> hand), clear of the table; False if no such placement was found."""
+    vector, object -> hand), the palm centre aimed at it, clear of the table; with ``pinch``, the
+    open pinch (:func:`synthesis_poses.pinch_open`) with PINCH_POINT on the aim point if it is
+    clear there, else ``gap`` away. None if placed, else why not (a REJECTIONS key)."""
     rot = _sample_roll(ss, a_world, rng, cfg)
     if rot is None:
-        return False
+        return "roll"
     jitter = rng.uniform(-cfg.aim_jitter, cfg.aim_jitter, 3) * ss.extents
     jitter -= a_world * (jitter @ a_world)
     aim = ss.centre + jitter
-    palm_centre = MIRROR @ PALM_CENTRE if side == "left" else PALM_CENTRE
-    fingers = synthesis_poses.preshape(rng.uniform(-cfg.max_spread, cfg.max_spread), thumb_flat=True)
+    point = synthesis_poses.PINCH_POINT if pinch else PALM_CENTRE
+    point = MIRROR @ point if side == "left" else point
+    if pinch:
+        fingers = synthesis_poses.pinch_open()
+    else:
+        fingers = synthesis_poses.preshape(rng.uniform(-cfg.max_spread, cfg.max_spread), thumb_flat=True)
     quat = frames.quat_of(rot)
     standoff = float(np.linalg.norm(ss.extents)) + 0.15
 
     def place(s: float) -> None:
-        wrist = aim + a_world * s - rot.apply(palm_centre)
+        wrist = aim + a_world * s - rot.apply(point)
         ss.scene.set_hand_qpos(side, qpos_from_pose(wrist, quat, fingers))
 
     def table_clearance() -> float:
         return ss.min_distance(ss.table_geoms, 0.05) if ss.table_geoms else 1.0
 
+    if pinch:  # the object between the open tips, if they clear it there
+        place(0.0)
+        if ss.min_distance(ss.object_geoms, 0.05) >= cfg.gap and table_clearance() >= 0.0:
+            return "over" if aim[2] > ss.top else None
     for _ in range(6):
         place(standoff)
         if table_clearance() < cfg.gap:  # the approach line runs through the table: aim higher
@@ -344,19 +374,24 @@ def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.G
             place(standoff)
         break
     else:
-        return False
+        return "table_line"
     to_object = ss.min_distance(ss.object_geoms, 0.05)
     # not inside the object, not stopped by the table short of it, not aiming over it
-    return 0.0 <= to_object <= 0.02 and aim[2] <= ss.top
+    if to_object < 0.0:
+        return "inside"
+    if to_object > 0.02:
+        return "short"
+    return "over" if aim[2] > ss.top else None
 
 
-def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray,
-           cfg: GeneratorConfig) -> Iterator[tuple[np.ndarray, dict]]:
+def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray, cfg: GeneratorConfig,
+           rejected: Counter) -> Iterator[tuple[np.ndarray, dict]]:
     """From the placement: creep in along -``a_world`` with compliant (torque-capped) open fingers
     until the palm touches the fixed object (at most ``palm_advance``), back off to ``clearance``;
     then per thumb stand-off that clears the object, close on the free object
     (:func:`close_on_free_object`), carry the settled hand with the object back to its canonical
-    pose and measure it there (skipped if it crosses the table or the physics blew up)."""
+    pose and measure it there (skipped if it crosses the table or the physics blew up: counted
+    in ``rejected``)."""
     m, d = ss.scene.model, ss.scene.data
     idx = ss.hand
     unstable_before = _instabilities(d)
@@ -369,6 +404,7 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray,
         d.ctrl[idx.actuators] = target
         mujoco.mj_step(m, d, cfg.control_substeps)
     if _instabilities(d) > unstable_before:
+        rejected["unstable"] += 1
         return  # the physics blew up (MuJoCo reset the data): discard the placement
     q = d.qpos[idx.qpos].copy()
     ss.scene.set_hand_qpos(side, q)
@@ -378,14 +414,35 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray,
         q[6:] = synthesis_poses.thumb_standoff(q[6:], opposition)
         ss.scene.set_hand_qpos(side, q)
         if ss.min_distance(ss.object_geoms, 0.05) < 0.0:
+            rejected["thumb_blocked"] += 1
             continue
         settled = close_on_free_object(ss.hold, side, q, pose, cfg)
         if settled is None:
+            rejected["unstable"] += 1
             continue
         ss.scene.set_hand_qpos(side, relabel(*settled, *pose))
         if ss.table_geoms and ss.min_distance(ss.table_geoms, 0.05) < 0.0:
+            rejected["table_crossed"] += 1
             continue
         yield _measure(ss, side)
+
+
+def _close_pinch(ss: _SynthesisScene, side: str, cfg: GeneratorConfig,
+                 rejected: Counter) -> Iterator[tuple[np.ndarray, dict]]:
+    """From the open pinch's placement: close towards :func:`synthesis_poses.pinch` on the free
+    object, carry the settled hand back with it and measure it there (skipped, and counted in
+    ``rejected``, if it crosses the table or the physics blew up)."""
+    pose = (ss.object_pos, ss.object_quat)
+    settled = close_on_free_object(ss.hold, side, ss.scene.data.qpos[ss.hand.qpos].copy(), pose, cfg, pinch=True)
+    if settled is None:
+        rejected["unstable"] += 1
+        return
+    ss.scene.set_hand_qpos(side, relabel(*settled, *pose))
+    if ss.table_geoms and ss.min_distance(ss.table_geoms, 0.05) < 0.0:
+        rejected["table_crossed"] += 1
+        return
+    q, quality = _measure(ss, side)
+    yield q, {**quality, "pinch": 1.0}
 
 
 def _measure(ss: _SynthesisScene, side: str) -> tuple[np.ndarray, dict]:
@@ -426,8 +483,10 @@ def generate(obj: ObjectAsset | str, side: str = "right", approach: np.ndarray |
 
     obj: an ObjectAsset, or a name that :func:`hoi_gym.objects.load_object` loads ("ycb/025_mug",
     "procedural/0/3", a mesh path). approach: (3,) unit vector in the object frame from the object
-    towards the hand; None samples one per reference. Raises RuntimeError if fewer than ``n``
-    candidates pass the quality checks within ``n * config.max_attempts`` attempts.
+    towards the hand; None samples one per reference. Bad arguments raise TypeError/ValueError
+    before any work. If fewer than ``n`` candidates pass the quality checks within
+    ``n * config.max_attempts`` placements, returns those that did (possibly none) and warns with a
+    :class:`ShortfallWarning` that counts why the others were rejected.
     """
     if isinstance(obj, (str, os.PathLike)):
         obj = load_object(os.fspath(obj))
@@ -447,42 +506,102 @@ def generate(obj: ObjectAsset | str, side: str = "right", approach: np.ndarray |
     starts = np.random.default_rng((seed, 1))  # start poses from their own stream: the grasps stay those of `seed`
     ss = _scene_for(obj, side, cfg)
     refs: list[GraspReference] = []
-    left = n * cfg.max_attempts
-    while len(refs) < n and left > 0:
-        start = time.perf_counter()
-        found = _search(ss, side, approach, rng, cfg, left)
-        if found is None:
-            break
-        q, quality, carrying, used = found
-        left -= used
-        quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
-        quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
-        refs.append(_reference(ss, side, obj.name, q, quality, starts, carrying))
+    rejected: Counter = Counter()
+    for pinch in (False, True) if cfg.pinch else (False,):  # pinches only for what power grasps left short
+        left = (n - len(refs)) * cfg.max_attempts
+        while len(refs) < n and left > 0:
+            start = time.perf_counter()
+            found = _search(ss, side, approach, rng, cfg, left, rejected, pinch)
+            if found is None:
+                break
+            q, quality, carrying, used = found
+            left -= used
+            quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
+            quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
+            refs.append(_reference(ss, side, obj.name, q, quality, starts, carrying))
     if len(refs) < n:
-        raise RuntimeError(f"generate: only {len(refs)} of {n} grasps on {obj.name!r} passed the quality "
-                           f"checks in {n * cfg.max_attempts} attempts")
+        warnings.warn(shortfall(obj.name, side, cfg, n, len(refs), rejected), stacklevel=2)
     return refs
 
 
+REJECTIONS = {  # why a placement or a candidate was discarded (ShortfallWarning's counts)
+    "roll": "no palm roll keeps the fingers level",
+    "table_line": "the approach runs into the table",
+    "inside": "the open hand overlaps the object",
+    "short": "the table stops the open hand short of the object",
+    "over": "the aim point is above the object",
+    "unstable": "the physics blew up",
+    "thumb_blocked": "the thumb stand-off collides with the object",
+    "table_crossed": "the closed hand crosses the table",
+    "thumb": "the thumb does not touch",
+    "fingers": "fewer than min_fingers fingers touch",
+    "penetration": "penetration above max_penetration_mm",
+    "opposition": "thumb opposition below min_opposition",
+    "hold": "slipped more than hold_slip in the hold test",
+}
+
+
+class ShortfallWarning(UserWarning):
+    """:func:`generate` delivered fewer references than asked (see :func:`shortfall`). Attributes:
+    ``requested``, ``delivered``, ``placements`` (tried) and ``rejected`` (REJECTIONS key -> count)."""
+
+    requested: int
+    delivered: int
+    placements: int
+    rejected: dict[str, int]
+
+
+def shortfall(name: str, side: str, cfg: GeneratorConfig, requested: int, delivered: int,
+              counts: Counter) -> ShortfallWarning:
+    """The warning of a short :func:`generate` call on object ``name``: its message says how many
+    references it made, how many placements it tried and, most frequent first, why it rejected
+    the rest (``counts``: REJECTIONS keys, plus ``placements``)."""
+    rejected = {key: counts[key] for key in REJECTIONS if counts[key]}
+    limits = {"fingers": f"fewer than {cfg.min_fingers} fingers touch",
+              "penetration": f"penetration above {cfg.max_penetration_mm:g} mm",
+              "opposition": f"thumb opposition below {cfg.min_opposition:g}",
+              "hold": f"slipped more than {1000 * cfg.hold_slip:g} mm in the hold test"}
+    reasons = ", ".join(f"{count} {limits.get(key, REJECTIONS[key])}"
+                        for key, count in sorted(rejected.items(), key=lambda kv: -kv[1]))
+    support = "on the table" if cfg.table else "without the table"
+    tried = f"{counts['placements']} placements" + (f" + {counts['pinch_placements']} pinch placements"
+                                                     if counts["pinch_placements"] else "")
+    warning = ShortfallWarning(f"generate: {delivered} of {requested} references on {name!r} ({side} hand, {support}): "
+                               f"{tried} tried ({cfg.max_attempts} per missing reference); "
+                               f"rejected: {reasons or 'none'}")
+    warning.requested, warning.delivered = requested, delivered
+    warning.placements = counts["placements"] + counts["pinch_placements"]
+    warning.rejected = rejected
+    return warning
+
+
 def _search(ss: _SynthesisScene, side: str, approach: np.ndarray | None, rng: np.random.Generator,
-            cfg: GeneratorConfig, placements: int) -> tuple[np.ndarray, dict, np.ndarray | None, int] | None:
+            cfg: GeneratorConfig, placements: int, rejected: Counter,
+            pinch: bool = False) -> tuple[np.ndarray, dict, np.ndarray | None, int] | None:
     """One reference's search: placements until a candidate passes the checks (at most
     ``placements``), then on until one slips at most ``hold_select`` or ``hold_candidates`` have
     passed (at most ``max_attempts`` placements more); the first that holds, else the least
     slipping. Returns its qpos (51,), quality, the links (16,) that carried force in its hold test
     (None without the test) and the placements it took to find the first candidate (the selection
-    does not count against the caller's attempts); None if none passed."""
+    does not count against the caller's attempts); None if none passed. ``pinch``: pinch placements
+    (:func:`_place`). Counts the placements (``rejected["placements"]``, or ``"pinch_placements"``)
+    and each rejection (REJECTIONS keys) in ``rejected``."""
     pose = (ss.object_pos, ss.object_quat)
     best: tuple[float, np.ndarray, dict] | None = None
     tried = first = passed = 0  # placements tried, the one that gave the first candidate, candidates passed
     while tried < (placements if first == 0 else first + cfg.max_attempts):
         tried += 1
+        rejected["pinch_placements" if pinch else "placements"] += 1
         direction = approach if approach is not None else sample_approach(rng)
-        for q, quality in _candidates(ss, side, direction, rng, cfg):
-            if not _plausible(quality, cfg):
+        for q, quality in _candidates(ss, side, direction, rng, cfg, rejected, pinch):
+            failure = _rejection(quality, cfg)
+            if failure is not None:
+                rejected[failure] += 1
                 continue
-            slip, carrying = hold_test(ss.hold, side, q, pose, cfg.hold_time) if cfg.hold_time > 0 else (0.0, None)
+            slip, carrying = (hold_test(ss.hold, side, q, pose, cfg.hold_time, pinch=pinch) if cfg.hold_time > 0
+                              else (0.0, None))
             if slip > cfg.hold_slip or slip == float("inf"):  # inf: the hold test blew up
+                rejected["hold" if slip < float("inf") else "unstable"] += 1
                 continue
             if cfg.hold_time > 0:
                 quality["hold_slip_mm"] = 1000.0 * slip
@@ -494,10 +613,16 @@ def _search(ss: _SynthesisScene, side: str, approach: np.ndarray | None, rng: np
     return None if best is None else (*best[1:], first)
 
 
-def _plausible(quality: dict, cfg: GeneratorConfig) -> bool:
-    """The contact checks (module docstring) of a candidate's ``quality``."""
-    return (quality["thumb_contact"] >= 1 and quality["n_contact_fingers"] >= cfg.min_fingers
-            and quality["penetration_mm"] <= cfg.max_penetration_mm and quality["opposition"] >= cfg.min_opposition)
+def _rejection(quality: dict, cfg: GeneratorConfig) -> str | None:
+    """The first contact check (module docstring) a candidate's ``quality`` fails (a REJECTIONS
+    key), None if it passes them all."""
+    if quality["thumb_contact"] < 1:
+        return "thumb"
+    if quality["n_contact_fingers"] < cfg.min_fingers:
+        return "fingers"
+    if quality["penetration_mm"] > cfg.max_penetration_mm:
+        return "penetration"
+    return "opposition" if quality["opposition"] < cfg.min_opposition else None
 
 
 def start_pose(ss: _SynthesisScene, side: str, q: np.ndarray, rng: np.random.Generator,
@@ -537,7 +662,8 @@ def complete_references(refs: list[GraspReference], seed: int = 0,
         if ref.start_qpos is None:
             changes["start_qpos"] = start_pose(ss, ref.side, ref.qpos, np.random.default_rng((seed, i)), config)
         if not ref.quality.get("force_targets"):
-            slip, carrying = hold_test(ss.hold, ref.side, ref.qpos, (ref.object_pos, ref.object_quat), cfg.hold_time)
+            slip, carrying = hold_test(ss.hold, ref.side, ref.qpos, (ref.object_pos, ref.object_quat), cfg.hold_time,
+                                       pinch=ref.quality.get("pinch", 0.0) > 0)
             carrying[15] = True  # the reference code always sets the thumb distal target
             changes["target_contacts"] = carrying
             changes["quality"] = {**ref.quality, "force_targets": 1.0, "hold_slip_mm": 1000.0 * slip}

@@ -1,6 +1,7 @@
 """Finger poses (45,) of the grasp reference generator: the open pre-shape with the thumb in
-opposition (or flat in the palm plane), the thumb standing off the palm, and the fully closed pose
-the closing motion heads for (see hoi_gym.hand.poses for the index layout; z is flexion for the
+opposition (or flat in the palm plane), the thumb standing off the palm, the fully closed pose
+the closing motion heads for, and the precision pinch (thumb, index and middle tips meeting at
+PINCH_POINT) with its opening (see hoi_gym.hand.poses for the index layout; z is flexion for the
 four fingers, the thumb opposes with J2 x and flexes with its x/z hinges)."""
 
 from __future__ import annotations
@@ -62,3 +63,33 @@ def closed() -> np.ndarray:
     pose[fi(THUMB, 1, 2)] = 0.08
     pose[fi(THUMB, 2, 0)] = 0.05
     return clip_fingers(pose)
+
+
+PINCH_POINT = np.array([-0.10, -0.06, 0.0])  # where the pinch's tips meet: wrist frame, right hand [m]
+PINCH_OPENING = 0.3  # pinch_open: this fraction of the way back to the power grasp's opening
+
+
+def pinch() -> np.ndarray:
+    """Where a precision pinch's closing heads: the thumb tip at PINCH_POINT, the index and middle
+    tips 4 mm across it (towards each other's side, so that both keep pressing on a small object),
+    ring and little curled as in :func:`closed` (fit by FK to those targets)."""
+    pose = closed()
+    for i, v in zip((fi(0, 0, 0), fi(0, 0, 1), fi(0, 0, 2), fi(0, 1, 2), fi(0, 2, 2)), (0.25, -0.8, 0.716, 0.692, 0.835)):
+        pose[i] = v  # index: rolled and adducted towards the middle finger, half flexed
+    for i, v in zip((fi(1, 0, 0), fi(1, 0, 1), fi(1, 0, 2), fi(1, 1, 2), fi(1, 2, 2)), (-0.25, 0.598, 0.668, 0.845, 0.977)):
+        pose[i] = v  # middle: towards the index finger
+    pose[fi(THUMB, 0, 0):fi(THUMB, 2, 2) + 1] = (1.384, -0.375, 0.008, -0.011, 0.206, 0.235, 0.216, -0.001, 0.237)
+    return clip_fingers(pose)
+
+
+def pinch_open() -> np.ndarray:
+    """The open pinch the closing starts from: PINCH_OPENING of the way from :func:`pinch` to its
+    index and middle at the pre-shape's flexion and its thumb at the 1.2 rad stand-off (tips 2.2,
+    2.6 and 4.4 cm from PINCH_POINT)."""
+    target = pinch()
+    opening = target.copy()
+    for f in (0, 1):
+        for j in range(3):
+            opening[fi(f, j, 2)] = preshape()[fi(f, j, 2)]
+    opening = thumb_standoff(opening, 1.2)
+    return target + PINCH_OPENING * (opening - target)
