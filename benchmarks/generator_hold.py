@@ -1,7 +1,7 @@
 """How well the grasp reference generator's labels hold: ``generate(obj, n=3, seed=1)`` on each of
-the 21 YCB proxies (``GeneratorConfig(table=False)`` where the default raises RuntimeError), and the
+the 21 YCB proxies (``GeneratorConfig(table=False)`` where the default falls short of ``n``), and the
 hold test's figure ``quality["hold_slip_mm"]`` of every reference (a reference holds below 20 mm).
-An object where both calls raise counts its ``n`` references as not holding (``failed_objects``).
+References missing from a short call count as not holding; ``failed_objects``: objects with none.
 ``--no-selection`` takes each reference's first candidate that passes the contact checks
 (``GeneratorConfig(hold_candidates=1)``), to measure the candidates themselves. Prints ``name: value``
 lines; ``seconds_per_reference`` is the wall-clock time of the generate calls (scene building and
@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import argparse
 import time
+import warnings
 
 import numpy as np
 
-from hoi_gym.grasps import GeneratorConfig, generate
+from hoi_gym.grasps import GeneratorConfig, ShortfallWarning, generate
 from hoi_gym.objects import list_objects, load_object
 
 HOLD_MM = 1000.0 * GeneratorConfig().hold_select  # a reference holds if it slips at most this in the hold test
@@ -36,16 +37,15 @@ def main() -> None:
     for name in list_objects("ycb"):
         obj = load_object(name)
         start = time.perf_counter()
-        refs = []
         for table in (True, False):
-            try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", ShortfallWarning)  # a short set is counted below
                 refs = generate(obj, n=args.n, seed=args.seed, config=GeneratorConfig(table=table, **extra))
+            if len(refs) == args.n:
                 break
-            except RuntimeError:
-                continue
         wall += time.perf_counter() - start
         made, failed = made + len(refs), failed + (not refs)
-        slips[name] = [r.quality["hold_slip_mm"] for r in refs] or [float("inf")] * args.n
+        slips[name] = [r.quality["hold_slip_mm"] for r in refs] + [float("inf")] * (args.n - len(refs))
         if args.per_object:
             print(f"slip_mm[{name}]: " + " ".join(f"{s:.1f}" for s in slips[name]), flush=True)
     every = np.concatenate([np.asarray(s) for s in slips.values()])

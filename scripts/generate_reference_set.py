@@ -12,6 +12,7 @@ chunk under ``--work``, so an interrupted run continues where it stopped.
 from __future__ import annotations
 
 import argparse
+import warnings
 import zlib
 from importlib import resources
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -20,7 +21,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from hoi_gym.evaluation import scripted_holds
-from hoi_gym.grasps import GeneratorConfig, generate, load_references, save_references
+from hoi_gym.grasps import GeneratorConfig, ShortfallWarning, generate, load_references, save_references
 from hoi_gym.grasps.reference_sets import reference_set_file
 from hoi_gym.objects import list_objects, load_object
 
@@ -64,21 +65,23 @@ def _job(name: str, side: str, n: int, out: Path, reachable: bool = True) -> str
 
 
 def _chunk(obj, side: str, k: int, seed: int, reachable: bool = True) -> list | None:
-    """Up to ``k`` references from ``seed``, on the table, else without it; with ``reachable``
-    only those the scripted approach+close holds from their own start (issue 12's selection by
-    reachability: hoi_gym.evaluation.scripted_holds); None if none."""
+    """Up to ``k`` references from ``seed``: on the table, and where that call falls short (its
+    ShortfallWarning, silenced here: the next config or seed fills in) or the reachability filter
+    leaves none, the rest without it; with ``reachable`` only those the scripted approach+close
+    holds from their own start (issue 12's selection by reachability:
+    hoi_gym.evaluation.scripted_holds); None if none."""
+    refs = []
     for config in (None, GeneratorConfig(table=False)):
-        try:
-            refs = generate(obj, side=side, n=k, seed=seed, config=config)
-        except RuntimeError as err:  # too few candidates passed; anything else is a real error
-            if "passed the quality" not in str(err):
-                raise
-            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ShortfallWarning)
+            found = generate(obj, side=side, n=k - len(refs), seed=seed, config=config)
+        short = len(found) < k - len(refs)
         if reachable:
-            refs = [r for r in refs if scripted_holds(r, asset=obj) > 0]
-        if refs:
-            return refs
-    return None
+            found = [r for r in found if scripted_holds(r, asset=obj) > 0]
+        refs += found
+        if refs and not short:
+            break
+    return refs or None
 
 
 def main() -> None:

@@ -66,3 +66,34 @@ def test_chunks_keep_only_references_the_scripted_controller_holds(monkeypatch):
     monkeypatch.setattr(module, "scripted_holds", lambda ref, asset=None: float(ref is bowl))
     assert module._chunk(None, "right", 2, 0) == [bowl]
     assert module._chunk(None, "right", 2, 0, reachable=False) == [bowl, brick]
+
+
+def test_a_short_table_chunk_falls_through_to_the_table_free_call(monkeypatch, recwarn):
+    """generate returns a short list with a ShortfallWarning instead of raising: _chunk keeps what
+    the table call found, asks the table-free call for the rest, and keeps the warning quiet."""
+    import warnings
+
+    from hoi_gym.grasps import ShortfallWarning
+
+    spec = importlib.util.spec_from_file_location("generate_reference_set", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    stock = load_reference_set("ycb", "right", "train")[:4]
+    found = {True: 1, False: 2}  # references each call finds (table, table-free)
+    calls = []
+
+    def fake_generate(obj, side, n, seed, config=None):
+        table = config is None or config.table
+        calls.append((table, n))
+        refs = stock[:min(n, found[table])] if table else stock[2:2 + min(n, found[table])]
+        if len(refs) < n:
+            warnings.warn(ShortfallWarning(f"generate: {len(refs)} of {n} references"))
+        return refs
+
+    monkeypatch.setattr(module, "generate", fake_generate)
+    assert module._chunk(None, "right", 2, 0, reachable=False) == [stock[0], stock[2]]
+    assert calls == [(True, 2), (False, 1)] and not recwarn.list
+    found[True], calls[:] = 2, []
+    assert module._chunk(None, "right", 2, 0, reachable=False) == stock[:2] and calls == [(True, 2)]
+    found[True] = found[False] = 0
+    assert module._chunk(None, "right", 2, 0, reachable=False) is None and not recwarn.list
