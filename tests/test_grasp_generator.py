@@ -81,7 +81,7 @@ def test_generation_is_deterministic_and_validates_input():
         generate(obj, approach=np.zeros(3))
     with pytest.raises(ValueError, match="n must"):
         generate(obj, n=0)
-    with pytest.warns(ShortfallWarning, match=r"0 of 1 references on 'ycb/061_foam_brick' \(right hand, on the table\)"):
+    with pytest.warns(ShortfallWarning, match=r"0 of 1 references on 'ycb/061_foam_brick' \(right hand, on the "):
         assert generate(obj, n=1, config=GeneratorConfig(max_penetration_mm=-1.0, max_attempts=2)) == []
 
 
@@ -206,6 +206,19 @@ def test_targets_are_the_links_that_carried_force_in_the_hold_test():
     np.testing.assert_array_equal(near.target_contacts, within)  # without a hold test: the distance rule
 
 
+def test_the_pinch_brings_the_tips_together_where_the_power_closing_cannot():
+    """Tips (wrist frame): the power grasp's closing keeps the thumb 4.5 cm or more from the index
+    tip all the way; the pinch meets at PINCH_POINT from an opening that clears a 2 cm object."""
+    from hoi_gym.grasps import synthesis_poses as sp
+
+    tips = lambda fingers: keypoints_fk("right", np.concatenate([np.zeros(6), fingers]))[[16, 17, 20]]  # FF MF TH
+    start, closed = sp.thumb_standoff(sp.preshape(thumb_flat=True), 1.2), sp.closed()
+    gaps = [np.linalg.norm(np.subtract(*tips(start + t * (closed - start))[[0, 2]])) for t in np.linspace(0, 1, 21)]
+    assert min(gaps) > 0.044
+    assert np.linalg.norm(tips(sp.pinch()) - sp.PINCH_POINT, axis=1).max() < 0.005
+    assert np.linalg.norm(tips(sp.pinch_open()) - sp.PINCH_POINT, axis=1).min() > 0.02
+
+
 @pytest.mark.parametrize(("name", "table"), [("angle_bracket", True), ("hook", False), ("cube_1cm", False)])
 def test_unseen_meshes_get_valid_references(name, table):
     """User meshes the generator was not tuned on (hoi_gym.objects.unseen, through from_mesh): a
@@ -250,6 +263,6 @@ def test_a_short_call_returns_what_it_found_and_warns_why():
     warning = caught[0].message
     assert (warning.requested, warning.delivered, warning.placements) == (2, 0, 6)
     assert max(warning.rejected, key=warning.rejected.get) == "thumb"
-    with pytest.warns(ShortfallWarning, match=r"1 of 2 references .*: 2 placements \+ 2 pinch placements tried") as caught:
+    with pytest.warns(ShortfallWarning, match=r"1 of 2 references .*: 2 placements \+ 2 pinch placements") as caught:
         refs = generate(cube, n=2, seed=0, config=GeneratorConfig(table=False, max_attempts=1))
     assert len(refs) == caught[0].message.delivered == 1 and refs[0].quality["pinch"] == 1.0

@@ -24,13 +24,14 @@ slipped least of ``hold_candidates`` candidates is. Candidates that slip more th
 are rejected outright (default inf). Each reference reports these figures in ``quality``.
 
 Small objects: the closing thumb tip never comes within 4.5 cm of the curling fingertips, so power
-grasps miss objects of a few centimetres (a 1 cm cube, a 2 cm marble, a 3.5 cm nut: no candidate
-in 100 placements without the table, ``hoi_gym.objects.unseen``). When the power grasps fall short, each missing
-reference gets up to ``max_attempts`` precision-pinch placements (``pinch``): the open pinch
-(:func:`synthesis_poses.pinch_open`) with :data:`synthesis_poses.PINCH_POINT` on the aim point,
-closed towards :func:`synthesis_poses.pinch` (thumb, index and middle tips meeting there), then
-the same checks and hold test; those references record ``quality["pinch"] = 1``. Whatever still
-falls short is returned with a :class:`ShortfallWarning` that counts why candidates were rejected.
+grasps miss objects of a few centimetres (a 1 cm cube, a 2 cm marble, a 3.5 cm nut of
+``hoi_gym.objects.unseen``: no candidate in 100 placements without the table). When the power
+grasps fall short, each missing reference gets up to ``max_attempts`` precision-pinch placements
+(``pinch``): the open pinch (:func:`synthesis_poses.pinch_open`) with
+:data:`synthesis_poses.PINCH_POINT` on the aim point, closed towards :func:`synthesis_poses.pinch`
+(thumb, index and middle tips meeting there), then the same checks and hold test; those
+references record ``quality["pinch"] = 1``. Whatever still falls short is returned with a
+:class:`ShortfallWarning` that counts why candidates were rejected.
 
 Frames: the object rests in its canonical pose on the table, its origin (bottom centre) at
 (0, 0, table_height). ``approach`` is a unit vector in the object frame pointing from the object
@@ -555,7 +556,7 @@ def shortfall(name: str, side: str, cfg: GeneratorConfig, requested: int, delive
               counts: Counter) -> ShortfallWarning:
     """The warning of a short :func:`generate` call on object ``name``: its message says how many
     references it made, how many placements it tried and, most frequent first, why it rejected
-    the rest (``counts``: REJECTIONS keys, plus ``placements``)."""
+    the rest (``counts``: REJECTIONS keys, plus ``placements`` and ``pinch_placements``)."""
     rejected = {key: counts[key] for key in REJECTIONS if counts[key]}
     limits = {"fingers": f"fewer than {cfg.min_fingers} fingers touch",
               "penetration": f"penetration above {cfg.max_penetration_mm:g} mm",

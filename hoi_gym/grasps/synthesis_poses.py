@@ -70,22 +70,21 @@ PINCH_OPENING = 0.3  # pinch_open: this fraction of the way back to the power gr
 
 
 def pinch() -> np.ndarray:
-    """Where a precision pinch's closing heads: the thumb tip at PINCH_POINT, the index and middle
-    tips 4 mm across it (towards each other's side, so that both keep pressing on a small object),
-    ring and little curled as in :func:`closed` (fit by FK to those targets)."""
+    """Where a precision pinch's closing heads: the thumb, index and middle tips within 5 mm of
+    PINCH_POINT (fit by FK, the index and middle aimed 4 mm onto each other's side so that both
+    keep pressing on a small object), ring and little curled as in :func:`closed`."""
     pose = closed()
-    for i, v in zip((fi(0, 0, 0), fi(0, 0, 1), fi(0, 0, 2), fi(0, 1, 2), fi(0, 2, 2)), (0.25, -0.8, 0.716, 0.692, 0.835)):
-        pose[i] = v  # index: rolled and adducted towards the middle finger, half flexed
-    for i, v in zip((fi(1, 0, 0), fi(1, 0, 1), fi(1, 0, 2), fi(1, 1, 2), fi(1, 2, 2)), (-0.25, 0.598, 0.668, 0.845, 0.977)):
-        pose[i] = v  # middle: towards the index finger
+    hinges = lambda f: [fi(f, 0, 0), fi(f, 0, 1), fi(f, 0, 2), fi(f, 1, 2), fi(f, 2, 2)]  # J2 x, y, z; J1 z; J0 z
+    pose[hinges(0)] = (0.25, -0.8, 0.716, 0.692, 0.835)  # index: rolled, adducted towards the middle, half flexed
+    pose[hinges(1)] = (-0.25, 0.598, 0.668, 0.845, 0.977)  # middle: towards the index
     pose[fi(THUMB, 0, 0):fi(THUMB, 2, 2) + 1] = (1.384, -0.375, 0.008, -0.011, 0.206, 0.235, 0.216, -0.001, 0.237)
     return clip_fingers(pose)
 
 
 def pinch_open() -> np.ndarray:
     """The open pinch the closing starts from: PINCH_OPENING of the way from :func:`pinch` to its
-    index and middle at the pre-shape's flexion and its thumb at the 1.2 rad stand-off (tips 2.2,
-    2.6 and 4.4 cm from PINCH_POINT)."""
+    index and middle at the pre-shape's flexion and its thumb at the 1.2 rad stand-off (index,
+    middle and thumb tips 2.5, 2.9 and 4.4 cm from PINCH_POINT)."""
     target = pinch()
     opening = target.copy()
     for f in (0, 1):

@@ -146,7 +146,8 @@ UNSEEN_MESHES: tuple[UnseenMesh, ...] = (
     UnseenMesh("goblet", _goblet, 2500.0, ".off"),
     UnseenMesh("spatula", _spatula, 1100.0, ".obj"),
     UnseenMesh("tray_30cm", _tray, 1000.0, ".stl"),
-    UnseenMesh("banana", lambda: shapes.tube(_arc(0.1, np.radians(-60), np.radians(60), 24), 0.018).mesh, 950.0, ".ply"),
+    UnseenMesh("banana", lambda: shapes.tube(_arc(0.1, np.radians(-60), np.radians(60), 24), 0.018).mesh,
+               950.0, ".ply"),
     UnseenMesh("hex_nut", lambda: _extruded(_hexagon(0.03), 0.015, [shapes.circle(0.009)]), 7800.0, ".off"),
 )
 
