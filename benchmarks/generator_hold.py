@@ -18,7 +18,7 @@ import warnings
 
 import numpy as np
 
-from hoi_gym.grasps import GeneratorConfig, ShortfallWarning, generate
+from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
 from hoi_gym.objects import list_objects, load_object
 
 HOLD_MM = 1000.0 * GeneratorConfig().hold_select  # a reference holds if it slips at most this in the hold test

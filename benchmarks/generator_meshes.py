@@ -17,7 +17,7 @@ import argparse
 import time
 import warnings
 
-from hoi_gym.grasps import GeneratorConfig, ShortfallWarning, generate
+from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
 from hoi_gym.objects.unseen import UNSEEN_MESHES, unseen_objects
 
 

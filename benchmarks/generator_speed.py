@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from hoi_gym.grasps import generate
+from hoi_gym.synthesis import generate
 from hoi_gym.objects import load_object
 
 

@@ -21,7 +21,7 @@ import mujoco
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 from hoi_gym.evaluation import ApproachClosePolicy, run_episode, summarize, zero_policy
 from hoi_gym.grasps import load_reference_set
-from hoi_gym.grasps.generator import complete_references
+from hoi_gym.synthesis.generator import complete_references
 from hoi_gym.grasps.pregrasp import PregraspConfig
 
 Hook = Callable[[mujoco.MjModel], None]

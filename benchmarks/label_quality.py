@@ -27,7 +27,8 @@ import numpy as np
 
 from hoi_gym.envs import DGraspEnv
 from hoi_gym.evaluation import evaluate, label_tracking_policy, summarize, zero_policy
-from hoi_gym.grasps import GeneratorConfig, load_reference_set
+from hoi_gym.grasps import load_reference_set
+from hoi_gym.synthesis import GeneratorConfig
 
 HOLD_SLIP_MM = 1000.0 * GeneratorConfig().hold_select  # what the generator's selection counts as holding
 

@@ -14,7 +14,7 @@ import time
 
 import mujoco
 
-from hoi_gym.grasps import generate
+from hoi_gym.synthesis import generate
 from hoi_gym.objects import load_object
 from hoi_gym.sim import hand_object_scene
 from hoi_gym.sim.scene import NOSLIP_ITERATIONS

@@ -27,8 +27,9 @@ from tqdm import tqdm
 from hoi_gym import frames, metrics
 from hoi_gym.envs.dgrasp import GRASP_STEPS
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
-from hoi_gym.grasps import GeneratorConfig, GraspReference, synthesis_poses
-from hoi_gym.grasps.correction import correct_reference
+from hoi_gym.grasps import GraspReference, synthesis_poses
+from hoi_gym.synthesis import GeneratorConfig
+from hoi_gym.synthesis.correction import correct_reference
 from hoi_gym.hand.builder import KP
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.tasks import dgrasp as task

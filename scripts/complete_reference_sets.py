@@ -1,6 +1,6 @@
 """Complete the bundled grasp references with what the generator now records: a pre-grasp start
 pose (``start_qpos``) and force-derived target contacts, where a reference lacks them
-(:func:`hoi_gym.grasps.generator.complete_references`): hoi_gym/grasps/data/ycb_{right,left}.npz,
+(:func:`hoi_gym.synthesis.generator.complete_references`): hoi_gym/grasps/data/ycb_{right,left}.npz,
 rewritten in place with their splits.
 
     python scripts/complete_reference_sets.py [--seed 0]
@@ -15,7 +15,7 @@ import argparse
 from importlib import resources
 
 from hoi_gym.grasps import load_references, save_references
-from hoi_gym.grasps.generator import complete_references
+from hoi_gym.synthesis.generator import complete_references
 from hoi_gym.grasps.reference_sets import reference_set_file
 
 

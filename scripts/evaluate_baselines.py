@@ -4,7 +4,7 @@
 
 Label+PD: the hand starts at each label and PD holds it; the table is removed after the first step
 and the object must stay in the hand for 5 s (SPEC §1). Label+IK: the same, on labels first corrected
-offline so their target-contact links rest on the surface (hoi_gym.grasps.correction). Scripted
+offline so their target-contact links rest on the surface (hoi_gym.synthesis.correction). Scripted
 approach+close: hoi_gym.evaluation.ApproachClosePolicy from each reference's pre-grasp start, the full
 protocol (60 grasping steps on the table, then the table removed and the 5 s hold). ``--perturb s``
 evaluates noisy copies of the references instead (hoi_gym.grasps.perturb at scale s, seeded per

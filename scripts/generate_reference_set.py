@@ -21,7 +21,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from hoi_gym.evaluation import scripted_holds
-from hoi_gym.grasps import GeneratorConfig, ShortfallWarning, generate, load_references, save_references
+from hoi_gym.grasps import load_references, save_references
+from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
 from hoi_gym.grasps.reference_sets import reference_set_file
 from hoi_gym.objects import list_objects, load_object
 

@@ -11,7 +11,8 @@ from gymnasium.utils.env_checker import check_env
 import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym.envs import DGraspEnv, DGraspMotionEnv
 from hoi_gym.envs.dgrasp import GRASP_STEPS, DGraspConfig
-from hoi_gym.grasps import ShortfallWarning, load_reference_set, pregrasp
+from hoi_gym.grasps import load_reference_set, pregrasp
+from hoi_gym.synthesis import ShortfallWarning
 from hoi_gym.hand import joint_limits, open_pose
 from hoi_gym.objects.unseen import unseen_objects
 from hoi_gym.tasks import dgrasp as task

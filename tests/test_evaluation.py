@@ -11,7 +11,8 @@ from hoi_gym.evaluation import (ApproachClosePolicy, evaluate, evaluate_motion, 
                                 run_episode, scripted_holds,
                                 markdown_motion_table, markdown_table, summarize, write_results, zero_policy)
 import pinned
-from hoi_gym.grasps import GeneratorConfig, generate, load_reference_set
+from hoi_gym.grasps import load_reference_set
+from hoi_gym.synthesis import GeneratorConfig, generate
 from hoi_gym.objects import from_mesh
 from hoi_gym.objects.unseen import write_unseen_meshes
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from hoi_gym import frames
-from hoi_gym.grasps import GeneratorConfig, ShortfallWarning, generate, perturb
+from hoi_gym.grasps import perturb
+from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
 from hoi_gym.hand import keypoints_fk
 from hoi_gym.objects import load_object
 from hoi_gym.objects.unseen import unseen_objects
@@ -122,7 +123,7 @@ def test_bundled_reference_sets_cover_every_proxy_and_hand():
 
 
 def test_hold_test_is_recorded_and_drops_an_ungrasped_object():
-    from hoi_gym.grasps import generator
+    from hoi_gym.synthesis import generator
 
     obj = load_object("ycb/005_tomato_soup_can")
     cfg = GeneratorConfig()
@@ -138,7 +139,7 @@ def test_hold_test_is_recorded_and_drops_an_ungrasped_object():
 
 
 def test_a_candidate_whose_hold_test_blew_up_is_never_taken(monkeypatch):
-    from hoi_gym.grasps import generator
+    from hoi_gym.synthesis import generator
 
     monkeypatch.setattr(generator, "hold_test", lambda *args, **kwargs: (float("inf"), np.zeros(16, bool)))
     with pytest.warns(ShortfallWarning, match="the physics blew up") as caught:
@@ -164,7 +165,7 @@ def test_candidates_closed_on_the_free_object_hold():
 def test_hold_selection_finds_holding_grasps():
     """The mustard bottle's first candidates slip out; the selection finds ones that hold, and
     re-running the hold test on the label gives the recorded figure."""
-    from hoi_gym.grasps import generator
+    from hoi_gym.synthesis import generator
 
     obj = load_object("ycb/006_mustard_bottle")
     refs = [generate(obj, n=1, seed=seed)[0] for seed in range(4)]
@@ -177,7 +178,7 @@ def test_hold_selection_finds_holding_grasps():
 
 
 def test_relabel_keeps_the_hand_object_relative_pose():
-    from hoi_gym.grasps.generator import relabel
+    from hoi_gym.synthesis.generator import relabel
 
     rng = np.random.default_rng(0)
     q = np.concatenate([rng.normal(0, 0.1, 3) + [0, 0, 0.6], rng.uniform(-1, 1, 3), np.zeros(45)])
@@ -190,7 +191,7 @@ def test_relabel_keeps_the_hand_object_relative_pose():
 
 
 def test_targets_are_the_links_that_carried_force_in_the_hold_test():
-    from hoi_gym.grasps import generator
+    from hoi_gym.synthesis import generator
 
     obj = load_object("ycb/005_tomato_soup_can")
     ref = generate(obj, n=1, seed=3)[0]
@@ -240,7 +241,7 @@ def test_pinch_references_replay_their_hold_test_with_the_pinch():
     """complete_references and the hold selection close a pinch reference towards the pinch, as it
     was synthesized: the recorded slip is reproduced; closing towards the power grasp's closed pose
     instead drops the cube."""
-    from hoi_gym.grasps import generator
+    from hoi_gym.synthesis import generator
 
     obj = unseen_objects(names=["cube_1cm"])[0]
     cfg = GeneratorConfig(table=False)

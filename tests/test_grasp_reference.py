@@ -480,7 +480,7 @@ def test_load_reference_set_reads_splits(tmp_path, monkeypatch):
 def test_correction_puts_target_links_back_on_the_surface():
     from hoi_gym import frames
     from hoi_gym.grasps import load_reference_set
-    from hoi_gym.grasps.correction import correct_reference
+    from hoi_gym.synthesis.correction import correct_reference
     from hoi_gym.hand import keypoints_fk
     from hoi_gym.objects import load_object
 

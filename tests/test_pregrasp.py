@@ -6,7 +6,7 @@ import pytest
 
 from hoi_gym import frames
 from hoi_gym.grasps import load_reference_set, synthesis_poses
-from hoi_gym.grasps.generator import GeneratorConfig, _scene_for, complete_references, hold_test
+from hoi_gym.synthesis.generator import GeneratorConfig, _scene_for, complete_references, hold_test
 from hoi_gym.grasps.pregrasp import (
     PregraspConfig, approach_direction, opening_pose, pregrasp_qpos, sample_pregrasp,
 )

@@ -73,7 +73,7 @@ def test_a_short_table_chunk_falls_through_to_the_table_free_call(monkeypatch, r
     the table call found, asks the table-free call for the rest, and keeps the warning quiet."""
     import warnings
 
-    from hoi_gym.grasps import ShortfallWarning
+    from hoi_gym.synthesis import ShortfallWarning
 
     spec = importlib.util.spec_from_file_location("generate_reference_set", SCRIPT)
     module = importlib.util.module_from_spec(spec)

@@ -20,7 +20,8 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from hoi_gym import checks, frames, metrics
-from hoi_gym.grasps import GraspReference, generate, load_reference_set
+from hoi_gym.grasps import GraspReference, load_reference_set
+from hoi_gym.synthesis import generate
 from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, SIDES, joint_limits
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.envs.base import RENDER_MODES, SimCore

@@ -9,7 +9,7 @@ towards the flat hand instead sweeps the opposed thumb back through the object (
 bundled references: 4-14 mm penetration at 78% pre-shape).
 
 Frames: world. The approach direction (object -> hand) is the palm-frame +y axis in the world,
-the direction the generator slid the hand in along (:func:`hoi_gym.grasps.generator.palm_rotation`).
+the direction the generator slid the hand in along (:func:`hoi_gym.synthesis.generator.palm_rotation`).
 
 The distribution (:class:`PregraspConfig`) reproduces the reference's figures (SPEC §1, measured on
 its 376 train labels): wrist median 4.6 cm from the label wrist (10-90%: 2.1-7.3 cm), mostly back

@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 
 from hoi_gym import frames
-from hoi_gym.grasps.generator import GeneratorConfig, generate, relabel
+from hoi_gym.synthesis.generator import GeneratorConfig, generate, relabel
 from hoi_gym.hand import open_pose
 from hoi_gym.human import HandoverPlan, Subject
 from hoi_gym.objects import ObjectAsset

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from hoi_gym.grasps import GeneratorConfig, generate, load_reference_set, perturb
+from hoi_gym.grasps import load_reference_set, perturb
+from hoi_gym.synthesis import GeneratorConfig, generate
 from hoi_gym.grasps.perturb import MAX_NOISE
 from hoi_gym.objects import load_object
 

@@ -64,8 +64,8 @@ from hoi_gym.sim.contacts import contact_pair_links, hand_contacts, link_distanc
 from hoi_gym.sim.control import critical_damping, set_pd_gains
 from hoi_gym.sim.parts import TABLE_HEIGHT
 from hoi_gym.sim.scene import Scene, hand_object_scene
+from hoi_gym.sim.stepping import instabilities
 
-_INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
 TARGET_CONTACT_DISTANCE = 0.015  # SPEC §0.3: a link within 1.5 cm of the surface is a target contact
 PALM_CENTRE = np.array([-0.055, -0.0135, -0.008])  # palm-surface centre, palm frame (right hand)
 
@@ -183,11 +183,11 @@ def hold_test(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_t
     hand = scene.hands[side]
     pairs = contact_pair_links(m, hand, body)
     start = frames.to_local(d.xpos[body], d.xpos[hand.palm_body], d.xquat[hand.palm_body])
-    unstable_before = _instabilities(d)
+    unstable_before = instabilities(d)
     _step_without_gravity(m, d, settle)  # let the fingers settle the squeeze first
     squeezed = hand_contacts(m, d, hand, body, pairs)[0]
     mujoco.mj_step(m, d, int(round(hold_time / m.opt.timestep)))
-    if _instabilities(d) > unstable_before:
+    if instabilities(d) > unstable_before:
         return float("inf"), squeezed
     held = hand_contacts(m, d, hand, body, pairs)[0]
     slip = np.linalg.norm(frames.to_local(d.xpos[body], d.xpos[hand.palm_body], d.xquat[hand.palm_body]) - start)
@@ -208,11 +208,11 @@ def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tu
     saved = m.dof_damping[dof].copy()
     m.dof_damping[dof] = np.repeat(cfg.close_damping, 3)
     try:
-        unstable_before = _instabilities(d)
+        unstable_before = instabilities(d)
         _step_without_gravity(m, d, cfg.close_time)
     finally:
         m.dof_damping[dof] = saved
-    if _instabilities(d) > unstable_before:
+    if instabilities(d) > unstable_before:
         return None
     return d.qpos[scene.hands[side].qpos].copy(), d.qpos[free:free + 3].copy(), d.qpos[free + 3:free + 7].copy()
 
@@ -230,11 +230,6 @@ def _squeeze(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, pinch: 
     scene.set_hand_qpos(side, q)  # also holds the wrist at q
     d.ctrl[scene.hands[side].actuators[6:]] = synthesis_poses.pinch() if pinch else synthesis_poses.closed()
     return body
-
-
-def _instabilities(d: mujoco.MjData) -> int:
-    """How many times MuJoCo has reset the data for bad qpos/qvel/qacc so far."""
-    return sum(d.warning[w].number for w in _INSTABILITY)
 
 
 def _step_without_gravity(m: mujoco.MjModel, d: mujoco.MjData, seconds: float) -> None:
@@ -396,7 +391,7 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray, cfg: GeneratorCo
     in ``rejected``)."""
     m, d = ss.scene.model, ss.scene.data
     idx = ss.hand
-    unstable_before = _instabilities(d)
+    unstable_before = instabilities(d)
     target = d.qpos[idx.qpos].copy()
     step = cfg.advance_speed * cfg.control_substeps * m.opt.timestep
     for _ in range(int(np.ceil(cfg.palm_advance / step))):
@@ -405,7 +400,7 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray, cfg: GeneratorCo
         target[:3] -= a_world * step
         d.ctrl[idx.actuators] = target
         mujoco.mj_step(m, d, cfg.control_substeps)
-    if _instabilities(d) > unstable_before:
+    if instabilities(d) > unstable_before:
         rejected["unstable"] += 1
         return  # the physics blew up (MuJoCo reset the data): discard the placement
     q = d.qpos[idx.qpos].copy()
