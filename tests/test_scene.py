@@ -165,3 +165,12 @@ def test_collision_table():
     assert c.collides(c.TABLE_WITHOUT_HANDS, c.OBJECT)
     assert not c.collides(c.HAND["right"], c.HAND["right"])  # a hand's own links
     assert not any(c.collides(c.VISUAL, b) for b in (c.OBJECT, c.TABLE, c.HAND["right"], c.FLOOR))
+    # the handover: the replayed hand and the held object touch the robot only; released, the object
+    # touches all but the replayed hand
+    for bits in (c.REPLAYED_HAND, c.HELD_OBJECT):
+        assert c.collides(bits, c.ROBOT) and c.collides(bits, c.ROBOT_FINGER)
+        assert not any(c.collides(bits, b) for b in (c.TABLE, c.FLOOR, c.OBJECT, c.HAND["right"], c.REPLAYED_HAND,
+                                                     c.HELD_OBJECT))
+    assert not c.collides(c.OBJECT, c.REPLAYED_HAND) and c.collides(c.OBJECT, c.ROBOT_FINGER)
+    assert c.collides(c.ROBOT, c.ROBOT) and c.collides(c.ROBOT, c.ROBOT_FINGER) and c.collides(c.ROBOT, c.HAND["left"])
+    assert not c.collides(c.ROBOT_FINGER, c.ROBOT_FINGER)

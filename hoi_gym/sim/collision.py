@@ -5,6 +5,11 @@ Bit 0 is the world of rigid things (objects, table, floor, the robot), bits 1 an
 and left hand, bit 3 a table that must not touch the hands. A hand's geoms never collide with its
 own other links; the two hands collide with each other and with everything on bit 0. Visual geoms
 collide with nothing.
+
+The handover (SPEC §3; HandoverSim's collision filters) adds two bits the robot alone answers to:
+bit 4, the replayed human hand (it touches the robot only), and bit 5, the object while the human
+holds it (the robot only: not the table, not the hand). Once released the object takes ``OBJECT``
+(everything on bit 0, still not the replayed hand).
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ WORLD = 1
 RIGHT_HAND = 2
 LEFT_HAND = 4
 TABLE_ONLY = 8
+REPLAYED = 16
+HELD = 32
 
 VISUAL: Bits = (0, 0)
 OBJECT: Bits = (WORLD, WORLD)
@@ -25,8 +32,11 @@ TABLE: Bits = (WORLD, WORLD)
 TABLE_WITHOUT_HANDS: Bits = (TABLE_ONLY, WORLD)
 FLOOR: Bits = (WORLD, WORLD)
 HAND: dict[str, Bits] = {"right": (RIGHT_HAND, WORLD | LEFT_HAND), "left": (LEFT_HAND, WORLD | RIGHT_HAND)}
-ROBOT: Bits = (WORLD, WORLD)  # the Panda's links
-ROBOT_FINGER: Bits = (WORLD, 0)  # the Panda's fingers: not with each other, with everything the links meet
+ROBOT: Bits = (WORLD, WORLD | REPLAYED | HELD)  # the Panda's links
+# the Panda's fingers: not with each other, with everything the links meet
+ROBOT_FINGER: Bits = (WORLD, REPLAYED | HELD)
+REPLAYED_HAND: Bits = (REPLAYED, 0)  # a human hand replayed kinematically (handover): touches the robot only
+HELD_OBJECT: Bits = (HELD, 0)  # an object the replayed hand holds: touches the robot only
 NONE: Bits = (0, 0)  # a model built for kinematics only (forward kinematics of the hand)
 
 

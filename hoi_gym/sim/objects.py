@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from hoi_gym.objects.asset import CollisionPrimitive, ObjectAsset
-from hoi_gym.sim.collision import OBJECT, VISUAL
+from hoi_gym.sim.collision import OBJECT, VISUAL, Bits
 
 COLLISION_GROUP = 3
 VISUAL_GROUP = 2
@@ -52,6 +52,7 @@ def add_object(
     free: bool = True,
     parent: mujoco.MjsBody | None = None,
     inertia: str = "real",
+    bits: Bits = OBJECT,
 ) -> mujoco.MjsBody:
     """Add ``asset`` as body ``name`` at ``pos`` / ``quat`` (wxyz) of its object frame.
 
@@ -61,7 +62,8 @@ def add_object(
     group 2 (no contacts, no mass); meshes ``{name}_part{i}`` / ``{name}_visual`` so that several
     objects can share one spec. Inertia: explicit (asset mass, com); ``inertia`` 'real' is the
     asset's full inertia tensor, 'unit' the D-Grasp reference's identity (1 kg m² about every axis:
-    the object barely turns; for comparisons with the thesis).
+    the object barely turns; for comparisons with the thesis). bits: the collision pieces'
+    (contype, conaffinity) (:mod:`hoi_gym.sim.collision`; ``HELD_OBJECT`` for the handover's object).
     """
     if inertia not in OBJECT_INERTIAS:
         raise ValueError(f"object {name!r}: inertia must be one of {OBJECT_INERTIAS}, got {inertia!r}")
@@ -78,8 +80,8 @@ def add_object(
 
     contact = dict(
         group=COLLISION_GROUP,
-        contype=OBJECT[0],
-        conaffinity=OBJECT[1],
+        contype=bits[0],
+        conaffinity=bits[1],
         condim=CONDIM,
         priority=1,
         friction=[asset.friction, TORSIONAL_FRICTION, ROLLING_FRICTION],

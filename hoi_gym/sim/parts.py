@@ -19,6 +19,7 @@ from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.robot import PandaIndex, add_panda
 from hoi_gym.robot.layout import PANDA_BASE_POS, PANDA_BASE_QUAT
 from hoi_gym.sim import collision
+from hoi_gym.sim.control import lagging_gains
 from hoi_gym.sim.objects import add_object
 
 TABLE_HEIGHT = 0.5  # D-Grasp's table top [m]
@@ -134,17 +135,19 @@ class HandIndex:
 @dataclass(frozen=True)
 class Hand:
     """A 51-DoF hand (:func:`hoi_gym.hand.add_hand`, prefix ``rh_`` / ``lh_``); ``options``: its
-    keyword arguments (gains, damping)."""
+    keyword arguments (gains, damping); ``bits``: its collision bits (default ``collision.HAND[side]``;
+    ``collision.REPLAYED_HAND`` for the handover's human)."""
 
     side: str = "right"
     options: dict = field(default_factory=dict)
+    bits: collision.Bits | None = None
 
     @property
     def name(self) -> str:
         return f"{self.side}_hand"
 
     def add(self, spec: mujoco.MjSpec) -> None:
-        add_hand(spec, self.side, collision=collision.HAND[self.side], **self.options)
+        add_hand(spec, self.side, collision=self.bits or collision.HAND[self.side], **self.options)
 
     def index(self, model: mujoco.MjModel) -> HandIndex:
         return HandIndex.of(model, self.side)
@@ -169,25 +172,77 @@ class ObjectIndex:
 class RigidObject:
     """An :class:`~hoi_gym.objects.ObjectAsset` at ``pos`` / ``quat`` (wxyz) of its object frame,
     named ``asset.name``; ``free``: a free joint, else welded to the world; ``inertia``: 'real' or
-    'unit' (see :func:`hoi_gym.sim.objects.add_object`)."""
+    'unit', ``bits``: the collision bits (see :func:`hoi_gym.sim.objects.add_object`)."""
 
     asset: ObjectAsset
     pos: Sequence[float] = (0.0, 0.0, 0.0)
     quat: Sequence[float] = (1.0, 0.0, 0.0, 0.0)
     free: bool = True
     inertia: str = "real"
+    bits: collision.Bits = collision.OBJECT
 
     @property
     def name(self) -> str:
         return self.asset.name
 
     def add(self, spec: mujoco.MjSpec) -> None:
-        add_object(spec, self.asset, self.asset.name, pos=self.pos, quat=self.quat, free=self.free, inertia=self.inertia)
+        add_object(spec, self.asset, self.asset.name, pos=self.pos, quat=self.quat, free=self.free,
+                   inertia=self.inertia, bits=self.bits)
 
     def index(self, model: mujoco.MjModel) -> ObjectIndex:
         body = model.body(self.asset.name).id
         free = int(model.jnt_qposadr[model.body_jntadr[body]]) if self.free else None
         return ObjectIndex(body=body, free_qpos=free)
+
+
+@dataclass(frozen=True)
+class TrackerIndex:
+    """A pose tracker in a compiled model: its target's mocap slot and its 6 actuators
+    (translation x, y, z, then rotation x, y, z, along the target frame's axes)."""
+
+    mocap: int
+    actuators: np.ndarray
+
+
+@dataclass(frozen=True)
+class PoseTracker:
+    """Pulls the rigid object ``asset`` (a :class:`RigidObject` added before it) towards a target
+    pose with a force-capped PD (HandoverSim's object, SPEC §3): six position actuators on a site
+    transmission with a reference site (MuJoCo's Cartesian control), from a site at the object's
+    centre of mass to the same point of a mocap body ``<object>_target``, whose pose (the object
+    frame's) an env sets every step. Each actuator holds one axis of the target frame, translation
+    capped at ``max_force`` [N], rotation at ``max_torque`` [N m]; gains per axis from the object's
+    mass and moments of inertia (:func:`hoi_gym.sim.control.lagging_gains`): critically damped,
+    ``lag`` seconds behind a target at constant speed, gravity's sag g lag² / 4 (0.06 mm at 5 ms).
+    Zero the gains (``set_pd_gains``) to let go."""
+
+    asset: ObjectAsset
+    lag: float = 0.005
+    max_force: float = 50.0
+    max_torque: float = 5.0
+
+    @property
+    def name(self) -> str:
+        return f"{self.asset.name}_target"
+
+    def add(self, spec: mujoco.MjSpec) -> None:
+        com = [float(c) for c in self.asset.com]
+        spec.body(self.asset.name).add_site(name=f"{self.asset.name}_com", pos=com, group=5)
+        target = spec.worldbody.add_body(name=self.name, mocap=True)
+        target.add_site(name=self.name, pos=com, group=5)
+        inertia = np.concatenate([np.full(3, self.asset.mass), np.diag(self.asset.inertia)])
+        for axis, (kp, kd) in enumerate(zip(*lagging_gains(inertia, self.lag))):
+            cap = self.max_force if axis < 3 else self.max_torque
+            act = spec.add_actuator(name=f"{self.name}_{'xyz'[axis % 3]}{'' if axis < 3 else 'rot'}",
+                                    target=f"{self.asset.name}_com", refsite=self.name,
+                                    trntype=mujoco.mjtTrn.mjTRN_SITE, gear=np.eye(6)[axis].tolist())
+            act.set_to_position(kp=float(kp), kv=float(kd))
+            act.forcerange, act.forcelimited = [-cap, cap], mujoco.mjtLimited.mjLIMITED_TRUE
+
+    def index(self, model: mujoco.MjModel) -> TrackerIndex:
+        names = [f"{self.name}_{a}" for a in ("x", "y", "z", "xrot", "yrot", "zrot")]
+        return TrackerIndex(mocap=int(model.body(self.name).mocapid[0]),
+                            actuators=np.array([model.actuator(n).id for n in names]))
 
 
 @dataclass(frozen=True)

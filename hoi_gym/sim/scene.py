@@ -1,6 +1,7 @@
 """Scene assembly with MjSpec: :func:`build_scene` composes parts (:mod:`hoi_gym.sim.parts`: floor,
-light, table, hands, objects; later the robot and cameras) into a compiled :class:`Scene`;
-:func:`hand_object_scene` is the hands-and-objects-on-a-table scene of D-Grasp and the generator.
+light, table, hands, objects, the robot) into a compiled :class:`Scene`; :func:`hand_object_scene` is
+the hands-and-objects-on-a-table scene of D-Grasp and the generator, :func:`handover_scene` the
+handover's (SPEC §3).
 
 World frame: z up, floor at z = 0, table top at its ``height``. The table is a mocap body so an
 environment can move it away (D-Grasp evaluation removes it at the phase switch).
@@ -16,7 +17,10 @@ import numpy as np
 
 from hoi_gym.hand import HAND_DOF
 from hoi_gym.objects.asset import ObjectAsset
-from hoi_gym.sim.parts import TABLE_HEIGHT, Floor, Hand, HandIndex, Light, Part, RigidObject, Table, TableIndex
+from hoi_gym.robot import layout
+from hoi_gym.sim import collision
+from hoi_gym.sim.parts import (TABLE_HEIGHT, Floor, Hand, HandIndex, Light, Panda, Part, PoseTracker, RigidObject, Table,
+                               TableIndex)
 
 TIMESTEP = 0.00222  # D-Grasp reference sim dt [s]
 NOSLIP_ITERATIONS = 4
@@ -152,3 +156,18 @@ def hand_object_scene(hands: Sequence[str] = ("right",), objects: Sequence[Objec
     parts += [RigidObject(asset, pos=tuple(pos), quat=tuple(quat), free=not fixed_objects, inertia=object_inertia)
               for asset, (pos, quat) in zip(objects, object_poses)]
     return build_scene(parts, timestep=timestep, integrator=integrator)
+
+
+def handover_scene(side: str, asset: ObjectAsset, timestep: float = layout.TIMESTEP) -> Scene:
+    """HandoverSim's scene (:mod:`hoi_gym.robot.layout`): floor, table, a ``side`` human hand that
+    touches the robot only (``collision.REPLAYED_HAND``) and has neither PD (zero gains) nor joint
+    limits (an env sets its joints every step, continuous wrist angles may pass ±pi), the object ``asset`` (free; ``collision.HELD_OBJECT`` until an env releases
+    it) with its :class:`PoseTracker` (part ``<object>_target``), and the Panda (part ``panda``).
+    The object starts at the world origin: an env places it."""
+    scene = build_scene([Floor(), Light(), Table(height=layout.TABLE_TOP_Z, half_size=layout.TABLE_TOP_HALF_SIZE,
+                                                 xy=layout.TABLE_CENTER_XY),
+                         Hand(side, options=dict(kp=0.0, kd_wrist_pos=0.0, kd=0.0), bits=collision.REPLAYED_HAND),
+                         RigidObject(asset, bits=collision.HELD_OBJECT), PoseTracker(asset), Panda()],
+                        timestep=timestep)
+    scene.model.jnt_limited[scene.model.dof_jntid[scene.hands[side].dof]] = 0
+    return scene
