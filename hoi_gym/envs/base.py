@@ -91,15 +91,20 @@ class SimCore:
             getattr(model, field)[row] = value
         self._kept.clear()
 
-    def render(self, lookat: Sequence[float], distance: float, azimuth: float, elevation: float) -> np.ndarray | None:
-        """rgb_array: (height, width, 3) uint8 of the current state; human: update the viewer
-        window; None without a render mode."""
+    def render(self, lookat: Sequence[float], distance: float, azimuth: float, elevation: float,
+               camera: str | int | None = None) -> np.ndarray | None:
+        """rgb_array: (height, width, 3) uint8 of the current state, from the free camera (lookat,
+        distance, azimuth and elevation in degrees) or the model's ``camera``; human: update the
+        viewer window (its camera is the user's after the first call); None without a render mode."""
         if self.render_mode is None:
             return None
         if self._renderer is None:
             self._renderer = (HumanViewer(self.model, self.data) if self.render_mode == "human"
                               else SceneRenderer(self.model, *self.size))
-        return self._renderer.render(self.data, lookat=lookat, distance=distance, azimuth=azimuth, elevation=elevation)
+        view = dict(lookat=lookat, distance=distance, azimuth=azimuth, elevation=elevation)
+        if self.render_mode == "human":
+            return self._renderer.render(self.data, **view)
+        return self._renderer.render(self.data, **view, camera=camera)
 
     def _close_renderer(self) -> None:
         if self._renderer is not None:

@@ -12,7 +12,7 @@ Panda's hand housing, which the wrist camera sits beside, triples its time as an
 
 Camera frame (MuJoCo's): x right, y up, the camera looks along -z. Pixels are row-major from the
 top-left corner; intrinsics from the camera's vertical field of view ``fovy`` and the image's
-aspect, as MuJoCo renders it.
+aspect, as MuJoCo renders it. :func:`kinect_noise` adds a depth sensor's noise to a cloud.
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ from hoi_gym.frames import to_local, to_world
 VISUAL_GROUP = 2
 _SEEN, _HIDDEN = 0, 5  # geom groups the seen / the other geoms get for the duration of a call
 _ONLY_SEEN = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
+KINECT_AXIAL = (0.0012, 0.0019, 0.4)  # sigma_z = a + b (z - c)^2 [m] (Nguyen, Izadi & Lovell 2012)
+KINECT_LATERAL = 0.8 / 585.0  # lateral sigma per metre of depth: 0.8 pixels at the Kinect's 585 px focal length
 
 
 @dataclass(frozen=True)
@@ -57,10 +59,28 @@ def body_geoms(model: mujoco.MjModel, bodies: Sequence[int], geomgroup: int = VI
     return np.flatnonzero(of_bodies & (model.geom_group == geomgroup))
 
 
+def focal_length(fovy: float, height: int) -> float:
+    """Focal length [pixels] of an image ``height`` pixels high with vertical field of view ``fovy`` [deg]."""
+    return 0.5 * height / np.tan(np.deg2rad(fovy) / 2.0)
+
+
+def kinect_noise(points: np.ndarray, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
+    """(n, 3) ``points`` (camera frame, looking along -z) with a Kinect's depth-sensor noise times
+    ``scale`` (Nguyen, Izadi & Lovell 2012): the depth z moves by N(0, sigma_z(z)) along the point's
+    ray, sigma_z = 0.0012 + 0.0019 (z - 0.4)^2 m, and x, y by N(0, 0.8 z / 585) m (0.8 of the
+    sensor's pixels, whatever this camera's resolution)."""
+    points = np.asarray(points, dtype=np.float64)
+    z = -points[:, 2]
+    a, b, c = KINECT_AXIAL
+    noisy = points * ((z + scale * rng.normal(0.0, 1.0, len(z)) * (a + b * (z - c) ** 2)) / z)[:, None]
+    noisy[:, :2] += rng.normal(0.0, 1.0, (len(z), 2)) * (scale * KINECT_LATERAL * z)[:, None]
+    return noisy
+
+
 def pixel_rays(fovy: float, width: int, height: int) -> np.ndarray:
     """(height * width, 3) directions through the pixel centres in the camera frame, scaled to
     z = -1 (so a point at depth z along the optical axis is z times its ray); fovy in degrees."""
-    f = 0.5 * height / np.tan(np.deg2rad(fovy) / 2.0)
+    f = focal_length(fovy, height)
     x = (np.arange(width) + 0.5 - 0.5 * width) / f
     y = (0.5 * height - np.arange(height) - 0.5) / f
     xx, yy = np.meshgrid(x, y)

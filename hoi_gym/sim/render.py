@@ -49,6 +49,16 @@ def goal_markers(pos: Sequence[float], quat: Sequence[float], radius: float = 0.
     return markers
 
 
+def free_camera(position: Sequence[float], target: Sequence[float]) -> dict[str, object]:
+    """MuJoCo free-camera settings (lookat, distance, azimuth and elevation in degrees) of a camera
+    at world ``position`` looking at ``target``."""
+    lookat = np.asarray(target, dtype=np.float64)
+    offset = lookat - np.asarray(position, dtype=np.float64)  # the viewing direction
+    distance = float(np.linalg.norm(offset))
+    return dict(lookat=lookat, distance=distance, azimuth=float(np.degrees(np.arctan2(offset[1], offset[0]))),
+                elevation=float(np.degrees(np.arcsin(offset[2] / distance))))
+
+
 def has_display() -> bool:
     """Whether an interactive window can open (an X11 / Wayland display, or macOS / Windows)."""
     return sys.platform in ("darwin", "win32") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))

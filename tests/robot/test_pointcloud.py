@@ -2,8 +2,9 @@
 the same state; only classed geoms give points; occluders hide what is behind them."""
 
 import numpy as np
+import pytest
 
-from hoi_gym.sim.pointcloud import RayCastCamera, RenderedCamera, body_geoms, geom_classes, pixel_rays
+from hoi_gym.sim.pointcloud import RayCastCamera, RenderedCamera, body_geoms, geom_classes, kinect_noise, pixel_rays
 
 from .conftest import CAN_POS
 
@@ -67,3 +68,16 @@ def test_points_lie_on_the_geoms_they_hit(scene):
     hand_pos, hand_rot = d.xpos[p.hand_body], d.xmat[p.hand_body].reshape(3, 3)
     np.testing.assert_allclose(hand_pos + in_ee.points @ hand_rot.T, cloud.points, atol=1e-12)
     assert np.all(in_ee.points[:, 2] > 0.0)  # in front of the gripper, along its approach axis
+
+
+def test_kinect_noise_grows_with_depth_along_the_ray():
+    rng = np.random.default_rng(0)
+    for depth, sigma in ((0.4, 0.0012), (1.4, 0.0031)):  # 0.0012 + 0.0019 (z - 0.4)^2
+        ray = np.array([0.2, -0.1, -1.0])
+        points = np.tile(depth * ray, (20000, 1))
+        noisy = kinect_noise(points, rng)
+        assert np.std(-noisy[:, 2] - depth) == pytest.approx(sigma, rel=0.05)
+        # x and y: the ray's share of the depth noise plus 0.8 Kinect pixels (f 585) of lateral noise
+        lateral = np.sqrt((0.2 * sigma) ** 2 + (0.8 * depth / 585) ** 2)
+        assert np.std(noisy[:, 0]) == pytest.approx(lateral, rel=0.05)
+    np.testing.assert_array_equal(kinect_noise(points, rng, scale=0.0), points)
