@@ -90,13 +90,19 @@ class HandoverScene:
         """(qpos (51,), object_pos (3,), object_quat (4,)) at time ``t`` [s]: linear between steps
         (joints, positions; the quaternion normalized after, on the shorter arc), the first frame
         before 0 and the last after the end."""
-        u = min(max(t / self.dt, 0.0), len(self.qpos) - 1.0)
-        i = min(int(u), len(self.qpos) - 2)
-        w = u - i
+        qpos, pos, quat = self.frames(np.array([t], dtype=np.float64))
+        return qpos[0], pos[0], quat[0]
+
+    def frames(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`frame` at each of ``times`` (n,) [s]: qpos (n, 51), object_pos (n, 3), object_quat (n, 4)."""
+        u = np.clip(np.asarray(times, dtype=np.float64) / self.dt, 0.0, len(self.qpos) - 1.0)
+        i = np.minimum(u.astype(np.int64), len(self.qpos) - 2)
+        w = (u - i)[:, None]
         q0, q1 = self.object_quat[i], self.object_quat[i + 1]
-        quat = (1 - w) * q0 + w * (q1 if q0 @ q1 >= 0 else -q1)
+        q1 = np.where(np.vecdot(q0, q1)[:, None] >= 0, q1, -q1)
+        quat = (1 - w) * q0 + w * q1
         return ((1 - w) * self.qpos[i] + w * self.qpos[i + 1],
-                (1 - w) * self.object_pos[i] + w * self.object_pos[i + 1], quat / np.linalg.norm(quat))
+                (1 - w) * self.object_pos[i] + w * self.object_pos[i + 1], quat / np.linalg.norm(quat, axis=1, keepdims=True))
 
 
 def _array(name: str, value, shape: tuple[int | None, ...]) -> np.ndarray:

@@ -66,6 +66,13 @@ def test_scene_file_round_trip_and_interpolation(plans, tmp_path):
     np.testing.assert_allclose(q, (scene.qpos[1] + scene.qpos[2]) / 2)
     np.testing.assert_allclose(scene.frame(-1.0)[1], scene.object_pos[0])
     np.testing.assert_allclose(scene.frame(1e3)[0], scene.qpos[-1])
+    times = np.array([-1.0, 0.0, 0.37 * scene.dt, 2.5 * scene.dt, scene.duration, 1e3])
+    for k, arrays in enumerate(zip(*scene.frames(times))):  # the vectorized frames are frame's
+        for a, b in zip(arrays, scene.frame(times[k])):
+            np.testing.assert_allclose(a, b, atol=1e-12)
+    flipped = HandoverScene(scene.side, scene.object_name, scene.subject, scene.dt, scene.qpos[:2], scene.object_pos[:2],
+                            np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]]), 0.0)  # the same rotation, signs flipped
+    np.testing.assert_allclose(np.abs(flipped.frame(0.5 * scene.dt)[2]), [1.0, 0, 0, 0])  # the shorter arc
 
 
 def test_bad_scenes_fail_with_the_field_named(plans, tmp_path):
