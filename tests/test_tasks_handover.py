@@ -1,10 +1,11 @@
-"""HandoverSim's release and status rules (hoi_gym.tasks.handover), on hand-built cases."""
+"""HandoverSim's release and status rules, the observation cloud and the grasp-phase waypoints
+(hoi_gym.tasks.handover), on hand-built cases."""
 
 import numpy as np
 import pytest
 
-from hoi_gym.tasks.handover import (MAX_TIME, ReleaseCounters, Status, StatusState, in_pad_region, release_step,
-                                    status_name, status_step)
+from hoi_gym.tasks.handover import (MAX_TIME, ReleaseCounters, Status, StatusState, approach_waypoints, in_pad_region,
+                                    merge_clouds, release_step, resample, retreat_waypoints, status_name, status_step)
 
 GOAL = np.array([0.61, -0.20, 1.25])
 FAR = GOAL + [0.0, 0.0, 0.5]
@@ -86,3 +87,42 @@ def test_timeout_at_13_s_unless_success_and_failures_add_up():
 @pytest.mark.parametrize("flag", list(Status))
 def test_status_names(flag):
     assert status_name(flag) in ("running", "success", "contact", "drop", "timeout")
+
+
+def test_resample_draws_without_repeats_or_pads_with_repeats():
+    rng = np.random.default_rng(0)
+    points = np.arange(30.0).reshape(10, 3)
+    fewer = resample(points, 4, rng)
+    assert len({tuple(p) for p in fewer}) == 4 and all(p in points for p in fewer)
+    more = resample(points, 25, rng)
+    np.testing.assert_array_equal(more[:10], points)  # every point once, in order, then random repeats
+    assert more.shape == (25, 3) and np.isin(more[10:, 0], points[:, 0]).all()
+
+
+def test_merge_clouds_shares_896_to_128_and_marks_the_classes():
+    rng = np.random.default_rng(0)
+    obj, hand = np.full((50, 3), 1.0), np.full((5, 3), 2.0)
+    both = merge_clouds(obj, hand, rng)
+    assert both.shape == (1024, 5) and both.dtype == np.float32
+    np.testing.assert_array_equal(both[:896], np.tile([1, 1, 1, 1, 0], (896, 1)))
+    np.testing.assert_array_equal(both[896:], np.tile([2, 2, 2, 0, 1], (128, 1)))
+    only_object = merge_clouds(obj, np.zeros((0, 3)), rng)
+    np.testing.assert_array_equal(only_object[:, 3:], np.tile([1, 0], (1024, 1)))  # no hand seen: all object
+    only_hand = merge_clouds(np.zeros((0, 3)), hand, rng)
+    np.testing.assert_array_equal(only_hand[:, 3:], np.tile([0, 1], (1024, 1)))
+    np.testing.assert_array_equal(merge_clouds(np.zeros((0, 3)), np.zeros((0, 3)), rng), np.zeros((1024, 5)))
+
+
+def test_approach_waypoints_go_8_cm_along_the_gripper_axis_in_4():
+    rot = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # the gripper's z axis is the world's +y
+    np.testing.assert_allclose(approach_waypoints(np.array([0.5, 0.0, 1.0]), rot),
+                               [[0.5, 0.02, 1.0], [0.5, 0.04, 1.0], [0.5, 0.06, 1.0], [0.5, 0.08, 1.0]])
+
+
+def test_retreat_waypoints_step_3_cm_to_the_goal_as_the_reference():
+    start = GOAL + [0.0, 0.0, -0.10]
+    path = retreat_waypoints(start)
+    assert len(path) == 4  # ceil(0.10 / 0.03)
+    np.testing.assert_allclose(np.diff(np.vstack([start, path]), axis=0), np.tile([0, 0, 0.03], (4, 1)), atol=1e-12)
+    np.testing.assert_allclose(path[-1], GOAL + [0, 0, 0.02])  # one step may overshoot by less than a step
+    np.testing.assert_allclose(retreat_waypoints(GOAL), [GOAL])

@@ -25,6 +25,12 @@ PAD_REGION = ((-0.011, 0.011), (-0.009, 0.009), (0.0, 0.055))  # x, y, z ranges 
 RELEASE_TIME = 0.1  # [s]
 SUCCESS_TIME = 0.1  # [s]
 MAX_TIME = 13.0  # [s]
+N_POINTS = 1024
+N_OBJECT_POINTS = 896  # of N_POINTS when the hand is seen too
+GRASP_STANDOFF = 0.08  # [m] along the gripper's approach axis (the hand frame's z)
+GRASP_WAYPOINTS = 4
+CLOSE_TIME = 0.5  # [s]
+RETREAT_STEP = 0.03  # [m]
 
 
 class Status(IntFlag):
@@ -101,3 +107,48 @@ def status_step(state: StatusState, *, human_contact: bool, released: bool, fing
     if steps >= max_steps and status != Status.SUCCESS:
         status |= Status.TIMEOUT
     return state, status
+
+
+def resample(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, d) rows of ``points`` (k, d), k >= 1 (GA-DDPG's ``regularize_pc_point_count``): a random
+    n of them without repeats if k >= n, else all k in order followed by n - k random repeats."""
+    k = len(points)
+    if k >= n:
+        return points[rng.choice(k, size=n, replace=False)]
+    return np.concatenate([points, points[rng.integers(k, size=n - k)]])
+
+
+def merge_clouds(object_points: np.ndarray, hand_points: np.ndarray, rng: np.random.Generator,
+                 n: int = N_POINTS, object_share: int = N_OBJECT_POINTS) -> np.ndarray:
+    """(n, 5) float32 observation cloud: xyz, then one-hot (object, hand). From the object (k, 3)
+    and hand (m, 3) points: ``object_share`` of the object and the rest of the hand when both have
+    points, all n of the one that has (the reference: all object when no hand is seen), n zero rows
+    (no class) when neither has."""
+    parts = [(p, c) for c, p in enumerate((object_points, hand_points)) if len(p)]
+    out = np.zeros((n, 5), dtype=np.float32)
+    counts = [n] if len(parts) == 1 else [object_share, n - object_share] if parts else []
+    row = 0
+    for (points, cls), count in zip(parts, counts):
+        out[row:row + count, :3] = resample(points, count, rng)
+        out[row:row + count, 3 + cls] = 1.0
+        row += count
+    return out
+
+
+def approach_waypoints(pos: np.ndarray, rot: np.ndarray, standoff: float = GRASP_STANDOFF,
+                       n: int = GRASP_WAYPOINTS) -> np.ndarray:
+    """(n, 3) world positions of the end-effector moving ``standoff`` along its approach axis (the
+    third column of its world rotation ``rot`` (3, 3)) from ``pos`` (3,), evenly, the start left out."""
+    pos = np.asarray(pos, dtype=np.float64)
+    return pos + np.outer(np.arange(1, n + 1) / n, standoff * np.asarray(rot)[:, 2])
+
+
+def retreat_waypoints(pos: np.ndarray, goal=GOAL_CENTER, step: float = RETREAT_STEP) -> np.ndarray:
+    """(k, 3) world positions from ``pos`` (3,) towards ``goal`` in steps of ``step`` [m], k =
+    ceil(distance / step): the last one at the goal or up to one step past it (the reference's)."""
+    pos, goal = np.asarray(pos, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+    distance = float(np.linalg.norm(goal - pos))
+    if distance == 0.0:
+        return pos[None].copy()
+    k = int(np.ceil(distance / step))
+    return pos + np.outer(np.arange(1, k + 1) * step, (goal - pos) / distance)
