@@ -10,6 +10,9 @@ ENVIRONMENTS = {
     # episodes there itself, with the metrics. Other grasp_steps / window_s / frame_skip change that
     # length: pass gym.make(..., max_episode_steps=-1) (no TimeLimit; the env still ends them)
     "HOI/DGraspMotion-v0": dict(entry_point="hoi_gym.envs.dgrasp_motion:DGraspMotionEnv", max_episode_steps=234),
+    # the env ends its episodes itself (the 13 s timeout is one of HandoverSim's statuses, and a grasp
+    # phase spans many seconds in one step): no TimeLimit
+    "HOI/Handover-v0": dict(entry_point="hoi_gym.envs.handover:HandoverEnv"),
 }
 
 

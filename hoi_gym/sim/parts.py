@@ -210,8 +210,9 @@ class PoseTracker:
     pose with a force-capped PD (HandoverSim's object, SPEC §3): six position actuators on a site
     transmission with a reference site (MuJoCo's Cartesian control), from a site at the object's
     centre of mass to the same point of a mocap body ``<object>_target``, whose pose (the object
-    frame's) an env sets every step. Each actuator holds one axis of the target frame, translation
-    capped at ``max_force`` [N], rotation at ``max_torque`` [N m]; gains per axis from the object's
+    frame's) an env sets every step. Each actuator holds one axis of the target frame (HandoverSim's
+    motors: the world axes and three Euler joints), translation capped at ``max_force`` [N],
+    rotation at ``max_torque`` [N m]; gains per axis from the object's
     mass and moments of inertia (:func:`hoi_gym.sim.control.lagging_gains`): critically damped,
     ``lag`` seconds behind a target at constant speed, gravity's sag g lag² / 4 (0.06 mm at 5 ms).
     Zero the gains (``set_pd_gains``) to let go."""
