@@ -58,22 +58,29 @@ def sim_seconds_per_second(env: gym.Env, steps: int, seed: int = 0) -> tuple[flo
     return steps / wall, steps * env.unwrapped.dt / wall
 
 
-class PhysicsTimer:
-    """Accumulates the wall-clock time spent in mujoco.mj_step while installed."""
+class CallTimer:
+    """Accumulates the wall-clock time spent in ``owner.name`` (a module's function or a class's
+    method) while installed, and counts the calls."""
 
-    def __init__(self):
-        self.seconds, self._step = 0.0, mujoco.mj_step
+    def __init__(self, owner, name: str):
+        self.owner, self.name, self.seconds, self.calls = owner, name, 0.0, 0
+        self._function = getattr(owner, name)
 
     def __enter__(self):
-        def timed(*args):
+        function = self._function
+
+        def timed(*args, **kwargs):
             start = time.perf_counter()
-            self._step(*args)
-            self.seconds += time.perf_counter() - start
-        mujoco.mj_step = timed
+            try:
+                return function(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - start
+                self.calls += 1
+        setattr(self.owner, self.name, timed)
         return self
 
     def __exit__(self, *exc):
-        mujoco.mj_step = self._step
+        setattr(self.owner, self.name, self._function)
 
 
 def main() -> None:
@@ -84,7 +91,7 @@ def main() -> None:
     sim_speed = {}
     for name, env_id in (("dgrasp", "HOI/DGrasp-v0"), ("dgrasp_motion", "HOI/DGraspMotion-v0")):
         env = gym.make(env_id)
-        with PhysicsTimer() as physics:
+        with CallTimer(mujoco, "mj_step") as physics:
             env_rate, sim_speed[name] = sim_seconds_per_second(env, args.steps)
         env.close()
         raw_rate = args.steps / physics.seconds
