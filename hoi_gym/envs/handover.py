@@ -59,14 +59,15 @@ from hoi_gym.sim.pointcloud import (PointCloud, RayCastCamera, RenderedCamera, b
 from hoi_gym.sim.render import free_camera
 from hoi_gym.tasks import handover as task
 
-# HandoverSim's 1 ms physics step is kept: the raw physics runs 17-21x real time on one core here
+# HandoverSim's 1 ms physics step is kept: the raw physics runs 14-21x real time on one loaded core here
 FRAME_SKIP = round(ACTION_PERIOD / TIMESTEP)  # physics steps per action (150)
 SETTINGS = ("sequential", "simultaneous")
 POINTCLOUDS = ("raycast", "rendered")
 RENDER_VIEWS = ("scene", "wrist")
-CAMERA_SIZE = 64  # wrist-camera pixels (square; HandoverSim's 224 costs 12x the ray casting)
+# wrist-camera pixels per side (HandoverSim's 224 x 224 ray-casts in 38 ms, 64 x 64 in 4.5 ms)
+CAMERA_SIZE = 64
 # IK iterations per action: 5 solve as accurately as the controller's 20 (30 reachable actions from
-# near home: median error 1.5 vs 3.5 mm, the same worst cases) in 7 instead of 18 ms
+# near home: median error 1.5 vs 3.5 mm, the same worst cases) in a quarter of the time (1.6 vs 6.0 ms)
 IK_ITERATIONS = 5
 N_HAND_PARTS = 6  # palm and five fingers: the units of the mislabelling study
 OBJECT_CLASS, HAND_CLASS = 1, 2  # geom classes of the point clouds
