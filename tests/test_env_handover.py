@@ -115,6 +115,20 @@ def test_the_human_is_replayed_and_the_object_tracked_without_touching_anything(
     assert np.linalg.norm(obj_pos - pos) < 0.006 and frames.geodesic_angle(obj_quat, quat) < 0.01  # 5 ms behind
 
 
+def test_the_last_cloud_of_a_class_is_kept_when_the_camera_loses_it(held_box):
+    env = HandoverEnv(scenes=[held_box])  # the human has stopped already: the robot may move
+    env.reset(seed=0)
+    turn = np.array([0, 0, 0, 1, 0, 0], np.float32)  # 30 degrees about the gripper's x per step
+    for _ in range(3):
+        obs, *_ = env.step(turn)
+    assert not np.any(env.wrist_cloud().classes == 1)  # the box is out of view
+    box = obs["points"][obs["points"][:, 3] == 1, :3]
+    assert len(box) >= 896
+    world = frames.to_world(box, *env.ee_pose())  # kept in the world, seen from the end-effector now
+    lo, hi = load_object(BOX).visual.bounds + held_box.object_pos[0]
+    assert np.all((world > lo - 0.003) & (world < hi + 0.003))
+
+
 def test_sequential_ignores_actions_until_the_human_stops(sequential):
     env = sequential
     _, info = env.reset(seed=0, options={"scene": 0})
