@@ -2,5 +2,6 @@
 
 from hoi_gym.envs.dgrasp import DGraspConfig, DGraspEnv
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
+from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat, render_points
 
-__all__ = ["DGraspConfig", "DGraspEnv", "DGraspMotionEnv"]
+__all__ = ["DGraspConfig", "DGraspEnv", "DGraspMotionEnv", "HandoverEnv", "grasp_and_retreat", "render_points"]
