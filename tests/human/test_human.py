@@ -129,3 +129,15 @@ def test_splits_hold_out_what_they_name():
     assert len(split(rows, "s1")["train"]) == 7 * 9 and len(split(rows, "s3")["test"]) == 10
     with pytest.raises(ValueError, match="split kind"):
         split(rows, "s4")
+
+
+def test_the_bundled_set_expands_with_every_split():
+    from hoi_gym.human.sets import load_handover_set, load_plans, handover_set_file
+
+    plans = load_plans(handover_set_file("ycb"))
+    assert len(plans) >= 200 and len({p.object_name for p in plans}) == 21 and {p.side for p in plans} == {"right", "left"}
+    for kind in SPLIT_KINDS:
+        sizes = {subset: len(idx) for subset, idx in split(plans, kind).items()}
+        assert sum(sizes.values()) == len(plans) and min(sizes.values()) > 0, (kind, sizes)
+    scenes = load_handover_set("ycb", "s0", "test")
+    assert scenes and all(s.stop_time < s.duration for s in scenes)
