@@ -406,22 +406,14 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray, cfg: GeneratorCo
     q = d.qpos[idx.qpos].copy()
     ss.scene.set_hand_qpos(side, q)
     q[:3] += a_world * max(0.0, cfg.clearance - ss.min_distance(ss.object_geoms, 0.05))
-    pose = (ss.object_pos, ss.object_quat)
     for opposition in cfg.thumb_oppositions:
         q[6:] = synthesis_poses.thumb_standoff(q[6:], opposition)
         ss.scene.set_hand_qpos(side, q)
         if ss.min_distance(ss.object_geoms, 0.05) < 0.0:
             rejected["thumb_blocked"] += 1
             continue
-        settled = close_on_free_object(ss.hold, side, q, pose, cfg)
-        if settled is None:
-            rejected["unstable"] += 1
-            continue
-        ss.scene.set_hand_qpos(side, relabel(*settled, *pose))
-        if ss.table_geoms and ss.min_distance(ss.table_geoms, 0.05) < 0.0:
-            rejected["table_crossed"] += 1
-            continue
-        yield _measure(ss, side)
+        if _settle(ss, side, q, cfg, rejected):
+            yield _measure(ss, side)
 
 
 def _close_pinch(ss: _SynthesisScene, side: str, cfg: GeneratorConfig,
@@ -429,17 +421,26 @@ def _close_pinch(ss: _SynthesisScene, side: str, cfg: GeneratorConfig,
     """From the open pinch's placement: close towards :func:`synthesis_poses.pinch` on the free
     object, carry the settled hand back with it and measure it there (skipped, and counted in
     ``rejected``, if it crosses the table or the physics blew up)."""
+    if _settle(ss, side, ss.scene.data.qpos[ss.hand.qpos].copy(), cfg, rejected, pinch=True):
+        q, quality = _measure(ss, side)
+        yield q, {**quality, "pinch": 1.0}
+
+
+def _settle(ss: _SynthesisScene, side: str, q: np.ndarray, cfg: GeneratorConfig, rejected: Counter,
+            pinch: bool = False) -> bool:
+    """Close from hand pose ``q`` (51,) on the free object (:func:`close_on_free_object`) and set
+    the settled hand, carried back with the object, in the synthesis scene; False (counted in
+    ``rejected``) if the physics blew up or the hand crosses the table."""
     pose = (ss.object_pos, ss.object_quat)
-    settled = close_on_free_object(ss.hold, side, ss.scene.data.qpos[ss.hand.qpos].copy(), pose, cfg, pinch=True)
+    settled = close_on_free_object(ss.hold, side, q, pose, cfg, pinch=pinch)
     if settled is None:
         rejected["unstable"] += 1
-        return
+        return False
     ss.scene.set_hand_qpos(side, relabel(*settled, *pose))
     if ss.table_geoms and ss.min_distance(ss.table_geoms, 0.05) < 0.0:
         rejected["table_crossed"] += 1
-        return
-    q, quality = _measure(ss, side)
-    yield q, {**quality, "pinch": 1.0}
+        return False
+    return True
 
 
 def _measure(ss: _SynthesisScene, side: str) -> tuple[np.ndarray, dict]:
