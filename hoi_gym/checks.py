@@ -138,13 +138,13 @@ def as_array(name: str, value, shape: tuple[int, ...], dtype=np.float64,
     return arr
 
 
-def check_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    """A finite float64 array of ``shape`` (a new array)."""
+def check_array(name: str, value, shape: tuple[int | None, ...]) -> np.ndarray:
+    """A finite float64 array of ``shape`` (a new array); a None in ``shape`` takes any length."""
     try:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise TypeError(f"{name} must be an array of numbers of shape {shape}, got {type(value).__name__}") from None
-    if arr.shape != shape:
+    if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape)):
         raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or inf at {np.flatnonzero(~np.isfinite(arr)).tolist()[:10]}")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hoi_gym.checks import QUAT_TOLERANCE
+from hoi_gym.checks import QUAT_TOLERANCE, check_array
 from hoi_gym.hand import HAND_DOF, SIDES
 from hoi_gym.io import read_npz, save_npz_atomic
 from hoi_gym.objects import check_object_name
@@ -56,18 +56,18 @@ class HandoverScene:
         check_object_name(self.object_name)
         if not (isinstance(self.dt, (int, float)) and np.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"HandoverScene.dt must be a positive number of seconds, got {self.dt!r}")
-        qpos = _array("qpos", self.qpos, (None, HAND_DOF))
+        qpos = check_array("HandoverScene.qpos", self.qpos, (None, HAND_DOF))
         steps = len(qpos)
         if steps < 2:
             raise ValueError(f"HandoverScene.qpos: a scene needs at least 2 steps, got {steps}")
-        quat = _array("object_quat", self.object_quat, (steps, 4))
+        quat = check_array("HandoverScene.object_quat", self.object_quat, (steps, 4))
         norms = np.linalg.norm(quat, axis=1)
         bad = np.flatnonzero(np.abs(norms - 1.0) > QUAT_TOLERANCE)
         if len(bad):
             raise ValueError(f"HandoverScene.object_quat: not unit quaternions at steps {bad[:10].tolist()} "
                              f"(norms {np.round(norms[bad[:3]], 4).tolist()})")
         object.__setattr__(self, "qpos", qpos)
-        object.__setattr__(self, "object_pos", _array("object_pos", self.object_pos, (steps, 3)))
+        object.__setattr__(self, "object_pos", check_array("HandoverScene.object_pos", self.object_pos, (steps, 3)))
         object.__setattr__(self, "object_quat", quat / norms[:, None])
         object.__setattr__(self, "dt", float(self.dt))
         if not (isinstance(self.stop_time, (int, float)) and 0.0 <= self.stop_time <= self.duration + 1e-9):
@@ -103,21 +103,6 @@ class HandoverScene:
         quat = (1 - w) * q0 + w * q1
         return ((1 - w) * self.qpos[i] + w * self.qpos[i + 1],
                 (1 - w) * self.object_pos[i] + w * self.object_pos[i + 1], quat / np.linalg.norm(quat, axis=1, keepdims=True))
-
-
-def _array(name: str, value, shape: tuple[int | None, ...]) -> np.ndarray:
-    """A finite float64 array of ``shape`` (None: any length), checked."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise TypeError(f"HandoverScene.{name} must be an array of numbers, got {type(value).__name__}") from None
-    if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape)):
-        want = "(" + ", ".join("T" if s is None else str(s) for s in shape) + ")"
-        raise ValueError(f"HandoverScene.{name}: expected shape {want}, got {arr.shape}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        raise ValueError(f"HandoverScene.{name} contains NaN or inf at steps {np.unique(np.nonzero(bad)[0])[:10].tolist()}")
-    return arr
 
 
 def save_scene(path: str | os.PathLike, scene: HandoverScene) -> None:
