@@ -5,6 +5,8 @@
                      [--env.flat true] [--ppo.lr 3e-4] [--workers 2] ...
     hoi eval dgrasp [--policy runs/dgrasp/checkpoint.pt | bundled] [--splits train test]
                     [--baselines] [--motion --goals 100] [--out runs/dgrasp/dgrasp_eval]
+    hoi eval handover [--policy expert | expert-no-hand] [--setting sequential simultaneous]
+                      [--split s0] [--subset test] [--out out/handover_expert_s0_test]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
 
 The tasks and algorithms are those of ``hoi_agents.registry``. Every field of the algorithm's run
@@ -246,7 +248,7 @@ def parser(algorithm: str = registry.DEFAULT_ALGORITHM) -> argparse.ArgumentPars
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train a policy").add_subparsers(dest="task", required=True)
-    for task in registry.TASKS.values():
+    for task in (t for t in registry.TASKS.values() if t.config is not None):
         cfg = registry.run_config(task, algo)
         tp = t.add_parser(task.name, help=f"{task.summary}: {', '.join(task.gym_ids)}",
                           description=f"{algo.summary} on {task.summary} ({', '.join(task.gym_ids)}). Each config "
@@ -283,7 +285,8 @@ def _chosen_algorithm(argv: list[str]) -> str:
     task and algorithm against the registry (CLIError listing the registered ones)."""
     command = argv[0] if argv else None
     if command in ("train", "eval") and len(argv) > 1 and not argv[1].startswith("-"):
-        names = [t.name for t in registry.TASKS.values() if command == "train" or t.evaluation is not None]
+        names = [t.name for t in registry.TASKS.values()
+                 if (t.config if command == "train" else t.evaluation) is not None]
         if argv[1] not in names:
             raise CLIError(f"unknown task {argv[1]!r} for hoi {command}; registered: {', '.join(names)}")
     if command != "train":

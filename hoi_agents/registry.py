@@ -15,7 +15,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from hoi_agents import evaluate
+from hoi_agents import evaluate, evaluate_handover
 from hoi_agents.config import DGraspTask, TrainConfig
 
 
@@ -33,11 +33,11 @@ class Evaluation:
 
 @dataclass(frozen=True)
 class Task:
-    """A task of ``hoi train`` (and ``hoi eval`` with an ``evaluation``)."""
+    """A task of ``hoi train`` (with a ``config``) and ``hoi eval`` (with an ``evaluation``)."""
 
     name: str                        # the subcommand: hoi train <name>, hoi eval <name>
     summary: str                     # one line for --help
-    config: type                     # its env config class, nested as the run config's env
+    config: type | None              # its env config class, nested as the run config's env (None: eval only)
     gym_ids: tuple[str, ...]         # the Gymnasium ids it trains on
     evaluation: Evaluation | None = None
 
@@ -92,3 +92,7 @@ register_task(Task(
                evaluate.add_arguments, evaluate.prepare_args, evaluate.run_args)))
 register_algorithm(Algorithm("ppo", "PPO, the D-Grasp reference's", TrainConfig,
                              "hoi_agents.ppo:PPOTrainer"))
+register_task(Task(
+    "handover", "human-to-robot handover", None, ("HOI/Handover-v0",),
+    Evaluation("the handover benchmark (HandoverSim's table: success, contact / drop / timeout, times)",
+               evaluate_handover.add_arguments, evaluate_handover.prepare_args, evaluate_handover.run_args)))

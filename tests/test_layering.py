@@ -16,7 +16,7 @@ RANKS = {
     "sim": 2,
     "synthesis": 3, "tasks": 3,
     "envs": 4,
-    "evaluation": 5,
+    "evaluation": 5, "experts": 5, "handover_benchmark": 5,
     "hoi_gym": 6,  # the package root registers the env ids
     "hoi_agents": 7,
 }

@@ -332,6 +332,11 @@ class HandoverEnv(gym.Env, EzPickle):
         return self._rig.object_body
 
     @property
+    def table_geom(self) -> int:
+        """Geom id of the table's collision box in the current model."""
+        return self._rig.scene.table.geom
+
+    @property
     def steps(self) -> int:
         """Control steps since the last reset (a grasp phase counts as the step it ran in)."""
         return self._steps

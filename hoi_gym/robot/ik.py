@@ -21,10 +21,12 @@ from typing import Sequence
 import mink
 import mujoco
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hoi_gym.frames import quat_from_rpy
 from hoi_gym.robot.layout import ACTION_PERIOD, FINGER_OPEN
-from hoi_gym.robot.panda import ARM_JOINTS, JOINT_LIMITS, JOINT_VELOCITY_LIMITS, PandaIndex, add_panda
+from hoi_gym.robot.panda import (ARM_JOINTS, FINGER_CLOSED, JOINT_LIMITS, JOINT_VELOCITY_LIMITS, PandaIndex,
+                                 add_panda)
 
 MAX_TRANSLATION = 0.06  # [m] per axis and action
 MAX_ROTATION = np.pi / 6  # [rad] per Euler angle and action
@@ -55,9 +57,9 @@ def action_to_target(action: np.ndarray, ee_pos: np.ndarray, ee_quat: np.ndarray
 
 
 def gripper_targets(closed: bool) -> np.ndarray:
-    """Finger joint targets (2,) [m]: 0 (closed; the PD squeezes what is between the fingers)
-    or ``FINGER_OPEN`` each."""
-    return np.full(2, 0.0 if closed else FINGER_OPEN)
+    """Finger joint targets (2,) [m]: ``FINGER_CLOSED`` (past closed: the PD squeezes what is between
+    the fingers) or ``FINGER_OPEN`` each."""
+    return np.full(2, FINGER_CLOSED if closed else FINGER_OPEN)
 
 
 class PandaController:
@@ -106,11 +108,12 @@ class PandaController:
         """World pose (pos (3,), quat (4,) wxyz) of the end-effector (``hand``) frame."""
         return data.xpos[self.index.hand_body].copy(), data.xquat[self.index.hand_body].copy()
 
-    def joint_targets(self, data: mujoco.MjData, target_pos: Sequence[float],
-                      target_quat: Sequence[float]) -> np.ndarray:
+    def joint_targets(self, data: mujoco.MjData, target_pos: Sequence[float], target_quat: Sequence[float],
+                      start: np.ndarray | None = None) -> np.ndarray:
         """Arm joint targets (7,) within Franka's limits that bring the hand frame to the world pose
         (target_pos (3,), target_quat (4,) wxyz), or as near as the limits allow, starting from
-        the scene's current arm and finger joints."""
+        the scene's current arm and finger joints (or the arm joints ``start`` (7,)); the pose
+        error left is :meth:`residual`."""
         pos, quat = data.xpos[self.index.bodies[0]], data.xquat[self.index.bodies[0]]  # the base, link0
         inv_pos, inv_quat = np.empty(3), np.empty(4)
         mujoco.mju_negPose(inv_pos, inv_quat, pos, quat)
@@ -118,7 +121,7 @@ class PandaController:
         mujoco.mju_mulPose(local_pos, local_quat, inv_pos, inv_quat, np.asarray(target_pos, dtype=np.float64),
                            np.asarray(target_quat, dtype=np.float64))
         q = np.zeros(self.ik_model.nq)
-        q[self._ik.arm_qpos] = np.clip(data.qpos[self.index.arm_qpos], self._lo, self._hi)
+        q[self._ik.arm_qpos] = np.clip(data.qpos[self.index.arm_qpos] if start is None else start, self._lo, self._hi)
         q[self._ik.finger_qpos] = np.clip(data.qpos[self.index.finger_qpos], 0.0, FINGER_OPEN)
         self.configuration.update(q)
         self.posture.set_target(q)
@@ -135,6 +138,11 @@ class PandaController:
                 break
         return np.clip(self.configuration.q[self._ik.arm_qpos], self._lo, self._hi)
 
+    def residual(self) -> tuple[float, float]:
+        """Position [m] and rotation [rad] error of the last :meth:`joint_targets` solve."""
+        error = self.task.compute_error(self.configuration)
+        return float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
+
     def apply(self, data: mujoco.MjData, action: np.ndarray) -> np.ndarray:
         """Set the arm's PD targets (``data.ctrl``) for an action (6,) in [-1, 1]; returns them (7,)."""
         targets = self.joint_targets(data, *action_to_target(action, *self.ee_pose(data)))
@@ -144,3 +152,24 @@ class PandaController:
     def set_gripper(self, data: mujoco.MjData, closed: bool) -> None:
         """Command both fingers closed or open (``data.ctrl``)."""
         data.ctrl[self.index.finger_actuators] = gripper_targets(closed)
+
+
+def target_to_action(ee_pos: np.ndarray, ee_quat: np.ndarray, target_pos: np.ndarray,
+                     target_quat: np.ndarray) -> np.ndarray:
+    """The action (6,) in [-1, 1] that moves the end-effector (ee_pos (3,), ee_quat (4,) wxyz, world)
+    towards the world target pose: :func:`action_to_target`'s inverse where the target lies within
+    one action; farther, the translation scaled down to fit ``MAX_TRANSLATION`` per axis (same
+    direction) and the rotation shortened about the same axis to fit ``MAX_ROTATION`` per angle."""
+    ee_rot = Rotation.from_quat(np.asarray(ee_quat, dtype=np.float64), scalar_first=True)
+    local = ee_rot.inv().apply(np.asarray(target_pos, dtype=np.float64) - ee_pos)
+    translation = local / max(1.0, np.abs(local).max() / MAX_TRANSLATION)
+    turn = (ee_rot.inv() * Rotation.from_quat(np.asarray(target_quat, dtype=np.float64), scalar_first=True)).as_rotvec()
+    rpy = Rotation.from_rotvec(turn).as_euler("xyz")
+    if np.abs(rpy).max() > MAX_ROTATION:  # the longest fraction of the turn that fits, by bisection
+        lo, hi = 0.0, 1.0
+        for _ in range(16):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if np.abs(Rotation.from_rotvec(mid * turn).as_euler("xyz")).max() <= MAX_ROTATION \
+                else (lo, mid)
+        rpy = Rotation.from_rotvec(lo * turn).as_euler("xyz")
+    return np.concatenate([translation / MAX_TRANSLATION, rpy / MAX_ROTATION])

@@ -19,6 +19,11 @@ HandoverSim loads) or HandoverSim:
 - fingers at Franka's size: the asset stretches them 1.75x in x and z (fingertips 9.4 cm beyond
   the finger joint instead of 5.4 cm); here the unscaled meshes, one convex collision mesh per
   finger plus a named pad box on its inner face (z 0.035-0.054 m in the finger frame);
+- the fingers' PD closes in ~0.1 s and keeps squeezing: damping 40 N s/m and armature 1 kg (the
+  asset's 100 / 5 approach the target with a 0.2 s time constant, still 3 mm open after
+  HandoverSim's 0.5 s close: thin objects were never held), and the closed command is
+  ``FINGER_CLOSED`` = 1 cm past closed (the asset's 0 squeezes a 5 mm object with 1.2 N; this,
+  5-25 N, under Franka's continuous 70 N);
 - the arm's joint PD: MuJoCo Menagerie's ``franka_emika_panda`` gains (``ARM_KP``, kv = kp / 10,
   joint armature 0.1, damping 1): the asset's passive damping (100 / 10 N m s/rad) caps the
   joints at 0.87 / 1.2 rad/s, under Franka's 2.175 / 2.61; with these a joint target is tracked
@@ -30,7 +35,7 @@ Names (prefix ``panda_`` by default): bodies ``link0``-``link7``, ``hand``, ``le
 ``rightfinger`` (finger frames as the URDF's: the right one turned pi about z); joints
 ``joint1``-``joint7``, ``finger_joint1`` (left, opens along the hand's +y) and ``finger_joint2``
 (right, along -y), 0 closed, 0.04 m open; position actuators
-``A_<joint>`` (ctrlrange = joint range); geoms ``<link>_vis`` (group 2, no contacts, no mass),
+``A_<joint>`` (ctrlrange = joint range; fingers down to ``FINGER_CLOSED``); geoms ``<link>_vis`` (group 2, no contacts, no mass),
 ``<link>_col`` (group 3), ``leftfinger_pad`` / ``rightfinger_pad``; site ``tcp`` (between the
 fingertips, 0.1034 m along the hand's z); camera ``wrist_camera`` (0.036 m forward along the hand's
 x and 0.036 m up its z, looking along +z, the approach axis; vertical FOV 90°; HandoverSim's
@@ -69,6 +74,8 @@ CAMERA_FOVY = 90.0  # [deg] (MuJoCo's fovy is in degrees whatever the compiler's
 PAD_HALF_SIZE = (0.0085, 0.0015, 0.0095)  # finger pad box [m], its inner face 0.5 mm proud of the mesh
 PAD_POS = (0.0, 0.001, 0.0445)  # in the finger's frame
 FINGER_FRICTION = (1.0, 0.005, 0.0001)
+FINGER_DAMPING, FINGER_ARMATURE = 40.0, 1.0  # [N s/m], [kg] (module docstring)
+FINGER_CLOSED = -0.01  # [m] each finger's "closed" PD target: 1 cm past closed, so it squeezes (module docstring)
 VISUAL_RGBA = (0.95, 0.96, 0.92, 1.0)
 COLLISION_RGBA = (0.5, 0.6, 0.7, 0.5)
 _RX90 = (np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0)  # URDF rpy (pi/2, 0, 0) of links 6 and 7
@@ -130,7 +137,7 @@ def add_panda(spec: mujoco.MjSpec, base_pos: Sequence[float] = PANDA_BASE_POS,
             asset.delete(geom)
     finger_joint = asset.joint(FINGER_JOINTS[0])
     finger_mass = asset.body("leftfinger").mass
-    finger_damping, finger_armature = finger_joint.damping, finger_joint.armature
+    finger_damping = [FINGER_DAMPING] + [0.0] * (len(finger_joint.damping) - 1)
     for name in ("leftfinger", "rightfinger"):
         asset.delete(asset.body(name))
     asset.delete(asset.site("end_effector"))
@@ -143,7 +150,7 @@ def add_panda(spec: mujoco.MjSpec, base_pos: Sequence[float] = PANDA_BASE_POS,
         finger = hand.add_body(name=side + "finger", pos=[0.0, 0.0, HAND_TO_FINGER], quat=list(quat), gravcomp=1.0)
         finger.add_joint(name=joint_name, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 1.0, 0.0],
                          range=[0.0, FINGER_OPEN], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                         damping=finger_damping, armature=finger_armature)
+                         damping=finger_damping, armature=FINGER_ARMATURE)
         finger.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="finger_viz")
         finger.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname="finger_col", mass=finger_mass)
         finger.add_geom(name=side + "finger_pad", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PAD_HALF_SIZE),
@@ -180,7 +187,8 @@ def add_panda(spec: mujoco.MjSpec, base_pos: Sequence[float] = PANDA_BASE_POS,
         joint = spec.joint(prefix + name)
         act = spec.add_actuator(name=f"{prefix}A_{name}", target=prefix + name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=kp, kv=kp / 10 if name in arm_kp else 0.0)
-        act.ctrlrange, act.ctrllimited = joint.range, mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = joint.range if name in arm_kp else [FINGER_CLOSED, FINGER_OPEN]
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act.forcerange, act.forcelimited = list(forcerange), mujoco.mjtLimited.mjLIMITED_TRUE
     return base
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from hoi_gym.frames import geodesic_angle, quat_from_rpy
-from hoi_gym.robot import PandaController, action_to_delta, action_to_target, gripper_targets
+from hoi_gym.robot import PandaController, action_to_delta, action_to_target, gripper_targets, target_to_action
 from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION
 from hoi_gym.robot.layout import ACTION_PERIOD, FINGER_OPEN, TIMESTEP
-from hoi_gym.robot.panda import JOINT_LIMITS
+from hoi_gym.robot.panda import FINGER_CLOSED, JOINT_LIMITS
 
 STEPS = round(ACTION_PERIOD / TIMESTEP)
 
@@ -37,8 +37,34 @@ def test_action_applies_in_the_end_effector_frame():
 
 
 def test_gripper_targets():
-    np.testing.assert_array_equal(gripper_targets(closed=True), [0.0, 0.0])
+    np.testing.assert_array_equal(gripper_targets(closed=True), [FINGER_CLOSED, FINGER_CLOSED])
     np.testing.assert_array_equal(gripper_targets(closed=False), [FINGER_OPEN, FINGER_OPEN])
+    assert FINGER_CLOSED < 0.0  # past closed: the PD squeezes
+
+
+def test_target_to_action_inverts_action_to_target_and_shortens_far_targets():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        action = rng.uniform(-1.0, 1.0, 6)
+        ee_pos, ee_quat = rng.normal(size=3), quat_from_rpy(rng.normal(size=3))
+        np.testing.assert_allclose(target_to_action(ee_pos, ee_quat, *action_to_target(action, ee_pos, ee_quat)),
+                                   action, atol=1e-9)
+    ee_pos, ee_quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+    far = target_to_action(ee_pos, ee_quat, np.array([0.3, 0.15, 0.0]), quat_from_rpy([2.0, 0.0, 0.0]))
+    np.testing.assert_allclose(far[:3], [1.0, 0.5, 0.0])  # the same direction, scaled to the bound
+    np.testing.assert_allclose(far[3:], [1.0, 0.0, 0.0], atol=1e-4)  # the turn about x, cut at pi/6
+
+
+def test_fingers_close_on_a_thin_object_within_the_close_time(scene):
+    # HandoverSim's grasp closes for 0.5 s: both fingers must reach a 5 mm gap well within it
+    m, d, p = scene.model, scene.data, scene.panda
+    scene.reset()
+    d.ctrl[p.finger_actuators] = gripper_targets(closed=True)
+    steps = 0
+    while d.qpos[p.finger_qpos].max() > 0.0025:
+        mujoco.mj_step(m, d)
+        steps += 1
+        assert steps * TIMESTEP < 0.25, d.qpos[p.finger_qpos]
 
 
 def test_ik_tracks_a_reachable_delta_pose(scene):
