@@ -23,6 +23,11 @@ def quat_of(rot: Rotation) -> np.ndarray:
     return np.where(q[..., :1] < 0, -q, q)
 
 
+def quat_from_matrix(mat: np.ndarray) -> np.ndarray:
+    """wxyz quaternion (4,) of a (3, 3) rotation matrix, canonical sign (w >= 0)."""
+    return quat_of(Rotation.from_matrix(mat))
+
+
 def quat_from_rpy(rpy: np.ndarray) -> np.ndarray:
     """wxyz quaternion of URDF roll-pitch-yaw (fixed axes x, y, z: R = Rz(yaw) Ry(pitch) Rx(roll))."""
     return quat_of(Rotation.from_euler("xyz", rpy))

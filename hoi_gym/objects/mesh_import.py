@@ -62,15 +62,14 @@ def from_mesh(
     if up not in _UP:
         raise ValueError(f"up must be one of {sorted(_UP)}, got {up!r}")
 
-    raw = _read(path)
+    raw = read_mesh(path)
     raw.apply_transform(trimesh.geometry.align_vectors(_UP[up], (0, 0, 1)) @ np.diag([scale] * 3 + [1]))
     _check_size(raw, path, scale)
-    visual, repair = _repaired(raw)
+    visual, repair = repaired(raw)
     if not visual.volume > 1e-12:
         raise ValueError(f"{path}: the mesh encloses no volume")
     sim = _decimated(visual, SIM_FACES)
-    coarse = _decimated(visual, DECOMPOSE_FACES)
-    parts, decomposition = _convex_parts(visual, visual if coarse is None else coarse)
+    parts, decomposition = convex_parts(visual)
     return assemble(
         name or f"mesh/{path.stem}",
         Shape(visual, parts),
@@ -83,8 +82,9 @@ def from_mesh(
     )
 
 
-def _read(path: Path) -> trimesh.Trimesh:
-    """Geometry of the file as one mesh (scenes concatenated, materials dropped)."""
+def read_mesh(path: Path) -> trimesh.Trimesh:
+    """Geometry of the file as one mesh (scenes concatenated, materials dropped); ValueError if
+    unreadable, empty or not finite."""
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as err:  # trimesh raises many types for malformed files
@@ -112,7 +112,7 @@ def _check_size(mesh: trimesh.Trimesh, path: Path, scale: float) -> None:
         raise ValueError(f"{path}: the mesh is flat (extents {np.round(extents, 6)} m): zero volume")
 
 
-def _repaired(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, str]:
+def repaired(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, str]:
     """A watertight, outward-oriented copy and how it was obtained."""
     mesh = mesh.copy()
     clean(mesh)
@@ -177,6 +177,14 @@ def _decimated(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh | None:
     if len(mesh.faces) <= max_faces:
         return None
     return mesh.simplify_quadric_decimation(face_count=max_faces)
+
+
+def convex_parts(solid: trimesh.Trimesh) -> tuple[tuple[ConvexPart, ...], str]:
+    """Convex collision parts of a watertight ``solid`` and the method used: its hull
+    ("convex_hull") when nearly convex, else a CoACD decomposition of a copy of at most
+    DECOMPOSE_FACES faces ("coacd")."""
+    coarse = _decimated(solid, DECOMPOSE_FACES)
+    return _convex_parts(solid, solid if coarse is None else coarse)
 
 
 def _convex_parts(visual: trimesh.Trimesh, coarse: trimesh.Trimesh) -> tuple[tuple[ConvexPart, ...], str]:

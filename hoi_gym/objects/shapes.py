@@ -73,6 +73,11 @@ def box(extents) -> Shape:
     return Shape(trimesh.creation.box(extents), (prim,))
 
 
+def standing_box(extents) -> Shape:
+    """Box of full ``extents`` (3,) standing on z = 0, centred in x and y; exact box primitive."""
+    return box(extents).translated((0, 0, float(extents[2]) / 2))
+
+
 def cylinder(radius: float, height: float, sections: int = 48) -> Shape:
     """Cylinder along z centred at the origin; collision = the exact cylinder primitive."""
     prim = CollisionPrimitive("cylinder", (float(radius), float(height) / 2))
@@ -220,6 +225,19 @@ def cup(radius: float, height: float, wall: float, floor: float, top_radius: flo
         [radius, at_floor, at_floor, top],
         [0.0, 0.0, at_floor - wall, top - wall],
     )
+
+
+def open_box(extents, wall: float, open_top: bool = True) -> Shape:
+    """Box of full ``extents`` (3,) standing on z = 0, centred in x and y, open at the top (or,
+    ``open_top=False``, at the bottom: a lid): a floor and four walls ``wall`` thick; collision =
+    their five box primitives."""
+    x, y, z = (float(v) for v in extents)
+    floor = box((x, y, wall)).translated((0, 0, wall / 2))
+    height, mid = z - wall, wall + (z - wall) / 2
+    walls = [box((wall, y, height)).translated((s * (x - wall) / 2, 0, mid)) for s in (-1, 1)]
+    walls += [box((x - 2 * wall, wall, height)).translated((0, s * (y - wall) / 2, mid)) for s in (-1, 1)]
+    shape = union(floor, *walls)
+    return shape if open_top else shape.transformed(tf.rotation_matrix(np.pi, (1.0, 0.0, 0.0), (0.0, 0.0, z / 2)))
 
 
 def bowl(rim_radius: float, height: float, wall: float, foot_radius: float, floor: float) -> Shape:
