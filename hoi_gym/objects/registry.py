@@ -1,8 +1,14 @@
 """Object names: every object is addressable by one string.
 
+Rigid objects (:func:`load_object`):
 - ``ycb/<name>``: the 21 DexYCB proxies, e.g. ``ycb/003_cracker_box``;
 - ``procedural/<seed>/<index>``: object ``index`` of procedural generator ``seed``;
 - a path to a mesh file (``.obj .stl .ply .glb .gltf .off``): imported with ``from_mesh``.
+
+Articulated objects (:func:`load_articulated`):
+- ``arctic/<name>``: the 10 ARCTIC stand-ins, e.g. ``arctic/laptop``;
+- ``hinged/<kind>/<seed>``: hinged object ``seed`` of ``kind`` (lid, hinged_box, door, lever);
+- a path to a ``.urdf`` file: imported with ``from_urdf``.
 """
 
 from __future__ import annotations
@@ -11,11 +17,14 @@ import dataclasses
 import difflib
 from pathlib import Path
 
-from . import procedural, ycb
+from . import arctic, hinged, procedural, ycb
+from .articulated import ArticulatedAsset
 from .asset import ObjectAsset
 from .mesh_import import MESH_SUFFIXES, from_mesh
+from .urdf import from_urdf
 
 COLLECTIONS = (ycb.COLLECTION, procedural.COLLECTION)
+ARTICULATED_COLLECTIONS = (arctic.COLLECTION, hinged.COLLECTION)
 
 
 def list_objects(collection: str = "ycb", n: int | None = None, seed: int = 0) -> list[str]:
@@ -73,3 +82,40 @@ def _builtin(name: str) -> ObjectAsset:
         return ycb.ycb_proxy(rest)
     seed, _, index = rest.partition("/")
     return procedural.procedural_object(int(seed), int(index))
+
+
+def list_articulated(collection: str = "arctic", n: int | None = None) -> list[str]:
+    """Names in an articulated collection: "arctic" (all 10) or "hinged" (seeds 0 .. n-1; the
+    collection is unbounded, so ``n`` is required)."""
+    if collection == arctic.COLLECTION:
+        return arctic.arctic_names()
+    if collection == hinged.COLLECTION:
+        if n is None:
+            raise ValueError("the hinged collection is unbounded: give n to list its first n objects")
+        return [hinged.hinged_name(seed, hinged.kind_of(seed)) for seed in range(n)]
+    raise ValueError(f"unknown articulated collection {collection!r}; choose one of {ARTICULATED_COLLECTIONS}")
+
+
+def load_articulated(name: str, **kw) -> ArticulatedAsset:
+    """The articulated object called ``name`` (see the module doc); keywords go to
+    :func:`from_urdf` for a URDF path. ValueError (with suggestions) for an unknown name."""
+    if Path(name).suffix.lower() == ".urdf":
+        return from_urdf(name, **kw)
+    if kw:
+        raise TypeError(f"load_articulated({name!r}) takes keywords only for a URDF path, got {sorted(kw)}")
+    collection, _, rest = name.partition("/")
+    if collection == arctic.COLLECTION and name in arctic.arctic_names():
+        return arctic.arctic_object(rest)
+    if collection == hinged.COLLECTION:
+        kind, _, seed = rest.partition("/")
+        if kind in hinged.KINDS and seed.isdigit():
+            return hinged.procedural_articulated(int(seed), kind)
+        raise ValueError(f"malformed hinged object name {name!r}: expected 'hinged/<kind>/<seed>', kind one of "
+                         f"{hinged.KINDS}, seed a non-negative integer")
+    close = difflib.get_close_matches(name, arctic.arctic_names(), n=3, cutoff=0.5)
+    if not close:  # also match the bare ARCTIC name, e.g. "laptop"
+        bare = [e.name for e in arctic.arctic_table()]
+        close = [f"{arctic.COLLECTION}/{m}" for m in difflib.get_close_matches(name, bare, n=3, cutoff=0.5)]
+    hint = f"did you mean {', '.join(map(repr, close))}? " if close else ""
+    raise ValueError(f"unknown articulated object {name!r}; {hint}names are 'arctic/<name>' "
+                     "(list_articulated('arctic')), 'hinged/<kind>/<seed>' or a .urdf file path")
