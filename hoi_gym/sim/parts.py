@@ -14,13 +14,15 @@ from typing import Protocol, Sequence
 import mujoco
 import numpy as np
 
+from hoi_gym.frames import quat_from_matrix
 from hoi_gym.hand import HAND_DOF, add_hand, contact_link_names, joint_names, keypoint_names, open_pose, prefix
+from hoi_gym.objects.articulated import ArticulatedAsset
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.robot import PandaIndex, add_panda
 from hoi_gym.robot.layout import PANDA_BASE_POS, PANDA_BASE_QUAT
 from hoi_gym.sim import collision
 from hoi_gym.sim.control import lagging_gains
-from hoi_gym.sim.objects import add_object
+from hoi_gym.sim.objects import COLLISION_GROUP, SOLIMP, SOLREF, add_object
 
 TABLE_HEIGHT = 0.5  # D-Grasp's table top [m]
 TABLE_HALF_SIZE = (0.4, 0.4, 0.025)  # D-Grasp's table [m]
@@ -193,6 +195,74 @@ class RigidObject:
         body = model.body(self.asset.name).id
         free = int(model.jnt_qposadr[model.body_jntadr[body]]) if self.free else None
         return ObjectIndex(body=body, free_qpos=free)
+
+
+@dataclass(frozen=True)
+class ArticulatedIndex:
+    """An articulated object in a compiled model: the base and top body ids, the hinge's joint id
+    and its qpos / dof addresses, the base's free joint qpos / dof addresses (None with a fixed
+    base), and each part's collision geom ids."""
+
+    base: int
+    top: int
+    hinge: int
+    hinge_qpos: int
+    hinge_dof: int
+    free_qpos: int | None
+    free_dof: int | None
+    base_geoms: np.ndarray
+    top_geoms: np.ndarray
+
+
+@dataclass(frozen=True)
+class ArticulatedObject:
+    """An :class:`~hoi_gym.objects.ArticulatedAsset` with its base (object) frame at ``pos`` /
+    ``quat`` (wxyz): bodies ``<name>_base`` and ``<name>_top`` (a child of the base), each added as
+    a rigid object (:func:`hoi_gym.sim.objects.add_object`, collision ``bits``), and the hinge joint
+    ``<name>_hinge`` (limits, damping, frictionloss of the asset). ``fixed_base``: the base is
+    welded to the world, else it has the free joint ``<name>_base_free``. The model starts at the
+    asset's rest angle (the hinge's reference angle, so qpos0 holds it and angles keep the asset's
+    meaning). The two parts never collide with each other."""
+
+    asset: ArticulatedAsset
+    pos: Sequence[float] = (0.0, 0.0, 0.0)
+    quat: Sequence[float] = (1.0, 0.0, 0.0, 0.0)
+    fixed_base: bool = False
+    bits: collision.Bits = collision.OBJECT
+
+    @property
+    def name(self) -> str:
+        return self.asset.name
+
+    def add(self, spec: mujoco.MjSpec) -> None:
+        a, base, top = self.asset, f"{self.name}_base", f"{self.name}_top"
+        base_body = add_object(spec, a.base, base, pos=self.pos, quat=self.quat, free=not self.fixed_base,
+                               bits=self.bits)
+        rest = a.top_transform(a.rest_angle)  # the top body's frame at the rest angle, in the base frame
+        top_body = add_object(spec, a.top, top, pos=rest[:3, 3], quat=quat_from_matrix(rest[:3, :3]), free=False,
+                              parent=base_body, bits=self.bits)
+        # the hinge line is the same in the top's frame: the rest transform turns about it
+        top_body.add_joint(name=f"{self.name}_hinge", type=mujoco.mjtJoint.mjJNT_HINGE, axis=a.axis.tolist(),
+                           pos=a.anchor.tolist(), range=list(a.limits), limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                           damping=a.damping, frictionloss=a.frictionloss, ref=a.rest_angle,
+                           solref_limit=list(SOLREF), solimp_limit=list(SOLIMP))  # as stiff as the contacts
+        spec.add_exclude(bodyname1=base, bodyname2=top)  # a fixed base is welded: MuJoCo's parent filter skips it
+
+    def index(self, model: mujoco.MjModel) -> ArticulatedIndex:
+        base, top = model.body(f"{self.name}_base").id, model.body(f"{self.name}_top").id
+        hinge = model.joint(f"{self.name}_hinge")
+        free = None if self.fixed_base else model.joint(f"{self.name}_base_free")
+        free_qpos, free_dof = (None, None) if free is None else (int(free.qposadr[0]), int(free.dofadr[0]))
+        return ArticulatedIndex(
+            base=base, top=top, hinge=hinge.id, hinge_qpos=int(hinge.qposadr[0]), hinge_dof=int(hinge.dofadr[0]),
+            free_qpos=free_qpos, free_dof=free_dof,
+            base_geoms=_collision_geoms(model, base), top_geoms=_collision_geoms(model, top),
+        )
+
+
+def _collision_geoms(model: mujoco.MjModel, body: int) -> np.ndarray:
+    """Ids of the geoms of ``body`` in the objects' collision group."""
+    return np.flatnonzero((model.geom_bodyid == body) & (model.geom_group == COLLISION_GROUP))
 
 
 @dataclass(frozen=True)
