@@ -1,0 +1,100 @@
+"""Actor and twin critics of the handover agent (SPEC §3 "Agent": TD3 + BC from point clouds), as
+TorchRL modules on ``HOI/Handover-v0``'s observation keys (TorchRL's ``GymEnv`` puts the Dict
+observation's entries at the root: ``points`` (..., 1024, 5), ``joints`` (..., 7), ``gripper_width``
+(..., 1), ``ee_pose`` (..., 7)).
+
+- Actor: its own :class:`~hoi_agents.pointnet.PointNet2Encoder` → MLP 2×256 ReLU → action (6,)
+  through tanh, plus a linear 7-D head on the last hidden layer predicting the grasp goal pose.
+- Critic: its own encoder on the points with the action broadcast to every point as 6 more
+  channels (GA-DDPG's ``sa_channel_concat``: the action enters only there) → MLP 3×256 → Q, plus
+  GA-DDPG's separate aux branch on the embedding (MLP 2×256 → 7-D goal pose). Twin critics are two
+  such modules, handed to ``torchrl.objectives.TD3Loss`` as a list (it stacks their parameters;
+  one module would be copied with re-sampled weights).
+
+The goal pose is position [m] then a unit wxyz quaternion, in the end-effector frame of the points
+(``ee_pose``'s layout; GA-DDPG's head puts the quaternion first). Proprioception (``joints``,
+``gripper_width``, ``ee_pose``, concatenated to the embedding) is off by default, as in GA-DDPG,
+whose policy sees only the point cloud (and the remaining step count, which this env does not give).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+from torchrl.data import Bounded
+from torchrl.modules import MLP, Actor, ValueOperator
+
+from hoi_agents.pointnet import FEATURE_DIM, PointNet2Encoder
+from hoi_gym.robot.ik import ACTION_DIM
+from hoi_gym.robot.panda import ARM_JOINTS
+
+POINTS, ACTION, Q_VALUE = "points", "action", "state_action_value"  # TD3Loss's action and value keys
+PROPRIO_KEYS = ("joints", "gripper_width", "ee_pose")
+PROPRIO_DIM = len(ARM_JOINTS) + 1 + 7
+POINT_CHANNELS = 5  # xyz in the end-effector frame, one-hot (object, hand)
+GOAL_DIM = 7
+ACTOR_GOAL, CRITIC_GOAL = "goal_pose", "critic_goal_pose"
+HIDDEN = 256
+
+
+def goal_pose(raw: torch.Tensor) -> torch.Tensor:
+    """(..., 7) head output → position (3) and unit wxyz quaternion (4)."""
+    return torch.cat([raw[..., :3], F.normalize(raw[..., 3:], dim=-1)], -1)
+
+
+def _mlp(in_dim: int, out_dim: int, layers: int, activate_last: bool = False) -> MLP:
+    return MLP(in_features=in_dim, out_features=out_dim, num_cells=[HIDDEN] * layers,
+               activation_class=nn.ReLU, activate_last_layer=activate_last)
+
+
+class HandoverActor(nn.Module):
+    """``forward(points (..., N, C), *proprio)`` → action (..., 6) in [-1, 1], goal pose (..., 7)."""
+
+    def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM):
+        super().__init__()
+        self.encoder = PointNet2Encoder(point_channels)
+        self.trunk = _mlp(FEATURE_DIM + proprio_dim, HIDDEN, 1, activate_last=True)  # 2 hidden layers
+        self.action_head = nn.Linear(HIDDEN, action_dim)
+        self.goal_head = nn.Linear(HIDDEN, GOAL_DIM)
+
+    def forward(self, points: torch.Tensor, *proprio: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        hidden = self.trunk(torch.cat([self.encoder(points), *proprio], -1))
+        return torch.tanh(self.action_head(hidden)), goal_pose(self.goal_head(hidden))
+
+
+class HandoverCritic(nn.Module):
+    """``forward(points (..., N, C), action (..., A), *proprio)`` → Q (..., 1), goal pose (..., 7)."""
+
+    def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM):
+        super().__init__()
+        self.encoder = PointNet2Encoder(point_channels + action_dim)
+        self.q = _mlp(FEATURE_DIM + proprio_dim, 1, 3)
+        self.goal_head = _mlp(FEATURE_DIM + proprio_dim, GOAL_DIM, 2)
+
+    def forward(self, points: torch.Tensor, action: torch.Tensor,
+                *proprio: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        per_point = action[..., None, :].expand(*points.shape[:-1], action.shape[-1])
+        embedding = torch.cat([self.encoder(torch.cat([points, per_point], -1)), *proprio], -1)
+        return self.q(embedding), goal_pose(self.goal_head(embedding))
+
+
+def _proprio(proprio: bool) -> tuple[list[str], int]:
+    return (list(PROPRIO_KEYS), PROPRIO_DIM) if proprio else ([], 0)
+
+
+def make_actor(proprio: bool = False) -> Actor:
+    """The actor as a TorchRL ``Actor``: reads ``points`` (and ``PROPRIO_KEYS`` with ``proprio``),
+    writes ``action`` and ``goal_pose``; its spec is the env's action box [-1, 1]^6."""
+    keys, dim = _proprio(proprio)
+    return Actor(HandoverActor(dim), in_keys=[POINTS, *keys], out_keys=[ACTION, ACTOR_GOAL],
+                 spec=Bounded(-1.0, 1.0, (ACTION_DIM,)))
+
+
+def make_critics(proprio: bool = False, n: int = 2) -> list[ValueOperator]:
+    """``n`` independently initialized critics (TD3's twins: ``TD3Loss(actor, critics,
+    num_qvalue_nets=n, ...)``), each reading ``points``, ``action`` (and ``PROPRIO_KEYS``) and
+    writing ``state_action_value`` and ``critic_goal_pose``."""
+    keys, dim = _proprio(proprio)
+    return [ValueOperator(HandoverCritic(dim), in_keys=[POINTS, ACTION, *keys], out_keys=[Q_VALUE, CRITIC_GOAL])
+            for _ in range(n)]
