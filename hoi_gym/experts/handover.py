@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from hoi_gym import checks
+from hoi_gym import checks, frames
 from hoi_gym.envs.handover import IK_ITERATIONS, HandoverEnv
 from hoi_gym.grasps.antipodal import JawGrasps, sample_grasps
 from hoi_gym.objects import load_object
@@ -56,9 +56,9 @@ class ExpertConfig:
     """The expert's settings (module docstring); lengths in m, angles in rad, speeds in m/s."""
 
     hand_aware: bool = True
-    n_points: int = 512  # surface points drawn for antipodal pairs, per object
+    n_points: int = 1024  # surface points drawn for antipodal pairs, per object
     n_approach: int = 8  # approach axes per pair
-    max_grasps: int = 600  # object-frame grasps kept per object (a random subset)
+    max_grasps: int = 1200  # object-frame grasps kept per object (a random subset)
     friction: float = 0.5  # friction-cone coefficient of the antipodal test
     min_alignment: float = 0.2  # least cos between the approach and the shoulder-to-grasp line
     hand_clearance: float = 0.01  # [m] at the standoff, the grasp and the retreat's first ``retreat_checks``
@@ -75,8 +75,8 @@ class ExpertConfig:
     limit_margin: float = 0.03  # least distance of every joint from its limits at the grasp [rad]
     pos_tolerance: float = 0.01
     rot_tolerance: float = 0.1
-    stall_distance: float = 0.03  # grasp anyway when stalled this close to the standoff ...
-    stall_steps: int = 3  # ... for this many steps of under 2 mm progress
+    stall_distance: float = 0.03  # stalled this close to the standoff: grasp anyway; farther: another grasp
+    stall_steps: int = 3  # steps of under 2 mm progress that make a stall
     switch_margin: float = 0.2  # simultaneous: the score a new grasp must beat the kept one by
     grasp_speed: float = 0.05  # simultaneous: grasp only once the object moves slower
     seed: int = 0  # grasp sampling (per object, with the object's name)
@@ -126,6 +126,7 @@ class HandoverExpert:
         """Forget the last episode's plan; sample the object's grasps the first time it is seen."""
         env = env.unwrapped
         self.plan, self._planned, self._last_ee, self._stalled, self._last_object = None, False, None, 0, None
+        self._blocked: list[np.ndarray] = []  # world rotations of grasps the arm got stuck on
         self._object_grasps(env.human_scene.object_name)
 
     def act(self, obs: dict, env: HandoverEnv) -> tuple[np.ndarray, bool]:
@@ -134,23 +135,27 @@ class HandoverExpert:
         env = env.unwrapped
         if not env.robot_active:
             return np.zeros(ACTION_DIM, np.float32), False
+        c = self.config
         object_pos = env.object_pose()[0]
-        moving = (self._last_object is not None
-                  and np.linalg.norm(object_pos - self._last_object) > self.config.grasp_speed * ACTION_PERIOD)
-        self._last_object = object_pos
+        moving = self._last_object is not None and np.linalg.norm(object_pos - self._last_object) > \
+            c.grasp_speed * ACTION_PERIOD
+        ee_pos, ee_quat = env.ee_pose()
+        progress = np.inf if self._last_ee is None else np.linalg.norm(ee_pos - self._last_ee)
+        self._last_object, self._last_ee = object_pos, ee_pos
+        self._stalled = self._stalled + 1 if progress < 0.002 else 0
+        if self.plan is not None and self._stalled >= c.stall_steps and \
+                np.linalg.norm(self.plan.standoff_pos - ee_pos) >= c.stall_distance:
+            # stuck far from the standoff (a joint limit the kinematic check did not foresee): another grasp
+            self._blocked.append(frames.matrix(self.plan.standoff_quat))
+            self.plan, self._planned, self._stalled = None, False, 0
         if env.setting == "simultaneous" or (self.plan is None and not self._planned):
             self.plan, self._planned = self._replan(env), True  # sequential: nothing moves until the robot does
         if self.plan is None:
             return np.zeros(ACTION_DIM, np.float32), False
-        ee_pos, ee_quat = env.ee_pose()
-        progress = np.inf if self._last_ee is None else np.linalg.norm(ee_pos - self._last_ee)
-        self._last_ee = ee_pos
         plan = self.plan
         error_pos = np.linalg.norm(plan.standoff_pos - ee_pos)
-        error_rot = _angle(ee_quat, plan.standoff_quat)
-        self._stalled = self._stalled + 1 if progress < 0.002 and error_pos < self.config.stall_distance else 0
-        arrived = (error_pos < self.config.pos_tolerance and error_rot < self.config.rot_tolerance) or \
-            self._stalled >= self.config.stall_steps
+        arrived = (error_pos < c.pos_tolerance and _angle(ee_quat, plan.standoff_quat) < c.rot_tolerance) or \
+            (self._stalled >= c.stall_steps and error_pos < c.stall_distance)
         if arrived and not moving:
             return np.zeros(ACTION_DIM, np.float32), True
         return self._towards(ee_pos, ee_quat), False
@@ -234,8 +239,9 @@ class HandoverExpert:
         away = GOAL_CENTER - grasps.pos
         away /= np.linalg.norm(away, axis=1, keepdims=True)
         retreat = [grasps.pos + t * away for t in retreat_checks]
+        approach = [standoff + f * (grasps.pos - standoff) for f in (0.0, 1 / 3, 2 / 3)]
         probe, ik = self._tools(env)
-        checks_left, unreachable = c.max_ik_checks, []
+        checks_left, unreachable = c.max_ik_checks, list(self._blocked)
         object_geoms = _collision_geoms(m, [env.object_body])
         hand_geoms = _collision_geoms(m, env.hand.link_bodies)
         table_geoms = np.array([env.table_geom])
@@ -257,9 +263,12 @@ class HandoverExpert:
                 ok &= probe.distances(d, pos[batch], grasps.rot[batch], table_geoms, 0.02) >= c.table_clearance
             stats["table"] += int(ok.sum())
             score = prescore[batch].copy()
-            if c.hand_aware:  # at the standoff, the grasp and the first of the retreat towards the goal
+            if c.hand_aware:  # along the approach from the standoff, at the grasp, along the first of the retreat
                 clearance = np.min([probe.distances(d, pos[batch], grasps.rot[batch], hand_geoms, c.clearance_cap)
-                                    for pos in (standoff, grasps.pos, *retreat)], axis=0)
+                                    for pos in (*approach, grasps.pos, *retreat)], axis=0)
+                for opening in (grasps.width[batch] * 0.75, grasps.width[batch] / 2):  # the fingers closing on it
+                    clearance = np.minimum(clearance, probe.distances(d, grasps.pos[batch], grasps.rot[batch],
+                                                                      hand_geoms, c.clearance_cap, opening))
                 ok &= clearance > hand_clearance
                 score += 0.5 * clearance / c.clearance_cap
             stats["hand"] += int(ok.sum())

@@ -34,12 +34,16 @@ class GripperProbe:
         self.local_pos = (d.geom_xpos[self.geoms] - hand_pos) @ hand_rot
         self.local_rot = hand_rot.T @ d.geom_xmat[self.geoms].reshape(-1, 3, 3)
         self.rbound = model.geom_rbound[self.geoms]
+        # which way each geom moves as its finger opens, along the end-effector's y: left +1, right -1, hand 0
+        body = model.geom_bodyid[self.geoms]
+        self.opens = (body == panda.finger_bodies[0]).astype(float) - (body == panda.finger_bodies[1])
 
     def distances(self, data: mujoco.MjData, pos: np.ndarray, rot: np.ndarray, obstacles: np.ndarray,
-                  cap: float = 0.05) -> np.ndarray:
+                  cap: float = 0.05, opening: np.ndarray | float = FINGER_OPEN) -> np.ndarray:
         """(k,) smallest signed distance between the gripper at each end-effector pose (pos (k, 3),
-        rot (k, 3, 3), world) and the ``obstacles`` geoms (ids) at their poses in ``data``; negative
-        is penetration; ``cap`` where nothing is nearer than ``cap``."""
+        rot (k, 3, 3), world), each finger ``opening`` (scalar or (k,)) [m] from closed, and the
+        ``obstacles`` geoms (ids) at their poses in ``data``; negative is penetration; ``cap`` where
+        nothing is nearer than ``cap``."""
         pos, rot = np.asarray(pos, dtype=np.float64).reshape(-1, 3), np.asarray(rot, dtype=np.float64).reshape(-1, 3, 3)
         obstacles = np.asarray(obstacles, dtype=int)
         out = np.full(len(pos), cap)
@@ -48,7 +52,9 @@ class GripperProbe:
         m, d = self.model, self.scratch
         d.geom_xpos[obstacles] = data.geom_xpos[obstacles]
         d.geom_xmat[obstacles] = data.geom_xmat[obstacles]
-        centers = pos[:, None] + np.einsum("kij,gj->kgi", rot, self.local_pos)  # (k, g, 3)
+        shut = np.broadcast_to(FINGER_OPEN - np.asarray(opening, dtype=np.float64), (len(pos),))
+        local = self.local_pos[None] - shut[:, None, None] * self.opens[None, :, None] * [0.0, 1.0, 0.0]
+        centers = pos[:, None] + np.einsum("kij,kgj->kgi", rot, local)  # (k, g, 3)
         gap = (np.linalg.norm(centers[:, :, None] - data.geom_xpos[obstacles][None, None], axis=3)
                - self.rbound[None, :, None] - m.geom_rbound[obstacles][None, None])  # (k, g, o) lower bounds
         for k in np.flatnonzero((gap < cap).any(axis=(1, 2))):
