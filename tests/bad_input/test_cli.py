@@ -242,3 +242,12 @@ def test_demo_refuses_bad_sizes_before_any_work(flags, named, capsys):
     with pytest.raises(SystemExit) as exit_info:
         demo.main([*flags, "--out", "/nonexistent/never-written"])
     assert exit_info.value.code == 2 and named in capsys.readouterr().err
+
+
+def test_eval_handover_checks_its_inputs_before_any_episode(tmp_path):
+    assert "--limit must be positive" in error(["eval", "handover", "--limit", "0"])
+    (tmp_path / "table.json").mkdir()
+    assert "is a folder" in error(["eval", "handover", "--out", str(tmp_path / "table")])
+    with pytest.raises(SystemExit):  # argparse refuses an unknown policy
+        cli.main(["eval", "handover", "--policy", "oracle"])
+    assert "registered: dgrasp" in error(["train", "handover", "--run-dir", str(tmp_path)])
