@@ -14,7 +14,7 @@ from gymnasium.utils.env_checker import check_env
 
 import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym import frames
-from hoi_gym.envs import HandoverEnv, grasp_and_retreat, render_points
+from hoi_gym.envs import HandoverEnv, grasp_and_retreat, handover, render_points
 from hoi_gym.envs.handover import NO_TOUCH
 from hoi_gym.hand import open_pose
 from hoi_gym.human import HandoverScene, expand, make_subjects, save_scene
@@ -296,10 +296,45 @@ def test_same_seed_same_episode(synthetic):
     assert not np.array_equal(a, c)
 
 
+def test_contact_free_steps_in_one_call_give_the_same_episodes(home, held_box, monkeypatch):
+    # with the human still and nothing touching, MuJoCo takes the steps in one call (handover.CONTACT_FREE_BATCH);
+    # a reach into the hand meets its contact inside such a call, the grasp phase its touches and release
+    tcp, axis = home
+    reach = still(BOX, (0.61, 0.40, TABLE_TOP_Z), wrist=tcp + 0.2 * axis)
+
+    def episodes():
+        arrays, infos = [], []
+        env = HandoverEnv(scenes=[reach])
+        env.reset(seed=0)
+        for _ in range(10):
+            obs, _, terminated, _, info = env.step(FORWARD)
+            arrays += [env.data.qpos.copy(), obs["points"]]
+            infos.append(info)
+            if terminated:
+                break
+        env = HandoverEnv(scenes=[held_box])
+        env.reset(seed=0)
+        obs, _, _, _, info = grasp_and_retreat(env)
+        return arrays + [env.data.qpos.copy(), obs["points"]], infos + [info]
+
+    calls = []
+    step = mujoco.mj_step
+    monkeypatch.setattr(mujoco, "mj_step", lambda *args: calls.append(1) or step(*args))
+    batched, batched_infos = episodes()
+    batched_calls = len(calls)
+    monkeypatch.setattr(handover, "CONTACT_FREE_BATCH", 1)
+    calls.clear()
+    single, single_infos = episodes()
+    assert [i["status"] for i in batched_infos[-2:]] == ["contact", "success"]
+    assert batched_infos == single_infos and batched_calls < 0.7 * len(calls)
+    for a, b in zip(batched, single, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_pickling_keeps_the_settings(synthetic):
-    env = HandoverEnv(scenes=synthetic, setting="simultaneous", depth_noise=0.5, camera_size=32)
+    env = HandoverEnv(scenes=synthetic, setting="simultaneous", depth_noise=0.5, camera_size=48)
     clone = pickle.loads(pickle.dumps(env))
-    assert (clone.setting, clone.depth_noise, clone.camera_size, len(clone.scenes)) == ("simultaneous", 0.5, 32, 2)
+    assert (clone.setting, clone.depth_noise, clone.camera_size, len(clone.scenes)) == ("simultaneous", 0.5, 48, 2)
     a, _ = env.reset(seed=5)
     b, _ = clone.reset(seed=5)
     np.testing.assert_array_equal(a["points"], b["points"])

@@ -12,6 +12,8 @@ Scene (:func:`hoi_gym.sim.handover_scene`): HandoverSim's table and Panda, a hum
   robot only, until released; then the tracker lets go and the object collides with everything but
   the hand (both model changes are undone at the next reset);
 - HandoverSim's release and status rules (:mod:`hoi_gym.tasks.handover`) read the contacts.
+While the human holds still and nothing touches or counts towards a release, MuJoCo takes the steps
+in one call (:func:`hoi_gym.sim.stepping.contact_free_steps`; the same steps, bit for bit).
 
 Action: a delta end-effector pose (6,) in [-1, 1] (:func:`hoi_gym.robot.action_to_target`) turned
 into arm joint targets by IK once per ``ACTION_PERIOD`` (0.15 s = 150 physics steps); the gripper stays
@@ -57,6 +59,7 @@ from hoi_gym.sim import HandIndex, Scene, TrackerIndex, collision, handover_scen
 from hoi_gym.sim.pointcloud import (PointCloud, RayCastCamera, RenderedCamera, body_geoms, focal_length, geom_classes,
                                     kinect_noise)
 from hoi_gym.sim.render import free_camera
+from hoi_gym.sim.stepping import contact_free_steps, instabilities, warning_counts
 from hoi_gym.tasks import handover as task
 
 # HandoverSim's 1 ms physics step is kept: the raw physics runs 14-21x real time on one loaded core here
@@ -64,11 +67,16 @@ FRAME_SKIP = round(ACTION_PERIOD / TIMESTEP)  # physics steps per action (150)
 SETTINGS = ("sequential", "simultaneous")
 POINTCLOUDS = ("raycast", "rendered")
 RENDER_VIEWS = ("scene", "wrist")
-# wrist-camera pixels per side (HandoverSim's 224 x 224 ray-casts in 38 ms, 64 x 64 in 4.5 ms)
-CAMERA_SIZE = 64
-# IK iterations per action: 5 solve as accurately as the controller's 20 (30 reachable actions from
-# near home: median error 1.5 vs 3.5 mm, the same worst cases) in a quarter of the time (1.6 vs 6.0 ms)
-IK_ITERATIONS = 5
+# wrist-camera pixels per side: near grasp distance (benchmarks/handover_clouds.py) 32 x 32 still covers the
+# object's visible surface to 3.0 mm (median 122 points, at least 30; 64 x 64: 1.6 mm, 490) in 0.8 ms a frame, not 2.7
+CAMERA_SIZE = 32
+# IK per action (benchmarks/handover_ik.py, 205 reachable actions): 2 mink iterations at LM damping 0.1 leave a median
+# error of 0.04 mm, 90% within 3.4 mm, in 0.64 ms (5 at 1.0: 0.01 / 0.10 mm in 1.15 ms; 2 at 1.0: 0.27 / 9.0 mm)
+IK_ITERATIONS = 2
+IK_LM_DAMPING = 0.1  # less damping, so 2 iterations converge; unreachable targets end as near (mean 14.5 vs 15.0 mm)
+# physics steps MuJoCo takes in one call while nothing can happen (13 us a call: 0.8% of an action's physics at 3
+# calls); a call that meets a contact is taken again one step at a time: at most a third of an action's physics lost
+CONTACT_FREE_BATCH = 50
 N_HAND_PARTS = 6  # palm and five fingers: the units of the mislabelling study
 OBJECT_CLASS, HAND_CLASS = 1, 2  # geom classes of the point clouds
 RELEASE_STEPS = round(task.RELEASE_TIME / TIMESTEP)
@@ -167,10 +175,41 @@ def _rig(scene: Scene, side: str, asset: ObjectAsset, camera_size: int, pointclo
     return _Rig(scene=scene, panda=panda, hand=hand, tracker=tracker, object_body=body,
                 object_geoms=np.flatnonzero((m.geom_bodyid == body) & (m.geom_contype > 0)),
                 object_qpos=int(scene.parts[asset.name].free_qpos),
-                controller=PandaController(m, panda, iterations=IK_ITERATIONS),
+                controller=PandaController(m, panda, iterations=IK_ITERATIONS, lm_damping=IK_LM_DAMPING),
                 contacts=ContactReader(m, panda, hand, body),
                 camera=camera,
                 geom_class=classes, part_geoms=[body_geoms(m, bodies) for bodies in parts])
+
+
+def human_motion(scene: HandoverScene, first: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                      np.ndarray, bool]:
+    """The human of ``scene`` over the physics steps ``first`` .. ``first + n``: joint positions
+    (n + 1, 51), velocities (n, 51: the finite difference), object position (n + 1, 3) and
+    quaternion (n + 1, 4), and whether any of it moves."""
+    qpos, pos, quat = scene.frames((first + np.arange(n + 1)) * TIMESTEP)
+    qvel = np.diff(qpos, axis=0) / TIMESTEP
+    moving = bool(qvel.any()) or not ((pos == pos[0]).all() and (quat == quat[0]).all())
+    return qpos, qvel, pos, quat, moving
+
+
+def resting_human(scene: HandoverScene) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """:func:`human_motion` from :func:`rest_step` on, one row of each (all rows are the same)."""
+    qpos, pos, quat = scene.frames(np.array([np.inf]))  # HandoverScene.frames clips it to the last frame
+    return qpos, np.zeros_like(qpos), pos, quat, False
+
+
+def rest_step(scene: HandoverScene) -> int:
+    """The first physics step at which HandoverScene.frames clips the time to the last frame."""
+    step = int(np.ceil(scene.duration / TIMESTEP))
+    while not _past_last_frame(scene, step):
+        step += 1
+    while step > 0 and _past_last_frame(scene, step - 1):
+        step -= 1
+    return step
+
+
+def _past_last_frame(scene: HandoverScene, step: int) -> bool:
+    return step * TIMESTEP / scene.dt >= scene.steps - 1  # HandoverScene.frames' clip, at the step's time
 
 
 def _span(index: np.ndarray) -> slice:
@@ -308,6 +347,7 @@ class HandoverEnv(gym.Env, EzPickle):
         self._target_views = (d.mocap_pos[rig.tracker.mocap], d.mocap_quat[rig.tracker.mocap])
         self._ee_pos, self._ee_quat = d.xpos[rig.panda.hand_body], d.xquat[rig.panda.hand_body]
         self._object_com = d.xipos[rig.object_body]
+        self._counts = warning_counts(d)
 
     @property
     def dt(self) -> float:
@@ -403,6 +443,8 @@ class HandoverEnv(gym.Env, EzPickle):
         self._release_counters, self._status_state = task.ReleaseCounters(), task.StatusState()
         self._status, self._quiet = task.Status.RUNNING, True  # quiet: not released, no release condition counting
         self._kept = [np.zeros((0, 3)), np.zeros((0, 3))]  # the last non-empty world cloud of object and hand
+        # the human from this step on, computed once (HandoverScene.frames costs 3% of the physics of every step)
+        self._rest_step, self._resting = rest_step(human), resting_human(human)
         self._point_class = rig.geom_class.copy()
         for part in self.np_random.permutation(N_HAND_PARTS)[:self.mislabel_parts]:
             self._point_class[rig.part_geoms[part]] = OBJECT_CLASS
@@ -471,35 +513,52 @@ class HandoverEnv(gym.Env, EzPickle):
 
     def _run(self, n: int) -> None:
         """Up to ``n`` physics steps with the human replayed and the rules applied after each; stops
-        when the episode ends."""
-        times = (self._substeps + np.arange(n + 1)) * TIMESTEP
-        qpos, pos, quat = self.human_scene.frames(times)
-        qvel = np.diff(qpos, axis=0) / TIMESTEP
+        when the episode ends, or when the physics blows up (MuJoCo has then reset the data, or
+        raised FatalError: the episode is truncated)."""
+        qpos, qvel, pos, quat, moving = (self._resting if self._substeps >= self._rest_step else
+                                         human_motion(self.human_scene, self._substeps, n))
         hand_qpos, hand_qvel = self._hand_qpos, self._hand_qvel
         target_pos, target_quat = self._target_views
-        step, read, data, last = self.sim.step, self._rig.contacts, self.data, self._max_steps - 1
-        # a human holding still is set once: with no PD, no limits, gravity compensated and nothing but
-        # the robot to touch (which ends the episode) the hand stays where it is set
-        moving = bool(qvel.any()) or not ((pos == pos[0]).all() and (quat == quat[0]).all())
-        for k in range(n):
-            if moving or k == 0:
-                hand_qpos[...] = qpos[k]  # ([...]: half the cost of [:])
-                hand_qvel[...] = qvel[k]
-                if not self._released:
-                    target_pos[...] = pos[k]
-                    target_quat[...] = quat[k]
-            if not step():
-                self._unstable = True  # MuJoCo has reset the data: the episode is truncated
-                return
-            touch = read(data) if data.ncon else NO_TOUCH
-            # nothing touching while nothing counts: the rules would keep the counters at 0 and the status running
-            if touch is NO_TOUCH and self._quiet and self._substeps < last:
+        m, d, counts, read, last = self.model, self.data, self._counts, self._rig.contacts, self._max_steps
+        # guarded_step's checks, inline: without its call and second sum per step the loop costs 2.5% of
+        # the physics less
+        blown = instabilities(d, counts)
+        batching, k = not moving, 0
+        try:
+            while k < n:
+                # a human holding still is set once: with no PD, no limits, gravity compensated and nothing but
+                # the robot to touch (which ends the episode) the hand stays where it is set
+                if moving or k == 0:
+                    hand_qpos[...] = qpos[k]  # ([...]: half the cost of [:])
+                    hand_qvel[...] = qvel[k]
+                    if not self._released:
+                        target_pos[...] = pos[k]
+                        target_quat[...] = quat[k]
+                # nothing moving, nothing touching, nothing counting: until a contact (or the timeout step) the
+                # rules would only count the steps, so MuJoCo may take them in one call
+                if batching and self._quiet and d.ncon == 0:
+                    batch = min(n - k, CONTACT_FREE_BATCH, last - 1 - self._substeps)
+                    if batch > 1:
+                        if contact_free_steps(m, d, batch):
+                            self._substeps += batch
+                            k += batch
+                            continue
+                        batching = False  # a contact or a blow-up in those steps: one at a time
+                mujoco.mj_step(m, d)
+                if instabilities(d, counts) != blown:
+                    self._unstable = True
+                    return
                 self._substeps += 1
-                continue
-            self._substeps += 1
-            self._apply_rules(touch)
-            if self._status != task.Status.RUNNING:
-                return
+                k += 1
+                touch = read(d) if d.ncon else NO_TOUCH
+                # nothing touching while nothing counts: the rules would keep the counters at 0 and the status running
+                if touch is NO_TOUCH and self._quiet and self._substeps < last:
+                    continue
+                self._apply_rules(touch)
+                if self._status != task.Status.RUNNING:
+                    return
+        except mujoco.FatalError:
+            self._unstable = True
 
     def _apply_rules(self, touch: Touches) -> None:
         """One physics step of HandoverSim's release check (before the release) and status."""

@@ -2,13 +2,16 @@
 
 Two paths give the same cloud for the same state, pixel for pixel:
 - :class:`RayCastCamera` (the default; no OpenGL): one ray per pixel centre from the camera
-  through ``mujoco.mj_multiRay``;
+  through ``mujoco.mj_multiRay``, cast only for the pixels whose ray can meet a classed geom
+  (:func:`box_pixels`: the others could hit an occluder at most, which gives no point);
 - :class:`RenderedCamera`: MuJoCo's renderer, depth + segmentation images, deprojected.
 Both see only the classed geoms (``geom_classes``: e.g. the visual geoms of the object and of the
 human hand) and the given ``occluders`` (e.g. the table or the robot's fingers), which hide what is
 behind them but give no points; every other geom is transparent to both (so the table is never in
 a cloud). Ray casting costs little per seen geom, except for meshes next to the camera: the
-Panda's hand housing, which the wrist camera sits beside, triples its time as an occluder.
+Panda's hand housing, which the wrist camera sits beside, triples its time as an occluder. Every
+ray costs about 0.4 µs even when it meets nothing (mj_multiRay tests it against each body's
+bounding sphere), so skipping the rays that cannot give a point is what pays.
 
 Camera frame (MuJoCo's): x right, y up, the camera looks along -z. Pixels are row-major from the
 top-left corner; intrinsics from the camera's vertical field of view ``fovy`` and the image's
@@ -17,6 +20,7 @@ aspect, as MuJoCo renders it. :func:`kinect_noise` adds a depth sensor's noise t
 
 from __future__ import annotations
 
+import functools
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Iterator, Sequence
@@ -29,6 +33,8 @@ from hoi_gym.frames import to_local, to_world
 VISUAL_GROUP = 2
 _SEEN, _HIDDEN = 0, 5  # geom groups the seen / the other geoms get for the duration of a call
 _ONLY_SEEN = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
+_BOX_CORNERS = np.array([[(v >> axis) & 1 for axis in range(3)] for v in range(8)], dtype=np.float64) * 2.0 - 1.0
+BOX_MARGIN = 1.0  # [pixels] around a projected box: far above the rounding of the projection (~1e-12 px)
 KINECT_AXIAL = (0.0012, 0.0019, 0.4)  # sigma_z = a + b (z - c)^2 [m] (Nguyen, Izadi & Lovell 2012)
 KINECT_LATERAL = 0.8 / 585.0  # lateral sigma per metre of depth: 0.8 pixels at the Kinect's 585 px focal length
 
@@ -87,6 +93,43 @@ def pixel_rays(fovy: float, width: int, height: int) -> np.ndarray:
     return np.stack([xx.ravel(), yy.ravel(), -np.ones(width * height)], axis=1)
 
 
+def aabb_corners(aabb: np.ndarray) -> np.ndarray:
+    """(k, 8, 3) corners of the boxes ``aabb`` (k, 6: centre, half sizes; e.g. ``model.geom_aabb``,
+    in each geom's frame, which holds every point of the geom)."""
+    aabb = np.asarray(aabb, dtype=np.float64)
+    return aabb[:, None, :3] + _BOX_CORNERS * aabb[:, None, 3:]
+
+
+def box_pixels(corners: np.ndarray, focal: float, width: int, height: int) -> np.ndarray:
+    """(height * width,) bool, row-major: the pixels whose centre ray (:func:`pixel_rays`, focal
+    length ``focal`` [pixels]) can meet one of the boxes ``corners`` (k, 8, 3, camera frame,
+    looking along -z). A box in front of the camera projects within the rectangle of its corners'
+    projections (widened by ``BOX_MARGIN``); one across the camera plane can project anywhere (all
+    pixels), one behind it nowhere."""
+    depth = -corners[..., 2]
+    in_front = depth > 0
+    if not in_front.all():
+        some = in_front.any(axis=1)
+        if np.any(some & ~in_front.all(axis=1)):
+            return np.ones(height * width, bool)
+        corners, depth = corners[some], depth[some]
+    x, y, margin = _pixel_slopes(focal, width, height)
+    slopes = corners[..., :2] / depth[..., None]  # x and y at depth 1, as pixel_rays'
+    lo, hi = slopes.min(axis=1) - margin, slopes.max(axis=1) + margin  # (k, 2)
+    columns = (x >= lo[:, :1]) & (x <= hi[:, :1])  # (k, width)
+    rows = (y >= lo[:, 1:]) & (y <= hi[:, 1:])  # (k, height)
+    return (rows.T.astype(np.float32) @ columns.astype(np.float32)).ravel() > 0
+
+
+@functools.lru_cache(maxsize=16)
+def _pixel_slopes(focal: float, width: int, height: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """x (width,) and y (height,) of the pixel-centre rays at depth 1 (:func:`pixel_rays`), and
+    ``BOX_MARGIN`` in the same units."""
+    x = (np.arange(width) + 0.5 - 0.5 * width) / focal
+    y = (0.5 * height - np.arange(height) - 0.5) / focal
+    return x, y, BOX_MARGIN / focal
+
+
 class _Camera:
     """What both paths share: the camera, the geom classes and the geom groups that show only the
     seen geoms (mj_multiRay and mjvOption filter geoms by group alone, so for the length of a call
@@ -135,18 +178,34 @@ class RayCastCamera(_Camera):
         super().__init__(model, camera, width, height, geom_class, occluders, frame_body)
         self._unit = self._rays / np.linalg.norm(self._rays, axis=1, keepdims=True)
         self._cutoff = cutoff
+        self._focal, self._size = focal_length(model.cam_fovy[self.camera], height), (width, height)
+        self._classed = np.flatnonzero(self.geom_class > 0)
+        self._corners = aabb_corners(model.geom_aabb[self._classed])  # (k, 8, 3) in each geom's frame
         self._vec = np.empty_like(self._unit)
         self._geomid = np.empty(len(self._unit), dtype=np.int32)
         self._dist = np.empty(len(self._unit))
 
     def __call__(self, data: mujoco.MjData) -> PointCloud:
-        """The cloud of the current state (after mj_forward / mj_step: camera poses are current)."""
-        np.matmul(self._unit, data.cam_xmat[self.camera].reshape(3, 3).T, out=self._vec)
-        with self._only_seen():
-            mujoco.mj_multiRay(self.model, data, data.cam_xpos[self.camera], self._vec.ravel(), _ONLY_SEEN, 1, -1,
-                               self._geomid, self._dist, None, len(self._dist), self._cutoff)
-        pixels = np.flatnonzero(self._geomid >= 0)
-        return self._cloud(data, pixels, self._geomid[pixels], self._unit[pixels] * self._dist[pixels, None])
+        """The cloud of the current state (after mj_forward / mj_step: camera poses are current):
+        the same, bit for bit, as casting every pixel's ray."""
+        pos, rot = data.cam_xpos[self.camera], data.cam_xmat[self.camera].reshape(3, 3)
+        np.matmul(self._unit, rot.T, out=self._vec)  # every ray: a subset's rows are then the full cast's
+        candidates = np.flatnonzero(box_pixels(self._classed_corners(data, pos, rot), self._focal, *self._size))
+        n = len(candidates)
+        geomid, dist = self._geomid[:n], self._dist[:n]
+        if n:
+            with self._only_seen():
+                mujoco.mj_multiRay(self.model, data, pos, self._vec[candidates].ravel(), _ONLY_SEEN, 1, -1, geomid,
+                                   dist, None, n, self._cutoff)
+        hit = geomid >= 0
+        pixels = candidates[hit]
+        return self._cloud(data, pixels, geomid[hit], self._unit[pixels] * dist[hit, None])
+
+    def _classed_corners(self, data: mujoco.MjData, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """(k, 8, 3) corners of the classed geoms' boxes in the camera frame (at pos, rot)."""
+        geoms = self._classed
+        turned = np.matmul(self._corners, data.geom_xmat[geoms].reshape(-1, 3, 3).transpose(0, 2, 1))
+        return (turned + (data.geom_xpos[geoms] - pos)[:, None]) @ rot
 
 
 class RenderedCamera(_Camera):

@@ -1,16 +1,20 @@
-"""Delta end-effector pose actions, differential IK (mink) and the joint PD that tracks it."""
+"""Delta end-effector pose actions, differential IK (mink) and the joint PD that tracks it, with the
+controller's defaults and with the settings HOI/Handover-v0 uses."""
 
 import mujoco
 import numpy as np
 import pytest
 
 from hoi_gym.frames import geodesic_angle, quat_from_rpy
+from hoi_gym.envs.handover import IK_ITERATIONS, IK_LM_DAMPING
 from hoi_gym.robot import PandaController, action_to_delta, action_to_target, gripper_targets
 from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION
 from hoi_gym.robot.layout import ACTION_PERIOD, FINGER_OPEN, TIMESTEP
 from hoi_gym.robot.panda import JOINT_LIMITS
 
 STEPS = round(ACTION_PERIOD / TIMESTEP)
+SETTINGS = {"defaults": {}, "handover_env": {"iterations": IK_ITERATIONS, "lm_damping": IK_LM_DAMPING}}
+settings = pytest.mark.parametrize("settings", SETTINGS.values(), ids=SETTINGS.keys())
 
 
 def test_action_scales_to_the_reference_bounds_and_clips():
@@ -41,9 +45,10 @@ def test_gripper_targets():
     np.testing.assert_array_equal(gripper_targets(closed=False), [FINGER_OPEN, FINGER_OPEN])
 
 
-def test_ik_tracks_a_reachable_delta_pose(scene):
+@settings
+def test_ik_tracks_a_reachable_delta_pose(scene, settings):
     m, d, p = scene.model, scene.data, scene.panda
-    controller = PandaController(m, p)
+    controller = PandaController(m, p, **settings)
     target_pos, target_quat = action_to_target(np.array([0.8, -0.6, 1.0, 0.5, -0.4, 0.7]), *controller.ee_pose(d))
     for _ in range(4):
         d.ctrl[p.arm_actuators] = controller.joint_targets(d, target_pos, target_quat)
@@ -53,9 +58,10 @@ def test_ik_tracks_a_reachable_delta_pose(scene):
     assert geodesic_angle(quat, target_quat) < 5e-3
 
 
-def test_actions_move_the_hand_in_its_own_frame(scene):
+@settings
+def test_actions_move_the_hand_in_its_own_frame(scene, settings):
     m, d, p = scene.model, scene.data, scene.panda
-    controller = PandaController(m, p)
+    controller = PandaController(m, p, **settings)
     start, rot = d.xpos[p.hand_body].copy(), d.xmat[p.hand_body].reshape(3, 3).copy()
     for _ in range(3):  # "forward" along the gripper's approach axis, 3 x 6 cm
         controller.apply(d, np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
@@ -66,9 +72,10 @@ def test_actions_move_the_hand_in_its_own_frame(scene):
     assert 0.13 < moved[2] < 0.18 and np.linalg.norm(moved[:2]) < 0.01
 
 
-def test_unreachable_target_saturates_within_limits(scene):
+@settings
+def test_unreachable_target_saturates_within_limits(scene, settings):
     m, d, p = scene.model, scene.data, scene.panda
-    controller = PandaController(m, p)
+    controller = PandaController(m, p, **settings)
     target_pos, target_quat = np.array([0.61, 1.8, 1.0]), controller.ee_pose(d)[1]  # 2.2 m from the base
     lo, hi = np.array(JOINT_LIMITS).T
     distances = []
@@ -85,9 +92,10 @@ def test_unreachable_target_saturates_within_limits(scene):
     assert np.linalg.norm(d.xpos[p.hand_body] - shoulder) > 0.8  # the arm is stretched out
 
 
-def test_ik_keeps_the_hand_off_the_arm(scene):
+@settings
+def test_ik_keeps_the_hand_off_the_arm(scene, settings):
     m, d, p = scene.model, scene.data, scene.panda
-    controller = PandaController(m, p)
+    controller = PandaController(m, p, **settings)
     target_pos = d.xpos[p.bodies[0]] + [0.0, 0.0, 0.25]  # inside link 1, at the shoulder
     target_quat = controller.ee_pose(d)[1]
     ik = mujoco.MjData(controller.ik_model)

@@ -1,10 +1,13 @@
 """Wrist-camera point clouds: ray casting (no OpenGL) and rendered depth + segmentation agree on
-the same state; only classed geoms give points; occluders hide what is behind them."""
+the same state; only classed geoms give points; occluders hide what is behind them; casting only
+the rays that can meet a classed geom gives the full cast's cloud."""
 
+import mujoco
 import numpy as np
 import pytest
 
-from hoi_gym.sim.pointcloud import RayCastCamera, RenderedCamera, body_geoms, geom_classes, kinect_noise, pixel_rays
+from hoi_gym.sim.pointcloud import (RayCastCamera, RenderedCamera, aabb_corners, body_geoms, box_pixels, focal_length,
+                                    geom_classes, kinect_noise, pixel_rays)
 
 from .conftest import CAN_POS
 
@@ -24,6 +27,68 @@ def test_pixel_rays_go_through_pixel_centres():
     rays = pixel_rays(90.0, 3, 5)  # odd sizes: the centre pixel looks straight ahead
     np.testing.assert_allclose(rays[7], [0.0, 0.0, -1.0], atol=1e-12)
     np.testing.assert_allclose(rays[0], [-0.4, 0.8, -1.0])  # f = 2.5: the top-left centre at (-1, 2) pixels
+
+
+def full_cast(m, d, camera, cls, occluders, size):
+    """The classed hits of every pixel's ray (pixels, geoms, camera-frame points), the groups set as
+    RayCastCamera sets them."""
+    cam = m.camera(camera).id
+    rays = pixel_rays(m.cam_fovy[cam], size, size)
+    unit = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    vec = np.empty_like(unit)
+    np.matmul(unit, d.cam_xmat[cam].reshape(3, 3).T, out=vec)
+    seen = cls > 0
+    seen[occluders] = True
+    groups = m.geom_group.copy()
+    m.geom_group[:] = np.where(seen, 0, 5)
+    geomid, dist = np.empty(len(vec), np.int32), np.empty(len(vec))
+    try:
+        mujoco.mj_multiRay(m, d, d.cam_xpos[cam], vec.ravel(), np.array([1, 0, 0, 0, 0, 0], np.uint8), 1, -1, geomid,
+                           dist, None, len(vec), 10.0)
+    finally:
+        m.geom_group[:] = groups
+    pixels = np.flatnonzero((geomid >= 0) & (cls[np.maximum(geomid, 0)] > 0))
+    return pixels, geomid[pixels], unit[pixels] * dist[pixels, None]
+
+
+def test_the_cloud_is_the_full_casts_bit_for_bit(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    cls = classes(scene)
+    occluders = body_geoms(m, [m.body("table").id, *p.finger_bodies])
+    camera = RayCastCamera(m, p.camera, 32, 32, cls, occluders)
+    seen = {}
+    for name in ("home", "hand at the lens", "turned away"):  # home: the can and the hand in view
+        scene.reset()
+        mujoco.mj_forward(m, d)
+        if name == "hand at the lens":  # its boxes cross the camera plane
+            d.qpos[scene.hand.qpos[:3]] = d.cam_xpos[p.camera]
+        elif name == "turned away":
+            d.qpos[p.arm_qpos[0]] += 1.5
+        mujoco.mj_forward(m, d)
+        cloud = camera(d)
+        pixels, geoms, points = full_cast(m, d, p.camera, cls, occluders, 32)
+        np.testing.assert_array_equal(cloud.pixels, pixels, err_msg=name)
+        np.testing.assert_array_equal(cloud.geoms, geoms, err_msg=name)
+        np.testing.assert_array_equal(cloud.points, points, err_msg=name)
+        seen[name] = len(pixels)
+    assert seen["home"] > 10 and seen["hand at the lens"] > 900 and seen["turned away"] < seen["home"]
+
+
+def test_box_pixels_cover_where_a_box_projects():
+    focal, size = focal_length(90.0, 32), 32  # 16 pixels
+    box = aabb_corners([[0.1, 0.0, -1.0, 0.05, 0.05, 0.05]])  # a 10 cm cube 1 m ahead, right of the centre
+    mask = box_pixels(box, focal, size, size).reshape(size, size)
+    rays = pixel_rays(90.0, size, size).reshape(size, size, 3)
+    # the pixels whose centre ray can meet the cube: slopes within the extents of its near and far faces
+    near, far = np.array([0.05, 0.15]) / 0.95, np.array([0.05, 0.15]) / 1.05
+    meets = ((rays[..., 0] >= far[0]) & (rays[..., 0] <= near[1]) & (np.abs(rays[..., 1]) <= 0.05 / 0.95))
+    assert meets.any() and np.all(mask[meets])
+    assert not mask[:, :size // 2].any() and mask.sum() < 0.1 * size * size  # only around where it projects
+    across = aabb_corners([[0.0, 0.0, 0.0, 0.05, 0.05, 0.05]])  # around the lens: it can project anywhere
+    assert box_pixels(across, focal, size, size).all()
+    behind = aabb_corners([[0.0, 0.0, 1.0, 0.05, 0.05, 0.05]])
+    assert not box_pixels(behind, focal, size, size).any()
+    assert box_pixels(np.concatenate([box, behind]), focal, size, size).reshape(size, size)[meets].all()
 
 
 def test_ray_cast_and_rendered_clouds_agree(scene):
