@@ -37,7 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from hoi_gym import checks, frames
-from hoi_gym.envs.handover import IK_ITERATIONS, HandoverEnv
+from hoi_gym.envs.handover import IK_ITERATIONS, IK_LM_DAMPING, HandoverEnv
 from hoi_gym.grasps.antipodal import JawGrasps, sample_grasps
 from hoi_gym.objects import load_object
 from hoi_gym.robot import PandaController, target_to_action
@@ -78,16 +78,20 @@ class ExpertConfig:
     stall_distance: float = 0.03  # stalled this close to the standoff: grasp anyway; farther: another grasp
     stall_steps: int = 3  # steps of under 2 mm progress that make a stall
     switch_margin: float = 0.2  # simultaneous: the score a new grasp must beat the kept one by
-    grasp_speed: float = 0.05  # simultaneous: grasp only once the object moves slower
+    retry_steps: int = 10  # simultaneous: steps between searches while none finds a grasp
+    replan_batches: int = 2  # simultaneous: batches a re-plan tests while a grasp is kept
+    grasp_speed: float = 0.05  # simultaneous: grasp only once the object moves slower ...
+    wait_distance: float = 0.25  # ... and wait this far behind the standoff while it moves faster
     seed: int = 0  # grasp sampling (per object, with the object's name)
 
     def __post_init__(self):
         checks.check_bool("hand_aware", self.hand_aware)
-        for name in ("n_points", "n_approach", "max_grasps", "batch", "max_batches", "max_ik_checks", "stall_steps"):
+        for name in ("n_points", "n_approach", "max_grasps", "batch", "max_batches", "max_ik_checks", "stall_steps",
+                     "retry_steps", "replan_batches"):
             checks.check_int(name, getattr(self, name), 1)
         for name in ("friction", "hand_clearance", "table_clearance", "clearance_cap", "via_distance",
                      "pos_tolerance", "rot_tolerance", "stall_distance", "grasp_speed", "switch_margin",
-                     "object_clearance", "reach_tolerance", "limit_margin", "retry_angle"):
+                     "object_clearance", "reach_tolerance", "limit_margin", "retry_angle", "wait_distance"):
             checks.check_non_negative(name, getattr(self, name))
         checks.check_in_range("min_alignment", self.min_alignment, -1.0, 1.0)
         checks.check_int("seed", self.seed, 0)
@@ -127,6 +131,7 @@ class HandoverExpert:
         env = env.unwrapped
         self.plan, self._planned, self._last_ee, self._stalled, self._last_object = None, False, None, 0, None
         self._blocked: list[np.ndarray] = []  # world rotations of grasps the arm got stuck on
+        self._wait = 0  # simultaneous: steps until the next search after a failed one
         self._object_grasps(env.human_scene.object_name)
 
     def act(self, obs: dict, env: HandoverEnv) -> tuple[np.ndarray, bool]:
@@ -148,7 +153,13 @@ class HandoverExpert:
             # stuck far from the standoff (a joint limit the kinematic check did not foresee): another grasp
             self._blocked.append(frames.matrix(self.plan.standoff_quat))
             self.plan, self._planned, self._stalled = None, False, 0
-        if env.setting == "simultaneous" or (self.plan is None and not self._planned):
+        if env.setting == "simultaneous":
+            self._wait -= 1
+            if self.plan is not None or self._wait <= 0:
+                self.plan = self._replan(env)
+                # no grasp now: search again only every ``retry_steps`` (a failed search tests every candidate)
+                self._wait = c.retry_steps if self.plan is None else 0
+        elif self.plan is None and not self._planned:
             self.plan, self._planned = self._replan(env), True  # sequential: nothing moves until the robot does
         if self.plan is None:
             return np.zeros(ACTION_DIM, np.float32), False
@@ -158,6 +169,9 @@ class HandoverExpert:
             (self._stalled >= c.stall_steps and error_pos < c.stall_distance)
         if arrived and not moving:
             return np.zeros(ACTION_DIM, np.float32), True
+        if moving:  # the human is still carrying it: wait behind the standoff, out of the hand's way
+            back = plan.standoff_pos - c.wait_distance * frames.matrix(plan.standoff_quat)[:, 2]
+            return target_to_action(ee_pos, ee_quat, back, plan.standoff_quat).astype(np.float32), False
         return self._towards(ee_pos, ee_quat), False
 
     def label(self, env: HandoverEnv) -> np.ndarray:
@@ -190,11 +204,11 @@ class HandoverExpert:
         return self._grasps[name]
 
     def _tools(self, env: HandoverEnv) -> tuple[GripperProbe, PandaController]:
-        """The collision probe and a copy of the env's IK (same iterations per action) of the env's model."""
+        """The collision probe and a copy of the env's IK (same iterations and damping) of the env's model."""
         key = id(env.model)
         if key not in self._probes:
             self._probes[key] = (GripperProbe(env.model, env.panda),
-                                 PandaController(env.model, env.panda, iterations=IK_ITERATIONS))
+                                 PandaController(env.model, env.panda, iterations=IK_ITERATIONS, lm_damping=IK_LM_DAMPING))
         return self._probes[key]
 
     def _reachable(self, env: HandoverEnv, ik: PandaController, standoff_pos, grasp_pos, rot) -> bool:
@@ -254,7 +268,8 @@ class HandoverExpert:
         # what the last plan tested: why a plan fails
         stats = self.stats = {"candidates": len(order), "tested": 0, "object": 0, "table": 0, "hand": 0, "ik": 0,
                               "reachable": 0}
-        for start in range(0, min(len(order), c.max_batches * c.batch), c.batch):
+        batches = c.replan_batches if kept is not None else c.max_batches
+        for start in range(0, min(len(order), batches * c.batch), c.batch):
             batch = np.array(order[start:start + c.batch])
             ok = probe.distances(d, grasps.pos[batch], grasps.rot[batch], object_geoms, 0.01) >= c.object_clearance
             stats["tested"] += len(batch)
