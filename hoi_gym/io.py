@@ -6,6 +6,7 @@ import os
 import secrets
 import zipfile
 import zlib
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -54,3 +55,10 @@ def read_npz(path: Path, what: str) -> dict[str, np.ndarray]:
                 return {key: npz[key] for key in npz.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
             raise ValueError(f"{path}: not a readable {what} (.npz): {err}") from None
+
+
+def tsv_rows(package: str, path: str) -> list[list[str]]:
+    """The tab-separated fields of each line of the package data file ``path`` (relative to
+    ``package``), blank lines and ``#`` comments left out."""
+    text = resources.files(package).joinpath(path).read_text()
+    return [line.split("\t") for line in text.splitlines() if line.strip() and not line.startswith("#")]

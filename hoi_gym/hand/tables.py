@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
+from hoi_gym.io import tsv_rows
 
 import numpy as np
 
@@ -44,8 +44,7 @@ class CollisionRow:
 
 
 def _rows(filename: str) -> list[list[str]]:
-    text = resources.files("hoi_gym.hand").joinpath("assets").joinpath(filename).read_text()
-    return [line.split("\t") for line in text.splitlines() if line and not line.startswith("#")]
+    return tsv_rows("hoi_gym.hand", f"assets/{filename}")
 
 
 def _vec(text: str) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from importlib import resources
+from hoi_gym.io import tsv_rows
 
 from . import shapes as sh
 from .articulated import ArticulatedAsset, assemble_articulated
@@ -41,12 +41,9 @@ class ArcticEntry:
 @functools.cache
 def arctic_table() -> tuple[ArcticEntry, ...]:
     """The 10 rows of arctic_standin.tsv in table order."""
-    text = resources.files(__package__).joinpath("assets/arctic_standin.tsv").read_text()
     rows = []
-    for line in text.splitlines():
-        if not line.strip() or line.startswith("#"):
-            continue
-        name, base_mass, top_mass, base_mm, top_mm, upper, damping, frictionloss, layout = line.split("\t")
+    for fields in tsv_rows(__package__, "assets/arctic_standin.tsv"):
+        name, base_mass, top_mass, base_mm, top_mm, upper, damping, frictionloss, layout = fields
         rows.append(ArcticEntry(
             name=name, base_mass=float(base_mass), top_mass=float(top_mass),
             base_size=tuple(float(v) / 1000 for v in base_mm.split("x")),

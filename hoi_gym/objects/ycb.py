@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from importlib import resources
+from hoi_gym.io import tsv_rows
 
 import numpy as np
 import trimesh
@@ -46,12 +46,9 @@ class YcbEntry:
 @functools.cache
 def ycb_table() -> tuple[YcbEntry, ...]:
     """The 21 rows of ycb_proxy.tsv in table order."""
-    text = resources.files(__package__).joinpath("assets/ycb_proxy.tsv").read_text()
     rows = []
-    for line in text.splitlines():
-        if not line.strip() or line.startswith("#"):
-            continue
-        id_, name, mass, prim, dims, bbox, shape = line.split("\t")
+    for fields in tsv_rows(__package__, "assets/ycb_proxy.tsv"):
+        id_, name, mass, prim, dims, bbox, shape = fields
         rows.append(
             YcbEntry(
                 id=int(id_),
