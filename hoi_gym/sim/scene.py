@@ -73,8 +73,9 @@ class Scene:
             self.set_hand_qpos(side, q)
 
     def remove_table(self, drop: float = 1.0) -> None:
-        """Move the table ``drop`` metres down, out of reach (D-Grasp evaluation)."""
-        self.data.mocap_pos[self.table.mocap, 2] -= drop
+        """Move the table ``drop`` metres below its model position, out of reach (D-Grasp
+        evaluation); idempotent, so each hand of a scene may do it."""
+        self.data.mocap_pos[self.table.mocap, 2] = self.model.body_pos[self.table.body, 2] - drop
 
 
 def new_spec(timestep: float = TIMESTEP, integrator: str = "implicitfast") -> mujoco.MjSpec:

@@ -303,6 +303,19 @@ def raw_features(state: DGraspState) -> np.ndarray:
                            state.object_vel]).astype(np.float32)
 
 
+FLAT_GOAL_DIM = 6  # Flat-RL's goal observation, appended to Φ (or the raw state)
+
+
+def flat_goal_features(state: DGraspState, goal_pos: np.ndarray, goal_quat: np.ndarray) -> np.ndarray:
+    """Flat-RL's view of a 6D object goal (world position (3,), wxyz quaternion (4,)): float32 (6,),
+    goal − object position (world), then the rotation vector of the goal orientation relative to the
+    object's (:func:`hoi_gym.frames.relative_quat`), each as a row vector times the wrist rotation
+    (v @ R_w, which takes a world vector into the wrist frame)."""
+    to_wrist = state.wrist_rot
+    turn = Rotation.from_quat(frames.relative_quat(state.object_quat, goal_quat)[[1, 2, 3, 0]])
+    return np.concatenate([(goal_pos - state.object_pos) @ to_wrist, turn.as_rotvec() @ to_wrist]).astype(np.float32)
+
+
 # -------------------------------------------------------------------------------------- actions
 
 def action_scale(wrist_pos: float = 0.001, wrist_rot: float = 0.01, finger: float = 0.015) -> np.ndarray:
