@@ -10,6 +10,8 @@ from typing import Any
 
 import torch
 
+OLDER_RUNS_TASK = "dgrasp"  # the task of checkpoints saved before they recorded theirs (the only one then)
+
 
 def save_atomic(obj: Any, path: str | Path) -> Path:
     """``torch.save(obj)`` to ``path`` atomically (the old file stays valid until the rename)."""
@@ -41,7 +43,9 @@ def _write_atomic(path: str | Path, write) -> Path:
 
 
 def load(path: str | Path) -> dict:
-    """A checkpoint written by ``save_atomic``; a clear error when missing or not a checkpoint."""
+    """A checkpoint written by ``save_atomic``; a clear error when missing or not a checkpoint.
+    ``state["task"]``: the registry task its run trained (``OLDER_RUNS_TASK`` for a checkpoint saved
+    before checkpoints recorded it)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {path}")
@@ -52,4 +56,4 @@ def load(path: str | Path) -> dict:
         raise ValueError(f"{path} is not a readable hoi-agents checkpoint ({first})") from exc
     if not isinstance(state, dict) or "config" not in state:
         raise ValueError(f"{path} is not a hoi-agents checkpoint (no 'config' entry)")
-    return state
+    return {"task": OLDER_RUNS_TASK, **state}

@@ -1,6 +1,6 @@
 """Typed training configuration: the task's env, the PPO hyper-parameters and the run.
 
-The env part is the env family's own config, ``hoi_gym.envs.dgrasp.DGraspConfig`` (its fields,
+The env part is the env family's own config, ``hoi_gym.envs.dgrasp_config.DGraspConfig`` (its fields,
 defaults and checks, not restated here), extended by the agent's selectors in ``DGraspTask``.
 Defaults are the D-Grasp reference values (SPEC §1, "PPO (reference)"); every field is a flag of
 ``hoi train`` (``hoi train dgrasp --ppo.lr 3e-4 --env.side left ...``, see ``hoi_agents.cli``).
@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar
 
 from hoi_gym import checks
-from hoi_gym.envs.dgrasp import MOTION_KWARGS, DGraspConfig, DGraspEnv
+from hoi_gym.envs.dgrasp import DGraspEnv
+from hoi_gym.envs.dgrasp_config import MOTION_KWARGS, DGraspConfig
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 
 

@@ -59,6 +59,8 @@ def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compa
     from hoi_agents.policy import load_policy
 
     policy = load_policy(None if str(policy_spec) == "bundled" else policy_spec)
+    if policy.task != "dgrasp":
+        raise ValueError(f"hoi eval dgrasp evaluates D-Grasp policies; {policy_spec} was trained on task {policy.task!r}")
     if policy.config.env.flat:
         raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
     rows = None if compare is None else _rows_from(Path(compare), splits)

@@ -33,9 +33,12 @@ def bundled_policy_path() -> Path:
 class TrainedPolicy:
     """``policy(env, obs) -> action`` (51,) float32, the mean action of a trained actor.
 
-    ``config``: the TrainConfig it was trained with; ``meta``: training figures (frames, wall-clock)."""
+    ``task``: the registry task it was trained on; ``config``: the TrainConfig it was trained with;
+    ``meta``: training figures (frames, wall-clock). ``state``: a checkpoint as ``checkpoint.load``
+    returns it."""
 
     def __init__(self, state: dict):
+        self.task: str = state["task"]
         self.config: TrainConfig = from_dict(TrainConfig, state["config"])
         self.meta: dict = state.get("meta", {})
         self.obs_dim, self.act_dim = int(state["obs_dim"]), int(state["act_dim"])
@@ -70,7 +73,7 @@ def load_policy(path: str | Path | None = None) -> TrainedPolicy:
 
 
 def export_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | None = None) -> Path:
-    """Write the policy part of a training checkpoint (config, normalizer, actor, dims, ``meta``)."""
+    """Write the policy part of a training checkpoint (task, config, normalizer, actor, dims, ``meta``)."""
     state = checkpoint.load(checkpoint_path)
-    keep = {k: state[k] for k in ("config", "norm", "actor", "obs_dim", "act_dim", "iteration", "frames")}
+    keep = {k: state[k] for k in ("task", "config", "norm", "actor", "obs_dim", "act_dim", "iteration", "frames")}
     return checkpoint.save_atomic({**keep, "meta": meta or {}}, out)

@@ -25,7 +25,7 @@ from torchrl.weight_update import SharedMemWeightSyncScheme
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from hoi_agents import checkpoint
+from hoi_agents import checkpoint, registry
 from hoi_agents.config import TrainConfig, differences, from_dict, to_dict
 from hoi_agents.envs import make_batched_env, make_env
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
@@ -116,7 +116,7 @@ class PPOTrainer:
     # ------------------------------------------------------------------ state
 
     def state_dict(self) -> dict:
-        return {"config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames, "lr": self.lr,
+        return {"task": registry.task_of(self.cfg.env), "config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames, "lr": self.lr,
                 "norm": self.norm.state_dict(), "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
                 "optimizer": self.optim.state_dict(), "obs_dim": self.obs_dim, "act_dim": self.act_dim}
 

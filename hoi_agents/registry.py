@@ -81,6 +81,15 @@ def _register(table: dict, entry):
     return entry
 
 
+def task_of(env_config: Any) -> str:
+    """The name of the registered task whose env config class ``env_config`` is (ValueError if none),
+    what a checkpoint records as the task its run trained."""
+    names = [t.name for t in TASKS.values() if t.config is not None and type(env_config) is t.config]
+    if not names:
+        raise ValueError(f"no registered task trains on a {type(env_config).__name__}")
+    return names[0]
+
+
 def run_config(task: Task, algorithm: Algorithm) -> Any:
     """The default run config of ``algorithm`` on ``task``."""
     return algorithm.config(env=task.config())

@@ -25,7 +25,7 @@ import numpy as np
 from tqdm import tqdm
 
 from hoi_gym import frames, metrics
-from hoi_gym.envs.dgrasp import GRASP_STEPS
+from hoi_gym.envs.dgrasp_config import GRASP_STEPS
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 from hoi_gym.grasps import GraspReference, synthesis_poses
 from hoi_gym.synthesis import GeneratorConfig

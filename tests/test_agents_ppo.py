@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 import torch
 
+from hoi_agents import checkpoint, evaluate
 from hoi_agents.config import DGraspTask, PPOConfig, TrainConfig, from_dict, to_dict
 from hoi_agents.envs import make_env
 from hoi_agents.models import RunningNorm, make_agent
-from hoi_agents.policy import export_policy, load_policy
+from hoi_agents.policy import bundled_policy_path, export_policy, load_policy
 from hoi_agents.ppo import CHECKPOINT, PROGRESS, PPOTrainer, adapt_lr
 
 MUG = ("ycb/025_mug",)
@@ -182,6 +183,26 @@ def test_checkpoint_errors_are_clear(tmp_path):
     assert (bad / CHECKPOINT).read_bytes() == b"not a checkpoint"  # left as it was
 
 
+def test_checkpoints_record_their_task_and_older_ones_load_as_dgrasp(tmp_path):
+    """A run's checkpoint and its exported policy name the registry task (``hoi train <task>``);
+    checkpoints saved before they did (the bundled policy) load as "dgrasp"; ``hoi eval dgrasp``
+    refuses a policy of another task."""
+    trainer = PPOTrainer(tiny(), tmp_path / "run")
+    try:
+        saved = trainer.save()
+    finally:
+        trainer.close()
+    assert torch.load(saved, weights_only=True)["task"] == "dgrasp"  # in the file, not only a default
+    policy_file = export_policy(saved, tmp_path / "policy.pt")
+    assert torch.load(policy_file, weights_only=True)["task"] == "dgrasp" and load_policy(policy_file).task == "dgrasp"
+    bundled = torch.load(bundled_policy_path(), weights_only=True)
+    assert "task" not in bundled and load_policy().task == "dgrasp"
+    checkpoint.save_atomic({**bundled, "task": "artigrasp"}, tmp_path / "other.pt")
+    assert load_policy(tmp_path / "other.pt").task == "artigrasp"
+    with pytest.raises(ValueError, match="was trained on task 'artigrasp'"):
+        evaluate.prepare(tmp_path / "other.pt", out=tmp_path / "out")
+
+
 def test_exported_policy_acts_like_the_trainer(tmp_path):
     cfg = tiny(iterations=1)
     cfg.env = dataclasses.replace(cfg.env, action_bound=5.0)
@@ -244,8 +265,6 @@ def test_disk_full_while_checkpointing_keeps_the_previous_checkpoint(tmp_path, m
 
 
 def test_a_failed_save_keeps_the_previous_checkpoint(tmp_path):
-    from hoi_agents import checkpoint
-
     path = checkpoint.save_atomic({"config": {}, "iteration": 1}, tmp_path / CHECKPOINT)
 
     class Unpicklable:
