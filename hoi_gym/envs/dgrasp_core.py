@@ -99,7 +99,7 @@ class DGraspCore:
     steps + the stability window's; the metrics at the end), else the grasp env's
     (``config.episode_steps``, None: no end of its own).
 
-    Per episode: :meth:`load`, (:func:`reset_scene` once per scene), :meth:`reset`; per control
+    Per episode: :meth:`load`, :func:`reset_scene` (once for all the cores), :meth:`reset`; per control
     step: :meth:`before_step`, the physics, :meth:`after_step`. Read-only accessors: ``hand``,
     ``object_body``, ``steps``, :meth:`hand_qpos`, :meth:`object_pose`, :meth:`state`,
     ``object_track``; attributes ``asset``, ``reference``, ``goal`` (the label D), ``goal_pos`` /
