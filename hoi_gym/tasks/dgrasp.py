@@ -20,6 +20,7 @@ scalars (numpy converts a scalar operand on every call), and 3-vectors often go 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
@@ -50,7 +51,8 @@ class DGraspGoal:
 
     keypoints (21, 3): target keypoints. finger_pose (45,): target finger angles.
     wrist_pos (3,), wrist_quat (4, wxyz): target wrist pose. target_contacts (16,) bool.
-    ``wrist_euler`` (3,): intrinsic XYZ Euler of wrist_quat, derived once.
+    ``wrist_euler`` (3,): intrinsic XYZ Euler of wrist_quat, derived once. ArtiGrasp: the OBJECT
+    frame is that of the part the hand works on.
     """
 
     keypoints: np.ndarray
@@ -85,6 +87,7 @@ class DGraspState:
     object_vel (6,): object linear then angular velocity. link_forces (16,): contact force (or
     impulse) magnitude of each contact link on the object, >= 0. keypoints (21, 3): current keypoints.
     ``wrist_rot``, ``object_rot`` (3, 3): the rotation matrices of wrist_quat and object_quat, derived.
+    ArtiGrasp (:mod:`hoi_gym.tasks.artigrasp`) passes the part a hand works on as the object.
     """
 
     qpos: np.ndarray
@@ -224,7 +227,8 @@ def reward_unchecked(terms: tuple[float, ...], weights: tuple[float, ...]) -> tu
 
 # ------------------------------------------------------------------------------------- features
 
-def _layout(blocks: tuple[tuple[str, int], ...]) -> dict[str, slice]:
+def layout(blocks: tuple[tuple[str, int], ...]) -> dict[str, slice]:
+    """A feature vector's slices: the (name, size) blocks laid end to end, in order."""
     out, start = {}, 0
     for name, size in blocks:
         out[name] = slice(start, start + size)
@@ -233,7 +237,7 @@ def _layout(blocks: tuple[tuple[str, int], ...]) -> dict[str, slice]:
 
 
 # Φ(s, D) in SPEC order ("Reference layout (279 dims)"); ``~`` = in the wrist frame
-FEATURE_LAYOUT = _layout((
+FEATURE_LAYOUT = layout((
     ("qpos", HAND_DOF),                       # q, joint vector as simulated
     ("wrist_velocity", 6),                    # ~ wrist linear, angular velocity
     ("finger_velocity", N_FINGER_DOF),        # finger joint velocities
@@ -258,7 +262,7 @@ _FROM_COMPUTED = np.argsort(np.concatenate([np.arange(FEATURE_DIM)[FEATURE_LAYOU
                                             for name in _COMPUTED_ORDER]))
 
 # the state s without the feature layer (raw-state ablation), all WORLD frame: 138 dims
-RAW_LAYOUT = _layout((
+RAW_LAYOUT = layout((
     ("qpos", HAND_DOF),
     ("wrist_velocity", 6),
     ("finger_velocity", N_FINGER_DOF),
@@ -509,11 +513,12 @@ def start_pose(mode: str, reference: GraspReference, object_centre: np.ndarray, 
 
 
 def sample_goal(rng: np.random.Generator, object_pos: np.ndarray, object_quat: np.ndarray,
-                goal_range: str = "easy") -> tuple[np.ndarray, np.ndarray]:
-    """A random motion goal of the SPEC's ``goal_range`` set around the object's start pose (world
-    position (3,), wxyz quaternion (4,)): uniform over the disc |xy| <= r and the height band above
-    it, turned by a uniform angle up to the set's bound about a uniform axis. Returns (pos, quat)."""
-    r = GOAL_RANGES[goal_range]
+                goal_range: str | Mapping = "easy") -> tuple[np.ndarray, np.ndarray]:
+    """A random motion goal of the SPEC's ``goal_range`` set (a name of :data:`GOAL_RANGES`, or a
+    dict like its entries) around the object's start pose (world position (3,), wxyz quaternion
+    (4,)): uniform over the disc |xy| <= r and the height band above it, turned by a uniform angle
+    up to the set's bound about a uniform axis. Returns (pos, quat)."""
+    r = GOAL_RANGES[goal_range] if isinstance(goal_range, str) else goal_range
     radius, angle = r["xy"] * np.sqrt(rng.uniform()), rng.uniform(0, 2 * np.pi)
     offset = np.array([radius * np.cos(angle), radius * np.sin(angle), rng.uniform(*r["z"])])
     axis = rng.normal(size=3)
