@@ -1,4 +1,5 @@
-"""D-Grasp evaluation metrics (SPEC §1 "Metrics") as pure functions over recorded arrays.
+"""Evaluation metrics as pure functions over recorded arrays: D-Grasp's (SPEC §1 "Metrics") and,
+at the end, ArtiGrasp's (SPEC §2).
 
 Stability (success, SimDist) is measured from the step the table is removed: record the object
 position in the WRIST frame (``frames.to_local(object_pos, wrist_pos, wrist_quat)``) every control
@@ -187,3 +188,88 @@ def interpenetration_volume(hand_meshes: Sequence[trimesh.Trimesh], object_mesh:
         return 0.0
     n_inside = np.count_nonzero(object_mesh.contains((hand_idx + 0.5) * pitch))
     return float(n_inside * pitch ** 3 * 1e6)
+
+
+# ------------------------------------------------------------------------- ArtiGrasp (SPEC §2)
+# Tracks: one row per control step from the episode start (row 0) to its end (the last row):
+# base_pos (T, 3) WORLD base position [m], angles (T,) hinge angle [rad]. PE is :func:`mpe` and AE
+# :func:`geodesic` (SPEC: geodesic; the reference takes the norm of Euler angles) of the final base
+# pose to its goal. The reference (zdchan/artigrasp, floating_evaluation/runner_eval.py) judges
+# "until the end" at the last step: what happened in between does not count.
+
+LIFT_M = 0.1  # Suc.G: the base must end more than this above its start [m]
+ARTICULATED_RAD = 0.3  # Suc.A: the hinge must end more than this from its start angle [rad]
+SLIP_ANGLE_RAD = 2.0  # Suc.A: a final angle above this counts as a slip (the part fell open) [rad]
+SLIP_BASE_M = 0.4  # Suc.A: a final base displacement above this counts as a slip [m]
+TASK_PE_M, TASK_AE_RAD, TASK_AAE_RAD = 0.05, 0.2, 0.5  # Suc.T: PE, AE, AAE all strictly below
+
+
+def _track(name: str, value, shape: tuple[int | None, ...]) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim != len(shape) or len(arr) == 0 or any(s is not None and a != s for a, s in zip(arr.shape, shape)):
+        raise ValueError(f"{name}: expected shape {tuple('T' if s is None else s for s in shape)} with T >= 1, "
+                         f"got {arr.shape}")
+    return arr
+
+
+def lift_success(base_pos: np.ndarray, lift: float = LIFT_M) -> bool:
+    """Suc.G: the object was lifted more than ``lift`` [m] and not dropped until the end, i.e. the
+    base ends more than ``lift`` above its start height (the reference's test: lifted at some step
+    and at the last one; the first follows from the second)."""
+    z = _track("base_pos", base_pos, (None, 3))[:, 2]
+    return bool(z[-1] - z[0] > lift)
+
+
+def articulation_slipped(angles: np.ndarray, base_pos: np.ndarray | None = None,
+                         articulated: float = ARTICULATED_RAD, max_angle: float = SLIP_ANGLE_RAD,
+                         max_base: float = SLIP_BASE_M) -> bool:
+    """Whether the articulation slipped by the end, as the reference judges it at the last step:
+    the part is back within ``articulated`` [rad] of its start angle (it fell back), or beyond
+    ``max_angle`` [rad] (it fell open), or (``base_pos`` given, a free base) the base ended more
+    than ``max_base`` [m] from its start (knocked away)."""
+    a = _track("angles", angles, (None,))
+    if not abs(a[-1] - a[0]) > articulated or a[-1] > max_angle:
+        return True
+    if base_pos is None:
+        return False
+    p = _track("base_pos", base_pos, (len(a), 3))
+    return bool(np.linalg.norm(p[-1] - p[0]) > max_base)
+
+
+def articulation_success(angles: np.ndarray, base_pos: np.ndarray | None = None,
+                         articulated: float = ARTICULATED_RAD) -> bool:
+    """Suc.A: the hinge turned more than ``articulated`` [rad] from its start and did not slip
+    until the end (:func:`articulation_slipped`). The reference tests both; the first follows from
+    the second, as ending within ``articulated`` of the start is a slip."""
+    return not articulation_slipped(angles, base_pos, articulated)
+
+
+def articulation_angle_error(angles: np.ndarray, target: float) -> float:
+    """AAE of one episode [rad]: |ω̄ − ω| at the last step."""
+    return float(abs(target - _track("angles", angles, (None,))[-1]))
+
+
+def base_displacement(base_pos: np.ndarray) -> float:
+    """SD [m]: the mean over the track's steps (the start included, as the reference) of the
+    base's distance from its start position."""
+    p = _track("base_pos", base_pos, (None, 3))
+    return float(np.linalg.norm(p - p[0], axis=1).mean())
+
+
+def task_success(pe: float, ae: float, aae: float) -> bool:
+    """Suc.T: PE < 0.05 m and AE < 0.2 rad and AAE < 0.5 rad."""
+    return bool(pe < TASK_PE_M and ae < TASK_AE_RAD and aae < TASK_AAE_RAD)
+
+
+def artigrasp_metrics(base_pos: np.ndarray, base_quat: np.ndarray, angles: np.ndarray, goal_pos: np.ndarray,
+                      goal_quat: np.ndarray, target_angle: float, free_base: bool = True) -> dict[str, float]:
+    """All ArtiGrasp metrics of one episode: ``suc_g``, ``pe``, ``ae``, ``suc_a``, ``aae``, ``sd``,
+    ``suc_t`` (successes as 0.0 / 1.0). base_quat (T, 4): the base orientation track (wxyz);
+    goal_pos (3,), goal_quat (4,): the base's goal pose, target_angle: ω̄ [rad]; free_base: whether
+    the base displacement can make the articulation slip (a fixed base has none)."""
+    p = _track("base_pos", base_pos, (None, 3))
+    q, a = _track("base_quat", base_quat, (len(p), 4)), _track("angles", angles, (len(p),))
+    pe, ae, aae = mpe(p[-1], goal_pos), geodesic(q[-1], goal_quat), articulation_angle_error(a, target_angle)
+    return dict(suc_g=float(lift_success(p)), pe=pe, ae=ae,
+                suc_a=float(articulation_success(a, p if free_base else None)), aae=aae,
+                sd=base_displacement(p), suc_t=float(task_success(pe, ae, aae)))
