@@ -62,6 +62,12 @@ BAD_FIELDS = [
     ("quality", {"a": np.nan}, "quality: value of 'a' must be finite"),
     ("quality", {1: 2.0}, "quality: keys must be strings"),
     ("quality", [1.0], "quality: expected a dict"),
+    ("part", "lid", "part: expected None (a rigid object) or one of ('base', 'top'), got 'lid'"),
+    ("kind", "lift", "kind: expected one of ('grasp', 'articulate'), got 'lift'"),
+    ("kind", "articulate", "kind: 'articulate' references are on the top, got part None"),
+    ("angle", 0.3, "angle: a rigid object's reference (part None) has angle 0"),
+    ("angle", "0.3", "angle: expected a number [rad], got str"),
+    ("angle", np.nan, "angle: expected a finite number"),
 ]
 
 
@@ -181,6 +187,30 @@ def test_save_load_many_with_splits(tmp_path):
         GraspReference.load(path)
 
 
+def test_articulated_fields_round_trip(tmp_path):
+    refs = [make_ref(object_name="arctic/laptop", part="base"),
+            make_ref("left", "arctic/laptop", seed=1, part="top", kind="articulate", angle=0.5),
+            make_ref(seed=2)]
+    path = tmp_path / "articulated.npz"
+    save_references(path, refs)
+    loaded = load_references(path)
+    assert all(a.allclose(b, atol=0.0) for a, b in zip(loaded, refs))
+    assert [(r.part, r.kind, r.angle) for r in loaded] == [("base", "grasp", 0.0), ("top", "articulate", 0.5),
+                                                           (None, "grasp", 0.0)]
+    assert not refs[1].allclose(refs[1].replace(angle=0.6)) and not refs[1].allclose(refs[1].replace(kind="grasp"))
+
+
+def test_a_version_1_file_loads_as_rigid_object_references(tmp_path):
+    path = tmp_path / "old.npz"
+    ref = make_ref()
+    ref.save(path)
+    _rewrite(path, format_version=np.array(1), part=None, kind=None, angle=None)  # as hoi-gym wrote it before
+    with np.load(path) as npz:
+        assert "part" not in npz.files
+    (old,) = load_references(path)
+    assert (old.part, old.kind, old.angle) == (None, "grasp", 0.0) and old.allclose(ref, atol=0.0)
+
+
 def test_save_refuses_bad_input(tmp_path):
     path = tmp_path / "x.npz"
     with pytest.raises(ValueError, match="no references to save"):
@@ -231,11 +261,14 @@ def test_load_errors(tmp_path):
         load_references(path, split="train")
 
     for changes, message in [
-        ({"format_version": np.array(2)}, "format_version 2 is not supported"),
+        ({"format_version": np.array(3)}, "format_version 3 is not supported"),
         ({"format_version": np.array(0)}, "format_version 0 is not supported"),
         ({"format_version": np.array("1")}, "'format_version' is not an integer"),
         ({"format_version": None}, "missing key 'format_version'"),
         ({"keypoints": None}, "missing key 'keypoints'"),
+        ({"part": None}, "missing key 'part'"),
+        ({"angle": np.zeros(2)}, "key 'angle' has shape (2,), expected 1 rows"),
+        ({"part": np.array(["lid"])}, "reference 0: part: expected None"),
         ({"keypoints": np.zeros((2, 21, 3))}, "key 'keypoints' has shape (2, 21, 3), expected 1 rows"),
         ({"keypoints": np.zeros((1, 20, 3))}, "reference 0: keypoints: expected shape (21, 3)"),
         ({"quality": np.array("{not json")}, "key 'quality' is not valid JSON"),

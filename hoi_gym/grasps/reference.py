@@ -4,10 +4,18 @@ A :class:`GraspReference` is the target a grasping policy is asked to reach: fin
 and object pose at the grasp instant, plus the derived 21 keypoints (object frame) and 16 target
 contact flags. Quaternions are (4,) wxyz; positions are metres; angles radians.
 
+References on articulated objects (ArtiGrasp, SPEC §2) also record the ``part`` they are expressed
+in ('base' or 'top'), their ``kind`` ('grasp': hold the object by that part; 'articulate': turn the
+top about the hinge) and the hinge ``angle`` at the grasp instant; their object pose is that part's
+pose and their keypoints are in that part's frame (the top's frame: the object frame at angle 0,
+carried with the top). A rigid object's reference has part None, kind 'grasp', angle 0.
+
 File format (``.npz``, written by :func:`save_references`): one stacked array per field (leading
-axis = reference), ``side`` / ``object_name`` / optional ``split`` string arrays, ``start_qpos``
-with NaN rows where a reference has none, ``quality`` as one JSON string (a list of dicts) and an
-integer ``format_version``. Files are written atomically and read with ``allow_pickle=False``.
+axis = reference), ``side`` / ``object_name`` / ``part`` ('' for None) / ``kind`` / optional
+``split`` string arrays, ``angle`` (N,), ``start_qpos`` with NaN rows where a reference has none,
+``quality`` as one JSON string (a list of dicts) and an integer ``format_version``: 2 since the
+articulated fields; a version 1 file (before them) loads as rigid-object references (part None,
+kind 'grasp', angle 0). Files are written atomically and read with ``allow_pickle=False``.
 """
 
 from __future__ import annotations
@@ -26,9 +34,11 @@ from hoi_gym import frames
 from hoi_gym.checks import QUAT_TOLERANCE, check_array
 from hoi_gym.io import read_npz, save_npz_atomic
 from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS, SIDES, pose_from_qpos, qpos_from_pose
+from hoi_gym.objects.articulated import PART_NAMES
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: part, kind, angle (articulated objects); 1 loads as rigid-object references
 SPLITS = ("train", "test")
+KINDS = ("grasp", "articulate")
 
 # per-reference array fields, in file order, with their per-reference shapes
 _ARRAY_SHAPES = {
@@ -55,6 +65,10 @@ class GraspReference:
     target_contacts (16,) bool: palm, then proximal/middle/distal per finger (index 15 = thumb distal).
     start_qpos (51,) or None: a start joint vector for the episode (D-Grasp's ``qpos_reset``).
     quality: figures the producer reported (e.g. ``n_contact_fingers``, ``penetration_mm``).
+    part: None for a rigid object; 'base' or 'top' of an articulated object: the part whose pose
+    ``object_pos`` / ``object_quat`` are and in whose frame ``keypoints`` are.
+    kind: 'grasp' (hold the object by ``part``), or 'articulate' (turn the top: part 'top' only).
+    angle: the hinge angle [rad] at the grasp instant (0 with part None).
 
     Quaternions must be unit within 1e-3; they are stored normalised with w >= 0.
     Every invalid field raises ValueError naming the field. Compare with :meth:`allclose`
@@ -72,12 +86,17 @@ class GraspReference:
     target_contacts: np.ndarray
     start_qpos: np.ndarray | None = None
     quality: dict[str, float] = field(default_factory=dict)
+    part: str | None = None
+    kind: str = "grasp"
+    angle: float = 0.0
 
     def __post_init__(self) -> None:
         if self.side not in SIDES:
             raise ValueError(f"side: expected one of {SIDES}, got {self.side!r}")
         if not isinstance(self.object_name, str) or not self.object_name:
             raise ValueError(f"object_name: expected a non-empty string, got {self.object_name!r}")
+        _check_part(self.part, self.kind, self.angle)
+        object.__setattr__(self, "angle", float(self.angle))
         values = {name: check_array(name, getattr(self, name), shape)
                   for name, shape in _ARRAY_SHAPES.items() if name != "target_contacts"}
         for name in ("wrist_quat", "object_quat"):
@@ -104,11 +123,12 @@ class GraspReference:
     def from_qpos(cls, side: str, object_name: str, qpos: np.ndarray, object_pos: np.ndarray,
                   object_quat: np.ndarray, keypoints: np.ndarray, target_contacts: np.ndarray,
                   quality: Mapping[str, float] | None = None,
-                  start_qpos: np.ndarray | None = None) -> GraspReference:
+                  start_qpos: np.ndarray | None = None, part: str | None = None, kind: str = "grasp",
+                  angle: float = 0.0) -> GraspReference:
         """Build from a (51,) hand joint vector (wrist position, intrinsic XYZ Euler, 45 fingers)."""
         wrist_pos, wrist_quat, finger_pose = pose_from_qpos(check_array("qpos", qpos, (HAND_DOF,)))
         return cls(side, object_name, finger_pose, wrist_pos, wrist_quat, object_pos, object_quat,
-                   keypoints, target_contacts, start_qpos, {} if quality is None else quality)
+                   keypoints, target_contacts, start_qpos, {} if quality is None else quality, part, kind, angle)
 
     def replace(self, **changes) -> GraspReference:
         """A validated copy with some fields changed."""
@@ -116,7 +136,8 @@ class GraspReference:
 
     def allclose(self, other: GraspReference, atol: float = 1e-8) -> bool:
         """True if ``other`` is the same label up to ``atol`` on every number."""
-        if (self.side, self.object_name) != (other.side, other.object_name):
+        if (self.side, self.object_name, self.part, self.kind) != (other.side, other.object_name, other.part,
+                                                                    other.kind):
             return False
         if not np.array_equal(self.target_contacts, other.target_contacts):
             return False
@@ -127,8 +148,8 @@ class GraspReference:
         pairs = [(getattr(self, n), getattr(other, n)) for n in _ARRAY_SHAPES if n != "target_contacts"]
         if self.start_qpos is not None:
             pairs.append((self.start_qpos, other.start_qpos))
-        pairs.append((np.array([self.quality[k] for k in self.quality]),
-                      np.array([other.quality[k] for k in self.quality])))
+        pairs.append((np.array([self.angle, *(self.quality[k] for k in self.quality)]),
+                      np.array([other.angle, *(other.quality[k] for k in self.quality)])))
         return all(np.allclose(a, b, rtol=0.0, atol=atol) for a, b in pairs)
 
     def save(self, path: str | os.PathLike) -> None:
@@ -160,6 +181,9 @@ def save_references(path: str | os.PathLike, refs: Iterable[GraspReference],
         "format_version": np.array(FORMAT_VERSION),
         "side": np.array([r.side for r in refs]),
         "object_name": np.array([r.object_name for r in refs]),
+        "part": np.array([r.part or "" for r in refs]),
+        "kind": np.array([r.kind for r in refs]),
+        "angle": np.array([r.angle for r in refs]),
         **{name: np.stack([getattr(r, name) for r in refs]) for name in _ARRAY_SHAPES},
         "start_qpos": np.stack([np.full(HAND_DOF, np.nan) if r.start_qpos is None else r.start_qpos
                                 for r in refs]),
@@ -202,7 +226,8 @@ def load_references(path: str | os.PathLike, split: str | None = None) -> list[G
         raise ValueError(f"{path}: format_version {int(version)} is not supported by this hoi-gym "
                          f"(reads versions 1..{FORMAT_VERSION}; a newer file needs a newer hoi-gym)")
     n = len(get("side"))
-    per_ref = ("side", "object_name", *_ARRAY_SHAPES, "start_qpos") + (("split",) if "split" in data else ())
+    articulated = ("part", "kind", "angle") if int(version) >= 2 else ()  # version 1: rigid-object references
+    per_ref = ("side", "object_name", *articulated, *_ARRAY_SHAPES, "start_qpos", *(("split",) if "split" in data else ()))
     for key in per_ref:
         if get(key).ndim == 0 or len(get(key)) != n:
             raise ValueError(f"{path}: key '{key}' has shape {get(key).shape}, expected {n} rows")
@@ -225,10 +250,30 @@ def load_references(path: str | os.PathLike, split: str | None = None) -> list[G
                 *(data[name][i] for name in _ARRAY_SHAPES),
                 start_qpos=None if np.isnan(start).all() else start,
                 quality=quality[i],
+                **({"part": str(data["part"][i]) or None, "kind": str(data["kind"][i]),
+                    "angle": data["angle"][i]} if articulated else {}),
             ))
         except (TypeError, ValueError) as err:  # a field of the wrong kind or value: a corrupt file
             raise ValueError(f"{path}: reference {i}: {err}") from None
     return refs
+
+
+def _check_part(part, kind, angle) -> None:
+    """ValueError naming the field unless (part, kind, angle) is a rigid object's (None, 'grasp', 0)
+    or an articulated object's (a part of PART_NAMES, a kind of KINDS, 'articulate' on the top only, a
+    finite angle)."""
+    if part is not None and part not in PART_NAMES:
+        raise ValueError(f"part: expected None (a rigid object) or one of {PART_NAMES}, got {part!r}")
+    if kind not in KINDS:
+        raise ValueError(f"kind: expected one of {KINDS}, got {kind!r}")
+    if kind == "articulate" and part != "top":
+        raise ValueError(f"kind: 'articulate' references are on the top, got part {part!r}")
+    if isinstance(angle, (bool, np.bool_)) or not isinstance(angle, (int, float, np.integer, np.floating)):
+        raise ValueError(f"angle: expected a number [rad], got {type(angle).__name__} {angle!r}")
+    if not math.isfinite(angle):
+        raise ValueError(f"angle: expected a finite number [rad], got {angle!r}")
+    if part is None and angle != 0:
+        raise ValueError(f"angle: a rigid object's reference (part None) has angle 0, got {angle!r}")
 
 
 def _unit_quat(name: str, quat: np.ndarray) -> np.ndarray:
