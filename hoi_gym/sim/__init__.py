@@ -6,10 +6,11 @@ from hoi_gym.sim.objects import add_object
 from hoi_gym.sim.render import HumanViewer, SceneRenderer, has_display
 from hoi_gym.sim.parts import (ArticulatedIndex, ArticulatedObject, Floor, Hand, HandIndex, Light, ObjectIndex, Panda,
                                PoseTracker, RigidObject, Table, TableIndex, TrackerIndex)
-from hoi_gym.sim.scene import TIMESTEP, Scene, build_scene, hand_object_scene, handover_scene, new_spec
+from hoi_gym.sim.scene import (TIMESTEP, Scene, build_scene, hand_articulated_scene, hand_object_scene, handover_scene,
+                               new_spec)
 
 __all__ = ["TIMESTEP", "ArticulatedIndex", "ArticulatedObject", "Floor", "Hand", "HandIndex", "HumanViewer", "Light",
            "ObjectIndex", "Panda", "PoseTracker", "RigidObject", "Scene", "SceneRenderer", "Table", "TableIndex",
-           "TrackerIndex", "add_object", "build_scene", "hand_object_scene", "handover_scene", "has_display",
-           "contact_pair_links", "critical_damping", "hand_contacts", "lagging_gains", "link_contacts",
+           "TrackerIndex", "add_object", "build_scene", "hand_articulated_scene", "hand_object_scene", "handover_scene",
+           "has_display", "contact_pair_links", "critical_damping", "hand_contacts", "lagging_gains", "link_contacts",
            "link_distances", "link_of_geom", "new_spec", "set_pd_gains"]

@@ -17,13 +17,14 @@ def link_of_geom(model: mujoco.MjModel, hand: HandIndex) -> np.ndarray:
     return lookup
 
 
-def contact_pair_links(model: mujoco.MjModel, hand: HandIndex, body_id: int,
+def contact_pair_links(model: mujoco.MjModel, hand: HandIndex, body_id: int | np.ndarray,
                        geom_link: np.ndarray | None = None) -> np.ndarray:
     """(ngeom, ngeom) contact-link index 0-15 of a contact between geoms (g1, g2), either order,
-    when one is on a hand link and the other on body ``body_id`` (not one of those links); -1 for
-    every other pair. ``geom_link``: cached :func:`link_of_geom`."""
+    when one is on a hand link and the other on body ``body_id`` (an id, or an array of ids: any of
+    those bodies; not one of those links); -1 for every other pair. ``geom_link``: cached
+    :func:`link_of_geom`."""
     lookup = link_of_geom(model, hand) if geom_link is None else geom_link
-    on_hand, on_body = lookup >= 0, model.geom_bodyid == body_id
+    on_hand, on_body = lookup >= 0, np.isin(model.geom_bodyid, body_id)
     table = np.full((model.ngeom, model.ngeom), -1, dtype=np.int64)
     table[np.ix_(on_hand, on_body)] = lookup[on_hand, None]
     table[np.ix_(on_body, on_hand)] = lookup[None, on_hand]

@@ -1,7 +1,7 @@
 """Scene assembly with MjSpec: :func:`build_scene` composes parts (:mod:`hoi_gym.sim.parts`: floor,
 light, table, hands, objects, the robot) into a compiled :class:`Scene`; :func:`hand_object_scene` is
-the hands-and-objects-on-a-table scene of D-Grasp and the generator, :func:`handover_scene` the
-handover's (SPEC §3).
+the hands-and-objects-on-a-table scene of D-Grasp and the generator, :func:`hand_articulated_scene`
+its articulated-object variant (ArtiGrasp, SPEC §2), :func:`handover_scene` the handover's (SPEC §3).
 
 World frame: z up, floor at z = 0, table top at its ``height``. The table is a mocap body so an
 environment can move it away (D-Grasp evaluation removes it at the phase switch).
@@ -16,11 +16,12 @@ import mujoco
 import numpy as np
 
 from hoi_gym.hand import HAND_DOF
+from hoi_gym.objects.articulated import ArticulatedAsset
 from hoi_gym.objects.asset import ObjectAsset
 from hoi_gym.robot import layout
 from hoi_gym.sim import collision
-from hoi_gym.sim.parts import (TABLE_HEIGHT, Floor, Hand, HandIndex, Light, Panda, Part, PoseTracker, RigidObject, Table,
-                               TableIndex)
+from hoi_gym.sim.parts import (TABLE_HEIGHT, ArticulatedObject, Floor, Hand, HandIndex, Light, Panda, Part, PoseTracker,
+                               RigidObject, Table, TableIndex)
 
 TIMESTEP = 0.00222  # D-Grasp reference sim dt [s]
 NOSLIP_ITERATIONS = 4
@@ -157,6 +158,30 @@ def hand_object_scene(hands: Sequence[str] = ("right",), objects: Sequence[Objec
     parts += [RigidObject(asset, pos=tuple(pos), quat=tuple(quat), free=not fixed_objects, inertia=object_inertia)
               for asset, (pos, quat) in zip(objects, object_poses)]
     return build_scene(parts, timestep=timestep, integrator=integrator)
+
+
+def hand_articulated_scene(asset: ArticulatedAsset, hands: Sequence[str] = ("right",),
+                           pose: tuple[Sequence[float], Sequence[float]] | None = None, table: bool = True,
+                           table_height: float = TABLE_HEIGHT, fixed_base: bool = False, floor: bool = True,
+                           timestep: float = TIMESTEP, hand_kwargs: dict | None = None) -> Scene:
+    """Hands and one articulated object on a table: :func:`hand_object_scene` with an
+    :class:`~hoi_gym.sim.parts.ArticulatedObject` (part ``asset.name``, its index in
+    ``scene.parts``; at the asset's rest angle) in place of the rigid objects.
+
+    pose: (pos (3,), quat (4, wxyz)) of the base (object) frame in the world (default: resting on
+    the table centre, or the floor); fixed_base: the base welded there, else free.
+    """
+    if len(set(hands)) != len(hands):
+        raise ValueError(f"hand_articulated_scene: duplicate hand side in {hands}")
+    if pose is None:
+        pose = ((0.0, 0.0, table_height if table else 0.0), (1.0, 0.0, 0.0, 0.0))
+    parts: list[Part] = [Floor()] if floor else []
+    parts.append(Light())
+    if table:
+        parts.append(Table(height=table_height))
+    parts += [Hand(side, dict(hand_kwargs or {})) for side in hands]
+    parts.append(ArticulatedObject(asset, pos=tuple(pose[0]), quat=tuple(pose[1]), fixed_base=fixed_base))
+    return build_scene(parts, timestep=timestep)
 
 
 def handover_scene(side: str, asset: ObjectAsset, timestep: float = layout.TIMESTEP) -> Scene:

@@ -44,8 +44,9 @@ import os
 import time
 import warnings
 from collections import Counter
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -106,26 +107,44 @@ class GeneratorConfig:
     hold_wrist_kp: float = 300.0  # wrist rotation gain while holding (translation: wrist_kp)
     table: bool = True
     table_height: float = TABLE_HEIGHT
+    # articulation references (hoi_gym.synthesis.articulated): their test turns the hinge instead of the hold test
+    turn: float = 0.3  # hinge turn the hand must follow [rad]
+    turn_time: float = 1.0  # over this long [s]
+    turn_slip: float = 0.02  # largest accepted slide of the palm over the top meanwhile [m]
 
 
-class _SynthesisScene:
-    """Hand + fixed object (+ table) with the index arrays the generator needs, and the hold
-    test's scene (``hold``), where the hand closes."""
+class SynthesisScene:
+    """The generator's scene of one subject and hand: ``scene`` (the hand, the subject fixed in its
+    canonical pose, the table) with the index arrays the generator needs, and the hold test's scene
+    ``hold`` (:class:`HoldScene`), where the hand closes.
 
-    def __init__(self, asset: ObjectAsset, side: str, cfg: GeneratorConfig):
-        pose = ((0.0, 0.0, cfg.table_height), (1.0, 0.0, 0.0, 0.0))
-        self.scene: Scene = hand_object_scene(hands=(side,), objects=[asset], object_poses=[pose],
-                                        table=cfg.table, table_height=cfg.table_height,
-                                        fixed_objects=True, floor=False)
+    The subject is one body (``body``): a rigid object, or one part of an articulated object whose
+    other part (``other_bodies``) the hand must keep out of. shape: that body's geometry in its own
+    frame; pose: (pos (3,), quat (4,)) of its frame in the world (the references' object pose);
+    name: the references' object_name; reference: their other fields (part, kind, angle; none for a
+    rigid object); object_quat0 (4,): the object frame's orientation (an articulated object's base),
+    in which approach directions are given; centre (3,): the aim point (world; default the centre of
+    the body's bounding box). Candidates are placed and closed against ``object_geoms`` (the body's);
+    ``solid_geoms`` (those and the other bodies') may not be entered."""
+
+    def __init__(self, scene: Scene, side: str, cfg: GeneratorConfig, name: str, body: int, shape: ObjectAsset,
+                 pose: tuple, hold: HoldScene, other_bodies: tuple[int, ...] = (), reference: dict | None = None,
+                 object_quat0: np.ndarray | None = None, centre: np.ndarray | None = None):
+        self.scene, self.name, self.body, self.hold = scene, name, body, hold
+        self.reference = dict(reference or {})
         model = self.scene.model
         self.hand = self.scene.hands[side]
-        self.body = self.scene.object_body_id(asset.name)
         self.object_pos, self.object_quat = np.array(pose[0]), np.array(pose[1])
+        self.object_quat0 = self.object_quat if object_quat0 is None else np.asarray(object_quat0)
         self.geom_link = link_of_geom(model, self.hand)
         self.pair_links = contact_pair_links(model, self.hand, self.body, self.geom_link)
         collide = (model.geom_contype > 0) | (model.geom_conaffinity > 0)
         self.hand_geoms = np.flatnonzero((self.geom_link >= 0) & collide)
         self.object_geoms = np.flatnonzero((model.geom_bodyid == self.body) & collide)
+        self.other_geoms = np.flatnonzero(np.isin(model.geom_bodyid, other_bodies) & collide)
+        self.solid_geoms = np.concatenate([self.object_geoms, self.other_geoms])
+        self.solid_pair_links = (self.pair_links if not other_bodies else
+                                 contact_pair_links(model, self.hand, [body, *other_bodies], self.geom_link))
         self.table_geoms = [self.scene.table.geom] if cfg.table else []
         set_pd_gains(model, self.hand.actuators[:3], cfg.wrist_kp, critical_damping(model, self.hand, cfg.wrist_kp))
         fingers = self.hand.actuators[6:]
@@ -134,13 +153,13 @@ class _SynthesisScene:
         model.actuator_forcelimited[fingers] = 1
         model.actuator_forcerange[fingers] = (-cfg.finger_torque, cfg.finger_torque)
         model.opt.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL  # 3x faster here; the label is a static pose
-        centre = asset.visual.bounds.mean(axis=0)
-        self.centre = frames.to_world(centre, self.object_pos, self.object_quat)
-        self.extents = asset.extents
-        self.top = float(self.object_pos[2] + asset.height)
-        hull = asset.visual.convex_hull.vertices
+        if centre is None:
+            centre = frames.to_world(shape.visual.bounds.mean(axis=0), self.object_pos, self.object_quat)
+        self.centre = centre
+        self.extents = shape.extents
+        hull = shape.visual.convex_hull.vertices
         self.hull_points = frames.to_world(hull, self.object_pos, self.object_quat)
-        self.hold = _hold_scene(asset, side, pose, cfg)
+        self.top = float(self.hull_points[:, 2].max())  # the body's highest point (world z)
 
     def min_distance(self, geoms_b, distmax: float = 0.5) -> float:
         m, d = self.scene.model, self.scene.data
@@ -153,12 +172,89 @@ class _SynthesisScene:
                               self.object_geoms, distmax)
 
 
-def _hold_scene(asset: ObjectAsset, side: str, pose: tuple, cfg: GeneratorConfig) -> Scene:
-    """The hold test's scene: the hand and the object, free, at ``pose``; no table, no floor. The
-    wrist is stiff (translation ``wrist_kp``, rotation ``hold_wrist_kp``), the fingers close as in
-    synthesis (``finger_kp``, ``finger_damping``) but under ``hold_torque``; contacts as in the
-    environments (elliptic cones)."""
-    scene = hand_object_scene(hands=(side,), objects=[asset], object_poses=[pose], table=False, floor=False)
+class Grip(Protocol):
+    """What the hand of a hold-type scene closes on: the grasped ``body`` (its frame is the
+    references' object frame; slip is measured on it), the bodies whose contacts hold it
+    (``contact_bodies``: an id or an array of ids), and how its state is set and read."""
+
+    body: int
+    contact_bodies: int | np.ndarray
+
+    def place(self, data: mujoco.MjData, pos: np.ndarray, quat: np.ndarray) -> None:
+        """Put the body's frame at ``pos`` (3,), ``quat`` (4,) (world) in freshly reset ``data``."""
+
+    def pose(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The body's frame now: pos (3,), quat (4,), world (copies)."""
+
+    def damping(self, close_damping: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+        """The dofs (k,) that move it and their damping (k,) while closing, from
+        ``GeneratorConfig.close_damping`` (translation [N s/m], rotation [N m s/rad])."""
+
+
+@dataclass(frozen=True)
+class RigidGrip:
+    """A rigid object on its free joint (qpos address ``free_qpos``, dof address ``free_dof``)."""
+
+    body: int
+    free_qpos: int
+    free_dof: int
+
+    @property
+    def contact_bodies(self) -> int:
+        return self.body
+
+    def place(self, data: mujoco.MjData, pos: np.ndarray, quat: np.ndarray) -> None:
+        data.qpos[self.free_qpos:self.free_qpos + 7] = np.concatenate((pos, quat))
+
+    def pose(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        q = self.free_qpos
+        return data.qpos[q:q + 3].copy(), data.qpos[q + 3:q + 7].copy()
+
+    def damping(self, close_damping: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+        return np.arange(self.free_dof, self.free_dof + 6), np.repeat(close_damping, 3)
+
+
+class CandidateTest(Protocol):
+    """How a hold-type scene tests a candidate: called as (hold, side, q (51,), object pose, cfg,
+    pinch), returns the slip [m] (inf if the physics blew up), the links (16,) bool that carried
+    force and more figures for ``quality``; a candidate slipping more than ``limit(cfg)`` is
+    rejected with the REJECTIONS key ``rejection``."""
+
+    rejection: str
+
+    def limit(self, cfg: GeneratorConfig) -> float: ...
+
+    def __call__(self, hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg: GeneratorConfig,
+                 pinch: bool) -> tuple[float, np.ndarray, dict]: ...
+
+
+class HoldTest:
+    """The hold test (:func:`hold_test`) as a :class:`CandidateTest`; slip limit ``hold_slip``."""
+
+    rejection = "hold"
+
+    def limit(self, cfg: GeneratorConfig) -> float:
+        return cfg.hold_slip
+
+    def __call__(self, hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg: GeneratorConfig,
+                 pinch: bool) -> tuple[float, np.ndarray, dict]:
+        return *hold_test(hold, side, q, object_pose, cfg.hold_time, pinch=pinch), {}
+
+
+@dataclass
+class HoldScene:
+    """The hold test's scene (no table, no floor; gains of :func:`hold_gains`), what its hand
+    closes on (``grip``) and how a candidate is tested there (``test``)."""
+
+    scene: Scene
+    grip: Grip
+    test: CandidateTest = field(default_factory=HoldTest)
+
+
+def hold_gains(scene: Scene, side: str, cfg: GeneratorConfig) -> None:
+    """The hold test's gains on the ``side`` hand of ``scene``: the wrist stiff (translation
+    ``wrist_kp``, rotation ``hold_wrist_kp``), the fingers closing as in synthesis (``finger_kp``,
+    ``finger_damping``) but under ``hold_torque``."""
     model, hand = scene.model, scene.hands[side]
     set_pd_gains(model, hand.actuators[:3], cfg.wrist_kp, critical_damping(model, hand, cfg.wrist_kp))
     set_pd_gains(model, hand.actuators[3:6], cfg.hold_wrist_kp, KD)  # with the joint damping 1: about critical
@@ -167,24 +263,33 @@ def _hold_scene(asset: ObjectAsset, side: str, pose: tuple, cfg: GeneratorConfig
     model.dof_damping[hand.dof[6:]] = cfg.finger_damping
     model.actuator_forcelimited[fingers] = 1
     model.actuator_forcerange[fingers] = (-cfg.hold_torque, cfg.hold_torque)
-    return scene
 
 
-def hold_test(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float,
+def _hold_scene(asset: ObjectAsset, side: str, pose: tuple, cfg: GeneratorConfig) -> HoldScene:
+    """The hold test's scene of a rigid object: the hand and the object, free, at ``pose``; contacts
+    as in the environments (elliptic cones)."""
+    scene = hand_object_scene(hands=(side,), objects=[asset], object_poses=[pose], table=False, floor=False)
+    hold_gains(scene, side, cfg)
+    body = scene.object_body_id(asset.name)
+    return HoldScene(scene, RigidGrip(body, scene.parts[asset.name].free_qpos, int(scene.model.body_dofadr[body])))
+
+
+def hold_test(hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, hold_time: float,
               settle: float = 0.3, pinch: bool = False) -> tuple[float, np.ndarray]:
-    """The hold test (module docstring) of hand pose ``q`` (51,) on the scene's one object placed
-    at ``object_pose`` (pos (3,), quat (4,)): the fingers first squeeze for ``settle`` seconds without
-    gravity, then hold for ``hold_time`` seconds with it (heading for :func:`synthesis_poses.pinch`
-    with ``pinch``, else :func:`synthesis_poses.closed`). Returns the object's displacement [m] in
-    the palm frame since the start (inf if the physics blew up) and the links (16,) bool that carry
-    force on the object at the end (those of the settled squeeze if the object has left the hand)."""
-    m, d = scene.model, scene.data
-    body = _squeeze(scene, side, q, object_pose, pinch)
-    hand = scene.hands[side]
-    pairs = contact_pair_links(m, hand, body)
+    """The hold test (module docstring) of hand pose ``q`` (51,) on the hold scene's grasped body
+    placed at ``object_pose`` (pos (3,), quat (4,)): the fingers first squeeze for ``settle`` seconds
+    without gravity, then hold for ``hold_time`` seconds with it (heading for
+    :func:`synthesis_poses.pinch` with ``pinch``, else :func:`synthesis_poses.closed`). Returns the
+    body's displacement [m] in the palm frame since the start (inf if the physics blew up) and the
+    links (16,) bool that carry force on the grip's contact bodies at the end (those of the settled
+    squeeze if the object has left the hand)."""
+    m, d = hold.scene.model, hold.scene.data
+    body = squeeze(hold, side, q, object_pose, pinch)
+    hand = hold.scene.hands[side]
+    pairs = contact_pair_links(m, hand, hold.grip.contact_bodies)
     start = frames.to_local(d.xpos[body], d.xpos[hand.palm_body], d.xquat[hand.palm_body])
     unstable_before = instabilities(d)
-    _step_without_gravity(m, d, settle)  # let the fingers settle the squeeze first
+    step_without_gravity(m, d, settle)  # let the fingers settle the squeeze first
     squeezed = hand_contacts(m, d, hand, body, pairs)[0]
     mujoco.mj_step(m, d, int(round(hold_time / m.opt.timestep)))
     if instabilities(d) > unstable_before:
@@ -194,45 +299,42 @@ def hold_test(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, hold_t
     return float(slip), held if held.any() else squeezed
 
 
-def close_on_free_object(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, cfg: GeneratorConfig,
+def close_on_free_object(hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg: GeneratorConfig,
                          pinch: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Close the fingers as the hold test does (``pinch`` as there), from hand pose ``q`` (51,) on the hold-type
-    ``scene``'s free object at ``object_pose``, for ``close_time`` without gravity and with the
-    object damped (``close_damping``), so that it comes to rest where the hand's forces on it
-    balance (or out of reach). Returns the settled hand pose (51,) and object pos (3,), quat (4,)
-    (world), None if the physics blew up."""
-    m, d = scene.model, scene.data
-    body = _squeeze(scene, side, q, object_pose, pinch)
-    dof = slice(m.body_dofadr[body], m.body_dofadr[body] + 6)
-    free = m.jnt_qposadr[m.body_jntadr[body]]
+    """Close the fingers as the hold test does (``pinch`` as there), from hand pose ``q`` (51,) on the hold
+    scene's grasped body, free (as its grip lets it move), at ``object_pose``, for ``close_time`` without
+    gravity and with it damped (``close_damping``, :meth:`Grip.damping`), so that it comes to rest
+    where the hand's forces on it balance (or out of reach). Returns the settled hand pose (51,) and
+    the body's pos (3,), quat (4,) (world), None if the physics blew up."""
+    m, d = hold.scene.model, hold.scene.data
+    squeeze(hold, side, q, object_pose, pinch)
+    dof, damping = hold.grip.damping(cfg.close_damping)
     saved = m.dof_damping[dof].copy()
-    m.dof_damping[dof] = np.repeat(cfg.close_damping, 3)
+    m.dof_damping[dof] = damping
     try:
         unstable_before = instabilities(d)
-        _step_without_gravity(m, d, cfg.close_time)
+        step_without_gravity(m, d, cfg.close_time)
     finally:
         m.dof_damping[dof] = saved
     if instabilities(d) > unstable_before:
         return None
-    return d.qpos[scene.hands[side].qpos].copy(), d.qpos[free:free + 3].copy(), d.qpos[free + 3:free + 7].copy()
+    return d.qpos[hold.scene.hands[side].qpos].copy(), *hold.grip.pose(m, d)
 
 
-def _squeeze(scene: Scene, side: str, q: np.ndarray, object_pose: tuple, pinch: bool = False) -> int:
-    """Reset the hold-type ``scene`` to hand pose ``q`` (51,), the wrist held there, and its one
-    object free at ``object_pose`` (pos (3,), quat (4,)), the fingers heading for
+def squeeze(hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, pinch: bool = False) -> int:
+    """Reset the hold scene to hand pose ``q`` (51,), the wrist held there, and its grasped body
+    at ``object_pose`` (pos (3,), quat (4,), :meth:`Grip.place`), the fingers heading for
     :func:`synthesis_poses.closed` (:func:`synthesis_poses.pinch` with ``pinch``); returns the
-    object's body id."""
-    m, d = scene.model, scene.data
-    body = next(iter(scene.objects.values()))
-    free = m.jnt_qposadr[m.body_jntadr[body]]
+    grasped body's id."""
+    m, d = hold.scene.model, hold.scene.data
     mujoco.mj_resetData(m, d)
-    d.qpos[free:free + 7] = np.concatenate(object_pose)
-    scene.set_hand_qpos(side, q)  # also holds the wrist at q
-    d.ctrl[scene.hands[side].actuators[6:]] = synthesis_poses.pinch() if pinch else synthesis_poses.closed()
-    return body
+    hold.grip.place(d, *object_pose)
+    hold.scene.set_hand_qpos(side, q)  # also holds the wrist at q
+    d.ctrl[hold.scene.hands[side].actuators[6:]] = synthesis_poses.pinch() if pinch else synthesis_poses.closed()
+    return hold.grip.body
 
 
-def _step_without_gravity(m: mujoco.MjModel, d: mujoco.MjData, seconds: float) -> None:
+def step_without_gravity(m: mujoco.MjModel, d: mujoco.MjData, seconds: float) -> None:
     """Step ``seconds`` of simulated time with gravity switched off."""
     gravity = m.opt.gravity.copy()
     m.opt.gravity[:] = 0.0
@@ -252,18 +354,32 @@ def relabel(q: np.ndarray, object_pos: np.ndarray, object_quat: np.ndarray, pos:
                           fingers)
 
 
-_SCENES: dict[tuple[str, str, GeneratorConfig], tuple[ObjectAsset, _SynthesisScene]] = {}
+_SCENES: dict[tuple, tuple[object, SynthesisScene]] = {}
 
 
-def _scene_for(asset: ObjectAsset, side: str, cfg: GeneratorConfig) -> _SynthesisScene:
-    """The synthesis scene of (asset, side, cfg), built once and reused (a few recent ones kept)."""
-    key = (asset.name, side, cfg)
+def cached_scene(key: tuple, asset: object, build: Callable[[], SynthesisScene]) -> SynthesisScene:
+    """The synthesis scene under ``key`` (hashable, e.g. (name, side, cfg)), built by ``build()`` once
+    per ``asset`` (a new asset of the same name rebuilds it) and reused; a few recent ones kept."""
     cached = _SCENES.get(key)
     if cached is None or cached[0] is not asset:
         if len(_SCENES) >= 8:
             _SCENES.pop(next(iter(_SCENES)))
-        cached = _SCENES[key] = (asset, _SynthesisScene(asset, side, cfg))
+        cached = _SCENES[key] = (asset, build())
     return cached[1]
+
+
+def _scene_for(asset: ObjectAsset, side: str, cfg: GeneratorConfig) -> SynthesisScene:
+    """The synthesis scene of a rigid object: hand and object, fixed in its canonical pose (its
+    origin at (0, 0, table_height)), on the table; cached (:func:`cached_scene`)."""
+
+    def build() -> SynthesisScene:
+        pose = ((0.0, 0.0, cfg.table_height), (1.0, 0.0, 0.0, 0.0))
+        scene = hand_object_scene(hands=(side,), objects=[asset], object_poses=[pose], table=cfg.table,
+                                  table_height=cfg.table_height, fixed_objects=True, floor=False)
+        return SynthesisScene(scene, side, cfg, asset.name, scene.object_body_id(asset.name), asset, pose,
+                              _hold_scene(asset, side, pose, cfg))
+
+    return cached_scene((asset.name, side, cfg), asset, build)
 
 
 def palm_rotation(approach: np.ndarray, roll: float) -> Rotation:
@@ -286,7 +402,7 @@ def sample_approach(rng: np.random.Generator, min_z: float = -0.2) -> np.ndarray
             return v
 
 
-def _sample_roll(ss: _SynthesisScene, a_world: np.ndarray, rng: np.random.Generator,
+def _sample_roll(ss: SynthesisScene, a_world: np.ndarray, rng: np.random.Generator,
                  cfg: GeneratorConfig) -> Rotation | None:
     """Pick the palm roll about the approach axis: fingers (palm -x) roughly horizontal (neither
     into the table nor skywards), preferring rolls across which the object is narrow, as a hand
@@ -302,12 +418,12 @@ def _sample_roll(ss: _SynthesisScene, a_world: np.ndarray, rng: np.random.Genera
     return rots[rng.choice(len(rots), p=weight / weight.sum())]
 
 
-def _candidates(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.random.Generator,
+def _candidates(ss: SynthesisScene, side: str, approach: np.ndarray, rng: np.random.Generator,
                 cfg: GeneratorConfig, rejected: Counter, pinch: bool = False) -> Iterator[tuple[np.ndarray, dict]]:
     """One placement and its closings, (qpos (51,), quality) per thumb stand-off (``pinch``: the
     one pinch closing, quality["pinch"] = 1); none if the placement failed. Counts what it
     discards in ``rejected`` (keys of REJECTIONS)."""
-    a_world = frames.rotation(ss.object_quat).apply(approach)
+    a_world = frames.rotation(ss.object_quat0).apply(approach)
     failure = _place(ss, side, a_world, rng, cfg, pinch)
     if failure is not None:
         rejected[failure] += 1
@@ -317,7 +433,7 @@ def _candidates(ss: _SynthesisScene, side: str, approach: np.ndarray, rng: np.ra
         yield from _close(ss, side, a_world, cfg, rejected)
 
 
-def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.Generator,
+def _place(ss: SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.Generator,
            cfg: GeneratorConfig, pinch: bool = False) -> str | None:
     """Put the open hand (thumb flat) ``gap`` from the object along ``a_world`` (world unit
     vector, object -> hand), the palm centre aimed at it, clear of the table; with ``pinch``, the
@@ -347,7 +463,7 @@ def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.G
 
     if pinch:  # the object between the open tips, if they clear it there
         place(0.0)
-        if ss.min_distance(ss.object_geoms, 0.05) >= cfg.gap and table_clearance() >= 0.0:
+        if ss.min_distance(ss.solid_geoms, 0.05) >= cfg.gap and table_clearance() >= 0.0:
             return "over" if aim[2] > ss.top else None
     for _ in range(6):
         place(standoff)
@@ -355,8 +471,8 @@ def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.G
             aim[2] += cfg.gap - table_clearance() + 0.005
             continue
         far = standoff
-        for _ in range(8):  # slide in until the object is `gap` away
-            dist = ss.min_distance(ss.object_geoms, distmax=standoff + 1.0)
+        for _ in range(8):  # slide in until the object (any of its parts) is `gap` away
+            dist = ss.min_distance(ss.solid_geoms, distmax=standoff + 1.0)
             if abs(dist - cfg.gap) < 5e-4:
                 break
             standoff -= dist - cfg.gap
@@ -372,16 +488,15 @@ def _place(ss: _SynthesisScene, side: str, a_world: np.ndarray, rng: np.random.G
         break
     else:
         return "table_line"
-    to_object = ss.min_distance(ss.object_geoms, 0.05)
-    # not inside the object, not stopped by the table short of it, not aiming over it
-    if to_object < 0.0:
+    # not inside the object, not stopped by the table (or another part) short of it, not aiming over it
+    if ss.min_distance(ss.solid_geoms, 0.05) < 0.0:
         return "inside"
-    if to_object > 0.02:
+    if ss.min_distance(ss.object_geoms, 0.05) > 0.02:
         return "short"
     return "over" if aim[2] > ss.top else None
 
 
-def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray, cfg: GeneratorConfig,
+def _close(ss: SynthesisScene, side: str, a_world: np.ndarray, cfg: GeneratorConfig,
            rejected: Counter) -> Iterator[tuple[np.ndarray, dict]]:
     """From the placement: creep in along -``a_world`` with compliant (torque-capped) open fingers
     until the palm touches the fixed object (at most ``palm_advance``), back off to ``clearance``;
@@ -395,7 +510,7 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray, cfg: GeneratorCo
     target = d.qpos[idx.qpos].copy()
     step = cfg.advance_speed * cfg.control_substeps * m.opt.timestep
     for _ in range(int(np.ceil(cfg.palm_advance / step))):
-        if hand_contacts(m, d, idx, ss.body, ss.pair_links)[0][0]:
+        if hand_contacts(m, d, idx, ss.body, ss.solid_pair_links)[0][0]:  # the palm touches the object
             break
         target[:3] -= a_world * step
         d.ctrl[idx.actuators] = target
@@ -405,18 +520,18 @@ def _close(ss: _SynthesisScene, side: str, a_world: np.ndarray, cfg: GeneratorCo
         return  # the physics blew up (MuJoCo reset the data): discard the placement
     q = d.qpos[idx.qpos].copy()
     ss.scene.set_hand_qpos(side, q)
-    q[:3] += a_world * max(0.0, cfg.clearance - ss.min_distance(ss.object_geoms, 0.05))
+    q[:3] += a_world * max(0.0, cfg.clearance - ss.min_distance(ss.solid_geoms, 0.05))
     for opposition in cfg.thumb_oppositions:
         q[6:] = synthesis_poses.thumb_standoff(q[6:], opposition)
         ss.scene.set_hand_qpos(side, q)
-        if ss.min_distance(ss.object_geoms, 0.05) < 0.0:
+        if ss.min_distance(ss.solid_geoms, 0.05) < 0.0:
             rejected["thumb_blocked"] += 1
             continue
         if _settle(ss, side, q, cfg, rejected):
             yield _measure(ss, side)
 
 
-def _close_pinch(ss: _SynthesisScene, side: str, cfg: GeneratorConfig,
+def _close_pinch(ss: SynthesisScene, side: str, cfg: GeneratorConfig,
                  rejected: Counter) -> Iterator[tuple[np.ndarray, dict]]:
     """From the open pinch's placement: close towards :func:`synthesis_poses.pinch` on the free
     object, carry the settled hand back with it and measure it there (skipped, and counted in
@@ -426,7 +541,7 @@ def _close_pinch(ss: _SynthesisScene, side: str, cfg: GeneratorConfig,
         yield q, {**quality, "pinch": 1.0}
 
 
-def _settle(ss: _SynthesisScene, side: str, q: np.ndarray, cfg: GeneratorConfig, rejected: Counter,
+def _settle(ss: SynthesisScene, side: str, q: np.ndarray, cfg: GeneratorConfig, rejected: Counter,
             pinch: bool = False) -> bool:
     """Close from hand pose ``q`` (51,) on the free object (:func:`close_on_free_object`) and set
     the settled hand, carried back with the object, in the synthesis scene; False (counted in
@@ -443,7 +558,7 @@ def _settle(ss: _SynthesisScene, side: str, q: np.ndarray, cfg: GeneratorConfig,
     return True
 
 
-def _measure(ss: _SynthesisScene, side: str) -> tuple[np.ndarray, dict]:
+def _measure(ss: SynthesisScene, side: str) -> tuple[np.ndarray, dict]:
     """The synthesis scene's hand pose, clipped into the joint limits (51,), and its quality."""
     m, d = ss.scene.model, ss.scene.data
     idx = ss.hand
@@ -459,7 +574,7 @@ def _measure(ss: _SynthesisScene, side: str) -> tuple[np.ndarray, dict]:
         "thumb_contact": float(per_finger[4]),
         "palm_contact": float(touch[0]),
         "n_contact_links": float(touch.sum()),
-        "penetration_mm": 1000.0 * max(0.0, -dist.min()),
+        "penetration_mm": 1000.0 * max(0.0, -min(dist.min(), ss.min_distance(ss.other_geoms, 0.05))),
         "opposition": opposition(normal, touch),
     }
     return q, quality
@@ -490,19 +605,33 @@ def generate(obj: ObjectAsset | str, side: str = "right", approach: np.ndarray |
         obj = load_object(os.fspath(obj))
     if not isinstance(obj, ObjectAsset):
         raise TypeError(f"generate: obj must be an ObjectAsset or an object name, got {type(obj).__name__}")
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
-        raise TypeError(f"generate: n must be an integer, got {type(n).__name__} {n!r}")
+    approach = check_request("generate", n, approach)
     cfg = config or GeneratorConfig()
+    return synthesize(_scene_for(obj, side, cfg), side, approach, n, seed, cfg)
+
+
+def check_request(caller: str, n, approach) -> np.ndarray | None:
+    """The checks of a request for ``n`` references along ``approach`` (TypeError / ValueError
+    naming ``caller``); returns the approach normalised (3,), or None."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+        raise TypeError(f"{caller}: n must be an integer, got {type(n).__name__} {n!r}")
     if n < 1:
-        raise ValueError(f"generate: n must be >= 1, got {n}")
-    if approach is not None:
-        approach = np.asarray(approach, dtype=np.float64)
-        if approach.shape != (3,) or not np.all(np.isfinite(approach)) or np.linalg.norm(approach) < 1e-9:
-            raise ValueError(f"generate: approach must be a finite non-zero (3,) vector, got {approach}")
-        approach = approach / np.linalg.norm(approach)
+        raise ValueError(f"{caller}: n must be >= 1, got {n}")
+    if approach is None:
+        return None
+    approach = np.asarray(approach, dtype=np.float64)
+    if approach.shape != (3,) or not np.all(np.isfinite(approach)) or np.linalg.norm(approach) < 1e-9:
+        raise ValueError(f"{caller}: approach must be a finite non-zero (3,) vector, got {approach}")
+    return approach / np.linalg.norm(approach)
+
+
+def synthesize(ss: SynthesisScene, side: str, approach: np.ndarray | None, n: int, seed: int,
+               cfg: GeneratorConfig) -> list[GraspReference]:
+    """:func:`generate`'s work on a synthesis scene (any subject, :class:`SynthesisScene`), its
+    arguments checked (:func:`check_request`): ``n`` references, each found by :func:`_search`, a
+    :class:`ShortfallWarning` if fewer."""
     rng = np.random.default_rng(seed)
     starts = np.random.default_rng((seed, 1))  # start poses from their own stream: the grasps stay those of `seed`
-    ss = _scene_for(obj, side, cfg)
     refs: list[GraspReference] = []
     rejected: Counter = Counter()
     for pinch in (False, True) if cfg.pinch else (False,):  # pinches only for what power grasps left short
@@ -516,9 +645,10 @@ def generate(obj: ObjectAsset | str, side: str = "right", approach: np.ndarray |
             left -= used
             quality["table"] = float(cfg.table)  # 0: synthesized without support, the hand may cross the table
             quality["time_s"] = time.perf_counter() - start  # this reference's search, rejected tries included
-            refs.append(_reference(ss, side, obj.name, q, quality, starts, carrying))
+            refs.append(_reference(ss, side, ss.name, q, quality, starts, carrying))
     if len(refs) < n:
-        warnings.warn(shortfall(obj.name, side, cfg, n, len(refs), rejected), stacklevel=2)
+        subject = ss.name + (" {part} ({kind})".format(**ss.reference) if ss.reference else "")
+        warnings.warn(shortfall(subject, side, cfg, n, len(refs), rejected), stacklevel=3)
     return refs
 
 
@@ -536,6 +666,7 @@ REJECTIONS = {  # why a placement or a candidate was discarded (ShortfallWarning
     "penetration": "penetration above max_penetration_mm",
     "opposition": "thumb opposition below min_opposition",
     "hold": "slipped more than hold_slip in the hold test",
+    "turn": "slid more than turn_slip over the top in the hinge-turn test",
 }
 
 
@@ -558,7 +689,8 @@ def shortfall(name: str, side: str, cfg: GeneratorConfig, requested: int, delive
     limits = {"fingers": f"fewer than {cfg.min_fingers} fingers touch",
               "penetration": f"penetration above {cfg.max_penetration_mm:g} mm",
               "opposition": f"thumb opposition below {cfg.min_opposition:g}",
-              "hold": f"slipped more than {1000 * cfg.hold_slip:g} mm in the hold test"}
+              "hold": f"slipped more than {1000 * cfg.hold_slip:g} mm in the hold test",
+              "turn": f"slid more than {1000 * cfg.turn_slip:g} mm over the top in the hinge-turn test"}
     reasons = ", ".join(f"{count} {limits.get(key, REJECTIONS[key])}"
                         for key, count in sorted(rejected.items(), key=lambda kv: -kv[1]))
     support = "on the table" if cfg.table else "without the table"
@@ -573,7 +705,7 @@ def shortfall(name: str, side: str, cfg: GeneratorConfig, requested: int, delive
     return warning
 
 
-def _search(ss: _SynthesisScene, side: str, approach: np.ndarray | None, rng: np.random.Generator,
+def _search(ss: SynthesisScene, side: str, approach: np.ndarray | None, rng: np.random.Generator,
             cfg: GeneratorConfig, placements: int, rejected: Counter,
             pinch: bool = False) -> tuple[np.ndarray, dict, np.ndarray | None, int] | None:
     """One reference's search: placements until a candidate passes the checks (at most
@@ -596,13 +728,15 @@ def _search(ss: _SynthesisScene, side: str, approach: np.ndarray | None, rng: np
             if failure is not None:
                 rejected[failure] += 1
                 continue
-            slip, carrying = (hold_test(ss.hold, side, q, pose, cfg.hold_time, pinch=pinch) if cfg.hold_time > 0
-                              else (0.0, None))
-            if slip > cfg.hold_slip or slip == float("inf"):  # inf: the hold test blew up
-                rejected["hold" if slip < float("inf") else "unstable"] += 1
+            test = ss.hold.test
+            slip, carrying, figures = (test(ss.hold, side, q, pose, cfg, pinch) if cfg.hold_time > 0
+                                       else (0.0, None, {}))
+            if slip > test.limit(cfg) or slip == float("inf"):  # inf: the hold test blew up
+                rejected[test.rejection if slip < float("inf") else "unstable"] += 1
                 continue
             if cfg.hold_time > 0:
                 quality["hold_slip_mm"] = 1000.0 * slip
+                quality.update(figures)
             first, passed = first or tried, passed + 1
             if best is None or slip < best[0]:
                 best = (slip, q, quality, carrying)
@@ -623,7 +757,7 @@ def _rejection(quality: dict, cfg: GeneratorConfig) -> str | None:
     return "opposition" if quality["opposition"] < cfg.min_opposition else None
 
 
-def start_pose(ss: _SynthesisScene, side: str, q: np.ndarray, rng: np.random.Generator,
+def start_pose(ss: SynthesisScene, side: str, q: np.ndarray, rng: np.random.Generator,
                config: PregraspConfig | None = None, clearance: float = 0.002, tries: int = 8) -> np.ndarray:
     """A pre-grasp start (51,) for the label ``q`` (51,) drawn by :func:`pregrasp.sample_pregrasp`,
     clear of the object by ``clearance`` [m] and of the table: each colliding draw is redrawn with
@@ -635,7 +769,7 @@ def start_pose(ss: _SynthesisScene, side: str, q: np.ndarray, rng: np.random.Gen
         start = np.clip(sample_pregrasp(q, wrist_quat, rng, supported, config, scale=1.0 + 0.25 * k),
                         *joint_limits(side).T)
         ss.scene.set_hand_qpos(side, start)
-        if ss.min_distance(ss.object_geoms, 0.05) >= clearance and (
+        if ss.min_distance(ss.solid_geoms, 0.05) >= clearance and (
                 not supported or ss.min_distance(ss.table_geoms, 0.05) >= 0.0):
             return start
     return start  # the last, farthest draw: the episode's first steps resolve what little overlaps
@@ -647,9 +781,13 @@ def complete_references(refs: list[GraspReference], seed: int = 0,
     (:func:`start_pose`, drawn from ``seed`` and the reference's index) and force-derived target
     contacts (the links that carry force in the hold test, :func:`hold_test`; ``quality`` then has
     ``force_targets`` 1 and the test's ``hold_slip_mm``). Labels must be in the generator's frame
-    (the object at rest in its canonical pose on the table at the default height; ValueError)."""
+    (the object at rest in its canonical pose on the table at the default height) and on rigid
+    objects (ValueError)."""
     out = []
     for i, ref in enumerate(refs):
+        if ref.part is not None:
+            raise ValueError(f"complete_references: reference {i} ({ref.object_name}) is on the {ref.part} of an "
+                             "articulated object; generate_articulated records everything")
         canonical = (0.0, 0.0, TABLE_HEIGHT)
         if not (np.allclose(ref.object_pos, canonical) and np.allclose(np.abs(ref.object_quat[0]), 1.0)):
             raise ValueError(f"complete_references: reference {i} ({ref.object_name}) is not in the generator's "
@@ -669,11 +807,13 @@ def complete_references(refs: list[GraspReference], seed: int = 0,
     return out
 
 
-def _reference(ss: _SynthesisScene, side: str, name: str, q: np.ndarray, quality: dict,
-               rng: np.random.Generator, carrying: np.ndarray | None) -> GraspReference:
-    """Package the settled state as a label: keypoints in the object frame, a pre-grasp start pose
-    (:func:`start_pose`), and as target contacts the links that carried force in the hold test
-    (``carrying`` (16,); without the test, those within TARGET_CONTACT_DISTANCE of the surface)."""
+def _reference(ss: SynthesisScene, side: str, name: str, q: np.ndarray, quality: dict, rng: np.random.Generator,
+               carrying: np.ndarray | None) -> GraspReference:
+    """Package the settled state as a label on object ``name``: keypoints in the grasped body's
+    frame, a pre-grasp start pose (:func:`start_pose`), and as target contacts the links that
+    carried force in the hold test (``carrying`` (16,); without the test, those within
+    TARGET_CONTACT_DISTANCE of the surface); the subject's own fields (``ss.reference``: part, kind,
+    angle)."""
     start = start_pose(ss, side, q, rng)
     ss.scene.set_hand_qpos(side, q)
     keypoints = frames.to_local(ss.scene.keypoints(side), ss.object_pos, ss.object_quat)
@@ -684,4 +824,4 @@ def _reference(ss: _SynthesisScene, side: str, name: str, q: np.ndarray, quality
         quality["force_targets"] = 1.0
     targets[15] = True  # the reference code always sets the thumb distal target
     return GraspReference.from_qpos(side, name, q, ss.object_pos, ss.object_quat, keypoints, targets,
-                                    quality=quality, start_qpos=start)
+                                    quality=quality, start_qpos=start, **ss.reference)
