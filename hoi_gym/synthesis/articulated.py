@@ -30,9 +30,11 @@ Closing and test (the generator's module docstring; the scenes of :func:`hold_sc
   follow the grasp carried about the hinge by ``turn`` (0.3 rad, opening; closing where the upper
   limit leaves no room) over ``turn_time`` (1 s), the fingers still closing under ``hold_torque``.
   Slip is how far the palm centre slid over the top (its displacement in the top's frame); a
-  candidate sliding more than ``turn_slip`` (2 cm) is rejected (REJECTIONS key "turn"), the least
-  sliding is selected as the hold test's slip is. ``quality``: ``hold_slip_mm`` (that slide),
-  ``turn_rad`` (the turn the top made). Target contacts: the links carrying force on the top.
+  candidate is rejected (REJECTIONS key "turn") if that slide exceeds ``turn_slip`` (a quarter) of
+  the palm centre's travel along the arc (the turn times its distance from the axis: a hand that
+  does not hold the top slides all of it), and selected on the slide as on the hold test's slip.
+  ``quality``: ``hold_slip_mm`` (the slide), ``turn_slip`` (slide / travel), ``turn_rad`` (the turn
+  the top made). Target contacts: the links carrying force on the top.
 
 References: ``object_pos`` / ``object_quat`` are the part's pose in the world, the keypoints are in
 its frame (the top's frame is the object frame at angle 0 carried with the top), ``part``, ``kind``
@@ -99,14 +101,15 @@ def generate_articulated(asset: ArticulatedAsset | str, side: str = "right", kin
     if isinstance(asset, (str, os.PathLike)):
         asset = load_articulated(os.fspath(asset))
     if not isinstance(asset, ArticulatedAsset):
-        raise TypeError(f"generate_articulated: asset must be an ArticulatedAsset or a name, got {type(asset).__name__}")
+        raise TypeError("generate_articulated: asset must be an ArticulatedAsset or a name, "
+                        f"got {type(asset).__name__}")
     kind = check_choice("kind", kind, KINDS)
     part = check_choice("part", part or ("top" if kind == "articulate" else "base"), PART_NAMES)
     if kind == "articulate" and part != "top":
         raise ValueError(f"generate_articulated: articulation references are on the top, got part {part!r}")
     lower, upper = asset.limits
     if angle is None:
-        angle = float(np.clip(ARTICULATE_ANGLE, lower, upper)) if kind == "articulate" else float(np.clip(0.0, lower, upper))
+        angle = float(np.clip(ARTICULATE_ANGLE if kind == "articulate" else 0.0, lower, upper))
     angle = check_in_range("angle", angle, lower, upper)
     approach = check_request("generate_articulated", n, approach)
     cfg = config or GeneratorConfig()
@@ -130,9 +133,9 @@ def synthesis_scene(asset: ArticulatedAsset, side: str, kind: str, part: str, an
     aim = None
     if kind == "articulate":
         aim = free_edge_centre(asset, frames.to_world(shape.visual.convex_hull.vertices, *pose), base_pose)
-    return SynthesisScene(scene, side, cfg, asset.name, body, shape, pose, hold_scene(held, side, kind, part, base_pose, cfg),
-                          other_bodies=(other,), reference={"part": part, "kind": kind, "angle": angle},
-                          object_quat0=base_pose[1], centre=aim)
+    hold = hold_scene(held, side, kind, part, base_pose, cfg)
+    return SynthesisScene(scene, side, cfg, asset.name, body, shape, pose, hold, other_bodies=(other,),
+                          reference={"part": part, "kind": kind, "angle": angle}, object_quat0=base_pose[1], centre=aim)
 
 
 def hold_scene(asset: ArticulatedAsset, side: str, kind: str, part: str, base_pose: tuple,
@@ -181,9 +184,8 @@ class PartGrip:
             turn = frames.rotation(self.base_pose[1]).inv() * frames.rotation(quat)
             data.qpos[idx.hinge_qpos] = turn.as_rotvec() @ self.asset.axis
             return
-        to_part = part_transform(self.asset, self.part, self.asset.rest_angle)
-        world = _matrix(pos, quat) @ np.linalg.inv(to_part)
-        data.qpos[idx.free_qpos:idx.free_qpos + 7] = np.concatenate([world[:3, 3], frames.quat_from_matrix(world[:3, :3])])
+        base = _matrix(pos, quat) @ np.linalg.inv(part_transform(self.asset, self.part, self.asset.rest_angle))
+        data.qpos[idx.free_qpos:idx.free_qpos + 7] = [*base[:3, 3], *frames.quat_from_matrix(base[:3, :3])]
         data.qpos[idx.hinge_qpos] = self.asset.rest_angle
 
     def pose(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
@@ -200,12 +202,13 @@ class PartGrip:
 
 
 class TurnTest:
-    """The hinge-turn test (:func:`turn_test`) as the generator's candidate test; slip limit ``turn_slip``."""
+    """The hinge-turn test (:func:`turn_test`) as the generator's candidate test: rejects a slide
+    above ``turn_slip`` of the palm's travel."""
 
     rejection = "turn"
 
-    def limit(self, cfg: GeneratorConfig) -> float:
-        return cfg.turn_slip
+    def rejects(self, slip: float, figures: dict, cfg: GeneratorConfig) -> bool:
+        return figures["turn_slip"] > cfg.turn_slip
 
     def __call__(self, hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg: GeneratorConfig,
                  pinch: bool) -> tuple[float, np.ndarray, dict]:
@@ -220,7 +223,7 @@ def turn_test(hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg
     about the hinge by ``cfg.turn`` over ``cfg.turn_time`` (smooth start and stop). Returns the slide
     [m] of the palm centre over the top (inf if the physics blew up), the links (16,) bool that carry
     force on the top at the end (those of the squeeze if the top has left the hand) and
-    ``{"turn_rad": the top's turn}``."""
+    ``{"turn_slip": the slide over the palm centre's travel along the arc, "turn_rad": the top's turn}``."""
     m, d = hold.scene.model, hold.scene.data
     grip: PartGrip = hold.grip
     body = squeeze(hold, side, q, object_pose, pinch)
@@ -232,7 +235,9 @@ def turn_test(hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg
     start, angle = _palm_on(d, hand, body), float(d.qpos[grip.index.hinge_qpos])
     turn = cfg.turn if angle + cfg.turn <= grip.asset.limits[1] else -cfg.turn
     axis, anchor = hinge_line(grip.asset, grip.base_pose)
-    wrist, euler = frames.rotation(frames.quat_from_euler_xyz(q[3:6])), q[3:6]
+    arm = start - grip.asset.anchor  # the palm centre from the axis (the top's frame holds the hinge line too)
+    travel = abs(turn) * float(np.linalg.norm(arm - grip.asset.axis * (arm @ grip.asset.axis)))
+    wrist, euler = Rotation.from_euler("XYZ", q[3:6]), q[3:6]
     steps = max(1, round(cfg.turn_time / (m.opt.timestep * cfg.control_substeps)))
     for k in range(1, steps + 1):
         rot = Rotation.from_rotvec(axis * turn * 0.5 * (1.0 - np.cos(np.pi * k / steps)))
@@ -243,7 +248,8 @@ def turn_test(hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg
         return float("inf"), squeezed, {}
     held = hand_contacts(m, d, hand, body, pairs)[0]
     slide = float(np.linalg.norm(_palm_on(d, hand, body) - start))
-    return slide, held if held.any() else squeezed, {"turn_rad": float(d.qpos[grip.index.hinge_qpos]) - angle}
+    figures = {"turn_slip": slide / max(travel, 1e-9), "turn_rad": float(d.qpos[grip.index.hinge_qpos]) - angle}
+    return slide, held if held.any() else squeezed, figures
 
 
 def _palm_on(d: mujoco.MjData, hand: HandIndex, body: int) -> np.ndarray:

@@ -36,6 +36,11 @@ references record ``quality["pinch"] = 1``. Whatever still falls short is return
 Frames: the object rests in its canonical pose on the table, its origin (bottom centre) at
 (0, 0, table_height). ``approach`` is a unit vector in the object frame pointing from the object
 towards the hand.
+
+Subjects: the search runs on a :class:`SynthesisScene`, one body fixed in its scene and a hold scene
+(:class:`HoldScene`) where a :class:`Grip` says how that body moves and a :class:`CandidateTest`
+how a candidate is tested; :func:`generate` builds a rigid object's, :mod:`hoi_gym.synthesis.articulated`
+one part's of an articulated object (the other part is an obstacle the hand may not enter).
 """
 
 from __future__ import annotations
@@ -110,7 +115,7 @@ class GeneratorConfig:
     # articulation references (hoi_gym.synthesis.articulated): their test turns the hinge instead of the hold test
     turn: float = 0.3  # hinge turn the hand must follow [rad]
     turn_time: float = 1.0  # over this long [s]
-    turn_slip: float = 0.02  # largest accepted slide of the palm over the top meanwhile [m]
+    turn_slip: float = 0.25  # largest accepted slide of the palm over the top meanwhile, a fraction of its travel
 
 
 class SynthesisScene:
@@ -217,24 +222,24 @@ class RigidGrip:
 class CandidateTest(Protocol):
     """How a hold-type scene tests a candidate: called as (hold, side, q (51,), object pose, cfg,
     pinch), returns the slip [m] (inf if the physics blew up), the links (16,) bool that carried
-    force and more figures for ``quality``; a candidate slipping more than ``limit(cfg)`` is
-    rejected with the REJECTIONS key ``rejection``."""
+    force and more figures for ``quality``; a candidate whose test ``rejects`` it is counted under
+    the REJECTIONS key ``rejection``."""
 
     rejection: str
 
-    def limit(self, cfg: GeneratorConfig) -> float: ...
+    def rejects(self, slip: float, figures: dict, cfg: GeneratorConfig) -> bool: ...
 
     def __call__(self, hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg: GeneratorConfig,
                  pinch: bool) -> tuple[float, np.ndarray, dict]: ...
 
 
 class HoldTest:
-    """The hold test (:func:`hold_test`) as a :class:`CandidateTest`; slip limit ``hold_slip``."""
+    """The hold test (:func:`hold_test`) as a :class:`CandidateTest`: rejects slips above ``hold_slip``."""
 
     rejection = "hold"
 
-    def limit(self, cfg: GeneratorConfig) -> float:
-        return cfg.hold_slip
+    def rejects(self, slip: float, figures: dict, cfg: GeneratorConfig) -> bool:
+        return slip > cfg.hold_slip
 
     def __call__(self, hold: HoldScene, side: str, q: np.ndarray, object_pose: tuple, cfg: GeneratorConfig,
                  pinch: bool) -> tuple[float, np.ndarray, dict]:
@@ -666,7 +671,7 @@ REJECTIONS = {  # why a placement or a candidate was discarded (ShortfallWarning
     "penetration": "penetration above max_penetration_mm",
     "opposition": "thumb opposition below min_opposition",
     "hold": "slipped more than hold_slip in the hold test",
-    "turn": "slid more than turn_slip over the top in the hinge-turn test",
+    "turn": "slid over the top more than turn_slip of the palm's travel in the hinge-turn test",
 }
 
 
@@ -690,7 +695,7 @@ def shortfall(name: str, side: str, cfg: GeneratorConfig, requested: int, delive
               "penetration": f"penetration above {cfg.max_penetration_mm:g} mm",
               "opposition": f"thumb opposition below {cfg.min_opposition:g}",
               "hold": f"slipped more than {1000 * cfg.hold_slip:g} mm in the hold test",
-              "turn": f"slid more than {1000 * cfg.turn_slip:g} mm over the top in the hinge-turn test"}
+              "turn": f"slid over the top more than {cfg.turn_slip:g} of the palm's travel in the hinge-turn test"}
     reasons = ", ".join(f"{count} {limits.get(key, REJECTIONS[key])}"
                         for key, count in sorted(rejected.items(), key=lambda kv: -kv[1]))
     support = "on the table" if cfg.table else "without the table"
@@ -731,7 +736,7 @@ def _search(ss: SynthesisScene, side: str, approach: np.ndarray | None, rng: np.
             test = ss.hold.test
             slip, carrying, figures = (test(ss.hold, side, q, pose, cfg, pinch) if cfg.hold_time > 0
                                        else (0.0, None, {}))
-            if slip > test.limit(cfg) or slip == float("inf"):  # inf: the hold test blew up
+            if slip == float("inf") or test.rejects(slip, figures, cfg):  # inf: the hold test blew up
                 rejected[test.rejection if slip < float("inf") else "unstable"] += 1
                 continue
             if cfg.hold_time > 0:
