@@ -23,7 +23,7 @@ from tqdm import tqdm
 from hoi_gym.evaluation import scripted_holds
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
-from hoi_gym.grasps.reference_sets import reference_set_file
+from hoi_gym.grasps.reference_sets import extend_in_chunks, reference_set_file
 from hoi_gym.objects import list_objects, load_object
 
 
@@ -39,29 +39,20 @@ def _job(name: str, side: str, n: int, out: Path, reachable: bool = True) -> str
     cannot be grasped on the table often enough); those record ``quality["table"] = 0``. With
     ``reachable``, only references the scripted approach+close holds from their start count. A seed
     that yields neither is skipped; after ``SEEDS_PER_REFERENCE * n`` seeds the set ends with what
-    it has. Every finished chunk is saved at once (``<out>.partial.npz``, each reference recording
-    its ``seed``), so a failure or a kill loses no finished chunk and a rerun continues after it."""
+    it has. Every finished chunk is saved at once (``extend_in_chunks``: ``<out>.partial.npz``, each
+    reference recording its ``seed``), so a failure or a kill loses no finished chunk and a rerun
+    continues after it."""
     if out.exists():
         return ""
-    partial = out.with_name(out.stem + ".partial.npz")
-    obj, base = load_object(name), zlib.crc32(f"{name}/{side}".encode())
-    refs = load_references(partial) if partial.exists() else []
-    seed = max((int(r.quality["seed"]) for r in refs), default=base)
-    while len(refs) < n and seed < base + SEEDS_PER_REFERENCE * n:
-        seed += 1
-        chunk = _chunk(obj, side, min(CHUNK, n - len(refs)), seed, reachable)
-        if chunk is None:
-            continue
-        refs += [r.replace(quality={**r.quality, "seed": float(seed)}) for r in chunk]
-        save_references(partial, refs)
+    obj = load_object(name)
+    refs, seeds = extend_in_chunks(out, n, zlib.crc32(f"{name}/{side}".encode()), SEEDS_PER_REFERENCE * n,
+                                   lambda k, seed: _chunk(obj, side, min(CHUNK, k), seed, reachable))
     if not refs:
-        return f"{name} ({side}): no references from {seed - base} seeds, with or without the table"
-    save_references(out, refs)
-    partial.unlink(missing_ok=True)
+        return f"{name} ({side}): no references from {seeds} seeds, with or without the table"
     table_free = sum(r.quality["table"] == 0 for r in refs)
     notes = [f"{table_free} of {len(refs)} synthesized without the table"] if table_free else []
     if len(refs) < n:
-        notes.append(f"only {len(refs)} of {n} references from {seed - base} seeds")
+        notes.append(f"only {len(refs)} of {n} references from {seeds} seeds")
     return f"{name} ({side}): " + "; ".join(notes) if notes else ""
 
 

@@ -1,15 +1,18 @@
 """The grasp reference sets bundled with hoi-gym (``hoi_gym/grasps/data/<collection>_<side>.npz``).
 
 Each file is written by :func:`~hoi_gym.grasps.reference.save_references` with a per-reference
-'train' / 'test' split, by ``scripts/generate_reference_set.py``.
+'train' / 'test' split, by ``scripts/generate_reference_set.py``; :func:`extend_in_chunks` is the
+resumable bookkeeping of that script and of ``scripts/generate_articulated_references.py``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from importlib import resources
+from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hoi_gym.grasps.reference import SPLITS, GraspReference, load_references
+from hoi_gym.grasps.reference import SPLITS, GraspReference, load_references, save_references
 from hoi_gym.hand import SIDES
 
 if TYPE_CHECKING:
@@ -43,3 +46,27 @@ def load_reference_set(collection: str = "ycb", side: str = "right",
             f"it with: python scripts/generate_reference_set.py (from a source checkout)")
     with resources.as_file(source) as path:
         return load_references(path, split=split)
+
+
+def extend_in_chunks(out: Path, n: int, base_seed: int, seeds: int,
+                     chunk: Callable[[int, int], list[GraspReference] | None]) -> tuple[list[GraspReference], int]:
+    """Up to ``n`` references for the file ``out``, ``chunk(k, seed)`` at a time (up to ``k``
+    references from ``seed``, or None), from the seeds after ``base_seed``, at most ``seeds`` of
+    them. Every finished chunk is saved at once (``<out>.partial.npz``, each reference recording
+    its ``seed`` in ``quality``), so a failure or a kill loses no finished chunk and a rerun
+    continues after it; at the end ``out`` holds them all (unless there are none) and the partial
+    file is gone. Returns the references and how many seeds were used."""
+    partial = out.with_name(out.stem + ".partial.npz")
+    refs = load_references(partial) if partial.exists() else []
+    seed = max((int(r.quality["seed"]) for r in refs), default=base_seed)
+    while len(refs) < n and seed < base_seed + seeds:
+        seed += 1
+        found = chunk(n - len(refs), seed)
+        if found is None:
+            continue
+        refs += [r.replace(quality={**r.quality, "seed": float(seed)}) for r in found]
+        save_references(partial, refs)
+    if refs:
+        save_references(out, refs)
+        partial.unlink(missing_ok=True)
+    return refs, seed - base_seed
