@@ -227,7 +227,8 @@ def load_references(path: str | os.PathLike, split: str | None = None) -> list[G
                          f"(reads versions 1..{FORMAT_VERSION}; a newer file needs a newer hoi-gym)")
     n = len(get("side"))
     articulated = ("part", "kind", "angle") if int(version) >= 2 else ()  # version 1: rigid-object references
-    per_ref = ("side", "object_name", *articulated, *_ARRAY_SHAPES, "start_qpos", *(("split",) if "split" in data else ()))
+    split_key = ("split",) if "split" in data else ()
+    per_ref = ("side", "object_name", *articulated, *_ARRAY_SHAPES, "start_qpos", *split_key)
     for key in per_ref:
         if get(key).ndim == 0 or len(get(key)) != n:
             raise ValueError(f"{path}: key '{key}' has shape {get(key).shape}, expected {n} rows")
