@@ -11,7 +11,7 @@ from hoi_gym import frames
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.hand import keypoints_fk
 from hoi_gym.objects import load_articulated
-from hoi_gym.synthesis import GeneratorConfig, generate_articulated
+from hoi_gym.synthesis import GeneratorConfig, complete_references, generate_articulated
 from hoi_gym.synthesis.articulated import ARTICULATE_ANGLE, part_pose, synthesis_scene, turn_test
 
 OBJECT = "arctic/ketchup"  # a bottle the hand wraps and a small flip lid: both kinds come within seconds
@@ -83,6 +83,8 @@ def test_references_on_parts_round_trip_through_a_file(refs, tmp_path):
     loaded = load_references(path)
     assert [(r.part, r.kind, r.angle) for r in loaded] == [(r.part, r.kind, r.angle) for r in refs[1]]
     assert all(a.allclose(b, atol=0.0) for a, b in zip(loaded, refs[1]))
+    with pytest.raises(ValueError, match="on the top of an articulated object"):
+        complete_references([loaded[1]])  # the rigid generator's completion does not apply
 
 
 @pytest.mark.parametrize(("kwargs", "error", "message"), [
