@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.grasps.reference import KINDS
-from hoi_gym.grasps.reference_sets import extend_in_chunks
+from hoi_gym.grasps.reference_sets import extend_in_chunks, set_notes
 from hoi_gym.objects import list_articulated, load_articulated
 from hoi_gym.objects.articulated import PART_NAMES
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate_articulated
@@ -45,14 +45,7 @@ def _job(name: str, side: str, kind: str, part: str, n: int, out: Path) -> str:
     refs, seeds = extend_in_chunks(out, n, zlib.crc32(f"{name}/{side}/{kind}/{part}".encode()),
                                    SEEDS_PER_REFERENCE * n, lambda k, seed: _chunk(asset, side, kind, part,
                                                                                  min(CHUNK, k), seed))
-    label = f"{name} ({side}, {kind} on the {part})"
-    if not refs:
-        return f"{label}: no references from {seeds} seeds, with or without the table"
-    table_free = sum(r.quality["table"] == 0 for r in refs)
-    notes = [f"{table_free} of {len(refs)} synthesized without the table"] if table_free else []
-    if len(refs) < n:
-        notes.append(f"only {len(refs)} of {n} references from {seeds} seeds")
-    return f"{label}: " + "; ".join(notes) if notes else ""
+    return set_notes(f"{name} ({side}, {kind} on the {part})", refs, n, seeds)
 
 
 def _chunk(asset, side: str, kind: str, part: str, k: int, seed: int) -> list | None:

@@ -23,7 +23,7 @@ from tqdm import tqdm
 from hoi_gym.evaluation import scripted_holds
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
-from hoi_gym.grasps.reference_sets import extend_in_chunks, reference_set_file
+from hoi_gym.grasps.reference_sets import extend_in_chunks, set_notes, reference_set_file
 from hoi_gym.objects import list_objects, load_object
 
 
@@ -47,13 +47,7 @@ def _job(name: str, side: str, n: int, out: Path, reachable: bool = True) -> str
     obj = load_object(name)
     refs, seeds = extend_in_chunks(out, n, zlib.crc32(f"{name}/{side}".encode()), SEEDS_PER_REFERENCE * n,
                                    lambda k, seed: _chunk(obj, side, min(CHUNK, k), seed, reachable))
-    if not refs:
-        return f"{name} ({side}): no references from {seeds} seeds, with or without the table"
-    table_free = sum(r.quality["table"] == 0 for r in refs)
-    notes = [f"{table_free} of {len(refs)} synthesized without the table"] if table_free else []
-    if len(refs) < n:
-        notes.append(f"only {len(refs)} of {n} references from {seeds} seeds")
-    return f"{name} ({side}): " + "; ".join(notes) if notes else ""
+    return set_notes(f"{name} ({side})", refs, n, seeds)
 
 
 def _chunk(obj, side: str, k: int, seed: int, reachable: bool = True) -> list | None:

@@ -70,3 +70,16 @@ def extend_in_chunks(out: Path, n: int, base_seed: int, seeds: int,
         save_references(out, refs)
         partial.unlink(missing_ok=True)
     return refs, seed - base_seed
+
+
+def set_notes(label: str, refs: list, n: int, seeds: int) -> str:
+    """One line on a finished set of ``refs`` (asked for ``n``, from ``seeds`` seeds): none found,
+    how many were synthesized without the table, a short set; '' when there is nothing to say."""
+    if not refs:
+        return f"{label}: no references from {seeds} seeds, with or without the table"
+    table_free = sum(r.quality["table"] == 0 for r in refs)
+    notes = [f"{table_free} of {len(refs)} synthesized without the table"] if table_free else []
+    if len(refs) < n:
+        notes.append(f"only {len(refs)} of {n} references from {seeds} seeds")
+    return f"{label}: " + "; ".join(notes) if notes else ""
+
