@@ -51,8 +51,8 @@ from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.robot import PandaController, PandaIndex, action_to_target, reset_panda
 from hoi_gym.robot.ik import ACTION_DIM
-from hoi_gym.robot.layout import ACTION_PERIOD, TIMESTEP
-from hoi_gym.robot.panda import ARM_JOINTS, CAMERA_FOVY, CAMERA_POS
+from hoi_gym.robot.layout import ACTION_PERIOD, HOME_JOINTS, TIMESTEP
+from hoi_gym.robot.panda import ARM_JOINTS, CAMERA_FOVY, CAMERA_POS, JOINT_LIMITS
 from hoi_gym.sim import HandIndex, Scene, TrackerIndex, collision, handover_scene, set_pd_gains
 from hoi_gym.sim.pointcloud import (PointCloud, RayCastCamera, RenderedCamera, body_geoms, focal_length, geom_classes,
                                     kinect_noise)
@@ -207,6 +207,18 @@ def _check_kwargs(setting, split, subset, auto_grasp, grasp_predictor, grasp_thr
     checks.check_int("height", height, 1)
 
 
+def _arm_start(joints) -> np.ndarray:
+    """``reset``'s 'arm' option: (7,) finite joint angles [rad] within Franka's limits (ValueError naming the joint)."""
+    joints = checks.check_array("options['arm']", joints, (len(ARM_JOINTS),))
+    lo, hi = np.array(JOINT_LIMITS).T
+    outside = np.flatnonzero((joints < lo) | (joints > hi))
+    if len(outside):
+        k = int(outside[0])
+        raise ValueError(f"options['arm']: {ARM_JOINTS[k]} = {joints[k]:.4f} rad is outside its limits "
+                         f"[{lo[k]:.4f}, {hi[k]:.4f}]")
+    return joints
+
+
 def _scene_list(scenes) -> list[HandoverScene]:
     """``scenes`` (HandoverScenes or paths of scene files) as a list of HandoverScene."""
     if isinstance(scenes, (str, os.PathLike, HandoverScene)) or not isinstance(scenes, Sequence):
@@ -239,7 +251,7 @@ class HandoverEnv(gym.Env, EzPickle):
     HandoverSim's offscreen camera) or 'wrist' (the wrist camera), at width x height.
     """
 
-    RESET_OPTIONS = ("scene",)
+    RESET_OPTIONS = ("scene", "static_human", "arm")
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1.0 / ACTION_PERIOD)}
 
@@ -387,14 +399,21 @@ class HandoverEnv(gym.Env, EzPickle):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """options: 'scene' (a HandoverScene, or an index into ``scenes``; default one drawn at
-        random). Another key or a bad value raises ValueError / TypeError before anything changes."""
+        random); 'static_human' (bool, default False: the human held at the scene's last frame from
+        the start, :meth:`HandoverScene.static`, so ``human_stopped`` holds at t = 0; SPEC §3 stage 1);
+        'arm' (7,) [rad] (the arm's start joints, within Franka's limits; default home). Another key
+        or a bad value raises ValueError / TypeError before anything changes."""
         options = checks.check_options("options", options, self.RESET_OPTIONS)
         human = options.get("scene")
         if human is not None and not isinstance(human, HandoverScene):
             human = self.scenes[checks.check_index("options['scene']", human, len(self.scenes), "a HandoverScene")]
+        static = checks.check_bool("options['static_human']", options.get("static_human", False))
+        arm = _arm_start(options.get("arm", HOME_JOINTS))
         super().reset(seed=seed)
         if human is None:
             human = self.scenes[int(self.np_random.integers(len(self.scenes)))]
+        if static:
+            human = human.static()
         self.sim.restore()  # model fields the last episode changed (the release)
         self._load(human)
         m, d, rig = self.model, self.data, self._rig
@@ -403,7 +422,7 @@ class HandoverEnv(gym.Env, EzPickle):
         d.qpos[rig.object_qpos:rig.object_qpos + 7] = np.concatenate([pos, quat])
         self._target_views[0][:], self._target_views[1][:] = pos, quat
         self._hand_qpos[:] = qpos
-        reset_panda(m, d, rig.panda)  # home, fingers open; runs mj_forward
+        reset_panda(m, d, rig.panda, arm)  # fingers open; runs mj_forward
         self._released, self._unstable, self._steps, self._substeps = False, False, 0, 0
         self._release_counters, self._status_state = task.ReleaseCounters(), task.StatusState()
         self._status, self._quiet = task.Status.RUNNING, True  # quiet: not released, no release condition counting

@@ -45,6 +45,7 @@ from hoi_gym.robot.ik import ACTION_DIM, MAX_ROTATION, MAX_TRANSLATION
 from hoi_gym.robot.layout import ACTION_PERIOD, GOAL_CENTER, PANDA_BASE_POS
 from hoi_gym.robot.panda import JOINT_LIMITS
 from hoi_gym.sim.clearance import GripperProbe
+from hoi_gym.sim.collision import collision_geoms
 from hoi_gym.tasks.handover import GRASP_STANDOFF, approach_waypoints
 
 SHOULDER = np.array(PANDA_BASE_POS) + (0.0, 0.0, 0.333)  # joint 2's axis height above the base (Franka's URDF)
@@ -242,8 +243,8 @@ class HandoverExpert:
         approach = [standoff + f * (grasps.pos - standoff) for f in (0.0, 1 / 3, 2 / 3)]
         probe, ik = self._tools(env)
         checks_left, unreachable = c.max_ik_checks, list(self._blocked)
-        object_geoms = _collision_geoms(m, [env.object_body])
-        hand_geoms = _collision_geoms(m, env.hand.link_bodies)
+        object_geoms = collision_geoms(m, [env.object_body])
+        hand_geoms = collision_geoms(m, env.hand.link_bodies)
         table_geoms = np.array([env.table_geom])
         kept = self.plan.grasp if self.plan is not None else None
         order = [i for i in np.argsort(-prescore) if alignment[i] >= c.min_alignment]
@@ -310,7 +311,7 @@ class HandoverExpert:
         f = np.linspace(0.0, 1.0, samples + 1)[1:]
         rots = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([ee_rot, rot])))(f).as_matrix()
         d = self._tools(env)[0].distances(env.data, ee_pos + f[:, None] * (pos - ee_pos), rots,
-                                       _collision_geoms(env.model, env.hand.link_bodies), self.config.hand_clearance)
+                                       collision_geoms(env.model, env.hand.link_bodies), self.config.hand_clearance)
         return bool((d >= self.config.hand_clearance).all())
 
     def _towards(self, ee_pos: np.ndarray, ee_quat: np.ndarray) -> np.ndarray:
@@ -342,11 +343,6 @@ def _interpolate(pos_a, quat_a, pos_b, quat_b) -> list[tuple[np.ndarray, np.ndar
     f = np.arange(1, n + 1) / n
     rots = Slerp([0.0, 1.0], Rotation.from_quat(np.stack([quat_a, quat_b]), scalar_first=True))(f)
     return list(zip(pos_a + f[:, None] * (pos_b - pos_a), rots.as_quat(scalar_first=True)))
-
-
-def _collision_geoms(model, bodies) -> np.ndarray:
-    """The collision geoms (contype or conaffinity set) of ``bodies``."""
-    return np.flatnonzero(np.isin(model.geom_bodyid, bodies) & ((model.geom_contype > 0) | (model.geom_conaffinity > 0)))
 
 
 def _turn(rot_a: np.ndarray, rot_b: np.ndarray) -> float:

@@ -93,6 +93,14 @@ class HandoverScene:
         qpos, pos, quat = self.frames(np.array([t], dtype=np.float64))
         return qpos[0], pos[0], quat[0]
 
+    def static(self) -> "HandoverScene":
+        """This handover with the human held at its last frame from t = 0 (two equal steps, stop_time
+        0; SPEC §3 stage 1's "human static at its final frame"); meta gains ``"static": True``."""
+        last = slice(-1, None)
+        return HandoverScene(self.side, self.object_name, self.subject, self.dt, np.repeat(self.qpos[last], 2, 0),
+                             np.repeat(self.object_pos[last], 2, 0), np.repeat(self.object_quat[last], 2, 0), 0.0,
+                             {**self.meta, "static": True})
+
     def frames(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`frame` at each of ``times`` (n,) [s]: qpos (n, 51), object_pos (n, 3), object_quat (n, 4)."""
         u = np.clip(np.asarray(times, dtype=np.float64) / self.dt, 0.0, len(self.qpos) - 1.0)

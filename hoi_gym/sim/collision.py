@@ -15,6 +15,7 @@ holds it (the robot only: not the table, not the hand). Once released the object
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 Bits = tuple[int, int]  # (contype, conaffinity)
 
@@ -48,3 +49,8 @@ def set_bits(model: mujoco.MjModel, geom: int, bits: Bits) -> None:
 def collides(geom_bits: Bits, other: Bits) -> bool:
     """Whether geoms with these bits collide (MuJoCo's rule, before pair and parent filtering)."""
     return bool((geom_bits[0] & other[1]) or (other[0] & geom_bits[1]))
+
+
+def collision_geoms(model: mujoco.MjModel, bodies) -> np.ndarray:
+    """(k,) ids of the collision geoms (contype or conaffinity set) of ``bodies`` (ids)."""
+    return np.flatnonzero(np.isin(model.geom_bodyid, bodies) & ((model.geom_contype > 0) | (model.geom_conaffinity > 0)))
