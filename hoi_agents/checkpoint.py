@@ -1,8 +1,9 @@
-"""Atomic checkpoint files: write to a temporary file in the same folder, fsync, then rename, so a
-run killed mid-save keeps its previous checkpoint intact."""
+"""A run's files: atomic checkpoints (write to a temporary file in the same folder, fsync, then
+rename, so a run killed mid-save keeps its previous checkpoint intact) and the progress CSV."""
 
 from __future__ import annotations
 
+import csv
 import os
 import tempfile
 from pathlib import Path
@@ -53,3 +54,29 @@ def load(path: str | Path) -> dict:
     if not isinstance(state, dict) or "config" not in state:
         raise ValueError(f"{path} is not a hoi-agents checkpoint (no 'config' entry)")
     return state
+
+
+def append_progress(path: Path, row: dict) -> None:
+    """Append ``row`` to the CSV ``path`` (its header first when the file is new)."""
+    new = not path.exists()
+    with path.open("a", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(row))
+        if new:
+            w.writeheader()
+        w.writerow(row)
+
+
+def truncate_progress(path: Path, iteration: int) -> None:
+    """Drop rows after ``iteration`` (a resumed run rewrites what followed its checkpoint)."""
+    if not path.exists():
+        return
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    keep = [r for r in rows if int(r["iteration"]) <= iteration]
+    if len(keep) == len(rows):
+        return
+    with path.open("w", newline="") as f:
+        if rows:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(keep)

@@ -26,7 +26,6 @@ SA1 = (32, 0.02, 64, (64, 64, 128))
 SA2 = (32, 0.04, 128, (128, 256))
 SA3_WIDTHS = (256, 512)  # global: all points in one group
 FC_WIDTHS = (1024, 512)
-FEATURE_DIM = FC_WIDTHS[-1]
 
 
 def gather_points(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
@@ -104,18 +103,22 @@ class SetAbstraction(nn.Module):
 
 
 class PointNet2Encoder(nn.Module):
-    """SPEC §3's PointNet++: SA1 → SA2 → global SA3 → FC 512 → 1024 → 512 (LayerNorm, ReLU).
+    """PointNet++: SA1 → SA2 → global SA3 → FC (LayerNorm, ReLU); by default SPEC §3's sizes (FC
+    512 → 1024 → 512). ``sa1`` / ``sa2``: (centres, radius [m], samples, MLP widths after the input).
 
-    ``forward(cloud (..., N, C))`` → (..., 512): xyz are the first 3 of the ``channels`` C (the
-    handover's: end-effector frame [m]), all C are SA1's point features (GA-DDPG's input)."""
+    ``forward(cloud (..., N, C))`` → (..., ``feature_dim`` = the last FC width): xyz are the first 3
+    of the ``channels`` C (the handover's: end-effector frame [m]), all C are SA1's point features
+    (GA-DDPG's input)."""
 
-    def __init__(self, channels: int):
+    def __init__(self, channels: int, sa1: tuple = SA1, sa2: tuple = SA2, sa3_widths: tuple[int, ...] = SA3_WIDTHS,
+                 fc_widths: tuple[int, ...] = FC_WIDTHS):
         super().__init__()
-        (c1, r1, k1, w1), (c2, r2, k2, w2) = SA1, SA2
+        (c1, r1, k1, w1), (c2, r2, k2, w2) = sa1, sa2
         self.sa1 = SetAbstraction(c1, r1, k1, (3 + channels, *w1))
         self.sa2 = SetAbstraction(c2, r2, k2, (3 + w1[-1], *w2))
-        self.sa3 = shared_mlp((3 + w2[-1], *SA3_WIDTHS))
-        self.fc = shared_mlp((SA3_WIDTHS[-1], *FC_WIDTHS))
+        self.sa3 = shared_mlp((3 + w2[-1], *sa3_widths))
+        self.fc = shared_mlp((sa3_widths[-1], *fc_widths))
+        self.feature_dim = fc_widths[-1]
 
     def forward(self, cloud: torch.Tensor) -> torch.Tensor:
         lead, (n, c) = cloud.shape[:-2], cloud.shape[-2:]
@@ -123,4 +126,4 @@ class PointNet2Encoder(nn.Module):
         xyz, features = self.sa1(x[..., :3], x)
         xyz, features = self.sa2(xyz, features)
         pooled = self.sa3(torch.cat([xyz, features], -1)).amax(-2)  # SA3 groups all, xyz from the origin
-        return self.fc(pooled).reshape(*lead, FEATURE_DIM)
+        return self.fc(pooled).reshape(*lead, self.feature_dim)

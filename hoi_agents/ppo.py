@@ -14,7 +14,6 @@ backend seeds the remote envs but not their sampling RNG).
 
 from __future__ import annotations
 
-import csv
 import time
 from pathlib import Path
 
@@ -224,7 +223,7 @@ class PPOTrainer:
 
         cfg = self.cfg
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        _truncate_progress(self.run_dir / PROGRESS, self.iteration)
+        checkpoint.truncate_progress(self.run_dir / PROGRESS, self.iteration)
         writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
         rows = []
         bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="PPO iterations", disable=not progress)
@@ -242,7 +241,7 @@ class PPOTrainer:
                        "std": self._std(),
                        "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0)}
                 rows.append(row)
-                _append_progress(self.run_dir / PROGRESS, row)
+                checkpoint.append_progress(self.run_dir / PROGRESS, row)
                 for k, v in row.items():
                     if k != "iteration":
                         writer.add_scalar(k, v, self.iteration)
@@ -312,28 +311,3 @@ def episode_stats(data: TensorDict) -> dict:
     return {"episode_return": float(returns.mean()) if len(returns) else float("nan"),
             "step_reward": float(data["next", "reward"].mean()), "episodes": int(done.sum()),
             "early_end": float((steps < full).float().mean()) if len(steps) else 0.0}
-
-
-def _append_progress(path: Path, row: dict) -> None:
-    new = not path.exists()
-    with path.open("a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(row))
-        if new:
-            w.writeheader()
-        w.writerow(row)
-
-
-def _truncate_progress(path: Path, iteration: int) -> None:
-    """Drop rows after ``iteration`` (a resumed run rewrites what followed its checkpoint)."""
-    if not path.exists():
-        return
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    keep = [r for r in rows if int(r["iteration"]) <= iteration]
-    if len(keep) == len(rows):
-        return
-    with path.open("w", newline="") as f:
-        if rows:
-            w = csv.DictWriter(f, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(keep)
