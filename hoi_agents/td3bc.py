@@ -1,0 +1,208 @@
+"""Stage-1 TD3 + BC training of the handover agent (SPEC §3 "Agent"; ``hoi train handover --algo td3bc``).
+
+An iteration is one stage-1 episode (:class:`hoi_agents.handover_stage1.Stage1Collector`: expert or
+RL, home or a random start, DART, DAgger) added to a TorchRL ``TensorDictReplayBuffer``
+(``LazyTensorStorage``, ``buffer_size`` transitions), then ``update_ratio`` × its transitions
+updates (:class:`hoi_agents.td3bc_loss.TD3BCLearner`: TorchRL's ``TD3Loss`` + BC, ``SoftUpdate``)
+on batches of ``batch_size`` once the buffer holds that many. Every ``eval_every`` iterations the
+actor (with the expert's grasp decision, :class:`hoi_agents.handover_policy.ActorPolicy`) runs the
+handover benchmark's episode on each of the run's scenes (sequential, the human moving).
+
+Outputs in the run folder: ``progress.csv`` and TensorBoard (``tb/``) one row per iteration,
+``checkpoint.pt`` every ``checkpoint_every`` iterations and at the end (atomic), with the replay
+buffer dumped beside it (``buffer-<iteration>/``, TorchRL's ``dumps``; the checkpoint names its
+folder, older ones are removed after the checkpoint is written).
+
+Determinism and resume: each iteration draws its episode from a generator seeded by (seed,
+iteration), and seeds torch (TD3's target noise) and the buffer's sampler from them, so a run resumed
+from its checkpoint (weights, optimizers, update count, buffer) reproduces the uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import torch
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from hoi_agents import checkpoint
+from hoi_agents.config import differences, from_dict, to_dict
+from hoi_agents.handover_config import TD3BCConfig
+from hoi_agents.handover_models import make_actor, make_critics
+from hoi_agents.handover_policy import ActorPolicy
+from hoi_agents.handover_stage1 import Stage1Collector
+from hoi_agents.ppo import CHECKPOINT, PROGRESS, iteration_seed
+from hoi_agents.td3bc_loss import TD3BCLearner
+from hoi_gym.envs.handover import HandoverEnv
+from hoi_gym.handover_benchmark import run_episode
+
+BUFFER = "buffer-{}"
+LOSSES = ("loss_qvalue", "q", "loss_bc", "loss_ddpg")
+
+
+class TD3BCTrainer:
+    """Builds the env, agent, learner and buffer for ``cfg``; ``train()`` runs to ``cfg.iterations``
+    (module docstring). ``resume=True`` continues from ``run_dir/checkpoint.pt``; ``cfg`` must match
+    the checkpoint's config except ``RESUMABLE`` (ValueError naming the others). ``close()``, or
+    leaving a ``with`` block, closes the env."""
+
+    RESUMABLE = ("iterations", "checkpoint_every", "eval_every")  # fields a resumed run may change
+
+    def __init__(self, cfg: TD3BCConfig, run_dir: str | Path, resume: bool = False):
+        self.run_dir = Path(run_dir)
+        cfg.validate()
+        state = None
+        if resume:
+            state = checkpoint.load(self.checkpoint_path)
+            changed = differences(from_dict(TD3BCConfig, state["config"]), cfg, ignore=self.RESUMABLE)
+            if changed:
+                raise ValueError(f"{self.run_dir} holds a run with other settings ("
+                                 + ", ".join(f"{n}: {a!r} in the run, {b!r} asked" for n, a, b in changed)
+                                 + "); resume it with its own settings or start a new run in another folder")
+        elif self.checkpoint_path.exists():
+            raise FileExistsError(f"{self.run_dir} already holds a run; pass resume=True (--resume) or pick a new folder")
+        self.cfg = cfg
+        torch.set_num_threads(cfg.torch_threads)
+        self.env = HandoverEnv(**cfg.env.env_kwargs())
+        torch.manual_seed(cfg.seed)
+        t = cfg.td3
+        self.actor = make_actor(cfg.proprio, cfg.net)
+        self.learner = TD3BCLearner(self.actor, make_critics(cfg.proprio, 2, cfg.net), gamma=t.gamma, tau=t.tau,
+                                    lr=t.lr, encoder_lr=t.encoder_lr, policy_delay=t.policy_delay,
+                                    bc_weight=t.bc_weight, policy_noise=t.policy_noise, noise_clip=t.noise_clip)
+        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(t.buffer_size), batch_size=t.batch_size)
+        self.policy = ActorPolicy(self.actor, cfg.net.points)
+        self.collector = Stage1Collector(self.env, self.policy, cfg.stage1, t.explore_noise)
+        self.iteration, self.frames = 0, 0
+        self._recent: deque[tuple[bool, bool]] = deque(maxlen=20)  # (rl, success) of the last episodes: the bar
+        if state is not None:
+            self._load_state(state)
+        self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
+
+    @classmethod
+    def saved_config(cls, run_dir: str | Path) -> TD3BCConfig:
+        """The config of the run in ``run_dir`` (FileNotFoundError / ValueError: no readable checkpoint)."""
+        return from_dict(TD3BCConfig, checkpoint.load(Path(run_dir) / CHECKPOINT)["config"])
+
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.run_dir / CHECKPOINT
+
+    def __enter__(self) -> "TD3BCTrainer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.env.close()
+
+    # ------------------------------------------------------------------ state
+
+    def _load_state(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.learner.load_state_dict(state["learner"])
+        self.buffer.loads(self.run_dir / state["buffer"])
+        self.iteration, self.frames = state["iteration"], state["frames"]
+
+    def save(self) -> Path:
+        """The checkpoint and the buffer (module docstring); returns the checkpoint's path."""
+        name = BUFFER.format(self.iteration)
+        folder = self.run_dir / name
+        if folder.exists():  # left by a run that stopped before its checkpoint named it
+            shutil.rmtree(folder)
+        self.buffer.dumps(folder)
+        path = checkpoint.save_atomic({"config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames,
+                                       "actor": self.actor.state_dict(), "learner": self.learner.state_dict(),
+                                       "buffer": name}, self.checkpoint_path)
+        for old in self.run_dir.glob(BUFFER.format("*")):
+            if old.name != name:
+                shutil.rmtree(old)
+        self.saved_iteration = self.iteration
+        return path
+
+    # ------------------------------------------------------------------ one iteration
+
+    def step(self) -> dict:
+        """One iteration (module docstring); returns its progress row."""
+        cfg, seed = self.cfg, iteration_seed(self.cfg.seed, self.iteration)
+        t0 = time.perf_counter()
+        data, episode = self.collector.episode(np.random.default_rng([cfg.seed, self.iteration]))
+        self.buffer.extend(data)
+        t1 = time.perf_counter()
+        torch.manual_seed(seed)
+        self.buffer.set_rng(torch.Generator().manual_seed(seed + 1))
+        logs = {k: [] for k in LOSSES}
+        if len(self.buffer) >= cfg.td3.batch_size:
+            for _ in range(round(cfg.td3.update_ratio * len(data))):
+                for k, v in self.learner.update(self.buffer.sample()).items():
+                    logs[k].append(v)
+        t2 = time.perf_counter()
+        self.frames += len(data)
+        self.iteration += 1
+        evaluated = cfg.eval_every and self.iteration % cfg.eval_every == 0
+        self._recent.append((episode["rl"], episode["success"]))
+        return {"iteration": self.iteration, "frames": self.frames, "rl": int(episode["rl"]),
+                "random_start": int(episode["random_start"]), "steps": episode["steps"], "labels": episode["labels"],
+                "success": int(episode["success"]), "status": episode["status"], "buffer": len(self.buffer),
+                "updates": self.learner.updates,
+                **{k: _mean(v) for k, v in logs.items()},
+                "eval_success": self.evaluate() if evaluated else math.nan,
+                "collect_s": t1 - t0, "update_s": t2 - t1}
+
+    def evaluate(self) -> float:
+        """Success share of the actor (expert grasp) over the run's scenes, one benchmark episode each
+        (sequential: the human moves until its stop time; seed = the scene's index)."""
+        return float(np.mean([run_episode(self.env, self.policy, i, seed=i).success
+                              for i in range(len(self.env.scenes))]))
+
+    # ------------------------------------------------------------------ loop
+
+    def train(self, progress: bool = True) -> list[dict]:
+        """Run to ``cfg.iterations``; returns the rows written to progress.csv this call."""
+        from torch.utils.tensorboard import SummaryWriter
+        from tqdm import tqdm
+
+        cfg = self.cfg
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        checkpoint.truncate_progress(self.run_dir / PROGRESS, self.iteration)
+        writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
+        rows = []
+        bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="TD3+BC stage 1 episodes", disable=not progress)
+        try:
+            while self.iteration < cfg.iterations:
+                row = self.step()
+                rows.append(row)
+                checkpoint.append_progress(self.run_dir / PROGRESS, row)
+                for k, v in row.items():
+                    if k not in ("iteration", "status") and not (isinstance(v, float) and math.isnan(v)):
+                        writer.add_scalar(k, v, self.iteration)
+                bar.update(1)
+                bar.set_postfix(self._postfix(row))
+                if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
+                    self.save()
+        finally:
+            bar.close()
+            writer.close()
+        return rows
+
+    def _postfix(self, row: dict) -> dict:
+        """The bar's figures: success of the last RL / expert episodes, the last BC loss, the buffer size."""
+        rl = [s for r, s in self._recent if r]
+        expert = [s for r, s in self._recent if not r]
+        out = {"rl": f"{np.mean(rl):.2f}" if rl else "-", "expert": f"{np.mean(expert):.2f}" if expert else "-",
+               "bc": f"{row['loss_bc']:.4f}", "buffer": row["buffer"]}
+        if not math.isnan(row["eval_success"]):
+            out["eval"] = f"{row['eval_success']:.2f}"
+        return out
+
+
+def _mean(values: list[float]) -> float:
+    """The mean of the values that are not NaN (NaN if none is)."""
+    values = [v for v in values if not math.isnan(v)]
+    return float(np.mean(values)) if values else math.nan

@@ -1,0 +1,125 @@
+"""The handover agent's learning step (SPEC §3 "Agent"): TorchRL's ``TD3Loss`` (twin critics, smooth-L1
+Bellman error, clipped target-policy noise, min over the target twins) with a behaviour-cloning term
+added to its actor loss, ``λ L_BC + (1 − λ) L_DDPG``; ``SoftUpdate`` for the targets, policy delay.
+
+L_BC (GA-DDPG's, SPEC: "BC as L1 between predicted and expert actions on 6 gripper control
+points"): each action (a delta end-effector pose, :func:`hoi_gym.robot.action_to_delta`) moves the
+gripper's control points from the current end-effector frame; the loss is the L1 distance of the
+two moved point sets (summed over x, y, z, averaged over the points), averaged over the batch rows
+that carry an expert label (``expert_mask``: expert steps and DAgger relabels).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.objectives import SoftUpdate, TD3Loss
+
+from hoi_agents.handover_models import ACTION
+from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION
+from hoi_gym.robot.layout import FINGER_OPEN
+from hoi_gym.robot.panda import HAND_TO_FINGER, TCP_OFFSET
+
+EXPERT_ACTION, EXPERT_MASK = "expert_action", "expert_mask"
+# GA-DDPG's six gripper points at our Panda's sizes, fingers open, in the end-effector (hand) frame [m]:
+# the hand's origin twice, the two finger bases, the two fingertips (the fingers open along y)
+GRIPPER_POINTS = torch.tensor([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0],
+                               [0.0, FINGER_OPEN, HAND_TO_FINGER], [0.0, -FINGER_OPEN, HAND_TO_FINGER],
+                               [0.0, FINGER_OPEN, TCP_OFFSET], [0.0, -FINGER_OPEN, TCP_OFFSET]])
+
+
+def euler_xyz_matrix(angles: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) rotation matrices of Euler angles (..., 3) [rad] about the fixed x, y, z axes in
+    that order, R = Rz Ry Rx (the env's action convention: scipy's ``from_euler("xyz")``)."""
+    c, s = angles.cos(), angles.sin()
+    (ca, cb, cc), (sa, sb, sc) = c.unbind(-1), s.unbind(-1)
+    rows = [[cb * cc, sa * sb * cc - ca * sc, ca * sb * cc + sa * sc],
+            [cb * sc, sa * sb * sc + ca * cc, ca * sb * sc - sa * cc],
+            [-sb, sa * cb, ca * cb]]
+    return torch.stack([torch.stack(row, -1) for row in rows], -2)
+
+
+def control_points(action: torch.Tensor) -> torch.Tensor:
+    """(..., 6, 3): ``GRIPPER_POINTS`` moved by the delta pose of each action (..., 6) in [-1, 1]
+    (translation × ``MAX_TRANSLATION``, Euler angles × ``MAX_ROTATION``), in the current
+    end-effector frame [m]: p' = R p + t."""
+    points = GRIPPER_POINTS.to(action)
+    rot = euler_xyz_matrix(action[..., 3:] * MAX_ROTATION)
+    return points @ rot.transpose(-1, -2) + (action[..., None, :3] * MAX_TRANSLATION)
+
+
+def bc_loss(action: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Scalar L_BC: the control points' L1 distance (summed over xyz, mean over the points) between
+    ``action`` and ``expert_action`` (B, 6), averaged over the rows where ``mask`` (B,) or (B, 1)
+    is true (0 where none is)."""
+    error = (control_points(action) - control_points(expert_action)).abs().sum(-1).mean(-1)
+    mask = mask.reshape(error.shape).to(error.dtype)
+    return (error * mask).sum() / mask.sum().clamp(min=1.0)
+
+
+def _groups(params: TensorDictBase, lr: float, encoder_lr: float) -> list[dict]:
+    """Adam parameter groups: the PointNet++ encoder's at ``encoder_lr``, the rest at ``lr``."""
+    named = params.flatten_keys(".").items()
+    encoder = [p for k, p in named if ".encoder." in f".{k}."]
+    rest = [p for k, p in named if ".encoder." not in f".{k}."]
+    return [{"params": encoder, "lr": encoder_lr}, {"params": rest, "lr": lr}]
+
+
+class TD3BCLearner:
+    """TD3 + BC updates of ``actor`` and the twin ``critics`` (hoi_agents.handover_models).
+
+    ``update(batch)``: one critic step on TD3's value loss; every ``policy_delay``-th call also an
+    actor step on ``bc_weight · L_BC + (1 − bc_weight) · L_DDPG`` and a soft target update (``tau``).
+    The batch holds the actor's and critics' input keys, ``action``, ``expert_action`` (B, 6),
+    ``expert_mask`` (B, 1) and TorchRL's ``next`` entries (reward, done, terminated, observation)."""
+
+    def __init__(self, actor, critics, gamma: float, tau: float, lr: float, encoder_lr: float, policy_delay: int,
+                 bc_weight: float, policy_noise: float, noise_clip: float):
+        self.loss = TD3Loss(actor, critics, num_qvalue_nets=len(critics), action_spec=actor.spec,
+                            policy_noise=policy_noise, noise_clip=noise_clip, loss_function="smooth_l1")
+        self.loss.make_value_estimator(gamma=gamma)
+        self.target = SoftUpdate(self.loss, tau=tau)
+        self.actor_optim = torch.optim.Adam(_groups(self.loss.actor_network_params, lr, encoder_lr))
+        self.critic_optim = torch.optim.Adam(_groups(self.loss.qvalue_network_params, lr, encoder_lr))
+        self.policy_delay, self.bc_weight = policy_delay, bc_weight
+        self.updates = 0
+
+    def bc(self, batch: TensorDictBase) -> torch.Tensor:
+        """L_BC of the actor (the loss' parameters) on ``batch``."""
+        loss = self.loss
+        with loss.actor_network_params.to_module(loss.actor_network):
+            action = loss.actor_network(batch.select(*loss.actor_network.in_keys).clone())[ACTION]
+        return bc_loss(action, batch[EXPERT_ACTION], batch[EXPERT_MASK])
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """One update (class docstring); returns its losses (the actor's NaN on a critic-only step)."""
+        loss_q, meta = self.loss.value_loss(batch)
+        self.critic_optim.zero_grad()
+        loss_q.backward()
+        self.critic_optim.step()
+        logs = {"loss_qvalue": float(loss_q), "q": float(meta["pred_value"].mean()),
+                "loss_bc": math.nan, "loss_ddpg": math.nan}
+        if self.updates % self.policy_delay == 0:
+            loss_bc = self.bc(batch)
+            # bc_weight 1 (BC alone): the critics' forward for L_DDPG is skipped
+            loss_ddpg = self.loss.actor_loss(batch)[0] if self.bc_weight < 1 else torch.zeros(())
+            total = self.bc_weight * loss_bc + (1.0 - self.bc_weight) * loss_ddpg
+            self.actor_optim.zero_grad()
+            total.backward()
+            self.actor_optim.step()
+            self.target.step()
+            logs.update(loss_bc=float(loss_bc), loss_ddpg=float(loss_ddpg))
+        self.updates += 1
+        return logs
+
+    def state_dict(self) -> dict:
+        return {"loss": self.loss.state_dict(), "actor_optim": self.actor_optim.state_dict(),
+                "critic_optim": self.critic_optim.state_dict(), "updates": self.updates}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.actor_optim.load_state_dict(state["actor_optim"])
+        self.critic_optim.load_state_dict(state["critic_optim"])
+        self.updates = state["updates"]
