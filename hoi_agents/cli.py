@@ -5,13 +5,18 @@
                      [--env.flat true] [--ppo.lr 3e-4] [--workers 2] ...
     hoi eval dgrasp [--policy runs/dgrasp/checkpoint.pt | bundled] [--splits train test]
                     [--baselines] [--motion --goals 100] [--out runs/dgrasp/dgrasp_eval]
-    hoi eval handover [--policy expert | expert-no-hand] [--setting sequential simultaneous]
-                      [--split s0] [--subset test] [--out out/handover_expert_s0_test]
+    hoi train handover --run-dir runs/handover [--algo td3bc] [--preset cpu | spec] [--resume]
+                       [--iterations 1000] [--env.subset test --env.scenes 2 29 30] [--td3.bc-weight 1]
+                       [--stage1.explore-ratio 0.5] [--net.points 256] [--eval-every 20] ...
+    hoi eval handover [--policy expert | expert-no-hand | runs/handover/checkpoint.pt]
+                      [--setting sequential simultaneous] [--split s0] [--subset test] [--scenes 2 29 30]
+                      [--out out/handover_expert_s0_test]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
 
 The tasks and algorithms are those of ``hoi_agents.registry``. Every field of the algorithm's run
-config (PPO: ``hoi_agents.config.TrainConfig``) and of the task's env config is a flag (nested
-fields as ``--env.x``, ``--ppo.x``, underscores written as dashes). Bad input ends with one line
+config (PPO: ``hoi_agents.config.TrainConfig``; TD3 + BC: ``hoi_agents.handover_config.TD3BCConfig``)
+and of the task's env config is a flag (nested fields as ``--env.x``, ``--ppo.x``, underscores
+written as dashes); ``--preset`` (where the algorithm has presets) sets a new run's defaults first. Bad input ends with one line
 ``hoi: error: ...`` and exit code 1 before any work starts; training stops its worker processes on
 every way out.
 """
@@ -148,7 +153,8 @@ def config_from_args(args: argparse.Namespace, base=None):
     """``base`` (default: the run config of the command's task and algorithm) with every flag that
     was given applied; exits with ``hoi: error: --flag ...`` for a value outside its domain."""
     if base is None:
-        base = registry.run_config(registry.TASKS[args.task], registry.ALGORITHMS[args.algo])
+        base = registry.run_config(registry.TASKS[args.task], registry.ALGORITHMS[args.algo],
+                                   getattr(args, "preset", None))
     cfg = _apply(base, vars(args))
     try:
         cfg.validate(spell=flag)
@@ -190,6 +196,8 @@ def train(args: argparse.Namespace) -> None:
     if run_dir.exists() and not run_dir.is_dir():
         raise CLIError(f"--run-dir {run_dir} is a file, not a folder")
     if args.resume:  # the run's own settings; flags that would change them are refused
+        if getattr(args, "preset", None) is not None:
+            raise CLIError("--preset sets a new run's defaults; --resume continues with the run's own: drop --preset")
         with expected(ValueError):
             saved = trainer_class.saved_config(run_dir)
         cfg = config_from_args(args, base=saved)
@@ -199,7 +207,7 @@ def train(args: argparse.Namespace) -> None:
                            + ", ".join(f"{flag(n)} {_show(b)} (the run's: {_show(a)})" for n, a, b in changed)
                            + "; drop them, or start a new run in another --run-dir")
     else:
-        cfg = config_from_args(args, base=registry.run_config(task, algorithm))
+        cfg = config_from_args(args, base=registry.run_config(task, algorithm, getattr(args, "preset", None)))
     with expected(ValueError, gymnasium.error.Error):  # bad env settings, unknown gym id, ...
         trainer = trainer_class(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
     with trainer:  # every way out of this block stops the collector's workers
@@ -242,26 +250,32 @@ def plot(args: argparse.Namespace) -> None:
 
 def parser(algorithm: str = registry.DEFAULT_ALGORITHM) -> argparse.ArgumentParser:
     """``hoi``'s parser: ``train`` and ``eval`` subcommands for the registered tasks (the train
-    flags those of ``algorithm``, which decides them), and ``plot``."""
-    algo = registry.ALGORITHMS[algorithm]
+    flags those of ``algorithm``, which decides them; a task it does not train gets its own
+    default's), and ``plot``."""
     p = argparse.ArgumentParser(prog="hoi", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
 
     t = sub.add_parser("train", help="train a policy").add_subparsers(dest="task", required=True)
     for task in (t for t in registry.TASKS.values() if t.config is not None):
+        algo = registry.ALGORITHMS[algorithm if task.trains_with(algorithm) else task.default_algorithm()]
         cfg = registry.run_config(task, algo)
         tp = t.add_parser(task.name, help=f"{task.summary}: {', '.join(task.gym_ids)}",
                           description=f"{algo.summary} on {task.summary} ({', '.join(task.gym_ids)}). Each config "
                                       f"flag defaults to {type(cfg).__name__} (--env.*: {task.config.__name__}); "
                                       "with --resume, to the run's own config.")
-        tp.add_argument("--algo", default=algorithm, choices=list(registry.ALGORITHMS),
+        algos = [a for a in registry.ALGORITHMS.values() if task.trains_with(a.name)]
+        tp.add_argument("--algo", default=algo.name, choices=[a.name for a in algos],
                         help="training algorithm, whose flags follow: "
-                             + ", ".join(f"{a.name} ({a.summary})" for a in registry.ALGORITHMS.values())
-                             + f" (default: {registry.DEFAULT_ALGORITHM})")
+                             + ", ".join(f"{a.name} ({a.summary})" for a in algos)
+                             + f" (default: {task.default_algorithm()})")
+        if algo.presets:
+            tp.add_argument("--preset", default=None, choices=list(algo.presets),
+                            help="a new run's defaults, before the flags given: " + ", ".join(algo.presets)
+                                 + f" (default: the config's own, {next(iter(algo.presets))})")
         tp.add_argument("--run-dir", required=True, help="output folder: checkpoint.pt, progress.csv, tb/, config.json")
         tp.add_argument("--resume", action="store_true",
                         help="continue the run in --run-dir from its checkpoint, with its own settings (only "
-                             "--iterations and --checkpoint-every may change)")
+                             "its length and intervals, --iterations, --checkpoint-every, ..., may change)")
         tp.add_argument("--quiet", action="store_true", help="no progress bar")
         _add_fields(tp, cfg)
         tp.set_defaults(func=train)
@@ -291,11 +305,16 @@ def _chosen_algorithm(argv: list[str]) -> str:
             raise CLIError(f"unknown task {argv[1]!r} for hoi {command}; registered: {', '.join(names)}")
     if command != "train":
         return registry.DEFAULT_ALGORITHM
+    task = registry.TASKS.get(argv[1]) if len(argv) > 1 else None
     pre = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
-    pre.add_argument("--algo", default=registry.DEFAULT_ALGORITHM)
+    pre.add_argument("--algo", default=None)
     name = pre.parse_known_args(argv)[0].algo
+    if name is None:
+        return task.default_algorithm() if task is not None else registry.DEFAULT_ALGORITHM
     if name not in registry.ALGORITHMS:
         raise CLIError(f"unknown algorithm {name!r} (--algo); registered: {', '.join(registry.ALGORITHMS)}")
+    if task is not None and not task.trains_with(name):
+        raise CLIError(f"--algo {name} does not train {task.name}; its algorithms: {', '.join(task.algorithms)}")
     return name
 
 

@@ -1,8 +1,11 @@
 """``hoi eval handover``: a policy through the handover benchmark of ``hoi_gym.handover_benchmark``
-(HandoverSim's table) in one or both settings on one split's subset; writes <out>.json and <out>.md.
+(HandoverSim's table) in one or both settings on one split's subset (or some of its scenes);
+writes <out>.json and <out>.md.
 
-Policies: ``expert`` (:class:`hoi_gym.experts.HandoverExpert`) and ``expert-no-hand`` (its "no hand
-awareness" variant). Learned handover policies (TD3+BC) join this list when they exist.
+Policies: ``expert`` (:class:`hoi_gym.experts.HandoverExpert`), ``expert-no-hand`` (its "no hand
+awareness" variant), or the path of a ``hoi train handover --algo td3bc`` checkpoint: its actor
+(:class:`hoi_agents.handover_policy.ActorPolicy`), whose grasp decision is the expert's until the
+learned grasp predictor of issue 15 exists.
 """
 
 from __future__ import annotations
@@ -10,11 +13,12 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import Callable
 
 from hoi_gym.envs.handover import SETTINGS
 from hoi_gym.experts import ExpertConfig, HandoverExpert
 from hoi_gym.handover_benchmark import benchmark, write_report
-from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS
+from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
 from hoi_agents.evaluate import check_out
 
 POLICIES = {"expert": lambda: HandoverExpert(),
@@ -23,37 +27,60 @@ POLICIES = {"expert": lambda: HandoverExpert(),
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``hoi eval handover``."""
-    parser.add_argument("--policy", default="expert", choices=list(POLICIES),
-                        help="the policy: expert (hand-aware grasp planner) or expert-no-hand (default: expert)")
+    parser.add_argument("--policy", default="expert",
+                        help="the policy: expert (hand-aware grasp planner), expert-no-hand, or a TD3 + BC "
+                             "checkpoint (hoi train handover; its grasp decision is the expert's) (default: expert)")
     parser.add_argument("--setting", nargs="+", default=["sequential"], choices=list(SETTINGS),
                         help="sequential (the robot moves once the human stops) and/or simultaneous")
     parser.add_argument("--split", default="s0", choices=list(SPLIT_KINDS), help="scene split (default: s0)")
     parser.add_argument("--subset", default="test", choices=[*SUBSETS, "all"], help="subset of the split (default: test)")
+    parser.add_argument("--scenes", nargs="+", type=int, default=None,
+                        help="only these scenes (indices into the subset; default: all)")
     parser.add_argument("--limit", type=int, default=None, help="only the first N scenes (default: all)")
     parser.add_argument("--out", default=None,
                         help="output stem: <out>.json and <out>.md (default: out/handover_<policy>_<split>_<subset>)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def prepare_args(args: argparse.Namespace) -> Path:
-    """Every input check before the first episode: ``--limit`` and ``--out`` (writable); returns the out stem."""
+def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
+    """Every input check before the first episode: the policy (a name, or a checkpoint that loads),
+    ``--scenes``, ``--limit`` and ``--out`` (writable); returns the policy factory, its label in the
+    table, the benchmark's env kwargs and the out stem."""
     if args.limit is not None and args.limit < 1:
         raise ValueError(f"--limit must be positive, got {args.limit}")
-    out = Path(args.out) if args.out else Path("out") / f"handover_{args.policy}_{args.split}_{args.subset}"
+    if args.policy in POLICIES:
+        make, label = POLICIES[args.policy], args.policy
+    else:
+        from hoi_agents.handover_policy import load_actor_policy
+
+        if not Path(args.policy).is_file():
+            raise FileNotFoundError(f"--policy {args.policy}: neither {', '.join(POLICIES)} nor a checkpoint file")
+        policy = load_actor_policy(args.policy)
+        make, label = (lambda: policy), policy.name
+    env_kwargs = {}
+    if args.scenes is not None:
+        every = load_handover_set("ycb", args.split, args.subset)
+        bad = [i for i in args.scenes if not 0 <= i < len(every)]
+        if bad:
+            raise ValueError(f"--scenes {bad}: the {args.split} {args.subset} subset has scenes 0-{len(every) - 1}")
+        env_kwargs["scenes"] = [every[i] for i in args.scenes]
+    stem = args.policy if args.policy in POLICIES else "td3bc"
+    out = Path(args.out) if args.out else Path("out") / f"handover_{stem}_{args.split}_{args.subset}"
     check_out(out)
-    return out
+    return make, label, env_kwargs, out
 
 
-def run_args(args: argparse.Namespace, out: Path) -> None:
+def run_args(args: argparse.Namespace, prepared: tuple[Callable, str, dict, Path]) -> None:
     """The benchmark rows of the policy in each setting; prints the table."""
+    make, name, env_kwargs, out = prepared
     start = time.perf_counter()
     rows, episodes = {}, {}
     for setting in args.setting:
-        label = f"{args.policy}, {setting}, {args.split} {args.subset}"
-        rows[label], episodes[label] = benchmark(POLICIES[args.policy](), setting, args.split, args.subset,
-                                                 args.limit, show_progress=not args.quiet)
-    meta = {"policy": args.policy, "split": args.split, "subset": args.subset, "limit": args.limit,
-            "wall_clock_s": round(time.perf_counter() - start, 1)}
+        label = f"{name}, {setting}, {args.split} {args.subset}"
+        rows[label], episodes[label] = benchmark(make(), setting, args.split, args.subset, args.limit,
+                                                 show_progress=not args.quiet, **env_kwargs)
+    meta = {"policy": args.policy, "split": args.split, "subset": args.subset, "scenes": args.scenes,
+            "limit": args.limit, "wall_clock_s": round(time.perf_counter() - start, 1)}
     write_report(rows, episodes, out, meta)
     print(Path(f"{out}.md").read_text())
     print(f"wrote {out}.json and {out}.md")

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Callable, ClassVar
 
 from hoi_agents.config import get
-from hoi_agents.handover_models import CPU_SIZES, NetSizes
+from hoi_agents.handover_sizes import CPU_SIZES, NetSizes
 from hoi_gym import checks
 from hoi_gym.envs.handover import CAMERA_SIZE
 from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set

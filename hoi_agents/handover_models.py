@@ -11,8 +11,8 @@ observation's entries at the root: ``points`` (..., 1024, 5), ``joints`` (..., 7
   such modules, handed to ``torchrl.objectives.TD3Loss`` as a list (it stacks their parameters;
   one module would be copied with re-sampled weights).
 
-Sizes (:class:`NetSizes`): SPEC §3's by default; ``CPU_SIZES`` is the smaller set ``hoi train
-handover`` trains with on a CPU (its docstring says what is shrunk and by how much).
+Sizes (:class:`hoi_agents.handover_sizes.NetSizes`): SPEC §3's by default; ``CPU_SIZES`` is the
+smaller set ``hoi train handover`` trains with on a CPU (what is shrunk and by how much: there).
 
 The goal pose is position [m] then a unit wxyz quaternion, in the end-effector frame of the points
 (``ee_pose``'s layout; GA-DDPG's head puts the quaternion first). Proprioception (``joints``,
@@ -22,19 +22,16 @@ whose policy sees only the point cloud (and the remaining step count, which this
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable
-
 import torch
 import torch.nn.functional as F
 from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import MLP, Actor, ValueOperator
 
-from hoi_agents.pointnet import FC_WIDTHS, SA1, SA2, SA3_WIDTHS, PointNet2Encoder
+from hoi_agents.handover_sizes import NetSizes
+from hoi_agents.pointnet import PointNet2Encoder
 from hoi_gym.robot.ik import ACTION_DIM
 from hoi_gym.robot.panda import ARM_JOINTS
-from hoi_gym.tasks.handover import N_POINTS
 
 POINTS, ACTION, Q_VALUE = "points", "action", "state_action_value"  # TD3Loss's action and value keys
 PROPRIO_KEYS = ("joints", "gripper_width", "ee_pose")
@@ -44,57 +41,6 @@ GOAL_DIM = 7
 ACTOR_GOAL, CRITIC_GOAL = "goal_pose", "critic_goal_pose"
 
 
-@dataclass(frozen=True)
-class NetSizes:
-    """The sizes of the handover agent's networks; the defaults are SPEC §3's (the thesis's)."""
-
-    points: int = N_POINTS                 # points per cloud the networks see: the env's 1,024, evenly
-                                           # subsampled (object / hand shares kept; subsample_points)
-    sa1_centres: int = SA1[0]              # SA1 farthest-point centres
-    sa1_radius: float = SA1[1]             # SA1 ball radius [m]
-    sa1_samples: int = SA1[2]              # SA1 points per ball
-    sa1_widths: tuple[int, ...] = SA1[3]   # SA1 MLP widths after its input
-    sa2_centres: int = SA2[0]
-    sa2_radius: float = SA2[1]
-    sa2_samples: int = SA2[2]
-    sa2_widths: tuple[int, ...] = SA2[3]
-    sa3_widths: tuple[int, ...] = SA3_WIDTHS  # global SA3 MLP widths after its input
-    fc_widths: tuple[int, ...] = FC_WIDTHS    # the encoder's FC head; the last is the embedding size
-    actor_hidden: int = 256                # the actor's 2 hidden layers
-    critic_hidden: int = 256               # each critic's 3 hidden layers (its aux branch: 2)
-
-    def encoder(self, channels: int) -> PointNet2Encoder:
-        """A PointNet++ of these sizes on clouds of ``channels`` per point."""
-        return PointNet2Encoder(channels, (self.sa1_centres, self.sa1_radius, self.sa1_samples, self.sa1_widths),
-                                (self.sa2_centres, self.sa2_radius, self.sa2_samples, self.sa2_widths),
-                                self.sa3_widths, self.fc_widths)
-
-    def validate(self, spell: Callable[[str], str] = str) -> None:
-        """ValueError naming the first size outside its domain as ``spell(name)``."""
-        if not (isinstance(self.points, int) and 1 <= self.points <= N_POINTS):
-            raise ValueError(f"{spell('points')} must be in [1, {N_POINTS}], got {self.points!r}")
-        for name in ("sa1_centres", "sa1_samples", "sa2_centres", "sa2_samples", "actor_hidden", "critic_hidden"):
-            if not (isinstance(getattr(self, name), int) and getattr(self, name) > 0):
-                raise ValueError(f"{spell(name)} must be a positive integer, got {getattr(self, name)!r}")
-        for name in ("sa1_radius", "sa2_radius"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{spell(name)} must be > 0, got {getattr(self, name)!r}")
-        for name in ("sa1_widths", "sa2_widths", "sa3_widths", "fc_widths"):
-            widths = getattr(self, name)
-            if not widths or not all(isinstance(w, int) and w > 0 for w in widths):
-                raise ValueError(f"{spell(name)} needs one or more positive widths, got {widths!r}")
-
-
-# What `hoi train handover` trains with on this CPU (SPEC's sizes: NetSizes()); forward + backward
-# of the stage-1 update at batch 32: CHANGELOG, benchmarks/handover_training.py
-# of it: points 1024 -> 256, SA1 32 -> 16 centres, 64 -> 16 samples, MLP [64, 64, 128] -> [32, 64], SA2 32 -> 8
-# centres, 128 -> 16 samples, [128, 256] -> [64, 128], SA3 [256, 512] -> [128, 256], FC [1024, 512] -> [256, 128],
-# hidden layers 256 -> 128 (the radii are SPEC's): 1.5M -> 0.2M parameters per network
-CPU_SIZES = NetSizes(points=256, sa1_centres=16, sa1_samples=16, sa1_widths=(32, 64), sa2_centres=8,
-                     sa2_samples=16, sa2_widths=(64, 128), sa3_widths=(128, 256), fc_widths=(256, 128),
-                     actor_hidden=128, critic_hidden=128)
-
-
 def subsample_points(points: torch.Tensor, n: int) -> torch.Tensor:
     """(..., n, C): ``n`` evenly spaced rows of ``points`` (..., N, C), N >= n. The env's rows are
     random draws, object rows first then hand (896 + 128), so the shares of each class are kept."""
@@ -102,6 +48,13 @@ def subsample_points(points: torch.Tensor, n: int) -> torch.Tensor:
     if n == total:
         return points
     return points[..., torch.arange(n) * total // n, :]
+
+
+def encoder(sizes: NetSizes, channels: int) -> PointNet2Encoder:
+    """A PointNet++ of ``sizes`` on clouds of ``channels`` per point."""
+    return PointNet2Encoder(channels, (sizes.sa1_centres, sizes.sa1_radius, sizes.sa1_samples, sizes.sa1_widths),
+                            (sizes.sa2_centres, sizes.sa2_radius, sizes.sa2_samples, sizes.sa2_widths),
+                            sizes.sa3_widths, sizes.fc_widths)
 
 
 def goal_pose(raw: torch.Tensor) -> torch.Tensor:
@@ -120,7 +73,7 @@ class HandoverActor(nn.Module):
     def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM,
                  sizes: NetSizes = NetSizes()):
         super().__init__()
-        self.encoder = sizes.encoder(point_channels)
+        self.encoder = encoder(sizes, point_channels)
         hidden = sizes.actor_hidden
         self.trunk = _mlp(self.encoder.feature_dim + proprio_dim, hidden, hidden, 1, activate_last=True)  # 2 layers
         self.action_head = nn.Linear(hidden, action_dim)
@@ -137,7 +90,7 @@ class HandoverCritic(nn.Module):
     def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM,
                  sizes: NetSizes = NetSizes()):
         super().__init__()
-        self.encoder = sizes.encoder(point_channels + action_dim)
+        self.encoder = encoder(sizes, point_channels + action_dim)
         width, hidden = self.encoder.feature_dim + proprio_dim, sizes.critic_hidden
         self.q = _mlp(width, 1, hidden, 3)
         self.goal_head = _mlp(width, GOAL_DIM, hidden, 2)

@@ -20,12 +20,8 @@ import itertools
 import torch
 from torch import nn
 
-# SPEC §3: (centres, radius [m], samples, MLP widths after the input); GA-DDPG's code has one more
-# hidden layer in SA2 and SA3 ([128, 128, 128, 256], [256, 256, 256, 512])
-SA1 = (32, 0.02, 64, (64, 64, 128))
-SA2 = (32, 0.04, 128, (128, 256))
-SA3_WIDTHS = (256, 512)  # global: all points in one group
-FC_WIDTHS = (1024, 512)
+from hoi_agents.handover_sizes import FC_WIDTHS, SA1, SA2, SA3_WIDTHS
+
 
 
 def gather_points(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:

@@ -5,18 +5,21 @@ A task names its env config class (a dataclass: the run config's ``env``, its fi
 ``validate(spell)``), the Gymnasium ids it trains on and, if it has one, its evaluation. An algorithm
 names its run config class (a dataclass with an ``env`` field for the task's config, ``iterations``
 and ``validate(spell)``; its other fields are the flags, a nested dataclass's as ``--<field>.<name>``)
-and its trainer. Registering one adds its subcommand or ``--algo`` choice, with its flags, to ``hoi``.
+and its trainer, and may name presets (``--preset``: a new run's defaults before the flags). A task
+may restrict itself to some algorithms (the first its default). Registering one adds its subcommand
+or ``--algo`` choice, with its flags, to ``hoi``.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
-from dataclasses import dataclass
-from typing import Any, Callable
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
 
 from hoi_agents import evaluate, evaluate_handover
 from hoi_agents.config import DGraspTask, TrainConfig
+from hoi_agents.handover_config import PRESETS, HandoverTask, TD3BCConfig
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,13 @@ class Task:
     config: type | None              # its env config class, nested as the run config's env (None: eval only)
     gym_ids: tuple[str, ...]         # the Gymnasium ids it trains on
     evaluation: Evaluation | None = None
+    algorithms: tuple[str, ...] = ()  # the algorithms that train it, the first its default (empty: every one)
+
+    def default_algorithm(self) -> str:
+        return self.algorithms[0] if self.algorithms else DEFAULT_ALGORITHM
+
+    def trains_with(self, algorithm: str) -> bool:
+        return not self.algorithms or algorithm in self.algorithms
 
 
 @dataclass(frozen=True)
@@ -53,6 +63,7 @@ class Algorithm:
     summary: str                     # one line for --help
     config: type                     # its run config class
     trainer: str
+    presets: Mapping[str, Callable[[Any], Any]] = field(default_factory=dict)  # --preset NAME: run config -> run config
 
     def trainer_class(self) -> type:
         module, _, name = self.trainer.partition(":")
@@ -81,9 +92,11 @@ def _register(table: dict, entry):
     return entry
 
 
-def run_config(task: Task, algorithm: Algorithm) -> Any:
-    """The default run config of ``algorithm`` on ``task``."""
-    return algorithm.config(env=task.config())
+def run_config(task: Task, algorithm: Algorithm, preset: str | None = None) -> Any:
+    """The default run config of ``algorithm`` on ``task``, with ``preset`` (one of the algorithm's
+    presets) applied."""
+    cfg = algorithm.config(env=task.config())
+    return cfg if preset is None else algorithm.presets[preset](cfg)
 
 
 register_task(Task(
@@ -92,7 +105,10 @@ register_task(Task(
                evaluate.add_arguments, evaluate.prepare_args, evaluate.run_args)))
 register_algorithm(Algorithm("ppo", "PPO, the D-Grasp reference's", TrainConfig,
                              "hoi_agents.ppo:PPOTrainer"))
+register_algorithm(Algorithm("td3bc", "TD3 + BC, the handover agent's stage 1 (static human, the expert as teacher)",
+                             TD3BCConfig, "hoi_agents.td3bc:TD3BCTrainer", PRESETS))
 register_task(Task(
-    "handover", "human-to-robot handover", None, ("HOI/Handover-v0",),
+    "handover", "human-to-robot handover", HandoverTask, (HandoverTask.GYM_ID,),
     Evaluation("the handover benchmark (HandoverSim's table: success, contact / drop / timeout, times)",
-               evaluate_handover.add_arguments, evaluate_handover.prepare_args, evaluate_handover.run_args)))
+               evaluate_handover.add_arguments, evaluate_handover.prepare_args, evaluate_handover.run_args),
+    algorithms=("td3bc",)))

@@ -248,6 +248,12 @@ def test_eval_handover_checks_its_inputs_before_any_episode(tmp_path):
     assert "--limit must be positive" in error(["eval", "handover", "--limit", "0"])
     (tmp_path / "table.json").mkdir()
     assert "is a folder" in error(["eval", "handover", "--out", str(tmp_path / "table")])
-    with pytest.raises(SystemExit):  # argparse refuses an unknown policy
-        cli.main(["eval", "handover", "--policy", "oracle"])
-    assert "registered: dgrasp" in error(["train", "handover", "--run-dir", str(tmp_path)])
+    assert "--policy oracle: neither expert, expert-no-hand nor a checkpoint file" in error(
+        ["eval", "handover", "--policy", "oracle"])
+    (tmp_path / "not.pt").write_text("no checkpoint")
+    assert "not a readable hoi-agents checkpoint" in error(["eval", "handover", "--policy", str(tmp_path / "not.pt")])
+    assert "--scenes [40]: the s0 test subset has scenes 0-33" in error(["eval", "handover", "--scenes", "2", "40"])
+    assert "--algo ppo does not train handover; its algorithms: td3bc" in error(
+        ["train", "handover", "--algo", "ppo", "--run-dir", str(tmp_path)])
+    assert "--preset sets a new run's defaults" in error(
+        ["train", "handover", "--preset", "spec", "--resume", "--run-dir", str(tmp_path)])
