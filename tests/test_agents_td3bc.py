@@ -1,0 +1,157 @@
+"""The handover agent's stage-1 TD3 + BC (hoi_agents.td3bc and its parts): the control-point transform,
+BC alone on a fixed batch, a short stage-1 run end to end, exact resume, the CLI (train, Ctrl-C,
+resume, eval of the checkpoint)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+import torch
+from scipy.spatial.transform import Rotation
+from tensordict import TensorDict
+
+from hoi_agents import cli, td3bc
+from hoi_agents.handover_config import HandoverTask, Stage1Params, TD3BCConfig, TD3Params
+from hoi_agents.handover_models import ACTION, POINTS, make_actor, make_critics
+from hoi_agents.handover_sizes import NetSizes
+from hoi_agents.td3bc import TD3BCTrainer
+from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_MASK, GRIPPER_POINTS, TD3BCLearner, control_points
+from hoi_gym.robot.ik import action_to_delta
+
+pytestmark = pytest.mark.filterwarnings("ignore:No target network updater")
+
+TINY_NET = NetSizes(points=64, sa1_centres=8, sa1_samples=8, sa1_widths=(16,), sa2_centres=4, sa2_samples=8,
+                    sa2_widths=(16,), sa3_widths=(16,), fc_widths=(16,), actor_hidden=16, critic_hidden=16)
+# one s0 test scene the expert hands over (a cracker box), short episodes, small batches
+TINY = TD3BCConfig(env=HandoverTask(subset="test", scenes=(2,)), net=TINY_NET,
+                   td3=TD3Params(batch_size=8, buffer_size=300), stage1=Stage1Params(max_steps=6),
+                   iterations=4, checkpoint_every=2)
+TINY_FLAGS = ["--env.subset", "test", "--env.scenes", "2", "--td3.batch-size", "8", "--td3.buffer-size", "300",
+              "--stage1.max-steps", "6", "--net.points", "64", "--net.sa1-centres", "8", "--net.sa1-samples", "8",
+              "--net.sa1-widths", "16", "--net.sa2-centres", "4", "--net.sa2-samples", "8", "--net.sa2-widths", "16",
+              "--net.sa3-widths", "16", "--net.fc-widths", "16", "--net.actor-hidden", "16",
+              "--net.critic-hidden", "16", "--checkpoint-every", "2", "--quiet"]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_control_points_move_with_the_action_like_the_env():
+    actions = np.random.default_rng(0).uniform(-1, 1, (8, 6))
+    got = control_points(torch.tensor(actions)).numpy()
+    assert got.shape == (8, 6, 3)
+    for action, points in zip(actions, got):
+        translation, quat = action_to_delta(action)  # the env's own reading of an action
+        want = Rotation.from_quat(quat, scalar_first=True).apply(GRIPPER_POINTS.double().numpy()) + translation
+        np.testing.assert_allclose(points, want, atol=1e-12)
+    np.testing.assert_allclose(control_points(torch.zeros(6)).numpy(), GRIPPER_POINTS.numpy())
+
+
+def test_bc_alone_drives_the_actor_to_the_expert_on_a_fixed_batch():
+    """lambda = 1 on 16 clouds whose expert action depends on where the object is."""
+    torch.manual_seed(0)
+    g = torch.Generator().manual_seed(1)
+    b, n = 16, TINY_NET.points
+    centre = torch.rand(b, 1, 3, generator=g) * 0.2 - 0.1 + torch.tensor([0.0, 0.0, 0.3])
+    points = torch.cat([centre + 0.02 * torch.randn(b, n, 3, generator=g), torch.eye(2)[torch.zeros(b, n).long()]], -1)
+    expert = torch.cat([centre[:, 0] * 4, torch.zeros(b, 3)], -1).clamp(-1, 1)
+    mask = torch.ones(b, 1, dtype=torch.bool)
+    mask[::4] = False  # unlabelled rows do not count
+    flags = {k: torch.zeros(b, 1, dtype=torch.bool) for k in ("done", "terminated")}
+    batch = TensorDict({POINTS: points, ACTION: torch.rand(b, 6, generator=g) * 2 - 1, EXPERT_ACTION: expert,
+                        EXPERT_MASK: mask, "next": {POINTS: points, "reward": torch.zeros(b, 1), **flags}}, [b])
+    learner = TD3BCLearner(make_actor(sizes=TINY_NET), make_critics(sizes=TINY_NET), gamma=0.95, tau=1e-4, lr=3e-3,
+                           encoder_lr=3e-3, policy_delay=1, bc_weight=1.0, policy_noise=0.2, noise_clip=0.5)
+    before = float(learner.bc(batch).detach())
+    logs = [learner.update(batch) for _ in range(150)]
+    after = float(learner.bc(batch).detach())
+    assert after < 0.25 * before, (before, after)
+    assert all(log["loss_ddpg"] == 0.0 and math.isfinite(log["loss_qvalue"]) for log in logs)  # BC alone
+    corrupted = batch.clone()
+    corrupted[EXPERT_ACTION][~mask[:, 0]] = 1.0  # the unlabelled rows' labels are ignored
+    assert float(learner.bc(corrupted).detach()) == pytest.approx(after)
+
+
+def test_stage1_end_to_end_finite_losses_and_the_delayed_actor(tmp_path):
+    cfg = dataclasses.replace(TINY, iterations=6, eval_every=6)
+    with TD3BCTrainer(cfg, tmp_path / "run") as trainer:
+        rows = trainer.train(progress=False)
+        assert trainer.learner.updates == sum(r["steps"] for r in rows[1:])  # from the second episode on
+    assert [r["iteration"] for r in rows] == list(range(1, 7)) and rows[-1]["frames"] == sum(r["steps"] for r in rows)
+    assert {r["rl"] for r in rows} == {0, 1} and any(r["random_start"] for r in rows)
+    for r in rows[1:]:
+        assert all(math.isfinite(r[k]) for k in ("loss_qvalue", "q", "loss_bc", "loss_ddpg")), r
+    assert all(r["labels"] == r["steps"] for r in rows if not r["rl"])  # expert episodes: every step labelled
+    assert 0.0 <= rows[-1]["eval_success"] <= 1.0 and math.isnan(rows[0]["eval_success"])
+    run = tmp_path / "run"
+    assert sorted(p.name for p in run.iterdir()) == ["buffer-6", "checkpoint.pt", "progress.csv", "tb"]
+    assert len((run / "progress.csv").read_text().splitlines()) == 7
+
+
+def test_resume_reproduces_the_uninterrupted_run(tmp_path):
+    with TD3BCTrainer(TINY, tmp_path / "a") as trainer:
+        whole = trainer.train(progress=False)
+        want = {k: v.clone() for k, v in trainer.learner.loss.state_dict().items()}
+    with TD3BCTrainer(dataclasses.replace(TINY, iterations=2), tmp_path / "b") as trainer:
+        trainer.train(progress=False)
+    with pytest.raises(ValueError, match="td3.tau: 0.0001 in the run, 0.01 asked"):
+        TD3BCTrainer(dataclasses.replace(TINY, td3=dataclasses.replace(TINY.td3, tau=0.01)), tmp_path / "b",
+                     resume=True)
+    with TD3BCTrainer(TINY, tmp_path / "b", resume=True) as trainer:
+        assert trainer.iteration == 2 and len(trainer.buffer) == whole[1]["buffer"]
+        rest = trainer.train(progress=False)
+        got = trainer.learner.loss.state_dict()
+    timing = ("collect_s", "update_s")
+    strip = [{k: v for k, v in r.items() if k not in timing} for r in whole[2:]]
+    assert [{k: v for k, v in r.items() if k not in timing} for r in rest] == strip
+    assert want.keys() == got.keys() and all(torch.equal(want[k], got[k]) for k in want)
+    assert [p.name for p in (tmp_path / "b").glob("buffer-*")] == ["buffer-4"]
+
+
+def test_cli_trains_resumes_keeps_the_checkpoint_on_ctrl_c_and_evaluates(tmp_path, monkeypatch, capsys):
+    run = tmp_path / "run"
+    step = TD3BCTrainer.step
+
+    def interrupted(self):
+        if self.iteration == 3:
+            raise KeyboardInterrupt
+        return step(self)
+    monkeypatch.setattr(td3bc.TD3BCTrainer, "step", interrupted)
+    with pytest.raises(SystemExit) as info:
+        cli.main(["train", "handover", "--run-dir", str(run), "--iterations", "5", *TINY_FLAGS])
+    assert info.value.code == 130
+    assert f"{run / 'checkpoint.pt'} holds iteration 2; continue with --resume" in capsys.readouterr().err
+    assert json.loads((run / "config.json").read_text())["net"]["points"] == 64
+    monkeypatch.setattr(td3bc.TD3BCTrainer, "step", step)
+    cli.main(["train", "handover", "--run-dir", str(run), "--resume", "--iterations", "3", "--quiet"])
+    assert "trained to iteration 3" in capsys.readouterr().out
+    out = tmp_path / "table"
+    cli.main(["eval", "handover", "--policy", str(run / "checkpoint.pt"), "--scenes", "2", "--out", str(out),
+              "--quiet"])
+    result = json.loads(out.with_suffix(".json").read_text())
+    (label,) = result["results"]
+    assert label.startswith("td3bc stage 1 (expert grasp), iteration 3, sequential")
+    assert result["results"][label]["n"] == 1 and result["meta"]["scenes"] == [2]
+
+
+def test_presets_and_bad_flags():
+    spec = cli.config_from_args(cli.parser("td3bc").parse_args(
+        ["train", "handover", "--run-dir", "x", "--preset", "spec", "--net.points", "512"]))
+    assert spec.net == dataclasses.replace(NetSizes(), points=512)  # SPEC's sizes, then the flags
+    default = cli.config_from_args(cli.parser("td3bc").parse_args(["train", "handover", "--run-dir", "x"]))
+    assert default.net.points == 256 and default.td3.tau == 1e-4 and default.td3.gamma == 0.95
+    for flags, named in [(["--td3.bc-weight", "1.5"], "--td3.bc-weight must be in [0, 1]"),
+                         (["--stage1.expert-steps-max", "2"], "--stage1.expert-steps-max must be at least"),
+                         (["--net.sa1-widths"], "--net.sa1-widths needs one or more positive widths")]:
+        with pytest.raises(SystemExit, match="^" + re.escape(f"hoi: error: {named}")):
+            cli.config_from_args(cli.parser("td3bc").parse_args(["train", "handover", "--run-dir", "x", *flags]))
