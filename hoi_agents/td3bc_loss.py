@@ -99,7 +99,7 @@ class TD3BCLearner:
         self.critic_optim.zero_grad()
         loss_q.backward()
         self.critic_optim.step()
-        logs = {"loss_qvalue": float(loss_q), "q": float(meta["pred_value"].mean()),
+        logs = {"loss_qvalue": float(loss_q.detach()), "q": float(meta["pred_value"].mean()),
                 "loss_bc": math.nan, "loss_ddpg": math.nan}
         if self.updates % self.policy_delay == 0:
             loss_bc = self.bc(batch)
@@ -110,7 +110,7 @@ class TD3BCLearner:
             total.backward()
             self.actor_optim.step()
             self.target.step()
-            logs.update(loss_bc=float(loss_bc), loss_ddpg=float(loss_ddpg))
+            logs.update(loss_bc=float(loss_bc.detach()), loss_ddpg=float(loss_ddpg.detach()))
         self.updates += 1
         return logs
 
