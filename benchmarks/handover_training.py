@@ -25,7 +25,7 @@ from hoi_agents.handover_config import PRESETS, HandoverTask, TD3BCConfig
 from hoi_agents.handover_models import ACTION, POINTS, encoder, make_actor, make_critics
 from hoi_agents.handover_policy import ActorPolicy
 from hoi_agents.handover_stage1 import Stage1Collector
-from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_MASK, TD3BCLearner
+from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_GOAL, EXPERT_MASK, GOAL_MASK, TD3BCLearner
 from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat
 from hoi_gym.experts import HandoverExpert
 
@@ -43,6 +43,8 @@ def batch(cfg: TD3BCConfig, b: int, g: torch.Generator) -> TensorDict:
     flags = {k: torch.zeros(b, 1, dtype=torch.bool) for k in ("done", "terminated")}
     return TensorDict({POINTS: cloud(), ACTION: torch.rand(b, 6, generator=g) * 2 - 1,
                        EXPERT_ACTION: torch.rand(b, 6, generator=g) * 2 - 1, EXPERT_MASK: torch.ones(b, 1, dtype=torch.bool),
+                       EXPERT_GOAL: torch.tensor([0.0, 0, 0.2, 1, 0, 0, 0]).expand(b, 7),
+                       GOAL_MASK: torch.ones(b, 1, dtype=torch.bool),
                        "next": {POINTS: cloud(), "reward": torch.zeros(b, 1), **flags}}, [b])
 
 
@@ -88,7 +90,7 @@ def main() -> None:
     actor = make_actor(cfg.proprio, cfg.net)
     learner = TD3BCLearner(actor, make_critics(cfg.proprio, 2, cfg.net), gamma=t.gamma, tau=t.tau, lr=t.lr,
                            encoder_lr=t.encoder_lr, policy_delay=1, bc_weight=t.bc_weight,
-                           policy_noise=t.policy_noise, noise_clip=t.noise_clip)
+                           policy_noise=t.policy_noise, noise_clip=t.noise_clip, aux_weight=t.aux_weight)
     both = median_ms(learner.update, r, data.clone())
     learner.updates, learner.policy_delay = 1, 10**9  # critic steps only
     critic = median_ms(learner.update, r, data.clone())

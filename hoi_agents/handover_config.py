@@ -67,6 +67,8 @@ class TD3Params:
     policy_delay: int = 2            # critic steps per actor step and target update
     bc_weight: float = 0.9           # lambda: actor loss lambda L_BC + (1 - lambda) L_DDPG (SPEC: the RL term
                                      # 0.1 in stage 1, then 0.2); 1: behaviour cloning alone
+    aux_weight: float = 1.0          # weight of the actor's auxiliary grasp-goal loss (SPEC: L_AUX unweighted,
+                                     # in pretraining, i.e. stage 1; 0: off)
     policy_noise: float = 0.2        # TD3's target-policy noise std, action units (TorchRL's default; not SPEC)
     noise_clip: float = 0.5          # its clip (TorchRL's default; not SPEC)
     explore_noise: float = 0.1       # Gaussian std on the actor's actions in RL episodes, action units (not SPEC)
@@ -137,6 +139,7 @@ _CHECKS = (
     ("td3.encoder_lr", lambda c: c.td3.encoder_lr > 0, "must be positive"),
     ("td3.policy_delay", lambda c: c.td3.policy_delay > 0, "must be positive"),
     ("td3.bc_weight", lambda c: _share(c.td3.bc_weight), "must be in [0, 1]"),
+    ("td3.aux_weight", lambda c: c.td3.aux_weight >= 0, "must be 0 or positive"),
     ("td3.policy_noise", lambda c: c.td3.policy_noise >= 0, "must be 0 or positive"),
     ("td3.noise_clip", lambda c: c.td3.noise_clip >= 0, "must be 0 or positive"),
     ("td3.explore_noise", lambda c: c.td3.explore_noise >= 0, "must be 0 or positive"),

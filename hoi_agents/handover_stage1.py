@@ -19,7 +19,9 @@ Reward: the env's sparse 1 on success, on the grasp phase's step (terminal). An 
 An episode is a TensorDict (T,) of transitions with TorchRL's layout: the observation keys
 (``points`` (T, n, 5) subsampled to the run's ``net.points``, ``joints``, ``gripper_width``,
 ``ee_pose``), ``action`` (executed), ``expert_action`` (the label; zeros without one),
-``expert_mask`` (T, 1), and ``next``: the next observation, ``reward``, ``done``, ``terminated``,
+``expert_mask`` (T, 1), ``expert_goal`` (T, 7: the standoff of the expert's plan in the end-effector
+frame, position [m] and wxyz quaternion; the auxiliary loss' label), ``goal_mask`` (T, 1: the
+expert had a plan), and ``next``: the next observation, ``reward``, ``done``, ``terminated``,
 ``truncated`` (T, 1).
 """
 
@@ -32,7 +34,8 @@ from tensordict import TensorDict
 from hoi_agents.handover_config import Stage1Params
 from hoi_agents.handover_models import ACTION
 from hoi_agents.handover_policy import ActorPolicy, observation_td
-from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_MASK
+from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_GOAL, EXPERT_MASK, GOAL_MASK
+from hoi_gym import frames
 from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat
 from hoi_gym.envs.handover_starts import ArmStartSampler
 from hoi_gym.experts import dart_perturb
@@ -67,6 +70,7 @@ class Stage1Collector:
         rows, info, points = [], {}, self.policy.points
         for step in range(p.max_steps):
             expert_action, grasp = expert.act(obs, env)
+            goal = None if expert.plan is None else _local_pose(env, expert.plan.standoff_pos, expert.plan.standoff_quat)
             if step < expert_steps:
                 label = expert_action
                 dart = not rl and step < p.dart_steps
@@ -78,8 +82,8 @@ class Stage1Collector:
                 label = expert.label(env) if relabel else None
             next_obs, reward, terminated, truncated, info = grasp_and_retreat(env) if grasp else env.step(action)
             truncated = truncated or (not terminated and step == p.max_steps - 1)
-            rows.append(_transition(observation_td(obs, points), action, label, observation_td(next_obs, points),
-                                    reward, terminated, truncated))
+            rows.append(_transition(observation_td(obs, points), action, label, goal,
+                                    observation_td(next_obs, points), reward, terminated, truncated))
             if terminated or truncated:
                 break
             obs = next_obs
@@ -90,14 +94,22 @@ class Stage1Collector:
         return data, summary
 
 
-def _transition(obs: TensorDict, action: np.ndarray, label: np.ndarray | None, next_obs: TensorDict, reward: float,
-                terminated: bool, truncated: bool) -> TensorDict:
+def _local_pose(env: HandoverEnv, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """(7,) the world pose (pos (3,), wxyz quat (4,)) in the end-effector frame now."""
+    ee_pos, ee_quat = env.ee_pose()
+    return np.concatenate([frames.to_local(pos, ee_pos, ee_quat), frames.relative_quat(ee_quat, quat)])
+
+
+def _transition(obs: TensorDict, action: np.ndarray, label: np.ndarray | None, goal: np.ndarray | None,
+                next_obs: TensorDict, reward: float, terminated: bool, truncated: bool) -> TensorDict:
     """One transition (batch size []) in the module docstring's layout."""
     next_td = next_obs.update({"reward": torch.tensor([float(reward)]), "done": _flag(terminated or truncated),
                                "terminated": _flag(terminated), "truncated": _flag(truncated)})
     expert_action = torch.zeros(ACTION_DIM) if label is None else torch.as_tensor(label, dtype=torch.float32)
+    expert_goal = torch.tensor([0.0, 0, 0, 1, 0, 0, 0]) if goal is None else torch.as_tensor(goal, dtype=torch.float32)
     return obs.update({ACTION: torch.as_tensor(action, dtype=torch.float32), EXPERT_ACTION: expert_action,
-                       EXPERT_MASK: _flag(label is not None), "next": next_td})
+                       EXPERT_MASK: _flag(label is not None), EXPERT_GOAL: expert_goal, GOAL_MASK: _flag(goal is not None),
+                       "next": next_td})
 
 
 def _flag(value) -> torch.Tensor:

@@ -42,7 +42,7 @@ from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.handover_benchmark import run_episode
 
 BUFFER = "buffer-{}"
-LOSSES = ("loss_qvalue", "q", "loss_bc", "loss_ddpg")
+LOSSES = ("loss_qvalue", "q", "loss_bc", "loss_ddpg", "loss_aux")
 
 
 class TD3BCTrainer:
@@ -74,7 +74,8 @@ class TD3BCTrainer:
         self.actor = make_actor(cfg.proprio, cfg.net)
         self.learner = TD3BCLearner(self.actor, make_critics(cfg.proprio, 2, cfg.net), gamma=t.gamma, tau=t.tau,
                                     lr=t.lr, encoder_lr=t.encoder_lr, policy_delay=t.policy_delay,
-                                    bc_weight=t.bc_weight, policy_noise=t.policy_noise, noise_clip=t.noise_clip)
+                                    bc_weight=t.bc_weight, policy_noise=t.policy_noise, noise_clip=t.noise_clip,
+                                    aux_weight=t.aux_weight)
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(t.buffer_size), batch_size=t.batch_size)
         self.policy = ActorPolicy(self.actor, cfg.net.points)
         self.collector = Stage1Collector(self.env, self.policy, cfg.stage1, t.explore_noise)

@@ -1,12 +1,17 @@
 """The handover agent's learning step (SPEC §3 "Agent"): TorchRL's ``TD3Loss`` (twin critics, smooth-L1
-Bellman error, clipped target-policy noise, min over the target twins) with a behaviour-cloning term
-added to its actor loss, ``λ L_BC + (1 − λ) L_DDPG``; ``SoftUpdate`` for the targets, policy delay.
+Bellman error, clipped target-policy noise, min over the target twins) with behaviour cloning and
+the auxiliary goal term added to its actor loss, ``λ L_BC + (1 − λ) L_DDPG + w L_AUX``;
+``SoftUpdate`` for the targets, policy delay.
 
 L_BC (GA-DDPG's, SPEC: "BC as L1 between predicted and expert actions on 6 gripper control
 points"): each action (a delta end-effector pose, :func:`hoi_gym.robot.action_to_delta`) moves the
 gripper's control points from the current end-effector frame; the loss is the L1 distance of the
 two moved point sets (summed over x, y, z, averaged over the points), averaged over the batch rows
 that carry an expert label (``expert_mask``: expert steps and DAgger relabels).
+L_AUX (GA-DDPG's goal auxiliary, the actor's part): the same distance between the gripper placed at
+the actor's predicted grasp goal pose (``goal_pose``) and at the expert's (``expert_goal``: the
+standoff pose of the expert's plan, in the end-effector frame), over the rows that have one
+(``goal_mask``). The critics' aux heads are not trained yet (TD3Loss does not return their outputs).
 """
 
 from __future__ import annotations
@@ -17,12 +22,13 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import SoftUpdate, TD3Loss
 
-from hoi_agents.handover_models import ACTION
+from hoi_agents.handover_models import ACTION, ACTOR_GOAL
 from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION
 from hoi_gym.robot.layout import FINGER_OPEN
 from hoi_gym.robot.panda import HAND_TO_FINGER, TCP_OFFSET
 
 EXPERT_ACTION, EXPERT_MASK = "expert_action", "expert_mask"
+EXPERT_GOAL, GOAL_MASK = "expert_goal", "goal_mask"
 # GA-DDPG's six gripper points at our Panda's sizes, fingers open, in the end-effector (hand) frame [m]:
 # the hand's origin twice, the two finger bases, the two fingertips (the fingers open along y)
 GRIPPER_POINTS = torch.tensor([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0],
@@ -50,13 +56,37 @@ def control_points(action: torch.Tensor) -> torch.Tensor:
     return points @ rot.transpose(-1, -2) + (action[..., None, :3] * MAX_TRANSLATION)
 
 
-def bc_loss(action: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Scalar L_BC: the control points' L1 distance (summed over xyz, mean over the points) between
-    ``action`` and ``expert_action`` (B, 6), averaged over the rows where ``mask`` (B,) or (B, 1)
-    is true (0 where none is)."""
-    error = (control_points(action) - control_points(expert_action)).abs().sum(-1).mean(-1)
+def quat_matrix(quat: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) rotation matrices of unit wxyz quaternions (..., 4)."""
+    w, x, y, z = quat.unbind(-1)
+    rows = [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+    return torch.stack([torch.stack(row, -1) for row in rows], -2)
+
+
+def pose_control_points(pose: torch.Tensor) -> torch.Tensor:
+    """(..., 6, 3): ``GRIPPER_POINTS`` placed at poses (..., 7: position [m], unit wxyz quaternion)
+    given in the current end-effector frame."""
+    return GRIPPER_POINTS.to(pose) @ quat_matrix(pose[..., 3:]).transpose(-1, -2) + pose[..., None, :3]
+
+
+def _masked_l1(points: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """The L1 distance of point sets (B, 6, 3) (summed over xyz, mean over the points), averaged
+    over the rows where ``mask`` (B,) or (B, 1) is true (0 where none is)."""
+    error = (points - target).abs().sum(-1).mean(-1)
     mask = mask.reshape(error.shape).to(error.dtype)
     return (error * mask).sum() / mask.sum().clamp(min=1.0)
+
+
+def bc_loss(action: torch.Tensor, expert_action: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Scalar L_BC between ``action`` and ``expert_action`` (B, 6) on the rows of ``mask`` (module docstring)."""
+    return _masked_l1(control_points(action), control_points(expert_action), mask)
+
+
+def aux_loss(goal: torch.Tensor, expert_goal: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Scalar L_AUX between the predicted and the expert's goal poses (B, 7) on the rows of ``mask``."""
+    return _masked_l1(pose_control_points(goal), pose_control_points(expert_goal), mask)
 
 
 def _groups(params: TensorDictBase, lr: float, encoder_lr: float) -> list[dict]:
@@ -71,27 +101,29 @@ class TD3BCLearner:
     """TD3 + BC updates of ``actor`` and the twin ``critics`` (hoi_agents.handover_models).
 
     ``update(batch)``: one critic step on TD3's value loss; every ``policy_delay``-th call also an
-    actor step on ``bc_weight · L_BC + (1 − bc_weight) · L_DDPG`` and a soft target update (``tau``).
-    The batch holds the actor's and critics' input keys, ``action``, ``expert_action`` (B, 6),
-    ``expert_mask`` (B, 1) and TorchRL's ``next`` entries (reward, done, terminated, observation)."""
+    actor step on ``bc_weight · L_BC + (1 − bc_weight) · L_DDPG + aux_weight · L_AUX`` and a soft
+    target update (``tau``). The batch holds the actor's and critics' input keys, ``action``,
+    ``expert_action`` (B, 6), ``expert_mask`` (B, 1), ``expert_goal`` (B, 7), ``goal_mask`` (B, 1)
+    and TorchRL's ``next`` entries (reward, done, terminated, observation)."""
 
     def __init__(self, actor, critics, gamma: float, tau: float, lr: float, encoder_lr: float, policy_delay: int,
-                 bc_weight: float, policy_noise: float, noise_clip: float):
+                 bc_weight: float, policy_noise: float, noise_clip: float, aux_weight: float = 1.0):
         self.loss = TD3Loss(actor, critics, num_qvalue_nets=len(critics), action_spec=actor.spec,
                             policy_noise=policy_noise, noise_clip=noise_clip, loss_function="smooth_l1")
         self.loss.make_value_estimator(gamma=gamma)
         self.target = SoftUpdate(self.loss, tau=tau)
         self.actor_optim = torch.optim.Adam(_groups(self.loss.actor_network_params, lr, encoder_lr))
         self.critic_optim = torch.optim.Adam(_groups(self.loss.qvalue_network_params, lr, encoder_lr))
-        self.policy_delay, self.bc_weight = policy_delay, bc_weight
+        self.policy_delay, self.bc_weight, self.aux_weight = policy_delay, bc_weight, aux_weight
         self.updates = 0
 
-    def bc(self, batch: TensorDictBase) -> torch.Tensor:
-        """L_BC of the actor (the loss' parameters) on ``batch``."""
+    def imitation(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        """L_BC and L_AUX of the actor (the loss' parameters) on ``batch``."""
         loss = self.loss
         with loss.actor_network_params.to_module(loss.actor_network):
-            action = loss.actor_network(batch.select(*loss.actor_network.in_keys).clone())[ACTION]
-        return bc_loss(action, batch[EXPERT_ACTION], batch[EXPERT_MASK])
+            out = loss.actor_network(batch.select(*loss.actor_network.in_keys).clone())
+        return (bc_loss(out[ACTION], batch[EXPERT_ACTION], batch[EXPERT_MASK]),
+                aux_loss(out[ACTOR_GOAL], batch[EXPERT_GOAL], batch[GOAL_MASK]))
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One update (class docstring); returns its losses (the actor's NaN on a critic-only step)."""
@@ -100,17 +132,18 @@ class TD3BCLearner:
         loss_q.backward()
         self.critic_optim.step()
         logs = {"loss_qvalue": float(loss_q.detach()), "q": float(meta["pred_value"].mean()),
-                "loss_bc": math.nan, "loss_ddpg": math.nan}
+                "loss_bc": math.nan, "loss_ddpg": math.nan, "loss_aux": math.nan}
         if self.updates % self.policy_delay == 0:
-            loss_bc = self.bc(batch)
+            loss_bc, loss_aux = self.imitation(batch)
             # bc_weight 1 (BC alone): the critics' forward for L_DDPG is skipped
             loss_ddpg = self.loss.actor_loss(batch)[0] if self.bc_weight < 1 else torch.zeros(())
-            total = self.bc_weight * loss_bc + (1.0 - self.bc_weight) * loss_ddpg
+            total = self.bc_weight * loss_bc + (1.0 - self.bc_weight) * loss_ddpg + self.aux_weight * loss_aux
             self.actor_optim.zero_grad()
             total.backward()
             self.actor_optim.step()
             self.target.step()
-            logs.update(loss_bc=float(loss_bc.detach()), loss_ddpg=float(loss_ddpg.detach()))
+            logs.update(loss_bc=float(loss_bc.detach()), loss_ddpg=float(loss_ddpg.detach()),
+                        loss_aux=float(loss_aux.detach()))
         self.updates += 1
         return logs
 

@@ -20,7 +20,8 @@ from hoi_agents.handover_config import HandoverTask, Stage1Params, TD3BCConfig, 
 from hoi_agents.handover_models import ACTION, POINTS, make_actor, make_critics
 from hoi_agents.handover_sizes import NetSizes
 from hoi_agents.td3bc import TD3BCTrainer
-from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_MASK, GRIPPER_POINTS, TD3BCLearner, control_points
+from hoi_agents.td3bc_loss import (EXPERT_ACTION, EXPERT_GOAL, EXPERT_MASK, GOAL_MASK, GRIPPER_POINTS, TD3BCLearner,
+                                   control_points, pose_control_points)
 from hoi_gym.robot.ik import action_to_delta
 
 pytestmark = pytest.mark.filterwarnings("ignore:No target network updater")
@@ -55,6 +56,8 @@ def test_control_points_move_with_the_action_like_the_env():
         want = Rotation.from_quat(quat, scalar_first=True).apply(GRIPPER_POINTS.double().numpy()) + translation
         np.testing.assert_allclose(points, want, atol=1e-12)
     np.testing.assert_allclose(control_points(torch.zeros(6)).numpy(), GRIPPER_POINTS.numpy())
+    poses = torch.tensor(np.array([np.concatenate(action_to_delta(a)) for a in actions]))  # the same moves as poses
+    torch.testing.assert_close(pose_control_points(poses), torch.tensor(got))
 
 
 def test_bc_alone_drives_the_actor_to_the_expert_on_a_fixed_batch():
@@ -69,17 +72,20 @@ def test_bc_alone_drives_the_actor_to_the_expert_on_a_fixed_batch():
     mask[::4] = False  # unlabelled rows do not count
     flags = {k: torch.zeros(b, 1, dtype=torch.bool) for k in ("done", "terminated")}
     batch = TensorDict({POINTS: points, ACTION: torch.rand(b, 6, generator=g) * 2 - 1, EXPERT_ACTION: expert,
-                        EXPERT_MASK: mask, "next": {POINTS: points, "reward": torch.zeros(b, 1), **flags}}, [b])
+                        EXPERT_MASK: mask, EXPERT_GOAL: torch.zeros(b, 7), GOAL_MASK: torch.zeros(b, 1, dtype=torch.bool),
+                        "next": {POINTS: points, "reward": torch.zeros(b, 1), **flags}}, [b])
     learner = TD3BCLearner(make_actor(sizes=TINY_NET), make_critics(sizes=TINY_NET), gamma=0.95, tau=1e-4, lr=3e-3,
-                           encoder_lr=3e-3, policy_delay=1, bc_weight=1.0, policy_noise=0.2, noise_clip=0.5)
-    before = float(learner.bc(batch).detach())
+                           encoder_lr=3e-3, policy_delay=1, bc_weight=1.0, policy_noise=0.2, noise_clip=0.5,
+                           aux_weight=0.0)
+    before = float(learner.imitation(batch)[0].detach())
     logs = [learner.update(batch) for _ in range(150)]
-    after = float(learner.bc(batch).detach())
+    after = float(learner.imitation(batch)[0].detach())
     assert after < 0.25 * before, (before, after)
     assert all(log["loss_ddpg"] == 0.0 and math.isfinite(log["loss_qvalue"]) for log in logs)  # BC alone
     corrupted = batch.clone()
     corrupted[EXPERT_ACTION][~mask[:, 0]] = 1.0  # the unlabelled rows' labels are ignored
-    assert float(learner.bc(corrupted).detach()) == pytest.approx(after)
+    assert float(learner.imitation(corrupted)[0].detach()) == pytest.approx(after)
+    assert all(log["loss_aux"] == 0.0 for log in logs)  # no goal labels
 
 
 def test_stage1_end_to_end_finite_losses_and_the_delayed_actor(tmp_path):
@@ -90,7 +96,7 @@ def test_stage1_end_to_end_finite_losses_and_the_delayed_actor(tmp_path):
     assert [r["iteration"] for r in rows] == list(range(1, 7)) and rows[-1]["frames"] == sum(r["steps"] for r in rows)
     assert {r["rl"] for r in rows} == {0, 1} and any(r["random_start"] for r in rows)
     for r in rows[1:]:
-        assert all(math.isfinite(r[k]) for k in ("loss_qvalue", "q", "loss_bc", "loss_ddpg")), r
+        assert all(math.isfinite(r[k]) for k in ("loss_qvalue", "q", "loss_bc", "loss_ddpg", "loss_aux")), r
     assert all(r["labels"] == r["steps"] for r in rows if not r["rl"])  # expert episodes: every step labelled
     assert 0.0 <= rows[-1]["eval_success"] <= 1.0 and math.isnan(rows[0]["eval_success"])
     run = tmp_path / "run"
