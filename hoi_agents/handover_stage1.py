@@ -52,7 +52,7 @@ class Stage1Collector:
 
     def episode(self, rng: np.random.Generator) -> tuple[TensorDict, dict]:
         """One episode drawn from ``rng``: its transitions and its summary (rl, random_start, steps,
-        labels, success, status)."""
+        labels, success)."""
         p, env, expert = self.params, self.env, self.policy.expert
         scene, rl = int(rng.integers(len(env.scenes))), bool(rng.random() < p.explore_ratio)
         random_start = bool(rng.random() < p.random_start)
@@ -89,8 +89,7 @@ class Stage1Collector:
             obs = next_obs
         data = torch.stack(rows)
         summary = {"rl": rl, "random_start": random_start, "steps": len(rows),
-                   "labels": int(data[EXPERT_MASK].sum()), "success": info["status"] == "success",
-                   "status": "sim_unstable" if info["sim_unstable"] else info["status"]}
+                   "labels": int(data[EXPERT_MASK].sum()), "success": info["status"] == "success"}
         return data, summary
 
 

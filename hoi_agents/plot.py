@@ -1,5 +1,6 @@
-"""``hoi plot``: learning curves (episode return, step reward, KL / learning rate, policy std, frames/s)
-from a run's progress.csv, as one PNG."""
+"""``hoi plot``: learning curves from a run's progress.csv, as one PNG: PPO's (episode return, step
+reward, KL / learning rate, policy std, frames/s) or TD3 + BC's (episode and evaluation success,
+BC / aux / critic losses, Q), whichever the file holds."""
 
 from __future__ import annotations
 
@@ -8,6 +9,14 @@ from pathlib import Path
 
 PANELS = (("episode_return", "episode return"), ("step_reward", "mean step reward"), ("kl", "approx. KL"),
           ("lr", "learning rate"), ("std", "policy std"), ("fps", "frames / s"))
+TD3BC_PANELS = (("success", "episode success (expert and RL)"), ("eval_success", "evaluation success"),
+                ("loss_bc", "BC loss [m]"), ("loss_aux", "aux goal loss [m]"), ("loss_qvalue", "critic loss"),
+                ("q", "mean Q"))
+
+
+def panels(columns) -> tuple[str, tuple]:
+    """The algorithm and the panels of a progress.csv with these columns (TD3 + BC's has ``loss_bc``)."""
+    return ("TD3 + BC", TD3BC_PANELS) if "loss_bc" in columns else ("PPO", PANELS)
 
 
 def read_progress(path: Path) -> dict[str, list[float]]:
@@ -20,7 +29,7 @@ def read_progress(path: Path) -> dict[str, list[float]]:
         raise ValueError(f"{path} is not a progress.csv of hoi train: {exc}") from None
     if not rows:
         raise ValueError(f"{path} has no rows yet")
-    missing = [k for k in ("frames", *(key for key, _ in PANELS)) if k not in rows[0]]
+    missing = [k for k in ("frames", *(key for key, _ in panels(rows[0])[1])) if k not in rows[0]]
     if missing:
         raise ValueError(f"{path} is not a progress.csv of hoi train: no column {', '.join(missing)}")
     cols = {k: [] for k in rows[0] if k is not None}
@@ -45,16 +54,18 @@ def plot_progress(run_dir: Path, out: Path | None = None) -> Path:
     if not path.is_file():
         raise FileNotFoundError(f"no progress.csv in {run_dir}")
     cols = read_progress(path)
+    algorithm, shown = panels(cols)
     frames = [f / 1e6 for f in cols["frames"]]
     fig, axes = plt.subplots(2, 3, figsize=(12, 6), constrained_layout=True)
-    for ax, (key, title) in zip(axes.flat, PANELS):
-        ax.plot(frames, cols[key], lw=0.8)
+    for ax, (key, title) in zip(axes.flat, shown):
+        points = [(f, v) for f, v in zip(frames, cols[key]) if v == v]  # NaN: not measured that iteration
+        ax.plot(*zip(*points) if points else ([], []), lw=0.8, marker="." if len(points) < 50 else None)
         ax.set_title(title)
         if key == "lr":
             ax.set_yscale("log")
         ax.set_xlabel("env frames [M]")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"PPO, {run_dir.name}")
+    fig.suptitle(f"{algorithm}, {run_dir.name}")
     out = out or run_dir / "curves.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)

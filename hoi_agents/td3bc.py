@@ -150,7 +150,7 @@ class TD3BCTrainer:
         self._recent.append((episode["rl"], episode["success"]))
         return {"iteration": self.iteration, "frames": self.frames, "rl": int(episode["rl"]),
                 "random_start": int(episode["random_start"]), "steps": episode["steps"], "labels": episode["labels"],
-                "success": int(episode["success"]), "status": episode["status"], "buffer": len(self.buffer),
+                "success": int(episode["success"]), "buffer": len(self.buffer),
                 "updates": self.learner.updates,
                 **{k: _mean(v) for k, v in logs.items()},
                 "eval_success": self.evaluate() if evaluated else math.nan,
@@ -181,7 +181,7 @@ class TD3BCTrainer:
                 rows.append(row)
                 checkpoint.append_progress(self.run_dir / PROGRESS, row)
                 for k, v in row.items():
-                    if k not in ("iteration", "status") and not (isinstance(v, float) and math.isnan(v)):
+                    if k != "iteration" and not math.isnan(v):
                         writer.add_scalar(k, v, self.iteration)
                 bar.update(1)
                 bar.set_postfix(self._postfix(row))

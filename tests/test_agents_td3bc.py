@@ -124,7 +124,7 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
     assert [p.name for p in (tmp_path / "b").glob("buffer-*")] == ["buffer-4"]
 
 
-def test_cli_trains_resumes_keeps_the_checkpoint_on_ctrl_c_and_evaluates(tmp_path, monkeypatch, capsys):
+def test_cli_trains_resumes_keeps_the_checkpoint_on_ctrl_c_plots_and_evaluates(tmp_path, monkeypatch, capsys):
     run = tmp_path / "run"
     step = TD3BCTrainer.step
 
@@ -141,6 +141,8 @@ def test_cli_trains_resumes_keeps_the_checkpoint_on_ctrl_c_and_evaluates(tmp_pat
     monkeypatch.setattr(td3bc.TD3BCTrainer, "step", step)
     cli.main(["train", "handover", "--run-dir", str(run), "--resume", "--iterations", "3", "--quiet"])
     assert "trained to iteration 3" in capsys.readouterr().out
+    cli.main(["plot", str(run)])
+    assert (run / "curves.png").stat().st_size > 10_000
     out = tmp_path / "table"
     cli.main(["eval", "handover", "--policy", str(run / "checkpoint.pt"), "--scenes", "2", "--out", str(out),
               "--quiet"])
