@@ -11,6 +11,9 @@ observation's entries at the root: ``points`` (..., 1024, 5), ``joints`` (..., 7
   such modules, handed to ``torchrl.objectives.TD3Loss`` as a list (it stacks their parameters;
   one module would be copied with re-sampled weights).
 
+Sizes (:class:`hoi_agents.handover_sizes.NetSizes`): SPEC §3's by default; ``CPU_SIZES`` is the
+smaller set ``hoi train handover`` trains with on a CPU (what is shrunk and by how much: there).
+
 The goal pose is position [m] then a unit wxyz quaternion, in the end-effector frame of the points
 (``ee_pose``'s layout; GA-DDPG's head puts the quaternion first). Proprioception (``joints``,
 ``gripper_width``, ``ee_pose``, concatenated to the embedding) is off by default, as in GA-DDPG,
@@ -25,7 +28,8 @@ from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import MLP, Actor, ValueOperator
 
-from hoi_agents.pointnet import FEATURE_DIM, PointNet2Encoder
+from hoi_agents.handover_sizes import NetSizes
+from hoi_agents.pointnet import PointNet2Encoder
 from hoi_gym.robot.ik import ACTION_DIM
 from hoi_gym.robot.panda import ARM_JOINTS
 
@@ -35,7 +39,22 @@ PROPRIO_DIM = len(ARM_JOINTS) + 1 + 7
 POINT_CHANNELS = 5  # xyz in the end-effector frame, one-hot (object, hand)
 GOAL_DIM = 7
 ACTOR_GOAL, CRITIC_GOAL = "goal_pose", "critic_goal_pose"
-HIDDEN = 256
+
+
+def subsample_points(points: torch.Tensor, n: int) -> torch.Tensor:
+    """(..., n, C): ``n`` evenly spaced rows of ``points`` (..., N, C), N >= n. The env's rows are
+    random draws, object rows first then hand (896 + 128), so the shares of each class are kept."""
+    total = points.shape[-2]
+    if n == total:
+        return points
+    return points[..., torch.arange(n) * total // n, :]
+
+
+def encoder(sizes: NetSizes, channels: int) -> PointNet2Encoder:
+    """A PointNet++ of ``sizes`` on clouds of ``channels`` per point."""
+    return PointNet2Encoder(channels, (sizes.sa1_centres, sizes.sa1_radius, sizes.sa1_samples, sizes.sa1_widths),
+                            (sizes.sa2_centres, sizes.sa2_radius, sizes.sa2_samples, sizes.sa2_widths),
+                            sizes.sa3_widths, sizes.fc_widths)
 
 
 def goal_pose(raw: torch.Tensor) -> torch.Tensor:
@@ -43,20 +62,22 @@ def goal_pose(raw: torch.Tensor) -> torch.Tensor:
     return torch.cat([raw[..., :3], F.normalize(raw[..., 3:], dim=-1)], -1)
 
 
-def _mlp(in_dim: int, out_dim: int, layers: int, activate_last: bool = False) -> MLP:
-    return MLP(in_features=in_dim, out_features=out_dim, num_cells=[HIDDEN] * layers,
+def _mlp(in_dim: int, out_dim: int, hidden: int, layers: int, activate_last: bool = False) -> MLP:
+    return MLP(in_features=in_dim, out_features=out_dim, num_cells=[hidden] * layers,
                activation_class=nn.ReLU, activate_last_layer=activate_last)
 
 
 class HandoverActor(nn.Module):
     """``forward(points (..., N, C), *proprio)`` → action (..., 6) in [-1, 1], goal pose (..., 7)."""
 
-    def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM):
+    def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM,
+                 sizes: NetSizes = NetSizes()):
         super().__init__()
-        self.encoder = PointNet2Encoder(point_channels)
-        self.trunk = _mlp(FEATURE_DIM + proprio_dim, HIDDEN, 1, activate_last=True)  # 2 hidden layers
-        self.action_head = nn.Linear(HIDDEN, action_dim)
-        self.goal_head = nn.Linear(HIDDEN, GOAL_DIM)
+        self.encoder = encoder(sizes, point_channels)
+        hidden = sizes.actor_hidden
+        self.trunk = _mlp(self.encoder.feature_dim + proprio_dim, hidden, hidden, 1, activate_last=True)  # 2 layers
+        self.action_head = nn.Linear(hidden, action_dim)
+        self.goal_head = nn.Linear(hidden, GOAL_DIM)
 
     def forward(self, points: torch.Tensor, *proprio: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         hidden = self.trunk(torch.cat([self.encoder(points), *proprio], -1))
@@ -66,11 +87,13 @@ class HandoverActor(nn.Module):
 class HandoverCritic(nn.Module):
     """``forward(points (..., N, C), action (..., A), *proprio)`` → Q (..., 1), goal pose (..., 7)."""
 
-    def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM):
+    def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM,
+                 sizes: NetSizes = NetSizes()):
         super().__init__()
-        self.encoder = PointNet2Encoder(point_channels + action_dim)
-        self.q = _mlp(FEATURE_DIM + proprio_dim, 1, 3)
-        self.goal_head = _mlp(FEATURE_DIM + proprio_dim, GOAL_DIM, 2)
+        self.encoder = encoder(sizes, point_channels + action_dim)
+        width, hidden = self.encoder.feature_dim + proprio_dim, sizes.critic_hidden
+        self.q = _mlp(width, 1, hidden, 3)
+        self.goal_head = _mlp(width, GOAL_DIM, hidden, 2)
 
     def forward(self, points: torch.Tensor, action: torch.Tensor,
                 *proprio: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -83,18 +106,18 @@ def _proprio(proprio: bool) -> tuple[list[str], int]:
     return (list(PROPRIO_KEYS), PROPRIO_DIM) if proprio else ([], 0)
 
 
-def make_actor(proprio: bool = False) -> Actor:
+def make_actor(proprio: bool = False, sizes: NetSizes = NetSizes()) -> Actor:
     """The actor as a TorchRL ``Actor``: reads ``points`` (and ``PROPRIO_KEYS`` with ``proprio``),
     writes ``action`` and ``goal_pose``; its spec is the env's action box [-1, 1]^6."""
     keys, dim = _proprio(proprio)
-    return Actor(HandoverActor(dim), in_keys=[POINTS, *keys], out_keys=[ACTION, ACTOR_GOAL],
+    return Actor(HandoverActor(dim, sizes=sizes), in_keys=[POINTS, *keys], out_keys=[ACTION, ACTOR_GOAL],
                  spec=Bounded(-1.0, 1.0, (ACTION_DIM,)))
 
 
-def make_critics(proprio: bool = False, n: int = 2) -> list[ValueOperator]:
+def make_critics(proprio: bool = False, n: int = 2, sizes: NetSizes = NetSizes()) -> list[ValueOperator]:
     """``n`` independently initialized critics (TD3's twins: ``TD3Loss(actor, critics,
     num_qvalue_nets=n, ...)``), each reading ``points``, ``action`` (and ``PROPRIO_KEYS``) and
     writing ``state_action_value`` and ``critic_goal_pose``."""
     keys, dim = _proprio(proprio)
-    return [ValueOperator(HandoverCritic(dim), in_keys=[POINTS, ACTION, *keys], out_keys=[Q_VALUE, CRITIC_GOAL])
-            for _ in range(n)]
+    return [ValueOperator(HandoverCritic(dim, sizes=sizes), in_keys=[POINTS, ACTION, *keys],
+                          out_keys=[Q_VALUE, CRITIC_GOAL]) for _ in range(n)]
