@@ -39,12 +39,7 @@ TINY_FLAGS = ["--env.subset", "test", "--env.scenes", "2", "--td3.batch-size", "
               "--net.critic-hidden", "16", "--checkpoint-every", "2", "--quiet"]
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 
 def test_control_points_move_with_the_action_like_the_env():

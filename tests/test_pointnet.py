@@ -17,13 +17,7 @@ from hoi_agents.handover_models import (ACTION, ACTOR_GOAL, CRITIC_GOAL, POINTS,
 from hoi_agents.pointnet import PointNet2Encoder, ball_query, farthest_point_sample
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_thread():
-    """One torch thread, as the learner's default (the suite runs a test process per core)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 
 def fps_reference(xyz: np.ndarray, n: int) -> list[int]:
