@@ -21,7 +21,8 @@ from hoi_agents.ppo import PPOTrainer
 
 def measure(workers: int, envs: int, iterations: int) -> tuple[float, float]:
     """(training frames/s, env-only frames/s) for ``workers`` collector processes."""
-    cfg = TrainConfig(iterations=1 + iterations, envs_per_worker=envs, workers=workers, checkpoint_every=10**6)
+    cfg = TrainConfig(iterations=1 + iterations, envs_per_worker=envs, workers=workers, checkpoint_every=10**6,
+                      eval_every=0)  # frames/s of training alone
     with tempfile.TemporaryDirectory() as tmp:
         trainer = PPOTrainer(cfg, tmp)
         try:

@@ -36,7 +36,8 @@ def main() -> None:
 
     cfg = TrainConfig(env=DGraspTask(objects=tuple(args.objects), max_episode_steps=args.steps),
                       ppo=PPOConfig(reward_scale=0.01), iterations=args.iterations, steps_per_env=args.steps,
-                      envs_per_worker=args.envs_per_worker, workers=args.workers)
+                      envs_per_worker=args.envs_per_worker, workers=args.workers,
+                      eval_every=0)  # evaluated below, after training
     resume = (args.run_dir / CHECKPOINT).is_file()  # rerunning continues the run, with the same settings
     try:
         trainer = PPOTrainer(cfg, args.run_dir, resume=resume)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import typing
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable, ClassVar
 
 from hoi_gym import checks
@@ -30,6 +31,8 @@ class DGraspTask(DGraspConfig):
     episode_steps: int | None = None  # the grasp env's own limit; none: the TimeLimit (max_episode_steps)
                                       # ends the episodes, as for gym.make("HOI/DGrasp-v0")
     objects: tuple[str, ...] = ()    # restrict to these object names (empty: every object of the set)
+    reference_file: str = ""         # a references file with train / test splits (hoi_gym.grasps.save_references)
+                                     # instead of the bundled collection
     max_episode_steps: int = 0       # gym.make's TimeLimit: 0 the id's own (195; Flat-RL 234)
     gym_id: str = ""                 # any other Gymnasium id instead (e.g. Pendulum-v1, to check a setup);
                                      # the D-Grasp fields above then do not apply
@@ -45,16 +48,22 @@ class DGraspTask(DGraspConfig):
         if self.gym_id:
             return limit
         kwargs = self.ENVS[self.env_id()].config_kwargs(self)
-        if self.objects:
+        if self.objects or self.reference_file:
             kwargs["references"] = self.references(self.split)
         return {**kwargs, **limit}
 
     def references(self, split: str) -> list:
-        """The bundled references of the collection and side in ``split``, restricted to
-        ``objects`` when given (an object without references there raises ValueError)."""
-        from hoi_gym.grasps import load_reference_set
+        """The references of the side in ``split``, of ``reference_file`` or else the bundled
+        collection, restricted to ``objects`` when given (an object without references there, or a
+        file without references of the side, raises ValueError)."""
+        from hoi_gym.grasps import load_reference_set, load_references
 
-        refs = load_reference_set(self.collection, self.side, split)
+        if self.reference_file:
+            refs = [r for r in load_references(self.reference_file, split) if r.side == self.side]
+            if not refs:
+                raise ValueError(f"{self.reference_file} holds no {split} references of the {self.side} hand")
+        else:
+            refs = load_reference_set(self.collection, self.side, split)
         if not self.objects:
             return refs
         refs = [r for r in refs if r.object_name in self.objects]
@@ -70,6 +79,10 @@ class DGraspTask(DGraspConfig):
         if not isinstance(self.objects, tuple) or not all(isinstance(o, str) for o in self.objects):
             raise TypeError(f"{spell('objects')} must be a tuple of object names, got {self.objects!r}")
         checks.check_int(spell("max_episode_steps"), self.max_episode_steps, 0)
+        if not isinstance(self.reference_file, str):
+            raise TypeError(f"{spell('reference_file')} must be a path (str), got {self.reference_file!r}")
+        if self.reference_file and not Path(self.reference_file).is_file():
+            raise ValueError(f"{spell('reference_file')}: no such file {self.reference_file!r}")
         if not isinstance(self.gym_id, str):
             raise TypeError(f"{spell('gym_id')} must be a Gymnasium id (str), got {self.gym_id!r}")
         default = DGraspTask()
@@ -114,6 +127,8 @@ class TrainConfig:
     seed: int = 0                     # seeds the agent, the envs and each iteration's sampling
     torch_threads: int = 1            # learner threads: the update is small; more threads fight the workers
     checkpoint_every: int = 10        # iterations between checkpoints
+    eval_every: int = 20              # iterations between success evaluations on the held-out slice (0: none)
+    eval_references: int = 12         # the slice: this many test references of the run's objects, evenly spread
 
     @property
     def frames_per_batch(self) -> int:
@@ -137,6 +152,8 @@ _CHECKS = (
     ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
     ("torch_threads", lambda c: c.torch_threads > 0, "must be positive"),
     ("checkpoint_every", lambda c: c.checkpoint_every > 0, "must be positive"),
+    ("eval_every", lambda c: c.eval_every >= 0, "must be 0 (no evaluation) or positive"),
+    ("eval_references", lambda c: c.eval_references > 0, "must be positive"),
     ("ppo.hidden", lambda c: len(c.ppo.hidden) > 0 and min(c.ppo.hidden) > 0, "needs one or more positive layer sizes"),
     ("ppo.init_std", lambda c: c.ppo.init_std > 0, "must be positive"),
     ("ppo.min_std", lambda c: 0 < c.ppo.min_std <= c.ppo.init_std, "must be positive and at most ppo.init_std"),

@@ -1,5 +1,6 @@
-"""``hoi plot``: learning curves from a run's progress.csv, as one PNG: PPO's (episode return, step
-reward, KL / learning rate, policy std, frames/s) or TD3 + BC's (episode and evaluation success,
+"""``hoi plot``: learning curves from a run's progress.csv against env frames, as one PNG: PPO's
+(episode return, evaluation success where the run measured it, step reward, KL / learning rate,
+policy std, frames/s) or TD3 + BC's (episode and evaluation success,
 BC / aux / critic losses, Q), whichever the file holds."""
 
 from __future__ import annotations
@@ -14,9 +15,14 @@ TD3BC_PANELS = (("success", "episode success (expert and RL)"), ("eval_success",
                 ("q", "mean Q"))
 
 
+PPO_SUCCESS = ("eval_success", "evaluation success")  # runs from before the in-training evaluation lack it
+
+
 def panels(columns) -> tuple[str, tuple]:
     """The algorithm and the panels of a progress.csv with these columns (TD3 + BC's has ``loss_bc``)."""
-    return ("TD3 + BC", TD3BC_PANELS) if "loss_bc" in columns else ("PPO", PANELS)
+    if "loss_bc" in columns:
+        return "TD3 + BC", TD3BC_PANELS
+    return "PPO", (PANELS[:1] + (PPO_SUCCESS,) + PANELS[1:]) if PPO_SUCCESS[0] in columns else PANELS
 
 
 def read_progress(path: Path) -> dict[str, list[float]]:
@@ -56,7 +62,8 @@ def plot_progress(run_dir: Path, out: Path | None = None) -> Path:
     cols = read_progress(path)
     algorithm, shown = panels(cols)
     frames = [f / 1e6 for f in cols["frames"]]
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6), constrained_layout=True)
+    cols_per_row = (len(shown) + 1) // 2
+    fig, axes = plt.subplots(2, cols_per_row, figsize=(4 * cols_per_row, 6), constrained_layout=True)
     for ax, (key, title) in zip(axes.flat, shown):
         points = [(f, v) for f, v in zip(frames, cols[key]) if v == v]  # NaN: not measured that iteration
         ax.plot(*zip(*points) if points else ([], []), lw=0.8, marker="." if len(points) < 50 else None)
@@ -65,6 +72,8 @@ def plot_progress(run_dir: Path, out: Path | None = None) -> Path:
             ax.set_yscale("log")
         ax.set_xlabel("env frames [M]")
         ax.grid(alpha=0.3)
+    for ax in axes.flat[len(shown):]:
+        ax.axis("off")
     fig.suptitle(f"{algorithm}, {run_dir.name}")
     out = out or run_dir / "curves.png"
     out.parent.mkdir(parents=True, exist_ok=True)

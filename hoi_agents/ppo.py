@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 from torchrl.collectors import Collector, MultiSyncCollector
@@ -56,7 +57,7 @@ class PPOTrainer:
     finished run can be extended but not silently changed. The collector (and its worker processes)
     starts on the first ``collect()``; ``close()``, or leaving a ``with`` block, stops it."""
 
-    RESUMABLE = ("iterations", "checkpoint_every")  # fields a resumed run may change
+    RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references")  # fields a resumed run may change
 
     def __init__(self, cfg: TrainConfig, run_dir: str | Path, resume: bool = False):
         self.run_dir = Path(run_dir)
@@ -239,7 +240,8 @@ class PPOTrainer:
                 self.iteration += 1
                 row = {"iteration": self.iteration, "frames": self.frames, **stats, **logs,
                        "std": self._std(),
-                       "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0)}
+                       "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0),
+                       "eval_success": self.evaluate_success() if self._eval_due() else float("nan")}
                 rows.append(row)
                 checkpoint.append_progress(self.run_dir / PROGRESS, row)
                 for k, v in row.items():
@@ -253,6 +255,31 @@ class PPOTrainer:
             bar.close()
             writer.close()
         return rows
+
+    def _eval_due(self) -> bool:
+        """Whether this iteration evaluates (every ``eval_every``, and the last; D-Grasp tasks only)."""
+        every = self.cfg.eval_every
+        return (every > 0 and not self.cfg.env.gym_id
+                and (self.iteration % every == 0 or self.iteration == self.cfg.iterations))
+
+    def evaluation_references(self) -> list:
+        """The fixed held-out slice of the success evaluation: ``eval_references`` test references
+        of the run's side and objects, evenly spread over the split (all of them if fewer)."""
+        refs = self.cfg.env.references("test")
+        n = min(self.cfg.eval_references, len(refs))
+        return [refs[i] for i in np.linspace(0, len(refs) - 1, n).round().astype(int)]
+
+    def evaluate_success(self) -> float:
+        """Mean success of the current policy (its mean action) on :meth:`evaluation_references`
+        through the D-Grasp evaluation protocol (``hoi_gym.evaluation.evaluate``: the grasp on the
+        table, the table removed, the 5 s hold), seeded alike every time, in this process."""
+        from hoi_agents.policy import TrainedPolicy
+        from hoi_gym.evaluation import evaluate
+
+        policy = TrainedPolicy(self.state_dict())
+        episodes = evaluate(policy, self.evaluation_references(), seed=0, desc="success evaluation",
+                            **policy.env_kwargs)
+        return float(np.mean([e["success"] for e in episodes]))
 
     def _std(self) -> float:
         """Mean policy std over the action dims (state-independent)."""

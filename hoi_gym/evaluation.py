@@ -11,7 +11,8 @@ Motion protocol (``evaluate_motion``): grasp, then the motion synthesis module c
 a random goal of the SPEC's easy or hard set; per episode MPE [m] and geodesic error [rad].
 
 A policy is a callable ``policy(env, obs) -> action`` (51,), so learned agents and scripted
-baselines share the runner.
+baselines (the approach+close controller of :mod:`hoi_gym.approach_close`, re-exported here) share
+the runner.
 """
 
 from __future__ import annotations
@@ -25,12 +26,11 @@ import numpy as np
 from tqdm import tqdm
 
 from hoi_gym import frames, metrics
+from hoi_gym.approach_close import ApproachClosePolicy, bounded_action
 from hoi_gym.envs.dgrasp_config import GRASP_STEPS
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
-from hoi_gym.grasps import GraspReference, synthesis_poses
-from hoi_gym.synthesis import GeneratorConfig
+from hoi_gym.grasps import GraspReference
 from hoi_gym.synthesis.correction import correct_reference
-from hoi_gym.hand.builder import KP
 from hoi_gym.objects import ObjectAsset, load_object
 from hoi_gym.tasks import dgrasp as task
 
@@ -51,51 +51,6 @@ def label_tracking_policy(env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
     a = np.zeros(env.action_space.shape)
     a[3:] = (env.reference.qpos[3:] - q[3:]) / task.ACTION_SCALE[3:]
     return bounded_action(env, a)
-
-
-class ApproachClosePolicy:
-    """Scripted approach+close from a pre-grasp start (:mod:`hoi_gym.grasps.pregrasp`), the
-    acceptance test of references and physics and the "Scripted approach+close" baseline.
-
-    Approach: wrist guidance brings the wrist to the label (no residual on it), the wrist rotation
-    heads for the label's, the fingers stay compliant (zero residual: PD on the current angles, so a
-    link that meets the object yields instead of pushing it). Close: once the wrist is within
-    ``arrive`` [m] of the label's wrist position (or at step ``latest``), every finger joint heads
-    for :func:`hoi_gym.grasps.synthesis_poses.closed` (:func:`~hoi_gym.grasps.synthesis_poses.pinch`
-    for the generator's pinch references, ``quality["pinch"]``) with gain ``finger_kp`` [N m/rad] under a
-    torque cap ``torque`` [N m], through the residual (torque = kp · scale · a), as the generator's
-    closing and hold test do (defaults: theirs); the fingers stop where the object stops them and
-    press with at most the cap. Works within the default action space [-1, 1] (cap 0.4)."""
-
-    def __init__(self, arrive: float = 0.003, latest: int = 15, finger_kp: float | None = None,
-                 torque: float | None = None):
-        cfg = GeneratorConfig()
-        self.arrive, self.latest = arrive, latest
-        scale = KP * task.ACTION_SCALE[6:]  # torque per unit of finger action [N m]
-        self._gain = (cfg.finger_kp if finger_kp is None else finger_kp) / scale
-        self._cap = (cfg.hold_torque if torque is None else torque) / scale
-        self._closing_from: int | None = None
-
-    def __call__(self, env: DGraspMotionEnv, obs: np.ndarray) -> np.ndarray:
-        q, t, label = env.hand_qpos(), env.steps, env.reference.qpos
-        if t == 0:
-            self._closing_from = None
-        a = np.zeros(env.action_space.shape)
-        a[3:6] = (label[3:6] - q[3:6]) / task.ACTION_SCALE[3:6]
-        if self._closing_from is None and (np.linalg.norm(q[:3] - label[:3]) < self.arrive or t >= self.latest):
-            self._closing_from = t
-        if self._closing_from is not None:
-            target = _PINCH if env.reference.quality.get("pinch", 0.0) > 0 else _CLOSED
-            a[6:] = np.clip(self._gain * (target - q[6:]), -self._cap, self._cap)
-        return bounded_action(env, a)
-
-
-_CLOSED, _PINCH = synthesis_poses.closed(), synthesis_poses.pinch()
-
-
-def bounded_action(env: DGraspMotionEnv, a: np.ndarray) -> np.ndarray:
-    """Action ``a`` (51,) clipped into the env's action space, as float32."""
-    return np.clip(a, -env.action_bound, env.action_bound).astype(np.float32)
 
 
 def hand_interpenetration(env: DGraspMotionEnv, pitch: float = 0.002) -> float:

@@ -17,7 +17,7 @@ from hoi_agents import registry
 from hoi_agents.cli import config_from_args, flag, main, parser
 
 TINY = ["--env.objects", "ycb/025_mug", "--env.max-episode-steps", "10", "--steps-per-env", "10",
-        "--envs-per-worker", "1", "--workers", "1", "--checkpoint-every", "1"]
+        "--envs-per-worker", "1", "--workers", "1", "--checkpoint-every", "1", "--eval-every", "0"]
 
 
 def hoi(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -16,7 +16,7 @@ pytest.importorskip("ray")
 @pytest.mark.slow
 def test_ray_collector_trains_and_syncs_weights(tmp_path):
     env = DGraspTask(objects=("ycb/025_mug",), max_episode_steps=12)
-    cfg = TrainConfig(env=env, iterations=2, steps_per_env=12, envs_per_worker=2, workers=2, backend="ray")
+    cfg = TrainConfig(env=env, iterations=2, steps_per_env=12, envs_per_worker=2, workers=2, backend="ray", eval_every=0)
     trainer = PPOTrainer(cfg, tmp_path)
     try:
         rows = trainer.train(progress=False)

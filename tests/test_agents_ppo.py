@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from hoi_agents import checkpoint, evaluate
+from hoi_gym import evaluation as hoi_evaluation
 from hoi_agents.config import DGraspTask, PPOConfig, TrainConfig, from_dict, to_dict
 from hoi_agents.envs import make_env
 from hoi_agents.models import RunningNorm, make_agent
@@ -24,7 +25,7 @@ MUG = ("ycb/025_mug",)
 def tiny(workers: int = 1, iterations: int = 2, **kw) -> TrainConfig:
     env = DGraspTask(objects=MUG, max_episode_steps=12)
     return TrainConfig(env=env, iterations=iterations, steps_per_env=12, envs_per_worker=2, workers=workers,
-                       checkpoint_every=1, **kw)
+                       checkpoint_every=1, **{"eval_every": 0, **kw})
 
 
 def test_running_norm_matches_batch_statistics():
@@ -172,6 +173,25 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path, workers):
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2, 3, 4]
 
 
+def test_success_is_evaluated_while_training_on_a_fixed_held_out_slice(tmp_path):
+    """eval_every: the success of the current policy's mean action on the test slice, through the
+    evaluation protocol, in progress.csv (NaN between evaluations); the same as evaluating the
+    saved policy afterwards."""
+    cfg = tiny(iterations=2, eval_every=2, eval_references=1)
+    cfg.env = dataclasses.replace(cfg.env, base_controller="approach_close")
+    with PPOTrainer(cfg, tmp_path) as trainer:
+        rows = trainer.train(progress=False)
+        refs = trainer.evaluation_references()
+    assert len(refs) == 1 and {r.object_name for r in refs} == set(MUG)
+    test = [r.qpos.tobytes() for r in cfg.env.references("test")]
+    assert all(r.qpos.tobytes() in test for r in refs)  # from the held-out split
+    assert math.isnan(rows[0]["eval_success"]) and 0.0 <= rows[1]["eval_success"] <= 1.0
+    policy = load_policy(tmp_path / CHECKPOINT)
+    assert policy.env_kwargs["base_controller"] == "approach_close"  # evaluation acts as training did
+    again = hoi_evaluation.evaluate(policy, refs, seed=0, **policy.env_kwargs)
+    assert rows[1]["eval_success"] == np.mean([e["success"] for e in again])
+
+
 def test_checkpoint_errors_are_clear(tmp_path):
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         PPOTrainer(tiny(), tmp_path / "missing", resume=True)
@@ -217,6 +237,7 @@ def test_exported_policy_acts_like_the_trainer(tmp_path):
     assert policy.meta == {"note": "test"} and policy.config.env.objects == MUG
     # evaluation builds its env with the training's observation and action settings
     assert policy.env_kwargs == dict(features="dgrasp", goal_space=True, wrist_guidance=True, action_bound=5.0,
+                                     base_controller="none",
                                      object_inertia="real", frame_skip=13)
     obs = np.random.default_rng(0).normal(size=(5, 279)).astype(np.float32) * 3
     from tensordict import TensorDict

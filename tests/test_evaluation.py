@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from hoi_gym import evaluation
-from hoi_gym.envs import DGraspMotionEnv
+from hoi_gym import approach_close
+from hoi_gym.envs import DGraspEnv, DGraspMotionEnv
 from hoi_gym.evaluation import (ApproachClosePolicy, evaluate, evaluate_motion, hand_interpenetration, label_tracking_policy,
                                 run_episode, scripted_holds,
                                 markdown_motion_table, markdown_table, summarize, write_results, zero_policy)
@@ -176,5 +176,30 @@ def test_scripted_close_heads_for_the_pinch_on_pinch_references(tmp_path, monkey
     ref = generate(nut, n=1, seed=0, config=GeneratorConfig(table=False))[0]
     assert ref.quality["pinch"] == 1.0
     assert scripted_holds(ref, asset=nut) == 1.0
-    monkeypatch.setattr(evaluation, "_PINCH", evaluation._CLOSED)
+    monkeypatch.setattr(approach_close, "_PINCH", approach_close._CLOSED)
     assert scripted_holds(ref, asset=nut) == 0.0
+
+
+def test_a_zero_residual_on_the_approach_close_base_controller_is_the_scripted_controller():
+    """base_controller='approach_close': the env adds the scripted action, so a zero policy replays
+    ApproachClosePolicy's episode bit for bit, and the action is a residual on it."""
+    ref = pinned.bowl()
+    scripted, residual = DGraspEnv(references=[ref]), DGraspEnv(references=[ref], base_controller="approach_close")
+    try:
+        obs, _ = scripted.reset(seed=3)
+        residual.reset(seed=3)
+        controller, zero = ApproachClosePolicy(), np.zeros(51, np.float32)
+        for _ in range(25):
+            obs, *_ = scripted.step(controller(scripted, obs))
+            residual.step(zero)
+        np.testing.assert_array_equal(scripted.hand_qpos(), residual.hand_qpos())
+        push = np.zeros(51, np.float32)
+        push[6:] = -1.0  # opening every finger against the controller's closing
+        residual.step(push)
+        scripted.step(controller(scripted, obs))
+        assert np.abs(residual.hand_qpos()[6:] - scripted.hand_qpos()[6:]).max() > 1e-3
+    finally:
+        scripted.close()
+        residual.close()
+    with pytest.raises(ValueError, match="base_controller"):
+        DGraspEnv(references=[ref], base_controller="pd")

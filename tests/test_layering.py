@@ -14,7 +14,7 @@ RANKS = {
     "frames": 0, "io": 0, "checks": 0,
     "hand": 1, "objects": 1, "grasps": 1, "metrics": 1, "robot": 1, "human": 1,
     "sim": 2,
-    "synthesis": 3, "tasks": 3,
+    "synthesis": 3, "tasks": 3, "approach_close": 3,  # the scripted controller, also the envs' base controller
     "envs": 4,
     "evaluation": 5, "experts": 5, "handover_benchmark": 5,
     "hoi_gym": 6,  # the package root registers the env ids

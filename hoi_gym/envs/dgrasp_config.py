@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from hoi_gym import checks, metrics
+from hoi_gym.approach_close import BASE_CONTROLLERS
 from hoi_gym.hand import SIDES
 from hoi_gym.sim.objects import OBJECT_INERTIAS
 from hoi_gym.tasks import dgrasp as task
@@ -38,7 +39,10 @@ class DGraspConfig:
     reference does not bound the network output (only the PD targets are clipped to the joint
     limits); the default 1 keeps Gymnasium's normalized convention, which caps a residual at one
     scale unit per step (the wrist at 1 mm from its guidance target, a finger at 0.015 rad past its
-    current angle). episode_steps: ``gym.make("HOI/DGrasp-v0")`` passes None, so that its TimeLimit
+    current angle). base_controller (not in the reference, a switchable choice): 'approach_close' adds
+    :class:`hoi_gym.approach_close.ApproachClosePolicy`'s action to each action before the bound, so a
+    zero-initialised policy starts as the scripted controller and learns a residual on it (motion
+    phase included: the controller keeps the fingers closing). episode_steps: ``gym.make("HOI/DGrasp-v0")`` passes None, so that its TimeLimit
     (195, or gym.make's ``max_episode_steps``) ends the episodes.
     """
 
@@ -57,6 +61,8 @@ class DGraspConfig:
     reset_lift: float = task.RESET_LIFT    # 'pregrasp' start: the wrist this much higher [m]
     label_start_prob: float = 0.0          # curriculum: fraction of episodes starting at the label, no noise (0: reference)
     action_bound: float = 1.0              # action space [-b, b]^51; the reference leaves the network output unbounded
+    base_controller: str = "none"          # 'approach_close': actions are residuals on the scripted approach+close
+                                           # controller's (zero action = the controller); 'none': the reference's
     object_inertia: str = "real"           # object inertia: the mesh's ('real') or the reference's identity ('unit')
     frame_skip: int = FRAME_SKIP           # simulation steps per control step (13: about 30 ms)
     episode_steps: int | None = EPISODE_STEPS  # grasp env: truncate after this many steps (none: no limit of its own)
@@ -87,6 +93,7 @@ class DGraspConfig:
             checks.check_non_negative(spell(name), getattr(self, name))
         checks.check_in_range(spell("label_start_prob"), self.label_start_prob, 0.0, 1.0)
         checks.check_positive(spell("action_bound"), self.action_bound)
+        checks.check_choice(spell("base_controller"), self.base_controller, ("none", *BASE_CONTROLLERS))
         checks.check_choice(spell("object_inertia"), self.object_inertia, OBJECT_INERTIAS)
         for name in ("frame_skip", "width", "height"):
             checks.check_int(spell(name), getattr(self, name), 1)
@@ -108,4 +115,5 @@ class DGraspConfig:
 
 
 MOTION_KWARGS = ("grasp_steps", "window_s", "goal_range", "flat", "static_grasp", "motion_wrist_kp")  # motion env only
-_POLICY_KWARGS = ("features", "goal_space", "wrist_guidance", "action_bound", "object_inertia", "frame_skip")
+_POLICY_KWARGS = ("features", "goal_space", "wrist_guidance", "action_bound", "base_controller", "object_inertia",
+                  "frame_skip")

@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from hoi_gym import frames, metrics
+from hoi_gym.approach_close import BASE_CONTROLLERS
 from hoi_gym.envs.base import SimCore
 from hoi_gym.envs.dgrasp_config import DGraspConfig
 from hoi_gym.grasps import GraspReference
@@ -112,6 +113,8 @@ class DGraspCore:
         self.flat = motion and config.flat  # Flat-RL: the policy drives the wrist throughout
         self.wrist_guidance = config.wrist_guidance and not self.flat
         self.action_bound = float(config.action_bound)
+        base = BASE_CONTROLLERS.get(config.base_controller)
+        self._base_controller = None if base is None else base()  # DGraspConfig.base_controller
         weights = config.reward_weights
         if not config.contact_reward:
             weights = task.RewardWeights(**{**vars(weights), "contact": 0.0, "impulse": 0.0})
@@ -195,6 +198,8 @@ class DGraspCore:
             raise ValueError("action: contains NaN or inf")
         if self.motion and self._steps == self.config.grasp_steps:
             self._start_motion()
+        if self._base_controller is not None:  # the action is a residual on the controller's
+            a = a + self._base_controller(self)
         self._views.ctrl[self._actuators] = self._targets(a)
 
     def after_step(self, stable: bool) -> tuple[np.ndarray, float, bool, dict]:
