@@ -20,7 +20,8 @@ from hoi_gym.grasps import load_reference_set
 from hoi_agents.config import DGraspTask, PPOConfig, TrainConfig
 from hoi_agents.plot import plot_progress
 from hoi_agents.policy import load_policy
-from hoi_agents.ppo import CHECKPOINT, PPOTrainer
+from hoi_agents.ppo import PPOTrainer
+from hoi_agents.run_folder import CHECKPOINT
 
 
 def main() -> None:

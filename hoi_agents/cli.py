@@ -271,7 +271,7 @@ def parser(algorithm: str = registry.DEFAULT_ALGORITHM) -> argparse.ArgumentPars
         if algo.presets:
             tp.add_argument("--preset", default=None, choices=list(algo.presets),
                             help="a new run's defaults, before the flags given: " + ", ".join(algo.presets)
-                                 + f" (default: the config's own, {next(iter(algo.presets))})")
+                                 + " (default: none, the config's own defaults)")
         tp.add_argument("--run-dir", required=True, help="output folder: checkpoint.pt, progress.csv, tb/, config.json")
         tp.add_argument("--resume", action="store_true",
                         help="continue the run in --run-dir from its checkpoint, with its own settings (only "

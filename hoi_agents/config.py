@@ -9,6 +9,7 @@ Defaults are the D-Grasp reference values (SPEC §1, "PPO (reference)"); every f
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,28 +29,44 @@ class DGraspTask(DGraspConfig):
 
     ENVS: ClassVar[dict[str, type]] = {"HOI/DGrasp-v0": DGraspEnv, "HOI/DGraspMotion-v0": DGraspMotionEnv}
 
+    episode: str = "grasp"           # 'grasp': HOI/DGrasp-v0 (the reference's 195 grasp steps on the table);
+                                     # 'motion': HOI/DGraspMotion-v0 (grasp, the table drops, motion synthesis
+                                     # to the goal: with goal_range 'hold', the success protocol's episode)
     episode_steps: int | None = None  # the grasp env's own limit; none: the TimeLimit (max_episode_steps)
                                       # ends the episodes, as for gym.make("HOI/DGrasp-v0")
     objects: tuple[str, ...] = ()    # restrict to these object names (empty: every object of the set)
     reference_file: str = ""         # a references file with train / test splits (hoi_gym.grasps.save_references)
                                      # instead of the bundled collection
+    stratified: bool = False         # each env holds one label, every label in the same number of envs, so every
+                                     # batch covers every label (the reference's per-object batches); else each
+                                     # episode draws its label at random
     max_episode_steps: int = 0       # gym.make's TimeLimit: 0 the id's own (195; Flat-RL 234)
     gym_id: str = ""                 # any other Gymnasium id instead (e.g. Pendulum-v1, to check a setup);
                                      # the D-Grasp fields above then do not apply
 
     def env_id(self) -> str:
-        """The Gymnasium id the run trains on: ``gym_id``, else D-Grasp's (Flat-RL: the motion env)."""
-        return self.gym_id or ("HOI/DGraspMotion-v0" if self.flat else "HOI/DGrasp-v0")
+        """The Gymnasium id the run trains on: ``gym_id``, else D-Grasp's (the motion env for the
+        motion episode and Flat-RL)."""
+        return self.gym_id or ("HOI/DGraspMotion-v0" if self.motion_env else "HOI/DGrasp-v0")
 
-    def env_kwargs(self) -> dict:
+    @property
+    def motion_env(self) -> bool:
+        """Whether the run trains on HOI/DGraspMotion-v0 (``episode`` 'motion', or Flat-RL)."""
+        return self.episode == "motion" or self.flat
+
+    def env_kwargs(self, index: int | None = None) -> dict:
         """gym.make's kwargs for ``env_id()``: the env's options from this config, ``references``
-        when ``objects`` restricts the set, ``max_episode_steps`` when set."""
+        when ``objects`` or ``reference_file`` choose them, ``max_episode_steps`` when set. With
+        ``stratified``, env ``index`` of a run holds only label ``index`` mod the number of labels
+        (None: all of them)."""
         limit = {"max_episode_steps": self.max_episode_steps} if self.max_episode_steps else {}
         if self.gym_id:
             return limit
         kwargs = self.ENVS[self.env_id()].config_kwargs(self)
-        if self.objects or self.reference_file:
-            kwargs["references"] = self.references(self.split)
+        stratify = self.stratified and index is not None
+        if self.objects or self.reference_file or stratify:
+            refs = self.references(self.split)
+            kwargs["references"] = [refs[index % len(refs)]] if stratify else refs
         return {**kwargs, **limit}
 
     def references(self, split: str) -> list:
@@ -74,11 +91,13 @@ class DGraspTask(DGraspConfig):
 
     def validate(self, spell: Callable[[str], str] = str) -> None:
         """DGraspConfig's checks, the selectors', and that no option is set for the env the run
-        does not train on (the motion env's without Flat-RL; episode_steps with it)."""
+        does not train on (the motion env's on the grasp env; episode_steps on the motion env)."""
         super().validate(spell)
+        checks.check_choice(spell("episode"), self.episode, ("grasp", "motion"))
         if not isinstance(self.objects, tuple) or not all(isinstance(o, str) for o in self.objects):
             raise TypeError(f"{spell('objects')} must be a tuple of object names, got {self.objects!r}")
         checks.check_int(spell("max_episode_steps"), self.max_episode_steps, 0)
+        checks.check_bool(spell("stratified"), self.stratified)
         if not isinstance(self.reference_file, str):
             raise TypeError(f"{spell('reference_file')} must be a path (str), got {self.reference_file!r}")
         if self.reference_file and not Path(self.reference_file).is_file():
@@ -86,7 +105,7 @@ class DGraspTask(DGraspConfig):
         if not isinstance(self.gym_id, str):
             raise TypeError(f"{spell('gym_id')} must be a Gymnasium id (str), got {self.gym_id!r}")
         default = DGraspTask()
-        for name in () if self.gym_id else ("episode_steps",) if self.flat else MOTION_KWARGS:
+        for name in () if self.gym_id else ("episode_steps",) if self.motion_env else MOTION_KWARGS:
             if getattr(self, name) != getattr(default, name):
                 raise ValueError(f"{spell(name)} is not an option of {self.env_id()}, the env this run trains on")
 
@@ -141,6 +160,13 @@ class TrainConfig:
         if bad:
             raise ValueError("; ".join(bad))
         self.env.validate(lambda name: spell(f"env.{name}"))
+        if self.env.stratified and not self.env.gym_id:
+            labels, envs = len(self.env.references(self.env.split)), self.envs_per_worker * self.workers
+            if envs % labels:
+                raise ValueError(f"{spell('env.stratified')} puts every label in the same number of envs: the "
+                                 f"{envs} envs ({spell('workers')} x {spell('envs_per_worker')}) must be a multiple "
+                                 f"of the {labels} labels, e.g. {spell('envs_per_worker')} "
+                                 f"{labels // math.gcd(labels, self.workers)}")
 
 
 # (field, test, message) for the run's and PPO's values with an obvious domain (the env's: its config's validate)
@@ -222,3 +248,22 @@ def from_dict(cls: type, values: dict) -> Any:
         else:
             kwargs[name] = value
     return cls(**kwargs)
+
+
+def _residual(cfg: TrainConfig) -> TrainConfig:
+    """The residual recipe (not the thesis'): actions are residuals on the scripted approach+close
+    controller, whose std starts small (0.3 instead of 1.0: a unit of finger action is 2.5x the
+    controller's closing torque), on the success protocol's episode (60 grasp steps, the table
+    drops, the 5 s hold), so the return sees whether the grasp holds, one whole episode per env
+    and batch."""
+    env = dataclasses.replace(cfg.env, base_controller="approach_close", episode="motion", goal_range="hold")
+    ppo = dataclasses.replace(cfg.ppo, init_std=0.3, min_std=0.05)
+    return dataclasses.replace(cfg, env=env, ppo=ppo, steps_per_env=env.motion_steps())
+
+# `hoi train dgrasp --preset NAME`: a new run's defaults, before the flags given
+PRESETS: dict[str, Callable[[TrainConfig], TrainConfig]] = {
+    # the thesis' recipe: SPEC PPO on stratified batches (every label in the same number of envs);
+    # per object with --env.objects, every label x k envs with --envs-per-worker
+    "reference": lambda cfg: dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, stratified=True)),
+    "residual": _residual,
+}

@@ -16,13 +16,15 @@ import gymnasium
 from torchrl.envs import EnvBase, GymWrapper, RewardSum, SerialEnv, StepCounter, TransformedEnv
 
 
-def make_env(cfg) -> EnvBase:
+def make_env(cfg, index: int | None = None) -> EnvBase:
     """One TorchRL env of the task config ``cfg`` (float32 observation and action, reward,
-    done/terminated/truncated)."""
-    env = gymnasium.make(cfg.env_id(), disable_env_checker=True, **cfg.env_kwargs())
+    done/terminated/truncated); ``index``: its place among the run's envs (``cfg.env_kwargs``)."""
+    env = gymnasium.make(cfg.env_id(), disable_env_checker=True, **cfg.env_kwargs(index))
     return TransformedEnv(GymWrapper(env), StepCounter())
 
 
-def make_batched_env(cfg, num_envs: int) -> EnvBase:
-    """``num_envs`` envs stepped in one process, with the episode return tracked."""
-    return TransformedEnv(SerialEnv(num_envs, functools.partial(make_env, cfg)), RewardSum())
+def make_batched_env(cfg, num_envs: int, first: int = 0) -> EnvBase:
+    """``num_envs`` envs stepped in one process, the run's envs ``first`` ... ``first + num_envs - 1``,
+    with the episode return tracked."""
+    makers = [functools.partial(make_env, cfg, first + i) for i in range(num_envs)]
+    return TransformedEnv(SerialEnv(num_envs, makers), RewardSum())

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 POLICY_ROW = "Ours (PPO)"
 STATIC_ROW = "Ours + static grasp"
-CHECKPOINT = "checkpoint.pt"  # hoi_agents.ppo.CHECKPOINT (not imported: that pulls in torch)
+CHECKPOINT = "checkpoint.pt"  # hoi_agents.run_folder.CHECKPOINT (not imported: that pulls in torch)
 
 
 def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:

@@ -26,11 +26,11 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from hoi_agents import checkpoint, registry
-from hoi_agents.config import TrainConfig, differences, from_dict, to_dict
+from hoi_agents.config import TrainConfig, to_dict
 from hoi_agents.envs import make_batched_env, make_env
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
+from hoi_agents.run_folder import RunFolder
 
-CHECKPOINT = "checkpoint.pt"
 PROGRESS = "progress.csv"
 LR_BOUNDS = (1e-5, 1e-2)  # the reference schedule's limits
 
@@ -48,7 +48,7 @@ def iteration_seed(seed: int, iteration: int) -> int:
     return (seed * 1_000_003 + iteration * 7_919) % 2**31
 
 
-class PPOTrainer:
+class PPOTrainer(RunFolder):
     """Builds the agent and loss for ``cfg``; ``train()`` runs to ``cfg.iterations``, checkpointing
     into ``run_dir`` every ``cfg.checkpoint_every`` iterations and at the end.
 
@@ -57,23 +57,13 @@ class PPOTrainer:
     finished run can be extended but not silently changed. The collector (and its worker processes)
     starts on the first ``collect()``; ``close()``, or leaving a ``with`` block, stops it."""
 
+    CONFIG = TrainConfig
     RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references")  # fields a resumed run may change
 
     def __init__(self, cfg: TrainConfig, run_dir: str | Path, resume: bool = False):
-        self.run_dir = Path(run_dir)
         self._collector, self._schemes = None, []
         cfg.validate()
-        state = None
-        if resume:
-            state = checkpoint.load(self.checkpoint_path)
-            saved = from_dict(TrainConfig, state["config"])
-            changed = differences(saved, cfg, ignore=self.RESUMABLE)
-            if changed:
-                raise ValueError(f"{self.run_dir} holds a run with other settings ("
-                                 + ", ".join(f"{n}: {a!r} in the run, {b!r} asked" for n, a, b in changed)
-                                 + "); resume it with its own settings or start a new run in another folder")
-        elif self.checkpoint_path.exists():
-            raise FileExistsError(f"{self.run_dir} already holds a run; pass resume=True (--resume) or pick a new folder")
+        state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
         probe = make_env(cfg.env)  # bad env settings fail here, in this process, before any worker starts
@@ -96,22 +86,6 @@ class PPOTrainer:
         if state is not None:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
-
-    @classmethod
-    def saved_config(cls, run_dir: str | Path) -> TrainConfig:
-        """The config of the run in ``run_dir`` (FileNotFoundError / ValueError: no readable checkpoint)."""
-        return from_dict(TrainConfig, checkpoint.load(Path(run_dir) / CHECKPOINT)["config"])
-
-    @property
-    def checkpoint_path(self) -> Path:
-        """The run's checkpoint file."""
-        return self.run_dir / CHECKPOINT
-
-    def __enter__(self) -> "PPOTrainer":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # ------------------------------------------------------------------ state
 
@@ -149,18 +123,18 @@ class PPOTrainer:
 
     def _make_collector(self):
         cfg = self.cfg
-        make = _EnvFactory(cfg)
+        makers = [_EnvFactory(cfg, w) for w in range(max(cfg.workers, 1))]
         if cfg.backend == "ray":
-            return _ray_collector(cfg, make, self.policy)
+            return _ray_collector(cfg, makers, self.policy)
         if cfg.backend != "local":
             raise ValueError(f"backend must be 'local' or 'ray', got {cfg.backend!r}")
         if cfg.workers <= 1:
-            return Collector(make, self.policy, frames_per_batch=cfg.frames_per_batch, total_frames=-1,
+            return Collector(makers[0], self.policy, frames_per_batch=cfg.frames_per_batch, total_frames=-1,
                              auto_register_policy_transforms=False)  # a feed-forward policy: no transforms
         # atomic: workers read weights only at update_policy_weights_(), never a half-updated mix
         scheme = SharedMemWeightSyncScheme(atomic=True)
         self._schemes.append(scheme)  # close() shuts it down (the collector's shutdown does not)
-        return MultiSyncCollector([make] * cfg.workers, self.policy, frames_per_batch=cfg.frames_per_batch,
+        return MultiSyncCollector(makers, self.policy, frames_per_batch=cfg.frames_per_batch,
                                   total_frames=-1, cat_results="stack", weight_sync_schemes={"policy": scheme})
 
     def collect(self) -> TensorDict:
@@ -302,14 +276,14 @@ class PPOTrainer:
             self._schemes = []
 
 
-def _ray_collector(cfg: TrainConfig, make, policy):
+def _ray_collector(cfg: TrainConfig, makers: list, policy):
     """TorchRL's RayCollector: ``workers`` remote single-process collectors sharing each synchronous
     batch of ``frames_per_batch``; a local Ray instance with ``workers`` CPUs unless ``ray_address``.
     (Its iterator stops at ``total_frames``, so that is set out of reach.)"""
     from torchrl.collectors.distributed import RayCollector
 
     init = {"address": cfg.ray_address} if cfg.ray_address else {"num_cpus": cfg.workers, "include_dashboard": False}
-    collector = RayCollector([make] * cfg.workers, policy, frames_per_batch=cfg.frames_per_batch,
+    collector = RayCollector(makers, policy, frames_per_batch=cfg.frames_per_batch,
                              total_frames=2**62,
                              sync=True, num_collectors=cfg.workers, ray_init_config=init,
                              remote_configs={"num_cpus": 1},
@@ -319,13 +293,13 @@ def _ray_collector(cfg: TrainConfig, make, policy):
 
 
 class _EnvFactory:
-    """Picklable ``() -> env`` for collector workers."""
+    """Picklable ``() -> env`` for collector worker ``worker``: its ``envs_per_worker`` envs."""
 
-    def __init__(self, cfg: TrainConfig):
-        self.env_cfg, self.n = cfg.env, cfg.envs_per_worker
+    def __init__(self, cfg: TrainConfig, worker: int = 0):
+        self.env_cfg, self.n, self.worker = cfg.env, cfg.envs_per_worker, worker
 
     def __call__(self):
-        return make_batched_env(self.env_cfg, self.n)
+        return make_batched_env(self.env_cfg, self.n, first=self.worker * self.n)
 
 
 def episode_stats(data: TensorDict) -> dict:

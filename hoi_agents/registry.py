@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from hoi_agents import evaluate, evaluate_handover
+from hoi_agents.config import PRESETS as PPO_PRESETS
 from hoi_agents.config import DGraspTask, TrainConfig
 from hoi_agents.handover_config import PRESETS, HandoverTask, TD3BCConfig
 
@@ -113,7 +114,7 @@ register_task(Task(
     Evaluation("the D-Grasp evaluation table (success, SimDist, interpenetration; MPE, geodesic)",
                evaluate.add_arguments, evaluate.prepare_args, evaluate.run_args)))
 register_algorithm(Algorithm("ppo", "PPO, the D-Grasp reference's", TrainConfig,
-                             "hoi_agents.ppo:PPOTrainer"))
+                             "hoi_agents.ppo:PPOTrainer", PPO_PRESETS))
 register_algorithm(Algorithm("td3bc", "TD3 + BC, the handover agent's stage 1 (static human, the expert as teacher)",
                              TD3BCConfig, "hoi_agents.td3bc:TD3BCTrainer", PRESETS))
 register_task(Task(

@@ -31,12 +31,13 @@ import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from hoi_agents import checkpoint
-from hoi_agents.config import differences, from_dict, to_dict
+from hoi_agents.config import to_dict
 from hoi_agents.handover_config import TD3BCConfig
 from hoi_agents.handover_models import make_actor, make_critics
 from hoi_agents.handover_policy import ActorPolicy
 from hoi_agents.handover_stage1 import Stage1Collector
-from hoi_agents.ppo import CHECKPOINT, PROGRESS, iteration_seed
+from hoi_agents.ppo import PROGRESS, iteration_seed
+from hoi_agents.run_folder import RunFolder
 from hoi_agents.td3bc_loss import TD3BCLearner
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.handover_benchmark import run_episode
@@ -45,27 +46,18 @@ BUFFER = "buffer-{}"
 LOSSES = ("loss_qvalue", "q", "loss_bc", "loss_ddpg", "loss_aux")
 
 
-class TD3BCTrainer:
+class TD3BCTrainer(RunFolder):
     """Builds the env, agent, learner and buffer for ``cfg``; ``train()`` runs to ``cfg.iterations``
     (module docstring). ``resume=True`` continues from ``run_dir/checkpoint.pt``; ``cfg`` must match
     the checkpoint's config except ``RESUMABLE`` (ValueError naming the others). ``close()``, or
     leaving a ``with`` block, closes the env."""
 
+    CONFIG = TD3BCConfig
     RESUMABLE = ("iterations", "checkpoint_every", "eval_every")  # fields a resumed run may change
 
     def __init__(self, cfg: TD3BCConfig, run_dir: str | Path, resume: bool = False):
-        self.run_dir = Path(run_dir)
         cfg.validate()
-        state = None
-        if resume:
-            state = checkpoint.load(self.checkpoint_path)
-            changed = differences(from_dict(TD3BCConfig, state["config"]), cfg, ignore=self.RESUMABLE)
-            if changed:
-                raise ValueError(f"{self.run_dir} holds a run with other settings ("
-                                 + ", ".join(f"{n}: {a!r} in the run, {b!r} asked" for n, a, b in changed)
-                                 + "); resume it with its own settings or start a new run in another folder")
-        elif self.checkpoint_path.exists():
-            raise FileExistsError(f"{self.run_dir} already holds a run; pass resume=True (--resume) or pick a new folder")
+        state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
         self.env = HandoverEnv(**cfg.env.env_kwargs())
@@ -84,21 +76,6 @@ class TD3BCTrainer:
         if state is not None:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
-
-    @classmethod
-    def saved_config(cls, run_dir: str | Path) -> TD3BCConfig:
-        """The config of the run in ``run_dir`` (FileNotFoundError / ValueError: no readable checkpoint)."""
-        return from_dict(TD3BCConfig, checkpoint.load(Path(run_dir) / CHECKPOINT)["config"])
-
-    @property
-    def checkpoint_path(self) -> Path:
-        return self.run_dir / CHECKPOINT
-
-    def __enter__(self) -> "TD3BCTrainer":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     def close(self) -> None:
         self.env.close()

@@ -7,17 +7,19 @@ import csv
 import dataclasses
 import math
 
+import gymnasium
 import numpy as np
 import pytest
 import torch
 
 from hoi_agents import checkpoint, evaluate
 from hoi_gym import evaluation as hoi_evaluation
-from hoi_agents.config import DGraspTask, PPOConfig, TrainConfig, from_dict, to_dict
+from hoi_agents.config import PRESETS, DGraspTask, PPOConfig, TrainConfig, from_dict, to_dict
 from hoi_agents.envs import make_env
 from hoi_agents.models import RunningNorm, make_agent
 from hoi_agents.policy import bundled_policy_path, export_policy, load_policy
-from hoi_agents.ppo import CHECKPOINT, PROGRESS, PPOTrainer, adapt_lr
+from hoi_agents.ppo import PROGRESS, PPOTrainer, adapt_lr
+from hoi_agents.run_folder import CHECKPOINT
 
 MUG = ("ycb/025_mug",)
 
@@ -190,6 +192,34 @@ def test_success_is_evaluated_while_training_on_a_fixed_held_out_slice(tmp_path)
     assert policy.env_kwargs["base_controller"] == "approach_close"  # evaluation acts as training did
     again = hoi_evaluation.evaluate(policy, refs, seed=0, **policy.env_kwargs)
     assert rows[1]["eval_success"] == np.mean([e["success"] for e in again])
+
+
+def test_stratified_batches_put_every_label_in_the_same_number_of_envs():
+    task = DGraspTask(objects=MUG, stratified=True)
+    refs = task.references("train")
+    held = [task.env_kwargs(i)["references"] for i in range(2 * len(refs))]
+    assert [h[0].qpos.tobytes() for h in held] == [r.qpos.tobytes() for r in refs] * 2 and {len(h) for h in held} == {1}
+    assert len(task.env_kwargs()["references"]) == len(refs)  # the probe env of a run: every label
+    TrainConfig(env=task, workers=2, envs_per_worker=len(refs)).validate()
+    with pytest.raises(ValueError, match=rf"must be a multiple of the {len(refs)} labels, e.g. envs_per_worker"):
+        TrainConfig(env=task, workers=1, envs_per_worker=len(refs) + 1).validate()
+
+
+def test_the_recipe_presets():
+    """--preset residual: residual actions on the scripted controller, the success protocol's
+    episode whole in each batch, a small std; --preset reference: stratified batches."""
+    residual = PRESETS["residual"](TrainConfig())
+    residual.validate()
+    assert residual.env.env_id() == "HOI/DGraspMotion-v0" and residual.env.goal_range == "hold"
+    assert residual.steps_per_env == gymnasium.spec("HOI/DGraspMotion-v0").max_episode_steps == 234
+    assert residual.env.base_controller == "approach_close" and residual.ppo.init_std < TrainConfig().ppo.init_std
+    with pytest.raises(ValueError, match="episode_steps is not an option of HOI/DGraspMotion-v0"):
+        dataclasses.replace(residual.env, episode_steps=10).validate()
+    with pytest.raises(ValueError, match="goal_range is not an option of HOI/DGrasp-v0"):
+        DGraspTask(goal_range="hold").validate()
+    reference = PRESETS["reference"](TrainConfig(env=DGraspTask(objects=MUG)))
+    assert reference.env.stratified and dataclasses.replace(reference, env=DGraspTask(objects=MUG)) == \
+        TrainConfig(env=DGraspTask(objects=MUG))  # nothing else changes
 
 
 def test_checkpoint_errors_are_clear(tmp_path):

@@ -13,6 +13,7 @@ from typing import Callable
 from hoi_gym import checks, metrics
 from hoi_gym.approach_close import BASE_CONTROLLERS
 from hoi_gym.hand import SIDES
+from hoi_gym.sim.scene import TIMESTEP
 from hoi_gym.sim.objects import OBJECT_INERTIAS
 from hoi_gym.tasks import dgrasp as task
 
@@ -70,7 +71,8 @@ class DGraspConfig:
     height: int = 360                      # rgb_array frame height [px]
     grasp_steps: int = GRASP_STEPS         # motion env: control steps of the grasping phase before the table drops
     window_s: float = metrics.WINDOW_S     # motion env: the object must be held this long after the table drops [s]
-    goal_range: str = "easy"               # motion env: the SPEC's random goal set, 'easy' or 'hard'
+    goal_range: str = "easy"               # motion env: the SPEC's random goal set, 'easy' or 'hard'; 'hold': the
+                                           # object's start pose (the success protocol's episode)
     flat: bool = False                     # motion env: Flat-RL, the policy drives the wrist throughout (no motion module)
     static_grasp: bool = False             # motion env: fingers frozen at the phase switch
     motion_wrist_kp: float = task.MOTION_WRIST_KP  # motion env: wrist translation gain during motion synthesis
@@ -106,6 +108,10 @@ class DGraspConfig:
         if self.flat and self.static_grasp:
             raise ValueError(f"{spell('flat')}=True has no motion synthesis phase to freeze the fingers in "
                              f"({spell('static_grasp')}=True)")
+
+    def motion_steps(self) -> int:
+        """Control steps of the motion env's episode: the grasp steps and the stability window's."""
+        return self.grasp_steps + metrics.window_steps(TIMESTEP * self.frame_skip, self.window_s)
 
     def policy_kwargs(self) -> dict:
         """The options a policy trained with this config depends on (what it observes, what its

@@ -27,7 +27,8 @@ class DGraspMotionEnv(DGraspEnv):
     """Grasp, remove the table, move the object to a goal. kwargs: the fields of DGraspConfig but
     ``episode_steps`` (``KWARGS``), with ``references`` and ``render_mode`` as for DGraspEnv.
 
-    goal_range: 'easy' or 'hard' (the SPEC's random goal sets, relative to the object's start).
+    goal_range: 'easy' or 'hard' (the SPEC's random goal sets, relative to the object's start), or
+    'hold' (the start pose itself: the evaluation's success episode).
     reset(options={"goal": (pos (3,), quat (4,))}) fixes the world goal pose of the object: a finite
     position and a unit wxyz quaternion (a norm within 1e-3 of 1 is normalized; a zero, non-finite
     or clearly non-unit one raises ValueError).

@@ -475,6 +475,8 @@ FEED_FORWARD_PER_KG = 10.0  # upward force on the palm during motion synthesis [
 GOAL_RANGES = {  # SPEC motion test: |xy| <= 0.2 m, z 0.01-0.3 m above the start, rotation bound
     "easy": dict(xy=0.2, z=(0.01, 0.3), rotation=0.5),
     "hard": dict(xy=0.2, z=(0.01, 0.3), rotation=1.2),
+    # not SPEC's: the goal is the start pose, so the wrist holds still: the success protocol's episode
+    "hold": dict(xy=0.0, z=(0.0, 0.0), rotation=0.0),
 }
 
 
