@@ -12,7 +12,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from hoi_gym.evaluation import BASELINES, evaluate, evaluate_motion, summarize, write_results, zero_policy
+from hoi_gym.evaluation import (BASELINES, ApproachClosePolicy, evaluate, evaluate_motion, summarize, write_results,
+                                zero_policy)
 from hoi_gym.io import check_writable_dir
 
 if TYPE_CHECKING:
@@ -20,6 +21,7 @@ if TYPE_CHECKING:
 
 POLICY_ROW = "Ours (PPO)"
 STATIC_ROW = "Ours + static grasp"
+SCRIPTED_ROW = "Scripted approach+close"  # scripts/evaluate_baselines.py's name for it
 CHECKPOINT = "checkpoint.pt"  # hoi_agents.run_folder.CHECKPOINT (not imported: that pulls in torch)
 
 
@@ -73,7 +75,8 @@ def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"
                     motion: bool = False, goals: int = 100, limit: int | None = None,
                     out: Path | None = None, seed: int = 0, compare: Path | None = None) -> Path:
     """Evaluate the policy (``policy_spec``: a checkpoint / policy file, or 'bundled') on each
-    reference split of its training collection; ``baselines`` adds Label+PD and Label+IK rows,
+    reference split of its training collection; ``baselines`` adds the Label+PD, Label+IK and
+    scripted approach+close rows,
     ``motion`` the easy / hard goal table (policy, and the policy with fingers frozen in motion);
     ``compare``: a results JSON written earlier (e.g. results/dgrasp_baselines.json) whose rows are
     added to the table for the same splits. ``out``: the output stem (default ``default_out``).
@@ -95,6 +98,9 @@ def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: boo
             for name, prepare_refs in BASELINES.items():
                 rows.setdefault(name, {})[split] = summarize(
                     evaluate(zero_policy, prepare_refs(refs), from_label=True, seed=seed, desc=f"{name} {split}"))
+            # from the pre-grasp start, in the env's defaults (no base controller under it)
+            rows.setdefault(SCRIPTED_ROW, {})[split] = summarize(
+                evaluate(ApproachClosePolicy(), refs, seed=seed, desc=f"scripted {split}"))
     if compare_rows is not None:
         rows.update(compare_rows)
     motion_rows = None
@@ -137,7 +143,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", default="bundled", help="checkpoint or policy file, or 'bundled' (default)")
     parser.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test", "all"],
                         help="reference splits of the policy's training collection (default: train test)")
-    parser.add_argument("--baselines", action="store_true", help="add the Label+PD and Label+IK rows")
+    parser.add_argument("--baselines", action="store_true",
+                        help="add the Label+PD, Label+IK and scripted approach+close rows")
     parser.add_argument("--compare", default=None,
                         help="add the rows of an earlier results JSON (e.g. results/dgrasp_baselines.json)")
     parser.add_argument("--motion", action="store_true", help="add the motion table over random easy and hard goals")

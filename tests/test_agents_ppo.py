@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import json
 import math
 
 import gymnasium
@@ -188,10 +189,16 @@ def test_success_is_evaluated_while_training_on_a_fixed_held_out_slice(tmp_path)
     test = [r.qpos.tobytes() for r in cfg.env.references("test")]
     assert all(r.qpos.tobytes() in test for r in refs)  # from the held-out split
     assert math.isnan(rows[0]["eval_success"]) and 0.0 <= rows[1]["eval_success"] <= 1.0
-    policy = load_policy(tmp_path / CHECKPOINT)
-    assert policy.env_kwargs["base_controller"] == "approach_close"  # evaluation acts as training did
-    again = hoi_evaluation.evaluate(policy, refs, seed=0, **policy.env_kwargs)
-    assert rows[1]["eval_success"] == np.mean([e["success"] for e in again])
+    assert load_policy(tmp_path / CHECKPOINT).env_kwargs["base_controller"] == "approach_close"  # acts as trained
+    # hoi eval dgrasp on the same (first) test reference: the policy's row is the in-training figure,
+    # and --baselines adds the scripted controller's row, run without a base controller under it
+    table = evaluate.evaluate_dgrasp(tmp_path / CHECKPOINT, splits=("test",), baselines=True, limit=1,
+                                     out=tmp_path / "table")
+    results = json.loads(table.with_suffix(".json").read_text())["results"]
+    assert set(results) == {evaluate.POLICY_ROW, "Label+PD", "Label+IK", evaluate.SCRIPTED_ROW}
+    assert results[evaluate.POLICY_ROW]["test"]["success"] == rows[1]["eval_success"]
+    scripted = hoi_evaluation.evaluate(hoi_evaluation.ApproachClosePolicy(), refs, seed=0)
+    assert results[evaluate.SCRIPTED_ROW]["test"]["success"] == scripted[0]["success"]
 
 
 def test_stratified_batches_put_every_label_in_the_same_number_of_envs():
