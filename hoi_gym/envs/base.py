@@ -14,7 +14,7 @@ from typing import Callable, Hashable, Sequence
 import mujoco
 import numpy as np
 
-from hoi_gym.sim import HumanViewer, Scene, SceneRenderer, has_display
+from hoi_gym.sim import HumanViewer, Scene, SceneRenderer, collision, has_display
 from hoi_gym.sim.stepping import guarded_step, warning_counts
 
 RENDER_MODES = ("human", "rgb_array")
@@ -90,6 +90,14 @@ class SimCore:
         for model, field, row, value in self._kept.values():
             getattr(model, field)[row] = value
         self._kept.clear()
+
+    def table_without_hands(self) -> None:
+        """Make the current scene's table collide with the objects only, until :meth:`restore`
+        (a reference synthesized without support: the table carries the object, not the hand)."""
+        geom = self.scene.table.geom
+        self.keep("geom_contype", geom)
+        self.keep("geom_conaffinity", geom)
+        collision.set_bits(self.scene.model, geom, collision.TABLE_WITHOUT_HANDS)
 
     def render(self, lookat: Sequence[float], distance: float, azimuth: float, elevation: float,
                camera: str | int | None = None) -> np.ndarray | None:

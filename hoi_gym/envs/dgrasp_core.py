@@ -24,7 +24,6 @@ scene. Frames: world (z up), the wrist (palm body) frame, the object frame, as i
 
 from __future__ import annotations
 
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -32,43 +31,18 @@ import numpy as np
 from hoi_gym import frames, metrics
 from hoi_gym.envs.base import SimCore
 from hoi_gym.envs.dgrasp_config import DGraspConfig
+from hoi_gym.envs.hand_state import HandReader, check_action
 from hoi_gym.grasps import GraspReference
-from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, joint_limits
+from hoi_gym.hand import N_CONTACT_LINKS, joint_limits
 from hoi_gym.objects import ObjectAsset
-from hoi_gym.sim import HandIndex, Scene, collision, contact_pair_links, critical_damping, link_contacts, set_pd_gains
+from hoi_gym.sim import HandIndex, Scene, critical_damping, set_pd_gains
 from hoi_gym.tasks import dgrasp as task
 from hoi_gym.tasks import imitation
 
-_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 _CONTACT_TERM = task.REWARD_TERMS.index("contact")  # r_c's place in the reward terms
 # the feature-layer entries the "w/o goal space" ablation zeroes: the goals G and what depends on them
 _GOAL_FEATURES = np.concatenate([np.arange(task.FEATURE_LAYOUT[b].start, task.FEATURE_LAYOUT[b].stop) for b in
                                  ("keypoint_goal", "pose_goal", "target_contacts", "matched_contacts")])
-
-
-class _DataViews(NamedTuple):
-    """Views into one MjData's buffers, fetched once (each MjData attribute access makes a new
-    array; the buffers live as long as the MjData)."""
-
-    qpos: np.ndarray
-    qvel: np.ndarray
-    ctrl: np.ndarray
-    xpos: np.ndarray
-    xquat: np.ndarray
-    xmat: np.ndarray
-    site_xpos: np.ndarray
-
-    @classmethod
-    def of(cls, data: mujoco.MjData) -> _DataViews:
-        return cls(data.qpos, data.qvel, data.ctrl, data.xpos, data.xquat, data.xmat, data.site_xpos)
-
-
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """``index`` as the equal slice when its ids are consecutive (indexing with it makes a view,
-    far cheaper than the array's copy), else ``index`` itself."""
-    start = int(index[0]) if len(index) else 0
-    stop = start + len(index)
-    return slice(start, stop) if np.array_equal(index, np.arange(start, stop)) else index
 
 
 def reset_scene(sim: SimCore, reference: GraspReference) -> None:
@@ -82,10 +56,7 @@ def reset_scene(sim: SimCore, reference: GraspReference) -> None:
     free = scene.parts[reference.object_name].free_qpos
     scene.data.qpos[free:free + 7] = np.concatenate([reference.object_pos, reference.object_quat])
     if reference.quality.get("table", 1.0) == 0:  # the table carries the object, not the hand
-        geom = scene.table.geom
-        sim.keep("geom_contype", geom)
-        sim.keep("geom_conaffinity", geom)
-        collision.set_bits(scene.model, geom, collision.TABLE_WITHOUT_HANDS)
+        sim.table_without_hands()
 
 
 class DGraspCore:
@@ -131,19 +102,13 @@ class DGraspCore:
         scene: Scene = self.sim.scene
         self.scene, self.asset, self.reference = scene, asset, reference
         self.goal = task.DGraspGoal.from_reference(reference)
-        model = scene.model
-        self._opt, self._views = model.opt, _DataViews.of(scene.data)
         self._hand = scene.hands[self.config.side]
         self._body = scene.object_body_id(asset.name)
+        self._reader = reader = HandReader(scene, self.config.side, self._body)
+        self._views, self._joints, self._actuators = reader.views, reader.joints, reader.actuators
         # live views of the object's position and rotation matrix (MuJoCo's xmat: mju_quat2Mat of xquat)
         self._object_xpos = self._views.xpos[self._body]
         self._object_xmat = self._views.xmat[self._body].reshape(3, 3)
-        self._frame_bodies = np.array([self._hand.palm_body, self._body])  # palm, object
-        self._joints, self._finger_dof, self._actuators = (
-            _as_slice(self._hand.qpos), _as_slice(self._hand.dof[6:]), _as_slice(self._hand.actuators))
-        self._velocity = np.empty((2, 6))  # mj_objectVelocity's output for the palm and the object
-        self._velocity_rows = tuple(zip(self._velocity, self._frame_bodies.tolist()))
-        self._pair_links = contact_pair_links(model, self._hand, self._body)
         if self.motion:
             self.episode_steps = self.config.grasp_steps + metrics.window_steps(self.sim.dt, self.config.window_s)
 
@@ -188,11 +153,7 @@ class DGraspCore:
     def before_step(self, action) -> None:
         """Check ``action`` (51,) (ValueError: wrong shape, NaN or inf), switch to the motion phase
         when its step has come, and set the hand's PD targets."""
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (HAND_DOF,):
-            raise ValueError(f"action: expected shape ({HAND_DOF},), got {a.shape}")
-        if not task.all_finite(a):
-            raise ValueError("action: contains NaN or inf")
+        a = check_action(action)
         if self.motion and self._steps == self.config.grasp_steps:
             self._start_motion()
         self._views.ctrl[self._actuators] = self._targets(a)
@@ -239,11 +200,9 @@ class DGraspCore:
         """(51,) PD targets of the motion phase: the wrist's T_pd = T_h + β ΔT_o (rate-limited Euler
         angles), the fingers' residuals (or the hold pose, or the frozen grasp)."""
         v, palm, body = self._views, self._hand.palm_body, self._body
-        pos, quat = task.motion_synthesis_target(v.xpos[palm], v.xquat[palm], v.xpos[body], v.xquat[body],
-                                                 self.goal_pos, self.goal_quat, self._steps - self.config.grasp_steps)
         q = v.qpos[self._joints]
-        euler = task.rate_limited_euler(q[3:6], task.euler_xyz_near(quat, q[3:6]))
-        wrist = np.concatenate([pos, euler])
+        wrist = task.motion_wrist_targets(v.xpos[palm], v.xquat[palm], v.xpos[body], v.xquat[body], self.goal_pos,
+                                          self.goal_quat, self._steps - self.config.grasp_steps, q[3:6])
         targets = (self._hold.copy() if self._hold is not None
                    else task.pd_targets_unchecked(a, task.action_base_unchecked(q, wrist), self._lower, self._upper,
                                                   task.ACTION_SCALE, self.action_bound))
@@ -289,23 +248,8 @@ class DGraspCore:
     # ------------------------------------------------------------------ state, observation, info
 
     def _state(self) -> task.DGraspState:
-        """The current simulation state; every array a fresh copy (``take``: numpy's cheaper path
-        for rows), none checked."""
-        m, d, v, bodies = self.scene.model, self.scene.data, self._views, self._frame_bodies
-        for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
-        vel = self._velocity.take(_LINEAR_FIRST, axis=1)
-        pos, quat = v.xpos.take(bodies, axis=0), v.xquat.take(bodies, axis=0)
-        rot = v.xmat.take(bodies, axis=0).reshape(2, 3, 3)  # mju_quat2Mat of xquat
-        _, forces = link_contacts(m, d, self._pair_links)
-        return task.DGraspState.trusted(
-            qpos=v.qpos[self._joints].copy(), wrist_vel=vel[0], finger_vel=v.qvel[self._finger_dof].copy(),
-            wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1], object_vel=vel[1],
-            wrist_rot=rot[0], object_rot=rot[1],
-            # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
-            link_forces=forces * self._opt.timestep,
-            keypoints=v.site_xpos.take(self._hand.keypoint_sites, axis=0),
-        )
+        """The current simulation state (:meth:`HandReader.state`: fresh copies, unchecked)."""
+        return self._reader.state()
 
     def _observe(self, state: task.DGraspState, errors: task.GoalErrors | None = None) -> np.ndarray:
         """float32 (observation_size,): Φ (goal blocks zeroed without the goal space) or the raw

@@ -442,6 +442,17 @@ def motion_synthesis_target(wrist_pos: np.ndarray, wrist_quat: np.ndarray, objec
     return pos, quat if quat[0] >= 0 else -quat  # w >= 0, as frames.quat_of
 
 
+def motion_wrist_targets(wrist_pos: np.ndarray, wrist_quat: np.ndarray, object_pos: np.ndarray,
+                         object_quat: np.ndarray, goal_pos: np.ndarray, goal_quat: np.ndarray, k: int,
+                         wrist_euler: np.ndarray) -> np.ndarray:
+    """(6,) the wrist's PD targets (position, intrinsic XYZ Euler) from the motion module at phase
+    step k: :func:`motion_synthesis_target` (poses WORLD), its rotation as the Euler angles nearest
+    the wrist joints' current ``wrist_euler`` (3,) (:func:`euler_xyz_near`), rate-limited
+    (:func:`rate_limited_euler`)."""
+    pos, quat = motion_synthesis_target(wrist_pos, wrist_quat, object_pos, object_quat, goal_pos, goal_quat, k)
+    return np.concatenate([pos, rate_limited_euler(wrist_euler, euler_xyz_near(quat, wrist_euler))])
+
+
 def _unit(name: str, quat) -> np.ndarray:
     """A (4,) wxyz quaternion, normalized (scipy's Rotation normalizes its input too)."""
     q = as_array(name, quat, (4,))

@@ -1,0 +1,93 @@
+"""Reading one hand's state in a scene, shared by the task cores of D-Grasp and ArtiGrasp.
+
+:class:`HandReader` gives the :class:`~hoi_gym.tasks.dgrasp.DGraspState` of one hand of a scene
+with one body as its object (D-Grasp: the rigid object; ArtiGrasp: the part the hand works on), the
+contacts counted on that body or on several; :func:`check_action` checks a hand's action. All
+WORLD frame, as :mod:`hoi_gym.tasks.dgrasp`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from hoi_gym.hand import HAND_DOF
+from hoi_gym.sim import Scene, contact_pair_links, link_contacts
+from hoi_gym.tasks import dgrasp as task
+
+_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
+
+
+class DataViews(NamedTuple):
+    """Views into one MjData's buffers, fetched once (each MjData attribute access makes a new
+    array; the buffers live as long as the MjData)."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    ctrl: np.ndarray
+    xpos: np.ndarray
+    xquat: np.ndarray
+    xmat: np.ndarray
+    site_xpos: np.ndarray
+
+    @classmethod
+    def of(cls, data: mujoco.MjData) -> DataViews:
+        return cls(data.qpos, data.qvel, data.ctrl, data.xpos, data.xquat, data.xmat, data.site_xpos)
+
+
+def as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """``index`` as the equal slice when its ids are consecutive (indexing with it makes a view,
+    far cheaper than the array's copy), else ``index`` itself."""
+    start = int(index[0]) if len(index) else 0
+    stop = start + len(index)
+    return slice(start, stop) if np.array_equal(index, np.arange(start, stop)) else index
+
+
+def check_action(action, name: str = "action") -> np.ndarray:
+    """``action`` as a float64 (51,) array; ValueError naming it (``name``) for another shape, NaN or inf."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (HAND_DOF,):
+        raise ValueError(f"{name}: expected shape ({HAND_DOF},), got {a.shape}")
+    if not task.all_finite(a):
+        raise ValueError(f"{name}: contains NaN or inf")
+    return a
+
+
+class HandReader:
+    """The state of hand ``side`` of ``scene`` with body ``body`` as its object; the link forces
+    are the contacts with ``contact_bodies`` (an id or ids; default ``body``). Attributes: ``hand``
+    (its index), ``views`` (:class:`DataViews`), ``joints``, ``finger_dof``, ``actuators`` (the
+    hand's qpos, finger dof and actuator ids, as slices where consecutive)."""
+
+    def __init__(self, scene: Scene, side: str, body: int, contact_bodies: int | np.ndarray | None = None):
+        model = scene.model
+        self.scene, self.hand, self.body = scene, scene.hands[side], body
+        self.views = DataViews.of(scene.data)
+        self._opt = model.opt
+        self.joints, self.finger_dof, self.actuators = (
+            as_slice(self.hand.qpos), as_slice(self.hand.dof[6:]), as_slice(self.hand.actuators))
+        self._frame_bodies = np.array([self.hand.palm_body, body])  # palm, object
+        self._velocity = np.empty((2, 6))  # mj_objectVelocity's output for the palm and the object
+        self._velocity_rows = tuple(zip(self._velocity, self._frame_bodies.tolist()))
+        self._pair_links = contact_pair_links(model, self.hand, body if contact_bodies is None else contact_bodies)
+
+    def state(self) -> task.DGraspState:
+        """The current state; every array a fresh copy (``take``: numpy's cheaper path for rows),
+        none checked."""
+        m, d, v, bodies = self.scene.model, self.scene.data, self.views, self._frame_bodies
+        for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
+        vel = self._velocity.take(_LINEAR_FIRST, axis=1)
+        pos, quat = v.xpos.take(bodies, axis=0), v.xquat.take(bodies, axis=0)
+        rot = v.xmat.take(bodies, axis=0).reshape(2, 3, 3)  # mju_quat2Mat of xquat
+        _, forces = link_contacts(m, d, self._pair_links)
+        return task.DGraspState.trusted(
+            qpos=v.qpos[self.joints].copy(), wrist_vel=vel[0], finger_vel=v.qvel[self.finger_dof].copy(),
+            wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1], object_vel=vel[1],
+            wrist_rot=rot[0], object_rot=rot[1],
+            # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
+            link_forces=forces * self._opt.timestep,
+            keypoints=v.site_xpos.take(self.hand.keypoint_sites, axis=0),
+        )
