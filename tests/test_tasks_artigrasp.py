@@ -101,6 +101,33 @@ def test_part_pose_is_the_simulated_top_body():
     assert frames.geodesic_angle(quat, scene.data.xquat[idx.top]) < 1e-7
 
 
+def test_base_pose_inverts_part_pose():
+    # by hand: the top of a base at the origin, 90° open about the line x = 0.1, is at (0.1, -0.1, 0)
+    pos, quat = ag.base_pose("top", [0.1, -0.1, 0.0], rot("z", np.pi / 2), [0, 0, 1], [0.1, 0, 0], np.pi / 2)
+    np.testing.assert_allclose(pos, np.zeros(3), atol=1e-12)
+    assert frames.geodesic_angle(quat, IDENTITY) < 1e-9
+    base_pos, base_quat = np.array([0.2, -0.1, 0.6]), rot("xyz", [0.3, -0.2, 1.1])
+    axis, anchor = np.array([0.0, -1.0, 0.0]), np.array([-0.1, 0.0, 0.05])
+    for part in ("base", "top"):
+        pos, quat = ag.base_pose(part, *ag.part_pose(part, base_pos, base_quat, axis, anchor, 0.8), axis, anchor, 0.8)
+        np.testing.assert_allclose(pos, base_pos, atol=1e-12)
+        assert frames.geodesic_angle(quat, base_quat) < 1e-9
+    with pytest.raises(ValueError, match="part"):
+        ag.base_pose("lid", np.zeros(3), IDENTITY, axis, anchor, 0.0)
+
+
+def test_target_angle_is_uniform_for_the_articulating_hand_and_zero_otherwise():
+    rng = np.random.default_rng(0)
+    angles = [ag.target_angle(rng, "articulate", (0.0, np.pi)) for _ in range(200)]
+    assert 0.5 <= min(angles) and max(angles) <= 1.5 and np.std(angles) > 0.2
+    assert ag.target_angle(rng, ag.Role.ARTICULATE, (0.0, 1.0)) <= 1.0  # clipped into the limits
+    assert all(ag.target_angle(rng, role, (0.0, np.pi)) == 0.0 for role in ("grasp", "hold_static", "motion"))
+    with pytest.raises(ValueError, match="role"):
+        ag.target_angle(rng, "open", (0.0, np.pi))
+    with pytest.raises(ValueError, match="low <= high"):
+        ag.target_angle(rng, "articulate", (0.0, np.pi), (1.5, 0.5))
+
+
 def test_closest_point_on_axis_by_hand():
     np.testing.assert_allclose(ag.closest_point_on_axis([1.0, 2.0, 3.0], [0, 0, 1], [0, 0, 1]), [0, 0, 3])
     diagonal = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)

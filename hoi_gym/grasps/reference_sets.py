@@ -1,8 +1,10 @@
 """The grasp reference sets bundled with hoi-gym (``hoi_gym/grasps/data/<collection>_<side>.npz``).
 
-Each file is written by :func:`~hoi_gym.grasps.reference.save_references` with a per-reference
-'train' / 'test' split, by ``scripts/generate_reference_set.py``; :func:`extend_in_chunks` is the
-resumable bookkeeping of that script and of ``scripts/generate_articulated_references.py``.
+Each file is written by :func:`~hoi_gym.grasps.reference.save_references`: 'ycb' with a
+per-reference 'train' / 'test' split, by ``scripts/generate_reference_set.py``; 'arctic' (grasp and
+articulation references on a few ARCTIC stand-ins, split 'all' only) by
+``scripts/generate_articulated_references.py --bundled``; :func:`extend_in_chunks` is the
+resumable bookkeeping of both scripts.
 """
 
 from __future__ import annotations
@@ -18,7 +20,10 @@ from hoi_gym.hand import SIDES
 if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
 
-COLLECTIONS = ("ycb",)
+COLLECTIONS = ("ycb", "arctic")  # arctic: a few ARCTIC stand-ins, both kinds (ArtiGrasp), no split
+ARCTIC_OBJECTS = ("arctic/box", "arctic/ketchup", "arctic/laptop")  # the objects of the bundled arctic set
+ARCTIC_PER_KIND = 2  # its references per object, hand and kind
+_SCRIPTS = {"ycb": "scripts/generate_reference_set.py", "arctic": "scripts/generate_articulated_references.py --bundled"}
 
 
 def _data_dir() -> Traversable:
@@ -43,7 +48,7 @@ def load_reference_set(collection: str = "ycb", side: str = "right",
     if not source.is_file():
         raise FileNotFoundError(
             f"bundled grasp reference set {collection}_{side}.npz is missing ({source}); regenerate "
-            f"it with: python scripts/generate_reference_set.py (from a source checkout)")
+            f"it with: python {_SCRIPTS[collection]} (from a source checkout)")
     with resources.as_file(source) as path:
         return load_references(path, split=split)
 

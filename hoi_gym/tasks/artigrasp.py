@@ -66,6 +66,20 @@ def part_pose(part: str, base_pos: np.ndarray, base_quat: np.ndarray, axis: np.n
     return pos + rot @ turn[:3, 3], frames.quat_from_matrix(rot @ turn[:3, :3])
 
 
+def base_pose(part: str, part_pos: np.ndarray, part_quat: np.ndarray, axis: np.ndarray, anchor: np.ndarray,
+              angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """WORLD pose (position (3,), quaternion (4,)) of the base given ``part``'s WORLD pose at hinge
+    ``angle`` [rad]: the inverse of :func:`part_pose` (e.g. the base pose a reference, which records
+    its part's pose, implies)."""
+    check_choice("part", part, PART_NAMES)
+    pos, quat = check_array("part_pos", part_pos, (3,)), check_unit_quat("part_quat", part_quat)
+    if part == "base":
+        return pos, quat
+    turn = hinge_transform(_unit_axis(axis), check_array("anchor", anchor, (3,)), check_finite("angle", angle))
+    rot = frames.matrix(quat) @ turn[:3, :3].T  # R_base = R_top T_rᵀ
+    return pos - rot @ turn[:3, 3], frames.quat_from_matrix(rot)
+
+
 def closest_point_on_axis(point: np.ndarray, line_point: np.ndarray, line_axis: np.ndarray) -> np.ndarray:
     """(3,) the point of the line (through ``line_point`` along the unit ``line_axis``) nearest to
     ``point``; all (3,), in one frame."""
@@ -318,6 +332,21 @@ def reward(terms: dict[str, float], weights: RewardWeights = RewardWeights()) ->
         raise ValueError(f"reward terms: expected keys {REWARD_TERMS}, got {tuple(terms)}")
     weighted = {key: getattr(weights, name) * float(terms[name]) for name, key in _REWARD_KEYS.items()}
     return min(REWARD_CLIP, max(-REWARD_CLIP, sum(weighted.values()))), weighted
+
+
+TRAINING_ANGLES = (0.5, 1.5)  # ω̄ of an articulating hand in training: uniform in this range [rad]
+
+
+def target_angle(rng: np.random.Generator, role: Role | str, limits: tuple[float, float],
+                 angles: tuple[float, float] = TRAINING_ANGLES) -> float:
+    """ω̄ [rad] of one hand's training episode (SPEC §2): 0 for every role but ARTICULATE, which
+    draws it uniformly from ``angles`` (low, high), clipped into the hinge ``limits`` (lower, upper)."""
+    if Role(check_choice("role", role, _ROLE_NAMES)) is not Role.ARTICULATE:
+        return 0.0
+    low, high = (check_finite("angles", a) for a in angles)
+    if not low <= high:
+        raise ValueError(f"angles: expected (low, high) with low <= high, got {angles}")
+    return float(np.clip(rng.uniform(low, high), *limits))
 
 
 # ---------------------------------------------------------------------------- evaluation targets

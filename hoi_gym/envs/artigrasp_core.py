@@ -1,0 +1,252 @@
+"""The ArtiGrasp task core (SPEC §2): one hand's episode on a scene with an articulated object and
+maybe the other hand.
+
+:class:`ArtiGraspCore` is one hand's part of ``HOI/ArtiGraspHand-v0`` and of
+``artigrasp_v0.parallel_env`` without Gymnasium or PettingZoo (no spaces, seeding, reset options or
+rendering: the adapters add them); the physics steps once for all the hands::
+
+    sim.use(key, asset, build)                     # the scene: the hands, the object, a table
+    obj = ArticulationReader(sim.scene, asset)     # the object's state, read once per step for all hands
+    for core, ref, role in zip(cores, refs, roles):
+        core.load(asset, ref, role)                # indices and data views, the goal D in its part's frame
+    reset_articulated_scene(sim, asset, base_pos, base_quat, angle, table_free)  # once
+    for core in cores:
+        core.reset(rng)                            # each hand at its start, ω̄ drawn
+    first = [core.observe(obj.state()) for core in cores]  # (obs, info) per hand
+    for core, action in zip(cores, actions):
+        core.before_step(action)                   # each hand's PD targets
+    stable = sim.step()
+    state = obj.state() if stable else None
+    results = [core.after_step(stable, state) for core in cores]  # (obs, reward, done, info) per hand
+
+Roles (:class:`~hoi_gym.tasks.artigrasp.Role`): GRASP and ARTICULATE act through residual PD targets
+(the wrist learned when articulating, guided towards the reference when grasping with
+``wrist_guidance``); HOLD_STATIC holds the hand at the scene's home pose (wrist kp ``hold_kp``),
+actions ignored, reward 0; MOTION drives the wrist with D-Grasp's motion synthesis towards a 6D goal
+of the base (wrist kp ``hold_kp`` and the feed-forward lift), the policy on the fingers. A core
+writes its own hand only. Frames and equations: :mod:`hoi_gym.tasks.artigrasp`.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hoi_gym import metrics
+from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
+from hoi_gym.envs.base import SimCore
+from hoi_gym.envs.hand_state import HandReader, check_action
+from hoi_gym.grasps import GraspReference
+from hoi_gym.hand import joint_limits
+from hoi_gym.objects import ArticulatedAsset
+from hoi_gym.sim import ArticulatedIndex, Scene, critical_damping, set_pd_gains
+from hoi_gym.tasks import artigrasp as task
+from hoi_gym.tasks import dgrasp, imitation
+
+_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
+ROLE_KINDS = {task.Role.GRASP: "grasp", task.Role.ARTICULATE: "articulate", task.Role.HOLD_STATIC: "grasp",
+              task.Role.MOTION: "grasp"}  # the reference kind each role's goal comes from
+
+
+class ArticulationReader:
+    """The articulated object ``asset`` of ``scene`` as :class:`~hoi_gym.tasks.artigrasp.ArticulationState`
+    (WORLD). A welded base counts 0 kg in I_art and the impulse cap, as the reference's fixed-base stage."""
+
+    def __init__(self, scene: Scene, asset: ArticulatedAsset):
+        self.scene, self.asset = scene, asset
+        self.index: ArticulatedIndex = scene.parts[asset.name]
+        self.fixed_base = self.index.free_qpos is None
+        self._base_mass = 0.0 if self.fixed_base else asset.base.mass
+        self._velocity = np.empty(6)
+
+    def state(self) -> task.ArticulationState:
+        m, d, idx = self.scene.model, self.scene.data, self.index
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.base, self._velocity, 0)
+        return task.ArticulationState(d.xpos[idx.base], d.xquat[idx.base], self._velocity[_LINEAR_FIRST],
+                                      float(d.qpos[idx.hinge_qpos]), float(d.qvel[idx.hinge_dof]),
+                                      self.asset.axis, self.asset.anchor, self.asset.top.mass, self._base_mass)
+
+
+def reference_base_pose(asset: ArticulatedAsset, reference: GraspReference) -> tuple[np.ndarray, np.ndarray]:
+    """The base's WORLD pose (pos (3,), quat (4,)) that ``reference`` (its part's pose at its angle) implies."""
+    return task.base_pose(reference.part, reference.object_pos, reference.object_quat, asset.axis, asset.anchor,
+                          reference.angle)
+
+
+def reset_articulated_scene(sim: SimCore, asset: ArticulatedAsset, base_pos: np.ndarray, base_quat: np.ndarray,
+                            angle: float, table_free: bool = False) -> None:
+    """Start an episode in the current scene of ``sim``, once, before the hands' cores reset: the
+    model fields the last episode changed put back, the data reset with every hand at its home pose,
+    the base at (``base_pos`` (3,), ``base_quat`` (4,)) WORLD (a welded base: its model pose, put
+    back at the next reset), the hinge at ``angle`` [rad]; ``table_free`` (a reference made without
+    support): the table collides with the objects only."""
+    sim.restore()
+    scene = sim.scene
+    scene.reset()
+    model, data, index = scene.model, scene.data, scene.parts[asset.name]
+    if index.free_qpos is None:
+        sim.keep("body_pos", index.base)
+        sim.keep("body_quat", index.base)
+        model.body_pos[index.base], model.body_quat[index.base] = base_pos, base_quat
+    else:
+        data.qpos[index.free_qpos:index.free_qpos + 7] = np.concatenate([base_pos, base_quat])
+    data.qpos[index.hinge_qpos] = angle
+    if table_free:
+        sim.table_without_hands()
+    mujoco.mj_forward(model, data)
+
+
+class ArtiGraspCore:
+    """One hand's ArtiGrasp episode: start pose, PD targets from actions by role, Φ (276), reward
+    r_im + r_task (every weighted term in ``info["reward_*"]``, the total clipped ±10), ``info``.
+
+    config: checked (:meth:`ArtiGraspConfig.validate`). sim: the SimCore whose current scene holds
+    hand ``side`` and the episode's articulated object. Per episode: :meth:`load`,
+    :func:`reset_articulated_scene` (once for all the cores), :meth:`reset`, :meth:`observe`; per
+    control step: :meth:`before_step`, the physics, :meth:`after_step`. Attributes: ``asset``,
+    ``reference``, ``role``, ``goal`` (:class:`~hoi_gym.tasks.artigrasp.ArtiGraspGoal`), ``steps``,
+    ``observation`` (the last one), ``motion_goal`` (the base's goal (pos, quat) WORLD, MOTION only).
+    """
+
+    def __init__(self, config: ArtiGraspConfig, sim: SimCore, side: str):
+        self.config, self.sim, self.side = config, sim, side
+        self.limits = joint_limits(side)  # (51, 2) lower, upper
+        self._lower, self._upper = self.limits.T.copy()
+        self.observation_size = task.FEATURE_DIM
+        self.motion_goal: tuple[np.ndarray, np.ndarray] | None = None
+
+    def load(self, asset: ArticulatedAsset, reference: GraspReference, role: task.Role | str) -> None:
+        """Bind the episode's ``asset`` (in the sim's current scene), this hand's ``reference`` (its
+        goal, in the frame of its part) and ``role``."""
+        if reference.side != self.side or reference.object_name != asset.name or reference.part is None:
+            raise ValueError(f"{self.side} hand: a reference of the {reference.side} hand on "
+                             f"{reference.object_name!r} (part {reference.part}) cannot be used on {asset.name!r}")
+        scene: Scene = self.sim.scene
+        self.scene, self.asset, self.reference, self.role = scene, asset, reference, task.Role(role)
+        index: ArticulatedIndex = scene.parts[asset.name]
+        self._part = index.top if reference.part == "top" else index.base
+        self._base = index.base
+        # the articulating hand's contacts count on the part it turns (the reference); the others' on both parts
+        contacts = self._part if self.role is task.Role.ARTICULATE else np.array([index.base, index.top])
+        self._reader = reader = HandReader(scene, self.side, self._part, contacts)
+        self._hand, self._views, self._joints, self._actuators = reader.hand, reader.views, reader.joints, reader.actuators
+        self._part_xpos = self._views.xpos[self._part]  # live views: MuJoCo's xmat is mju_quat2Mat of xquat
+        self._part_xmat = self._views.xmat[self._part].reshape(3, 3)
+        self._grasp_goal = dgrasp.DGraspGoal.from_reference(reference)
+        self._guided = self.config.wrist_guidance and self.role is task.Role.GRASP
+
+    def reset(self, rng: np.random.Generator, start_qpos: np.ndarray | None = None, angle: float | None = None,
+              motion_goal: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Start the hand (after :func:`reset_articulated_scene`): at ``start_qpos`` (51,) if given,
+        else HOLD_STATIC at the scene's home pose, the others at the reference's pre-grasp with the
+        reset noise; ω̄ ``angle`` [rad], else drawn (:func:`~hoi_gym.tasks.artigrasp.target_angle`);
+        MOTION: the base's goal ``motion_goal`` (pos (3,), quat (4,) WORLD), else drawn around the
+        base's start (:data:`~hoi_gym.tasks.artigrasp.RELOCATION_RANGE`). The arrays are the
+        caller's to check. ``rng`` draws the noise, ω̄, then the goal."""
+        cfg, hand, model = self.config, self._hand, self.scene.model
+        if start_qpos is None and self.role is task.Role.HOLD_STATIC:
+            start_qpos = self.scene.home[self.side]
+        if start_qpos is None:
+            start = dgrasp.start_pose("pregrasp", self.reference, self.reference.object_pos, self.limits, rng,
+                                      cfg.reset_noise_pos, cfg.reset_noise_rot, float(cfg.reset_lift))
+        else:
+            start = np.clip(np.asarray(start_qpos, dtype=np.float64), self._lower, self._upper)
+        self.scene.set_hand_qpos(self.side, start)
+        if angle is None:
+            angle = task.target_angle(rng, self.role, self.asset.limits, cfg.angle_range)
+        self.goal = task.ArtiGraspGoal(self._grasp_goal, self.reference.part, angle)
+        self._hold = start.copy() if self.role is task.Role.HOLD_STATIC else None
+        base_pos, base_quat = self._views.xpos[self._base].copy(), self._views.xquat[self._base].copy()
+        self._base_start, self._steps, self._unstable = base_pos, 0, False
+        self.motion_goal = None
+        if self.role is task.Role.MOTION:
+            self.motion_goal = motion_goal if motion_goal is not None else dgrasp.sample_goal(
+                rng, base_pos, base_quat, task.RELOCATION_RANGE)
+            self.scene.data.xfrc_applied[hand.palm_body, 2] = dgrasp.FEED_FORWARD_PER_KG * self.asset.mass
+        if self.role in (task.Role.HOLD_STATIC, task.Role.MOTION):
+            wrist = hand.actuators[:3]
+            self.sim.keep("actuator_gainprm", wrist)
+            self.sim.keep("actuator_biasprm", wrist)
+            set_pd_gains(model, wrist, cfg.hold_kp, critical_damping(model, hand, cfg.hold_kp))
+
+    def observe(self, obj: task.ArticulationState) -> tuple[np.ndarray, dict]:
+        """The first observation and ``info`` of the episode (after every hand's :meth:`reset`)."""
+        hand = self._reader.state()
+        errors = dgrasp.goal_errors(hand, self._grasp_goal)
+        self.observation = task.artigrasp_features(hand, self.goal, obj, errors)
+        return self.observation, self._info(hand, obj, errors)
+
+    def before_step(self, action, name: str = "action") -> None:
+        """Check ``action`` (51,) (ValueError naming it ``name``: wrong shape, NaN or inf) and set the
+        hand's PD targets."""
+        a = check_action(action, name)
+        self._views.ctrl[self._actuators] = self._targets(a)
+
+    def after_step(self, stable: bool, obj: task.ArticulationState | None) -> tuple[np.ndarray, float, bool, dict]:
+        """After the physics step (``stable``: SimCore.step's result; ``obj``: the object's state
+        now, None if not stable): (observation, reward, done, info). done: the episode's last step
+        (``episode_steps``) or a blow-up, after which the observation is the last valid one, the
+        reward 0 and ``info["sim_unstable"]`` True."""
+        self._steps += 1
+        if not stable:  # MuJoCo has reset the data; the next reset starts clean
+            self._unstable = True
+            return self.observation, 0.0, True, self._info(None, None, None)
+        hand = self._reader.state()
+        errors = dgrasp.goal_errors(hand, self._grasp_goal)  # shared by the reward and Φ
+        terms = task.reward_terms(self.role, hand, self.goal, obj, self._base_start, self.config.impulse_cap_per_kg,
+                                  errors)
+        total, weighted = task.reward(terms, self.config.reward_weights)
+        self.observation = task.artigrasp_features(hand, self.goal, obj, errors)
+        done = self.config.episode_steps is not None and self._steps >= self.config.episode_steps
+        return self.observation, total, done, self._info(hand, obj, errors, weighted)
+
+    def _targets(self, a: np.ndarray) -> np.ndarray:
+        """(51,) PD targets by role: the hold pose; residuals on the current joints, a grasping
+        hand's wrist position biased by wrist guidance (the reference wrist carried by its part);
+        MOTION: the wrist's from the motion module."""
+        if self._hold is not None:
+            return self._hold.copy()
+        q, wrist = self._views.qpos[self._joints], None
+        if self._guided:
+            wrist = dgrasp.wrist_guidance_target_unchecked(self._grasp_goal.wrist_pos, self._part_xpos, self._part_xmat)
+        targets = dgrasp.pd_targets_unchecked(a, dgrasp.action_base_unchecked(q, wrist), self._lower, self._upper,
+                                              dgrasp.ACTION_SCALE, self.config.action_bound)
+        if self.motion_goal is not None:
+            v, palm, base = self._views, self._hand.palm_body, self._base
+            wrist = dgrasp.motion_wrist_targets(v.xpos[palm], v.xquat[palm], v.xpos[base], v.xquat[base],
+                                                *self.motion_goal, self._steps, q[3:6])
+            targets[:6] = np.clip(wrist, self._lower[:6], self._upper[:6])  # the module, not the policy
+        return targets
+
+    def _info(self, hand: dgrasp.DGraspState | None, obj: task.ArticulationState | None,
+              errors: dgrasp.GoalErrors | None, weighted: dict | None = None) -> dict:
+        """The step's ``info`` (``hand`` None after a blow-up)."""
+        target = self._grasp_goal.target_contacts
+        achieved = np.zeros_like(target) if errors is None else errors.touching.astype(bool)
+        ratio = 0.0 if errors is None else imitation.contact_reward(target, achieved.astype(float))
+        angle = float("nan") if obj is None else obj.angle
+        if self.role is task.Role.ARTICULATE:
+            success = bool(abs(self.goal.angle - angle) < metrics.TASK_AAE_RAD)
+        else:
+            success = self.role is not task.Role.HOLD_STATIC and dgrasp.grasp_success(achieved, ratio)
+        info = {
+            **(weighted or {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}),
+            "role": self.role.value, "part": self.reference.part, "kind": self.reference.kind,
+            "angle": angle, "target_angle": self.goal.angle,
+            "achieved_contacts": achieved, "target_contacts": target.copy(), "contact_ratio": ratio,
+            "is_success": success, "object_name": self.asset.name, "sim_unstable": self._unstable,
+        }
+        if self.motion_goal is not None:
+            info["goal_pos"], info["goal_quat"] = self.motion_goal[0].copy(), self.motion_goal[1].copy()
+        return info
+
+    # ------------------------------------------------------------------ read-only accessors
+
+    @property
+    def steps(self) -> int:
+        """Control steps since the last reset."""
+        return self._steps
+
+    def hand_qpos(self) -> np.ndarray:
+        """(51,) the hand's joint vector now (wrist position, wrist XYZ Euler angles, fingers)."""
+        return self._views.qpos[self._joints].copy()
