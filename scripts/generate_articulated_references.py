@@ -10,6 +10,11 @@ of each hand end up in ``--out/arctic_<side>.npz``.
 
     python scripts/generate_articulated_references.py                # both hands, both kinds, 8 each
     python scripts/generate_articulated_references.py --objects arctic/laptop --sides right --n 2
+    python scripts/generate_articulated_references.py --bundled      # the set bundled for the ArtiGrasp envs
+
+``--bundled`` regenerates ``hoi_gym/grasps/data/arctic_<side>.npz``, the references the ArtiGrasp envs
+use by default: ``ARCTIC_PER_KIND`` per object, hand and kind on ``ARCTIC_OBJECTS``
+(:mod:`hoi_gym.grasps.reference_sets`).
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from tqdm import tqdm
 
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.grasps.reference import KINDS
-from hoi_gym.grasps.reference_sets import extend_in_chunks, set_notes
+from hoi_gym.grasps.reference_sets import ARCTIC_OBJECTS, ARCTIC_PER_KIND, extend_in_chunks, set_notes
 from hoi_gym.objects import list_articulated, load_articulated
 from hoi_gym.objects.articulated import PART_NAMES
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate_articulated
@@ -71,7 +76,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--work", type=Path, default=Path("out/articulated_reference_work"))
     parser.add_argument("--out", type=Path, default=Path("out/articulated_references"))
+    parser.add_argument("--bundled", action="store_true",
+                        help="the envs' bundled set: its objects and --n, written to hoi_gym/grasps/data")
     args = parser.parse_args()
+    if args.bundled:
+        args.objects, args.n = list(ARCTIC_OBJECTS), ARCTIC_PER_KIND
+        args.out = Path(__file__).resolve().parents[1] / "hoi_gym" / "grasps" / "data"
     args.work.mkdir(parents=True, exist_ok=True)
     jobs = {(name, side, kind, "top" if kind == "articulate" else args.grasp_part):
             args.work / f"{name.replace('/', '_')}_{side}_{kind}_n{args.n}.npz"

@@ -47,16 +47,17 @@ def test_license_is_an_spdx_string_with_a_setuptools_that_reads_it():
     assert "setuptools>=77" in meta["build-system"]["requires"]
 
 
-def test_pettingzoo_is_pinned_because_gymnasium_robotics_requires_and_imports_it():
-    # hoi-gym itself never imports pettingzoo; gymnasium-robotics declares and imports it (its
-    # MaMuJoCo envs load with `gym.register_envs(gymnasium_robotics)`), so the pin stays
+def test_pettingzoo_is_pinned_and_imported_by_the_parallel_env_only():
+    # hoi-gym's PettingZoo env (hoi_gym/envs/artigrasp_v0.py) imports it; gymnasium-robotics also
+    # declares and imports it (its MaMuJoCo envs load with `gym.register_envs(gymnasium_robotics)`)
     import re
     from importlib.metadata import requires
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    ours = "\n".join(p.read_text() for d in ("hoi_gym", "hoi_agents") for p in (root / d).rglob("*.py"))
-    assert not re.search(r"^\s*(import|from) pettingzoo\b", ours, re.M)
+    importers = sorted(p.relative_to(root).as_posix() for d in ("hoi_gym", "hoi_agents") for p in (root / d).rglob("*.py")
+                       if re.search(r"^\s*(import|from) pettingzoo\b", p.read_text(), re.M))
+    assert importers == ["hoi_gym/envs/artigrasp_v0.py"]
     assert any(r.lower().startswith("pettingzoo") for r in requires("gymnasium-robotics"))
     assert "pettingzoo==1.28.0" in _pyproject()["project"]["dependencies"]
     code = "import sys, gymnasium as gym, gymnasium_robotics; gym.register_envs(gymnasium_robotics); assert 'pettingzoo' in sys.modules"

@@ -176,10 +176,9 @@ class ArtiGraspCore:
         self.observation = task.artigrasp_features(hand, self.goal, obj, errors)
         return self.observation, self._info(hand, obj, errors)
 
-    def before_step(self, action, name: str = "action") -> None:
-        """Check ``action`` (51,) (ValueError naming it ``name``: wrong shape, NaN or inf) and set the
-        hand's PD targets."""
-        a = check_action(action, name)
+    def before_step(self, action) -> None:
+        """Check ``action`` (51,) (ValueError: wrong shape, NaN or inf) and set the hand's PD targets."""
+        a = check_action(action)
         self._views.ctrl[self._actuators] = self._targets(a)
 
     def after_step(self, stable: bool, obj: task.ArticulationState | None) -> tuple[np.ndarray, float, bool, dict]:
@@ -229,16 +228,14 @@ class ArtiGraspCore:
             success = bool(abs(self.goal.angle - angle) < metrics.TASK_AAE_RAD)
         else:
             success = self.role is not task.Role.HOLD_STATIC and dgrasp.grasp_success(achieved, ratio)
-        info = {
+        # numbers and arrays only, the same keys every step and role: TorchRL's PettingZooWrapper makes
+        # a spec of each (the role, reference and motion goal are the core's attributes)
+        return {
             **(weighted or {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}),
-            "role": self.role.value, "part": self.reference.part, "kind": self.reference.kind,
             "angle": angle, "target_angle": self.goal.angle,
             "achieved_contacts": achieved, "target_contacts": target.copy(), "contact_ratio": ratio,
-            "is_success": success, "object_name": self.asset.name, "sim_unstable": self._unstable,
+            "is_success": success, "sim_unstable": self._unstable,
         }
-        if self.motion_goal is not None:
-            info["goal_pos"], info["goal_quat"] = self.motion_goal[0].copy(), self.motion_goal[1].copy()
-        return info
 
     # ------------------------------------------------------------------ read-only accessors
 

@@ -105,6 +105,18 @@ class ArtiGraspHandEnv(gym.Env, EzPickle):
         return self.sim.scene
 
     @property
+    def model(self) -> mujoco.MjModel:
+        return self.sim.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.sim.data
+
+    @property
+    def frame_skip(self) -> int:
+        return self.config.frame_skip
+
+    @property
     def reference(self) -> GraspReference:
         """The episode's reference."""
         return self.core.reference

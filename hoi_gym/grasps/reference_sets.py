@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
 
 COLLECTIONS = ("ycb", "arctic")  # arctic: a few ARCTIC stand-ins, both kinds (ArtiGrasp), no split
-ARCTIC_OBJECTS = ("arctic/box", "arctic/ketchup", "arctic/laptop")  # the objects of the bundled arctic set
+ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/phone")  # the objects of the bundled arctic set
 ARCTIC_PER_KIND = 2  # its references per object, hand and kind
 _SCRIPTS = {"ycb": "scripts/generate_reference_set.py", "arctic": "scripts/generate_articulated_references.py --bundled"}
 

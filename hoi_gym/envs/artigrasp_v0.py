@@ -1,0 +1,261 @@
+"""``artigrasp_v0``: ArtiGrasp's two hands (SPEC §2, curriculum stage 3) as a PettingZoo ParallelEnv.
+
+    from hoi_gym.envs import artigrasp_v0
+    env = artigrasp_v0.parallel_env(render_mode="rgb_array")
+    observations, infos = env.reset(seed=0)
+    while env.agents:
+        actions = {agent: env.action_space(agent).sample() for agent in env.agents}
+        observations, rewards, terminations, truncations, infos = env.step(actions)
+
+Agents ``left_hand`` and ``right_hand``, one articulated object on the table with a free base. Each
+hand has a role per episode (:class:`~hoi_gym.tasks.artigrasp.Role`; default: the right hand
+articulates the top to ω̄ ~ U(0.5, 1.5) rad, the left grasps the base, as the reference's stage 3)
+and a reference of its role's kind, drawn from the references of the episode's object. Per agent:
+actions residual PD targets (51, in [-1, 1]), observation Φ = (H, O, G) with I_art (276, float32),
+reward r_im + r_task by role clipped ±10 with every weighted term in ``info["reward_*"]``.
+:meth:`ArtiGraspParallelEnv.state` (``state_space``: both observations, left then right, 552) is
+for centralized critics (MAPPO). Both hands share one physics step; each is a
+:class:`~hoi_gym.envs.artigrasp_core.ArtiGraspCore`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from dataclasses import fields
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle, seeding
+from pettingzoo import ParallelEnv
+
+from hoi_gym import checks
+from hoi_gym.envs.artigrasp_config import FRAME_SKIP, TIMESTEP, ArtiGraspConfig
+from hoi_gym.envs.artigrasp_core import ROLE_KINDS, ArticulationReader, ArtiGraspCore, reset_articulated_scene
+from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
+from hoi_gym.envs.artigrasp_hand import object_space, render_view
+from hoi_gym.envs.base import RENDER_MODES, SimCore
+from hoi_gym.envs.hand_state import check_action
+from hoi_gym.grasps import GraspReference
+from hoi_gym.hand import HAND_DOF
+from hoi_gym.sim import Scene, hand_articulated_scene
+from hoi_gym.tasks import artigrasp as task
+
+AGENT_SIDES = {"left_hand": "left", "right_hand": "right"}
+DEFAULT_ROLES = {"left_hand": "grasp", "right_hand": "articulate"}  # the reference's stage 3: right top, left base
+_ROLE_NAMES = tuple(role.value for role in task.Role)
+
+
+def parallel_env(**kwargs) -> ArtiGraspParallelEnv:
+    """The ArtiGrasp parallel env (PettingZoo's ``<name>_v<N>.parallel_env`` convention); kwargs as
+    :class:`ArtiGraspParallelEnv`."""
+    return ArtiGraspParallelEnv(**kwargs)
+
+
+class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
+    """ArtiGrasp stage 3. See the module docstring.
+
+    kwargs: the fields of :class:`ArtiGraspConfig` (but ``articulation_prob``: the roles say what
+    each hand does), ``roles`` (agent -> role name, default :data:`DEFAULT_ROLES`; agents left out
+    keep theirs), ``fixed_base`` (weld the base, as stages 1–2; default False), ``references`` (a
+    list of GraspReference on ``objects`` instead of the bundled set) and ``render_mode``. Checked at
+    construction (ValueError / TypeError naming them).
+    """
+
+    KWARGS = tuple(f.name for f in fields(ArtiGraspConfig) if f.name != "articulation_prob")
+    RESET_OPTIONS = ("object", "roles", "references", "angle", "start_qpos", "motion_goal")
+    possible_agents = list(AGENT_SIDES)
+    metadata = {"name": "artigrasp_v0", "render_modes": list(RENDER_MODES),
+                "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP)), "is_parallelizable": True}
+
+    def __init__(self, *, roles: Mapping[str, str] | None = None, fixed_base: bool = False,
+                 references: list[GraspReference] | None = None, render_mode: str | None = None, **kwargs):
+        EzPickle.__init__(self, roles=roles, fixed_base=fixed_base, references=references, render_mode=render_mode,
+                          **kwargs)
+        checks.check_keywords(type(self).__name__, kwargs, self.KWARGS)
+        self.config = config = ArtiGraspConfig(**kwargs)
+        config.validate()
+        self.fixed_base = checks.check_bool("fixed_base", fixed_base)
+        self.roles = self._roles("roles", roles, DEFAULT_ROLES)
+        # every kind for both hands: a reset may give any role
+        self.pool = ReferencePool(config.objects, {side: set(ROLE_KINDS.values()) for side in AGENT_SIDES.values()},
+                                  references)
+        self.sim = SimCore(config.frame_skip, render_mode, (config.width, config.height))  # checks render_mode
+        self.cores = {agent: ArtiGraspCore(config, self.sim, side) for agent, side in AGENT_SIDES.items()}
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / (config.timestep * config.frame_skip))}
+        size = task.FEATURE_DIM
+        self._observation_spaces = {agent: object_space(size) for agent in self.possible_agents}
+        self._action_spaces = {agent: spaces.Box(-config.action_bound, config.action_bound, (HAND_DOF,), np.float32)
+                               for agent in self.possible_agents}
+        self.state_space = object_space(size * len(self.possible_agents))
+        self.agents: list[str] = []
+        self.np_random, _ = seeding.np_random()
+        self._load(config.objects[0], {agent: self.pool.draw(np.random.default_rng(0), config.objects[0],
+                                                             AGENT_SIDES[agent], ROLE_KINDS[task.Role(role)])
+                                       for agent, role in self.roles.items()}, self.roles)
+
+    def _roles(self, name: str, roles: Mapping[str, str] | None, base: Mapping[str, str]) -> dict[str, str]:
+        """``base`` updated by ``roles`` (agent -> role name), checked (ValueError naming ``name``)."""
+        if roles is None:
+            return dict(base)
+        if not isinstance(roles, Mapping):
+            raise TypeError(f"{name} must be a dict agent -> role, got {type(roles).__name__}")
+        for agent, role in roles.items():
+            checks.check_choice(f"{name} key", agent, self.possible_agents)
+            checks.check_choice(f"{name}[{agent!r}]", role, _ROLE_NAMES)
+        return {**base, **roles}
+
+    def _load(self, name: str, refs: dict[str, GraspReference], roles: dict[str, str]) -> None:
+        """Make the scene of object ``name`` current (built once, then reused) and load the episode."""
+        asset = self.pool.assets[name]
+        self.sim.use(name, asset, lambda: hand_articulated_scene(asset, hands=tuple(AGENT_SIDES.values()),
+                                                                  fixed_base=self.fixed_base,
+                                                                  timestep=self.config.timestep))
+        self._articulation = ArticulationReader(self.sim.scene, asset)
+        for agent, core in self.cores.items():
+            core.load(asset, refs[agent], roles[agent])
+
+    # ------------------------------------------------------------------ PettingZoo API
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        """Φ of ``agent`` (the same object every call)."""
+        return self._observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        """The PD-target residuals of ``agent`` (the same object every call)."""
+        return self._action_spaces[agent]
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        """options: 'object' (one of ``objects``), 'roles' (agent -> role for this episode),
+        'references' (agent -> GraspReference or index into that hand's references of its role's
+        kind on the object), 'angle' (ω̄ [rad] of an articulating hand, within the hinge limits),
+        'start_qpos' (agent -> (51,): that hand's start, no noise), 'motion_goal' ((pos (3,), quat
+        (4,)) WORLD: the base's goal of a motion hand). Bad values raise ValueError / TypeError
+        before anything changes; an unknown key is warned about and ignored (PettingZoo's
+        ``parallel_api_test`` passes one)."""
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(self.RESET_OPTIONS))
+        if unknown:
+            warnings.warn(f"reset: ignoring unknown options {unknown}; valid: {list(self.RESET_OPTIONS)}", stacklevel=2)
+        if seed is not None:
+            self.np_random, _ = seeding.np_random(seed)
+        roles = self._roles("options['roles']", options.get("roles"), self.roles)
+        name, refs = self._choose(options, roles)
+        asset = self.pool.assets[name]
+        angle = options.get("angle")
+        if angle is not None:
+            angle = checks.check_in_range("options['angle']", angle, *asset.limits)
+        starts = self._per_agent(options, "start_qpos", lambda key, v: checks.check_array(key, v, (HAND_DOF,)))
+        goal = options.get("motion_goal")
+        if goal is not None:
+            if not isinstance(goal, (tuple, list)) or len(goal) != 2:
+                raise ValueError("options['motion_goal'] must be (pos (3,), quat (4,))")
+            goal = (checks.check_array("options['motion_goal'][0]", goal[0], (3,)),
+                    checks.check_unit_quat("options['motion_goal'][1]", goal[1]))
+        start = episode_start(asset, [refs[agent] for agent in self.possible_agents])
+        self._load(name, refs, roles)
+        reset_articulated_scene(self.sim, asset, *start)
+        for agent, core in self.cores.items():
+            core.reset(self.np_random, starts.get(agent), angle if roles[agent] == "articulate" else None, goal)
+        obj = self._articulation.state()
+        self.agents = list(self.possible_agents)
+        first = {agent: core.observe(obj) for agent, core in self.cores.items()}
+        self._show()
+        return {a: obs for a, (obs, _) in first.items()}, {a: info for a, (_, info) in first.items()}
+
+    def _per_agent(self, options: dict, key: str, check) -> dict:
+        """``options[key]`` (agent -> value), each value checked by ``check(label, value)``."""
+        values = options.get(key) or {}
+        if not isinstance(values, Mapping):
+            raise TypeError(f"options[{key!r}] must be a dict agent -> value, got {type(values).__name__}")
+        for agent in values:
+            checks.check_choice(f"options[{key!r}] key", agent, self.possible_agents)
+        return {agent: check(f"options[{key!r}][{agent!r}]", value) for agent, value in values.items()}
+
+    def _choose(self, options: dict, roles: dict[str, str]) -> tuple[str, dict[str, GraspReference]]:
+        """The episode's object name and each hand's reference, from ``options`` or drawn."""
+        given = self._per_agent(options, "references", lambda key, v: v)
+        named = {ref.object_name for ref in given.values() if isinstance(ref, GraspReference)}
+        name = options.get("object")
+        if name is not None:
+            name = checks.check_choice("options['object']", name, tuple(self.pool.assets))
+        elif named:
+            name = sorted(named)[0]
+        else:
+            name = self.config.objects[int(self.np_random.integers(len(self.config.objects)))]
+        refs = {}
+        for agent in self.possible_agents:
+            side, kind, ref = AGENT_SIDES[agent], ROLE_KINDS[task.Role(roles[agent])], given.get(agent)
+            label = f"options['references'][{agent!r}]"
+            if isinstance(ref, GraspReference):
+                if ref.side != side or ref.object_name != name or ref.part is None:
+                    raise ValueError(f"{label}: a reference of the {ref.side} hand on {ref.object_name!r} "
+                                     f"(part {ref.part}); the episode needs the {side} hand's on {name!r}")
+                refs[agent] = ref
+            elif ref is None:
+                refs[agent] = self.pool.draw(self.np_random, name, side, kind)
+            else:
+                pool = self.pool.references(name, side, kind)
+                refs[agent] = pool[checks.check_index(label, ref, len(pool), "a GraspReference")]
+        return name, refs
+
+    def step(self, actions: Mapping[str, np.ndarray]):
+        """One control step of both hands: (observations, rewards, terminations (always False),
+        truncations, infos), each a dict over the agents. Both are truncated at ``episode_steps``
+        (if not None) or a physics blow-up (``info["sim_unstable"]``, reward 0), and leave
+        ``agents``. ValueError naming the agent for a missing, extra, wrong-shaped or non-finite
+        action, before anything changes."""
+        if not self.agents:
+            raise RuntimeError("step() after the episode ended: call reset()")
+        if not isinstance(actions, Mapping) or set(actions) != set(self.agents):
+            keys = sorted(actions) if isinstance(actions, Mapping) else type(actions).__name__
+            raise ValueError(f"actions: expected one per agent {self.agents}, got {keys}")
+        for agent in self.agents:  # every action checked before any hand's targets change
+            check_action(actions[agent], f"actions[{agent!r}]")
+        for agent in self.agents:
+            self.cores[agent].before_step(actions[agent])
+        stable = self.sim.step()
+        obj = self._articulation.state() if stable else None
+        results = {agent: self.cores[agent].after_step(stable, obj) for agent in self.agents}
+        done = any(r[2] for r in results.values())
+        observations = {a: r[0] for a, r in results.items()}
+        rewards = {a: r[1] for a, r in results.items()}
+        terminations = dict.fromkeys(results, False)
+        truncations = dict.fromkeys(results, done)
+        infos = {a: r[3] for a, r in results.items()}
+        if done:
+            self.agents = []
+        self._show()
+        return observations, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """float32 (552,): both hands' observations, left then right (``state_space``)."""
+        return np.concatenate([self.cores[agent].observation for agent in self.possible_agents])
+
+    # ------------------------------------------------------------------ accessors, rendering
+
+    @property
+    def scene(self) -> Scene:
+        """The current scene (model, data, part indices)."""
+        return self.sim.scene
+
+    @property
+    def dt(self) -> float:
+        return self.sim.dt
+
+    def articulation_state(self) -> task.ArticulationState:
+        """The articulated object now (WORLD)."""
+        return self._articulation.state()
+
+    def render(self):
+        """rgb_array: (height, width, 3) uint8; human: update the viewer window; None without a mode."""
+        return self.sim.render(**render_view(self.sim.scene, self._articulation.asset))
+
+    def _show(self) -> None:
+        if self.render_mode == "human":
+            self.render()
+
+    def close(self):
+        if hasattr(self, "sim"):  # a constructor that failed early has none
+            self.sim.close()
