@@ -297,6 +297,20 @@ def test_motion_synthesis_target_moves_wrist_with_object_delta():
         dg.motion_synthesis_target(wrist_pos, wrist_quat, object_pos, object_quat, goal_pos, np.zeros(4), 10)
 
 
+def test_motion_wrist_targets_are_the_module_target_as_rate_limited_euler_angles():
+    wrist_pos, euler = np.array([0.0, -0.1, 0.7]), np.array([0.3, -0.2, 1.0])
+    object_pos, object_quat = np.array([0.0, 0.0, 0.65]), rot_z(0.5)
+    goal_pos, goal_quat = object_pos + [0.1, 0.0, 0.2], frames.quat_of(Rotation.from_euler("y", 0.4)
+                                                                       * frames.rotation(object_quat))
+    wrist_quat = frames.quat_from_euler_xyz(euler)
+    targets = dg.motion_wrist_targets(wrist_pos, wrist_quat, object_pos, object_quat, goal_pos, goal_quat, 1000, euler)
+    np.testing.assert_allclose(targets[:3], wrist_pos + [0.1, 0.0, 0.2], atol=1e-12)  # β_p = 1
+    # the module turns the wrist 0.2 rad (β_r = 0.5): each Euler target moves at most 0.05 rad
+    assert np.all(np.abs(targets[3:] - euler) <= dg.MAX_WRIST_TURN + 1e-12) and np.any(targets[3:] != euler)
+    still = dg.motion_wrist_targets(wrist_pos, wrist_quat, object_pos, object_quat, goal_pos, goal_quat, 0, euler)
+    np.testing.assert_allclose(still, np.concatenate([wrist_pos, euler]), atol=1e-9)
+
+
 def test_euler_xyz_near_picks_the_closest_solution():
     euler = np.array([0.5, 2.0, -0.4])  # middle angle beyond pi/2: scipy returns the other solution
     quat = frames.quat_from_euler_xyz(euler)
