@@ -25,7 +25,7 @@ SHORT = dict(episode_steps=20)  # the conformance runs need a few steps, not an 
 
 @pytest.fixture(scope="module")
 def par():
-    env = artigrasp_v0.parallel_env()
+    env = artigrasp_v0.parallel_env(render_mode="rgb_array")
     yield env
     env.close()
 
@@ -145,6 +145,8 @@ def test_parallel_env_spaces_state_and_roles(par):
     assert cores["left_hand"].role is task.Role.GRASP and infos["left_hand"]["target_angle"] == 0.0
     assert 0.5 <= infos["right_hand"]["target_angle"] <= 1.5
     assert par.articulation_state().base_mass > 0  # stage 3: a free base
+    frame = par.render()
+    assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8 and frame.std() > 0
 
 
 def test_parallel_env_same_seed_same_episode_bit_for_bit():

@@ -482,19 +482,23 @@ def test_perturb_rejects_bad_noise(noise, message):
 # --- bundled reference sets -----------------------------------------------------------------------
 
 def test_load_reference_set_argument_errors():
-    message = "unknown reference collection 'shapenet'; valid: ('ycb',)"
+    message = "unknown reference collection 'shapenet'; valid: ('ycb', 'arctic')"
     with pytest.raises(ValueError, match=re.escape(message)):
         load_reference_set("shapenet")
     with pytest.raises(ValueError, match=re.escape("unknown side 'both'; valid: ('right', 'left')")):
         load_reference_set("ycb", "both")
     with pytest.raises(ValueError, match=re.escape("unknown split 'val'; valid: ('train', 'test', 'all')")):
         load_reference_set("ycb", "right", "val")
+    with pytest.raises(ValueError, match="no 'split' key"):  # the arctic set has none: split 'all'
+        load_reference_set("arctic", "right", "train")
 
 
 def test_load_reference_set_missing_file_says_how_to_regenerate(tmp_path, monkeypatch):
     monkeypatch.setattr(reference_sets, "_data_dir", lambda: tmp_path)
     with pytest.raises(FileNotFoundError, match="ycb_left.npz.*scripts/generate_reference_set.py"):
         load_reference_set("ycb", "left")
+    with pytest.raises(FileNotFoundError, match="arctic_right.npz.*generate_articulated_references.py --bundled"):
+        load_reference_set("arctic", "right", "all")
 
 
 def test_load_reference_set_reads_splits(tmp_path, monkeypatch):

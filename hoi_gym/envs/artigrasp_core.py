@@ -35,7 +35,7 @@ import numpy as np
 from hoi_gym import metrics
 from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
 from hoi_gym.envs.base import SimCore
-from hoi_gym.envs.hand_state import HandReader, check_action
+from hoi_gym.envs.hand_state import LINEAR_FIRST, HandReader, check_action
 from hoi_gym.grasps import GraspReference
 from hoi_gym.hand import joint_limits
 from hoi_gym.objects import ArticulatedAsset
@@ -43,7 +43,6 @@ from hoi_gym.sim import ArticulatedIndex, Scene, critical_damping, set_pd_gains
 from hoi_gym.tasks import artigrasp as task
 from hoi_gym.tasks import dgrasp, imitation
 
-_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 ROLE_KINDS = {task.Role.GRASP: "grasp", task.Role.ARTICULATE: "articulate", task.Role.HOLD_STATIC: "grasp",
               task.Role.MOTION: "grasp"}  # the reference kind each role's goal comes from
 
@@ -62,7 +61,7 @@ class ArticulationReader:
     def state(self) -> task.ArticulationState:
         m, d, idx = self.scene.model, self.scene.data, self.index
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.base, self._velocity, 0)
-        return task.ArticulationState(d.xpos[idx.base], d.xquat[idx.base], self._velocity[_LINEAR_FIRST],
+        return task.ArticulationState(d.xpos[idx.base], d.xquat[idx.base], self._velocity[LINEAR_FIRST],
                                       float(d.qpos[idx.hinge_qpos]), float(d.qvel[idx.hinge_dof]),
                                       self.asset.axis, self.asset.anchor, self.asset.top.mass, self._base_mass)
 

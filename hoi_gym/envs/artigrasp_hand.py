@@ -38,7 +38,7 @@ STAGE_SIDES = {1: "right", 2: "left"}  # the curriculum's one-hand stages
 _KIND_ROLES = {"grasp": task.Role.GRASP, "articulate": task.Role.ARTICULATE}
 
 
-def object_space(size: int) -> spaces.Box:
+def feature_space(size: int) -> spaces.Box:
     """float32 (size,) over every finite float32: Φ is not normalised (SPEC), but never inf."""
     big = np.finfo(np.float32).max
     return spaces.Box(-big, big, (size,), np.float32)
@@ -78,7 +78,7 @@ class ArtiGraspHandEnv(gym.Env, EzPickle):
         self.core = ArtiGraspCore(config, self.sim, self.side)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / (config.timestep * config.frame_skip))}
-        self.observation_space = object_space(self.core.observation_size)
+        self.observation_space = feature_space(self.core.observation_size)
         self.action_space = spaces.Box(-config.action_bound, config.action_bound, (HAND_DOF,), np.float32)
         name = config.objects[0]
         self._load(name, self.pool.draw(np.random.default_rng(0), name, self.side, kinds[0]))

@@ -33,7 +33,7 @@ from hoi_gym import checks
 from hoi_gym.envs.artigrasp_config import FRAME_SKIP, TIMESTEP, ArtiGraspConfig
 from hoi_gym.envs.artigrasp_core import ROLE_KINDS, ArticulationReader, ArtiGraspCore, reset_articulated_scene
 from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
-from hoi_gym.envs.artigrasp_hand import object_space, render_view
+from hoi_gym.envs.artigrasp_hand import feature_space, render_view
 from hoi_gym.envs.base import RENDER_MODES, SimCore
 from hoi_gym.envs.hand_state import check_action
 from hoi_gym.grasps import GraspReference
@@ -64,7 +64,6 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
 
     KWARGS = tuple(f.name for f in fields(ArtiGraspConfig) if f.name != "articulation_prob")
     RESET_OPTIONS = ("object", "roles", "references", "angle", "start_qpos", "motion_goal")
-    possible_agents = list(AGENT_SIDES)
     metadata = {"name": "artigrasp_v0", "render_modes": list(RENDER_MODES),
                 "render_fps": round(1.0 / (TIMESTEP * FRAME_SKIP)), "is_parallelizable": True}
 
@@ -73,6 +72,7 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
         EzPickle.__init__(self, roles=roles, fixed_base=fixed_base, references=references, render_mode=render_mode,
                           **kwargs)
         checks.check_keywords(type(self).__name__, kwargs, self.KWARGS)
+        self.possible_agents = list(AGENT_SIDES)
         self.config = config = ArtiGraspConfig(**kwargs)
         config.validate()
         self.fixed_base = checks.check_bool("fixed_base", fixed_base)
@@ -85,10 +85,10 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / (config.timestep * config.frame_skip))}
         size = task.FEATURE_DIM
-        self._observation_spaces = {agent: object_space(size) for agent in self.possible_agents}
+        self._observation_spaces = {agent: feature_space(size) for agent in self.possible_agents}
         self._action_spaces = {agent: spaces.Box(-config.action_bound, config.action_bound, (HAND_DOF,), np.float32)
                                for agent in self.possible_agents}
-        self.state_space = object_space(size * len(self.possible_agents))
+        self.state_space = feature_space(size * len(self.possible_agents))
         self.agents: list[str] = []
         self.np_random, _ = seeding.np_random()
         self._load(config.objects[0], {agent: self.pool.draw(np.random.default_rng(0), config.objects[0],

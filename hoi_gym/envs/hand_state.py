@@ -17,7 +17,7 @@ from hoi_gym.hand import HAND_DOF
 from hoi_gym.sim import Scene, contact_pair_links, link_contacts
 from hoi_gym.tasks import dgrasp as task
 
-_LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
+LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
 
 
 class DataViews(NamedTuple):
@@ -79,7 +79,7 @@ class HandReader:
         m, d, v, bodies = self.scene.model, self.scene.data, self.views, self._frame_bodies
         for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
-        vel = self._velocity.take(_LINEAR_FIRST, axis=1)
+        vel = self._velocity.take(LINEAR_FIRST, axis=1)
         pos, quat = v.xpos.take(bodies, axis=0), v.xquat.take(bodies, axis=0)
         rot = v.xmat.take(bodies, axis=0).reshape(2, 3, 3)  # mju_quat2Mat of xquat
         _, forces = link_contacts(m, d, self._pair_links)
