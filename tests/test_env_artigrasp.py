@@ -255,4 +255,5 @@ def test_bundled_references_cover_both_hands_and_kinds():
         with pytest.raises(ValueError, match="base poses"):
             episode_start(asset, [grasp, moved])
     with pytest.raises(ValueError, match="no 'grasp' reference of the left hand"):
-        ReferencePool(ARCTIC_OBJECTS, {"left": ("grasp",)}, references=pool.references("arctic/phone", "right", "grasp"))
+        ReferencePool(ARCTIC_OBJECTS, {"left": ("grasp",)},
+                      references=pool.references("arctic/phone", "right", "grasp"))

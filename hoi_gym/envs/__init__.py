@@ -8,4 +8,5 @@ from hoi_gym.envs.dgrasp import DGraspConfig, DGraspEnv
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat, render_points
 
-__all__ = ["ArtiGraspConfig", "ArtiGraspHandEnv", "artigrasp_v0", "DGraspConfig", "DGraspEnv", "DGraspMotionEnv", "HandoverEnv", "grasp_and_retreat", "render_points"]
+__all__ = ["ArtiGraspConfig", "ArtiGraspHandEnv", "DGraspConfig", "DGraspEnv", "DGraspMotionEnv", "HandoverEnv",
+           "artigrasp_v0", "grasp_and_retreat", "render_points"]

@@ -39,7 +39,7 @@ class ArtiGraspConfig:
     angle_range: tuple[float, float] = task.TRAINING_ANGLES  # ω̄ of an articulating hand: uniform in this [rad]
     reward_weights: task.RewardWeights = task.RewardWeights()  # weights of r_im + r_task
     impulse_cap_per_kg: float = task.IMPULSE_CAP_PER_KG  # λ: the impulse term's cap per kg of m_top + m_base
-    wrist_guidance: bool = True              # a grasping hand's wrist biased towards its reference (never when articulating)
+    wrist_guidance: bool = True              # a grasping hand's wrist guided to its reference (articulating: never)
     action_bound: float = 1.0                # action space [-b, b]^51
     reset_noise_pos: float = 0.02            # reset noise on the wrist x, y: uniform in ± this [m]
     reset_noise_rot: float = 0.05            # reset noise on the 48 angles: ± this [rad]

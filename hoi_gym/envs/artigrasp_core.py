@@ -128,7 +128,8 @@ class ArtiGraspCore:
         # the articulating hand's contacts count on the part it turns (the reference); the others' on both parts
         contacts = self._part if self.role is task.Role.ARTICULATE else np.array([index.base, index.top])
         self._reader = reader = HandReader(scene, self.side, self._part, contacts)
-        self._hand, self._views, self._joints, self._actuators = reader.hand, reader.views, reader.joints, reader.actuators
+        self._hand, self._views = reader.hand, reader.views
+        self._joints, self._actuators = reader.joints, reader.actuators
         self._part_xpos = self._views.xpos[self._part]  # live views: MuJoCo's xmat is mju_quat2Mat of xquat
         self._part_xmat = self._views.xmat[self._part].reshape(3, 3)
         self._grasp_goal = dgrasp.DGraspGoal.from_reference(reference)

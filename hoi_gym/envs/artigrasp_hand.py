@@ -160,7 +160,8 @@ class ArtiGraspHandEnv(gym.Env, EzPickle):
         if isinstance(ref, GraspReference):
             if ref.side != self.side or ref.object_name not in self.pool.assets or ref.part is None:
                 raise ValueError(f"options['reference']: a reference of the {ref.side} hand on {ref.object_name!r} "
-                                 f"(part {ref.part}); this env takes the {self.side} hand's on {list(self.pool.assets)}")
+                                 f"(part {ref.part}); this env takes the {self.side} hand's on "
+                                 f"{list(self.pool.assets)}")
             return ref, ref.object_name
         name = options.get("object")
         if name is not None:

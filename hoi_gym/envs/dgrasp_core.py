@@ -24,7 +24,6 @@ scene. Frames: world (z up), the wrist (palm body) frame, the object frame, as i
 
 from __future__ import annotations
 
-
 import mujoco
 import numpy as np
 
@@ -102,10 +101,10 @@ class DGraspCore:
         scene: Scene = self.sim.scene
         self.scene, self.asset, self.reference = scene, asset, reference
         self.goal = task.DGraspGoal.from_reference(reference)
-        self._hand = scene.hands[self.config.side]
         self._body = scene.object_body_id(asset.name)
         self._reader = reader = HandReader(scene, self.config.side, self._body)
-        self._views, self._joints, self._actuators = reader.views, reader.joints, reader.actuators
+        self._hand, self._views = reader.hand, reader.views
+        self._joints, self._actuators = reader.joints, reader.actuators
         # live views of the object's position and rotation matrix (MuJoCo's xmat: mju_quat2Mat of xquat)
         self._object_xpos = self._views.xpos[self._body]
         self._object_xmat = self._views.xmat[self._body].reshape(3, 3)
