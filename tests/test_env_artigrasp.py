@@ -1,6 +1,7 @@
 """The ArtiGrasp envs (SPEC §2): ``HOI/ArtiGraspHand-v0`` (Gymnasium, stages 1–2) and
 ``artigrasp_v0.parallel_env`` (PettingZoo, stage 3), on the bundled 'arctic' references: the
-Gymnasium / PettingZoo / TorchRL conformance checks, seeding, pickling, roles, bad input."""
+Gymnasium / PettingZoo / TorchRL conformance checks, seeding, pickling, roles, a bad action per
+agent. Bad kwargs and reset options: tests/bad_input/test_artigrasp_envs.py."""
 
 from __future__ import annotations
 
@@ -16,7 +17,6 @@ import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym.envs import ArtiGraspHandEnv, artigrasp_v0
 from hoi_gym.envs.artigrasp_core import reference_base_pose
 from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
-from hoi_gym.grasps import load_reference_set
 from hoi_gym.grasps.reference_sets import ARCTIC_OBJECTS
 from hoi_gym.tasks import artigrasp as task
 
@@ -96,25 +96,6 @@ def test_hand_env_rewards_and_info(hand):
     assert terms["reward_angle"] < 0 and not terminated and not truncated and not info["sim_unstable"]
     frame = hand.render()
     assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8 and frame.std() > 0
-
-
-def test_hand_env_rejects_bad_arguments_and_options(hand):
-    with pytest.raises(ValueError, match="stage"):
-        ArtiGraspHandEnv(stage=3)
-    with pytest.raises(TypeError, match="roles"):
-        ArtiGraspHandEnv(roles={})
-    with pytest.raises(ValueError, match="angle_range"):
-        ArtiGraspHandEnv(angle_range=(1.5, 0.5))
-    with pytest.raises(ValueError, match="arctic/laptop"):  # no bundled references on it
-        ArtiGraspHandEnv(objects=("arctic/laptop",))
-    for options, match in (({"kind": "open"}, "kind"), ({"object": "arctic/box"}, "object"),
-                           ({"angle": 9.0}, "angle"), ({"reference": 99, "kind": "grasp"}, "reference"),
-                           ({"start_qpos": np.zeros(3)}, "start_qpos"), ({"goal": 1}, "goal")):
-        with pytest.raises(ValueError, match=match):
-            hand.reset(options=options)
-    hand.reset(seed=0)
-    with pytest.raises(ValueError, match="action"):
-        hand.step(np.full(51, np.nan))
 
 
 # ------------------------------------------------------------------ artigrasp_v0.parallel_env
@@ -216,29 +197,6 @@ def test_parallel_env_hold_static_and_motion_roles(par):
     np.testing.assert_array_equal(par.sim.data.ctrl[par.scene.hands["left"].actuators], par.scene.home["left"])
     par.reset(seed=4)  # the default roles again: the gains put back
     assert np.all(par.sim.model.actuator_gainprm[wrist, 0] != 500.0)
-
-
-def test_parallel_env_rejects_bad_arguments_and_options(par):
-    with pytest.raises(ValueError, match="roles"):
-        artigrasp_v0.parallel_env(roles={"left_hand": "wave"})
-    with pytest.raises(ValueError, match="roles key"):
-        artigrasp_v0.parallel_env(roles={"hand": "grasp"})
-    with pytest.raises(TypeError, match="articulation_prob"):
-        artigrasp_v0.parallel_env(articulation_prob=0.5)
-    with pytest.raises(ValueError, match="render_mode"):
-        artigrasp_v0.parallel_env(render_mode="video")
-    right = load_reference_set("arctic", "right", "all")[0]
-    for options, match in (({"references": {"left_hand": right}}, "left hand"),
-                           ({"start_qpos": {"right_hand": np.zeros(2)}}, "start_qpos"),
-                           ({"motion_goal": (np.zeros(3), np.zeros(4))}, "motion_goal"),
-                           ({"object": "arctic/laptop"}, "object")):
-        with pytest.raises(ValueError, match=match):
-            par.reset(options=options)
-    par.reset(seed=0)
-    while par.agents:
-        par.step({agent: np.zeros(51) for agent in par.agents})
-    with pytest.raises(RuntimeError, match="reset"):
-        par.step({})
 
 
 # ------------------------------------------------------------------ references and the episode start
