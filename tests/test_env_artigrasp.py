@@ -18,6 +18,7 @@ from hoi_gym.envs import ArtiGraspHandEnv, artigrasp_v0
 from hoi_gym.envs.artigrasp_core import reference_base_pose
 from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
 from hoi_gym.grasps.reference_sets import ARCTIC_OBJECTS
+from hoi_gym.sim import hands_penetration
 from hoi_gym.tasks import artigrasp as task
 
 SHORT = dict(episode_steps=20)  # the conformance runs need a few steps, not an episode
@@ -130,6 +131,17 @@ def test_parallel_env_spaces_state_and_roles(par):
     assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8 and frame.std() > 0
 
 
+def test_parallel_env_draws_again_while_the_hands_start_inside_each_other(par):
+    # these two espresso-machine references start the hands 1 cm inside each other
+    pair = {"object": "arctic/espressomachine", "references": {"left_hand": 1, "right_hand": 0}}
+    par.reset(seed=0, options=pair)  # both given: kept as asked
+    hands = par.scene.hands
+    assert hands_penetration(par.sim.model, par.sim.data, hands["left"], hands["right"]) > 0.005
+    for seed in range(4):  # the right hand's drawn: drawn again until the hands start apart
+        par.reset(seed=seed, options={**pair, "references": {"left_hand": 1}})
+        assert hands_penetration(par.sim.model, par.sim.data, hands["left"], hands["right"]) <= 0.002
+
+
 def test_parallel_env_same_seed_same_episode_bit_for_bit():
     def episode(env):
         observations, _ = env.reset(seed=7)
@@ -210,8 +222,10 @@ def test_bundled_references_cover_both_hands_and_kinds():
         assert angle == articulate.angle and articulate.part == "top"
         np.testing.assert_allclose(base_pos, reference_base_pose(asset, grasp)[0], atol=1e-6)
         moved = articulate.replace(object_pos=articulate.object_pos + [0.0, 0.0, 0.05])
-        with pytest.raises(ValueError, match="base poses"):
+        with pytest.raises(ValueError, match="different base poses"):
             episode_start(asset, [grasp, moved])
+        with pytest.raises(ValueError, match="different base poses"):  # at construction
+            ReferencePool((name,), {"right": ("articulate",)}, references=[articulate, moved, grasp])
     with pytest.raises(ValueError, match="no 'grasp' reference of the left hand"):
         ReferencePool(ARCTIC_OBJECTS, {"left": ("grasp",)},
                       references=pool.references("arctic/phone", "right", "grasp"))

@@ -6,7 +6,7 @@ import pytest
 
 from hoi_gym.hand import keypoints_fk, open_pose
 from hoi_gym.objects import load_object
-from hoi_gym.sim import SceneRenderer, hand_object_scene, hand_contacts, link_of_geom
+from hoi_gym.sim import SceneRenderer, hand_contacts, hand_object_scene, hands_penetration, link_of_geom
 from hoi_gym.sim.control import set_pd_gains
 
 
@@ -29,6 +29,21 @@ def test_two_hands_and_objects_in_one_scene(brick):
         scene.object_body_id("ycb/nothing")
     with pytest.raises(ValueError, match="duplicate"):
         hand_object_scene(hands=("right", "right"))
+
+
+def test_hands_penetration_is_the_deepest_overlap_of_two_hands():
+    scene = hand_object_scene(hands=("right", "left"), table=False)
+    right, left = scene.hands["right"], scene.hands["left"]
+    assert hands_penetration(scene.model, scene.data, right, left) == 0.0  # apart at their home poses
+    q = scene.home["left"].copy()
+    q[:3] = scene.home["right"][:3]  # both wrists at one place: the palms overlap by centimetres
+    scene.set_hand_qpos("left", q)
+    depth = hands_penetration(scene.model, scene.data, right, left)
+    assert depth == hands_penetration(scene.model, scene.data, left, right) > 0.01
+    between = [i for i in range(scene.data.ncon)
+               if {scene.model.body_rootid[scene.model.geom_bodyid[g]] for g in scene.data.contact.geom[i]}
+               == {scene.model.body_rootid[right.palm_body], scene.model.body_rootid[left.palm_body]}]
+    assert depth == pytest.approx(-min(scene.data.contact.dist[i] for i in between))
 
 
 def test_scene_keypoints_equal_forward_kinematics():

@@ -38,12 +38,15 @@ from hoi_gym.envs.base import RENDER_MODES, SimCore
 from hoi_gym.envs.hand_state import check_action
 from hoi_gym.grasps import GraspReference
 from hoi_gym.hand import HAND_DOF
-from hoi_gym.sim import Scene, hand_articulated_scene
+from hoi_gym.sim import Scene, hand_articulated_scene, hands_penetration
 from hoi_gym.tasks import artigrasp as task
 
 AGENT_SIDES = {"left_hand": "left", "right_hand": "right"}
 DEFAULT_ROLES = {"left_hand": "grasp", "right_hand": "articulate"}  # the reference's stage 3: right top, left base
 _ROLE_NAMES = tuple(role.value for role in task.Role)
+# references drawn for the two hands are drawn again (up to PAIR_DRAWS times in all) while the hands
+# start more than HANDS_OVERLAP [m] inside each other: the references are of one hand each
+PAIR_DRAWS, HANDS_OVERLAP = 10, 0.002
 
 
 def parallel_env(**kwargs) -> ArtiGraspParallelEnv:
@@ -131,7 +134,8 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
         'references' (agent -> GraspReference or index into that hand's references of its role's
         kind on the object), 'angle' (ω̄ [rad] of an articulating hand, within the hinge limits),
         'start_qpos' (agent -> (51,): that hand's start, no noise), 'motion_goal' ((pos (3,), quat
-        (4,)) WORLD: the base's goal of a motion hand). Bad values raise ValueError / TypeError
+        (4,)) WORLD: the base's goal of a motion hand). References are drawn per hand, again while the
+        two hands start inside each other (:data:`PAIR_DRAWS`). Bad values raise ValueError / TypeError
         before anything changes; an unknown key is warned about and ignored (PettingZoo's
         ``parallel_api_test`` passes one)."""
         options = dict(options or {})
@@ -141,7 +145,9 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
         if seed is not None:
             self.np_random, _ = seeding.np_random(seed)
         roles = self._roles("options['roles']", options.get("roles"), self.roles)
-        name, refs = self._choose(options, roles)
+        given = self._per_agent(options, "references", lambda key, v: v)
+        name = self._object(options, given)
+        refs = self._references(name, given, roles)
         asset = self.pool.assets[name]
         angle = options.get("angle")
         if angle is not None:
@@ -153,11 +159,19 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
                 raise ValueError("options['motion_goal'] must be (pos (3,), quat (4,))")
             goal = (checks.check_array("options['motion_goal'][0]", goal[0], (3,)),
                     checks.check_unit_quat("options['motion_goal'][1]", goal[1]))
-        start = episode_start(asset, [refs[agent] for agent in self.possible_agents])
-        self._load(name, refs, roles)
-        reset_articulated_scene(self.sim, asset, *start)
-        for agent, core in self.cores.items():
-            core.reset(self.np_random, starts.get(agent), angle if roles[agent] == "articulate" else None, goal)
+        start = episode_start(asset, [refs[agent] for agent in self.possible_agents])  # checks given references
+        for draw in range(PAIR_DRAWS):
+            if draw:  # the hands started inside each other: draw the drawn references and the noise again
+                refs = self._references(name, given, roles)
+                start = episode_start(asset, [refs[agent] for agent in self.possible_agents])
+            self._load(name, refs, roles)
+            reset_articulated_scene(self.sim, asset, *start)
+            for agent, core in self.cores.items():
+                core.reset(self.np_random, starts.get(agent), angle if roles[agent] == "articulate" else None, goal)
+            hands = self.scene.hands
+            if (len(given) == len(self.possible_agents)
+                    or hands_penetration(self.sim.model, self.sim.data, hands["left"], hands["right"]) <= HANDS_OVERLAP):
+                break
         obj = self._articulation.state()
         self.agents = list(self.possible_agents)
         first = {agent: core.observe(obj) for agent, core in self.cores.items()}
@@ -173,17 +187,17 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
             checks.check_choice(f"options[{key!r}] key", agent, self.possible_agents)
         return {agent: check(f"options[{key!r}][{agent!r}]", value) for agent, value in values.items()}
 
-    def _choose(self, options: dict, roles: dict[str, str]) -> tuple[str, dict[str, GraspReference]]:
-        """The episode's object name and each hand's reference, from ``options`` or drawn."""
-        given = self._per_agent(options, "references", lambda key, v: v)
-        named = {ref.object_name for ref in given.values() if isinstance(ref, GraspReference)}
+    def _object(self, options: dict, given: dict) -> str:
+        """The episode's object: ``options['object']``, else that of a given reference, else drawn."""
         name = options.get("object")
         if name is not None:
-            name = checks.check_choice("options['object']", name, tuple(self.pool.assets))
-        elif named:
-            name = sorted(named)[0]
-        else:
-            name = self.config.objects[int(self.np_random.integers(len(self.config.objects)))]
+            return checks.check_choice("options['object']", name, tuple(self.pool.assets))
+        named = sorted({ref.object_name for ref in given.values() if isinstance(ref, GraspReference)})
+        return named[0] if named else self.config.objects[int(self.np_random.integers(len(self.config.objects)))]
+
+    def _references(self, name: str, given: dict, roles: dict[str, str]) -> dict[str, GraspReference]:
+        """Each hand's reference on object ``name``: ``given[agent]`` (GraspReference or index into
+        the hand's references of its role's kind), else drawn."""
         refs = {}
         for agent in self.possible_agents:
             side, kind, ref = AGENT_SIDES[agent], ROLE_KINDS[task.Role(roles[agent])], given.get(agent)
@@ -198,7 +212,7 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
             else:
                 pool = self.pool.references(name, side, kind)
                 refs[agent] = pool[checks.check_index(label, ref, len(pool), "a GraspReference")]
-        return name, refs
+        return refs
 
     def step(self, actions: Mapping[str, np.ndarray]):
         """One control step of both hands: (observations, rewards, terminations (always False),

@@ -1,4 +1,4 @@
-"""Contact extraction between a hand's 16 contact links and one body."""
+"""Contact extraction between a hand's 16 contact links and one body, and between two hands."""
 
 from __future__ import annotations
 
@@ -68,6 +68,18 @@ def link_contacts(model: mujoco.MjModel, data: mujoco.MjData,
         mujoco.mj_contactForce(model, data, i, row)
     # bincount sums in contact order, as a loop of forces[link] += ‖f‖ would
     return link, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=N_CONTACT_LINKS)
+
+
+def hands_penetration(model: mujoco.MjModel, data: mujoco.MjData, a: HandIndex, b: HandIndex) -> float:
+    """The deepest penetration [m, >= 0] among the current contacts between hand ``a`` and hand
+    ``b`` (each hand: the bodies of its tree); 0 if they do not touch."""
+    on_a = model.body_rootid == model.body_rootid[a.palm_body]
+    on_b = model.body_rootid == model.body_rootid[b.palm_body]
+    if data.ncon == 0:
+        return 0.0
+    bodies = model.geom_bodyid[data.contact.geom]  # (ncon, 2)
+    between = (on_a[bodies[:, 0]] & on_b[bodies[:, 1]]) | (on_b[bodies[:, 0]] & on_a[bodies[:, 1]])
+    return float(max(0.0, -data.contact.dist[between].min())) if between.any() else 0.0
 
 
 def link_distances(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: np.ndarray, geom_link: np.ndarray,
