@@ -113,6 +113,7 @@ class ArtiGraspCore:
         self._lower, self._upper = self.limits.T.copy()
         self.observation_size = task.FEATURE_DIM
         self.motion_goal: tuple[np.ndarray, np.ndarray] | None = None
+        self.observation: np.ndarray | None = None  # none before the first reset
 
     def load(self, asset: ArticulatedAsset, reference: GraspReference, role: task.Role | str) -> None:
         """Bind the episode's ``asset`` (in the sim's current scene), this hand's ``reference`` (its

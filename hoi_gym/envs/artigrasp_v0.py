@@ -138,6 +138,8 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
         two hands start inside each other (:data:`PAIR_DRAWS`). Bad values raise ValueError / TypeError
         before anything changes; an unknown key is warned about and ignored (PettingZoo's
         ``parallel_api_test`` passes one)."""
+        if options is not None and not isinstance(options, Mapping):
+            raise TypeError(f"options must be a dict (or None), got {type(options).__name__}")
         options = dict(options or {})
         unknown = sorted(set(options) - set(self.RESET_OPTIONS))
         if unknown:
@@ -153,12 +155,7 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
         if angle is not None:
             angle = checks.check_in_range("options['angle']", angle, *asset.limits)
         starts = self._per_agent(options, "start_qpos", lambda key, v: checks.check_array(key, v, (HAND_DOF,)))
-        goal = options.get("motion_goal")
-        if goal is not None:
-            if not isinstance(goal, (tuple, list)) or len(goal) != 2:
-                raise ValueError("options['motion_goal'] must be (pos (3,), quat (4,))")
-            goal = (checks.check_array("options['motion_goal'][0]", goal[0], (3,)),
-                    checks.check_unit_quat("options['motion_goal'][1]", goal[1]))
+        goal = self._motion_goal(options.get("motion_goal"))
         start = episode_start(asset, [refs[agent] for agent in self.possible_agents])  # checks given references
         for draw in range(PAIR_DRAWS):
             if draw:  # the hands started inside each other: draw the drawn references and the noise again
@@ -168,9 +165,7 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
             reset_articulated_scene(self.sim, asset, *start)
             for agent, core in self.cores.items():
                 core.reset(self.np_random, starts.get(agent), angle if roles[agent] == "articulate" else None, goal)
-            hands = self.scene.hands
-            if (len(given) == len(self.possible_agents)
-                    or hands_penetration(self.sim.model, self.sim.data, hands["left"], hands["right"]) <= HANDS_OVERLAP):
+            if len(given) == len(self.possible_agents) or not self._hands_overlap():
                 break
         obj = self._articulation.state()
         self.agents = list(self.possible_agents)
@@ -186,6 +181,21 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
         for agent in values:
             checks.check_choice(f"options[{key!r}] key", agent, self.possible_agents)
         return {agent: check(f"options[{key!r}][{agent!r}]", value) for agent, value in values.items()}
+
+    @staticmethod
+    def _motion_goal(goal) -> tuple[np.ndarray, np.ndarray] | None:
+        """``options['motion_goal']`` checked: None or (pos (3,), unit quat (4,))."""
+        if goal is None:
+            return None
+        if not isinstance(goal, (tuple, list)) or len(goal) != 2:
+            raise ValueError("options['motion_goal'] must be (pos (3,), quat (4,))")
+        return (checks.check_array("options['motion_goal'][0]", goal[0], (3,)),
+                checks.check_unit_quat("options['motion_goal'][1]", goal[1]))
+
+    def _hands_overlap(self) -> bool:
+        """Whether the two hands are more than :data:`HANDS_OVERLAP` inside each other now."""
+        hands = self.scene.hands
+        return hands_penetration(self.sim.model, self.sim.data, hands["left"], hands["right"]) > HANDS_OVERLAP
 
     def _object(self, options: dict, given: dict) -> str:
         """The episode's object: ``options['object']``, else that of a given reference, else drawn."""
@@ -245,6 +255,8 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
 
     def state(self) -> np.ndarray:
         """float32 (552,): both hands' observations, left then right (``state_space``)."""
+        if self.cores["left_hand"].observation is None:
+            raise RuntimeError("state() before the first reset(): call reset() first")
         return np.concatenate([self.cores[agent].observation for agent in self.possible_agents])
 
     # ------------------------------------------------------------------ accessors, rendering

@@ -111,6 +111,13 @@ def test_parallel_env_bad_reset_options(par, options, error, match):
     assert {agent: core.reference for agent, core in par.cores.items()} == before
 
 
+def test_parallel_env_options_must_be_a_dict_and_state_needs_a_reset(par):
+    with pytest.raises(TypeError, match="options must be a dict"):
+        par.reset(options=["object"])
+    with pytest.raises(RuntimeError, match="reset"):
+        artigrasp_v0.parallel_env().state()
+
+
 def test_parallel_env_warns_about_an_unknown_reset_option(par):
     with pytest.warns(UserWarning, match="ignoring unknown options \\['colour'\\]"):
         par.reset(seed=0, options={"colour": "red"})
