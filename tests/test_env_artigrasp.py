@@ -166,14 +166,24 @@ def test_parallel_env_torchrl_wrapper_specs():
     from torchrl.envs.libs.pettingzoo import PettingZooWrapper
     from torchrl.envs.utils import check_env_specs
 
+    from torchrl.envs.utils import MarlGroupMapType
+
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "PettingZoo in TorchRL is tested using version")
         env = PettingZooWrapper(artigrasp_v0.parallel_env(**SHORT), return_state=True)
+        # both hands in one group, as TorchRL's MultiAgentMLP and MAPPO take them
+        grouped = PettingZooWrapper(artigrasp_v0.parallel_env(**SHORT), return_state=True,
+                                    group_map=MarlGroupMapType.ALL_IN_ONE_GROUP)
     check_env_specs(env)
     rollout = env.rollout(3)
     assert rollout["right_hand", "observation"].shape[-1] == task.FEATURE_DIM
     assert rollout["state"].shape[-1] == 2 * task.FEATURE_DIM
+    check_env_specs(grouped)
+    rollout = grouped.rollout(3)
+    assert rollout["agents", "observation"].shape == (3, 2, task.FEATURE_DIM)
+    assert rollout["next", "agents", "info", "reward_angle"].shape == (3, 2)
     env.close()
+    grouped.close()
 
 
 def test_parallel_and_hand_envs_pickle(par, hand):
