@@ -252,12 +252,13 @@ def from_dict(cls: type, values: dict) -> Any:
 
 def _residual(cfg: TrainConfig) -> TrainConfig:
     """The residual recipe (not the thesis'): actions are residuals on the scripted approach+close
-    controller, whose std starts small (0.3 instead of 1.0: a unit of finger action is 2.5x the
-    controller's closing torque), on the success protocol's episode (60 grasp steps, the table
-    drops, the 5 s hold), so the return sees whether the grasp holds, one whole episode per env
-    and batch."""
+    controller, on the success protocol's episode (60 grasp steps, the table drops, the 5 s hold),
+    so the return sees whether the grasp holds (mustard bottle, scripted: held -> return 151,
+    dropped -> -3311; on the grasp env 130 vs 67), one whole episode per env and batch. The std
+    starts at 0.03, not 1.0: white noise on the finger actions shakes the scripted grasps loose
+    (held 0.60 of 20 mustard references without noise, 0.55 / 0.05 / 0.00 at std 0.03 / 0.1 / 0.3)."""
     env = dataclasses.replace(cfg.env, base_controller="approach_close", episode="motion", goal_range="hold")
-    ppo = dataclasses.replace(cfg.ppo, init_std=0.3, min_std=0.05)
+    ppo = dataclasses.replace(cfg.ppo, init_std=0.03, min_std=0.01)
     return dataclasses.replace(cfg, env=env, ppo=ppo, steps_per_env=env.motion_steps())
 
 # `hoi train dgrasp --preset NAME`: a new run's defaults, before the flags given
