@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import fields
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
@@ -26,7 +25,7 @@ from hoi_gym import checks
 from hoi_gym.envs.artigrasp_config import FRAME_SKIP, TIMESTEP, ArtiGraspConfig
 from hoi_gym.envs.artigrasp_core import ArticulationReader, ArtiGraspCore, reset_articulated_scene
 from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
-from hoi_gym.envs.base import RENDER_MODES, SimCore
+from hoi_gym.envs.base import RENDER_MODES, SimCore, SimEnv
 from hoi_gym.grasps import GraspReference
 from hoi_gym.grasps.reference import KINDS
 from hoi_gym.hand import HAND_DOF
@@ -50,7 +49,7 @@ def render_view(scene: Scene, asset: ArticulatedAsset) -> dict:
     return dict(lookat=base + np.array([0.0, 0.0, 0.08]), distance=0.8, azimuth=150.0, elevation=-25.0)
 
 
-class ArtiGraspHandEnv(gym.Env, EzPickle):
+class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
     """ArtiGrasp stage 1 or 2. See the module docstring.
 
     kwargs: ``stage`` (1: right hand, 2: left), the fields of :class:`ArtiGraspConfig`, checked at
@@ -94,23 +93,6 @@ class ArtiGraspHandEnv(gym.Env, EzPickle):
                                                                   timestep=self.config.timestep))
         self._articulation = ArticulationReader(self.sim.scene, asset)
         self.core.load(asset, ref, _KIND_ROLES[ref.kind])
-
-    @property
-    def dt(self) -> float:
-        return self.sim.dt
-
-    @property
-    def scene(self) -> Scene:
-        """The current scene (model, data, part indices)."""
-        return self.sim.scene
-
-    @property
-    def model(self) -> mujoco.MjModel:
-        return self.sim.model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self.sim.data
 
     @property
     def frame_skip(self) -> int:
@@ -190,12 +172,4 @@ class ArtiGraspHandEnv(gym.Env, EzPickle):
     def render(self):
         """rgb_array: (height, width, 3) uint8; human: update the viewer window; None without a mode."""
         return self.sim.render(**render_view(self.sim.scene, self.core.asset))
-
-    def _show(self) -> None:
-        if self.render_mode == "human":
-            self.render()
-
-    def close(self):
-        if hasattr(self, "sim"):  # a constructor that failed early has none
-            self.sim.close()
 

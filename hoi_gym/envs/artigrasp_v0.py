@@ -34,11 +34,11 @@ from hoi_gym.envs.artigrasp_config import FRAME_SKIP, TIMESTEP, ArtiGraspConfig
 from hoi_gym.envs.artigrasp_core import ROLE_KINDS, ArticulationReader, ArtiGraspCore, reset_articulated_scene
 from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
 from hoi_gym.envs.artigrasp_hand import feature_space, render_view
-from hoi_gym.envs.base import RENDER_MODES, SimCore
+from hoi_gym.envs.base import RENDER_MODES, SimCore, SimEnv
 from hoi_gym.envs.hand_state import check_action
 from hoi_gym.grasps import GraspReference
 from hoi_gym.hand import HAND_DOF
-from hoi_gym.sim import Scene, hand_articulated_scene, hands_penetration
+from hoi_gym.sim import hand_articulated_scene, hands_penetration
 from hoi_gym.tasks import artigrasp as task
 
 AGENT_SIDES = {"left_hand": "left", "right_hand": "right"}
@@ -55,7 +55,7 @@ def parallel_env(**kwargs) -> ArtiGraspParallelEnv:
     return ArtiGraspParallelEnv(**kwargs)
 
 
-class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
+class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
     """ArtiGrasp stage 3. See the module docstring.
 
     kwargs: the fields of :class:`ArtiGraspConfig` (but ``articulation_prob``: the roles say what
@@ -261,15 +261,6 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
 
     # ------------------------------------------------------------------ accessors, rendering
 
-    @property
-    def scene(self) -> Scene:
-        """The current scene (model, data, part indices)."""
-        return self.sim.scene
-
-    @property
-    def dt(self) -> float:
-        return self.sim.dt
-
     def articulation_state(self) -> task.ArticulationState:
         """The articulated object now (WORLD)."""
         return self._articulation.state()
@@ -277,11 +268,3 @@ class ArtiGraspParallelEnv(ParallelEnv, EzPickle):
     def render(self):
         """rgb_array: (height, width, 3) uint8; human: update the viewer window; None without a mode."""
         return self.sim.render(**render_view(self.sim.scene, self._articulation.asset))
-
-    def _show(self) -> None:
-        if self.render_mode == "human":
-            self.render()
-
-    def close(self):
-        if hasattr(self, "sim"):  # a constructor that failed early has none
-            self.sim.close()

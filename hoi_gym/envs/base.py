@@ -121,3 +121,35 @@ class SimCore:
 
     def close(self) -> None:
         self._close_renderer()
+
+
+class SimEnv:
+    """What an env owning a :class:`SimCore` as ``self.sim`` shares, Gymnasium or PettingZoo: the
+    read-only views ``dt``, ``scene``, ``model``, ``data``, ``close()``, and ``_show()`` (the
+    'human' viewer's update after a reset or step; the class defines ``render()``)."""
+
+    @property
+    def dt(self) -> float:
+        """Control step [s]."""
+        return self.sim.dt
+
+    @property
+    def scene(self) -> Scene:
+        """The current scene (model, data, part indices)."""
+        return self.sim.scene
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.sim.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.sim.data
+
+    def _show(self) -> None:
+        if self.render_mode == "human":
+            self.render()
+
+    def close(self):
+        if hasattr(self, "sim"):  # a constructor that failed early has none
+            self.sim.close()

@@ -16,19 +16,18 @@ from __future__ import annotations
 from dataclasses import fields
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from hoi_gym import checks
-from hoi_gym.envs.base import RENDER_MODES, SimCore
+from hoi_gym.envs.base import RENDER_MODES, SimCore, SimEnv
 from hoi_gym.envs.dgrasp_config import EPISODE_STEPS, FRAME_SKIP, GRASP_STEPS, MOTION_KWARGS, DGraspConfig
 from hoi_gym.envs.dgrasp_core import DGraspCore, reset_scene
 from hoi_gym.grasps import GraspReference, load_reference_set
 from hoi_gym.hand import HAND_DOF
 from hoi_gym.objects import ObjectAsset, load_object
-from hoi_gym.sim import TIMESTEP, HandIndex, Scene, hand_object_scene
+from hoi_gym.sim import TIMESTEP, HandIndex, hand_object_scene
 from hoi_gym.sim.parts import TABLE_HEIGHT
 from hoi_gym.synthesis import generate
 from hoi_gym.tasks import dgrasp as task
@@ -37,7 +36,7 @@ from hoi_gym.tasks import dgrasp as task
 __all__ = ["EPISODE_STEPS", "FRAME_SKIP", "GRASP_STEPS", "MOTION_KWARGS", "DGraspConfig", "DGraspEnv"]
 
 
-class DGraspEnv(gym.Env, EzPickle):
+class DGraspEnv(SimEnv, gym.Env, EzPickle):
     """D-Grasp grasping phase. See the module docstring.
 
     kwargs: the fields of :class:`DGraspConfig` but the motion env's (``KWARGS``), checked at
@@ -134,24 +133,7 @@ class DGraspEnv(gym.Env, EzPickle):
             object_poses=[(ref.object_pos, ref.object_quat)], timestep=TIMESTEP, object_inertia=self.object_inertia))
         self.core.load(asset, ref)
 
-    @property
-    def dt(self) -> float:
-        return self.sim.dt
-
     # ------------------------------------------------------------------ read-only accessors
-
-    @property
-    def scene(self) -> Scene:
-        """The current scene (model, data, part indices)."""
-        return self.sim.scene
-
-    @property
-    def model(self) -> mujoco.MjModel:
-        return self.sim.model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        return self.sim.data
 
     @property
     def asset(self) -> ObjectAsset:
@@ -269,11 +251,3 @@ class DGraspEnv(gym.Env, EzPickle):
         (done after every reset and step, as Gymnasium's human mode does); None without a mode."""
         centre = self.core.object_pose()[0] + np.array([0.0, 0.0, self.core.asset.height / 2])
         return self.sim.render(lookat=centre, distance=0.55, azimuth=150.0, elevation=-25.0)
-
-    def _show(self) -> None:
-        if self.render_mode == "human":
-            self.render()
-
-    def close(self):
-        if hasattr(self, "sim"):  # a constructor that failed early has none
-            self.sim.close()

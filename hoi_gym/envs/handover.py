@@ -47,7 +47,7 @@ from gymnasium.utils import EzPickle
 from PIL import Image, ImageDraw
 
 from hoi_gym import checks, frames
-from hoi_gym.envs.base import RENDER_MODES, SimCore
+from hoi_gym.envs.base import RENDER_MODES, SimCore, SimEnv
 from hoi_gym.human import HandoverScene, load_scene
 from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
 from hoi_gym.objects import ObjectAsset, load_object
@@ -274,7 +274,7 @@ def _scene_list(scenes) -> list[HandoverScene]:
     return out
 
 
-class HandoverEnv(gym.Env, EzPickle):
+class HandoverEnv(SimEnv, gym.Env, EzPickle):
     """Human-to-robot handover (module docstring); every switch a kwarg, checked at construction.
 
     setting: 'sequential' or 'simultaneous'. scenes: HandoverScenes or scene-file paths; without them
@@ -351,8 +351,7 @@ class HandoverEnv(gym.Env, EzPickle):
         if rig is None or rig.scene is not scene:
             rig = self._rigs[key] = _rig(scene, human.side, asset, self.camera_size, self.pointcloud)
         self._rig, self.human_scene = rig, human
-        self.model, self.data = rig.scene.model, rig.scene.data
-        d = self.data
+        d = self.data  # the scene's (SimEnv.data)
         hand = rig.hand
         # views fetched once (each MjData attribute access makes a new array)
         self._hand_qpos, self._hand_qvel = d.qpos[_span(hand.qpos)], d.qvel[_span(hand.dof)]
@@ -652,13 +651,8 @@ class HandoverEnv(gym.Env, EzPickle):
         camera = self.panda.camera if self.render_view == "wrist" else None
         return self.sim.render(**SCENE_VIEW, camera=camera)
 
-    def _show(self) -> None:
-        if self.render_mode == "human":
-            self.render()
-
     def close(self):
-        if hasattr(self, "sim"):  # a constructor that failed early has none
-            self.sim.close()
+        super().close()
         for rig in getattr(self, "_rigs", {}).values():
             if isinstance(rig.camera, RenderedCamera):
                 rig.camera.close()
