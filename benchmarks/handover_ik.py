@@ -24,9 +24,13 @@ from hoi_gym.envs import HandoverEnv
 from hoi_gym.envs.handover import IK_ITERATIONS, IK_LM_DAMPING
 from hoi_gym.frames import geodesic_angle
 from hoi_gym.robot import PandaController, action_to_target
+from hoi_gym.robot.ik import DEFAULT_SOLVER
 
-SETTINGS = {"defaults": (20, 1.0), "iter5": (5, 1.0), "iter3": (3, 1.0), "iter2": (2, 1.0),
-            "env": (IK_ITERATIONS, IK_LM_DAMPING), "iter1": (1, IK_LM_DAMPING)}  # (iterations, LM damping)
+# (iterations, LM damping, solver); "reference": mink at the controller's default iterations and damping
+SETTINGS = {"reference": (20, 1.0, "mink"), "iter5": (5, 1.0, "mink"), "iter3": (3, 1.0, "mink"),
+            "iter2": (2, 1.0, "mink"), "env_mink": (IK_ITERATIONS, IK_LM_DAMPING, "mink"),
+            "iter1": (1, IK_LM_DAMPING, "mink"), "dls20": (20, 1.0, "dls"),
+            "env": (IK_ITERATIONS, IK_LM_DAMPING, DEFAULT_SOLVER)}
 
 
 def states(steps: int) -> list[tuple[int, np.ndarray]]:
@@ -58,8 +62,8 @@ def main() -> None:
         if scene != shown:
             env.reset(seed=0, options={"scene": scene})
             shown, m = scene, env.model
-            controllers = {name: PandaController(m, env.panda, iterations=it, lm_damping=lm)
-                           for name, (it, lm) in SETTINGS.items()}
+            controllers = {name: PandaController(m, env.panda, iterations=it, lm_damping=lm, solver=solver)
+                           for name, (it, lm, solver) in SETTINGS.items()}
             solved = mujoco.MjData(m)
         d = env.data
         mujoco.mj_setState(m, d, state, spec)
@@ -76,18 +80,19 @@ def main() -> None:
                 hand = env.panda.hand_body
                 rows[name].append((seconds, np.linalg.norm(solved.xpos[hand] - target_pos),
                                    geodesic_angle(solved.xquat[hand], target_quat)))
-    reachable = np.array(rows["defaults"])[:, 1] < 1e-3
+    reachable = np.array(rows["reference"])[:, 1] < 1e-3
     print(f"actions: {len(reachable)}")
     print(f"reachable: {int(reachable.sum())}")
-    for name, (iterations, damping) in SETTINGS.items():
+    for name, (iterations, damping, solver) in SETTINGS.items():
         r = np.array(rows[name])
         error, angle = 1e3 * r[reachable, 1], 1e3 * r[reachable, 2]
-        print(f"{name}: {iterations} iterations, lm_damping {damping}")
+        print(f"{name}: {solver}, {iterations} iterations, lm_damping {damping}")
         print(f"{name}_ms: {1e3 * r[:, 0].mean():.2f}")
         print(f"{name}_median_mm: {np.median(error):.2f}")
         print(f"{name}_p90_mm: {np.percentile(error, 90):.2f}")
         print(f"{name}_max_mm: {error.max():.1f}")
         print(f"{name}_median_mrad: {np.median(angle):.2f}")
+        print(f"{name}_p90_mrad: {np.percentile(angle, 90):.2f}")
         print(f"{name}_all_mean_mm: {1e3 * r[:, 1].mean():.1f}")
 
 

@@ -6,16 +6,24 @@ the current one (the ``hand`` frame), scaled to at most ``MAX_TRANSLATION`` per 
 ``MAX_ROTATION`` per angle; the angles turn about the hand's fixed x, y, z axes in that order
 (R = Rz Ry Rx, GA-DDPG's ``euler2mat``, which HandoverSim's policies use).
 
-IK: mink (a QP per iteration, solved by daqp) on a robot-only copy of the Panda with its base at
-the origin, so other bodies of the scene never enter the problem. Its constraints: Franka's joint
-limits, its joint velocity limits over one action period, and a distance of at least
-``min_self_distance`` between the hand / fingers and the links they can fold onto. Its
-Levenberg-Marquardt damping makes an unreachable target give the nearest reachable pose (in the
+IK, on a robot-only copy of the Panda with its base at the origin, so other bodies of the scene
+never enter the problem; its constraints: Franka's joint limits, its joint velocity limits over one
+action period, and a distance of at least ``min_self_distance`` between the hand / fingers and the
+links they can fold onto. Two solvers of the same weighted least-squares step:
+- ``mink``: a QP per iteration (solved by daqp) with those three as constraints;
+- ``dls``: damped least squares on MuJoCo's world-frame Jacobians, each joint that would leave its
+  position or velocity bounds held at the bound and the others re-solved (:func:`clamped_step`); a
+  step that breaks mink's self-collision limit on the distances before and after it
+  (:func:`keeps_clear`; the distances from ``mj_collision`` of the IK copy, which collides only
+  ``SELF_PAIRS`` and whose collision geoms carry the detection distance as margin) is not taken:
+  mink's step is taken from where it started instead, if that keeps the limit, else none.
+The Levenberg-Marquardt damping makes an unreachable target give the nearest reachable pose (in the
 weighted pose error) instead of a diverging solve.
 """
 
 from __future__ import annotations
 
+import itertools
 from typing import Sequence
 
 import mink
@@ -30,6 +38,18 @@ from hoi_gym.robot.panda import (ARM_JOINTS, FINGER_CLOSED, JOINT_LIMITS, JOINT_
 MAX_TRANSLATION = 0.06  # [m] per axis and action
 MAX_ROTATION = np.pi / 6  # [rad] per Euler angle and action
 ACTION_DIM = 6
+SOLVERS = ("dls", "mink")
+# the default: as accurate on the env's actions (benchmarks/handover_ik.py) at a fraction of mink's cost per solve
+DEFAULT_SOLVER = "dls"
+CONVERGED = 1e-4  # pose error norm (m and rad together) at which a solve stops
+MINK_DAMPING = 1e-3  # the global Levenberg-Marquardt damping of both solvers' step
+CONFIGURATION_GAIN = 0.95  # of the distance to a joint limit one IK iteration may cover (mink's default)
+SELF_DETECTION = 0.05  # [m] self-distance below which the self-collision limit acts
+SELF_GAIN = 0.85  # of the self-distance above the minimum one IK iteration may close (mink's default)
+_LINKS, _EE = tuple(f"link{i}" for i in range(8)), ("hand", "leftfinger", "rightfinger")
+# the body pairs that can touch: the hand and fingers and the links they can fold onto (the adjacent
+# ones cannot, and link 5 - link 7 is excluded as in the physics: add_panda)
+SELF_PAIRS = ((_LINKS[:4], _LINKS[5:] + _EE), (_LINKS[4:5], _LINKS[6:] + _EE), (_LINKS[5:6], _EE))
 
 
 def action_to_delta(action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -58,6 +78,44 @@ def action_to_target(action: np.ndarray, ee_pos: np.ndarray, ee_quat: np.ndarray
     return np.asarray(ee_pos, dtype=np.float64) + rot.reshape(3, 3) @ dpos, quat
 
 
+def pose_error(pos: np.ndarray, quat: np.ndarray, target_pos: np.ndarray, target_quat: np.ndarray) -> np.ndarray:
+    """World-frame error (6,) from a pose (pos (3,), quat (4,) wxyz) to a target pose: the translation
+    (3,) [m] and the rotation vector (3,) [rad] that carry the pose onto the target."""
+    local, error = np.empty(3), np.empty(6)
+    mujoco.mju_subQuat(local, target_quat, quat)  # quat * exp(local) = target_quat, in the pose's frame
+    mujoco.mju_rotVecQuat(error[3:], local, quat)
+    error[:3] = target_pos - pos
+    return error
+
+
+def clamped_step(hessian: np.ndarray, gradient: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The step dq (n,) minimising 0.5 dq^T H dq - g^T dq (hessian H (n, n) positive definite,
+    gradient g (n,)) within lower <= dq <= upper (n,) each (lower <= 0 <= upper) by joint clamping:
+    the joints the free solution takes past a bound are held at it and the rest solved again, until
+    none is past."""
+    dq, free = np.zeros(len(gradient)), np.arange(len(gradient))
+    while len(free):
+        factor, solution = hessian[free[:, None], free], np.empty(len(free))
+        mujoco.mju_cholFactor(factor, 0.0)
+        mujoco.mju_cholSolve(solution, factor, gradient[free] - hessian[free] @ dq)  # dq is 0 at the free joints
+        dq[free] = solution
+        past = (solution < lower[free]) | (solution > upper[free])
+        if not past.any():
+            break
+        dq = np.minimum(np.maximum(dq, lower), upper)
+        free = free[~past]
+        dq[free] = 0.0
+    return dq
+
+
+def keeps_clear(before: np.ndarray, after: np.ndarray, minimum: float, gain: float) -> np.ndarray:
+    """Whether a step that takes pair distances from ``before`` to ``after`` [m] (same shapes) keeps
+    mink's collision-avoidance limit, applied to the step's result rather than to its
+    linearization: no pair closes by more than ``gain`` of its distance above ``minimum``, nor at
+    all below it (bool, the shape of the distances)."""
+    return after >= np.minimum(before, minimum + (1.0 - gain) * (before - minimum))
+
+
 def gripper_targets(closed: bool) -> np.ndarray:
     """Finger joint targets (2,) [m]: ``FINGER_CLOSED`` (past closed: the PD squeezes what is between
     the fingers) or ``FINGER_OPEN`` each."""
@@ -69,42 +127,61 @@ class PandaController:
 
     iterations: IK iterations per solve, each integrating ``period / iterations`` seconds of joint
     velocity (so one solve moves each joint at most its velocity limit times ``period``); it stops
-    early once the pose error is below 1e-4. orientation_cost: weight of 1 rad against 1 m of
-    position error. posture_cost: a pull towards the start configuration that picks among the arm's
-    redundant solutions (7 joints, 6-D task).
+    early once the pose error is below ``CONVERGED``. orientation_cost: weight of 1 rad against 1 m
+    of position error. posture_cost: a pull towards the start configuration that picks among the
+    arm's redundant solutions (7 joints, 6-D task). solver: 'dls' or 'mink' (module docstring).
     """
 
     def __init__(self, model: mujoco.MjModel, index: PandaIndex, iterations: int = 20,
                  period: float = ACTION_PERIOD, orientation_cost: float = 1.0, posture_cost: float = 1e-3,
-                 lm_damping: float = 1.0, min_self_distance: float = 0.005):
-        self.index, self.iterations, self.dt = index, iterations, period / iterations
+                 lm_damping: float = 1.0, min_self_distance: float = 0.005, solver: str = DEFAULT_SOLVER):
+        if solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+        self.index, self.iterations, self.dt, self.solver = index, iterations, period / iterations, solver
         p = index.prefix
         spec = mujoco.MjSpec()
         spec.compiler.degree = False
-        add_panda(spec, base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0), prefix=p, collision=(0, 0),
-                  finger_collision=(0, 0))
-        self.ik_model = spec.compile()
-        self._ik = PandaIndex.of(self.ik_model, p)
-        for g in range(self.ik_model.ngeom):  # the scene's collision bits, which the self-collision limit reads
-            scene_geom = model.geom(self.ik_model.geom(g).name).id
-            self.ik_model.geom_contype[g] = model.geom_contype[scene_geom]
-            self.ik_model.geom_conaffinity[g] = model.geom_conaffinity[scene_geom]
-        self.configuration = mink.Configuration(self.ik_model)
+        bits = [(int(model.geom_contype[g]), int(model.geom_conaffinity[g]))  # the scene's, which mink's pairs read
+                for g in (model.geom(p + "link0_col").id, model.geom(p + "leftfinger_col").id)]
+        add_panda(spec, base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0), prefix=p, collision=bits[0],
+                  finger_collision=bits[1])
+        checked = {frozenset((a, b)) for group in SELF_PAIRS for a, b in itertools.product(*group)}
+        for a, b in itertools.combinations(_LINKS + _EE, 2):  # mj_collision of the IK copy: SELF_PAIRS only
+            if frozenset((a, b)) not in checked and {a, b} != {"link5", "link7"}:
+                spec.add_exclude(bodyname1=p + a, bodyname2=p + b)
+        self.ik_model = m = spec.compile()
+        self._ik = PandaIndex.of(m, p)
+        self._arm = slice(self._ik.arm_dof[0], self._ik.arm_dof[-1] + 1)  # the arm's qpos and dofs, the first 7
+        # a step keeps the self-collision limit wherever every pair stays this far apart (keeps_clear
+        # from the detection distance), so mj_collision needs to report only the pairs nearer
+        self._clear = min_self_distance + (1.0 - SELF_GAIN) * (SELF_DETECTION - min_self_distance)
+        m.geom_margin[m.geom_contype > 0] = self._clear
+        m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_MULTICCD  # one contact (the distance) a pair
+        self.configuration = mink.Configuration(m)
+        self._scratch = mujoco.MjData(m)  # dls' candidate configurations
         self.task = mink.FrameTask(p + "hand", "body", position_cost=1.0, orientation_cost=orientation_cost,
                                    lm_damping=lm_damping)
-        self.posture = mink.PostureTask(self.ik_model, cost=posture_cost)
-        ee = [p + n for n in ("hand_col", "leftfinger_col", "rightfinger_col", "leftfinger_pad", "rightfinger_pad")]
-        link = [f"{p}link{i}_col" for i in range(8)]
-        # every pair that can touch; mink leaves out the adjacent ones, and link 5 - link 7 is
-        # excluded as in the physics (add_panda)
-        pairs = [(link[:4], link[5:] + ee), ([link[4]], link[6:] + ee), ([link[5]], ee)]
+        self.posture = mink.PostureTask(m, cost=posture_cost)
+        geoms = {b: np.flatnonzero((m.geom_bodyid == m.body(p + b).id) & (m.geom_contype > 0)).tolist()
+                 for b in _LINKS + _EE}
+        pairs = [([g for b in group for g in geoms[b]], [g for b in other for g in geoms[b]])
+                 for group, other in SELF_PAIRS]
         self.limits = [
-            mink.ConfigurationLimit(self.ik_model),
-            mink.VelocityLimit(self.ik_model, {p + n: v for n, v in zip(ARM_JOINTS, JOINT_VELOCITY_LIMITS)}),
-            mink.CollisionAvoidanceLimit(self.ik_model, pairs, minimum_distance_from_collisions=min_self_distance,
-                                         collision_detection_distance=0.05),
+            mink.ConfigurationLimit(m, gain=CONFIGURATION_GAIN),
+            mink.VelocityLimit(m, {p + n: v for n, v in zip(ARM_JOINTS, JOINT_VELOCITY_LIMITS)}),
+            mink.CollisionAvoidanceLimit(m, pairs, gain=SELF_GAIN, minimum_distance_from_collisions=min_self_distance,
+                                         collision_detection_distance=SELF_DETECTION),
         ]
+        self._min_self_distance = min_self_distance
         self._lo, self._hi = np.array(JOINT_LIMITS).T
+        self._max_step = np.array(JOINT_VELOCITY_LIMITS) * self.dt  # [rad] per iteration
+        self._cost = np.repeat([1.0, orientation_cost], 3)  # (6,) weights of the pose error
+        self._posture_cost, self._lm_damping = posture_cost, lm_damping
+        self._jac, self._fromto = np.zeros((6, m.nv)), np.empty(6)
+        d = self.configuration.data  # views fetched once (each MjData attribute access makes a new array)
+        self._qpos, self._hand_pos, self._hand_quat = d.qpos, d.xpos[self._ik.hand_body], d.xquat[self._ik.hand_body]
+        self._target = (np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))  # of the last solve, in the base frame
+        self._posture = self._qpos.copy()  # the start of the last solve (nq,)
 
     def ee_pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """World pose (pos (3,), quat (4,) wxyz) of the end-effector (``hand``) frame."""
@@ -122,27 +199,66 @@ class PandaController:
         local_pos, local_quat = np.empty(3), np.empty(4)  # the target in the base frame
         mujoco.mju_mulPose(local_pos, local_quat, inv_pos, inv_quat, np.asarray(target_pos, dtype=np.float64),
                            np.asarray(target_quat, dtype=np.float64))
-        q = np.zeros(self.ik_model.nq)
-        q[self._ik.arm_qpos] = np.clip(data.qpos[self.index.arm_qpos] if start is None else start, self._lo, self._hi)
-        q[self._ik.finger_qpos] = np.clip(data.qpos[self.index.finger_qpos], 0.0, FINGER_OPEN)
+        scene_qpos, q = data.qpos, np.zeros(self.ik_model.nq)
+        q[self._arm] = np.minimum(np.maximum(scene_qpos[self.index.arm_qpos] if start is None else start, self._lo),
+                                  self._hi)
+        q[self._ik.finger_qpos] = np.minimum(np.maximum(scene_qpos[self.index.finger_qpos], 0.0), FINGER_OPEN)
         self.configuration.update(q)
-        self.posture.set_target(q)
-        self.task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(local_quat), local_pos))
+        self._target, self._posture = (local_pos, local_quat), q
         for _ in range(self.iterations):
-            try:
-                v = mink.solve_ik(self.configuration, [self.task, self.posture], self.dt, "daqp",
-                                  damping=1e-3, limits=self.limits)
-            except mink.NoSolutionFound:  # conflicting constraints: keep the last feasible step
+            error = pose_error(self._hand_pos, self._hand_quat, *self._target)
+            if error @ error < CONVERGED ** 2:
                 break
-            v[self._ik.finger_dof] = 0.0
-            self.configuration.integrate_inplace(v, self.dt)
-            if np.linalg.norm(self.task.compute_error(self.configuration)) < 1e-4:
-                break
-        return np.clip(self.configuration.q[self._ik.arm_qpos], self._lo, self._hi)
+            step = self._dls_step(error) if self.solver == "dls" else None
+            if step is None or not self._keeps_clear(step):
+                step = self._mink_step()  # mink's, where dls' would come too near the arm itself
+                if step is None or (self.solver == "dls" and not self._keeps_clear(step)):
+                    break
+            self._qpos[self._arm] += step
+            self.configuration.update()
+        return np.minimum(np.maximum(self._qpos[self._arm], self._lo), self._hi)
+
+    def _dls_step(self, error: np.ndarray) -> np.ndarray:
+        """The arm's dls step (7,) [rad] from the configuration, whose pose error (6,) is ``error``."""
+        q = self._qpos[self._arm]
+        mujoco.mj_jacBody(self.ik_model, self.configuration.data, self._jac[:3], self._jac[3:], self._ik.hand_body)
+        weighted_jac, weighted = self._cost[:, None] * self._jac[:, self._arm], self._cost * error
+        hessian = weighted_jac.T @ weighted_jac
+        hessian.flat[::len(q) + 1] += MINK_DAMPING + self._lm_damping * (weighted @ weighted) + self._posture_cost ** 2
+        gradient = weighted_jac.T @ weighted - self._posture_cost ** 2 * (q - self._posture[self._arm])
+        return clamped_step(hessian, gradient, np.maximum(-self._max_step, CONFIGURATION_GAIN * (self._lo - q)),
+                            np.minimum(self._max_step, CONFIGURATION_GAIN * (self._hi - q)))
+
+    def _mink_step(self) -> np.ndarray | None:
+        """The arm's mink step (7,) [rad] from the configuration; None where its constraints conflict."""
+        self.posture.set_target(self._posture)
+        self.task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(self._target[1]), self._target[0]))
+        try:
+            v = mink.solve_ik(self.configuration, [self.task, self.posture], self.dt, "daqp", damping=MINK_DAMPING,
+                              limits=self.limits)
+        except mink.NoSolutionFound:  # conflicting constraints: keep the last feasible step
+            return None
+        return v[self._arm] * self.dt
+
+    def _keeps_clear(self, step: np.ndarray) -> bool:
+        """Whether the arm's ``step`` (7,) from the configuration keeps mink's self-collision limit
+        (:func:`keeps_clear` on the ``SELF_PAIRS`` geoms nearer than ``self._clear`` after it)."""
+        m, d, after = self.ik_model, self.configuration.data, self._scratch
+        after.qpos = self._qpos
+        after.qpos[self._arm] += step
+        mujoco.mj_kinematics(m, after)
+        mujoco.mj_collision(m, after)
+        if not after.ncon:
+            return True
+        near = [(a, b, dist) for (a, b), dist in zip(after.contact.geom[:after.ncon].tolist(),
+                                                     after.contact.dist[:after.ncon].tolist()) if dist < self._clear]
+        before = [mujoco.mj_geomDistance(m, d, a, b, SELF_DETECTION, self._fromto) for a, b, _ in near]
+        return bool(keeps_clear(np.array(before), np.array([dist for *_, dist in near]), self._min_self_distance,
+                                SELF_GAIN).all())
 
     def residual(self) -> tuple[float, float]:
         """Position [m] and rotation [rad] error of the last :meth:`joint_targets` solve."""
-        error = self.task.compute_error(self.configuration)
+        error = pose_error(self._hand_pos, self._hand_quat, *self._target)
         return float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
 
     def apply(self, data: mujoco.MjData, action: np.ndarray) -> np.ndarray:
