@@ -94,6 +94,8 @@ def main() -> None:
         print(f"{name}_median_mrad: {np.median(angle):.2f}")
         print(f"{name}_p90_mrad: {np.percentile(angle, 90):.2f}")
         print(f"{name}_all_mean_mm: {1e3 * r[:, 1].mean():.1f}")
+        print(f"{name}_unreachable_mean_mm: {1e3 * r[~reachable, 1].mean():.1f}")
+        print(f"{name}_unreachable_mean_mrad: {1e3 * r[~reachable, 2].mean():.1f}")
 
 
 if __name__ == "__main__":

@@ -11,8 +11,9 @@ never enter the problem; its constraints: Franka's joint limits, its joint veloc
 action period, and a distance of at least ``min_self_distance`` between the hand / fingers and the
 links they can fold onto. Two solvers of the same weighted least-squares step:
 - ``mink``: a QP per iteration (solved by daqp) with those three as constraints;
-- ``dls``: damped least squares on MuJoCo's world-frame Jacobians, each joint that would leave its
-  position or velocity bounds held at the bound and the others re-solved (:func:`clamped_step`); a
+- ``dls``: the same damped least-squares step assembled from MuJoCo's world-frame Jacobians, with
+  the joint position and velocity limits as bounds (:func:`bounded_step`: a Cholesky solve, daqp
+  only where a bound binds) and the self-collision limit checked on the step's result instead: a
   step that breaks mink's self-collision limit on the distances before and after it
   (:func:`keeps_clear`; the distances from ``mj_collision`` of the IK copy, which collides only
   ``SELF_PAIRS`` and whose collision geoms carry the detection distance as margin) is not taken:
@@ -26,6 +27,7 @@ from __future__ import annotations
 import itertools
 from typing import Sequence
 
+import daqp
 import mink
 import mujoco
 import numpy as np
@@ -88,24 +90,27 @@ def pose_error(pos: np.ndarray, quat: np.ndarray, target_pos: np.ndarray, target
     return error
 
 
-def clamped_step(hessian: np.ndarray, gradient: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+def log_jacobian(rotvec: np.ndarray) -> np.ndarray:
+    """(3, 3) J with log(exp(rotvec) exp(delta)) = rotvec + J delta to first order in delta (3,): the
+    inverse of SO(3)'s right Jacobian at ``rotvec`` (3,) [rad]."""
+    angle, skew = np.linalg.norm(rotvec), np.cross(np.eye(3), rotvec)
+    # the coefficient of skew^2: 1 / angle^2 - (1 + cos) / (2 angle sin), its series (1 / 12 + ...) near 0
+    second = 1.0 / 12.0 if angle < 1e-6 else 1.0 / angle ** 2 - (1.0 + np.cos(angle)) / (2.0 * angle * np.sin(angle))
+    return np.eye(3) + 0.5 * skew + second * skew @ skew
+
+
+def bounded_step(hessian: np.ndarray, gradient: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """The step dq (n,) minimising 0.5 dq^T H dq - g^T dq (hessian H (n, n) positive definite,
-    gradient g (n,)) within lower <= dq <= upper (n,) each (lower <= 0 <= upper) by joint clamping:
-    the joints the free solution takes past a bound are held at it and the rest solved again, until
-    none is past."""
-    dq, free = np.zeros(len(gradient)), np.arange(len(gradient))
-    while len(free):
-        factor, solution = hessian[free[:, None], free], np.empty(len(free))
-        mujoco.mju_cholFactor(factor, 0.0)
-        mujoco.mju_cholSolve(solution, factor, gradient[free] - hessian[free] @ dq)  # dq is 0 at the free joints
-        dq[free] = solution
-        past = (solution < lower[free]) | (solution > upper[free])
-        if not past.any():
-            break
-        dq = np.minimum(np.maximum(dq, lower), upper)
-        free = free[~past]
-        dq[free] = 0.0
-    return dq
+    gradient g (n,)) within lower <= dq <= upper (n,) each: the free minimum (a Cholesky solve)
+    where it lies within the bounds, else daqp's solution of the bounded problem."""
+    factor, dq = hessian.copy(), np.empty(len(gradient))
+    mujoco.mju_cholFactor(factor, 0.0)
+    mujoco.mju_cholSolve(dq, factor, gradient)
+    if np.all((lower <= dq) & (dq <= upper)):
+        return dq
+    n = len(gradient)  # daqp: bounds only (no rows of general constraints)
+    dq, _, status, _ = daqp.solve(hessian, -gradient, np.zeros((0, n)), upper, lower, np.zeros(n, dtype=np.intc))
+    return dq if status > 0 else np.zeros(n)  # (infeasible only if a bound excluded 0: then no step)
 
 
 def keeps_clear(before: np.ndarray, after: np.ndarray, minimum: float, gain: float) -> np.ndarray:
@@ -222,11 +227,13 @@ class PandaController:
         """The arm's dls step (7,) [rad] from the configuration, whose pose error (6,) is ``error``."""
         q = self._qpos[self._arm]
         mujoco.mj_jacBody(self.ik_model, self.configuration.data, self._jac[:3], self._jac[3:], self._ik.hand_body)
-        weighted_jac, weighted = self._cost[:, None] * self._jac[:, self._arm], self._cost * error
+        jac = self._jac[:, self._arm]
+        jac[3:] = log_jacobian(error[3:]) @ jac[3:]  # the rotation error's own rate (the pose error is a log)
+        weighted_jac, weighted = self._cost[:, None] * jac, self._cost * error
         hessian = weighted_jac.T @ weighted_jac
         hessian.flat[::len(q) + 1] += MINK_DAMPING + self._lm_damping * (weighted @ weighted) + self._posture_cost ** 2
         gradient = weighted_jac.T @ weighted - self._posture_cost ** 2 * (q - self._posture[self._arm])
-        return clamped_step(hessian, gradient, np.maximum(-self._max_step, CONFIGURATION_GAIN * (self._lo - q)),
+        return bounded_step(hessian, gradient, np.maximum(-self._max_step, CONFIGURATION_GAIN * (self._lo - q)),
                             np.minimum(self._max_step, CONFIGURATION_GAIN * (self._hi - q)))
 
     def _mink_step(self) -> np.ndarray | None:

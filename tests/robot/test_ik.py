@@ -1,14 +1,15 @@
-"""Delta end-effector pose actions, differential IK (mink) and the joint PD that tracks it, with the
-controller's defaults and with the settings HOI/Handover-v0 uses."""
+"""Delta end-effector pose actions, differential IK (dls and mink) and the joint PD that tracks it, with
+the controller's defaults and with the settings HOI/Handover-v0 uses."""
 
 import mujoco
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from hoi_gym.frames import geodesic_angle, quat_from_rpy
 from hoi_gym.envs.handover import IK_ITERATIONS, IK_LM_DAMPING
 from hoi_gym.robot import PandaController, action_to_delta, action_to_target, gripper_targets, target_to_action
-from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION
+from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION, bounded_step, keeps_clear, pose_error
 from hoi_gym.robot.layout import ACTION_PERIOD, FINGER_OPEN, TIMESTEP
 from hoi_gym.robot.panda import FINGER_CLOSED, JOINT_LIMITS
 
@@ -59,6 +60,59 @@ def test_target_to_action_inverts_action_to_target_and_shortens_far_targets():
     far = target_to_action(ee_pos, ee_quat, np.array([0.3, 0.15, 0.0]), quat_from_rpy([2.0, 0.0, 0.0]))
     np.testing.assert_allclose(far[:3], [1.0, 0.5, 0.0])  # the same direction, scaled to the bound
     np.testing.assert_allclose(far[3:], [1.0, 0.0, 0.0], atol=1e-4)  # the turn about x, cut at pi/6
+
+
+def test_pose_error_is_the_world_translation_and_rotation_vector():
+    quat = quat_from_rpy([0.3, -0.2, 1.0])
+    turn = np.array([0.1, -0.4, 0.2])  # a world-frame rotation vector
+    turned = np.empty(4)
+    mujoco.mju_mulQuat(turned, Rotation.from_rotvec(turn).as_quat(scalar_first=True), quat)
+    error = pose_error(np.zeros(3), quat, np.array([0.1, 0.2, -0.3]), turned)
+    np.testing.assert_allclose(error, [0.1, 0.2, -0.3, *turn], atol=1e-12)
+    np.testing.assert_allclose(pose_error(np.ones(3), quat, np.ones(3), quat), np.zeros(6), atol=1e-12)
+
+
+def test_bounded_step_is_the_free_minimum_within_the_bounds_else_the_bounded_minimum():
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(6, 7))
+    hessian, gradient = a.T @ a + 0.1 * np.eye(7), rng.normal(size=7)
+    free = np.linalg.solve(hessian, gradient)
+    wide = np.abs(free) + 1.0
+    np.testing.assert_allclose(bounded_step(hessian, gradient, -wide, wide), free)
+    lower, upper = -0.5 * np.abs(free), 0.5 * np.abs(free)
+    dq = bounded_step(hessian, gradient, lower, upper)
+    assert np.all((lower - 1e-12 <= dq) & (dq <= upper + 1e-12))
+    # KKT: zero gradient at the joints off their bounds, pointing outwards at those on them
+    residual = gradient - hessian @ dq
+    at_lower, at_upper = np.isclose(dq, lower), np.isclose(dq, upper)
+    assert (at_lower | at_upper).any()
+    np.testing.assert_allclose(residual[~(at_lower | at_upper)], 0.0, atol=1e-9)
+    assert np.all(residual[at_lower] <= 1e-9) and np.all(residual[at_upper] >= -1e-9)
+    np.testing.assert_allclose(bounded_step(np.diag([1.0, 2.0]), np.array([3.0, -1.0]), np.full(2, -1.0),
+                                            np.full(2, 1.0)), [1.0, -0.5])
+
+
+def test_keeps_clear_is_minks_collision_limit_on_the_step_result():
+    minimum, gain = 0.005, 0.85
+    before = np.array([0.05, 0.05, 0.02, 0.003])
+    # a pair may close 85% of its distance above the minimum; below the minimum, not at all
+    bound = np.array([0.005 + 0.15 * 0.045, 0.005 + 0.15 * 0.045, 0.005 + 0.15 * 0.015, 0.003])
+    np.testing.assert_array_equal(keeps_clear(before, bound + 1e-6, minimum, gain), True)
+    np.testing.assert_array_equal(keeps_clear(before, bound - 1e-6, minimum, gain), False)
+
+
+def test_unknown_solver_is_refused(scene):
+    with pytest.raises(ValueError, match="solver"):
+        PandaController(scene.model, scene.panda, solver="qp")
+
+
+@settings
+def test_ik_is_deterministic(scene, settings):
+    m, d, p = scene.model, scene.data, scene.panda
+    target = action_to_target(np.array([1.0, -1.0, 0.5, 1.0, -1.0, 1.0]), *PandaController(m, p).ee_pose(d))
+    first, second = PandaController(m, p, **settings), PandaController(m, p, **settings)
+    np.testing.assert_array_equal(first.joint_targets(d, *target), second.joint_targets(d, *target))
+    np.testing.assert_array_equal(first.joint_targets(d, *target), second.joint_targets(d, *target))
 
 
 def test_fingers_close_on_a_thin_object_within_the_close_time(scene):
@@ -127,8 +181,9 @@ def test_ik_keeps_the_hand_off_the_arm(scene, settings):
     target_pos = d.xpos[p.bodies[0]] + [0.0, 0.0, 0.25]  # inside link 1, at the shoulder
     target_quat = controller.ee_pose(d)[1]
     ik = mujoco.MjData(controller.ik_model)
-    # dls checks each step's result; mink's linearized limit lets link 1 and the hand overlap by 0.2 mm here
-    overlap = -1e-3 if controller.solver == "mink" else 0.0
+    # dls checks each step's result against mink's limit; mink's linearized limit lets link 1 and the
+    # hand overlap by 0.2 mm here
+    overlap = -1e-3 if controller.solver == "mink" else 0.005
     for _ in range(20):
         d.ctrl[p.arm_actuators] = controller.joint_targets(d, target_pos, target_quat)
         ik.qpos[:] = controller.configuration.q
