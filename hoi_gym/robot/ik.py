@@ -17,7 +17,9 @@ links they can fold onto. Two solvers of the same weighted least-squares step:
   step that breaks mink's self-collision limit on the distances before and after it
   (:func:`keeps_clear`; the distances from ``mj_collision`` of the IK copy, which collides only
   ``SELF_PAIRS`` and whose collision geoms carry the detection distance as margin) is not taken:
-  mink's step is taken from where it started instead, if that keeps the limit, else none.
+  mink's step is taken from where it started instead, as the mink solver would (its linearized
+  limit lets a long step overshoot: up to 2 cm into a link on a 0.2 rad step of the expert's
+  reachability rollouts; the physics' own contacts stop the arm there).
 The Levenberg-Marquardt damping makes an unreachable target give the nearest reachable pose (in the
 weighted pose error) instead of a diverging solve.
 """
@@ -93,10 +95,13 @@ def pose_error(pos: np.ndarray, quat: np.ndarray, target_pos: np.ndarray, target
 def log_jacobian(rotvec: np.ndarray) -> np.ndarray:
     """(3, 3) J with log(exp(rotvec) exp(delta)) = rotvec + J delta to first order in delta (3,): the
     inverse of SO(3)'s right Jacobian at ``rotvec`` (3,) [rad]."""
-    angle, skew = np.linalg.norm(rotvec), np.cross(np.eye(3), rotvec)
+    x, y, z = rotvec
+    skew, angle = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]), np.sqrt(rotvec @ rotvec)
     # the coefficient of skew^2: 1 / angle^2 - (1 + cos) / (2 angle sin), its series (1 / 12 + ...) near 0
     second = 1.0 / 12.0 if angle < 1e-6 else 1.0 / angle ** 2 - (1.0 + np.cos(angle)) / (2.0 * angle * np.sin(angle))
-    return np.eye(3) + 0.5 * skew + second * skew @ skew
+    out = 0.5 * skew + second * skew @ skew
+    out.flat[::4] += 1.0
+    return out
 
 
 def bounded_step(hessian: np.ndarray, gradient: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -217,7 +222,7 @@ class PandaController:
             step = self._dls_step(error) if self.solver == "dls" else None
             if step is None or not self._keeps_clear(step):
                 step = self._mink_step()  # mink's, where dls' would come too near the arm itself
-                if step is None or (self.solver == "dls" and not self._keeps_clear(step)):
+                if step is None:
                     break
             self._qpos[self._arm] += step
             self.configuration.update()

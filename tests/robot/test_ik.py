@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 from hoi_gym.frames import geodesic_angle, quat_from_rpy
 from hoi_gym.envs.handover import IK_ITERATIONS, IK_LM_DAMPING
 from hoi_gym.robot import PandaController, action_to_delta, action_to_target, gripper_targets, target_to_action
-from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION, bounded_step, keeps_clear, pose_error
+from hoi_gym.robot.ik import (MAX_ROTATION, MAX_TRANSLATION, bounded_step, keeps_clear, log_jacobian,
+                              pose_error)
 from hoi_gym.robot.layout import ACTION_PERIOD, FINGER_OPEN, TIMESTEP
 from hoi_gym.robot.panda import FINGER_CLOSED, JOINT_LIMITS
 
@@ -70,6 +71,13 @@ def test_pose_error_is_the_world_translation_and_rotation_vector():
     error = pose_error(np.zeros(3), quat, np.array([0.1, 0.2, -0.3]), turned)
     np.testing.assert_allclose(error, [0.1, 0.2, -0.3, *turn], atol=1e-12)
     np.testing.assert_allclose(pose_error(np.ones(3), quat, np.ones(3), quat), np.zeros(6), atol=1e-12)
+
+
+@pytest.mark.parametrize("rotvec", [[0.3, -0.5, 0.4], [1e-9, 0.0, 0.0], [0.0, 2.5, 0.0]])
+def test_log_jacobian_is_the_derivative_of_the_log(rotvec):
+    rotvec, delta = np.array(rotvec), 1e-7 * np.array([0.2, 0.7, -0.4])
+    moved = (Rotation.from_rotvec(rotvec) * Rotation.from_rotvec(delta)).as_rotvec()
+    np.testing.assert_allclose(moved - rotvec, log_jacobian(rotvec) @ delta, rtol=1e-5, atol=1e-14)
 
 
 def test_bounded_step_is_the_free_minimum_within_the_bounds_else_the_bounded_minimum():
@@ -181,9 +189,9 @@ def test_ik_keeps_the_hand_off_the_arm(scene, settings):
     target_pos = d.xpos[p.bodies[0]] + [0.0, 0.0, 0.25]  # inside link 1, at the shoulder
     target_quat = controller.ee_pose(d)[1]
     ik = mujoco.MjData(controller.ik_model)
-    # dls checks each step's result against mink's limit; mink's linearized limit lets link 1 and the
-    # hand overlap by 0.2 mm here
-    overlap = -1e-3 if controller.solver == "mink" else 0.005
+    # mink's linearized self-collision limit (dls' too, where it falls back on mink's step) lets link 1
+    # and the hand overlap by 0.2 mm here
+    overlap = -1e-3
     for _ in range(20):
         d.ctrl[p.arm_actuators] = controller.joint_targets(d, target_pos, target_quat)
         ik.qpos[:] = controller.configuration.q
