@@ -13,13 +13,10 @@ links they can fold onto. Two solvers of the same weighted least-squares step:
 - ``mink``: a QP per iteration (solved by daqp) with those three as constraints;
 - ``dls``: the same damped least-squares step assembled from MuJoCo's world-frame Jacobians, with
   the joint position and velocity limits as bounds (:func:`bounded_step`: a Cholesky solve, daqp
-  only where a bound binds) and the self-collision limit checked on the step's result instead: a
-  step that breaks mink's self-collision limit on the distances before and after it
-  (:func:`keeps_clear`; the distances from ``mj_collision`` of the IK copy, which collides only
-  ``SELF_PAIRS`` and whose collision geoms carry the detection distance as margin) is not taken:
-  mink's step is taken from where it started instead, as the mink solver would (its linearized
-  limit lets a long step overshoot: up to 2 cm into a link on a 0.2 rad step of the expert's
-  reachability rollouts; the physics' own contacts stop the arm there).
+  only where a bound binds) and the self-collision limit applied to the step's result instead of
+  its linearization (:func:`keeps_clear`; distances from ``mj_collision`` of the IK copy, which
+  collides only ``SELF_PAIRS``, its collision geoms carrying a margin). Where the step breaks it,
+  mink's step is taken instead, cut to the first of ``SHORTENINGS`` that leaves no self-overlap.
 The Levenberg-Marquardt damping makes an unreachable target give the nearest reachable pose (in the
 weighted pose error) instead of a diverging solve.
 """
@@ -50,6 +47,9 @@ MINK_DAMPING = 1e-3  # the global Levenberg-Marquardt damping of both solvers' s
 CONFIGURATION_GAIN = 0.95  # of the distance to a joint limit one IK iteration may cover (mink's default)
 SELF_DETECTION = 0.05  # [m] self-distance below which the self-collision limit acts
 SELF_GAIN = 0.85  # of the self-distance above the minimum one IK iteration may close (mink's default)
+# dls' fallback, mink's step, is cut to the first of these fractions that leaves no self-overlap (its
+# linearized limit lets a long step through a link: 6 mm in a test, 2 cm in an expert's rollout)
+SHORTENINGS = np.array([1.0, 2.0, 4.0, 8.0])
 _LINKS, _EE = tuple(f"link{i}" for i in range(8)), ("hand", "leftfinger", "rightfinger")
 # the body pairs that can touch: the hand and fingers and the links they can fold onto (the adjacent
 # ones cannot, and link 5 - link 7 is excluded as in the physics: add_panda)
@@ -221,7 +221,9 @@ class PandaController:
                 break
             step = self._dls_step(error) if self.solver == "dls" else None
             if step is None or not self._keeps_clear(step):
-                step = self._mink_step()  # mink's, where dls' would come too near the arm itself
+                step = self._mink_step()  # mink's, where dls' would come too near the arm itself ...
+                if step is not None and self.solver == "dls":  # ... as far as it keeps off the arm itself
+                    step = next((s for s in step / SHORTENINGS[:, None] if self._keeps_clear(s, floor=True)), None)
                 if step is None:
                     break
             self._qpos[self._arm] += step
@@ -252,9 +254,10 @@ class PandaController:
             return None
         return v[self._arm] * self.dt
 
-    def _keeps_clear(self, step: np.ndarray) -> bool:
+    def _keeps_clear(self, step: np.ndarray, floor: bool = False) -> bool:
         """Whether the arm's ``step`` (7,) from the configuration keeps mink's self-collision limit
-        (:func:`keeps_clear` on the ``SELF_PAIRS`` geoms nearer than ``self._clear`` after it)."""
+        (:func:`keeps_clear` on the ``SELF_PAIRS`` geoms nearer than ``self._clear`` after it), or
+        with ``floor`` only no overlap of them."""
         m, d, after = self.ik_model, self.configuration.data, self._scratch
         after.qpos = self._qpos
         after.qpos[self._arm] += step
@@ -264,6 +267,8 @@ class PandaController:
             return True
         near = [(a, b, dist) for (a, b), dist in zip(after.contact.geom[:after.ncon].tolist(),
                                                      after.contact.dist[:after.ncon].tolist()) if dist < self._clear]
+        if floor:
+            return all(dist >= 0.0 for *_, dist in near)
         before = [mujoco.mj_geomDistance(m, d, a, b, SELF_DETECTION, self._fromto) for a, b, _ in near]
         return bool(keeps_clear(np.array(before), np.array([dist for *_, dist in near]), self._min_self_distance,
                                 SELF_GAIN).all())

@@ -189,9 +189,9 @@ def test_ik_keeps_the_hand_off_the_arm(scene, settings):
     target_pos = d.xpos[p.bodies[0]] + [0.0, 0.0, 0.25]  # inside link 1, at the shoulder
     target_quat = controller.ee_pose(d)[1]
     ik = mujoco.MjData(controller.ik_model)
-    # mink's linearized self-collision limit (dls' too, where it falls back on mink's step) lets link 1
-    # and the hand overlap by 0.2 mm here
-    overlap = -1e-3
+    # mink's linearized self-collision limit lets link 1 and the hand overlap by 0.2 mm here; dls
+    # checks its steps' results
+    overlap = -1e-3 if controller.solver == "mink" else 0.0
     for _ in range(20):
         d.ctrl[p.arm_actuators] = controller.joint_targets(d, target_pos, target_quat)
         ik.qpos[:] = controller.configuration.q
