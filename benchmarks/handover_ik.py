@@ -1,12 +1,13 @@
-"""IK accuracy and cost per action of HOI/Handover-v0's controller settings (mink iterations, LM
-damping) against the controller's defaults (20 iterations, damping 1): for each setting, the pose
-error of the IK solution (forward kinematics of the returned joint targets against the action's
-target) over reachable actions, and the ms per solve.
+"""IK accuracy and cost per action of HOI/Handover-v0's controller settings (solver, iterations, LM
+damping) against the reference, mink at the controller's default iterations and damping (20, 1):
+for each setting, the pose error of the IK solution (forward kinematics of the returned joint
+targets against the action's target) over reachable actions, and the ms per solve.
 
 The states are those of ``handover_throughput.py``'s episodes (every other env step); from each,
-one action uniform in +-0.3 and one in +-1 of the action range. Reachable: the defaults' solve
+one action uniform in +-0.3 and one in +-1 of the action range. Reachable: the reference's solve
 comes within 1 mm. Prints ``name: value`` lines (errors in mm and mrad; ``all_mean``: the mean
-position error over every action, reachable or not: where unreachable, how near each gets).
+position error over every action, reachable or not; ``unreachable_mean``: the mean position and
+rotation error over the others, how near each gets).
 
     python benchmarks/handover_ik.py [--steps 300]
 """

@@ -70,10 +70,11 @@ RENDER_VIEWS = ("scene", "wrist")
 # wrist-camera pixels per side: near grasp distance (benchmarks/handover_clouds.py) 32 x 32 still covers the
 # object's visible surface to 3.0 mm (median 122 points, at least 30; 64 x 64: 1.6 mm, 490) in 0.8 ms a frame, not 2.7
 CAMERA_SIZE = 32
-# IK per action (benchmarks/handover_ik.py, 205 reachable actions): 2 mink iterations at LM damping 0.1 leave a median
-# error of 0.04 mm, 90% within 3.4 mm, in 0.64 ms (5 at 1.0: 0.01 / 0.10 mm in 1.15 ms; 2 at 1.0: 0.27 / 9.0 mm)
+# IK per action (benchmarks/handover_ik.py, 205 reachable actions; the controller's default solver, dls): 2 iterations
+# at LM damping 0.1 leave a median error of 0.04 mm, 90% within 3.1 mm (mink's QP: 3.4 mm, in 2.6x the time;
+# mink at 5 and damping 1.0: 0.01 / 0.10 mm; 2 at 1.0: 0.27 / 9.0 mm)
 IK_ITERATIONS = 2
-IK_LM_DAMPING = 0.1  # less damping, so 2 iterations converge; unreachable targets end as near (mean 14.5 vs 15.0 mm)
+IK_LM_DAMPING = 0.1  # less damping, so 2 iterations converge; unreachable targets end as near (mean 14.4 vs 15.0 mm)
 # physics steps MuJoCo takes in one call while nothing can happen (13 us a call: 0.8% of an action's physics at 3
 # calls); a call that meets a contact is taken again one step at a time: at most a third of an action's physics lost
 CONTACT_FREE_BATCH = 50

@@ -11,12 +11,14 @@ never enter the problem; its constraints: Franka's joint limits, its joint veloc
 action period, and a distance of at least ``min_self_distance`` between the hand / fingers and the
 links they can fold onto. Two solvers of the same weighted least-squares step:
 - ``mink``: a QP per iteration (solved by daqp) with those three as constraints;
-- ``dls``: the same damped least-squares step assembled from MuJoCo's world-frame Jacobians, with
-  the joint position and velocity limits as bounds (:func:`bounded_step`: a Cholesky solve, daqp
-  only where a bound binds) and the self-collision limit applied to the step's result instead of
-  its linearization (:func:`keeps_clear`; distances from ``mj_collision`` of the IK copy, which
-  collides only ``SELF_PAIRS``, its collision geoms carrying a margin). Where the step breaks it,
-  mink's step is taken instead, cut to the first of ``SHORTENINGS`` that leaves no self-overlap.
+- ``dls``: the same damped least-squares step assembled from MuJoCo's world-frame Jacobians (the
+  pose error as the translation and rotation vector in the base frame, mink's as the SE(3) log in
+  the hand frame: the same step for small errors), with the joint position and velocity limits as
+  bounds (:func:`bounded_step`: a Cholesky solve, daqp only where a bound binds) and the
+  self-collision limit applied to the step's result instead of its linearization
+  (:func:`keeps_clear`; distances from ``mj_collision`` of the IK copy, which collides only
+  ``SELF_PAIRS``, its collision geoms carrying a margin). Where the step breaks it, mink's step is
+  taken instead, cut to the first of ``SHORTENINGS`` that leaves no self-overlap.
 The Levenberg-Marquardt damping makes an unreachable target give the nearest reachable pose (in the
 weighted pose error) instead of a diverging solve.
 """
@@ -40,7 +42,7 @@ MAX_TRANSLATION = 0.06  # [m] per axis and action
 MAX_ROTATION = np.pi / 6  # [rad] per Euler angle and action
 ACTION_DIM = 6
 SOLVERS = ("dls", "mink")
-# the default: as accurate on the env's actions (benchmarks/handover_ik.py) at a fraction of mink's cost per solve
+# the default: as accurate as mink on the env's actions (benchmarks/handover_ik.py) at 0.4x its time a solve
 DEFAULT_SOLVER = "dls"
 CONVERGED = 1e-4  # pose error norm (m and rad together) at which a solve stops
 MINK_DAMPING = 1e-3  # the global Levenberg-Marquardt damping of both solvers' step

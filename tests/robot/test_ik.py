@@ -114,6 +114,15 @@ def test_unknown_solver_is_refused(scene):
         PandaController(scene.model, scene.panda, solver="qp")
 
 
+def test_dls_takes_minks_steps_where_no_bound_binds(scene):
+    m, d, p = scene.model, scene.data, scene.panda
+    target = action_to_target(np.array([0.3, -0.2, 0.3, 0.2, -0.1, 0.3]), *PandaController(m, p).ee_pose(d))
+    dls, qp = (PandaController(m, p, **ENV, solver=s) for s in ("dls", "mink"))
+    # the same weighted step; the pose errors differ only in form (world translation and rotation
+    # vector against mink's SE(3) log)
+    np.testing.assert_allclose(dls.joint_targets(d, *target), qp.joint_targets(d, *target), atol=2e-4)
+
+
 @settings
 def test_ik_is_deterministic(scene, settings):
     m, d, p = scene.model, scene.data, scene.panda
