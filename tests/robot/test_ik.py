@@ -198,13 +198,13 @@ def test_ik_keeps_the_hand_off_the_arm(scene, settings):
     target_pos = d.xpos[p.bodies[0]] + [0.0, 0.0, 0.25]  # inside link 1, at the shoulder
     target_quat = controller.ee_pose(d)[1]
     ik = mujoco.MjData(controller.ik_model)
-    # mink's linearized self-collision limit lets link 1 and the hand overlap by 0.2 mm here; dls
-    # checks its steps' results
+    # mink's linearized self-collision limit lets link 1 and the hand overlap by 0.2 mm here; dls checks
+    # its steps' results (and cuts mink's step where it falls back on it: 6 mm into link 1 uncut)
     overlap = -1e-3 if controller.solver == "mink" else 0.0
     for _ in range(20):
         d.ctrl[p.arm_actuators] = controller.joint_targets(d, target_pos, target_quat)
         ik.qpos[:] = controller.configuration.q
-        mujoco.mj_forward(controller.ik_model, ik)  # contacts within the IK copy's margin (5 cm)
+        mujoco.mj_forward(controller.ik_model, ik)  # SELF_PAIRS contacts within the IK copy's margin (1.2 cm)
         assert np.all(ik.contact.dist[:ik.ncon] > overlap), "the IK solution collides with itself"
         mujoco.mj_step(m, d, STEPS)
     robot = set(p.bodies)
