@@ -1,12 +1,14 @@
 """The D-Grasp recipe table (issue 13): trained runs side by side on the same references, with the
 non-learned baselines, through the evaluation protocol.
 
-    python scripts/recipe_table.py --runs NAME=RUN_DIR [NAME=RUN_DIR ...] --out results/dgrasp_recipes
+    python scripts/recipe_table.py --runs NAME=RUN_DIR [NAME=RUN_DIR ...] [--untrained NAME ...] \
+        --out results/dgrasp_recipes
 
 Each run's checkpoint is evaluated (the policy's mean action, ``hoi_gym.evaluation.evaluate``) on
 every train and test reference of its task; Label+PD and the scripted approach+close controller run
 on the references of the first run (all runs must share them: the same side, objects and reference
-file). Per row: success, SimDist, interpenetration, contact ratio (``markdown_table``), plus the run's
+file). ``--untrained NAME``: also the row of that run's policy as initialised (iteration 0, the
+run's seed: what the recipe gives before it learns). Per row: success, SimDist, interpenetration, contact ratio (``markdown_table``), plus the run's
 frames and training hours (collection + update wall-clock from its progress.csv) in the JSON's meta
 and the Markdown's footer. Writes <out>.json and <out>.md.
 """
@@ -15,10 +17,13 @@ from __future__ import annotations
 
 import argparse
 import csv
+import shlex
+import tempfile
 import time
 from pathlib import Path
 
-from hoi_agents.policy import load_policy
+from hoi_agents.policy import TrainedPolicy, load_policy
+from hoi_agents.ppo import PPOTrainer
 from hoi_agents.run_folder import CHECKPOINT
 from hoi_gym.evaluation import ApproachClosePolicy, evaluate, summarize, write_results, zero_policy
 
@@ -33,9 +38,17 @@ def training_cost(run_dir: Path) -> dict:
     return {"iterations": int(rows[-1]["iteration"]), "frames": int(rows[-1]["frames"]), "hours": round(hours, 2)}
 
 
+def untrained_policy(run_dir: Path) -> TrainedPolicy:
+    """The policy of ``run_dir``'s config at iteration 0 (the same seed, so the run's initial weights)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        with PPOTrainer(PPOTrainer.saved_config(run_dir), tmp) as trainer:
+            return TrainedPolicy(trainer.state_dict())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", nargs="+", required=True, help="NAME=RUN_DIR: a row name and its run folder")
+    parser.add_argument("--untrained", nargs="*", default=[], help="NAMEs of runs to add an untrained row for")
     parser.add_argument("--out", type=Path, default=Path("results/dgrasp_recipes"))
     parser.add_argument("--workers", type=int, default=2, help="processes (the results do not depend on it)")
     args = parser.parse_args()
@@ -45,8 +58,12 @@ def main() -> None:
         if not sep or not (Path(folder) / CHECKPOINT).is_file():
             raise SystemExit(f"error: --runs {spec!r}: expected NAME=RUN_DIR with a {CHECKPOINT} in it")
         runs[name] = Path(folder)
+    unknown = sorted(set(args.untrained) - set(runs))
+    if unknown:
+        raise SystemExit(f"error: --untrained {unknown}: not among the --runs names {sorted(runs)}")
     start = time.perf_counter()
     policies = {name: load_policy(folder / CHECKPOINT) for name, folder in runs.items()}
+    policies.update({f"{name}, untrained": untrained_policy(runs[name]) for name in args.untrained})
     first = next(iter(policies.values()))
     refs = {split: first.config.env.references(split) for split in SPLITS}
     for name, policy in policies.items():
@@ -57,7 +74,7 @@ def main() -> None:
     for name, policy in policies.items():
         rows[name] = {split: summarize(evaluate(policy, refs[split], desc=f"{name} {split}", workers=args.workers,
                                                 **policy.env_kwargs)) for split in SPLITS}
-        costs[name] = training_cost(runs[name])
+        costs[name] = training_cost(runs[name]) if name in runs else {"iterations": 0, "frames": 0, "hours": 0.0}
         print(name, costs[name], {s: rows[name][s]["success"] for s in SPLITS})
     rows["Label+PD"] = {split: summarize(evaluate(zero_policy, refs[split], from_label=True, desc=f"Label+PD {split}",
                                                   workers=args.workers)) for split in SPLITS}
@@ -69,12 +86,13 @@ def main() -> None:
             "objects": list(env.objects), "reference_file": env.reference_file,
             "references": {split: len(refs[split]) for split in SPLITS},
             "wall_clock_s": round(time.perf_counter() - start, 1),
-            "command": "python scripts/recipe_table.py --runs " + " ".join(args.runs)}
+            "command": shlex.join(["python", "scripts/recipe_table.py", "--runs", *args.runs,
+                                   *(["--untrained", *args.untrained] if args.untrained else []), "--out", str(args.out)])}
     write_results(rows, args.out, meta)
     footer = "\n".join(f"- {name}: {c['frames']:,} frames, {c['iterations']} iterations, {c['hours']} h"
                        for name, c in costs.items())
     md = args.out.with_suffix(".md")
-    md.write_text(md.read_text() + f"\nTraining:\n\n{footer}\n")
+    md.write_text(md.read_text().rstrip("\n") + f"\n\nTraining:\n\n{footer}\n")
     print(md.read_text())
 
 
