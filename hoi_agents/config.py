@@ -160,7 +160,7 @@ class TrainConfig:
         if bad:
             raise ValueError("; ".join(bad))
         self.env.validate(lambda name: spell(f"env.{name}"))
-        if self.env.stratified and not self.env.gym_id:
+        if isinstance(self.env, DGraspTask) and self.env.stratified and not self.env.gym_id:
             labels, envs = len(self.env.references(self.env.split)), self.envs_per_worker * self.workers
             if envs % labels:
                 raise ValueError(f"{spell('env.stratified')} puts every label in the same number of envs: the "

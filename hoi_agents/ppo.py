@@ -26,7 +26,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from hoi_agents import checkpoint, registry
-from hoi_agents.config import TrainConfig, to_dict
+from hoi_agents.config import DGraspTask, TrainConfig, to_dict
 from hoi_agents.envs import make_batched_env, make_env
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
 from hoi_agents.run_folder import RunFolder
@@ -232,8 +232,8 @@ class PPOTrainer(RunFolder):
 
     def _eval_due(self) -> bool:
         """Whether this iteration evaluates (every ``eval_every``, and the last; D-Grasp tasks only)."""
-        every = self.cfg.eval_every
-        return (every > 0 and not self.cfg.env.gym_id
+        every, env = self.cfg.eval_every, self.cfg.env
+        return (every > 0 and isinstance(env, DGraspTask) and not env.gym_id
                 and (self.iteration % every == 0 or self.iteration == self.cfg.iterations))
 
     def evaluation_references(self) -> list:
