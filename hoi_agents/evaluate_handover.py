@@ -4,8 +4,9 @@ writes <out>.json and <out>.md.
 
 Policies: ``expert`` (:class:`hoi_gym.experts.HandoverExpert`), ``expert-no-hand`` (its "no hand
 awareness" variant), or the path of a ``hoi train handover --algo td3bc`` checkpoint: its actor
-(:class:`hoi_agents.handover_policy.ActorPolicy`), whose grasp decision is the expert's until the
-learned grasp predictor of issue 15 exists.
+(:class:`hoi_agents.handover_policy.ActorPolicy`), whose grasp decision is ``--grasp``'s: the
+expert's, or a grasp predictor's (``hoi train handover --algo grasp-predictor``: its run folder or
+checkpoint).
 """
 
 from __future__ import annotations
@@ -29,7 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``hoi eval handover``."""
     parser.add_argument("--policy", default="expert",
                         help="the policy: expert (hand-aware grasp planner), expert-no-hand, or a TD3 + BC "
-                             "checkpoint (hoi train handover; its grasp decision is the expert's) (default: expert)")
+                             "checkpoint (hoi train handover) (default: expert)")
+    parser.add_argument("--grasp", default="expert",
+                        help="a TD3 + BC checkpoint's grasp decision: expert, or a grasp-predictor run folder or "
+                             "checkpoint (hoi train handover --algo grasp-predictor) (default: expert)")
     parser.add_argument("--setting", nargs="+", default=["sequential"], choices=list(SETTINGS),
                         help="sequential (the robot moves once the human stops) and/or simultaneous")
     parser.add_argument("--split", default="s0", choices=list(SPLIT_KINDS), help="scene split (default: s0)")
@@ -43,19 +47,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
-    """Every input check before the first episode: the policy (a name, or a checkpoint that loads),
+    """Every input check before the first episode: the policy (a name, or a checkpoint that loads, with
+    its ``--grasp`` decision),
     ``--scenes``, ``--limit`` and ``--out`` (writable); returns the policy factory, its label in the
     table, the benchmark's env kwargs and the out stem."""
     if args.limit is not None and args.limit < 1:
         raise ValueError(f"--limit must be positive, got {args.limit}")
     if args.policy in POLICIES:
+        if args.grasp != "expert":
+            raise ValueError(f"--grasp {args.grasp}: the grasp decision of a TD3 + BC checkpoint; --policy "
+                             f"{args.policy} makes its own")
         make, label = POLICIES[args.policy], args.policy
     else:
         from hoi_agents.handover_policy import load_actor_policy
 
         if not Path(args.policy).is_file():
             raise FileNotFoundError(f"--policy {args.policy}: neither {', '.join(POLICIES)} nor a checkpoint file")
-        policy = load_actor_policy(args.policy)
+        policy = load_actor_policy(args.policy, grasp=args.grasp)
         make, label = (lambda: policy), policy.name
     env_kwargs = {}
     if args.scenes is not None:

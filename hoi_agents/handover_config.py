@@ -1,5 +1,7 @@
 """Typed configuration of the handover agent's training (SPEC §3 "Agent"): the task's env, the TD3 + BC
-hyper-parameters, stage 1's episode recipe, the network sizes and the run.
+hyper-parameters, stage 1's and stage 2's episode recipes, the network sizes and the run
+(``TD3BCConfig``, ``hoi train handover --algo td3bc``); the grasp predictor's data and training
+(``GraspPredictorConfig``, ``hoi train handover --algo grasp-predictor``).
 
 Defaults are SPEC's values where SPEC gives one (γ 0.95, τ 1e-4, lr 3e-4 / encoders 1e-3, policy
 delay 2, explore ratio 0.5, 70% random starts 0.2–0.5 m from the object, 3–15 expert steps, DAgger
@@ -25,7 +27,8 @@ from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
 @dataclass(frozen=True)
 class HandoverTask:
     """The env of a handover run: ``HOI/Handover-v0``'s scenes and wrist camera, sequential (stage 1:
-    the human static at its final frame); its other options keep their defaults."""
+    the human static at its final frame; stage 2's trainer makes it simultaneous); its other options
+    keep their defaults."""
 
     GYM_ID: ClassVar[str] = "HOI/Handover-v0"
 
@@ -65,8 +68,8 @@ class TD3Params:
     lr: float = 3e-4                 # Adam learning rate of the MLPs and heads
     encoder_lr: float = 1e-3         # Adam learning rate of the PointNet++ encoders
     policy_delay: int = 2            # critic steps per actor step and target update
-    bc_weight: float = 0.9           # lambda: actor loss lambda L_BC + (1 - lambda) L_DDPG (SPEC: the RL term
-                                     # 0.1 in stage 1, then 0.2); 1: behaviour cloning alone
+    bc_weight: float = 0.9           # lambda: actor loss lambda L_BC + (1 - lambda) L_DDPG in stage 1 (SPEC: the
+                                     # RL term 0.1; stage 2's: stage2.bc_weight); 1: behaviour cloning alone
     aux_weight: float = 1.0          # weight of the actor's auxiliary grasp-goal loss (SPEC: L_AUX unweighted,
                                      # in pretraining, i.e. stage 1; 0: off)
     policy_noise: float = 0.2        # TD3's target-policy noise std, action units (TorchRL's default; not SPEC)
@@ -99,13 +102,31 @@ class Stage1Params:
                                      # SPEC: the expert needs 5-15)
 
 
+@dataclass(frozen=True)
+class Stage2Params:
+    """Stage 2's episodes (SPEC §3: simultaneous, the teacher a frozen copy of the stage-1 policy, no
+    DAgger, no expert-started episodes, every episode from home)."""
+
+    explore_ratio: float = 0.5       # share of the student's episodes (RL, unlabelled); the others the teacher's,
+                                     # labelled with its actions (not SPEC: GA-DDPG's ratio, as stage 1)
+    bc_weight: float = 0.8           # lambda of stage 2's actor loss (SPEC: the RL term 0.2)
+    grasp: str = "expert"            # the grasp decision of both: expert, or a grasp-predictor checkpoint (or run folder)
+    max_steps: int = 50              # steps before an episode is cut (truncated; not SPEC: the human moves for
+                                     # 2-4 s, 13-27 steps, then the approach takes 5-15)
+
+
 @dataclass
 class TD3BCConfig:
-    """One stage-1 TD3 + BC run of the handover agent: env, TD3 + BC, stage 1, network sizes, length, seed."""
+    """One TD3 + BC run of the handover agent, stage 1 or 2: env, TD3 + BC, the stage's episodes,
+    network sizes, length, seed. Stage 2 starts from the stage-1 run ``init`` (its actor and critics;
+    the teacher a frozen copy of its actor) with its own replay buffer."""
 
     env: HandoverTask = field(default_factory=HandoverTask)  # the task's env config (hoi_agents.registry)
     td3: TD3Params = field(default_factory=TD3Params)
+    stage: int = 1                   # 1: sequential, the expert as teacher; 2: simultaneous, stage 1's actor as teacher
+    init: str = ""                   # stage 2: the stage-1 run folder (or its checkpoint.pt) it starts from
     stage1: Stage1Params = field(default_factory=Stage1Params)
+    stage2: Stage2Params = field(default_factory=Stage2Params)
     net: NetSizes = field(default_factory=lambda: CPU_SIZES)  # network sizes (--preset spec: SPEC's)
     proprio: bool = False            # arm joints, gripper width and end-effector pose join the embedding
     iterations: int = 1000           # train until this many iterations, one episode each (on --resume: the new total)
@@ -122,6 +143,16 @@ class TD3BCConfig:
             raise ValueError("; ".join(bad))
         self.env.validate(lambda name: spell(f"env.{name}"))
         self.net.validate(lambda name: spell(f"net.{name}"))
+
+    @property
+    def bc_weight(self) -> float:
+        """The stage's lambda: ``td3.bc_weight`` in stage 1, ``stage2.bc_weight`` in stage 2."""
+        return self.td3.bc_weight if self.stage == 1 else self.stage2.bc_weight
+
+    @property
+    def max_steps(self) -> int:
+        """The stage's episode cap."""
+        return self.stage1.max_steps if self.stage == 1 else self.stage2.max_steps
 
 
 def _share(value) -> bool:
@@ -161,6 +192,12 @@ _CHECKS = (
     ("stage1.dart_rotation", lambda c: c.stage1.dart_rotation >= 0, "must be 0 or positive"),
     ("stage1.dart_steps", lambda c: c.stage1.dart_steps >= 0, "must be 0 or positive"),
     ("stage1.max_steps", lambda c: c.stage1.max_steps > 0, "must be positive"),
+    ("stage", lambda c: c.stage in (1, 2), "must be 1 or 2"),
+    ("init", lambda c: bool(c.init) == (c.stage == 2), "must name the stage-1 run with stage 2, and only then"),
+    ("stage2.explore_ratio", lambda c: _share(c.stage2.explore_ratio), "must be in [0, 1]"),
+    ("stage2.bc_weight", lambda c: _share(c.stage2.bc_weight), "must be in [0, 1]"),
+    ("stage2.grasp", lambda c: bool(c.stage2.grasp), "must be expert or a grasp-predictor checkpoint"),
+    ("stage2.max_steps", lambda c: c.stage2.max_steps > 0, "must be positive"),
 )
 
 # `hoi train handover --preset NAME`: a new run's defaults, before the flags given
@@ -168,3 +205,63 @@ PRESETS: dict[str, Callable[[TD3BCConfig], TD3BCConfig]] = {
     "cpu": lambda cfg: cfg,  # the defaults: CPU_SIZES (hoi_agents.handover_models says what is shrunk)
     "spec": lambda cfg: dataclasses.replace(cfg, net=NetSizes()),  # SPEC §3's network sizes and 1,024 points
 }
+
+
+@dataclass(frozen=True)
+class GraspDataParams:
+    """The grasp predictor's data (SPEC §3: pre-grasp poses with noise, labelled by executing the
+    forward grasp in simulation): per scene, the expert plans its grasp from home with the human
+    static at its final frame; each pose is its standoff with noise, the arm put there by IK; its label,
+    whether the grasp phase run from there ends in success. Lengths in m, angles in rad."""
+
+    poses_per_scene: int = 40        # noisy standoff poses drawn per scene (unreachable ones are dropped)
+    pos_noise: float = 0.01          # Gaussian std of the position offset per axis (not SPEC: the expert grasps
+                                     # within 0.01 m and 0.1 rad of its standoff)
+    rot_noise: float = 0.1           # Gaussian std of the rotation vector per axis, end-effector frame (not SPEC)
+    max_time: float = 5.0            # each label's episode timeout [s] (not SPEC's 13: a grasp phase from t = 0
+                                     # ends within 2 s when it succeeds; a missed one would run to the timeout)
+
+
+@dataclass
+class GraspPredictorConfig:
+    """The grasp predictor's run (``hoi_agents.grasp_training``): its data on the env's scenes, its own
+    PointNet++ (``net``'s encoder sizes) and MLP, BCE training, the firing threshold."""
+
+    env: HandoverTask = field(default_factory=HandoverTask)  # the scenes labelled (hoi_agents.registry)
+    data: GraspDataParams = field(default_factory=GraspDataParams)
+    net: NetSizes = field(default_factory=lambda: CPU_SIZES)  # its encoder's sizes and points (the *_hidden unused)
+    hidden: int = 128                # the MLP's 2 hidden layers on the embedding
+    threshold: float = 0.9           # the grasp phase starts when the probability exceeds it (SPEC 0.9)
+    val_share: float = 0.25          # share of the scenes held out for validation (none with one scene)
+    lr: float = 1e-3                 # Adam learning rate (not SPEC)
+    batch_size: int = 32             # samples per step (not SPEC)
+    iterations: int = 30             # training epochs (on --resume: the new total)
+    seed: int = 0                    # seeds the poses, the split, the initialization and each epoch's order
+    torch_threads: int = 1
+    checkpoint_every: int = 5        # epochs between checkpoints
+
+    def validate(self, spell: Callable[[str], str] = str) -> None:
+        """ValueError naming every field outside its domain as ``spell(dotted name)``, then the env's
+        and the sizes' checks."""
+        bad = [f"{spell(name)} {message}, got {get(self, name)!r}" for name, ok, message in _PREDICTOR_CHECKS
+               if not ok(self)]
+        if bad:
+            raise ValueError("; ".join(bad))
+        self.env.validate(lambda name: spell(f"env.{name}"))
+        self.net.validate(lambda name: spell(f"net.{name}"))
+
+
+_PREDICTOR_CHECKS = (
+    ("data.poses_per_scene", lambda c: c.data.poses_per_scene > 0, "must be positive"),
+    ("data.pos_noise", lambda c: c.data.pos_noise >= 0, "must be 0 or positive"),
+    ("data.rot_noise", lambda c: c.data.rot_noise >= 0, "must be 0 or positive"),
+    ("data.max_time", lambda c: c.data.max_time > 0, "must be positive"),
+    ("hidden", lambda c: c.hidden > 0, "must be positive"),
+    ("threshold", lambda c: _share(c.threshold), "must be in [0, 1]"),
+    ("val_share", lambda c: 0 <= c.val_share < 1, "must be in [0, 1)"),
+    ("lr", lambda c: c.lr > 0, "must be positive"),
+    ("batch_size", lambda c: c.batch_size > 0, "must be positive"),
+    ("iterations", lambda c: c.iterations > 0, "must be positive"),
+    ("torch_threads", lambda c: c.torch_threads > 0, "must be positive"),
+    ("checkpoint_every", lambda c: c.checkpoint_every > 0, "must be positive"),
+)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
+from tensordict import TensorDict
 from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import MLP, Actor, ValueOperator
@@ -48,6 +49,13 @@ def subsample_points(points: torch.Tensor, n: int) -> torch.Tensor:
     if n == total:
         return points
     return points[..., torch.arange(n) * total // n, :]
+
+
+def observation_td(obs: dict, points: int) -> TensorDict:
+    """An env observation as the networks' input (batch size []): ``points`` (points, 5), evenly
+    subsampled from the env's 1,024 (:func:`subsample_points`), and the proprioception keys, float32."""
+    out = {POINTS: subsample_points(torch.as_tensor(obs[POINTS]), points)}
+    return TensorDict({**out, **{k: torch.as_tensor(obs[k]) for k in PROPRIO_KEYS}}, [])
 
 
 def encoder(sizes: NetSizes, channels: int) -> PointNet2Encoder:

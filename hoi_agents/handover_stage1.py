@@ -32,8 +32,8 @@ import torch
 from tensordict import TensorDict
 
 from hoi_agents.handover_config import Stage1Params
-from hoi_agents.handover_models import ACTION
-from hoi_agents.handover_policy import ActorPolicy, observation_td
+from hoi_agents.handover_models import ACTION, observation_td
+from hoi_agents.handover_policy import ActorPolicy
 from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_GOAL, EXPERT_MASK, GOAL_MASK
 from hoi_gym import frames
 from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat
@@ -82,7 +82,7 @@ class Stage1Collector:
                 label = expert.label(env) if relabel else None
             next_obs, reward, terminated, truncated, info = grasp_and_retreat(env) if grasp else env.step(action)
             truncated = truncated or (not terminated and step == p.max_steps - 1)
-            rows.append(_transition(observation_td(obs, points), action, label, goal,
+            rows.append(transition(observation_td(obs, points), action, label, goal,
                                     observation_td(next_obs, points), reward, terminated, truncated))
             if terminated or truncated:
                 break
@@ -99,7 +99,7 @@ def _local_pose(env: HandoverEnv, pos: np.ndarray, quat: np.ndarray) -> np.ndarr
     return np.concatenate([frames.to_local(pos, ee_pos, ee_quat), frames.relative_quat(ee_quat, quat)])
 
 
-def _transition(obs: TensorDict, action: np.ndarray, label: np.ndarray | None, goal: np.ndarray | None,
+def transition(obs: TensorDict, action: np.ndarray, label: np.ndarray | None, goal: np.ndarray | None,
                 next_obs: TensorDict, reward: float, terminated: bool, truncated: bool) -> TensorDict:
     """One transition (batch size []) in the module docstring's layout."""
     next_td = next_obs.update({"reward": torch.tensor([float(reward)]), "done": _flag(terminated or truncated),

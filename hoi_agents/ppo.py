@@ -29,9 +29,8 @@ from hoi_agents import checkpoint, registry
 from hoi_agents.config import TrainConfig, to_dict
 from hoi_agents.envs import make_batched_env, make_env
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
-from hoi_agents.run_folder import RunFolder
+from hoi_agents.run_folder import PROGRESS, RunFolder
 
-PROGRESS = "progress.csv"
 LR_BOUNDS = (1e-5, 1e-2)  # the reference schedule's limits
 
 

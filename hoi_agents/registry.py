@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping
 from hoi_agents import evaluate, evaluate_handover
 from hoi_agents.config import PRESETS as PPO_PRESETS
 from hoi_agents.config import DGraspTask, TrainConfig
-from hoi_agents.handover_config import PRESETS, HandoverTask, TD3BCConfig
+from hoi_agents.handover_config import PRESETS, GraspPredictorConfig, HandoverTask, TD3BCConfig
 
 
 @dataclass(frozen=True)
@@ -115,10 +115,14 @@ register_task(Task(
                evaluate.add_arguments, evaluate.prepare_args, evaluate.run_args)))
 register_algorithm(Algorithm("ppo", "PPO, the D-Grasp reference's", TrainConfig,
                              "hoi_agents.ppo:PPOTrainer", PPO_PRESETS))
-register_algorithm(Algorithm("td3bc", "TD3 + BC, the handover agent's stage 1 (static human, the expert as teacher)",
+register_algorithm(Algorithm("td3bc", "TD3 + BC, the handover agent (--stage 1: static human, the expert as teacher; "
+                             "--stage 2 --init RUN: simultaneous, stage 1's actor as teacher)",
                              TD3BCConfig, "hoi_agents.td3bc:TD3BCTrainer", PRESETS))
+register_algorithm(Algorithm("grasp-predictor", "the handover agent's grasp predictor, offline: BCE on noisy pre-grasp "
+                             "poses labelled by running the grasp phase", GraspPredictorConfig,
+                             "hoi_agents.grasp_training:GraspPredictorTrainer"))
 register_task(Task(
     "handover", "human-to-robot handover", HandoverTask, (HandoverTask.GYM_ID,),
     Evaluation("the handover benchmark (HandoverSim's table: success, contact / drop / timeout, times)",
                evaluate_handover.add_arguments, evaluate_handover.prepare_args, evaluate_handover.run_args),
-    algorithms=("td3bc",)))
+    algorithms=("td3bc", "grasp-predictor")))

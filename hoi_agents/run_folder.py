@@ -1,16 +1,19 @@
-"""A training run's folder, shared by the trainers (PPO, TD3 + BC): the checkpoint's place, the
-refusal to overwrite a run or to resume it with other settings, the saved config, and the ``with``
-block that closes the trainer however training ends."""
+"""A training run's folder, shared by the trainers (PPO, TD3 + BC, the grasp predictor): the
+checkpoint's place, the refusal to overwrite a run or to resume it with other settings, the saved
+config, the ``with`` block that closes the trainer however training ends, and the loop of the
+trainers that run one ``step()`` per iteration (progress.csv, TensorBoard, bar, checkpoints)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar
 
 from hoi_agents import checkpoint
 from hoi_agents.config import differences, from_dict
 
 CHECKPOINT = "checkpoint.pt"
+PROGRESS = "progress.csv"
 
 
 class RunFolder:
@@ -51,6 +54,39 @@ class RunFolder:
 
     def close(self) -> None:
         raise NotImplementedError
+
+    def iterate(self, desc: str, progress: bool = True, postfix: Callable[[dict], dict] | None = None) -> list[dict]:
+        """Run ``self.step()`` (one iteration: returns its row, advances ``self.iteration``) until
+        ``self.cfg.iterations``: each row appended to progress.csv (rows after a resumed checkpoint's
+        iteration dropped first) and TensorBoard (``tb/``, NaNs left out), the bar (``desc``,
+        ``postfix(row)``) moved, ``self.save()`` every ``cfg.checkpoint_every`` iterations and at
+        the last; returns the rows of this call."""
+        from torch.utils.tensorboard import SummaryWriter
+        from tqdm import tqdm
+
+        cfg = self.cfg
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        checkpoint.truncate_progress(self.run_dir / PROGRESS, self.iteration)
+        writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
+        rows = []
+        bar = tqdm(total=cfg.iterations, initial=self.iteration, desc=desc, disable=not progress)
+        try:
+            while self.iteration < cfg.iterations:
+                row = self.step()
+                rows.append(row)
+                checkpoint.append_progress(self.run_dir / PROGRESS, row)
+                for k, v in row.items():
+                    if k != "iteration" and not math.isnan(v):
+                        writer.add_scalar(k, v, self.iteration)
+                bar.update(1)
+                if postfix is not None:
+                    bar.set_postfix(postfix(row))
+                if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
+                    self.save()
+        finally:
+            bar.close()
+            writer.close()
+        return rows
 
     def __enter__(self):
         return self

@@ -1,12 +1,21 @@
-"""Stage-1 TD3 + BC training of the handover agent (SPEC §3 "Agent"; ``hoi train handover --algo td3bc``).
+"""TD3 + BC training of the handover agent (SPEC §3 "Agent"; ``hoi train handover --algo td3bc``), stage
+1 or 2.
 
-An iteration is one stage-1 episode (:class:`hoi_agents.handover_stage1.Stage1Collector`: expert or
-RL, home or a random start, DART, DAgger) added to a TorchRL ``TensorDictReplayBuffer``
+An iteration is one episode of the stage (stage 1: :class:`hoi_agents.handover_stage1.Stage1Collector`,
+sequential, expert or RL, home or a random start, DART, DAgger; stage 2:
+:class:`hoi_agents.handover_stage2.Stage2Collector`, simultaneous, from home, the frozen stage-1 actor
+as teacher, no DAgger) added to a TorchRL ``TensorDictReplayBuffer``
 (``LazyTensorStorage``, ``buffer_size`` transitions), then ``update_ratio`` × its transitions
 updates (:class:`hoi_agents.td3bc_loss.TD3BCLearner`: TorchRL's ``TD3Loss`` + BC, ``SoftUpdate``)
 on batches of ``batch_size`` once the buffer holds that many. Every ``eval_every`` iterations the
-actor (with the expert's grasp decision, :class:`hoi_agents.handover_policy.ActorPolicy`) runs the
-handover benchmark's episode on each of the run's scenes (sequential, the human moving).
+actor (with the stage's grasp decision, :class:`hoi_agents.handover_policy.ActorPolicy`) runs the
+handover benchmark's episode on each of the run's scenes (the stage's setting, the human moving).
+
+Stage 2 (``stage=2``, ``init``: the stage-1 run): the actor, the critics and their targets start as
+the stage-1 checkpoint's (its network sizes and ``proprio`` must be the run's), the optimizers and
+the replay buffer start empty (stage 2's own), the teacher is a copy of the stage-1 actor that no
+optimizer holds (``requires_grad`` off) and is saved with stage 2's checkpoints, so a resumed stage 2
+needs the stage-1 run no longer; λ is ``stage2.bc_weight``.
 
 Outputs in the run folder: ``progress.csv`` and TensorBoard (``tb/``) one row per iteration,
 ``checkpoint.pt`` every ``checkpoint_every`` iterations and at the end (atomic), with the replay
@@ -31,19 +40,38 @@ import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from hoi_agents import checkpoint
-from hoi_agents.config import to_dict
+from hoi_agents.config import differences, from_dict, to_dict
 from hoi_agents.handover_config import TD3BCConfig
 from hoi_agents.handover_models import make_actor, make_critics
 from hoi_agents.handover_policy import ActorPolicy
 from hoi_agents.handover_stage1 import Stage1Collector
-from hoi_agents.ppo import PROGRESS, iteration_seed
-from hoi_agents.run_folder import RunFolder
+from hoi_agents.handover_stage2 import Stage2Collector
+from hoi_agents.ppo import iteration_seed
+from hoi_agents.run_folder import CHECKPOINT, RunFolder
 from hoi_agents.td3bc_loss import TD3BCLearner
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.handover_benchmark import run_episode
 
 BUFFER = "buffer-{}"
 LOSSES = ("loss_qvalue", "q", "loss_bc", "loss_ddpg", "loss_aux")
+SETTINGS = {1: "sequential", 2: "simultaneous"}  # each stage's env setting
+
+
+def stage1_checkpoint(cfg: TD3BCConfig) -> dict:
+    """The checkpoint of the stage-1 run ``cfg.init`` (its folder or its checkpoint file) that stage 2
+    starts from; ValueError when it is not one, or its networks (``net.*``, ``proprio``) are not ``cfg``'s."""
+    path = Path(cfg.init)
+    state = checkpoint.load(path / CHECKPOINT if path.is_dir() else path)
+    if "actor" not in state or "learner" not in state:
+        raise ValueError(f"init: {path} is not a TD3 + BC handover run (hoi train handover --stage 1)")
+    first = from_dict(TD3BCConfig, state["config"])
+    if first.stage != 1:
+        raise ValueError(f"init: {path} is a stage-{first.stage} run; stage 2 starts from a stage-1 run")
+    changed = [(n, a, b) for n, a, b in differences(first, cfg) if n == "proprio" or n.startswith("net.")]
+    if changed:
+        raise ValueError("init: stage 2 keeps stage 1's networks, but "
+                         + ", ".join(f"{n} is {a!r} in {path}, {b!r} asked" for n, a, b in changed))
+    return state
 
 
 class TD3BCTrainer(RunFolder):
@@ -60,21 +88,34 @@ class TD3BCTrainer(RunFolder):
         state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
-        self.env = HandoverEnv(**cfg.env.env_kwargs())
+        first = stage1_checkpoint(cfg) if cfg.stage == 2 and state is None else None
+        self.env = HandoverEnv(**{**cfg.env.env_kwargs(), "setting": SETTINGS[cfg.stage]})
         torch.manual_seed(cfg.seed)
         t = cfg.td3
         self.actor = make_actor(cfg.proprio, cfg.net)
         self.learner = TD3BCLearner(self.actor, make_critics(cfg.proprio, 2, cfg.net), gamma=t.gamma, tau=t.tau,
                                     lr=t.lr, encoder_lr=t.encoder_lr, policy_delay=t.policy_delay,
-                                    bc_weight=t.bc_weight, policy_noise=t.policy_noise, noise_clip=t.noise_clip,
+                                    bc_weight=cfg.bc_weight, policy_noise=t.policy_noise, noise_clip=t.noise_clip,
                                     aux_weight=t.aux_weight)
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(t.buffer_size), batch_size=t.batch_size)
-        self.policy = ActorPolicy(self.actor, cfg.net.points)
-        self.collector = Stage1Collector(self.env, self.policy, cfg.stage1, t.explore_noise)
+        if cfg.stage == 1:
+            self.teacher = None
+            self.policy = ActorPolicy(self.actor, cfg.net.points)
+            self.collector = Stage1Collector(self.env, self.policy, cfg.stage1, t.explore_noise)
+        else:
+            self.teacher = make_actor(cfg.proprio, cfg.net).requires_grad_(False)
+            self.policy = ActorPolicy(self.actor, cfg.net.points, grasp=cfg.stage2.grasp)
+            self.policy.name = f"td3bc stage 2 ({self.policy.decision})"
+            self.collector = Stage2Collector(self.env, self.policy, ActorPolicy(self.teacher, cfg.net.points),
+                                             cfg.stage2, t.explore_noise)
         self.iteration, self.frames = 0, 0
         self._recent: deque[tuple[bool, bool]] = deque(maxlen=20)  # (rl, success) of the last episodes: the bar
         if state is not None:
             self._load_state(state)
+        elif first is not None:  # stage 2 from stage 1: its networks, a fresh buffer and optimizers
+            self.actor.load_state_dict(first["actor"])
+            self.learner.load_networks(first["learner"])
+            self.teacher.load_state_dict(first["actor"])
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
 
     def close(self) -> None:
@@ -85,6 +126,8 @@ class TD3BCTrainer(RunFolder):
     def _load_state(self, state: dict) -> None:
         self.actor.load_state_dict(state["actor"])
         self.learner.load_state_dict(state["learner"])
+        if self.teacher is not None:
+            self.teacher.load_state_dict(state["teacher"])
         self.buffer.loads(self.run_dir / state["buffer"])
         self.iteration, self.frames = state["iteration"], state["frames"]
 
@@ -95,9 +138,10 @@ class TD3BCTrainer(RunFolder):
         if folder.exists():  # left by a run that stopped before its checkpoint named it
             shutil.rmtree(folder)
         self.buffer.dumps(folder)
+        teacher = {} if self.teacher is None else {"teacher": self.teacher.state_dict()}
         path = checkpoint.save_atomic({"config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames,
                                        "actor": self.actor.state_dict(), "learner": self.learner.state_dict(),
-                                       "buffer": name}, self.checkpoint_path)
+                                       "buffer": name, **teacher}, self.checkpoint_path)
         for old in self.run_dir.glob(BUFFER.format("*")):
             if old.name != name:
                 shutil.rmtree(old)
@@ -134,8 +178,8 @@ class TD3BCTrainer(RunFolder):
                 "collect_s": t1 - t0, "update_s": t2 - t1}
 
     def evaluate(self) -> float:
-        """Success share of the actor (expert grasp) over the run's scenes, one benchmark episode each
-        (sequential: the human moves until its stop time; seed = the scene's index)."""
+        """Success share of the actor (the stage's grasp decision) over the run's scenes, one benchmark
+        episode each (the stage's setting, the human moving; seed = the scene's index)."""
         return float(np.mean([run_episode(self.env, self.policy, i, seed=i).success
                               for i in range(len(self.env.scenes))]))
 
@@ -143,31 +187,7 @@ class TD3BCTrainer(RunFolder):
 
     def train(self, progress: bool = True) -> list[dict]:
         """Run to ``cfg.iterations``; returns the rows written to progress.csv this call."""
-        from torch.utils.tensorboard import SummaryWriter
-        from tqdm import tqdm
-
-        cfg = self.cfg
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        checkpoint.truncate_progress(self.run_dir / PROGRESS, self.iteration)
-        writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
-        rows = []
-        bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="TD3+BC stage 1 episodes", disable=not progress)
-        try:
-            while self.iteration < cfg.iterations:
-                row = self.step()
-                rows.append(row)
-                checkpoint.append_progress(self.run_dir / PROGRESS, row)
-                for k, v in row.items():
-                    if k != "iteration" and not math.isnan(v):
-                        writer.add_scalar(k, v, self.iteration)
-                bar.update(1)
-                bar.set_postfix(self._postfix(row))
-                if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
-                    self.save()
-        finally:
-            bar.close()
-            writer.close()
-        return rows
+        return self.iterate(f"TD3+BC stage {self.cfg.stage} episodes", progress, self._postfix)
 
     def _postfix(self, row: dict) -> dict:
         """The bar's figures: success of the last RL / expert episodes, the last BC loss, the buffer size."""

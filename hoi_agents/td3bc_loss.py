@@ -151,6 +151,11 @@ class TD3BCLearner:
         return {"loss": self.loss.state_dict(), "actor_optim": self.actor_optim.state_dict(),
                 "critic_optim": self.critic_optim.state_dict(), "updates": self.updates}
 
+    def load_networks(self, state: dict) -> None:
+        """The actor, critics and their targets of a ``state_dict()`` (another run's: stage 2 starts from
+        stage 1's), not its optimizers or update count."""
+        self.loss.load_state_dict(state["loss"])
+
     def load_state_dict(self, state: dict) -> None:
         self.loss.load_state_dict(state["loss"])
         self.actor_optim.load_state_dict(state["actor_optim"])

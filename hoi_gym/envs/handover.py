@@ -491,7 +491,7 @@ class HandoverEnv(gym.Env, EzPickle):
         if not self.auto_grasp or not self._running() or not self.robot_active:
             return self.transition()
         obs = self._observe()
-        if float(self.grasp_predictor(obs)) > self.grasp_threshold:
+        if task.grasp_fires(self.grasp_predictor(obs), self.grasp_threshold):
             return grasp_and_retreat(self)
         return self._transition(obs)
 

@@ -48,10 +48,9 @@ class ArmStartSampler:
 
     def __call__(self, env: HandoverEnv, rng: np.random.Generator) -> np.ndarray | None:
         env = env.unwrapped
-        ik, probe, scratch, home_rot = self._tools_of(env)
+        _, probe, _, home_rot = self._tools_of(env)
         m, d = env.model, env.data
         obstacles = np.concatenate([collision_geoms(m, [*env.hand.link_bodies, env.object_body]), [env.table_geom]])
-        robot = set(env.panda.collision_geoms.tolist())
         target = env.object_pose()[0]
         axis = (SHOULDER - target) / np.linalg.norm(SHOULDER - target)
         for _ in range(self.attempts):
@@ -61,14 +60,24 @@ class ArmStartSampler:
             rot = (Rotation.from_rotvec(rng.uniform(-self.roll, self.roll) * -direction) * look).as_matrix() @ home_rot
             if probe.distances(d, pos[None], rot[None], obstacles, self.clearance + 0.01)[0] < self.clearance:
                 continue
-            joints = ik.joint_targets(d, pos, Rotation.from_matrix(rot).as_quat(scalar_first=True),
-                                      start=np.array(HOME_JOINTS))
-            error_pos, error_rot = ik.residual()
-            if error_pos > REACH_TOLERANCE[0] or error_rot > REACH_TOLERANCE[1]:
-                continue
-            if not _touches_other(m, d, scratch, env.panda, joints, robot):
+            joints = self.reach(env, pos, rot)
+            if joints is not None:
                 return joints
         return None
+
+    def reach(self, env: HandoverEnv, pos: np.ndarray, rot: np.ndarray) -> np.ndarray | None:
+        """The arm joints (7,) [rad] that put the end-effector at the world pose (pos (3,), rot (3, 3)):
+        the env's IK to convergence from home, within ``REACH_TOLERANCE``, no robot link touching
+        anything but the robot there (the scene as the env's data has it); None if not."""
+        env = env.unwrapped
+        ik, _, scratch, _ = self._tools_of(env)
+        joints = ik.joint_targets(env.data, pos, Rotation.from_matrix(rot).as_quat(scalar_first=True),
+                                  start=np.array(HOME_JOINTS))
+        error_pos, error_rot = ik.residual()
+        if error_pos > REACH_TOLERANCE[0] or error_rot > REACH_TOLERANCE[1]:
+            return None
+        robot = set(env.panda.collision_geoms.tolist())
+        return None if _touches_other(env.model, env.data, scratch, env.panda, joints, robot) else joints
 
     def _tools_of(self, env: HandoverEnv):
         key = id(env.model)

@@ -135,6 +135,12 @@ def merge_clouds(object_points: np.ndarray, hand_points: np.ndarray, rng: np.ran
     return out
 
 
+def grasp_fires(probability: float, threshold: float) -> bool:
+    """Whether a grasp predictor's ``probability`` starts the grasp phase: above ``threshold`` (SPEC:
+    "probability > 0.9")."""
+    return float(probability) > threshold
+
+
 def approach_waypoints(pos: np.ndarray, rot: np.ndarray, standoff: float = GRASP_STANDOFF,
                        n: int = GRASP_WAYPOINTS) -> np.ndarray:
     """(n, 3) world positions of the end-effector moving ``standoff`` along its approach axis (the

@@ -1,0 +1,98 @@
+"""The grasp predictor's data (SPEC §3: "trained offline on pre-grasp poses with noise, labelled by
+executing the forward grasp in simulation"), torch-free.
+
+Per scene (:func:`label_scene`), sequential with the human static at its final frame: the expert
+plans its grasp from home; :func:`noisy_poses` draws poses around the plan's standoff; each
+reachable one (:meth:`hoi_gym.envs.handover_starts.ArmStartSampler.reach`: IK from home, no robot
+link touching anything) is labelled by :func:`label_pose`: the episode reset with the arm there, its
+first observation kept, then the grasp phase (:func:`hoi_gym.envs.handover.grasp_and_retreat`) run;
+the label is whether the episode ends in success. A scene's samples are drawn from the generator
+seeded by (seed, scene), so a chunk written per scene (:func:`save_chunk`) is the same whenever it
+is made, and an interrupted run makes only the missing ones.
+
+A chunk (npz): ``points`` (n, 1024, 5) float32 (the observation's), ``label`` (n,) bool, ``offset``
+(n, 6: the pose's position offset [m] and rotation vector [rad] from the standoff, in the standoff's
+frame), ``status`` (n,) str, ``scene`` () int; ``drawn`` () int: poses drawn, reachable or not.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hoi_gym import checks
+from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat
+from hoi_gym.envs.handover_starts import ArmStartSampler
+from hoi_gym.experts import HandoverExpert
+from hoi_gym.io import read_npz, save_npz_atomic
+
+CHUNK = "scene-{:04d}.npz"
+
+
+def noisy_poses(pos: np.ndarray, rot: np.ndarray, n: int, rng: np.random.Generator, pos_noise: float,
+                rot_noise: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` poses around the world pose (pos (3,), rot (3, 3)): offsets (n, 6) drawn Gaussian
+    (position std ``pos_noise`` [m], rotation vector std ``rot_noise`` [rad], per axis, in the pose's
+    own frame) and the world positions (n, 3) and rotations (n, 3, 3) they give."""
+    offset = np.concatenate([rng.normal(0.0, pos_noise, (n, 3)), rng.normal(0.0, rot_noise, (n, 3))], axis=1)
+    return offset, pos + offset[:, :3] @ rot.T, rot @ Rotation.from_rotvec(offset[:, 3:]).as_matrix()
+
+
+def label_pose(env: HandoverEnv, scene: int, joints: np.ndarray, seed: int) -> tuple[dict, str]:
+    """The first observation of an episode of ``scene`` (human static) reset with the arm at ``joints``
+    (7,) [rad], and the status the grasp phase run from there ends with ('success' or the failures)."""
+    obs, _ = env.reset(seed=seed, options={"scene": scene, "static_human": True, "arm": joints})
+    info = grasp_and_retreat(env)[4]
+    return obs, ("sim_unstable" if info["sim_unstable"] else info["status"])
+
+
+def standoff(env: HandoverEnv, expert: HandoverExpert, scene: int, seed: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The world standoff pose (pos (3,), rot (3, 3)) of the expert's plan from home on ``scene``
+    (human static); None when it finds no grasp. Leaves the env reset on the scene, the arm at home."""
+    obs, _ = env.reset(seed=seed, options={"scene": scene, "static_human": True})
+    expert.reset(env)
+    expert.act(obs, env)
+    plan = expert.plan
+    if plan is None:
+        return None
+    return plan.standoff_pos, Rotation.from_quat(plan.standoff_quat, scalar_first=True).as_matrix()
+
+
+def label_scene(env: HandoverEnv, expert: HandoverExpert, scene: int, n: int, seed: int, pos_noise: float,
+                rot_noise: float, reach: ArmStartSampler | None = None) -> dict[str, np.ndarray]:
+    """The chunk of ``scene`` (module docstring): ``n`` noisy standoff poses, the reachable ones labelled."""
+    scene = checks.check_index("scene", scene, len(env.scenes))
+    n = checks.check_int("n", n, 1)
+    rng = np.random.default_rng([seed, scene])
+    reach = reach or ArmStartSampler()
+    points, labels, offsets, statuses = [], [], [], []
+    pose = standoff(env, expert, scene, int(rng.integers(2**31)))
+    if pose is not None:
+        offset, pos, rot = noisy_poses(*pose, n, rng, pos_noise, rot_noise)
+        starts = [reach.reach(env, p, r) for p, r in zip(pos, rot)]  # on the scene as the reset put it
+        for k, joints in enumerate(starts):
+            if joints is None:
+                continue
+            obs, status = label_pose(env, scene, joints, int(rng.integers(2**31)))
+            points.append(obs["points"])
+            labels.append(status == "success")
+            offsets.append(offset[k])
+            statuses.append(status)
+    return {"points": np.array(points, np.float32).reshape(-1, *env.observation_space["points"].shape),
+            "label": np.array(labels, bool), "offset": np.array(offsets, np.float64).reshape(-1, 6),
+            "status": np.array(statuses, dtype=str), "scene": np.array(scene), "drawn": np.array(n)}
+
+
+def save_chunk(folder: Path, chunk: dict[str, np.ndarray]) -> Path:
+    """Write a scene's chunk into ``folder`` atomically; returns its path."""
+    path = Path(folder) / CHUNK.format(int(chunk["scene"]))
+    save_npz_atomic(path, chunk)
+    return path
+
+
+def load_chunk(folder: Path, scene: int) -> dict[str, np.ndarray] | None:
+    """The chunk of ``scene`` in ``folder``, None if it is not there yet."""
+    path = Path(folder) / CHUNK.format(scene)
+    return read_npz(path, "grasp-predictor data chunk") if path.exists() else None
