@@ -1,6 +1,7 @@
-"""The handover agent's stage-1 TD3 + BC (hoi_agents.td3bc and its parts): the control-point transform,
-BC alone on a fixed batch, a short stage-1 run end to end, exact resume, the CLI (train, Ctrl-C,
-resume, eval of the checkpoint)."""
+"""The handover agent's TD3 + BC (hoi_agents.td3bc and its parts): the control-point transform, BC alone
+on a fixed batch, a short stage-1 run end to end, exact resume, the CLI (train, Ctrl-C, resume, eval
+of the checkpoint); stage 2 from stage 1 (its start, the frozen teacher, no DAgger, simultaneous
+episodes from home, exact resume, the CLI)."""
 
 from __future__ import annotations
 
@@ -16,13 +17,16 @@ from scipy.spatial.transform import Rotation
 from tensordict import TensorDict
 
 from hoi_agents import cli, td3bc
-from hoi_agents.handover_config import HandoverTask, Stage1Params, TD3BCConfig, TD3Params
+from hoi_agents.handover_config import HandoverTask, Stage1Params, Stage2Params, TD3BCConfig, TD3Params
 from hoi_agents.handover_models import ACTION, POINTS, make_actor, make_critics
 from hoi_agents.handover_sizes import NetSizes
+from hoi_agents.handover_stage2 import Stage2Collector
 from hoi_agents.td3bc import TD3BCTrainer
 from hoi_agents.td3bc_loss import (EXPERT_ACTION, EXPERT_GOAL, EXPERT_MASK, GOAL_MASK, GRIPPER_POINTS, TD3BCLearner,
                                    control_points, pose_control_points)
+from hoi_gym.experts import HandoverExpert
 from hoi_gym.robot.ik import action_to_delta
+from hoi_gym.robot.layout import HOME_JOINTS
 
 pytestmark = pytest.mark.filterwarnings("ignore:No target network updater")
 
@@ -158,3 +162,85 @@ def test_presets_and_bad_flags():
                          (["--net.sa1-widths"], "--net.sa1-widths needs one or more positive widths")]:
         with pytest.raises(SystemExit, match="^" + re.escape(f"hoi: error: {named}")):
             cli.config_from_args(cli.parser("td3bc").parse_args(["train", "handover", "--run-dir", "x", *flags]))
+
+
+# ---------------------------------------------------------------------------------------------- stage 2
+
+@pytest.fixture(scope="module")
+def stage1_run(tmp_path_factory):
+    """A 2-episode stage-1 run of TINY (its checkpoint has trained weights and a buffer)."""
+    run = tmp_path_factory.mktemp("stage1") / "run"
+    with TD3BCTrainer(dataclasses.replace(TINY, iterations=2), run) as trainer:
+        trainer.train(progress=False)
+    return run
+
+
+def _stage2(run, **changes) -> TD3BCConfig:
+    return dataclasses.replace(TINY, stage=2, init=str(run), stage2=Stage2Params(max_steps=4), **changes)
+
+
+def _equal(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_stage2_starts_from_stage1_with_a_frozen_teacher_no_dagger_simultaneous_from_home(stage1_run, tmp_path,
+                                                                                         monkeypatch):
+    first = torch.load(stage1_run / "checkpoint.pt", weights_only=True)
+    monkeypatch.setattr(HandoverExpert, "label", lambda *a: pytest.fail("DAgger relabelled a state"))
+    episodes = []
+    episode = Stage2Collector.episode
+
+    def recorded(self, rng):
+        data, summary = episode(self, rng)
+        episodes.append((data, summary))
+        return data, summary
+    monkeypatch.setattr(Stage2Collector, "episode", recorded)
+    with TD3BCTrainer(_stage2(stage1_run), tmp_path / "s2") as trainer:
+        assert isinstance(trainer.collector, Stage2Collector) and trainer.env.setting == "simultaneous"
+        assert _equal(trainer.actor.state_dict(), first["actor"]) and _equal(trainer.teacher.state_dict(),
+                                                                             first["actor"])
+        assert _equal(trainer.learner.loss.state_dict(), first["learner"]["loss"])  # critics and targets too
+        assert len(trainer.buffer) == 0 and trainer.learner.updates == 0  # its own buffer, fresh optimizers
+        assert not trainer.learner.critic_optim.state and trainer.learner.bc_weight == 0.8
+        assert not any(p.requires_grad for p in trainer.teacher.parameters())
+        rows = trainer.train(progress=False)
+        assert trainer.learner.updates > 0
+        assert _equal(trainer.teacher.state_dict(), first["actor"])  # never changed by an update
+        assert not _equal(trainer.actor.state_dict(), first["actor"])
+    assert {r["rl"] for r in rows} == {0, 1}
+    for data, summary in episodes:
+        np.testing.assert_allclose(data["joints"][0].numpy(), HOME_JOINTS, atol=1e-6)  # from home
+        assert not summary["random_start"] and not data[GOAL_MASK].any()  # no aux labels
+        assert summary["labels"] == (0 if summary["rl"] else summary["steps"])  # teacher labels, no DAgger
+    assert torch.load(tmp_path / "s2" / "checkpoint.pt", weights_only=True)["teacher"].keys() == first["actor"].keys()
+
+
+def test_stage2_resume_reproduces_the_uninterrupted_run(stage1_run, tmp_path):
+    cfg = _stage2(stage1_run)
+    with TD3BCTrainer(cfg, tmp_path / "a") as trainer:
+        whole = trainer.train(progress=False)
+        want = {k: v.clone() for k, v in trainer.learner.loss.state_dict().items()}
+    with TD3BCTrainer(dataclasses.replace(cfg, iterations=2), tmp_path / "b") as trainer:
+        trainer.train(progress=False)
+    with TD3BCTrainer(cfg, tmp_path / "b", resume=True) as trainer:
+        rest = trainer.train(progress=False)
+        got = trainer.learner.loss.state_dict()
+    timing = ("collect_s", "update_s")
+    assert [{k: v for k, v in r.items() if k not in timing} for r in rest] == \
+        [{k: v for k, v in r.items() if k not in timing} for r in whole[2:]]
+    assert _equal(want, got)
+
+
+def test_stage2_cli_and_its_refusals(stage1_run, tmp_path, capsys):
+    run = tmp_path / "s2"
+    cli.main(["train", "handover", "--run-dir", str(run), "--stage", "2", "--init", str(stage1_run),
+              "--stage2.max-steps", "3", "--iterations", "1", *TINY_FLAGS])
+    assert "trained to iteration 1" in capsys.readouterr().out
+    for flags, message in [(["--stage", "2"], "--init must name the stage-1 run with stage 2"),
+                           (["--init", str(stage1_run)], "--init must name the stage-1 run with stage 2"),
+                           (["--stage", "2", "--init", str(run)], "stage 2 starts from a stage-1 run"),
+                           (["--stage", "2", "--init", str(stage1_run), "--net.actor-hidden", "32"],
+                            "init: stage 2 keeps stage 1's networks, but net.actor_hidden is 16 in")]:
+        with pytest.raises(SystemExit, match=re.escape(message)):
+            cli.main(["train", "handover", "--run-dir", str(tmp_path / "x"), "--iterations", "1", *TINY_FLAGS,
+                      *flags])
