@@ -2,7 +2,8 @@
 executing the forward grasp in simulation"), torch-free.
 
 Per scene (:func:`label_scene`), sequential with the human static at its final frame: the expert
-plans its grasp from home; :func:`noisy_poses` draws poses around the plan's standoff; each
+plans its grasp from home; :func:`noisy_poses` draws poses around the plan's standoff (near and
+farther, by the noise scale drawn per pose); each
 reachable one (:meth:`hoi_gym.envs.handover_starts.ArmStartSampler.reach`: IK from home, no robot
 link touching anything) is labelled by :func:`label_pose`: the episode reset with the arm there, its
 first observation kept, then the grasp phase (:func:`hoi_gym.envs.handover.grasp_and_retreat`) run;
@@ -31,12 +32,14 @@ from hoi_gym.io import read_npz, save_npz_atomic
 CHUNK = "scene-{:04d}.npz"
 
 
-def noisy_poses(pos: np.ndarray, rot: np.ndarray, n: int, rng: np.random.Generator, pos_noise: float,
+def noisy_poses(pos: np.ndarray, rot: np.ndarray, scale: np.ndarray, rng: np.random.Generator, pos_noise: float,
                 rot_noise: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``n`` poses around the world pose (pos (3,), rot (3, 3)): offsets (n, 6) drawn Gaussian
-    (position std ``pos_noise`` [m], rotation vector std ``rot_noise`` [rad], per axis, in the pose's
-    own frame) and the world positions (n, 3) and rotations (n, 3, 3) they give."""
-    offset = np.concatenate([rng.normal(0.0, pos_noise, (n, 3)), rng.normal(0.0, rot_noise, (n, 3))], axis=1)
+    """One pose around the world pose (pos (3,), rot (3, 3)) per entry of ``scale`` (n,): offsets (n, 6)
+    drawn Gaussian (position std ``scale`` × ``pos_noise`` [m], rotation vector std ``scale`` ×
+    ``rot_noise`` [rad], per axis, in the pose's own frame) and the world positions (n, 3) and
+    rotations (n, 3, 3) they give."""
+    std = np.asarray(scale, np.float64)[:, None] * np.repeat([[pos_noise, rot_noise]], 3, axis=1)
+    offset = rng.normal(0.0, 1.0, std.shape) * std
     return offset, pos + offset[:, :3] @ rot.T, rot @ Rotation.from_rotvec(offset[:, 3:]).as_matrix()
 
 
@@ -61,8 +64,10 @@ def standoff(env: HandoverEnv, expert: HandoverExpert, scene: int, seed: int) ->
 
 
 def label_scene(env: HandoverEnv, expert: HandoverExpert, scene: int, n: int, seed: int, pos_noise: float,
-                rot_noise: float, reach: ArmStartSampler | None = None) -> dict[str, np.ndarray]:
-    """The chunk of ``scene`` (module docstring): ``n`` noisy standoff poses, the reachable ones labelled."""
+                rot_noise: float, scales: tuple[float, ...] = (1.0,),
+                reach: ArmStartSampler | None = None) -> dict[str, np.ndarray]:
+    """The chunk of ``scene`` (module docstring): ``n`` noisy standoff poses, each pose's noise scaled
+    by one of ``scales`` drawn uniformly, the reachable ones labelled."""
     scene = checks.check_index("scene", scene, len(env.scenes))
     n = checks.check_int("n", n, 1)
     rng = np.random.default_rng([seed, scene])
@@ -70,7 +75,7 @@ def label_scene(env: HandoverEnv, expert: HandoverExpert, scene: int, n: int, se
     points, labels, offsets, statuses = [], [], [], []
     pose = standoff(env, expert, scene, int(rng.integers(2**31)))
     if pose is not None:
-        offset, pos, rot = noisy_poses(*pose, n, rng, pos_noise, rot_noise)
+        offset, pos, rot = noisy_poses(*pose, rng.choice(scales, n), rng, pos_noise, rot_noise)
         starts = [reach.reach(env, p, r) for p, r in zip(pos, rot)]  # on the scene as the reset put it
         for k, joints in enumerate(starts):
             if joints is None:

@@ -101,7 +101,7 @@ class GraspPredictorTrainer(RunFolder):
             chunk = load_chunk(self.data_dir, scene)
             if chunk is None:
                 chunk = label_scene(self.env, expert, scene, d.poses_per_scene, self.cfg.seed, d.pos_noise,
-                                    d.rot_noise, reach)
+                                    d.rot_noise, d.noise_scales, reach)
                 self.data_dir.mkdir(parents=True, exist_ok=True)
                 save_chunk(self.data_dir, chunk)
             chunks.append(chunk)

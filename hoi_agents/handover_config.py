@@ -218,6 +218,8 @@ class GraspDataParams:
     pos_noise: float = 0.01          # Gaussian std of the position offset per axis (not SPEC: the expert grasps
                                      # within 0.01 m and 0.1 rad of its standoff)
     rot_noise: float = 0.1           # Gaussian std of the rotation vector per axis, end-effector frame (not SPEC)
+    noise_scales: tuple[float, ...] = (1.0, 4.0)  # each pose's noise is scaled by one of these, drawn uniformly:
+                                     # near the standoff and farther (the predictor is asked on the whole approach)
     max_time: float = 5.0            # each label's episode timeout [s] (not SPEC's 13: a grasp phase from t = 0
                                      # ends within 2 s when it succeeds; a missed one would run to the timeout)
 
@@ -255,6 +257,8 @@ _PREDICTOR_CHECKS = (
     ("data.poses_per_scene", lambda c: c.data.poses_per_scene > 0, "must be positive"),
     ("data.pos_noise", lambda c: c.data.pos_noise >= 0, "must be 0 or positive"),
     ("data.rot_noise", lambda c: c.data.rot_noise >= 0, "must be 0 or positive"),
+    ("data.noise_scales", lambda c: len(c.data.noise_scales) > 0 and all(s >= 0 for s in c.data.noise_scales),
+     "needs one or more scales >= 0"),
     ("data.max_time", lambda c: c.data.max_time > 0, "must be positive"),
     ("hidden", lambda c: c.hidden > 0, "must be positive"),
     ("threshold", lambda c: _share(c.threshold), "must be in [0, 1]"),

@@ -75,9 +75,10 @@ def load_actor_policy(path: str | Path, grasp: str | Path | GraspPredictor = EXP
     state = checkpoint.load(path)
     if "actor" not in state or "learner" not in state:
         raise ValueError(f"{path} is not a TD3 + BC handover checkpoint (hoi train handover --algo td3bc)")
+    predictor = grasp_decision(grasp)  # before building the actor
     cfg = from_dict(TD3BCConfig, state["config"])
     actor = make_actor(cfg.proprio, cfg.net)
     actor.load_state_dict(state["actor"])
-    policy = ActorPolicy(actor, cfg.net.points, grasp=grasp)
+    policy = ActorPolicy(actor, cfg.net.points, grasp=predictor or EXPERT_GRASP)
     policy.name = f"td3bc stage {cfg.stage} ({policy.decision}), iteration {state['iteration']}"
     return policy

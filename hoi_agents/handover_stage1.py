@@ -5,8 +5,8 @@ Each episode, drawn from its own generator: a scene; expert or RL (``explore_rat
 random arm start (``random_start``: :class:`hoi_gym.envs.handover_starts.ArmStartSampler`, 0.2–0.5 m
 from the object looking at it; home when none is found). Every step the expert is asked
 (:meth:`HandoverExpert.act`) and its grasp decision starts the grasp phase
-(:func:`hoi_gym.envs.handover.grasp_and_retreat`) whoever drives — the learned grasp predictor is a
-later part of issue 15.
+(:func:`hoi_gym.envs.handover.grasp_and_retreat`) whoever drives (the learned grasp predictor,
+:mod:`hoi_agents.grasp_predictor`, is trained offline and serves at evaluation and in stage 2).
 - expert episode: the expert's action is executed, with DART noise on the first ``dart_steps``
   steps; the clean action is the label;
 - RL episode: the expert drives (and labels) the first ``expert_steps_min..max`` steps, then the

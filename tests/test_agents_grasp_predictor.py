@@ -60,14 +60,16 @@ def test_labels_come_from_running_the_grasp_phase():
 def test_noisy_poses_are_offsets_in_the_poses_frame():
     rot = Rotation.from_rotvec([0.3, -0.2, 1.0]).as_matrix()
     pos = np.array([0.6, -0.1, 1.2])
-    offset, p, r = noisy_poses(pos, rot, 500, np.random.default_rng(0), 0.01, 0.1)
+    offset, p, r = noisy_poses(pos, rot, np.ones(500), np.random.default_rng(0), 0.01, 0.1)
     assert offset.shape == (500, 6) and p.shape == (500, 3) and r.shape == (500, 3, 3)
     np.testing.assert_allclose(np.einsum("ji,kj->ki", rot, p - pos), offset[:, :3], atol=1e-12)
     np.testing.assert_allclose(Rotation.from_matrix(np.einsum("ji,kjl->kil", rot, r)).as_rotvec(), offset[:, 3:],
                                atol=1e-9)
     assert offset[:, :3].std() == pytest.approx(0.01, rel=0.1) and offset[:, 3:].std() == pytest.approx(0.1, rel=0.1)
-    zero = noisy_poses(pos, rot, 2, np.random.default_rng(0), 0.0, 0.0)
+    zero = noisy_poses(pos, rot, np.zeros(2), np.random.default_rng(0), 0.01, 0.1)
     np.testing.assert_allclose(zero[1], [pos, pos]) and np.testing.assert_allclose(zero[2], [rot, rot])
+    wide = noisy_poses(pos, rot, np.full(500, 4.0), np.random.default_rng(0), 0.01, 0.1)[0]
+    assert wide[:, :3].std() == pytest.approx(0.04, rel=0.1)
 
 
 def test_the_model_learns_a_separable_toy_set():
