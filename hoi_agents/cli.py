@@ -8,13 +8,16 @@
     hoi train handover --run-dir runs/handover [--algo td3bc] [--preset cpu | spec] [--resume]
                        [--iterations 1000] [--env.subset test --env.scenes 2 29 30] [--td3.bc-weight 1]
                        [--stage1.explore-ratio 0.5] [--net.points 256] [--eval-every 20] ...
-    hoi eval handover [--policy expert | expert-no-hand | runs/handover/checkpoint.pt]
+    hoi train handover --stage 2 --init runs/handover --run-dir runs/handover2 [--stage2.grasp runs/grasp] ...
+    hoi train handover --algo grasp-predictor --run-dir runs/grasp [--env.scenes 8 18 28] [--data.poses-per-scene 40]
+    hoi eval handover [--policy expert | expert-no-hand | runs/handover/checkpoint.pt] [--grasp expert | runs/grasp]
                       [--setting sequential simultaneous] [--split s0] [--subset test] [--scenes 2 29 30]
                       [--out out/handover_expert_s0_test]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
 
 The tasks and algorithms are those of ``hoi_agents.registry``. Every field of the algorithm's run
-config (PPO: ``hoi_agents.config.TrainConfig``; TD3 + BC: ``hoi_agents.handover_config.TD3BCConfig``)
+config (PPO: ``hoi_agents.config.TrainConfig``; TD3 + BC: ``hoi_agents.handover_config.TD3BCConfig``; the
+grasp predictor: ``GraspPredictorConfig``)
 and of the task's env config is a flag (nested fields as ``--env.x``, ``--ppo.x``, underscores
 written as dashes); ``--preset`` (where the algorithm has presets) sets a new run's defaults first. Bad input ends with one line
 ``hoi: error: ...`` and exit code 1 before any work starts; training stops its worker processes on

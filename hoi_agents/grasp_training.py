@@ -3,7 +3,7 @@ grasp-predictor``): the data first, one chunk per scene (:mod:`hoi_agents.grasp_
 ``data/``; a resumed run makes only the missing ones), then ``iterations`` epochs of BCE on the
 training scenes' samples, in minibatches of ``batch_size`` (Adam); after each epoch the
 probabilities on the training and the held-out scenes (``val_share`` of them, drawn by the seed)
-give the loss, and, at the run's threshold, accuracy, precision and recall (progress.csv,
+give the loss, the ROC AUC, and, at the run's threshold, accuracy, precision and recall (progress.csv,
 TensorBoard). ``checkpoint.pt`` (:func:`hoi_agents.grasp_predictor.predictor_state` + optimizer and
 epoch) every ``checkpoint_every`` epochs and at the end; each epoch's order is drawn from (seed,
 epoch), so a resumed run reproduces the uninterrupted one.
@@ -55,6 +55,16 @@ def classification(probability: np.ndarray, label: np.ndarray, threshold: float)
             "precision": hits / fired.sum() if fired.any() else math.nan,
             "recall": hits / label.sum() if label.any() else math.nan,
             "positive": float(label.mean()) if len(label) else math.nan}
+
+
+def roc_auc(probability: np.ndarray, label: np.ndarray) -> float:
+    """The area under the ROC curve of ``probability`` (n,) against ``label`` (n,) bool: the chance that a
+    positive scores above a negative, ties half (NaN without both)."""
+    label = np.asarray(label, bool)
+    pos, neg = np.asarray(probability)[label], np.asarray(probability)[~label]
+    if not len(pos) or not len(neg):
+        return math.nan
+    return float((pos[:, None] > neg).mean() + 0.5 * (pos[:, None] == neg).mean())
 
 
 class GraspPredictorTrainer(RunFolder):
@@ -149,7 +159,7 @@ class GraspPredictorTrainer(RunFolder):
         for name, (x, y) in data.items():
             p = self.probabilities(x)
             y = y.numpy().astype(bool)
-            row[f"{name}_bce"] = _bce(p, y)
+            row[f"{name}_bce"], row[f"{name}_auc"] = _bce(p, y), roc_auc(p, y)
             row.update({f"{name}_{k}": v for k, v in classification(p, y, cfg.threshold).items()})
         row["epoch_s"] = time.perf_counter() - t0
         return row

@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from hoi_agents import cli
 from hoi_agents.grasp_data import label_pose, noisy_poses, standoff
 from hoi_agents.grasp_predictor import GraspPredictor, GraspPredictorNet, load_grasp_predictor
-from hoi_agents.grasp_training import GraspPredictorTrainer, classification, held_out
+from hoi_agents.grasp_training import GraspPredictorTrainer, classification, held_out, roc_auc
 from hoi_agents.handover_config import GraspDataParams, GraspPredictorConfig, HandoverTask
 from hoi_agents.handover_policy import ActorPolicy
 from hoi_agents.handover_sizes import NetSizes
@@ -112,6 +112,8 @@ def test_threshold_and_the_policys_grasp_decision(monkeypatch):
     c = classification(np.array([0.95, 0.95, 0.5, 0.1]), np.array([True, False, True, False]), 0.9)
     assert c == {"accuracy": 0.5, "precision": 0.5, "recall": 0.5, "positive": 0.5}
     assert math.isnan(classification(np.array([0.1]), np.array([False]), 0.9)["precision"])
+    assert roc_auc(np.array([0.9, 0.5, 0.5, 0.1]), np.array([True, True, False, False])) == 0.875
+    assert math.isnan(roc_auc(np.array([0.9]), np.array([True])))
     assert held_out(1, 0.25, 0).tolist() == [] and len(held_out(8, 0.25, 0)) == 2 and len(held_out(3, 0.1, 0)) == 1
 
 
