@@ -4,7 +4,9 @@ end-effector pose succeeds; the grasp starts when its probability exceeds the th
 
 Model: its own PointNet++ (:func:`hoi_agents.handover_models.encoder`, the run's ``net`` sizes) on the
 observation's ``points`` (evenly subsampled, :func:`hoi_agents.handover_models.subsample_points`),
-then an MLP 2 × ``hidden`` (ReLU) → one logit. Its own encoder, not the actor's: it is trained offline
+then an MLP 2 × ``hidden`` (ReLU) → one logit; the encoder sees xyz in decimetres (``xyz_scale``
+10, the radii scaled with them: in metres, under the per-point LayerNorm, the centimetre offsets that
+decide a grasp hardly registered and the net did not even fit its training set). Its own encoder, not the actor's: it is trained offline
 on its own data (:mod:`hoi_agents.grasp_data`), once, and serves any actor (stage 1, stage 2, the
 baselines) without being retrained when the actor's encoder changes; the cost is a second encoder
 forward per step.
@@ -37,9 +39,9 @@ PREDICTOR = "predictor"  # its weights' entry in a checkpoint
 class GraspPredictorNet(nn.Module):
     """``forward(points (..., N, C))`` → grasp-success logit (...,) (module docstring)."""
 
-    def __init__(self, sizes: NetSizes, hidden: int, point_channels: int = POINT_CHANNELS):
+    def __init__(self, sizes: NetSizes, hidden: int, xyz_scale: float = 10.0, point_channels: int = POINT_CHANNELS):
         super().__init__()
-        self.encoder = encoder(sizes, point_channels)
+        self.encoder = encoder(sizes, point_channels, xyz_scale)
         self.head = MLP(in_features=self.encoder.feature_dim, out_features=1, num_cells=[hidden, hidden],
                         activation_class=nn.ReLU)
 
@@ -82,6 +84,6 @@ def load_grasp_predictor(path: str | Path) -> GraspPredictor:
     if PREDICTOR not in state:
         raise ValueError(f"{path} is not a grasp-predictor checkpoint (hoi train handover --algo grasp-predictor)")
     cfg = from_dict(GraspPredictorConfig, state["config"])
-    net = GraspPredictorNet(cfg.net, cfg.hidden)
+    net = GraspPredictorNet(cfg.net, cfg.hidden, cfg.xyz_scale)
     net.load_state_dict(state[PREDICTOR])
     return GraspPredictor(net, cfg.net.points, cfg.threshold)

@@ -82,7 +82,7 @@ class GraspPredictorTrainer(RunFolder):
         torch.set_num_threads(cfg.torch_threads)
         self.env = HandoverEnv(**{**cfg.env.env_kwargs(), "max_time": cfg.data.max_time})
         torch.manual_seed(cfg.seed)
-        self.net = GraspPredictorNet(cfg.net, cfg.hidden)
+        self.net = GraspPredictorNet(cfg.net, cfg.hidden, cfg.xyz_scale)
         self.optim = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
         self.val_scenes = held_out(len(self.env.scenes), cfg.val_share, cfg.seed)
         self.iteration, self.frames = 0, 0

@@ -233,6 +233,8 @@ class GraspPredictorConfig:
     data: GraspDataParams = field(default_factory=GraspDataParams)
     net: NetSizes = field(default_factory=lambda: CPU_SIZES)  # its encoder's sizes and points (the *_hidden unused)
     hidden: int = 128                # the MLP's 2 hidden layers on the embedding
+    xyz_scale: float = 10.0          # the encoder's xyz (and radii) times this: decimetres (not SPEC: in metres the
+                                     # net did not fit its 285 training samples, train AUC 0.65 vs 0.95 at epoch 40)
     threshold: float = 0.9           # the grasp phase starts when the probability exceeds it (SPEC 0.9)
     val_share: float = 0.25          # share of the scenes held out for validation (none with one scene)
     lr: float = 1e-3                 # Adam learning rate (not SPEC)
@@ -261,6 +263,7 @@ _PREDICTOR_CHECKS = (
      "needs one or more scales >= 0"),
     ("data.max_time", lambda c: c.data.max_time > 0, "must be positive"),
     ("hidden", lambda c: c.hidden > 0, "must be positive"),
+    ("xyz_scale", lambda c: c.xyz_scale > 0, "must be positive"),
     ("threshold", lambda c: _share(c.threshold), "must be in [0, 1]"),
     ("val_share", lambda c: 0 <= c.val_share < 1, "must be in [0, 1)"),
     ("lr", lambda c: c.lr > 0, "must be positive"),

@@ -58,11 +58,11 @@ def observation_td(obs: dict, points: int) -> TensorDict:
     return TensorDict({**out, **{k: torch.as_tensor(obs[k]) for k in PROPRIO_KEYS}}, [])
 
 
-def encoder(sizes: NetSizes, channels: int) -> PointNet2Encoder:
-    """A PointNet++ of ``sizes`` on clouds of ``channels`` per point."""
+def encoder(sizes: NetSizes, channels: int, xyz_scale: float = 1.0) -> PointNet2Encoder:
+    """A PointNet++ of ``sizes`` on clouds of ``channels`` per point (xyz times ``xyz_scale`` inside)."""
     return PointNet2Encoder(channels, (sizes.sa1_centres, sizes.sa1_radius, sizes.sa1_samples, sizes.sa1_widths),
                             (sizes.sa2_centres, sizes.sa2_radius, sizes.sa2_samples, sizes.sa2_widths),
-                            sizes.sa3_widths, sizes.fc_widths)
+                            sizes.sa3_widths, sizes.fc_widths, xyz_scale)
 
 
 def goal_pose(raw: torch.Tensor) -> torch.Tensor:

@@ -104,14 +104,18 @@ class PointNet2Encoder(nn.Module):
 
     ``forward(cloud (..., N, C))`` → (..., ``feature_dim`` = the last FC width): xyz are the first 3
     of the ``channels`` C (the handover's: end-effector frame [m]), all C are SA1's point features
-    (GA-DDPG's input)."""
+    (GA-DDPG's input). ``xyz_scale``: xyz are multiplied by it first, and the radii with them (the
+    same balls; 10: decimetres, where the per-point LayerNorm keeps centimetre offsets visible)."""
 
     def __init__(self, channels: int, sa1: tuple = SA1, sa2: tuple = SA2, sa3_widths: tuple[int, ...] = SA3_WIDTHS,
-                 fc_widths: tuple[int, ...] = FC_WIDTHS):
+                 fc_widths: tuple[int, ...] = FC_WIDTHS, xyz_scale: float = 1.0):
         super().__init__()
         (c1, r1, k1, w1), (c2, r2, k2, w2) = sa1, sa2
-        self.sa1 = SetAbstraction(c1, r1, k1, (3 + channels, *w1))
-        self.sa2 = SetAbstraction(c2, r2, k2, (3 + w1[-1], *w2))
+        if not xyz_scale > 0:
+            raise ValueError(f"xyz_scale must be > 0, got {xyz_scale!r}")
+        self.xyz_scale = float(xyz_scale)
+        self.sa1 = SetAbstraction(c1, r1 * xyz_scale, k1, (3 + channels, *w1))
+        self.sa2 = SetAbstraction(c2, r2 * xyz_scale, k2, (3 + w1[-1], *w2))
         self.sa3 = shared_mlp((3 + w2[-1], *sa3_widths))
         self.fc = shared_mlp((sa3_widths[-1], *fc_widths))
         self.feature_dim = fc_widths[-1]
@@ -119,6 +123,8 @@ class PointNet2Encoder(nn.Module):
     def forward(self, cloud: torch.Tensor) -> torch.Tensor:
         lead, (n, c) = cloud.shape[:-2], cloud.shape[-2:]
         x = cloud.reshape(-1, n, c)
+        if self.xyz_scale != 1.0:
+            x = torch.cat([x[..., :3] * self.xyz_scale, x[..., 3:]], -1)
         xyz, features = self.sa1(x[..., :3], x)
         xyz, features = self.sa2(xyz, features)
         pooled = self.sa3(torch.cat([xyz, features], -1)).amax(-2)  # SA3 groups all, xyz from the origin

@@ -94,6 +94,20 @@ def test_encoder_shapes_and_permutation_invariance():
         assert encoder(x[0]).shape == (512,) and encoder(x[:2].expand(4, 2, 1024, 5)).shape == (4, 2, 512)
 
 
+def test_xyz_scale_is_the_same_encoder_on_a_scaled_cloud():
+    """xyz_scale s on a cloud: the scale-1 encoder with radii × s on the cloud's xyz × s (same weights)."""
+    torch.manual_seed(0)
+    small = dict(sa1=(8, 0.02, 8, (16,)), sa2=(4, 0.04, 8, (16,)), sa3_widths=(16,), fc_widths=(16,))
+    scaled = PointNet2Encoder(5, **small, xyz_scale=10.0).eval()
+    plain = PointNet2Encoder(5, **{**small, "sa1": (8, 0.2, 8, (16,)), "sa2": (4, 0.4, 8, (16,))}).eval()
+    plain.load_state_dict(scaled.state_dict())
+    x = observations(2, seed=3)[POINTS]
+    with torch.no_grad():
+        torch.testing.assert_close(scaled(x), plain(torch.cat([x[..., :3] * 10, x[..., 3:]], -1)))
+    with pytest.raises(ValueError, match="xyz_scale must be > 0"):
+        PointNet2Encoder(5, xyz_scale=0)
+
+
 def layers_params(*widths: int) -> int:
     """Parameters of Linear + LayerNorm between consecutive widths."""
     return sum(a * b + b + 2 * b for a, b in itertools.pairwise(widths))
