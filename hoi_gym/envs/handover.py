@@ -47,7 +47,7 @@ from gymnasium.utils import EzPickle
 from PIL import Image, ImageDraw
 
 from hoi_gym import checks, frames
-from hoi_gym.envs.base import RENDER_MODES, SimCore
+from hoi_gym.envs.base import RENDER_MODES, SimCore, SimEnv
 from hoi_gym.human import HandoverScene, load_scene
 from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
 from hoi_gym.objects import ObjectAsset, load_object
@@ -70,10 +70,11 @@ RENDER_VIEWS = ("scene", "wrist")
 # wrist-camera pixels per side: near grasp distance (benchmarks/handover_clouds.py) 32 x 32 still covers the
 # object's visible surface to 3.0 mm (median 122 points, at least 30; 64 x 64: 1.6 mm, 490) in 0.8 ms a frame, not 2.7
 CAMERA_SIZE = 32
-# IK per action (benchmarks/handover_ik.py, 205 reachable actions): 2 mink iterations at LM damping 0.1 leave a median
-# error of 0.04 mm, 90% within 3.4 mm, in 0.64 ms (5 at 1.0: 0.01 / 0.10 mm in 1.15 ms; 2 at 1.0: 0.27 / 9.0 mm)
+# IK per action (benchmarks/handover_ik.py, 205 reachable actions; the controller's default solver, dls): 2 iterations
+# at LM damping 0.1 leave a median error of 0.04 mm, 90% within 3.1 mm (mink's QP: 3.4 mm, in 2.6x the time;
+# mink at 5 and damping 1.0: 0.01 / 0.10 mm; 2 at 1.0: 0.27 / 9.0 mm)
 IK_ITERATIONS = 2
-IK_LM_DAMPING = 0.1  # less damping, so 2 iterations converge; unreachable targets end as near (mean 14.5 vs 15.0 mm)
+IK_LM_DAMPING = 0.1  # less damping, so 2 iterations converge; unreachable targets end as near (mean 14.4 vs 15.0 mm)
 # physics steps MuJoCo takes in one call while nothing can happen (13 us a call: 0.8% of an action's physics at 3
 # calls); a call that meets a contact is taken again one step at a time: at most a third of an action's physics lost
 CONTACT_FREE_BATCH = 50
@@ -274,7 +275,7 @@ def _scene_list(scenes) -> list[HandoverScene]:
     return out
 
 
-class HandoverEnv(gym.Env, EzPickle):
+class HandoverEnv(SimEnv, gym.Env, EzPickle):
     """Human-to-robot handover (module docstring); every switch a kwarg, checked at construction.
 
     setting: 'sequential' or 'simultaneous'. scenes: HandoverScenes or scene-file paths; without them
@@ -351,8 +352,7 @@ class HandoverEnv(gym.Env, EzPickle):
         if rig is None or rig.scene is not scene:
             rig = self._rigs[key] = _rig(scene, human.side, asset, self.camera_size, self.pointcloud)
         self._rig, self.human_scene = rig, human
-        self.model, self.data = rig.scene.model, rig.scene.data
-        d = self.data
+        d = self.data  # the scene's (SimEnv.data)
         hand = rig.hand
         # views fetched once (each MjData attribute access makes a new array)
         self._hand_qpos, self._hand_qvel = d.qpos[_span(hand.qpos)], d.qvel[_span(hand.dof)]
@@ -652,13 +652,8 @@ class HandoverEnv(gym.Env, EzPickle):
         camera = self.panda.camera if self.render_view == "wrist" else None
         return self.sim.render(**SCENE_VIEW, camera=camera)
 
-    def _show(self) -> None:
-        if self.render_mode == "human":
-            self.render()
-
     def close(self):
-        if hasattr(self, "sim"):  # a constructor that failed early has none
-            self.sim.close()
+        super().close()
         for rig in getattr(self, "_rigs", {}).values():
             if isinstance(rig.camera, RenderedCamera):
                 rig.camera.close()
