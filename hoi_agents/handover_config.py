@@ -215,9 +215,9 @@ class GraspDataParams:
     whether the grasp phase run from there ends in success. Lengths in m, angles in rad."""
 
     poses_per_scene: int = 40        # noisy standoff poses drawn per scene (unreachable ones are dropped)
-    pos_noise: float = 0.01          # Gaussian std of the position offset per axis (not SPEC: the expert grasps
-                                     # within 0.01 m and 0.1 rad of its standoff)
-    rot_noise: float = 0.1           # Gaussian std of the rotation vector per axis, end-effector frame (not SPEC)
+    pos_noise: float = 0.005         # Gaussian std of the position offset per axis (not SPEC: at the expert's own
+                                     # tolerances, 0.01 m and 0.1 rad, 16% of the labels were positive; here 32%)
+    rot_noise: float = 0.05          # Gaussian std of the rotation vector per axis, end-effector frame (not SPEC)
     noise_scales: tuple[float, ...] = (1.0, 4.0)  # each pose's noise is scaled by one of these, drawn uniformly:
                                      # near the standoff and farther (the predictor is asked on the whole approach)
     max_time: float = 5.0            # each label's episode timeout [s] (not SPEC's 13: a grasp phase from t = 0
@@ -234,7 +234,7 @@ class GraspPredictorConfig:
     net: NetSizes = field(default_factory=lambda: CPU_SIZES)  # its encoder's sizes and points (the *_hidden unused)
     hidden: int = 128                # the MLP's 2 hidden layers on the embedding
     xyz_scale: float = 10.0          # the encoder's xyz (and radii) times this: decimetres (not SPEC: in metres the
-                                     # net did not fit its 285 training samples, train AUC 0.65 vs 0.95 at epoch 40)
+                                     # net did not fit 285 training samples in 60 epochs; here train AUC 0.95 in 40)
     threshold: float = 0.9           # the grasp phase starts when the probability exceeds it (SPEC 0.9)
     val_share: float = 0.25          # share of the scenes held out for validation (none with one scene)
     lr: float = 1e-3                 # Adam learning rate (not SPEC)
