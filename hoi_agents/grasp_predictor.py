@@ -5,11 +5,11 @@ end-effector pose succeeds; the grasp starts when its probability exceeds the th
 Model: its own PointNet++ (:func:`hoi_agents.handover_models.encoder`, the run's ``net`` sizes) on the
 observation's ``points`` (evenly subsampled, :func:`hoi_agents.handover_models.subsample_points`),
 then an MLP 2 × ``hidden`` (ReLU) → one logit; the encoder sees xyz in decimetres (``xyz_scale``
-10, the radii scaled with them: in metres, under the per-point LayerNorm, the centimetre offsets that
-decide a grasp hardly registered and the net did not even fit its training set). Its own encoder, not the actor's: it is trained offline
-on its own data (:mod:`hoi_agents.grasp_data`), once, and serves any actor (stage 1, stage 2, the
-baselines) without being retrained when the actor's encoder changes; the cost is a second encoder
-forward per step.
+10, the radii scaled with them: in metres, under the per-point LayerNorm, the centimetre offsets
+that decide a grasp hardly registered and the net did not even fit its training set). Its own
+encoder, not the actor's: it is trained offline on its own data (:mod:`hoi_agents.grasp_data`),
+once, and serves any actor (stage 1, stage 2, the baselines) without being retrained when the
+actor's encoder changes; the cost is a second encoder forward per step.
 
 :class:`GraspPredictor` is the callable a policy or the env uses: ``predictor(obs) -> probability``
 (``HandoverEnv(auto_grasp=True, grasp_predictor=predictor)``) and ``predictor.fires(obs)``;

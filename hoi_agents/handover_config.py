@@ -110,7 +110,7 @@ class Stage2Params:
     explore_ratio: float = 0.5       # share of the student's episodes (RL, unlabelled); the others the teacher's,
                                      # labelled with its actions (not SPEC: GA-DDPG's ratio, as stage 1)
     bc_weight: float = 0.8           # lambda of stage 2's actor loss (SPEC: the RL term 0.2)
-    grasp: str = "expert"            # the grasp decision of both: expert, or a grasp-predictor checkpoint (or run folder)
+    grasp: str = "expert"            # the grasp decision of both: expert, or a grasp-predictor run (or its checkpoint)
     max_steps: int = 50              # steps before an episode is cut (truncated; not SPEC: the human moves for
                                      # 2-4 s, 13-27 steps, then the approach takes 5-15)
 

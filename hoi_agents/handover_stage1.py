@@ -83,7 +83,7 @@ class Stage1Collector:
             next_obs, reward, terminated, truncated, info = grasp_and_retreat(env) if grasp else env.step(action)
             truncated = truncated or (not terminated and step == p.max_steps - 1)
             rows.append(transition(observation_td(obs, points), action, label, goal,
-                                    observation_td(next_obs, points), reward, terminated, truncated))
+                                   observation_td(next_obs, points), reward, terminated, truncated))
             if terminated or truncated:
                 break
             obs = next_obs
@@ -100,7 +100,7 @@ def _local_pose(env: HandoverEnv, pos: np.ndarray, quat: np.ndarray) -> np.ndarr
 
 
 def transition(obs: TensorDict, action: np.ndarray, label: np.ndarray | None, goal: np.ndarray | None,
-                next_obs: TensorDict, reward: float, terminated: bool, truncated: bool) -> TensorDict:
+               next_obs: TensorDict, reward: float, terminated: bool, truncated: bool) -> TensorDict:
     """One transition (batch size []) in the module docstring's layout."""
     next_td = next_obs.update({"reward": torch.tensor([float(reward)]), "done": _flag(terminated or truncated),
                                "terminated": _flag(terminated), "truncated": _flag(truncated)})
