@@ -216,7 +216,7 @@ class GraspDataParams:
 
     poses_per_scene: int = 40        # noisy standoff poses drawn per scene (unreachable ones are dropped)
     pos_noise: float = 0.005         # Gaussian std of the position offset per axis (not SPEC: at the expert's own
-                                     # tolerances, 0.01 m and 0.1 rad, 16% of the labels were positive; here 32%)
+                                     # tolerances, 0.01 m / 0.1 rad, a sixth of the labels were positive; here a third)
     rot_noise: float = 0.05          # Gaussian std of the rotation vector per axis, end-effector frame (not SPEC)
     noise_scales: tuple[float, ...] = (1.0, 4.0)  # each pose's noise is scaled by one of these, drawn uniformly:
                                      # near the standoff and farther (the predictor is asked on the whole approach)

@@ -154,3 +154,6 @@ def test_cli_trains_the_predictor(tmp_path, capsys):
               "--net.fc-widths", "16", "--hidden", "8", "--quiet"])
     assert "trained to iteration 1" in capsys.readouterr().out
     assert load_grasp_predictor(run / "checkpoint.pt").net.head[-1].in_features == 8
+    with pytest.raises(SystemExit) as info:  # every field's comment is its help
+        cli.main(["train", "handover", "--algo", "grasp-predictor", "--help"])
+    assert info.value.code == 0 and "--data.noise-scales" in capsys.readouterr().out
