@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
+from tensordict import TensorDict
 from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import MLP, Actor, ValueOperator
@@ -50,11 +51,18 @@ def subsample_points(points: torch.Tensor, n: int) -> torch.Tensor:
     return points[..., torch.arange(n) * total // n, :]
 
 
-def encoder(sizes: NetSizes, channels: int) -> PointNet2Encoder:
-    """A PointNet++ of ``sizes`` on clouds of ``channels`` per point."""
+def observation_td(obs: dict, points: int) -> TensorDict:
+    """An env observation as the networks' input (batch size []): ``points`` (points, 5), evenly
+    subsampled from the env's 1,024 (:func:`subsample_points`), and the proprioception keys, float32."""
+    out = {POINTS: subsample_points(torch.as_tensor(obs[POINTS]), points)}
+    return TensorDict({**out, **{k: torch.as_tensor(obs[k]) for k in PROPRIO_KEYS}}, [])
+
+
+def encoder(sizes: NetSizes, channels: int, xyz_scale: float = 1.0) -> PointNet2Encoder:
+    """A PointNet++ of ``sizes`` on clouds of ``channels`` per point (xyz times ``xyz_scale`` inside)."""
     return PointNet2Encoder(channels, (sizes.sa1_centres, sizes.sa1_radius, sizes.sa1_samples, sizes.sa1_widths),
                             (sizes.sa2_centres, sizes.sa2_radius, sizes.sa2_samples, sizes.sa2_widths),
-                            sizes.sa3_widths, sizes.fc_widths)
+                            sizes.sa3_widths, sizes.fc_widths, xyz_scale)
 
 
 def goal_pose(raw: torch.Tensor) -> torch.Tensor:

@@ -5,8 +5,8 @@ Each episode, drawn from its own generator: a scene; expert or RL (``explore_rat
 random arm start (``random_start``: :class:`hoi_gym.envs.handover_starts.ArmStartSampler`, 0.2–0.5 m
 from the object looking at it; home when none is found). Every step the expert is asked
 (:meth:`HandoverExpert.act`) and its grasp decision starts the grasp phase
-(:func:`hoi_gym.envs.handover.grasp_and_retreat`) whoever drives — the learned grasp predictor is a
-later part of issue 15.
+(:func:`hoi_gym.envs.handover.grasp_and_retreat`) whoever drives (the learned grasp predictor,
+:mod:`hoi_agents.grasp_predictor`, is trained offline and serves at evaluation and in stage 2).
 - expert episode: the expert's action is executed, with DART noise on the first ``dart_steps``
   steps; the clean action is the label;
 - RL episode: the expert drives (and labels) the first ``expert_steps_min..max`` steps, then the
@@ -32,8 +32,8 @@ import torch
 from tensordict import TensorDict
 
 from hoi_agents.handover_config import Stage1Params
-from hoi_agents.handover_models import ACTION
-from hoi_agents.handover_policy import ActorPolicy, observation_td
+from hoi_agents.handover_models import ACTION, observation_td
+from hoi_agents.handover_policy import ActorPolicy
 from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_GOAL, EXPERT_MASK, GOAL_MASK
 from hoi_gym import frames
 from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat
@@ -82,8 +82,8 @@ class Stage1Collector:
                 label = expert.label(env) if relabel else None
             next_obs, reward, terminated, truncated, info = grasp_and_retreat(env) if grasp else env.step(action)
             truncated = truncated or (not terminated and step == p.max_steps - 1)
-            rows.append(_transition(observation_td(obs, points), action, label, goal,
-                                    observation_td(next_obs, points), reward, terminated, truncated))
+            rows.append(transition(observation_td(obs, points), action, label, goal,
+                                   observation_td(next_obs, points), reward, terminated, truncated))
             if terminated or truncated:
                 break
             obs = next_obs
@@ -99,8 +99,8 @@ def _local_pose(env: HandoverEnv, pos: np.ndarray, quat: np.ndarray) -> np.ndarr
     return np.concatenate([frames.to_local(pos, ee_pos, ee_quat), frames.relative_quat(ee_quat, quat)])
 
 
-def _transition(obs: TensorDict, action: np.ndarray, label: np.ndarray | None, goal: np.ndarray | None,
-                next_obs: TensorDict, reward: float, terminated: bool, truncated: bool) -> TensorDict:
+def transition(obs: TensorDict, action: np.ndarray, label: np.ndarray | None, goal: np.ndarray | None,
+               next_obs: TensorDict, reward: float, terminated: bool, truncated: bool) -> TensorDict:
     """One transition (batch size []) in the module docstring's layout."""
     next_td = next_obs.update({"reward": torch.tensor([float(reward)]), "done": _flag(terminated or truncated),
                                "terminated": _flag(terminated), "truncated": _flag(truncated)})
