@@ -29,7 +29,7 @@ from hoi_agents import checkpoint, registry
 from hoi_agents.config import DGraspTask, TrainConfig, to_dict
 from hoi_agents.envs import make_batched_env, make_env
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
-from hoi_agents.run_folder import PROGRESS, RunFolder
+from hoi_agents.run_folder import RunFolder
 
 LR_BOUNDS = (1e-5, 1e-2)  # the reference schedule's limits
 
@@ -191,43 +191,23 @@ class PPOTrainer(RunFolder):
     # ------------------------------------------------------------------ loop
 
     def train(self, progress: bool = True) -> list[dict]:
-        """Run to ``cfg.iterations``; returns the rows written to progress.csv this call."""
-        from tqdm import tqdm
-        from torch.utils.tensorboard import SummaryWriter
+        """Run to ``cfg.iterations`` (``RunFolder.iterate``); returns the rows written to progress.csv this call."""
+        return self.iterate("PPO iterations", progress,
+                            lambda row: {"ret": f"{row['episode_return']:.1f}", "fps": f"{row['fps']:.0f}"})
 
-        cfg = self.cfg
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        checkpoint.truncate_progress(self.run_dir / PROGRESS, self.iteration)
-        writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)
-        rows = []
-        bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="PPO iterations", disable=not progress)
-        try:
-            while self.iteration < cfg.iterations:
-                t0 = time.perf_counter()
-                data = self.collect()
-                t1 = time.perf_counter()
-                stats = episode_stats(data)  # before the update scales the rewards
-                logs = self.update(data)
-                t2 = time.perf_counter()
-                self.frames += data.numel()
-                self.iteration += 1
-                row = {"iteration": self.iteration, "frames": self.frames, **stats, **logs,
-                       "std": self._std(),
-                       "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0),
-                       "eval_success": self.evaluate_success() if self._eval_due() else float("nan")}
-                rows.append(row)
-                checkpoint.append_progress(self.run_dir / PROGRESS, row)
-                for k, v in row.items():
-                    if k != "iteration":
-                        writer.add_scalar(k, v, self.iteration)
-                bar.update(1)
-                bar.set_postfix(ret=f"{row['episode_return']:.1f}", fps=f"{row['fps']:.0f}")
-                if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
-                    self.save()
-        finally:
-            bar.close()
-            writer.close()
-        return rows
+    def step(self) -> dict:
+        """One iteration: a batch, the update, the success evaluation when due; returns its row."""
+        t0 = time.perf_counter()
+        data = self.collect()
+        t1 = time.perf_counter()
+        stats = episode_stats(data)  # before the update scales the rewards
+        logs = self.update(data)
+        t2 = time.perf_counter()
+        self.frames += data.numel()
+        self.iteration += 1
+        return {"iteration": self.iteration, "frames": self.frames, **stats, **logs, "std": self._std(),
+                "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0),
+                "eval_success": self.evaluate_success() if self._eval_due() else float("nan")}
 
     def _eval_due(self) -> bool:
         """Whether this iteration evaluates (every ``eval_every``, and the last; D-Grasp tasks only)."""

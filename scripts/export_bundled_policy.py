@@ -22,8 +22,7 @@ import torchrl
 from hoi_agents import checkpoint
 from hoi_agents.plot import plot_progress, read_progress
 from hoi_agents.policy import BUNDLED, export_policy
-from hoi_agents.ppo import PROGRESS
-from hoi_agents.run_folder import CHECKPOINT
+from hoi_agents.run_folder import CHECKPOINT, PROGRESS
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ROOT / "hoi_agents" / "policies"

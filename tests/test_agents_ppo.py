@@ -19,8 +19,8 @@ from hoi_agents.config import PRESETS, DGraspTask, PPOConfig, TrainConfig, from_
 from hoi_agents.envs import make_env
 from hoi_agents.models import RunningNorm, make_agent
 from hoi_agents.policy import bundled_policy_path, export_policy, load_policy
-from hoi_agents.ppo import PROGRESS, PPOTrainer, adapt_lr
-from hoi_agents.run_folder import CHECKPOINT
+from hoi_agents.ppo import PPOTrainer, adapt_lr
+from hoi_agents.run_folder import CHECKPOINT, PROGRESS
 
 MUG = ("ycb/025_mug",)
 
