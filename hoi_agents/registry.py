@@ -115,11 +115,9 @@ register_task(Task(
                evaluate.add_arguments, evaluate.prepare_args, evaluate.run_args)))
 register_algorithm(Algorithm("ppo", "PPO, the D-Grasp reference's", TrainConfig,
                              "hoi_agents.ppo:PPOTrainer", PPO_PRESETS))
-register_algorithm(Algorithm("td3bc", "TD3 + BC, the handover agent (--stage 1: static human, the expert as teacher; "
-                             "--stage 2 --init RUN: simultaneous, stage 1's actor as teacher)",
+register_algorithm(Algorithm("td3bc", "TD3 + BC, the handover agent's (--stage 1, or 2 with --init RUN)",
                              TD3BCConfig, "hoi_agents.td3bc:TD3BCTrainer", PRESETS))
-register_algorithm(Algorithm("grasp-predictor", "the handover agent's grasp predictor, offline: BCE on noisy pre-grasp "
-                             "poses labelled by running the grasp phase", GraspPredictorConfig,
+register_algorithm(Algorithm("grasp-predictor", "the handover agent's grasp predictor (offline, BCE)", GraspPredictorConfig,
                              "hoi_agents.grasp_training:GraspPredictorTrainer"))
 register_task(Task(
     "handover", "human-to-robot handover", HandoverTask, (HandoverTask.GYM_ID,),

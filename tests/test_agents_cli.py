@@ -47,7 +47,7 @@ def leaves(cfg, prefix: str = "") -> list[str]:
 
 
 def help_lines(monkeypatch, capsys, argv: list[str], algorithm: str = "ppo") -> list[str]:
-    monkeypatch.setenv("COLUMNS", "400")  # no wrapped help
+    monkeypatch.setenv("COLUMNS", "2000")  # no wrapped help
     with pytest.raises(SystemExit):
         parser(algorithm).parse_args([*argv, "--help"])
     return capsys.readouterr().out.splitlines()
@@ -134,7 +134,7 @@ def test_a_registered_task_and_algorithm_get_their_subcommands_and_flags(monkeyp
     assert not any("--ppo." in l for l in lines)  # the flags are the chosen algorithm's
     for argv, message in ((["train", "nope"], "unknown task 'nope' for hoi train; registered: dgrasp, handover, toy"),
                           (["train", "toy", "--algo", "sac", "--run-dir", "x"],
-                           "unknown algorithm 'sac' (--algo); registered: ppo, td3bc, toyalgo"),
+                           "unknown algorithm 'sac' (--algo); registered: ppo, td3bc, grasp-predictor, toyalgo"),
                           (["eval", "toy"], "unknown task 'toy' for hoi eval; registered: dgrasp, handover")):  # no evaluation
         with pytest.raises(SystemExit) as info:
             main(argv)

@@ -108,7 +108,7 @@ def test_a_single_reference_must_be_wrapped_in_a_list(refs):
     ({"grasp_steps": 60.0}, TypeError, "grasp_steps must be an integer"),
     ({"window_s": 0.0}, ValueError, "window_s must be > 0"),
     ({"motion_wrist_kp": -500.0}, ValueError, "motion_wrist_kp must be > 0"),
-    ({"goal_range": "medium"}, ValueError, r"goal_range must be one of \('easy', 'hard'\)"),
+    ({"goal_range": "medium"}, ValueError, r"goal_range must be one of \('easy', 'hard', 'hold'\)"),
     ({"flat": "yes"}, TypeError, "flat must be True or False"),
     ({"static_grasp": 0}, TypeError, "static_grasp must be True or False"),
     ({"episode_steps": 100}, TypeError, "unexpected keyword argument 'episode_steps'"),  # its episodes: grasp + window
