@@ -44,6 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None,
                         help="output stem: <out>.json and <out>.md (default: out/handover_<policy>_<split>_<subset>)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--torch-threads", type=int, default=1,
+                        help="torch threads of a checkpoint's forward passes (default: 1; a PointNet++ forward took "
+                             "143 ms with 2 threads, 6 ms with 1, beside the simulation on 2 busy cores)")
 
 
 def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
@@ -61,8 +64,13 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
     else:
         from hoi_agents.handover_policy import load_actor_policy
 
+        import torch
+
         if not Path(args.policy).is_file():
             raise FileNotFoundError(f"--policy {args.policy}: neither {', '.join(POLICIES)} nor a checkpoint file")
+        if args.torch_threads < 1:
+            raise ValueError(f"--torch-threads must be positive, got {args.torch_threads}")
+        torch.set_num_threads(args.torch_threads)
         policy = load_actor_policy(args.policy, grasp=args.grasp)
         make, label = (lambda: policy), policy.name
     env_kwargs = {}

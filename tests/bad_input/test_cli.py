@@ -252,6 +252,8 @@ def test_eval_handover_checks_its_inputs_before_any_episode(tmp_path):
         ["eval", "handover", "--policy", "oracle"])
     (tmp_path / "not.pt").write_text("no checkpoint")
     assert "not a readable hoi-agents checkpoint" in error(["eval", "handover", "--policy", str(tmp_path / "not.pt")])
+    assert "--torch-threads must be positive, got 0" in error(
+        ["eval", "handover", "--policy", str(tmp_path / "not.pt"), "--torch-threads", "0"])
     assert "--scenes [40]: the s0 test subset has scenes 0-33" in error(["eval", "handover", "--scenes", "2", "40"])
     assert "--algo ppo does not train handover; its algorithms: td3bc" in error(
         ["train", "handover", "--algo", "ppo", "--run-dir", str(tmp_path)])
