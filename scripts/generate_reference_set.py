@@ -7,6 +7,9 @@ Work is spread over ``--workers`` processes and checkpointed per (object, hand) 
 chunk under ``--work``, so an interrupted run continues where it stopped.
 
     python scripts/generate_reference_set.py            # both hands, 20 train + 6 test each
+    python scripts/generate_reference_set.py --reachability-seeds 3 --work out/work3   # stricter selection
+
+A work folder holds the sets of one selection rule: start another rule in a fresh ``--work``.
 """
 
 from __future__ import annotations
@@ -31,13 +34,14 @@ CHUNK = 2  # references per generate() call: a run of rejected placements costs 
 SEEDS_PER_REFERENCE = 8  # seeds an (object, hand) may try per reference before it ends short
 
 
-def _job(name: str, side: str, n: int, out: Path, reachable: bool = True) -> str:
+def _job(name: str, side: str, n: int, out: Path, reach_seeds: int = 1) -> str:
     """Synthesize the references of one (object, hand) into ``out``, unless it exists; returns a
     note on the table-free fallback and on a short set. References come ``CHUNK`` at a time, each
     chunk from the next seed of the (object, hand) that yields one: on the table first, then
     without it, as the thesis does for labels with no notion of support (thin objects lying flat
     cannot be grasped on the table often enough); those record ``quality["table"] = 0``. With
-    ``reachable``, only references the scripted approach+close holds from their start count. A seed
+    ``reach_seeds`` > 0, only references the scripted approach+close holds from their start count
+    (``_chunk``). A seed
     that yields neither is skipped; after ``SEEDS_PER_REFERENCE * n`` seeds the set ends with what
     it has. Every finished chunk is saved at once (``extend_in_chunks``: ``<out>.partial.npz``, each
     reference recording its ``seed``), so a failure or a kill loses no finished chunk and a rerun
@@ -46,24 +50,25 @@ def _job(name: str, side: str, n: int, out: Path, reachable: bool = True) -> str
         return ""
     obj = load_object(name)
     refs, seeds = extend_in_chunks(out, n, zlib.crc32(f"{name}/{side}".encode()), SEEDS_PER_REFERENCE * n,
-                                   lambda k, seed: _chunk(obj, side, min(CHUNK, k), seed, reachable))
+                                   lambda k, seed: _chunk(obj, side, min(CHUNK, k), seed, reach_seeds))
     return set_notes(f"{name} ({side})", refs, n, seeds)
 
 
-def _chunk(obj, side: str, k: int, seed: int, reachable: bool = True) -> list | None:
+def _chunk(obj, side: str, k: int, seed: int, reach_seeds: int = 1) -> list | None:
     """Up to ``k`` references from ``seed``: on the table, and where that call falls short (its
     ShortfallWarning, silenced here: the next config or seed fills in) or the reachability filter
-    leaves none, the rest without it; with ``reachable`` only those the scripted approach+close
-    holds from their own start (issue 12's selection by reachability:
-    hoi_gym.evaluation.scripted_holds); None if none."""
+    leaves none, the rest without it; with ``reach_seeds`` = N > 0 only those the scripted
+    approach+close holds from more than half of N starts of their own (reset-noise seeds 0 .. N-1;
+    issue 12's selection by reachability: hoi_gym.evaluation.scripted_holds; N = 1, the default,
+    over-states reachability: results/NOTES.md); None if none."""
     refs = []
     for config in (None, GeneratorConfig(table=False)):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ShortfallWarning)
             found = generate(obj, side=side, n=k - len(refs), seed=seed, config=config)
         short = len(found) < k - len(refs)
-        if reachable:
-            found = [r for r in found if scripted_holds(r, asset=obj) > 0]
+        if reach_seeds:
+            found = [r for r in found if scripted_holds(r, seeds=tuple(range(reach_seeds)), asset=obj) > 0.5]
         refs += found
         if refs and not short:
             break
@@ -77,16 +82,21 @@ def main() -> None:
     parser.add_argument("--test", type=int, default=6)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--work", type=Path, default=Path("out/reference_set_work"))
-    parser.add_argument("--no-reachability", dest="reachable", action="store_false",
+    parser.add_argument("--reachability-seeds", type=int, default=1,
+                        help="keep a reference only if the scripted approach+close holds it from more than half "
+                             "of this many starts of its own (default 1: its seed-0 start)")
+    parser.add_argument("--no-reachability", dest="reachability_seeds", action="store_const", const=0,
                         help="keep references the scripted approach+close does not hold from their start")
     args = parser.parse_args()
+    if args.reachability_seeds < 0:
+        parser.error(f"--reachability-seeds must be 0 or positive, got {args.reachability_seeds}")
     args.work.mkdir(parents=True, exist_ok=True)
     names = list_objects("ycb")
     n = args.train + args.test
     parts = {(name, side): args.work / f"{name.replace('/', '_')}_{side}_n{n}.npz"
              for side in args.sides for name in names}
     with ProcessPoolExecutor(args.workers) as pool:
-        futures = [pool.submit(_job, name, side, n, path, args.reachable) for (name, side), path in parts.items()]
+        futures = [pool.submit(_job, name, side, n, path, args.reachability_seeds) for (name, side), path in parts.items()]
         notes = [f.result() for f in tqdm(as_completed(futures), total=len(futures), desc="objects x hands")]
     for note in filter(None, notes):
         print(note)

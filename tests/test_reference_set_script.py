@@ -24,7 +24,7 @@ def script(monkeypatch):
     base = zlib.crc32(f"{NAME}/right".encode())
     module.fail, module.kill, module.calls = set(), set(), []
 
-    def fake_chunk(obj, side, k, seed, reachable=True):
+    def fake_chunk(obj, side, k, seed, reach_seeds=1):
         module.calls.append(seed - base)
         if seed - base in module.kill:
             raise KeyboardInterrupt
@@ -63,9 +63,16 @@ def test_chunks_keep_only_references_the_scripted_controller_holds(monkeypatch):
     spec.loader.exec_module(module)
     bowl, brick = pinned.bowl(), pinned.chef_can()  # held from its start (test_evaluation), not held
     monkeypatch.setattr(module, "generate", lambda obj, side, n, seed, config=None: [bowl, brick][:n])
-    monkeypatch.setattr(module, "scripted_holds", lambda ref, asset=None: float(ref is bowl))
-    assert module._chunk(None, "right", 2, 0) == [bowl]
-    assert module._chunk(None, "right", 2, 0, reachable=False) == [bowl, brick]
+    asked = []
+
+    def holds(ref, seeds=(0,), asset=None):  # the bowl from 2 of 3 starts, the brick from 1 of 3
+        asked.append(seeds)
+        return (2 / 3 if ref is bowl else 1 / 3) if len(seeds) == 3 else float(ref is bowl)
+
+    monkeypatch.setattr(module, "scripted_holds", holds)
+    assert module._chunk(None, "right", 2, 0) == [bowl] and asked == [(0,), (0,)]
+    assert module._chunk(None, "right", 2, 0, reach_seeds=0) == [bowl, brick]
+    assert module._chunk(None, "right", 2, 0, reach_seeds=3) == [bowl] and asked[-1] == (0, 1, 2)  # a majority
 
 
 def test_a_short_table_chunk_falls_through_to_the_table_free_call(monkeypatch, recwarn):
@@ -91,9 +98,9 @@ def test_a_short_table_chunk_falls_through_to_the_table_free_call(monkeypatch, r
         return refs
 
     monkeypatch.setattr(module, "generate", fake_generate)
-    assert module._chunk(None, "right", 2, 0, reachable=False) == [stock[0], stock[2]]
+    assert module._chunk(None, "right", 2, 0, reach_seeds=0) == [stock[0], stock[2]]
     assert calls == [(True, 2), (False, 1)] and not recwarn.list
     found[True], calls[:] = 2, []
-    assert module._chunk(None, "right", 2, 0, reachable=False) == stock[:2] and calls == [(True, 2)]
+    assert module._chunk(None, "right", 2, 0, reach_seeds=0) == stock[:2] and calls == [(True, 2)]
     found[True] = found[False] = 0
-    assert module._chunk(None, "right", 2, 0, reachable=False) is None and not recwarn.list
+    assert module._chunk(None, "right", 2, 0, reach_seeds=0) is None and not recwarn.list
