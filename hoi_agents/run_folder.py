@@ -52,9 +52,6 @@ class RunFolder:
         """The run's checkpoint file."""
         return self.run_dir / CHECKPOINT
 
-    def close(self) -> None:
-        raise NotImplementedError
-
     def iterate(self, desc: str, progress: bool = True, postfix: Callable[[dict], dict] | None = None) -> list[dict]:
         """Run ``self.step()`` (one iteration: returns its row, advances ``self.iteration``) until
         ``self.cfg.iterations``: each row appended to progress.csv (rows after a resumed checkpoint's
