@@ -120,10 +120,12 @@ class PPOConfig:
     epochs: int = 4                        # passes over each batch
     minibatches: int = 4                   # minibatches per epoch
     lr: float = 5e-4                       # initial Adam learning rate (> 0)
+    lr_schedule: str = "adaptive"          # 'adaptive': the reference's adaptive-KL schedule; 'fixed': lr throughout
     desired_kl: float = 0.01               # adaptive-KL learning-rate schedule target
     gamma: float = 0.996                   # discount, in (0, 1]
     lmbda: float = 0.95                    # GAE lambda, in [0, 1]
     clip: float = 0.2                      # PPO ratio clip, also the value clip (> 0)
+    clip_value: bool = True                # clip the value update to ±clip around the batch's values (reference)
     value_coef: float = 0.5                # weight of the value loss
     entropy_coef: float = 0.0              # weight of the entropy bonus (0: none)
     max_grad_norm: float = 0.5             # gradient-norm clip
@@ -186,10 +188,12 @@ _CHECKS = (
     ("ppo.epochs", lambda c: c.ppo.epochs > 0, "must be positive"),
     ("ppo.minibatches", lambda c: 0 < c.ppo.minibatches <= c.frames_per_batch, "must be positive and at most the frames per batch"),
     ("ppo.lr", lambda c: 0 < c.ppo.lr, "must be positive"),
+    ("ppo.lr_schedule", lambda c: c.ppo.lr_schedule in ("adaptive", "fixed"), "must be adaptive or fixed"),
     ("ppo.desired_kl", lambda c: c.ppo.desired_kl > 0, "must be positive"),
     ("ppo.gamma", lambda c: 0 < c.ppo.gamma <= 1, "must be in (0, 1]"),
     ("ppo.lmbda", lambda c: 0 <= c.ppo.lmbda <= 1, "must be in [0, 1]"),
     ("ppo.clip", lambda c: c.ppo.clip > 0, "must be positive"),
+    ("ppo.clip_value", lambda c: isinstance(c.ppo.clip_value, bool), "must be true or false"),
     ("ppo.value_coef", lambda c: c.ppo.value_coef >= 0, "must be 0 or positive"),
     ("ppo.entropy_coef", lambda c: c.ppo.entropy_coef >= 0, "must be 0 or positive"),
     ("ppo.max_grad_norm", lambda c: c.ppo.max_grad_norm > 0, "must be positive"),

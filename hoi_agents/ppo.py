@@ -4,7 +4,7 @@ Collection: ``Collector`` (one process) or ``MultiSyncCollector`` (``workers`` p
 holding ``envs_per_worker`` envs; a batch is ``steps_per_env`` frames per env (one whole 195-step
 episode by default, as the reference's 195 steps per update). Learning: ``GAE`` and ``ClipPPOLoss``
 (value clipping, per-minibatch advantage normalization), Adam with grad-norm clipping and the
-reference's adaptive-KL learning-rate schedule on the loss' approximate KL.
+reference's adaptive-KL learning-rate schedule on the loss' approximate KL (or a fixed rate).
 
 Determinism and resume: every iteration starts by re-seeding the collector (envs and the workers'
 sampling RNG) from (seed, iteration) and shuffles minibatches with a generator seeded the same way,
@@ -77,7 +77,7 @@ class PPOTrainer(RunFolder):
         p = cfg.ppo
         self.loss = ClipPPOLoss(self.actor, self.critic, clip_epsilon=p.clip, entropy_bonus=p.entropy_coef > 0,
                                 entropy_coeff=p.entropy_coef, critic_coeff=p.value_coef, loss_critic_type="l2",
-                                normalize_advantage=True, clip_value=p.clip)
+                                normalize_advantage=True, clip_value=p.clip if p.clip_value else None)
         self.gae = GAE(gamma=p.gamma, lmbda=p.lmbda, value_network=self.critic, average_gae=False)
         self.lr = p.lr
         self.optim = torch.optim.Adam(self.loss.parameters(), lr=self.lr)
@@ -176,7 +176,8 @@ class PPOTrainer(RunFolder):
                 total.backward()
                 torch.nn.utils.clip_grad_norm_(params, p.max_grad_norm)
                 kl = float(out["kl_approx"].detach())
-                self.lr = adapt_lr(self.lr, kl, p.desired_kl)
+                if p.lr_schedule == "adaptive":
+                    self.lr = adapt_lr(self.lr, kl, p.desired_kl)
                 for group in self.optim.param_groups:
                     group["lr"] = self.lr
                 self.optim.step()
