@@ -75,6 +75,15 @@ def _chunk(obj, side: str, k: int, seed: int, reach_seeds: int = 1) -> list | No
     return refs or None
 
 
+def train_count(k: int, train: int, test: int) -> int:
+    """How many of an (object, hand)'s ``k`` references go to train when ``train`` + ``test`` were
+    asked for: ``train`` of a full set; a short set keeps the test share (at least one test
+    reference from two on), so that no object is missing from the test split."""
+    if k >= train + test:
+        return train
+    return k - (max(1, round(k * test / (train + test))) if k >= 2 else 0)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sides", nargs="+", default=["right", "left"])
@@ -107,7 +116,7 @@ def main() -> None:
                 continue
             chunk = load_references(parts[name, side])
             refs += chunk
-            train = min(args.train, len(chunk))  # a short set fills its train split first
+            train = train_count(len(chunk), args.train, args.test)
             splits += ["train"] * train + ["test"] * (len(chunk) - train)
         with resources.as_file(reference_set_file("ycb", side)) as path:
             save_references(path, refs, splits=splits)

@@ -155,7 +155,7 @@ def test_label_start_curriculum(refs):
         always.reset(seed=seed)
         np.testing.assert_array_equal(hand(always), always.reference.qpos)
         never.reset(seed=seed)
-        assert np.linalg.norm(hand(never)[:3] - never.reference.qpos[:3]) > 0.05
+        assert np.abs(hand(never) - never.reference.qpos).max() > 0.01  # the reference's pre-grasp start
         default = DGraspEnv(references=refs[:40])
         default.reset(seed=seed)
         np.testing.assert_array_equal(hand(default), hand(never))

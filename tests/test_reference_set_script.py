@@ -104,3 +104,10 @@ def test_a_short_table_chunk_falls_through_to_the_table_free_call(monkeypatch, r
     assert module._chunk(None, "right", 2, 0, reach_seeds=0) == stock[:2] and calls == [(True, 2)]
     found[True] = found[False] = 0
     assert module._chunk(None, "right", 2, 0, reach_seeds=0) is None and not recwarn.list
+
+
+def test_a_short_set_keeps_its_share_of_test_references(script):
+    """A full set splits as asked; a short one keeps the test share, so no object misses the test split."""
+    assert script.train_count(26, 20, 6) == 20 and script.train_count(30, 20, 6) == 20
+    assert script.train_count(8, 20, 6) == 6  # the left power drill's 8: 6 train, 2 test
+    assert script.train_count(2, 20, 6) == 1 and script.train_count(1, 20, 6) == 1

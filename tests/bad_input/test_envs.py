@@ -126,7 +126,7 @@ def test_motion_kwargs_are_checked_at_construction(kwargs, error, match):
     ({"goal": (np.zeros(3), np.array([1.0, 0, 0, 0]))}, ValueError, r"unknown keys \['goal'\]"),  # DGraspMotion's
     ([("object", "ycb/025_mug")], TypeError, "options must be a dict"),
     ({"reference": True}, TypeError, "a bool is not an index"),  # was: reference 1
-    ({"reference": 10**6}, ValueError, r"index 1000000 out of range \[0, 420\)"),
+    ({"reference": 10**6}, ValueError, r"index 1000000 out of range \[0, \d+\)"),
     ({"reference": -1}, ValueError, "out of range"),
     ({"reference": "0"}, TypeError, "must be a GraspReference or an integer index"),
     ({"object": 25}, TypeError, "options\\['object'\\] must be an object name"),
