@@ -1,9 +1,11 @@
-"""Typed training configuration: the task's env, the PPO hyper-parameters and the run.
+"""Typed training configuration: the task's env, the PPO and TD3 hyper-parameters and the runs.
 
 The env part is the env family's own config, ``hoi_gym.envs.dgrasp_config.DGraspConfig`` (its fields,
 defaults and checks, not restated here), extended by the agent's selectors in ``DGraspTask``.
-Defaults are the D-Grasp reference values (SPEC §1, "PPO (reference)"); every field is a flag of
-``hoi train`` (``hoi train dgrasp --ppo.lr 3e-4 --env.side left ...``, see ``hoi_agents.cli``).
+PPO's defaults (``TrainConfig``) are the D-Grasp reference values (SPEC §1, "PPO (reference)");
+TD3's (``TD3RunConfig``, ``hoi train dgrasp --algo td3``) are Fujimoto et al.'s, with the noise
+scaled to small residual actions. Every field is a flag of ``hoi train`` (``hoi train dgrasp
+--ppo.lr 3e-4 --env.side left ...``, ``--td3.noise ou``, see ``hoi_agents.cli``).
 """
 
 from __future__ import annotations
@@ -158,30 +160,42 @@ class TrainConfig:
     def validate(self, spell: Callable[[str], str] = str) -> None:
         """ValueError naming every run and PPO field outside its domain as ``spell(dotted name)``
         (default: the name; the CLI: its flag), then the env's checks (ValueError / TypeError)."""
-        bad = [f"{spell(name)} {message}, got {get(self, name)!r}" for name, ok, message in _CHECKS if not ok(self)]
-        if bad:
-            raise ValueError("; ".join(bad))
-        self.env.validate(lambda name: spell(f"env.{name}"))
-        if isinstance(self.env, DGraspTask) and self.env.stratified and not self.env.gym_id:
-            labels, envs = len(self.env.references(self.env.split)), self.envs_per_worker * self.workers
-            if envs % labels:
-                raise ValueError(f"{spell('env.stratified')} puts every label in the same number of envs: the "
-                                 f"{envs} envs ({spell('workers')} x {spell('envs_per_worker')}) must be a multiple "
-                                 f"of the {labels} labels, e.g. {spell('envs_per_worker')} "
-                                 f"{labels // math.gcd(labels, self.workers)}")
+        validate_run(self, _CHECKS, spell)
 
 
-# (field, test, message) for the run's and PPO's values with an obvious domain (the env's: its config's validate)
-_CHECKS = (
+def validate_run(cfg: Any, run_checks: tuple, spell: Callable[[str], str]) -> None:
+    """The checks of a D-Grasp run config ``cfg`` (TrainConfig, TD3RunConfig): ValueError naming
+    every field of ``run_checks`` outside its domain, then the env's checks, then that a stratified
+    run's envs split evenly over the labels."""
+    bad = [f"{spell(name)} {message}, got {get(cfg, name)!r}" for name, ok, message in run_checks if not ok(cfg)]
+    if bad:
+        raise ValueError("; ".join(bad))
+    cfg.env.validate(lambda name: spell(f"env.{name}"))
+    if isinstance(cfg.env, DGraspTask) and cfg.env.stratified and not cfg.env.gym_id:
+        labels, envs = len(cfg.env.references(cfg.env.split)), cfg.envs_per_worker * cfg.workers
+        if envs % labels:
+            raise ValueError(f"{spell('env.stratified')} puts every label in the same number of envs: the "
+                             f"{envs} envs ({spell('workers')} x {spell('envs_per_worker')}) must be a multiple "
+                             f"of the {labels} labels, e.g. {spell('envs_per_worker')} "
+                             f"{labels // math.gcd(labels, cfg.workers)}")
+
+
+# (field, test, message) for the values of a run's layout with an obvious domain (PPO's and TD3's runs)
+_RUN_CHECKS = (
     ("iterations", lambda c: c.iterations > 0, "must be positive"),
     ("steps_per_env", lambda c: c.steps_per_env > 0, "must be positive"),
     ("envs_per_worker", lambda c: c.envs_per_worker > 0, "must be positive"),
     ("workers", lambda c: c.workers > 0, "must be positive"),
-    ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
     ("torch_threads", lambda c: c.torch_threads > 0, "must be positive"),
     ("checkpoint_every", lambda c: c.checkpoint_every > 0, "must be positive"),
     ("eval_every", lambda c: c.eval_every >= 0, "must be 0 (no evaluation) or positive"),
     ("eval_references", lambda c: c.eval_references > 0, "must be positive"),
+)
+
+# the same for PPO's run and PPO (the env's: its config's validate)
+_CHECKS = (
+    *_RUN_CHECKS,
+    ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
     ("ppo.hidden", lambda c: len(c.ppo.hidden) > 0 and min(c.ppo.hidden) > 0, "needs one or more positive layer sizes"),
     ("ppo.init_std", lambda c: c.ppo.init_std > 0, "must be positive"),
     ("ppo.min_std", lambda c: 0 < c.ppo.min_std <= c.ppo.init_std, "must be positive and at most ppo.init_std"),
@@ -201,6 +215,84 @@ _CHECKS = (
     ("ppo.reward_scale", lambda c: c.ppo.reward_scale > 0, "must be positive"),
 )
 
+
+
+@dataclass(frozen=True)
+class TD3Config:
+    """TD3 hyper-parameters (Fujimoto et al. 2018's, the noise scaled to small residual actions), and
+    TD3+BC's actor loss (Fujimoto & Gu 2021) with ``bc_weight`` > 0."""
+
+    hidden: tuple[int, ...] = (256, 256)   # MLP of the actor and of each of the twin critics, ReLU
+    actor_lr: float = 3e-4                 # Adam learning rate of the actor (> 0)
+    critic_lr: float = 3e-4                # Adam learning rate of the critics (> 0)
+    gamma: float = 0.99                    # discount, in (0, 1]
+    tau: float = 0.005                     # soft target update per actor step, in (0, 1]
+    policy_delay: int = 2                  # critic updates per actor update and target update
+    noise: str = "gaussian"                # exploration noise on the actor's action: 'gaussian' (white) or 'ou'
+                                           # (Ornstein-Uhlenbeck: time-correlated, restarting at 0 each episode)
+    noise_std: float = 0.03                # its std in action units (OU: the stationary std)
+    ou_theta: float = 0.15                 # OU mean reversion per step, in (0, 1]: correlated over ~1/theta steps
+    target_noise: float = 0.02             # TD3's target-policy smoothing noise std, action units
+    target_noise_clip: float = 0.05        # its clip, action units
+    batch_size: int = 256                  # transitions per update
+    buffer_size: int = 100_000             # replay capacity in transitions (allocated on the first frames)
+    learning_starts: int = 2_000           # frames in the buffer before the first update (at least batch_size)
+    updates_per_frame: float = 0.25        # updates per collected frame (update-to-data ratio)
+    reward_scale: float = 1.0              # rewards are multiplied by this for learning (logs stay unscaled)
+    obs_clip: float = 10.0                 # observations are normalized by running stats, then clipped
+    bc_weight: float = 0.0                 # alpha: 0 plain TD3; > 0 TD3+BC, actor loss -alpha Q / mean|Q| + mean(a^2):
+                                           # a pull towards zero action, the base controller's (none: towards 0)
+
+
+@dataclass
+class TD3RunConfig:
+    """One TD3 run of a D-Grasp task: the task's env, TD3, collection layout, length, seed, output.
+    An iteration collects ``steps_per_env`` frames per env into the replay buffer, then updates."""
+
+    env: DGraspTask = field(default_factory=DGraspTask)  # the task's env config (hoi_agents.registry)
+    td3: TD3Config = field(default_factory=TD3Config)
+    iterations: int = 100             # train until this many iterations (on --resume: the new total)
+    steps_per_env: int = 195          # frames per env per iteration, collected before its updates
+    envs_per_worker: int = 8          # envs stepped in each collector process
+    workers: int = 2                  # collector processes (1: collect in the learner's process)
+    seed: int = 0                     # seeds the agent, the envs, each iteration's noise and batches
+    torch_threads: int = 1            # learner threads
+    checkpoint_every: int = 10        # iterations between checkpoints (with the replay buffer)
+    eval_every: int = 20              # iterations between success evaluations on the held-out slice (0: none)
+    eval_references: int = 12         # the slice: this many test references of the run's objects, evenly spread
+
+    @property
+    def frames_per_batch(self) -> int:
+        return self.steps_per_env * self.envs_per_worker * max(self.workers, 1)
+
+    def validate(self, spell: Callable[[str], str] = str) -> None:
+        """ValueError naming every run and TD3 field outside its domain as ``spell(dotted name)``,
+        then the env's checks (as ``TrainConfig.validate``)."""
+        validate_run(self, _TD3_CHECKS, spell)
+
+
+_TD3_CHECKS = (
+    *_RUN_CHECKS,
+    ("td3.hidden", lambda c: len(c.td3.hidden) > 0 and min(c.td3.hidden) > 0, "needs one or more positive layer sizes"),
+    ("td3.actor_lr", lambda c: c.td3.actor_lr > 0, "must be positive"),
+    ("td3.critic_lr", lambda c: c.td3.critic_lr > 0, "must be positive"),
+    ("td3.gamma", lambda c: 0 < c.td3.gamma <= 1, "must be in (0, 1]"),
+    ("td3.tau", lambda c: 0 < c.td3.tau <= 1, "must be in (0, 1]"),
+    ("td3.policy_delay", lambda c: c.td3.policy_delay > 0, "must be positive"),
+    ("td3.noise", lambda c: c.td3.noise in ("gaussian", "ou"), "must be gaussian or ou"),
+    ("td3.noise_std", lambda c: c.td3.noise_std >= 0, "must be 0 or positive"),
+    ("td3.ou_theta", lambda c: 0 < c.td3.ou_theta <= 1, "must be in (0, 1]"),
+    ("td3.target_noise", lambda c: c.td3.target_noise >= 0, "must be 0 or positive"),
+    ("td3.target_noise_clip", lambda c: c.td3.target_noise_clip >= 0, "must be 0 or positive"),
+    ("td3.batch_size", lambda c: c.td3.batch_size > 0, "must be positive"),
+    ("td3.buffer_size", lambda c: c.td3.buffer_size >= c.td3.batch_size, "must be at least td3.batch_size"),
+    ("td3.learning_starts", lambda c: c.td3.batch_size <= c.td3.learning_starts <= c.td3.buffer_size,
+     "must be at least td3.batch_size and at most td3.buffer_size"),
+    ("td3.updates_per_frame", lambda c: c.td3.updates_per_frame >= 0, "must be 0 or positive"),
+    ("td3.reward_scale", lambda c: c.td3.reward_scale > 0, "must be positive"),
+    ("td3.obs_clip", lambda c: c.td3.obs_clip > 0, "must be positive"),
+    ("td3.bc_weight", lambda c: c.td3.bc_weight >= 0, "must be 0 (plain TD3) or positive"),
+)
 
 def get(cfg: Any, name: str) -> Any:
     """The value of a dotted field name (``"ppo.gamma"``)."""
@@ -254,14 +346,19 @@ def from_dict(cls: type, values: dict) -> Any:
     return cls(**kwargs)
 
 
+def residual_env(env: DGraspTask) -> DGraspTask:
+    """The env of the residual recipes (not the thesis'): actions are residuals on the scripted
+    approach+close controller, on the success protocol's episode (60 grasp steps, the table drops,
+    the 5 s hold), so the return sees whether the grasp holds (mustard bottle, scripted: held ->
+    return 151, dropped -> -3311; on the grasp env 130 vs 67)."""
+    return dataclasses.replace(env, base_controller="approach_close", episode="motion", goal_range="hold")
+
+
 def _residual(cfg: TrainConfig) -> TrainConfig:
-    """The residual recipe (not the thesis'): actions are residuals on the scripted approach+close
-    controller, on the success protocol's episode (60 grasp steps, the table drops, the 5 s hold),
-    so the return sees whether the grasp holds (mustard bottle, scripted: held -> return 151,
-    dropped -> -3311; on the grasp env 130 vs 67), one whole episode per env and batch. The std
-    starts at 0.03, not 1.0: white noise on the finger actions shakes the scripted grasps loose
-    (held 0.60 of 20 mustard references without noise, 0.55 / 0.05 / 0.00 at std 0.03 / 0.1 / 0.3)."""
-    env = dataclasses.replace(cfg.env, base_controller="approach_close", episode="motion", goal_range="hold")
+    """PPO on ``residual_env``, one whole episode per env and batch. The std starts at 0.03, not
+    1.0: white noise on the finger actions shakes the scripted grasps loose (held 0.60 of 20
+    mustard references without noise, 0.55 / 0.05 / 0.00 at std 0.03 / 0.1 / 0.3)."""
+    env = residual_env(cfg.env)
     ppo = dataclasses.replace(cfg.ppo, init_std=0.03, min_std=0.01)
     return dataclasses.replace(cfg, env=env, ppo=ppo, steps_per_env=env.motion_steps())
 
@@ -272,3 +369,14 @@ PRESETS: dict[str, Callable[[TrainConfig], TrainConfig]] = {
     "reference": lambda cfg: dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, stratified=True)),
     "residual": _residual,
 }
+
+
+
+def _td3_residual(cfg: TD3RunConfig) -> TD3RunConfig:
+    """TD3 on ``residual_env``: one whole episode per env and iteration, the exploration noise
+    TD3Config's small default (0.03)."""
+    env = residual_env(cfg.env)
+    return dataclasses.replace(cfg, env=env, steps_per_env=env.motion_steps())
+
+# `hoi train dgrasp --algo td3 --preset NAME`
+TD3_PRESETS: dict[str, Callable[[TD3RunConfig], TD3RunConfig]] = {"residual": _td3_residual}

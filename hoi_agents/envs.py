@@ -5,7 +5,8 @@ A task config (``TrainConfig.env``, e.g. ``hoi_agents.config.DGraspTask``) names
 TorchRL's ``GymEnv`` does) and ``GymWrapper`` wraps it: ``GymEnv`` would take kwargs such as
 ``frame_skip`` as its own and repeat each action instead. Each collector worker holds a
 ``SerialEnv`` of ``envs_per_worker`` copies; a ``RewardSum`` transform adds the running episode
-return (``episode_reward``) for logging.
+return (``episode_reward``) for logging, an ``InitTracker`` (on request) the ``is_init`` flag of
+each episode's first step (what resets TorchRL's Ornstein-Uhlenbeck noise).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import functools
 
 import gymnasium
-from torchrl.envs import EnvBase, GymWrapper, RewardSum, SerialEnv, StepCounter, TransformedEnv
+from torchrl.envs import Compose, EnvBase, GymWrapper, InitTracker, RewardSum, SerialEnv, StepCounter, TransformedEnv
 
 
 def make_env(cfg, index: int | None = None) -> EnvBase:
@@ -23,8 +24,9 @@ def make_env(cfg, index: int | None = None) -> EnvBase:
     return TransformedEnv(GymWrapper(env), StepCounter())
 
 
-def make_batched_env(cfg, num_envs: int, first: int = 0) -> EnvBase:
+def make_batched_env(cfg, num_envs: int, first: int = 0, init_tracker: bool = False) -> EnvBase:
     """``num_envs`` envs stepped in one process, the run's envs ``first`` ... ``first + num_envs - 1``,
-    with the episode return tracked."""
+    with the episode return tracked (and ``is_init`` with ``init_tracker``)."""
     makers = [functools.partial(make_env, cfg, first + i) for i in range(num_envs)]
-    return TransformedEnv(SerialEnv(num_envs, makers), RewardSum())
+    transform = Compose(RewardSum(), InitTracker()) if init_tracker else RewardSum()
+    return TransformedEnv(SerialEnv(num_envs, makers), transform)

@@ -1,8 +1,13 @@
-"""Actor and critic of the D-Grasp PPO agent (SPEC §1 PPO defaults).
+"""Actors and critics of the D-Grasp agents.
 
-Actor: observation normalizer → MLP [128, 128] LeakyReLU → Gaussian mean, with a state-independent
-learned std (init 1.0, floored at 0.2). Critic: the same MLP shape → V(s). Orthogonal init: gain √2
-on hidden layers, 0.01 on the actor's output and 1.0 on the critic's (the reference's scales).
+PPO (SPEC §1 PPO defaults): observation normalizer → MLP [128, 128] LeakyReLU → Gaussian mean, with a
+state-independent learned std (init 1.0, floored at 0.2). Critic: the same MLP shape → V(s).
+Orthogonal init: gain √2 on hidden layers, 0.01 on the actor's output and 1.0 on the critic's (the
+reference's scales).
+
+TD3 (``make_td3_agent``): the same normalizer → MLP ReLU → tanh scaled to the action bounds, its
+last layer zero-initialized so that the untrained actor acts exactly 0 (under a base controller:
+the controller itself); twin critics MLP(normalized observation ‖ action) → Q(s, a).
 """
 
 from __future__ import annotations
@@ -14,9 +19,9 @@ from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule, Tens
 from torch import nn
 from torchrl.modules import MLP, IndependentNormal, ProbabilisticActor, ValueOperator
 
-from hoi_agents.config import PPOConfig
+from hoi_agents.config import PPOConfig, TD3Config
 
-OBS, OBS_NORM = "observation", "observation_norm"
+OBS, OBS_NORM, ACTION = "observation", "observation_norm", "action"
 
 
 class RunningNorm(nn.Module):
@@ -78,3 +83,33 @@ def make_agent(obs_dim: int, act_dim: int, cfg: PPOConfig) -> tuple[TensorDictMo
 
 def collection_policy(norm: TensorDictModule, actor: ProbabilisticActor) -> TensorDictSequential:
     return TensorDictSequential(norm, actor)
+
+
+class BoundedTanh(nn.Module):
+    """(..., A) → centre + width · tanh(x) (width: half the range) inside [low, high] (buffers: they checkpoint with the
+    actor); exactly 0 at x = 0 for symmetric bounds."""
+
+    def __init__(self, low: torch.Tensor, high: torch.Tensor):
+        super().__init__()
+        self.register_buffer("centre", (high + low) / 2)
+        self.register_buffer("width", (high - low) / 2)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.centre + self.width * torch.tanh(x)
+
+
+def make_td3_agent(obs_dim: int, low: torch.Tensor, high: torch.Tensor,
+                   cfg: TD3Config) -> tuple[TensorDictModule, TensorDictModule, list[ValueOperator]]:
+    """(normalizer "observation" → "observation_norm", deterministic actor "observation_norm" →
+    "action" (A,) in [low, high], twin critics ("observation_norm", "action") → "state_action_value"
+    (1,)). Without training the actor outputs exactly ``(low + high) / 2`` (0 for the envs' symmetric
+    bounds)."""
+    norm = TensorDictModule(RunningNorm(obs_dim, cfg.obs_clip), in_keys=[OBS], out_keys=[OBS_NORM])
+    net = MLP(in_features=obs_dim, out_features=low.shape[-1], num_cells=list(cfg.hidden), activation_class=nn.ReLU)
+    last = [m for m in net.modules() if isinstance(m, nn.Linear)][-1]
+    nn.init.zeros_(last.weight)
+    nn.init.zeros_(last.bias)
+    actor = TensorDictModule(nn.Sequential(net, BoundedTanh(low, high)), in_keys=[OBS_NORM], out_keys=[ACTION])
+    critics = [ValueOperator(MLP(in_features=obs_dim + low.shape[-1], out_features=1, num_cells=list(cfg.hidden),
+                                 activation_class=nn.ReLU), in_keys=[OBS_NORM, ACTION]) for _ in range(2)]
+    return norm, actor, critics

@@ -1,7 +1,8 @@
 """Trained policies as plain callables: load a training checkpoint (or an exported policy file),
-act deterministically (the Gaussian mean), plug into ``hoi_gym.evaluation`` and the demo.
+act deterministically (PPO: the Gaussian mean; TD3: the actor's action), plug into ``hoi_gym.evaluation`` and the demo.
 
-Policy files hold the config, the observation normalizer and the actor only (a few hundred kB);
+A checkpoint names its algorithm (``state["algorithm"]``: "ppo" or "td3"; PPO's saved before they
+did have none). Policy files hold the algorithm, the config, the observation normalizer and the actor only (a few hundred kB);
 ``export_policy`` writes one from a training checkpoint. The bundled right-hand YCB policy lives in
 ``hoi_agents/policies`` (``bundled_policy_path()``).
 """
@@ -16,8 +17,8 @@ import torch
 from tensordict import TensorDict
 
 from hoi_agents import checkpoint
-from hoi_agents.config import TrainConfig, from_dict
-from hoi_agents.models import OBS, collection_policy, make_agent
+from hoi_agents.config import TD3RunConfig, TrainConfig, from_dict
+from hoi_agents.models import ACTION, OBS, collection_policy, make_agent, make_td3_agent
 
 BUNDLED = "dgrasp_right_ycb.pt"
 
@@ -33,16 +34,26 @@ def bundled_policy_path() -> Path:
 class TrainedPolicy:
     """``policy(env, obs) -> action`` (51,) float32, the mean action of a trained actor.
 
-    ``task``: the registry task it was trained on; ``config``: the TrainConfig it was trained with;
-    ``meta``: training figures (frames, wall-clock). ``state``: a checkpoint as ``checkpoint.load``
-    returns it."""
+    ``task``: the registry task it was trained on; ``algorithm``: "ppo" or "td3"; ``config``: the
+    run config it was trained with (TrainConfig, TD3RunConfig); ``meta``: training figures (frames,
+    wall-clock). ``state``: a checkpoint as ``checkpoint.load`` returns it."""
 
     def __init__(self, state: dict):
         self.task: str = state["task"]
-        self.config: TrainConfig = from_dict(TrainConfig, state["config"])
+        self.algorithm: str = state.get("algorithm", "ppo")
         self.meta: dict = state.get("meta", {})
         self.obs_dim, self.act_dim = int(state["obs_dim"]), int(state["act_dim"])
-        norm, actor, _ = make_agent(self.obs_dim, self.act_dim, self.config.ppo)
+        if self.algorithm == "td3":
+            self.config: TrainConfig | TD3RunConfig = from_dict(TD3RunConfig, state["config"])
+            bounds = torch.zeros(self.act_dim)  # the actor's own bounds come with its state
+            norm, actor, _ = make_td3_agent(self.obs_dim, bounds, bounds, self.config.td3)
+            self._out = ACTION
+        elif self.algorithm == "ppo":
+            self.config = from_dict(TrainConfig, state["config"])
+            norm, actor, _ = make_agent(self.obs_dim, self.act_dim, self.config.ppo)
+            self._out = "loc"
+        else:
+            raise ValueError(f"a policy of algorithm {self.algorithm!r}: only ppo and td3 policies act here")
         norm.load_state_dict(state["norm"])
         actor.load_state_dict(state["actor"])
         self._module = collection_policy(norm, actor).eval()
@@ -61,7 +72,7 @@ class TrainedPolicy:
             raise ValueError(f"observation has {x.shape[-1]} features, the policy expects {self.obs_dim} "
                              f"(trained with features={self.config.env.features!r}, flat={self.config.env.flat})")
         td = self._module(TensorDict({OBS: x}, x.shape[:-1]))
-        return td["loc"].numpy()
+        return td[self._out].numpy()
 
     def __call__(self, env, obs: np.ndarray) -> np.ndarray:
         return self.act(obs)
@@ -73,7 +84,8 @@ def load_policy(path: str | Path | None = None) -> TrainedPolicy:
 
 
 def export_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | None = None) -> Path:
-    """Write the policy part of a training checkpoint (task, config, normalizer, actor, dims, ``meta``)."""
+    """Write the policy part of a training checkpoint (task, algorithm, config, normalizer, actor, dims,
+    ``meta``)."""
     state = checkpoint.load(checkpoint_path)
     keep = {k: state[k] for k in ("task", "config", "norm", "actor", "obs_dim", "act_dim", "iteration", "frames")}
-    return checkpoint.save_atomic({**keep, "meta": meta or {}}, out)
+    return checkpoint.save_atomic({**keep, "algorithm": state.get("algorithm", "ppo"), "meta": meta or {}}, out)

@@ -1,7 +1,8 @@
 """PPO training of the D-Grasp grasping policy from TorchRL parts.
 
-Collection: ``Collector`` (one process) or ``MultiSyncCollector`` (``workers`` processes), each
-holding ``envs_per_worker`` envs; a batch is ``steps_per_env`` frames per env (one whole 195-step
+Collection (``hoi_agents.dgrasp_trainer``, shared with TD3): ``Collector`` (one process) or
+``MultiSyncCollector`` (``workers`` processes), each holding ``envs_per_worker`` envs, or TorchRL's
+``RayCollector`` (``backend`` 'ray'); a batch is ``steps_per_env`` frames per env (one whole 195-step
 episode by default, as the reference's 195 steps per update). Learning: ``GAE`` and ``ClipPPOLoss``
 (value clipping, per-minibatch advantage normalization), Adam with grad-norm clipping and the
 reference's adaptive-KL learning-rate schedule on the loss' approximate KL (or a fixed rate).
@@ -17,19 +18,15 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 from tensordict import TensorDict
-from torchrl.collectors import Collector, MultiSyncCollector
-from torchrl.weight_update import SharedMemWeightSyncScheme
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from hoi_agents import checkpoint, registry
-from hoi_agents.config import DGraspTask, TrainConfig, to_dict
-from hoi_agents.envs import make_batched_env, make_env
+from hoi_agents.config import TrainConfig, to_dict
+from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed, probe_env
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
-from hoi_agents.run_folder import RunFolder
 
 LR_BOUNDS = (1e-5, 1e-2)  # the reference schedule's limits
 
@@ -43,11 +40,7 @@ def adapt_lr(lr: float, kl: float, target: float) -> float:
     return lr
 
 
-def iteration_seed(seed: int, iteration: int) -> int:
-    return (seed * 1_000_003 + iteration * 7_919) % 2**31
-
-
-class PPOTrainer(RunFolder):
+class PPOTrainer(DGraspTrainer):
     """Builds the agent and loss for ``cfg``; ``train()`` runs to ``cfg.iterations``, checkpointing
     into ``run_dir`` every ``cfg.checkpoint_every`` iterations and at the end.
 
@@ -65,12 +58,8 @@ class PPOTrainer(RunFolder):
         state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
-        probe = make_env(cfg.env)  # bad env settings fail here, in this process, before any worker starts
-        try:
-            probe.reset()
-            self.obs_dim, self.act_dim = probe.observation_spec[OBS].shape[-1], probe.action_spec.shape[-1]
-        finally:
-            probe.close()
+        self.obs_dim, spec = probe_env(cfg.env)  # bad env settings fail here, before any worker starts
+        self.act_dim = spec.shape[-1]
         torch.manual_seed(cfg.seed)
         self.norm, self.actor, self.critic = make_agent(self.obs_dim, self.act_dim, cfg.ppo)
         self.policy = collection_policy(self.norm, self.actor)
@@ -107,50 +96,20 @@ class PPOTrainer(RunFolder):
 
     # ------------------------------------------------------------------ collection
 
-    @property
-    def workers_started(self) -> bool:
-        """Whether the collector (and its worker processes) has been started."""
-        return self._collector is not None
-
-    @property
-    def collector(self):
-        """The collector, started on first use (for the local backend with ``workers`` > 1: that many
-        worker processes)."""
-        if self._collector is None:
-            self._collector = self._make_collector()
-        return self._collector
-
     def _make_collector(self):
-        cfg = self.cfg
-        makers = [_EnvFactory(cfg, w) for w in range(max(cfg.workers, 1))]
-        if cfg.backend == "ray":
-            return _ray_collector(cfg, makers, self.policy)
-        if cfg.backend != "local":
-            raise ValueError(f"backend must be 'local' or 'ray', got {cfg.backend!r}")
-        if cfg.workers <= 1:
-            return Collector(makers[0], self.policy, frames_per_batch=cfg.frames_per_batch, total_frames=-1,
-                             auto_register_policy_transforms=False)  # a feed-forward policy: no transforms
-        # atomic: workers read weights only at update_policy_weights_(), never a half-updated mix
-        scheme = SharedMemWeightSyncScheme(atomic=True)
-        self._schemes.append(scheme)  # close() shuts it down (the collector's shutdown does not)
-        return MultiSyncCollector(makers, self.policy, frames_per_batch=cfg.frames_per_batch,
-                                  total_frames=-1, cat_results="stack", weight_sync_schemes={"policy": scheme})
+        if self.cfg.backend == "ray":
+            return _ray_collector(self.cfg, self.env_makers(), self.policy)
+        if self.cfg.backend != "local":
+            raise ValueError(f"backend must be 'local' or 'ray', got {self.cfg.backend!r}")
+        return super()._make_collector()
 
-    def collect(self) -> TensorDict:
-        """One batch (envs, steps) collected with the current policy, seeded by the iteration."""
-        seed = iteration_seed(self.cfg.seed, self.iteration)
+    def _seed_collector(self, seed: int) -> None:
         if self.cfg.backend == "ray":  # one remote collector per worker: seed each, then reset
             n = self.cfg.envs_per_worker
             self.collector.map_fn("set_seed", [(seed + i * n,) for i in range(self.cfg.workers)])
             self.collector.map_fn("reset")
-        elif self.cfg.workers > 1:
-            self.collector.set_seed(seed)  # seeds the envs and each worker's torch RNG, then resets
-        else:  # in-process: the sampling RNG is ours; reset so no episode starts before the seed
-            self.collector.set_seed(seed)
-            torch.manual_seed(seed)
-            self.collector.reset()
-        data = self.collector.next()
-        return data.reshape(-1, self.cfg.steps_per_env)
+        else:
+            super()._seed_collector(seed)
 
     # ------------------------------------------------------------------ learning
 
@@ -210,50 +169,11 @@ class PPOTrainer(RunFolder):
                 "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0),
                 "eval_success": self.evaluate_success() if self._eval_due() else float("nan")}
 
-    def _eval_due(self) -> bool:
-        """Whether this iteration evaluates (every ``eval_every``, and the last; D-Grasp tasks only)."""
-        every, env = self.cfg.eval_every, self.cfg.env
-        return (every > 0 and isinstance(env, DGraspTask) and not env.gym_id
-                and (self.iteration % every == 0 or self.iteration == self.cfg.iterations))
-
-    def evaluation_references(self) -> list:
-        """The fixed held-out slice of the success evaluation: ``eval_references`` test references
-        of the run's side and objects, evenly spread over the split (all of them if fewer)."""
-        refs = self.cfg.env.references("test")
-        n = min(self.cfg.eval_references, len(refs))
-        return [refs[i] for i in np.linspace(0, len(refs) - 1, n).round().astype(int)]
-
-    def evaluate_success(self) -> float:
-        """Mean success of the current policy (its mean action) on :meth:`evaluation_references`
-        through the D-Grasp evaluation protocol (``hoi_gym.evaluation.evaluate``: the grasp on the
-        table, the table removed, the 5 s hold), seeded alike every time, in this process."""
-        from hoi_agents.policy import TrainedPolicy
-        from hoi_gym.evaluation import evaluate
-
-        policy = TrainedPolicy(self.state_dict())
-        episodes = evaluate(policy, self.evaluation_references(), seed=0, desc="success evaluation",
-                            **policy.env_kwargs)
-        return float(np.mean([e["success"] for e in episodes]))
-
     def _std(self) -> float:
         """Mean policy std over the action dims (state-independent)."""
         with torch.no_grad():
             probe = TensorDict({OBS_NORM: torch.zeros(1, self.obs_dim)}, [1])
             return float(self.actor(probe)["scale"].mean())
-
-    def close(self) -> None:
-        """Stop the collector and its workers; safe to call more than once, also when nothing started.
-
-        The weight-sync scheme is shut down here too: left to its ``__del__`` at interpreter exit, it
-        starts a queue thread that never runs and the process never exits."""
-        collector, self._collector = self._collector, None
-        try:
-            if collector is not None:
-                collector.shutdown()
-        finally:
-            for scheme in self._schemes:
-                scheme.shutdown()
-            self._schemes = []
 
 
 def _ray_collector(cfg: TrainConfig, makers: list, policy):
@@ -270,16 +190,6 @@ def _ray_collector(cfg: TrainConfig, makers: list, policy):
                              collector_kwargs={"auto_register_policy_transforms": False})
     collector.update_policy_weights_(policy)  # the remote copies start from the learner's weights
     return collector
-
-
-class _EnvFactory:
-    """Picklable ``() -> env`` for collector worker ``worker``: its ``envs_per_worker`` envs."""
-
-    def __init__(self, cfg: TrainConfig, worker: int = 0):
-        self.env_cfg, self.n, self.worker = cfg.env, cfg.envs_per_worker, worker
-
-    def __call__(self):
-        return make_batched_env(self.env_cfg, self.n, first=self.worker * self.n)
 
 
 def episode_stats(data: TensorDict) -> dict:

@@ -19,7 +19,7 @@ from typing import Any, Callable, Mapping
 
 from hoi_agents import evaluate, evaluate_handover
 from hoi_agents.config import PRESETS as PPO_PRESETS
-from hoi_agents.config import DGraspTask, TrainConfig
+from hoi_agents.config import TD3_PRESETS, DGraspTask, TD3RunConfig, TrainConfig
 from hoi_agents.handover_config import PRESETS, GraspPredictorConfig, HandoverTask, TD3BCConfig
 
 
@@ -112,9 +112,12 @@ def run_config(task: Task, algorithm: Algorithm, preset: str | None = None) -> A
 register_task(Task(
     "dgrasp", "D-Grasp grasping", DGraspTask, tuple(DGraspTask.ENVS),
     Evaluation("the D-Grasp evaluation table (success, SimDist, interpenetration; MPE, geodesic)",
-               evaluate.add_arguments, evaluate.prepare_args, evaluate.run_args)))
+               evaluate.add_arguments, evaluate.prepare_args, evaluate.run_args),
+    algorithms=("ppo", "td3")))
 register_algorithm(Algorithm("ppo", "PPO, the D-Grasp reference's", TrainConfig,
                              "hoi_agents.ppo:PPOTrainer", PPO_PRESETS))
+register_algorithm(Algorithm("td3", "TD3 (+ BC towards the base controller with --td3.bc-weight)", TD3RunConfig,
+                             "hoi_agents.td3:TD3Trainer", TD3_PRESETS))
 register_algorithm(Algorithm("td3bc", "TD3 + BC, the handover agent's (--stage 1, or 2 with --init RUN)",
                              TD3BCConfig, "hoi_agents.td3bc:TD3BCTrainer", PRESETS))
 register_algorithm(Algorithm("grasp-predictor", "the handover agent's grasp predictor (offline, BCE)", GraspPredictorConfig,
