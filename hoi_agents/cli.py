@@ -3,6 +3,7 @@
     hoi train dgrasp --run-dir runs/dgrasp [--algo ppo] [--resume] [--iterations 300] [--env.split train]
                      [--env.objects ycb/025_mug ycb/006_mustard_bottle] [--env.contact-reward false]
                      [--env.flat true] [--ppo.lr 3e-4] [--workers 2] ...
+    hoi train dgrasp --algo td3 --run-dir runs/td3 [--preset residual] [--td3.noise ou] [--td3.bc-weight 2.5] ...
     hoi eval dgrasp [--policy runs/dgrasp/checkpoint.pt | bundled] [--splits train test]
                     [--baselines] [--motion --goals 100] [--out runs/dgrasp/dgrasp_eval]
     hoi train handover --run-dir runs/handover [--algo td3bc] [--preset cpu | spec] [--resume]
@@ -16,8 +17,8 @@
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
 
 The tasks and algorithms are those of ``hoi_agents.registry``. Every field of the algorithm's run
-config (PPO: ``hoi_agents.config.TrainConfig``; TD3 + BC: ``hoi_agents.handover_config.TD3BCConfig``; the
-grasp predictor: ``GraspPredictorConfig``)
+config (PPO: ``hoi_agents.config.TrainConfig``; TD3: ``hoi_agents.config.TD3RunConfig``; TD3 + BC:
+``hoi_agents.handover_config.TD3BCConfig``; the grasp predictor: ``GraspPredictorConfig``)
 and of the task's env config is a flag (nested fields as ``--env.x``, ``--ppo.x``, underscores
 written as dashes); ``--preset`` (where the algorithm has presets) sets a new run's defaults first. Bad input ends with one line
 ``hoi: error: ...`` and exit code 1 before any work starts; training stops its worker processes on

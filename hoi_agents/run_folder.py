@@ -1,4 +1,4 @@
-"""A training run's folder, shared by the trainers (PPO, TD3 + BC, the grasp predictor): the
+"""A training run's folder, shared by the trainers (PPO, TD3, TD3 + BC, the grasp predictor): the
 checkpoint's place, the refusal to overwrite a run or to resume it with other settings, the saved
 config, the ``with`` block that closes the trainer however training ends, and the loop of the
 trainers that run one ``step()`` per iteration (progress.csv, TensorBoard, bar, checkpoints)."""
