@@ -235,7 +235,8 @@ class TD3Config:
     target_noise: float = 0.02             # TD3's target-policy smoothing noise std, action units
     target_noise_clip: float = 0.05        # its clip, action units
     batch_size: int = 256                  # transitions per update
-    buffer_size: int = 100_000             # replay capacity in transitions (allocated on the first frames)
+    buffer_size: int = 100_000             # replay capacity in transitions, allocated on the first frames and dumped
+                                           # whole beside each checkpoint (D-Grasp: ~2.5 kB a transition, 250 MB)
     learning_starts: int = 2_000           # frames in the buffer before the first update (at least batch_size)
     updates_per_frame: float = 0.25        # updates per collected frame (update-to-data ratio)
     reward_scale: float = 1.0              # rewards are multiplied by this for learning (logs stay unscaled)
