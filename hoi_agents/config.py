@@ -241,7 +241,7 @@ class TD3Config:
     updates_per_frame: float = 0.25        # updates per collected frame (update-to-data ratio)
     reward_scale: float = 1.0              # rewards are multiplied by this for learning (logs stay unscaled)
     obs_clip: float = 10.0                 # observations are normalized by running stats, then clipped
-    bc_weight: float = 0.0                 # alpha: 0 plain TD3; > 0 TD3+BC, actor loss -alpha Q / mean|Q| + mean(a^2):
+    bc_weight: float = 0.0                 # alpha: 0 plain TD3; > 0 TD3+BC, actor loss -alpha Q / mean|Q| + mean((a / noise_std)^2):
                                            # a pull towards zero action, the base controller's (none: towards 0)
 
 

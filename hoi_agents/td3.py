@@ -16,8 +16,11 @@ frames, ``round(td3.updates_per_frame × frames)`` updates on batches normalized
 statistics: TorchRL's ``TD3Loss`` (clipped double-Q, target-policy smoothing, L2 Bellman error)
 for the critics; every ``td3.policy_delay``-th update the actor and ``SoftUpdate`` of the targets.
 The actor loss is TD3's −Q(s, π(s)), or with ``td3.bc_weight`` α > 0 TD3+BC's (Fujimoto & Gu 2021)
-−α Q / mean|Q| + mean(π(s)²) with the base controller as the behaviour policy: the BC term pulls the
+−α Q / mean|Q| + mean((π(s) / σ)²) with the base controller as the behaviour policy: the BC term pulls the
 residual towards 0, the scripted controller (with base controller 'none', towards the zero action).
+The BC term is in units of the exploration std σ (``td3.noise_std``), not TD3+BC's raw actions: the
+buffer's actions lie within a few σ of the actor's, and the critic knows nothing further out (with
+σ = 0.03 and raw units, α = 2.5 let the actor leave that region and drop the mustard grasps).
 
 Outputs in the run folder as PPO's (progress.csv, ``tb/``, config.json) and ``checkpoint.pt``
 (atomic, ``state["algorithm"] = "td3"``, read by ``hoi_agents.policy.load_policy``) with the replay
@@ -153,7 +156,7 @@ class TD3Trainer(DGraspTrainer):
         with self.loss.actor_network_params.to_module(self.loss.actor_network):
             action = self.loss.actor_network(batch.select(OBS_NORM).clone())[ACTION]
         scale = meta["state_action_value_actor"][0].abs().mean().clamp_min(1e-6)  # detached
-        loss_bc = action.pow(2).mean()
+        loss_bc = (action / self.cfg.td3.noise_std).pow(2).mean()  # in units of the exploration std
         total = alpha * loss_q / scale + loss_bc
         return total, {"loss_actor": float(total.detach()), "loss_bc": float(loss_bc.detach())}
 

@@ -135,7 +135,7 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path):
 
 
 def test_td3_bc_pulls_the_actor_towards_the_base_controller(tmp_path):
-    """bc_weight α: the actor loss is −α Q / mean|Q| + mean(a²); a small α keeps the actions near 0."""
+    """bc_weight α: the actor loss is −α Q / mean|Q| + mean((a / σ)²); a small α keeps the actions near 0."""
     runs = {}
     for alpha in (0.0, 0.01):
         with TD3Trainer(pendulum(iterations=3, bc_weight=alpha, updates_per_frame=2.0), tmp_path / str(alpha)) as t:
