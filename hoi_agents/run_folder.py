@@ -6,6 +6,7 @@ trainers that run one ``step()`` per iteration (progress.csv, TensorBoard, bar, 
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 from typing import Any, Callable, ClassVar
 
@@ -13,6 +14,7 @@ from hoi_agents import checkpoint
 from hoi_agents.config import differences, from_dict
 
 CHECKPOINT = "checkpoint.pt"
+BUFFER = "buffer-{}"  # the replay buffer's dump beside an off-policy run's checkpoint, by iteration
 PROGRESS = "progress.csv"
 
 
@@ -51,6 +53,22 @@ class RunFolder:
     def checkpoint_path(self) -> Path:
         """The run's checkpoint file."""
         return self.run_dir / CHECKPOINT
+
+    def _save_with_buffer(self, buffer, state: dict) -> Path:
+        """Dump the replay ``buffer`` into ``run_dir/buffer-<iteration>/`` (TorchRL's ``dumps``),
+        then write ``state`` with that folder's name under ``"buffer"`` as the checkpoint (atomic),
+        then remove older dumps, so a kill at any point leaves a checkpoint and its buffer."""
+        name = BUFFER.format(self.iteration)
+        folder = self.run_dir / name
+        if folder.exists():  # left by a run that stopped before its checkpoint named it
+            shutil.rmtree(folder)
+        buffer.dumps(folder)
+        path = checkpoint.save_atomic({**state, "buffer": name}, self.checkpoint_path)
+        for old in self.run_dir.glob(BUFFER.format("*")):
+            if old.name != name:
+                shutil.rmtree(old)
+        self.saved_iteration = self.iteration
+        return path
 
     def iterate(self, desc: str, progress: bool = True, postfix: Callable[[dict], dict] | None = None) -> list[dict]:
         """Run ``self.step()`` (one iteration: returns its row, advances ``self.iteration``) until

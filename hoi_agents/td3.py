@@ -34,25 +34,23 @@ reproduces the uninterrupted run.
 from __future__ import annotations
 
 import math
-import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.modules import AdditiveGaussianModule, OrnsteinUhlenbeckProcessModule
 from torchrl.objectives import SoftUpdate, TD3Loss
 
-from hoi_agents import checkpoint, registry
+from hoi_agents import registry
 from hoi_agents.config import TD3RunConfig, to_dict
 from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed, probe_env
 from hoi_agents.models import ACTION, OBS, OBS_NORM, make_td3_agent
 from hoi_agents.ppo import episode_stats
 
-BUFFER = "buffer-{}"
 # what the buffer keeps of each frame: the observation, the action and the transition
 KEEP = (OBS, ACTION, ("next", OBS), ("next", "reward"), ("next", "done"), ("next", "terminated"))
 
@@ -123,17 +121,7 @@ class TD3Trainer(DGraspTrainer):
 
     def save(self) -> Path:
         """The checkpoint and the buffer (module docstring); returns the checkpoint's path."""
-        name = BUFFER.format(self.iteration)
-        folder = self.run_dir / name
-        if folder.exists():  # left by a run that stopped before its checkpoint named it
-            shutil.rmtree(folder)
-        self.buffer.dumps(folder)
-        path = checkpoint.save_atomic({**self.state_dict(), "buffer": name}, self.checkpoint_path)
-        for old in self.run_dir.glob(BUFFER.format("*")):
-            if old.name != name:
-                shutil.rmtree(old)
-        self.saved_iteration = self.iteration
-        return path
+        return self._save_with_buffer(self.buffer, self.state_dict())
 
     # ------------------------------------------------------------------ learning
 

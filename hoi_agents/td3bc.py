@@ -30,7 +30,6 @@ from its checkpoint (weights, optimizers, update count, buffer) reproduces the u
 from __future__ import annotations
 
 import math
-import shutil
 import time
 from collections import deque
 from pathlib import Path
@@ -52,7 +51,6 @@ from hoi_agents.td3bc_loss import TD3BCLearner
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.handover_benchmark import run_episode
 
-BUFFER = "buffer-{}"
 LOSSES = ("loss_qvalue", "q", "loss_bc", "loss_ddpg", "loss_aux")
 SETTINGS = {1: "sequential", 2: "simultaneous"}  # each stage's env setting
 
@@ -133,20 +131,10 @@ class TD3BCTrainer(RunFolder):
 
     def save(self) -> Path:
         """The checkpoint and the buffer (module docstring); returns the checkpoint's path."""
-        name = BUFFER.format(self.iteration)
-        folder = self.run_dir / name
-        if folder.exists():  # left by a run that stopped before its checkpoint named it
-            shutil.rmtree(folder)
-        self.buffer.dumps(folder)
         teacher = {} if self.teacher is None else {"teacher": self.teacher.state_dict()}
-        path = checkpoint.save_atomic({"config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames,
-                                       "actor": self.actor.state_dict(), "learner": self.learner.state_dict(),
-                                       "buffer": name, **teacher}, self.checkpoint_path)
-        for old in self.run_dir.glob(BUFFER.format("*")):
-            if old.name != name:
-                shutil.rmtree(old)
-        self.saved_iteration = self.iteration
-        return path
+        return self._save_with_buffer(self.buffer, {
+            "config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames,
+            "actor": self.actor.state_dict(), "learner": self.learner.state_dict(), **teacher})
 
     # ------------------------------------------------------------------ one iteration
 

@@ -8,6 +8,7 @@ chunk under ``--work``, so an interrupted run continues where it stopped.
 
     python scripts/generate_reference_set.py            # both hands, 20 train + 6 test each
     python scripts/generate_reference_set.py --reachability-seeds 3 --work out/work3   # stricter selection
+    python scripts/generate_reference_set.py --reselect 3   # the finished sets, re-checked from 3 starts
 
 A work folder holds the sets of one selection rule: start another rule in a fresh ``--work``.
 """
@@ -75,6 +76,17 @@ def _chunk(obj, side: str, k: int, seed: int, reach_seeds: int = 1) -> list | No
     return refs or None
 
 
+def _reselect(part: Path, out: Path, seeds: int) -> str:
+    """Keep the references of the finished set ``part`` that the scripted approach+close holds from
+    more than half of ``seeds`` starts of their own (reset-noise seeds 0 .. seeds-1), into ``out``
+    (unless it exists); returns a note with the count kept."""
+    if not out.exists():
+        refs = load_references(part)
+        kept = [r for r in refs if scripted_holds(r, seeds=tuple(range(seeds))) > 0.5]
+        save_references(out, kept)
+    return f"{part.stem}: {len(load_references(out))} of {len(load_references(part))} held from {seeds} starts"
+
+
 def train_count(k: int, train: int, test: int) -> int:
     """How many of an (object, hand)'s ``k`` references go to train when ``train`` + ``test`` were
     asked for: ``train`` of a full set; a short set keeps the test share (at least one test
@@ -91,6 +103,9 @@ def main() -> None:
     parser.add_argument("--test", type=int, default=6)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--work", type=Path, default=Path("out/reference_set_work"))
+    parser.add_argument("--reselect", type=int, default=0,
+                        help="after synthesis, keep only the references the scripted approach+close holds from more "
+                             "than half of this many starts (their files <set>.reselect<N>.npz beside the sets)")
     parser.add_argument("--reachability-seeds", type=int, default=1,
                         help="keep a reference only if the scripted approach+close holds it from more than half "
                              "of this many starts of its own (default 1: its seed-0 start)")
@@ -109,6 +124,13 @@ def main() -> None:
         notes = [f.result() for f in tqdm(as_completed(futures), total=len(futures), desc="objects x hands")]
     for note in filter(None, notes):
         print(note)
+    if args.reselect:  # each finished set re-checked, in its own file
+        done = {key: path for key, path in parts.items() if path.exists()}
+        parts = {key: path.with_suffix(f".reselect{args.reselect}.npz") for key, path in done.items()}
+        with ProcessPoolExecutor(args.workers) as pool:
+            futures = [pool.submit(_reselect, done[key], parts[key], args.reselect) for key in done]
+            for f in tqdm(as_completed(futures), total=len(futures), desc="reselection"):
+                print(f.result())
     for side in args.sides:
         refs, splits = [], []
         for name in names:
