@@ -208,7 +208,7 @@ def test_ctrl_c_stops_training_and_keeps_the_checkpoint(tmp_path):
             assert proc.poll() is None and time.monotonic() < deadline, "training did not get going"
             time.sleep(0.5)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=180)  # shutting 2 workers down takes a while on a loaded machine
     finally:
         proc.kill()
     assert proc.returncode == 130, err

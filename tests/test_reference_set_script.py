@@ -20,7 +20,8 @@ def script(monkeypatch):
     spec = importlib.util.spec_from_file_location("generate_reference_set", SCRIPT)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    stock = [r for r in load_reference_set("ycb", "right", "all") if r.object_name == NAME]
+    stock = [r.replace(quality={**r.quality, "table": 1.0})  # as if all were found on the table: no note
+             for r in load_reference_set("ycb", "right", "all") if r.object_name == NAME]
     base = zlib.crc32(f"{NAME}/right".encode())
     module.fail, module.kill, module.calls = set(), set(), []
 
