@@ -39,6 +39,9 @@ class DGraspTask(DGraspConfig):
     objects: tuple[str, ...] = ()    # restrict to these object names (empty: every object of the set)
     reference_file: str = ""         # a references file with train / test splits (hoi_gym.grasps.save_references)
                                      # instead of the bundled collection
+    label_noise: float = 0.0         # every label perturbed (hoi_gym.grasps.perturb at this scale, seeded by its index
+                                     # in its split, as scripts/evaluate_baselines.py --perturb): labels as imperfect
+                                     # as the thesis' motion capture (scale 1: Label+PD 0.75 -> 0.35 on test); 0: none
     stratified: bool = False         # each env holds one label, every label in the same number of envs, so every
                                      # batch covers every label (the reference's per-object batches); else each
                                      # episode draws its label at random
@@ -66,16 +69,17 @@ class DGraspTask(DGraspConfig):
             return limit
         kwargs = self.ENVS[self.env_id()].config_kwargs(self)
         stratify = self.stratified and index is not None
-        if self.objects or self.reference_file or stratify:
+        if self.objects or self.reference_file or stratify or self.label_noise:
             refs = self.references(self.split)
             kwargs["references"] = [refs[index % len(refs)]] if stratify else refs
         return {**kwargs, **limit}
 
     def references(self, split: str) -> list:
         """The references of the side in ``split``, of ``reference_file`` or else the bundled
-        collection, restricted to ``objects`` when given (an object without references there, or a
+        collection, perturbed by ``label_noise`` (reference i of the split with seed i, before the
+        selection), restricted to ``objects`` when given (an object without references there, or a
         file without references of the side, raises ValueError)."""
-        from hoi_gym.grasps import load_reference_set, load_references
+        from hoi_gym.grasps import load_reference_set, load_references, perturb
 
         if self.reference_file:
             refs = [r for r in load_references(self.reference_file, split) if r.side == self.side]
@@ -83,6 +87,8 @@ class DGraspTask(DGraspConfig):
                 raise ValueError(f"{self.reference_file} holds no {split} references of the {self.side} hand")
         else:
             refs = load_reference_set(self.collection, self.side, split)
+        if self.label_noise:
+            refs = [perturb(r, self.label_noise, seed=i) for i, r in enumerate(refs)]
         if not self.objects:
             return refs
         refs = [r for r in refs if r.object_name in self.objects]
@@ -100,6 +106,7 @@ class DGraspTask(DGraspConfig):
             raise TypeError(f"{spell('objects')} must be a tuple of object names, got {self.objects!r}")
         checks.check_int(spell("max_episode_steps"), self.max_episode_steps, 0)
         checks.check_bool(spell("stratified"), self.stratified)
+        checks.check_in_range(spell("label_noise"), self.label_noise, 0.0, 10.0)
         if not isinstance(self.reference_file, str):
             raise TypeError(f"{spell('reference_file')} must be a path (str), got {self.reference_file!r}")
         if self.reference_file and not Path(self.reference_file).is_file():

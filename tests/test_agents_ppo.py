@@ -212,6 +212,27 @@ def test_stratified_batches_put_every_label_in_the_same_number_of_envs():
         TrainConfig(env=task, workers=1, envs_per_worker=len(refs) + 1).validate()
 
 
+def test_label_noise_trains_and_evaluates_on_the_baselines_perturbed_labels():
+    """--env.label-noise s: reference i of a split is perturb(ref, s, seed=i), as
+    scripts/evaluate_baselines.py --perturb s has it, before the object selection; the env gets them."""
+    from hoi_gym.grasps import load_reference_set, perturb
+
+    full = load_reference_set("ycb", "right", "test")
+    noisy = DGraspTask(label_noise=1.0)
+    refs = noisy.references("test")
+    for i in (0, len(full) - 1):
+        expected = perturb(full[i], 1.0, seed=i)
+        np.testing.assert_array_equal(refs[i].qpos, expected.qpos)
+        assert np.abs(refs[i].qpos - full[i].qpos).max() > 0.01 and np.array_equal(refs[i].start_qpos, full[i].start_qpos)
+    mug = DGraspTask(objects=MUG, label_noise=1.0).references("test")
+    assert [r.qpos.tobytes() for r in mug] == [r.qpos.tobytes() for r in refs if r.object_name in MUG]
+    assert [r.qpos.tobytes() for r in DGraspTask(label_noise=1.0, split="test").env_kwargs()["references"]] == \
+        [r.qpos.tobytes() for r in refs]
+    assert "references" not in DGraspTask().env_kwargs()  # no noise: the env's own bundled set
+    with pytest.raises(ValueError, match=r"env.label_noise must be in \[0.0, 10.0\], got -1.0"):
+        TrainConfig(env=DGraspTask(label_noise=-1.0)).validate()
+
+
 def test_the_recipe_presets():
     """--preset residual: residual actions on the scripted controller, the success protocol's
     episode whole in each batch, a small std; --preset reference: stratified batches."""
