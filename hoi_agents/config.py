@@ -159,6 +159,7 @@ class TrainConfig:
     checkpoint_every: int = 10        # iterations between checkpoints
     eval_every: int = 20              # iterations between success evaluations on the held-out slice (0: none)
     eval_references: int = 12         # the slice: this many test references of the run's objects, evenly spread
+    eval_seeds: int = 1               # episodes per reference of the slice, each from other reset noise
 
     @property
     def frames_per_batch(self) -> int:
@@ -197,6 +198,7 @@ _RUN_CHECKS = (
     ("checkpoint_every", lambda c: c.checkpoint_every > 0, "must be positive"),
     ("eval_every", lambda c: c.eval_every >= 0, "must be 0 (no evaluation) or positive"),
     ("eval_references", lambda c: c.eval_references > 0, "must be positive"),
+    ("eval_seeds", lambda c: c.eval_seeds > 0, "must be positive"),
 )
 
 # the same for PPO's run and PPO (the env's: its config's validate)
@@ -268,6 +270,7 @@ class TD3RunConfig:
     checkpoint_every: int = 10        # iterations between checkpoints (with the replay buffer)
     eval_every: int = 20              # iterations between success evaluations on the held-out slice (0: none)
     eval_references: int = 12         # the slice: this many test references of the run's objects, evenly spread
+    eval_seeds: int = 1               # episodes per reference of the slice, each from other reset noise
 
     @property
     def frames_per_batch(self) -> int:

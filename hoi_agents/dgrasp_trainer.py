@@ -135,11 +135,12 @@ class DGraspTrainer(RunFolder):
         """Mean success of the current policy (its deterministic action) on
         :meth:`evaluation_references` through the D-Grasp evaluation protocol
         (``hoi_gym.evaluation.evaluate``: the grasp on the table, the table removed, the 5 s hold),
-        seeded alike every time, in this process."""
+        ``eval_seeds`` episodes per reference (repeat r of reference i seeded r · n + i, n the slice's
+        size), seeded alike every time, in this process."""
         from hoi_agents.policy import TrainedPolicy
         from hoi_gym.evaluation import evaluate
 
         policy = TrainedPolicy(self.state_dict())
-        episodes = evaluate(policy, self.evaluation_references(), seed=0, desc="success evaluation",
+        episodes = evaluate(policy, self.evaluation_references() * self.cfg.eval_seeds, seed=0, desc="success evaluation",
                             **policy.env_kwargs)
         return float(np.mean([e["success"] for e in episodes]))

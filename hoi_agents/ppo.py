@@ -50,7 +50,7 @@ class PPOTrainer(DGraspTrainer):
     starts on the first ``collect()``; ``close()``, or leaving a ``with`` block, stops it."""
 
     CONFIG = TrainConfig
-    RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references")  # fields a resumed run may change
+    RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references", "eval_seeds")  # fields a resumed run may change
 
     def __init__(self, cfg: TrainConfig, run_dir: str | Path, resume: bool = False):
         self._collector, self._schemes = None, []

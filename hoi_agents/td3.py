@@ -75,7 +75,7 @@ class TD3Trainer(DGraspTrainer):
     stops it."""
 
     CONFIG = TD3RunConfig
-    RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references")  # fields a resumed run may change
+    RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references", "eval_seeds")  # fields a resumed run may change
     INIT_TRACKER = True  # OU noise restarts at each episode's first step
 
     def __init__(self, cfg: TD3RunConfig, run_dir: str | Path, resume: bool = False):

@@ -8,8 +8,8 @@ Each run's checkpoint is evaluated (the policy's mean action, ``hoi_gym.evaluati
 every train and test reference of its task; Label+PD and the scripted approach+close controller run
 on the references of the first run (all runs must share them: the same side, objects and reference
 file). ``--untrained NAME``: also the row of that run's policy as initialised (iteration 0, the
-run's seed: what the recipe gives before it learns). ``--seeds K``: every reference K times, repeat r
-seeded from r · (number of references), so the rows resolve differences K times finer (a grasp's
+run's seed: what the recipe gives before it learns). ``--seeds K``: every reference K times, repeat r of
+reference i seeded r · (number of references) + i (``evaluate`` on the list repeated), so the rows resolve differences K times finer (a grasp's
 outcome is close to a coin flip over reset noise: results/NOTES.md). Per row: success, SimDist, interpenetration, contact ratio (``markdown_table``), plus the run's
 frames and training hours (collection + update wall-clock from its progress.csv) in the JSON's meta
 and the Markdown's footer. Writes <out>.json and <out>.md.
@@ -49,11 +49,6 @@ def untrained_policy(run_dir: Path) -> TrainedPolicy:
             return TrainedPolicy(trainer.state_dict())
 
 
-def evaluate_seeds(policy, refs: list, seeds: int, **kwargs) -> list[dict]:
-    """``hoi_gym.evaluation.evaluate`` on ``refs``, ``seeds`` times (repeat r from seed r · len(refs))."""
-    return [e for r in range(seeds) for e in evaluate(policy, refs, seed=r * len(refs), **kwargs)]
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", nargs="+", required=True, help="NAME=RUN_DIR: a row name and its run folder")
@@ -84,14 +79,14 @@ def main() -> None:
             raise SystemExit(f"error: run {name!r} was trained on other references than {next(iter(runs))!r}")
     rows, costs = {}, {}
     for name, policy in policies.items():
-        rows[name] = {split: summarize(evaluate_seeds(policy, refs[split], args.seeds, desc=f"{name} {split}",
+        rows[name] = {split: summarize(evaluate(policy, refs[split] * args.seeds, desc=f"{name} {split}",
                                                       workers=args.workers, **policy.env_kwargs)) for split in SPLITS}
         costs[name] = training_cost(runs[name]) if name in runs else {"iterations": 0, "frames": 0, "hours": 0.0}
         print(name, costs[name], {s: rows[name][s]["success"] for s in SPLITS})
-    rows["Label+PD"] = {split: summarize(evaluate_seeds(zero_policy, refs[split], args.seeds, from_label=True,
+    rows["Label+PD"] = {split: summarize(evaluate(zero_policy, refs[split] * args.seeds, from_label=True,
                                                         desc=f"Label+PD {split}", workers=args.workers))
                         for split in SPLITS}
-    rows["Scripted approach+close"] = {split: summarize(evaluate_seeds(ApproachClosePolicy(), refs[split], args.seeds,
+    rows["Scripted approach+close"] = {split: summarize(evaluate(ApproachClosePolicy(), refs[split] * args.seeds,
                                                                        desc=f"scripted {split}", workers=args.workers))
                                        for split in SPLITS}
     env = first.config.env

@@ -212,6 +212,22 @@ def test_stratified_batches_put_every_label_in_the_same_number_of_envs():
         TrainConfig(env=task, workers=1, envs_per_worker=len(refs) + 1).validate()
 
 
+def test_eval_seeds_repeat_the_slice_from_other_reset_noise(tmp_path, monkeypatch):
+    """eval_seeds K: the slice evaluated K times, repeat r of reference i seeded r · n + i."""
+    import hoi_gym.evaluation
+
+    calls = []
+    monkeypatch.setattr(hoi_gym.evaluation, "evaluate", lambda policy, refs, seed, **kw: calls.append((refs, seed)) or
+                        [{"success": float(i % 2)} for i in range(len(refs))])
+    with PPOTrainer(tiny(iterations=1, eval_every=1, eval_references=2, eval_seeds=3), tmp_path) as trainer:
+        slice_ = trainer.evaluation_references()
+        assert trainer.evaluate_success() == 0.5
+    (refs, seed), = calls
+    assert seed == 0 and [r.qpos.tobytes() for r in refs] == [r.qpos.tobytes() for r in slice_] * 3
+    with pytest.raises(ValueError, match="eval_seeds must be positive"):
+        tiny(eval_seeds=0).validate()
+
+
 def test_label_noise_trains_and_evaluates_on_the_baselines_perturbed_labels():
     """--env.label-noise s: reference i of a split is perturb(ref, s, seed=i), as
     scripts/evaluate_baselines.py --perturb s has it, before the object selection; the env gets them."""

@@ -32,13 +32,7 @@ def test_bad_runs_are_refused_before_any_work(script, tmp_path, monkeypatch, arg
         script.main()
 
 
-def test_seeds_repeat_every_reference_from_other_reset_noise(script, monkeypatch, tmp_path):
-    calls = []
-    monkeypatch.setattr(script, "evaluate", lambda policy, refs, seed, **kw: calls.append(seed) or
-                        [{"reference": r, "seed": seed + i} for i, r in enumerate(refs)])
-    episodes = script.evaluate_seeds(None, ["a", "b", "c"], 3, desc="x")
-    assert calls == [0, 3, 6] and [e["seed"] for e in episodes] == list(range(9))
-    assert [e["reference"] for e in episodes] == ["a", "b", "c"] * 3
+def test_seeds_below_one_are_refused_before_any_work(script, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", "a=b", "--seeds", "0"])
     with pytest.raises(SystemExit, match="--seeds must be positive"):
         script.main()
