@@ -32,14 +32,17 @@ class ApproachClosePolicy:
     torque cap ``torque`` [N m], through the residual (torque = kp · scale · a), as the generator's
     closing and hold test do (defaults: theirs); the fingers stop where the object stops them and
     press with at most the cap. Works within the default action space [-1, 1] (cap 0.4).
+    ``margin`` m < 1 closes towards the label instead, m of the way on from the label's finger angles
+    to that pose (a squeeze margin; on the mustard set 0.3 holds as often as 1, 0.1 less:
+    ``benchmarks/scripted_outcomes.py``).
 
     ``policy(episode, obs) -> action`` (51,) float32 within ``±episode.action_bound``; ``obs`` is not
     read. The closing step is the controller's state, cleared at each episode's step 0."""
 
     def __init__(self, arrive: float = 0.003, latest: int = 15, finger_kp: float | None = None,
-                 torque: float | None = None):
+                 torque: float | None = None, margin: float = 1.0):
         cfg = GeneratorConfig()
-        self.arrive, self.latest = arrive, latest
+        self.arrive, self.latest, self.margin = arrive, latest, margin
         scale = KP * task.ACTION_SCALE[6:]  # torque per unit of finger action [N m]
         self._gain = (cfg.finger_kp if finger_kp is None else finger_kp) / scale
         self._cap = (cfg.hold_torque if torque is None else torque) / scale
@@ -55,6 +58,8 @@ class ApproachClosePolicy:
             self._closing_from = t
         if self._closing_from is not None:
             target = _PINCH if episode.reference.quality.get("pinch", 0.0) > 0 else _CLOSED
+            if self.margin != 1.0:
+                target = label[6:] + self.margin * (target - label[6:])
             a[6:] = np.clip(self._gain * (target - q[6:]), -self._cap, self._cap)
         return bounded_action(episode, a)
 

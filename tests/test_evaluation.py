@@ -203,3 +203,20 @@ def test_a_zero_residual_on_the_approach_close_base_controller_is_the_scripted_c
         residual.close()
     with pytest.raises(ValueError, match="base_controller"):
         DGraspEnv(references=[ref], base_controller="pd")
+
+
+def test_scripted_close_with_a_margin_heads_part_way_from_the_label_to_the_closed_pose():
+    """margin m: the fingers' target is label + m · (closed − label) (m = 1: the closed pose)."""
+    from types import SimpleNamespace
+
+    from hoi_gym.approach_close import _CLOSED
+
+    label = np.zeros(51)
+    label[6:] = 0.2
+    episode = SimpleNamespace(hand_qpos=lambda: label.copy(), steps=0, action_bound=100.0,
+                              reference=SimpleNamespace(qpos=label, quality={}))
+    big = 10.0**6  # no torque cap: the action is the gain times the finger error
+    full = ApproachClosePolicy(torque=big, arrive=1.0)(episode)[6:]
+    part = ApproachClosePolicy(torque=big, arrive=1.0, margin=0.3)(episode)[6:]
+    np.testing.assert_allclose(part, 0.3 * full, rtol=1e-5, atol=1e-7)
+    assert np.abs(full).max() > 0 and np.allclose(np.sign(full), np.sign(_CLOSED - 0.2))
