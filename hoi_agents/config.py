@@ -143,20 +143,18 @@ class PPOConfig:
 
 
 @dataclass
-class TrainConfig:
-    """One PPO training run: the task's env, PPO, collection layout, length, seed, output."""
+class DGraspRun:
+    """What a D-Grasp run of either trainer (PPO, TD3) holds besides its algorithm's fields: the
+    task's env, the collection layout, length, seed, checkpoints and the success evaluation."""
 
     env: DGraspTask = field(default_factory=DGraspTask)  # the task's env config (hoi_agents.registry)
-    ppo: PPOConfig = field(default_factory=PPOConfig)
-    iterations: int = 300             # train until this many PPO iterations (on --resume: the new total)
-    steps_per_env: int = 195          # frames per env per update: one whole 195-step episode (reference)
+    iterations: int = 300             # train until this many iterations (on --resume: the new total)
+    steps_per_env: int = 195          # frames per env per iteration: one whole 195-step episode (reference)
     envs_per_worker: int = 8          # envs stepped in each collector process
     workers: int = 2                  # collector processes (1: collect in the learner's process)
-    backend: str = "local"            # "local": processes on this machine; "ray": TorchRL's RayCollector
-    ray_address: str = ""             # "ray": address of an existing cluster (empty: start a local instance)
-    seed: int = 0                     # seeds the agent, the envs and each iteration's sampling
+    seed: int = 0                     # seeds the agent, the envs and each iteration's sampling (noise, batches)
     torch_threads: int = 1            # learner threads: the update is small; more threads fight the workers
-    checkpoint_every: int = 10        # iterations between checkpoints
+    checkpoint_every: int = 10        # iterations between checkpoints (TD3: with the replay buffer)
     eval_every: int = 20              # iterations between success evaluations on the held-out slice (0: none)
     eval_references: int = 12         # the slice: this many test references of the run's objects, evenly spread
     eval_seeds: int = 1               # episodes per reference of the slice, each from other reset noise
@@ -164,6 +162,15 @@ class TrainConfig:
     @property
     def frames_per_batch(self) -> int:
         return self.steps_per_env * self.envs_per_worker * max(self.workers, 1)
+
+
+@dataclass
+class TrainConfig(DGraspRun):
+    """One PPO training run: PPO's hyper-parameters and collection backend on a D-Grasp run."""
+
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    backend: str = "local"            # "local": processes on this machine; "ray": TorchRL's RayCollector
+    ray_address: str = ""             # "ray": address of an existing cluster (empty: start a local instance)
 
     def validate(self, spell: Callable[[str], str] = str) -> None:
         """ValueError naming every run and PPO field outside its domain as ``spell(dotted name)``
@@ -255,26 +262,12 @@ class TD3Config:
 
 
 @dataclass
-class TD3RunConfig:
-    """One TD3 run of a D-Grasp task: the task's env, TD3, collection layout, length, seed, output.
-    An iteration collects ``steps_per_env`` frames per env into the replay buffer, then updates."""
+class TD3RunConfig(DGraspRun):
+    """One TD3 run of a D-Grasp task. An iteration collects ``steps_per_env`` frames per env into
+    the replay buffer, then updates."""
 
-    env: DGraspTask = field(default_factory=DGraspTask)  # the task's env config (hoi_agents.registry)
-    td3: TD3Config = field(default_factory=TD3Config)
     iterations: int = 100             # train until this many iterations (on --resume: the new total)
-    steps_per_env: int = 195          # frames per env per iteration, collected before its updates
-    envs_per_worker: int = 8          # envs stepped in each collector process
-    workers: int = 2                  # collector processes (1: collect in the learner's process)
-    seed: int = 0                     # seeds the agent, the envs, each iteration's noise and batches
-    torch_threads: int = 1            # learner threads
-    checkpoint_every: int = 10        # iterations between checkpoints (with the replay buffer)
-    eval_every: int = 20              # iterations between success evaluations on the held-out slice (0: none)
-    eval_references: int = 12         # the slice: this many test references of the run's objects, evenly spread
-    eval_seeds: int = 1               # episodes per reference of the slice, each from other reset noise
-
-    @property
-    def frames_per_batch(self) -> int:
-        return self.steps_per_env * self.envs_per_worker * max(self.workers, 1)
+    td3: TD3Config = field(default_factory=TD3Config)
 
     def validate(self, spell: Callable[[str], str] = str) -> None:
         """ValueError naming every run and TD3 field outside its domain as ``spell(dotted name)``,

@@ -134,7 +134,7 @@ def test_short_run_end_to_end(tmp_path):
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2]
     with pytest.raises(FileExistsError):  # never overwrite a run by accident
         PPOTrainer(tiny(), tmp_path)
-    with pytest.raises(ValueError, match=r"other settings \(ppo.gamma: 0.996 in the run, 0.9 asked, .*workers: 1 in"):
+    with pytest.raises(ValueError, match=r"other settings \(workers: 1 in the run, 2 asked, ppo.gamma: 0.996 in the run, 0.9 asked"):
         PPOTrainer(tiny(workers=2, ppo=PPOConfig(gamma=0.9)), tmp_path, resume=True)  # resume changes nothing
     with PPOTrainer(dataclasses.replace(cfg, iterations=5), tmp_path, resume=True) as resumed:  # a longer run may continue
         assert resumed.iteration == 2 and not resumed.workers_started  # no worker before the first batch
