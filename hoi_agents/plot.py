@@ -1,7 +1,9 @@
-"""``hoi plot``: learning curves from a run's progress.csv against env frames, as one PNG: PPO's
+"""``hoi plot``: learning curves from a run's progress.csv as one PNG, against env frames: PPO's
 (episode return, evaluation success where the run measured it, step reward, KL / learning rate,
-policy std, frames/s) or TD3 + BC's (episode and evaluation success,
-BC / aux / critic losses, Q), whichever the file holds."""
+policy std, frames/s), D-Grasp TD3's (episode return, evaluation success, critic and actor losses,
+Q, frames/s) or the handover TD3 + BC's (episode and evaluation success, BC / aux / critic losses,
+Q); against epochs: the grasp predictor's (loss, train / validation AUC, validation precision,
+recall, accuracy). Whichever the file holds."""
 
 from __future__ import annotations
 
@@ -15,13 +17,25 @@ TD3BC_PANELS = (("success", "episode success (expert and RL)"), ("eval_success",
                 ("q", "mean Q"))
 
 
+TD3_PANELS = (("episode_return", "episode return"), ("eval_success", "evaluation success"),
+              ("loss_qvalue", "critic loss"), ("q", "mean Q"), ("loss_actor", "actor loss"), ("fps", "frames / s"))
+PREDICTOR_PANELS = (("loss", "training loss (BCE)"), ("train_auc", "train AUC"), ("val_auc", "validation AUC"),
+                    ("val_precision", "validation precision"), ("val_recall", "validation recall"),
+                    ("val_accuracy", "validation accuracy"))
+
+
 PPO_SUCCESS = ("eval_success", "evaluation success")  # runs from before the in-training evaluation lack it
 
 
 def panels(columns) -> tuple[str, tuple]:
-    """The algorithm and the panels of a progress.csv with these columns (TD3 + BC's has ``loss_bc``)."""
-    if "loss_bc" in columns:
+    """The algorithm and the panels of a progress.csv with these columns: the handover TD3 + BC's
+    has ``loss_aux``, D-Grasp TD3's ``loss_actor``, the grasp predictor's ``val_auc``."""
+    if "loss_aux" in columns:
         return "TD3 + BC", TD3BC_PANELS
+    if "loss_actor" in columns:
+        return "TD3", TD3_PANELS
+    if "val_auc" in columns:
+        return "grasp predictor", PREDICTOR_PANELS
     return "PPO", (PANELS[:1] + (PPO_SUCCESS,) + PANELS[1:]) if PPO_SUCCESS[0] in columns else PANELS
 
 
@@ -61,7 +75,8 @@ def plot_progress(run_dir: Path, out: Path | None = None) -> Path:
         raise FileNotFoundError(f"no progress.csv in {run_dir}")
     cols = read_progress(path)
     algorithm, shown = panels(cols)
-    frames = [f / 1e6 for f in cols["frames"]]
+    by_epoch = algorithm == "grasp predictor"  # offline: the same data every epoch
+    frames = cols["iteration"] if by_epoch else [f / 1e6 for f in cols["frames"]]
     cols_per_row = (len(shown) + 1) // 2
     fig, axes = plt.subplots(2, cols_per_row, figsize=(4 * cols_per_row, 6), constrained_layout=True)
     for ax, (key, title) in zip(axes.flat, shown):
@@ -70,7 +85,7 @@ def plot_progress(run_dir: Path, out: Path | None = None) -> Path:
         ax.set_title(title)
         if key == "lr":
             ax.set_yscale("log")
-        ax.set_xlabel("env frames [M]")
+        ax.set_xlabel("epoch" if by_epoch else "env frames [M]")
         ax.grid(alpha=0.3)
     for ax in axes.flat[len(shown):]:
         ax.axis("off")

@@ -220,3 +220,26 @@ def test_ctrl_c_stops_training_and_keeps_the_checkpoint(tmp_path):
             cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert f"trained to iteration {saved + 1}" in r.stdout
+
+
+@pytest.mark.parametrize("columns, algorithm", [
+    # D-Grasp TD3's progress.csv (it has a loss_bc column too, as the handover's TD3 + BC has)
+    (["iteration", "frames", "episode_return", "eval_success", "loss_qvalue", "q", "loss_actor", "loss_bc", "fps"],
+     "TD3"),
+    (["iteration", "frames", "loss", "train_auc", "val_auc", "val_precision", "val_recall", "val_accuracy"],
+     "grasp predictor"),
+])
+def test_plot_reads_d_grasp_td3_and_grasp_predictor_runs(tmp_path, columns, algorithm):
+    from hoi_agents import plot
+
+    rows = [",".join(columns)] + [",".join(str(i + j / 10) if c != "eval_success" or i == 2 else "nan"
+                                           for j, c in enumerate(columns)) for i in range(1, 4)]
+    (tmp_path / "progress.csv").write_text("\n".join(rows) + "\n")
+    cols = plot.read_progress(tmp_path / "progress.csv")
+    name, shown = plot.panels(cols)
+    assert name == algorithm and all(key in columns for key, _ in shown)
+    out = plot.plot_progress(tmp_path)
+    assert out.stat().st_size > 10_000
+    import matplotlib.image
+
+    assert matplotlib.image.imread(out).shape[:2] == (600, 400 * ((len(shown) + 1) // 2))
