@@ -51,7 +51,7 @@ from hoi_agents.td3bc_loss import TD3BCLearner
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.handover_benchmark import run_episode
 
-LOSSES = ("loss_qvalue", "q", "loss_bc", "loss_ddpg", "loss_aux")
+LOSSES = ("loss_qvalue", "q", "loss_critic_aux", "loss_bc", "loss_ddpg", "loss_aux")
 SETTINGS = {1: "sequential", 2: "simultaneous"}  # each stage's env setting
 
 

@@ -11,7 +11,9 @@ that carry an expert label (``expert_mask``: expert steps and DAgger relabels).
 L_AUX (GA-DDPG's goal auxiliary, the actor's part): the same distance between the gripper placed at
 the actor's predicted grasp goal pose (``goal_pose``) and at the expert's (``expert_goal``: the
 standoff pose of the expert's plan, in the end-effector frame), over the rows that have one
-(``goal_mask``). The critics' aux heads are not trained yet (TD3Loss does not return their outputs).
+(``goal_mask``). The critics' part (GA-DDPG's critic auxiliary): each twin critic's goal head on
+(s, a) of the batch, the same distance, averaged over the twins, added to TD3's value loss with the
+same weight (TD3Loss does not return the heads' outputs, so they run once more here).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import SoftUpdate, TD3Loss
 
-from hoi_agents.handover_models import ACTION, ACTOR_GOAL
+from hoi_agents.handover_models import ACTION, ACTOR_GOAL, CRITIC_GOAL
 from hoi_gym.robot.ik import MAX_ROTATION, MAX_TRANSLATION
 from hoi_gym.robot.layout import FINGER_OPEN
 from hoi_gym.robot.panda import HAND_TO_FINGER, TCP_OFFSET
@@ -100,7 +102,7 @@ def _groups(params: TensorDictBase, lr: float, encoder_lr: float) -> list[dict]:
 class TD3BCLearner:
     """TD3 + BC updates of ``actor`` and the twin ``critics`` (hoi_agents.handover_models).
 
-    ``update(batch)``: one critic step on TD3's value loss; every ``policy_delay``-th call also an
+    ``update(batch)``: one critic step on TD3's value loss + ``aux_weight`` · the critics' L_AUX; every ``policy_delay``-th call also an
     actor step on ``bc_weight · L_BC + (1 − bc_weight) · L_DDPG + aux_weight · L_AUX`` and a soft
     target update (``tau``). The batch holds the actor's and critics' input keys, ``action``,
     ``expert_action`` (B, 6), ``expert_mask`` (B, 1), ``expert_goal`` (B, 7), ``goal_mask`` (B, 1)
@@ -125,13 +127,25 @@ class TD3BCLearner:
         return (bc_loss(out[ACTION], batch[EXPERT_ACTION], batch[EXPERT_MASK]),
                 aux_loss(out[ACTOR_GOAL], batch[EXPERT_GOAL], batch[GOAL_MASK]))
 
+    def critic_aux(self, batch: TensorDictBase) -> torch.Tensor:
+        """L_AUX of the twin critics' goal heads (the loss' parameters) on ``batch``'s (s, a), mean over the twins."""
+        loss, losses = self.loss, []
+        inputs = batch.select(*loss.qvalue_network.in_keys)
+        for i in range(loss.num_qvalue_nets):
+            with loss.qvalue_network_params[i].to_module(loss.qvalue_network):
+                goal = loss.qvalue_network(inputs.clone())[CRITIC_GOAL]
+            losses.append(aux_loss(goal, batch[EXPERT_GOAL], batch[GOAL_MASK]))
+        return torch.stack(losses).mean()
+
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """One update (class docstring); returns its losses (the actor's NaN on a critic-only step)."""
         loss_q, meta = self.loss.value_loss(batch)
+        loss_critic_aux = self.critic_aux(batch) if self.aux_weight > 0 else torch.zeros(())
         self.critic_optim.zero_grad()
-        loss_q.backward()
+        (loss_q + self.aux_weight * loss_critic_aux).backward()
         self.critic_optim.step()
         logs = {"loss_qvalue": float(loss_q.detach()), "q": float(meta["pred_value"].mean()),
+                "loss_critic_aux": float(loss_critic_aux.detach()),
                 "loss_bc": math.nan, "loss_ddpg": math.nan, "loss_aux": math.nan}
         if self.updates % self.policy_delay == 0:
             loss_bc, loss_aux = self.imitation(batch)

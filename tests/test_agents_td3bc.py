@@ -87,6 +87,36 @@ def test_bc_alone_drives_the_actor_to_the_expert_on_a_fixed_batch():
     assert all(log["loss_aux"] == 0.0 for log in logs)  # no goal labels
 
 
+def test_the_critics_goal_heads_learn_the_expert_goal():
+    """GA-DDPG's critic auxiliary: each twin's goal head, on (s, a), is trained towards the expert's
+    goal on the rows that have one (aux_weight > 0), and the goal-less rows do not count."""
+    torch.manual_seed(0)
+    g = torch.Generator().manual_seed(2)
+    b, n = 16, TINY_NET.points
+    centre = torch.rand(b, 1, 3, generator=g) * 0.2 - 0.1 + torch.tensor([0.0, 0.0, 0.3])
+    points = torch.cat([centre + 0.02 * torch.randn(b, n, 3, generator=g), torch.eye(2)[torch.zeros(b, n).long()]], -1)
+    goal = torch.cat([centre[:, 0], torch.tensor([[1.0, 0.0, 0.0, 0.0]]).expand(b, 4)], -1)
+    has_goal = torch.ones(b, 1, dtype=torch.bool)
+    has_goal[::4] = False
+    flags = {k: torch.zeros(b, 1, dtype=torch.bool) for k in ("done", "terminated")}
+    batch = TensorDict({POINTS: points, ACTION: torch.rand(b, 6, generator=g) * 2 - 1, EXPERT_ACTION: torch.zeros(b, 6),
+                        EXPERT_MASK: torch.zeros(b, 1, dtype=torch.bool), EXPERT_GOAL: goal, GOAL_MASK: has_goal,
+                        "next": {POINTS: points, "reward": torch.zeros(b, 1), **flags}}, [b])
+    learner = TD3BCLearner(make_actor(sizes=TINY_NET), make_critics(sizes=TINY_NET), gamma=0.95, tau=1e-4, lr=3e-3,
+                           encoder_lr=3e-3, policy_delay=1000, bc_weight=1.0, policy_noise=0.2, noise_clip=0.5)
+    before = float(learner.critic_aux(batch).detach())
+    logs = [learner.update(batch) for _ in range(100)]
+    after = float(learner.critic_aux(batch).detach())
+    assert after < 0.5 * before and logs[0]["loss_critic_aux"] == pytest.approx(before), (before, after)
+    corrupted = batch.clone()
+    corrupted[EXPERT_GOAL][~has_goal[:, 0], :3] = 5.0  # goal-less rows' labels are ignored
+    assert float(learner.critic_aux(corrupted).detach()) == pytest.approx(after)
+    off = TD3BCLearner(make_actor(sizes=TINY_NET), make_critics(sizes=TINY_NET), gamma=0.95, tau=1e-4, lr=3e-3,
+                       encoder_lr=3e-3, policy_delay=1000, bc_weight=1.0, policy_noise=0.2, noise_clip=0.5,
+                       aux_weight=0.0)
+    assert off.update(batch)["loss_critic_aux"] == 0.0  # off: not computed
+
+
 def test_stage1_end_to_end_finite_losses_and_the_delayed_actor(tmp_path):
     cfg = dataclasses.replace(TINY, iterations=6, eval_every=6)
     with TD3BCTrainer(cfg, tmp_path / "run") as trainer:
