@@ -6,6 +6,8 @@ On the references of ``--reference-file`` (train and test; default: the right ha
 
 - ``variant <name>``: success of ApproachClosePolicy with one setting changed (closing torque cap,
   finger gain, arrival distance, squeeze margin towards the label);
+- ``start scale <s>``: the default controller from starts a fraction s of the way from the label to
+  each reference's pre-grasp start (s = 1: the start itself), and how many references it never holds;
 - ``per-reference hold rates``: each reference's success over the seeds of the default controller;
 - ``auc ...``: held-out AUC of a logistic regression (L2, LBFGS) from the policy's observation at
   the last grasping step (just before the table drops) to held / dropped: on new references (4
@@ -76,6 +78,7 @@ def main() -> None:
     parser.add_argument("--object", default="ycb/006_mustard_bottle")
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--no-variants", action="store_true", help="only the default controller")
+    parser.add_argument("--start-scales", type=float, nargs="*", default=[0.0, 0.25, 0.5, 0.75])
     args = parser.parse_args()
     if args.reference_file:
         refs = load_references(args.reference_file, "train") + load_references(args.reference_file, "test")
@@ -95,6 +98,11 @@ def main() -> None:
     for name, kwargs in variants.items():
         s = np.array([e["success"] for e in evaluate(ApproachClosePolicy(**kwargs), refs * k, desc=name)])
         print(f"variant {name}: {s.mean():.3f}")
+    for scale in args.start_scales:
+        moved = [r.replace(start_qpos=r.qpos + scale * (r.start_qpos - r.qpos)) for r in refs]
+        held = np.array([e["success"] for e in evaluate(ApproachClosePolicy(), moved * k, desc=f"start {scale}")])
+        never = int((held.reshape(k, n).mean(0) == 0).sum())
+        print(f"start scale {scale}: {held.mean():.3f} (references never held: {never})")
     rates = np.array([y[ref_of == i].mean() for i in range(n)])
     print("per-reference hold rates:", " ".join(f"{r:.2f}" for r in np.sort(rates)))
     print(f"references never held: {int((rates == 0).sum())}, always held: {int((rates == 1).sum())}")
