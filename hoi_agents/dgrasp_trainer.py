@@ -54,11 +54,25 @@ class DGraspTrainer(RunFolder):
     """Base of a trainer that collects with ``self.policy`` (a TensorDict module) on the run config
     ``self.cfg`` (``env``, ``steps_per_env``, ``envs_per_worker``, ``workers``, ``seed``,
     ``frames_per_batch``, ``iterations``, ``eval_every``, ``eval_references``) and saves
-    ``state_dict()`` checkpoints that ``hoi_agents.policy.TrainedPolicy`` reads. Subclasses set
-    ``self._collector, self._schemes = None, []`` first in ``__init__``; the collector starts on
-    first use; ``close()`` stops it."""
+    ``state_dict()`` checkpoints that ``hoi_agents.policy.TrainedPolicy`` reads. Subclasses call
+    :meth:`_start` first in ``__init__``; the collector starts on first use; ``close()`` stops it."""
 
     INIT_TRACKER = False  # whether the envs flag each episode's first step (``is_init``)
+
+    def _start(self, cfg, run_dir, resume: bool) -> tuple[dict | None, object]:
+        """The first steps of a trainer's ``__init__``: check ``cfg``, bind ``run_dir`` (the
+        checkpoint with ``resume``, else None), set torch's threads, probe one env for
+        ``obs_dim`` / ``act_dim`` (bad env settings fail here, before any worker starts), seed torch.
+        Returns (checkpoint or None, the env's action spec)."""
+        self._collector, self._schemes = None, []
+        cfg.validate()
+        state = self._open(cfg, run_dir, resume)
+        self.cfg = cfg
+        torch.set_num_threads(cfg.torch_threads)
+        self.obs_dim, spec = probe_env(cfg.env)
+        self.act_dim = spec.shape[-1]
+        torch.manual_seed(cfg.seed)
+        return state, spec
 
     @property
     def workers_started(self) -> bool:
@@ -89,10 +103,8 @@ class DGraspTrainer(RunFolder):
 
     def _seed_collector(self, seed: int) -> None:
         """Seed the envs and the sampling RNG, then reset the envs."""
-        if self.cfg.workers > 1:
-            self.collector.set_seed(seed)  # seeds the envs and each worker's torch RNG, then resets
-        else:  # in-process: the sampling RNG is ours; reset so no episode starts before the seed
-            self.collector.set_seed(seed)
+        self.collector.set_seed(seed)  # the envs (and with workers, each worker's torch RNG), then resets
+        if self.cfg.workers <= 1:  # in-process: the sampling RNG is ours; reset so no episode starts before the seed
             torch.manual_seed(seed)
             self.collector.reset()
 

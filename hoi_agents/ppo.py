@@ -25,7 +25,7 @@ from torchrl.objectives.value import GAE
 
 from hoi_agents import checkpoint, registry
 from hoi_agents.config import TrainConfig, to_dict
-from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed, probe_env
+from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
 
 LR_BOUNDS = (1e-5, 1e-2)  # the reference schedule's limits
@@ -45,22 +45,15 @@ class PPOTrainer(DGraspTrainer):
     into ``run_dir`` every ``cfg.checkpoint_every`` iterations and at the end.
 
     ``resume=True`` continues from ``run_dir/checkpoint.pt``; ``cfg`` must match the checkpoint's
-    config except ``iterations`` and ``checkpoint_every`` (ValueError naming the other fields), so a
-    finished run can be extended but not silently changed. The collector (and its worker processes)
+    config except ``RESUMABLE`` (ValueError naming the other fields), so a finished run can be
+    extended but not silently changed. The collector (and its worker processes)
     starts on the first ``collect()``; ``close()``, or leaving a ``with`` block, stops it."""
 
     CONFIG = TrainConfig
     RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references", "eval_seeds")  # fields a resumed run may change
 
     def __init__(self, cfg: TrainConfig, run_dir: str | Path, resume: bool = False):
-        self._collector, self._schemes = None, []
-        cfg.validate()
-        state = self._open(cfg, run_dir, resume)
-        self.cfg = cfg
-        torch.set_num_threads(cfg.torch_threads)
-        self.obs_dim, spec = probe_env(cfg.env)  # bad env settings fail here, before any worker starts
-        self.act_dim = spec.shape[-1]
-        torch.manual_seed(cfg.seed)
+        state, _ = self._start(cfg, run_dir, resume)
         self.norm, self.actor, self.critic = make_agent(self.obs_dim, self.act_dim, cfg.ppo)
         self.policy = collection_policy(self.norm, self.actor)
         p = cfg.ppo

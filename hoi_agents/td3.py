@@ -47,7 +47,7 @@ from torchrl.objectives import SoftUpdate, TD3Loss
 
 from hoi_agents import registry
 from hoi_agents.config import TD3RunConfig, to_dict
-from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed, probe_env
+from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed
 from hoi_agents.models import ACTION, OBS, OBS_NORM, make_td3_agent
 from hoi_agents.ppo import episode_stats
 
@@ -79,14 +79,8 @@ class TD3Trainer(DGraspTrainer):
     INIT_TRACKER = True  # OU noise restarts at each episode's first step
 
     def __init__(self, cfg: TD3RunConfig, run_dir: str | Path, resume: bool = False):
-        self._collector, self._schemes = None, []
-        cfg.validate()
-        state = self._open(cfg, run_dir, resume)
-        self.cfg, t = cfg, cfg.td3
-        torch.set_num_threads(cfg.torch_threads)
-        self.obs_dim, spec = probe_env(cfg.env)
-        self.act_dim = spec.shape[-1]
-        torch.manual_seed(cfg.seed)
+        state, spec = self._start(cfg, run_dir, resume)
+        t = cfg.td3
         self.norm, self.actor, critics = make_td3_agent(self.obs_dim, spec.space.low, spec.space.high, t)
         self.policy = TensorDictSequential(self.norm, self.actor, exploration_module(t, spec))
         self.loss = TD3Loss(self.actor, critics, num_qvalue_nets=2, action_spec=spec, policy_noise=t.target_noise,
