@@ -80,11 +80,13 @@ def _reselect(part: Path, out: Path, seeds: int) -> str:
     """Keep the references of the finished set ``part`` that the scripted approach+close holds from
     more than half of ``seeds`` starts of their own (reset-noise seeds 0 .. seeds-1), into ``out``
     (unless it exists); returns a note with the count kept."""
-    if not out.exists():
-        refs = load_references(part)
+    refs = load_references(part)
+    if out.exists():
+        kept = load_references(out)
+    else:
         kept = [r for r in refs if scripted_holds(r, seeds=tuple(range(seeds))) > 0.5]
         save_references(out, kept)
-    return f"{part.stem}: {len(load_references(out))} of {len(load_references(part))} held from {seeds} starts"
+    return f"{part.stem}: {len(kept)} of {len(refs)} held from {seeds} starts"
 
 
 def train_count(k: int, train: int, test: int) -> int:
