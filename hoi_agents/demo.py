@@ -3,6 +3,7 @@ module carries the object to a 6D goal; the bundled learned policy and the Label
 the same reference and goal.
 
     python -m hoi_agents.demo [--object ycb/025_mug] [--reference 3] [--seed 0] [--out out]
+    python -m hoi_agents.demo handover [...]   # the handover demo (hoi_agents.demo_handover)
 
 Which reference is shown is chosen, not fixed: the test references are tried in an order drawn from
 ``--seed``, and the demo shows the first the bundled policy holds within ``--budget`` candidates,
@@ -23,6 +24,7 @@ import hoi_agents.headless  # noqa: F401  (first: MUJOCO_GL before mujoco is imp
 
 import argparse
 import math
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -273,6 +275,11 @@ def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path,
 
 
 def main(argv: list[str] | None = None) -> dict:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["handover"]:  # python -m hoi_agents.demo handover ...: the handover demo
+        from hoi_agents import demo_handover
+
+        return demo_handover.main(argv[1:])
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", default="bundled", help="checkpoint or policy file, or 'bundled'")
     parser.add_argument("--object", default=None, help="only this object's references (default: all objects)")

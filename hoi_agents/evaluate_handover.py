@@ -3,7 +3,8 @@
 writes <out>.json and <out>.md.
 
 Policies: ``expert`` (:class:`hoi_gym.experts.HandoverExpert`), ``expert-no-hand`` (its "no hand
-awareness" variant), or the path of a ``hoi train handover --algo td3bc`` checkpoint: its actor
+awareness" variant), ``bundled`` (the shipped actor), or the path of a ``hoi train handover --algo
+td3bc`` checkpoint (or a policy file exported from one): its actor
 (:class:`hoi_agents.handover_policy.ActorPolicy`), whose grasp decision is ``--grasp``'s: the
 expert's, or a grasp predictor's (``hoi train handover --algo grasp-predictor``: its run folder or
 checkpoint).
@@ -29,8 +30,9 @@ POLICIES = {"expert": lambda: HandoverExpert(),
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``hoi eval handover``."""
     parser.add_argument("--policy", default="expert",
-                        help="the policy: expert (hand-aware grasp planner), expert-no-hand, or a TD3 + BC "
-                             "checkpoint (hoi train handover) (default: expert)")
+                        help="the policy: expert (hand-aware grasp planner), expert-no-hand, bundled (the shipped "
+                             "TD3 + BC actor), or a TD3 + BC checkpoint or policy file (hoi train handover) "
+                             "(default: expert)")
     parser.add_argument("--grasp", default="expert",
                         help="a TD3 + BC checkpoint's grasp decision: expert, or a grasp-predictor run folder or "
                              "checkpoint (hoi train handover --algo grasp-predictor) (default: expert)")
@@ -66,12 +68,14 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
 
         import torch
 
-        if not Path(args.policy).is_file():
-            raise FileNotFoundError(f"--policy {args.policy}: neither {', '.join(POLICIES)} nor a checkpoint file")
+        bundled = args.policy == "bundled"
+        if not bundled and not Path(args.policy).is_file():
+            raise FileNotFoundError(f"--policy {args.policy}: neither {', '.join(POLICIES)}, bundled nor a checkpoint "
+                                    "file")
         if args.torch_threads < 1:
             raise ValueError(f"--torch-threads must be positive, got {args.torch_threads}")
         torch.set_num_threads(args.torch_threads)
-        policy = load_actor_policy(args.policy, grasp=args.grasp)
+        policy = load_actor_policy(None if bundled else args.policy, grasp=args.grasp)
         make, label = (lambda: policy), policy.name
     env_kwargs = {}
     if args.scenes is not None:
@@ -80,7 +84,7 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
         if bad:
             raise ValueError(f"--scenes {bad}: the {args.split} {args.subset} subset has scenes 0-{len(every) - 1}")
         env_kwargs["scenes"] = [every[i] for i in args.scenes]
-    stem = args.policy if args.policy in POLICIES else "td3bc"
+    stem = args.policy if args.policy in (*POLICIES, "bundled") else "td3bc"
     out = Path(args.out) if args.out else Path("out") / f"handover_{stem}_{args.split}_{args.subset}"
     check_out(out)
     return make, label, env_kwargs, out

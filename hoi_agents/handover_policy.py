@@ -6,10 +6,15 @@ step: it fires once the end-effector has reached, or stalled near, the standoff 
 grasp; the figures then measure the actor's approach, not a grasp decision of its own), or the
 learned grasp predictor (SPEC §3: :class:`hoi_agents.grasp_predictor.GraspPredictor`, or the path
 of its run), which fires when its probability exceeds its threshold (0.9).
+
+Policy files (:func:`export_actor_policy`) hold a checkpoint's config, actor and training figures
+only (a few MB less than the checkpoint, no replay buffer); the bundled one, ``BUNDLED``, lives in
+``hoi_agents/policies`` (:func:`bundled_actor_path`).
 """
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +29,7 @@ from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.experts import HandoverExpert
 
 EXPERT_GRASP = "expert"
+BUNDLED = "handover_s0.pt"  # the shipped stage-1 actor (s0 train scenes)
 
 
 def grasp_decision(grasp: str | Path | GraspPredictor) -> GraspPredictor | None:
@@ -51,6 +57,7 @@ class ActorPolicy:
         self.predictor = grasp_decision(grasp)
         self.decision = "expert grasp" if self.predictor is None else "predicted grasp"
         self.name = name or f"td3bc stage 1 ({self.decision})"
+        self.meta: dict = {}  # training figures (load_actor_policy's)
 
     @torch.no_grad()
     def action(self, obs: dict) -> np.ndarray:
@@ -68,17 +75,43 @@ class ActorPolicy:
         return self.action(obs), self.grasp(obs, env)
 
 
-def load_actor_policy(path: str | Path, grasp: str | Path | GraspPredictor = EXPERT_GRASP) -> ActorPolicy:
-    """The actor of a ``hoi train handover --algo td3bc`` checkpoint as an :class:`ActorPolicy` with
-    the grasp decision ``grasp`` (FileNotFoundError / ValueError: no such checkpoint, or not a TD3 +
-    BC one; the same for a grasp-predictor path)."""
+def bundled_actor_path() -> Path:
+    """The shipped handover actor (:data:`BUNDLED`; FileNotFoundError if the install lacks it)."""
+    path = Path(str(resources.files("hoi_agents.policies") / BUNDLED))
+    if not path.is_file():
+        raise FileNotFoundError(f"bundled handover policy {BUNDLED} is missing from {path.parent}")
+    return path
+
+
+def _actor_state(path: str | Path) -> dict:
+    """A TD3 + BC checkpoint or policy file (ValueError: another kind of checkpoint)."""
     state = checkpoint.load(path)
-    if "actor" not in state or "learner" not in state:
-        raise ValueError(f"{path} is not a TD3 + BC handover checkpoint (hoi train handover --algo td3bc)")
+    if "actor" not in state or not ("learner" in state or "meta" in state) or "stage" not in state["config"]:
+        raise ValueError(f"{path} is neither a TD3 + BC handover checkpoint (hoi train handover --algo td3bc) nor a "
+                         "policy file exported from one")
+    return state
+
+
+def export_actor_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | None = None) -> Path:
+    """Write the policy part of a TD3 + BC checkpoint (config, actor, iteration, frames, ``meta``) to
+    ``out``, a file :func:`load_actor_policy` loads; returns ``out``."""
+    state = _actor_state(checkpoint_path)
+    keep = {k: state[k] for k in ("config", "actor", "iteration", "frames")}
+    return checkpoint.save_atomic({**keep, "meta": {**state.get("meta", {}), **(meta or {})}}, out)
+
+
+def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspPredictor = EXPERT_GRASP) -> ActorPolicy:
+    """The actor of a ``hoi train handover --algo td3bc`` checkpoint or exported policy file (None:
+    the bundled one) as an :class:`ActorPolicy` with the grasp decision ``grasp``
+    (FileNotFoundError / ValueError: no such file, or not a TD3 + BC one; the same for a
+    grasp-predictor path). ``policy.meta``: the file's training figures (iteration, frames, and an
+    exported file's ``meta``)."""
+    state = _actor_state(bundled_actor_path() if path is None else path)
     predictor = grasp_decision(grasp)  # before building the actor
     cfg = from_dict(TD3BCConfig, state["config"])
     actor = make_actor(cfg.proprio, cfg.net)
     actor.load_state_dict(state["actor"])
     policy = ActorPolicy(actor, cfg.net.points, grasp=predictor or EXPERT_GRASP)
     policy.name = f"td3bc stage {cfg.stage} ({policy.decision}), iteration {state['iteration']}"
+    policy.meta = {"iteration": state["iteration"], "frames": state["frames"], **state.get("meta", {})}
     return policy

@@ -17,7 +17,7 @@ import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 from tqdm import tqdm
@@ -55,19 +55,32 @@ class Episode:
         return self.status == "success"
 
 
-def run_episode(env: HandoverEnv, policy: HandoverPolicy, scene: int | HandoverScene, seed: int = 0) -> Episode:
-    """Run ``policy`` on ``scene`` (an index into ``env.scenes`` or a HandoverScene) until the episode ends."""
+def run_episode(env: HandoverEnv, policy: HandoverPolicy, scene: int | HandoverScene, seed: int = 0,
+                record: Callable[[HandoverEnv, dict, str], None] | None = None) -> Episode:
+    """Run ``policy`` on ``scene`` (an index into ``env.scenes`` or a HandoverScene) until the episode
+    ends. ``record(env, obs, phase)``, if given, sees the state after the reset and after every step
+    (phase "policy", ``obs`` the policy's next observation) and after every waypoint of the open-loop
+    grasp (phase "grasp", ``obs`` the observation the grasp was decided on)."""
     obs, info = env.reset(seed=seed, options={"scene": scene})
     env = env.unwrapped
     human = env.human_scene
     policy.reset(env)
     plan_time, done = 0.0, False
     while not done:
+        if record is not None:
+            record(env, obs, "policy")
         start = time.perf_counter()
         action, grasp = policy.act(obs, env)
         plan_time += time.perf_counter() - start
-        obs, _, terminated, truncated, info = grasp_and_retreat(env) if grasp else env.step(action)
+        if grasp:
+            seen = obs
+            obs, _, terminated, truncated, info = grasp_and_retreat(
+                env, None if record is None else lambda: record(env, seen, "grasp"))
+        else:
+            obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
+    if record is not None and not grasp:
+        record(env, obs, "policy")
     status = "sim_unstable" if info["sim_unstable"] else info["status"]
     index = scene if isinstance(scene, int) else -1
     return Episode(index, human.object_name, human.side, human.subject, status, float(info["time"]), plan_time,

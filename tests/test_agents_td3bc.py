@@ -16,7 +16,7 @@ import torch
 from scipy.spatial.transform import Rotation
 from tensordict import TensorDict
 
-from hoi_agents import cli, td3bc
+from hoi_agents import checkpoint, cli, td3bc
 from hoi_agents.handover_config import HandoverTask, Stage1Params, Stage2Params, TD3BCConfig, TD3Params
 from hoi_agents.handover_models import ACTION, POINTS, make_actor, make_critics
 from hoi_agents.handover_sizes import NetSizes
@@ -274,3 +274,21 @@ def test_stage2_cli_and_its_refusals(stage1_run, tmp_path, capsys):
         with pytest.raises(SystemExit, match=re.escape(message)):
             cli.main(["train", "handover", "--run-dir", str(tmp_path / "x"), "--iterations", "1", *TINY_FLAGS,
                       *flags])
+
+
+def test_exported_policy_file_is_the_checkpoints_actor_and_loads_like_it(stage1_run, tmp_path):
+    from hoi_agents.handover_policy import export_actor_policy, load_actor_policy
+
+    ckpt = stage1_run / "checkpoint.pt"
+    out = export_actor_policy(ckpt, tmp_path / "actor.pt", meta={"wall_clock_h": 0.01})
+    assert out.stat().st_size < ckpt.stat().st_size
+    full, small = load_actor_policy(ckpt), load_actor_policy(out)
+    assert _equal(full.actor.state_dict(), small.actor.state_dict())
+    assert small.meta == {**full.meta, "wall_clock_h": 0.01} and small.meta["frames"] > 0
+    obs = {"points": np.zeros((1024, 5), np.float32), "joints": np.zeros(7, np.float32),
+           "gripper_width": np.zeros(1, np.float32), "ee_pose": np.array([0, 0, 1, 1, 0, 0, 0], np.float32)}
+    np.testing.assert_array_equal(full.action(obs), small.action(obs))
+    foreign = checkpoint.save_atomic({"config": {"lr": 1.0}, "actor": {}}, tmp_path / "foreign.pt")
+    for bad in (foreign, tmp_path / "actor.pt.missing"):
+        with pytest.raises((ValueError, FileNotFoundError), match="neither a TD3 \\+ BC handover|no checkpoint"):
+            load_actor_policy(bad)

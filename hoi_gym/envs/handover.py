@@ -660,25 +660,33 @@ class HandoverEnv(SimEnv, gym.Env, EzPickle):
         self._rigs = {}
 
 
-def grasp_and_retreat(env: gym.Env):
+def grasp_and_retreat(env: gym.Env, record: Callable[[], None] | None = None):
     """SPEC §3's open-loop grasp phase (handover-sim2real's ``grasp_and_back``) on a HandoverEnv (or
     a wrapper of one), from its current state: ``GRASP_STANDOFF`` forward along the gripper axis in
     ``GRASP_WAYPOINTS`` waypoints of one action period each, the gripper closed for ``CLOSE_TIME``, then
     back to the goal centre in ``RETREAT_STEP`` waypoints, the last held until the episode ends
     (success, a failure or the timeout). The retreat keeps the end-effector's orientation (the
-    reference's IK leaves it free). Returns what :meth:`HandoverEnv.step` returns, at the end."""
+    reference's IK leaves it free). ``record()``, if given, is called after each waypoint (a video's
+    frames). Returns what :meth:`HandoverEnv.step` returns, at the end."""
     env = env.unwrapped
+    record = record or (lambda: None)
     pos, quat = env.ee_pose()
     approach = task.approach_waypoints(pos, frames.matrix(quat))
     for p in approach:
-        if env.move_to(p, quat, closed=False, duration=ACTION_PERIOD):
+        ended = env.move_to(p, quat, closed=False, duration=ACTION_PERIOD)
+        record()
+        if ended:
             return env.transition()
-    if env.move_to(approach[-1], quat, closed=True, duration=task.CLOSE_TIME):
+    ended = env.move_to(approach[-1], quat, closed=True, duration=task.CLOSE_TIME)
+    record()
+    if ended:
         return env.transition()
     pos, quat = env.ee_pose()
     retreat = task.retreat_waypoints(pos)  # with the orientation kept (the reference's IK leaves it free)
     for p in itertools.chain(retreat, itertools.repeat(retreat[-1])):
-        if env.move_to(p, quat, closed=True, duration=ACTION_PERIOD):
+        ended = env.move_to(p, quat, closed=True, duration=ACTION_PERIOD)
+        record()
+        if ended:
             return env.transition()
 
 

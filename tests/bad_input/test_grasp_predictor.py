@@ -38,7 +38,7 @@ def test_the_callable_and_the_policys_grasp_refuse_bad_arguments(tmp_path):
     with pytest.raises(FileNotFoundError, match="no checkpoint at"):
         ActorPolicy(make_actor(sizes=NET), 32, grasp=str(tmp_path / "none"))
     td3bc = tmp_path / "td3bc.pt"
-    checkpoint.save_atomic({"config": {}, "actor": {}, "learner": {}}, td3bc)
+    checkpoint.save_atomic({"config": {"stage": 1}, "actor": {}, "learner": {}}, td3bc)
     with pytest.raises(ValueError, match="is not a grasp-predictor checkpoint"):
         load_grasp_predictor(td3bc)
     with pytest.raises(ValueError, match="is not a grasp-predictor checkpoint"):
