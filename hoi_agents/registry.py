@@ -17,7 +17,7 @@ import importlib
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
-from hoi_agents import evaluate, evaluate_handover
+from hoi_agents import evaluate, evaluate_artigrasp, evaluate_handover
 from hoi_agents.config import PRESETS as PPO_PRESETS
 from hoi_agents.config import TD3_PRESETS, DGraspTask, TD3RunConfig, TrainConfig
 from hoi_agents.handover_config import PRESETS, GraspPredictorConfig, HandoverTask, TD3BCConfig
@@ -127,3 +127,8 @@ register_task(Task(
     Evaluation("the handover benchmark (HandoverSim's table: success, contact / drop / timeout, times)",
                evaluate_handover.add_arguments, evaluate_handover.prepare_args, evaluate_handover.run_args),
     algorithms=("td3bc", "grasp-predictor")))
+register_task(Task(
+    "artigrasp", "ArtiGrasp bi-manual grasping and articulation (evaluation only here)", None,
+    ("HOI/ArtiGraspHand-v0",),
+    Evaluation("the ArtiGrasp table (Suc.G, PE, AE; Suc.A, AAE, SD; Suc.T) of the scripted baselines",
+               evaluate_artigrasp.add_arguments, evaluate_artigrasp.prepare_args, evaluate_artigrasp.run_args)))

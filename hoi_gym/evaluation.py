@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -132,21 +133,31 @@ def evaluate(policy: Policy, references: Sequence[GraspReference], from_label: b
     with the table removed after the first step (the baselines' protocol). Episode i is seeded
     ``seed + i``; ``workers`` > 1 runs contiguous slices of the references in that many processes
     (``policy`` must pickle) with the same results."""
+    return in_slices(partial(_evaluate_slice, policy, from_label, grasp_steps, seed, env_kwargs), list(references),
+                     workers, desc, "evaluate")
+
+
+def in_slices(run: Callable[[list, int, str | None], list], items: list, workers: int, desc: str,
+              caller: str = "in_slices") -> list:
+    """``run(items, 0, desc)`` in this process if ``workers`` is 1 (or there is one item), else
+    ``run(slice, offset, None)`` on contiguous slices of ``items`` in ``workers`` processes (``run``
+    must pickle), the results concatenated in order. ValueError (naming ``caller``) unless
+    ``workers`` is a positive integer."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"evaluate: workers must be a positive integer, got {workers!r}")
-    refs = list(references)
-    if workers == 1 or len(refs) < 2:
-        return _evaluate_slice(policy, refs, from_label, grasp_steps, seed, desc, env_kwargs)
-    bounds = np.linspace(0, len(refs), min(workers, len(refs)) + 1).round().astype(int).tolist()
+        raise ValueError(f"{caller}: workers must be a positive integer, got {workers!r}")
+    if workers == 1 or len(items) < 2:
+        return run(items, 0, desc)
+    bounds = np.linspace(0, len(items), min(workers, len(items)) + 1).round().astype(int).tolist()
     with ProcessPoolExecutor(len(bounds) - 1) as pool:
-        jobs = [pool.submit(_evaluate_slice, policy, refs[a:b], from_label, grasp_steps, seed + a, None, env_kwargs)
-                for a, b in zip(bounds[:-1], bounds[1:])]
+        jobs = [pool.submit(run, items[a:b], a, None) for a, b in zip(bounds[:-1], bounds[1:])]
         return [e for job in tqdm(jobs, desc=f"{desc} ({len(jobs)} workers)", leave=False) for e in job.result()]
 
 
-def _evaluate_slice(policy: Policy, refs: list[GraspReference], from_label: bool, grasp_steps: int | None,
-                    seed: int, desc: str | None, env_kwargs: dict) -> list[dict]:
-    """:func:`evaluate` on ``refs`` in this process (a progress bar unless ``desc`` is None)."""
+def _evaluate_slice(policy: Policy, from_label: bool, grasp_steps: int | None, seed: int, env_kwargs: dict,
+                    refs: list[GraspReference], offset: int, desc: str | None) -> list[dict]:
+    """:func:`evaluate` on ``refs`` (from index ``offset`` of its references) in this process (a
+    progress bar unless ``desc`` is None)."""
+    seed += offset
     steps = 1 if from_label else (grasp_steps or GRASP_STEPS)
     env = DGraspMotionEnv(side=refs[0].side, references=refs, grasp_steps=steps, **env_kwargs)
     try:

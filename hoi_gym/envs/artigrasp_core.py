@@ -144,7 +144,7 @@ class ArtiGraspCore:
         MOTION: the base's goal ``motion_goal`` (pos (3,), quat (4,) WORLD), else drawn around the
         base's start (:data:`~hoi_gym.tasks.artigrasp.RELOCATION_RANGE`). The arrays are the
         caller's to check. ``rng`` draws the noise, ω̄, then the goal."""
-        cfg, hand, model = self.config, self._hand, self.scene.model
+        cfg = self.config
         if start_qpos is None and self.role is task.Role.HOLD_STATIC:
             start_qpos = self.scene.home[self.side]
         if start_qpos is None:
@@ -161,14 +161,28 @@ class ArtiGraspCore:
         self._base_start, self._steps, self._unstable = base_pos, 0, False
         self.motion_goal = None
         if self.role is task.Role.MOTION:
-            self.motion_goal = motion_goal if motion_goal is not None else dgrasp.sample_goal(
-                rng, base_pos, base_quat, task.RELOCATION_RANGE)
-            self.scene.data.xfrc_applied[hand.palm_body, 2] = dgrasp.FEED_FORWARD_PER_KG * self.asset.mass
-        if self.role in (task.Role.HOLD_STATIC, task.Role.MOTION):
-            wrist = hand.actuators[:3]
-            self.sim.keep("actuator_gainprm", wrist)
-            self.sim.keep("actuator_biasprm", wrist)
-            set_pd_gains(model, wrist, cfg.hold_kp, critical_damping(model, hand, cfg.hold_kp))
+            self.start_motion(motion_goal if motion_goal is not None else dgrasp.sample_goal(
+                rng, base_pos, base_quat, task.RELOCATION_RANGE))
+        elif self.role is task.Role.HOLD_STATIC:
+            self._stiff_wrist()
+
+    def start_motion(self, goal: tuple[np.ndarray, np.ndarray]) -> None:
+        """Hand the wrist to D-Grasp's motion synthesis from now on, towards the base's ``goal``
+        (pos (3,), quat (4,) WORLD, the caller's to check): the role becomes MOTION (wrist kp
+        ``hold_kp``, the feed-forward lift), its ramps counted from this step. At reset for a MOTION
+        hand; mid-episode after a grasp phase, as the reference's evaluation switches a grasping
+        hand's control (``control_switch_all``)."""
+        self.role, self._guided = task.Role.MOTION, False
+        self.motion_goal, self._motion_from = goal, self._steps
+        self.scene.data.xfrc_applied[self._hand.palm_body, 2] = dgrasp.FEED_FORWARD_PER_KG * self.asset.mass
+        self._stiff_wrist()
+
+    def _stiff_wrist(self) -> None:
+        """The wrist translation's gain raised to ``hold_kp`` (critically damped) for this episode."""
+        model, wrist, kp = self.scene.model, self._hand.actuators[:3], self.config.hold_kp
+        self.sim.keep("actuator_gainprm", wrist)
+        self.sim.keep("actuator_biasprm", wrist)
+        set_pd_gains(model, wrist, kp, critical_damping(model, self._hand, kp))
 
     def observe(self, obj: task.ArticulationState) -> tuple[np.ndarray, dict]:
         """The first observation and ``info`` of the episode (after every hand's :meth:`reset`)."""
@@ -214,7 +228,7 @@ class ArtiGraspCore:
         if self.motion_goal is not None:
             v, palm, base = self._views, self._hand.palm_body, self._base
             wrist = dgrasp.motion_wrist_targets(v.xpos[palm], v.xquat[palm], v.xpos[base], v.xquat[base],
-                                                *self.motion_goal, self._steps, q[3:6])
+                                                *self.motion_goal, self._steps - self._motion_from, q[3:6])
             targets[:6] = np.clip(wrist, self._lower[:6], self._upper[:6])  # the module, not the policy
         return targets
 
