@@ -135,7 +135,7 @@ def test_a_registered_task_and_algorithm_get_their_subcommands_and_flags(monkeyp
     for argv, message in ((["train", "nope"], "unknown task 'nope' for hoi train; registered: dgrasp, handover, toy"),
                           (["train", "toy", "--algo", "sac", "--run-dir", "x"],
                            "unknown algorithm 'sac' (--algo); registered: ppo, td3, td3bc, grasp-predictor, toyalgo"),
-                          (["eval", "toy"], "unknown task 'toy' for hoi eval; registered: dgrasp, handover")):  # no evaluation
+                          (["eval", "toy"], "unknown task 'toy' for hoi eval; registered: dgrasp, handover, artigrasp")):  # no evaluation
         with pytest.raises(SystemExit) as info:
             main(argv)
         assert info.value.code == f"hoi: error: {message}"
