@@ -1,4 +1,4 @@
-"""The ``hoi`` command line: ``hoi train <task>``, ``hoi eval <task>``, ``hoi plot``.
+"""The ``hoi`` command line: ``hoi train <task>``, ``hoi eval <task>``, ``hoi plot``, ``hoi rollout artigrasp``.
 
     hoi train dgrasp --run-dir runs/dgrasp [--algo ppo] [--resume] [--iterations 300] [--env.split train]
                      [--env.objects ycb/025_mug ycb/006_mustard_bottle] [--env.contact-reward false]
@@ -15,6 +15,8 @@
                       [--setting sequential simultaneous] [--split s0] [--subset test] [--scenes 2 29 30]
                       [--out out/handover_expert_s0_test]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
+    hoi rollout artigrasp [--object arctic/espressomachine ...] [--references right0:right0 ...] [--angles 1.0]
+                          [--controller D-Grasp-adapted] [--size 320 240] [--out out/rollout]
 
 The tasks and algorithms are those of ``hoi_agents.registry``. Every field of the algorithm's run
 config (PPO: ``hoi_agents.config.TrainConfig``; TD3: ``hoi_agents.config.TD3RunConfig``; TD3 + BC:
@@ -43,7 +45,7 @@ import types
 import typing
 from pathlib import Path
 
-from hoi_agents import registry
+from hoi_agents import registry, rollout_artigrasp
 from hoi_agents.config import differences, to_dict
 
 AGENT_DEPS = {"torch", "torchrl", "tensordict", "tensorboard", "matplotlib", "ray"}  # the "agents" extra
@@ -252,6 +254,12 @@ def plot(args: argparse.Namespace) -> None:
     print(f"wrote {out}")
 
 
+def rollout(args: argparse.Namespace) -> None:
+    with expected(ValueError):  # every input is checked before the first step
+        prepared = rollout_artigrasp.prepare_args(args)
+    rollout_artigrasp.run_args(args, prepared)
+
+
 def parser(algorithm: str = registry.DEFAULT_ALGORITHM) -> argparse.ArgumentParser:
     """``hoi``'s parser: ``train`` and ``eval`` subcommands for the registered tasks (the train
     flags those of ``algorithm``, which decides them; a task it does not train gets its own
@@ -295,6 +303,13 @@ def parser(algorithm: str = registry.DEFAULT_ALGORITHM) -> argparse.ArgumentPars
     pl.add_argument("run_dir", help="a run folder of hoi train")
     pl.add_argument("--out", default=None, help="PNG path (default <run_dir>/curves.png)")
     pl.set_defaults(func=plot)
+
+    ro = sub.add_parser("rollout", help="run a scripted sequence, write its video and 4D track").add_subparsers(
+        dest="task", required=True)
+    ra = ro.add_parser("artigrasp", help="ArtiGrasp sequences: grasp, relocate, release, approach, articulate",
+                       description=rollout_artigrasp.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    rollout_artigrasp.add_arguments(ra)
+    ra.set_defaults(func=rollout)
     return p
 
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+from PIL import Image
 
 from hoi_gym.envs import DGraspMotionEnv
 from hoi_gym.evaluation import run_episode, zero_policy
@@ -36,6 +36,7 @@ from hoi_gym.grasps import GraspReference, load_reference_set
 from hoi_gym.metrics import WINDOW_S
 from hoi_gym.sim.render import SceneRenderer, goal_markers
 
+from hoi_agents import captions
 from hoi_agents.policy import load_policy
 
 VIDEO_EVERY = 2  # one GIF frame every 2 control steps (2 × 28.9 ms of simulated time)
@@ -202,25 +203,6 @@ def _contact_view(model, data, env: DGraspMotionEnv, episode: Episode, k: int) -
     return dict(lookat=centre, distance=4.0 * size, azimuth=azimuth, elevation=-30.0)
 
 
-def _font(height: int):
-    try:
-        return ImageFont.load_default(size=max(10, height // 22))
-    except TypeError:  # Pillow without FreeType: the fixed bitmap font
-        return ImageFont.load_default()
-
-
-def _label(image: np.ndarray, lines: list[tuple[str, tuple[int, int, int]]], font) -> np.ndarray:
-    img = Image.fromarray(image)
-    draw = ImageDraw.Draw(img)
-    y = 4
-    for text, colour in lines:
-        box = draw.textbbox((6, y), text, font=font)
-        draw.rectangle((box[0] - 3, box[1] - 2, box[2] + 3, box[3] + 2), fill=(0, 0, 0))
-        draw.text((6, y), text, fill=colour, font=font)
-        y = box[3] + 5
-    return np.asarray(img)
-
-
 def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path, width: int, height: int,
                  every: int = VIDEO_EVERY) -> dict:
     """Write ``demo.gif`` (one labelled segment per episode, each from its fixed camera), ``grasp.png`` and
@@ -230,7 +212,7 @@ def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path,
     obj_geoms = np.flatnonzero(model.geom_bodyid == env.object_body)
     renderer = SceneRenderer(model, width, height, geom_rgba={int(g): OBJECT_RGBA for g in obj_geoms})
     markers = goal_markers(*goal, radius=0.025)
-    font = _font(height)
+    font = captions.font(height)
     shown = next((ep for ep in episodes if ep.held), episodes[0])
     # the video's cameras look across the grasp (hand and object side by side, not one behind the other)
     grasp_view = _contact_view(model, data, env, shown, env.grasp_steps)
@@ -250,7 +232,7 @@ def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path,
                 lines = [(ep.name, (255, 255, 255)), (f"t = {times[n]:.2f} s  {phase}", (220, 220, 220))]
                 if n == len(picks) - 1:
                     lines.append((verdict[0], verdict[1]))
-                frames.append(_label(renderer.render(data, markers=markers, **camera), lines, font))
+                frames.append(captions.caption(renderer.render(data, markers=markers, **camera), lines, font))
             # durations from the recorded times: real rate, the last interval may be shorter
             d = [10 * (round(100 * b) - round(100 * a)) for a, b in zip(times, times[1:])]
             durations += d + [10 * round(100 * HOLD_S)]
@@ -259,7 +241,7 @@ def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path,
         for name, k in (("grasp.png", env.grasp_steps), ("goal.png", len(shown.qpos) - 1)):
             view = _contact_view(model, data, env, shown, k)
             _set_state(model, data, shown, k)
-            stills[name] = _label(renderer.render(data, markers=markers, **view),
+            stills[name] = captions.caption(renderer.render(data, markers=markers, **view),
                                   [(f"{shown.name}: {'end of grasping' if name == 'grasp.png' else 'end of motion'}",
                                     (255, 255, 255))], font)
     finally:

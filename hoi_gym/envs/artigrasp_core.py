@@ -177,6 +177,23 @@ class ArtiGraspCore:
         self.scene.data.xfrc_applied[self._hand.palm_body, 2] = dgrasp.FEED_FORWARD_PER_KG * self.asset.mass
         self._stiff_wrist()
 
+    def set_reference(self, reference: GraspReference, role: task.Role | str, angle: float = 0.0) -> None:
+        """Mid-episode, give the hand another task from now on (a sequence's phase change, e.g. from
+        grasping to articulating): ``reference`` (on this episode's object and hand), ``role`` (GRASP
+        or ARTICULATE) and ω̄ ``angle`` [rad] bound as :meth:`load` and :meth:`reset` bind them, the
+        physics untouched; the motion synthesis and its lift stop, the base displacement counts
+        from now, the steps go on. A wrist made stiff (MOTION, HOLD_STATIC) stays so until the next
+        reset. ValueError for another role (HOLD_STATIC and MOTION start at reset or by
+        :meth:`start_motion`); the other arguments are the caller's to check."""
+        role = task.Role(role)
+        if role not in (task.Role.GRASP, task.Role.ARTICULATE):
+            raise ValueError(f"set_reference: role must be 'grasp' or 'articulate', got {role.value!r}")
+        self.load(self.asset, reference, role)
+        self.goal = task.ArtiGraspGoal(self._grasp_goal, reference.part, angle)
+        self._hold, self.motion_goal = None, None
+        self.scene.data.xfrc_applied[self._hand.palm_body, 2] = 0.0
+        self._base_start = self._views.xpos[self._base].copy()
+
     def _stiff_wrist(self) -> None:
         """The wrist translation's gain raised to ``hold_kp`` (critically damped) for this episode."""
         model, wrist, kp = self.scene.model, self._hand.actuators[:3], self.config.hold_kp
