@@ -33,6 +33,9 @@ consecutive control steps):
   ``articulation_grasp_steps``, then the turn, as the scripted controllers do); done when
   |ω̄ − ω| < ``angle_tolerance`` for N.
 
+The episode starts at the hinge angle of the grasp references (the env's ``episode_start``); the
+articulation reference, made at its own angle, is carried by its part at the angle there is.
+
 Each phase runs at least its scripted length and at most ``max_steps`` [its name]; a phase that hits
 its cap has not reached its condition (:class:`PhaseResult`), and the sequence goes on. A hand not
 in a phase holds the pose it has (scripted PD targets); a hand in no phase at all starts and stays
