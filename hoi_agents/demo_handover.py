@@ -33,7 +33,8 @@ from hoi_gym.experts import HandoverExpert
 from hoi_gym.handover_benchmark import Episode, run_episode
 from hoi_gym.human.sets import SUBSETS
 
-from hoi_agents.demo import HOLD_S, _font, _label
+from hoi_agents.captions import caption, font
+from hoi_agents.demo import HOLD_S
 
 BUDGET = 6  # scenes tried before showing one the policy fails
 INSET = 1 / 3  # the point-cloud inset's side, as a share of the frame's height
@@ -59,7 +60,7 @@ def _phase(env: HandoverEnv, phase: str) -> str:
 def record_episode(env: HandoverEnv, policy, scene: int, name: str) -> tuple[Episode, Recording]:
     """Run ``policy`` on scene ``scene`` of ``env`` (seed = the scene's index, as the benchmark) and
     record its frames (``env`` renders rgb_array)."""
-    rec, font = Recording(), _font(env.sim.size[1])
+    rec, face = Recording(), font(env.sim.size[1])
     inset = max(int(env.sim.size[1] * INSET), 32)
 
     def record(env: HandoverEnv, obs: dict, phase: str) -> None:
@@ -74,7 +75,7 @@ def record_episode(env: HandoverEnv, policy, scene: int, name: str) -> tuple[Epi
     raw, lines = [], []
     episode = run_episode(env, policy, scene, seed=scene, record=record)
     lines[-1].append(("HANDED OVER", GREEN) if episode.success else (episode.status.upper(), RED))
-    rec.frames = [_label(frame, text, font) for frame, text in zip(raw, lines)]
+    rec.frames = [caption(frame, text, face) for frame, text in zip(raw, lines)]
     return episode, rec
 
 
