@@ -143,11 +143,10 @@ class PPOConfig:
 
 
 @dataclass
-class DGraspRun:
-    """What a D-Grasp run of either trainer (PPO, TD3) holds besides its algorithm's fields: the
-    task's env, the collection layout, length, seed, checkpoints and the success evaluation."""
+class RunLayout:
+    """What every collecting run holds (D-Grasp's PPO and TD3, ArtiGrasp's PPO): its length, the
+    collection layout, the seed and the checkpoint interval."""
 
-    env: DGraspTask = field(default_factory=DGraspTask)  # the task's env config (hoi_agents.registry)
     iterations: int = 300             # train until this many iterations (on --resume: the new total)
     steps_per_env: int = 195          # frames per env per iteration: one whole 195-step episode (reference)
     envs_per_worker: int = 8          # envs stepped in each collector process
@@ -155,13 +154,21 @@ class DGraspRun:
     seed: int = 0                     # seeds the agent, the envs and each iteration's sampling (noise, batches)
     torch_threads: int = 1            # learner threads: the update is small; more threads fight the workers
     checkpoint_every: int = 10        # iterations between checkpoints (TD3: with the replay buffer)
-    eval_every: int = 20              # iterations between success evaluations on the held-out slice (0: none)
-    eval_references: int = 12         # the slice: this many test references of the run's objects, evenly spread
-    eval_seeds: int = 1               # episodes per reference of the slice, each from other reset noise
 
     @property
     def frames_per_batch(self) -> int:
         return self.steps_per_env * self.envs_per_worker * max(self.workers, 1)
+
+
+@dataclass
+class DGraspRun(RunLayout):
+    """What a D-Grasp run of either trainer (PPO, TD3) holds besides its algorithm's fields: the
+    task's env, the collection layout, length, seed, checkpoints and the success evaluation."""
+
+    env: DGraspTask = field(default_factory=DGraspTask)  # the task's env config (hoi_agents.registry)
+    eval_every: int = 20              # iterations between success evaluations on the held-out slice (0: none)
+    eval_references: int = 12         # the slice: this many test references of the run's objects, evenly spread
+    eval_seeds: int = 1               # episodes per reference of the slice, each from other reset noise
 
 
 @dataclass
@@ -195,23 +202,26 @@ def validate_run(cfg: Any, run_checks: tuple, spell: Callable[[str], str]) -> No
                              f"{labels // math.gcd(labels, cfg.workers)}")
 
 
-# (field, test, message) for the values of a run's layout with an obvious domain (PPO's and TD3's runs)
-_RUN_CHECKS = (
+# (field, test, message) for the values of a run's layout with an obvious domain (RunLayout's)
+LAYOUT_CHECKS = (
     ("iterations", lambda c: c.iterations > 0, "must be positive"),
     ("steps_per_env", lambda c: c.steps_per_env > 0, "must be positive"),
     ("envs_per_worker", lambda c: c.envs_per_worker > 0, "must be positive"),
     ("workers", lambda c: c.workers > 0, "must be positive"),
     ("torch_threads", lambda c: c.torch_threads > 0, "must be positive"),
     ("checkpoint_every", lambda c: c.checkpoint_every > 0, "must be positive"),
+)
+
+# the same for D-Grasp's runs (PPO's and TD3's)
+_RUN_CHECKS = (
+    *LAYOUT_CHECKS,
     ("eval_every", lambda c: c.eval_every >= 0, "must be 0 (no evaluation) or positive"),
     ("eval_references", lambda c: c.eval_references > 0, "must be positive"),
     ("eval_seeds", lambda c: c.eval_seeds > 0, "must be positive"),
 )
 
-# the same for PPO's run and PPO (the env's: its config's validate)
-_CHECKS = (
-    *_RUN_CHECKS,
-    ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
+# PPO's fields (``ppo.*``) of a run with a ``ppo`` field
+PPO_CHECKS = (
     ("ppo.hidden", lambda c: len(c.ppo.hidden) > 0 and min(c.ppo.hidden) > 0, "needs one or more positive layer sizes"),
     ("ppo.init_std", lambda c: c.ppo.init_std > 0, "must be positive"),
     ("ppo.min_std", lambda c: 0 < c.ppo.min_std <= c.ppo.init_std, "must be positive and at most ppo.init_std"),
@@ -229,6 +239,13 @@ _CHECKS = (
     ("ppo.max_grad_norm", lambda c: c.ppo.max_grad_norm > 0, "must be positive"),
     ("ppo.obs_clip", lambda c: c.ppo.obs_clip > 0, "must be positive"),
     ("ppo.reward_scale", lambda c: c.ppo.reward_scale > 0, "must be positive"),
+)
+
+# the same for D-Grasp's PPO run (the env's: its config's validate)
+_CHECKS = (
+    *_RUN_CHECKS,
+    ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
+    *PPO_CHECKS,
 )
 
 

@@ -12,10 +12,13 @@ deterministic action through the D-Grasp evaluation protocol on a fixed held-out
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 import torch
 from tensordict import TensorDict
 from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.envs import EnvBase
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from hoi_agents.config import DGraspTask
@@ -28,26 +31,30 @@ def iteration_seed(seed: int, iteration: int) -> int:
     return (seed * 1_000_003 + iteration * 7_919) % 2**31
 
 
-def probe_env(env_cfg) -> tuple[int, object]:
-    """(observation size, action spec) of one env of the task config ``env_cfg``, made and reset in
-    this process (bad env settings fail here, before any worker starts)."""
-    probe = make_env(env_cfg)
+def probe_env(env_cfg, make: Callable[..., EnvBase] = make_env, obs_key: str | tuple = OBS) -> tuple[int, object]:
+    """(observation size, action spec) of one env ``make(env_cfg)`` of the task config ``env_cfg``,
+    made and reset in this process (bad env settings fail here, before any worker starts)."""
+    probe = make(env_cfg)
     try:
         probe.reset()
-        return probe.observation_spec[OBS].shape[-1], probe.action_spec
+        return probe.observation_spec[obs_key].shape[-1], probe.full_action_spec[probe.action_key]
     finally:
         probe.close()
 
 
 class EnvFactory:
     """Picklable ``() -> env`` for collector worker ``worker`` of run config ``cfg``: its
-    ``envs_per_worker`` envs (with ``is_init`` when ``init_tracker``)."""
+    ``envs_per_worker`` envs (with ``is_init`` when ``init_tracker``), each ``make(env_cfg,
+    index)`` (``env_cfg``: default ``cfg.env``), their returns of ``reward_key`` tracked."""
 
-    def __init__(self, cfg, worker: int = 0, init_tracker: bool = False):
-        self.env_cfg, self.n, self.worker, self.init_tracker = cfg.env, cfg.envs_per_worker, worker, init_tracker
+    def __init__(self, cfg, worker: int = 0, init_tracker: bool = False, env_cfg=None,
+                 make: Callable[..., EnvBase] = make_env, reward_key: str | tuple = "reward"):
+        self.env_cfg, self.n, self.worker, self.init_tracker = env_cfg or cfg.env, cfg.envs_per_worker, worker, init_tracker
+        self.make, self.reward_key = make, reward_key
 
     def __call__(self):
-        return make_batched_env(self.env_cfg, self.n, first=self.worker * self.n, init_tracker=self.init_tracker)
+        return make_batched_env(self.env_cfg, self.n, first=self.worker * self.n, init_tracker=self.init_tracker,
+                                make=self.make, reward_key=self.reward_key)
 
 
 class DGraspTrainer(RunFolder):
@@ -69,7 +76,8 @@ class DGraspTrainer(RunFolder):
         state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
-        self.obs_dim, spec = probe_env(cfg.env)
+        env_cfg, make, obs_key, _ = self._env_source()
+        self.obs_dim, spec = probe_env(env_cfg, make, obs_key)
         self.act_dim = spec.shape[-1]
         torch.manual_seed(cfg.seed)
         return state, spec
@@ -88,7 +96,14 @@ class DGraspTrainer(RunFolder):
 
     def env_makers(self) -> list[EnvFactory]:
         """One env factory per worker."""
-        return [EnvFactory(self.cfg, w, self.INIT_TRACKER) for w in range(max(self.cfg.workers, 1))]
+        env_cfg, make, _, reward_key = self._env_source()
+        return [EnvFactory(self.cfg, w, self.INIT_TRACKER, env_cfg, make, reward_key)
+                for w in range(max(self.cfg.workers, 1))]
+
+    def _env_source(self) -> tuple[object, Callable[..., EnvBase], str | tuple, str | tuple]:
+        """(env config, maker ``(env config, index) -> one TorchRL env``, observation key, reward
+        key) of the run's envs: D-Grasp's, ``cfg.env`` through ``make_env``."""
+        return self.cfg.env, make_env, OBS, "reward"
 
     def _make_collector(self):
         cfg, makers = self.cfg, self.env_makers()

@@ -1,32 +1,81 @@
-"""TorchRL environments for training: the Gymnasium env of a task config behind ``GymWrapper``.
+"""TorchRL environments for training: the Gymnasium env of a task config behind ``GymWrapper``, or
+its PettingZoo parallel env behind ``PettingZooWrapper``.
 
 A task config (``TrainConfig.env``, e.g. ``hoi_agents.config.DGraspTask``) names its env with
 ``env_id()`` and ``env_kwargs()``; ``gymnasium.make`` makes it (without the env checker, as
 TorchRL's ``GymEnv`` does) and ``GymWrapper`` wraps it: ``GymEnv`` would take kwargs such as
-``frame_skip`` as its own and repeat each action instead. Each collector worker holds a
-``SerialEnv`` of ``envs_per_worker`` copies; a ``RewardSum`` transform adds the running episode
-return (``episode_reward``) for logging, an ``InitTracker`` (on request) the ``is_init`` flag of
-each episode's first step (what resets TorchRL's Ornstein-Uhlenbeck noise).
+``frame_skip`` as its own and repeat each action instead. A multi-agent task config makes its
+PettingZoo env with ``parallel_env()`` (``make_parallel_env``: its agents in one TorchRL group, the
+env's ``state()`` as "state"). Each collector worker holds a ``SerialEnv`` of ``envs_per_worker``
+copies; a ``RewardSum`` transform adds the running episode return (``episode_reward``) for logging,
+an ``InitTracker`` (on request) the ``is_init`` flag of each episode's first step (what resets
+TorchRL's Ornstein-Uhlenbeck noise).
 """
 
 from __future__ import annotations
 
 import functools
+import warnings
+from typing import Callable
 
 import gymnasium
+import torch
+from torchrl.data import Composite, Unbounded
 from torchrl.envs import Compose, EnvBase, GymWrapper, InitTracker, RewardSum, SerialEnv, StepCounter, TransformedEnv
+from torchrl.envs.gym_like import BaseInfoDictReader
+
+GROUP = "hands"  # the TorchRL group of a multi-agent task's agents (keys ("hands", "observation"), ...)
 
 
-def make_env(cfg, index: int | None = None) -> EnvBase:
+def make_env(cfg, index: int | None = None, info_keys: tuple[str, ...] = ()) -> EnvBase:
     """One TorchRL env of the task config ``cfg`` (float32 observation and action, reward,
-    done/terminated/truncated); ``index``: its place among the run's envs (``cfg.env_kwargs``)."""
-    env = gymnasium.make(cfg.env_id(), disable_env_checker=True, **cfg.env_kwargs(index))
-    return TransformedEnv(GymWrapper(env), StepCounter())
+    done/terminated/truncated); ``index``: its place among the run's envs (``cfg.env_kwargs``);
+    ``info_keys``: scalar entries of the env's ``info`` copied into each step as float32."""
+    env = GymWrapper(gymnasium.make(cfg.env_id(), disable_env_checker=True, **cfg.env_kwargs(index)))
+    if info_keys:
+        env.set_info_dict_reader(ScalarInfoReader(info_keys))
+    return TransformedEnv(env, StepCounter())
 
 
-def make_batched_env(cfg, num_envs: int, first: int = 0, init_tracker: bool = False) -> EnvBase:
-    """``num_envs`` envs stepped in one process, the run's envs ``first`` ... ``first + num_envs - 1``,
-    with the episode return tracked (and ``is_init`` with ``init_tracker``)."""
-    makers = [functools.partial(make_env, cfg, first + i) for i in range(num_envs)]
-    transform = Compose(RewardSum(), InitTracker()) if init_tracker else RewardSum()
+class ScalarInfoReader(BaseInfoDictReader):
+    """TorchRL info reader: the scalar ``info[key]`` (Python or numpy number or bool) of each of
+    ``keys`` as a float32 entry of the step (TorchRL's default reader needs numpy values)."""
+
+    def __init__(self, keys: tuple[str, ...]):
+        self.keys = tuple(keys)
+        self._spec = Composite({key: Unbounded((), dtype=torch.float32) for key in self.keys}, shape=[])
+
+    def __call__(self, info_dict: dict, tensordict):
+        for key in self.keys:
+            tensordict.set(key, torch.tensor(float(info_dict[key]), dtype=torch.float32))
+        return tensordict
+
+    @property
+    def info_spec(self) -> Composite:
+        return self._spec
+
+
+def make_parallel_env(cfg, index: int | None = None) -> EnvBase:
+    """One TorchRL env of the multi-agent task config ``cfg``: ``cfg.parallel_env()`` behind
+    ``PettingZooWrapper``, every agent in the group :data:`GROUP` (in ``possible_agents`` order),
+    each agent's ``info`` under ``(GROUP, "info")``, the env's ``state()`` as "state"; ``index``
+    unused (every env of a run is alike)."""
+    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+
+    env = cfg.parallel_env()
+    with warnings.catch_warnings():  # TorchRL names the PettingZoo version it was tested with
+        warnings.filterwarnings("ignore", "PettingZoo in TorchRL is tested using version")
+        wrapped = PettingZooWrapper(env, return_state=True, group_map={GROUP: list(env.possible_agents)})
+    return TransformedEnv(wrapped, StepCounter())
+
+
+def make_batched_env(cfg, num_envs: int, first: int = 0, init_tracker: bool = False,
+                     make: Callable[..., EnvBase] = make_env, reward_key: str | tuple = "reward") -> EnvBase:
+    """``num_envs`` envs (each ``make(cfg, index)``) stepped in one process, the run's envs ``first``
+    ... ``first + num_envs - 1``, with the episode return of ``reward_key`` tracked beside it (and
+    ``is_init`` with ``init_tracker``)."""
+    makers = [functools.partial(make, cfg, first + i) for i in range(num_envs)]
+    episode = (*reward_key[:-1], "episode_reward") if isinstance(reward_key, tuple) else "episode_reward"
+    returns = RewardSum(in_keys=[reward_key], out_keys=[episode])
+    transform = Compose(returns, InitTracker()) if init_tracker else returns
     return TransformedEnv(SerialEnv(num_envs, makers), transform)

@@ -1,6 +1,7 @@
 """``hoi plot``: learning curves from a run's progress.csv as one PNG, against env frames: PPO's
 (episode return, evaluation success where the run measured it, step reward, KL / learning rate,
-policy std, frames/s), D-Grasp TD3's (episode return, evaluation success, critic and actor losses,
+policy std, frames/s), ArtiGrasp's PPO (the same, with the batch's episode success and articulation
+angle error instead of the evaluation), D-Grasp TD3's (episode return, evaluation success, critic and actor losses,
 Q, frames/s) or the handover TD3 + BC's (episode and evaluation success, BC / aux / critic losses,
 Q); against epochs: the grasp predictor's (loss, train / validation AUC, validation precision,
 recall, accuracy). Whichever the file holds."""
@@ -25,17 +26,21 @@ PREDICTOR_PANELS = (("loss", "training loss (BCE)"), ("train_auc", "train AUC"),
 
 
 PPO_SUCCESS = ("eval_success", "evaluation success")  # runs from before the in-training evaluation lack it
+ARTIGRASP_PANELS = (("episode_return", "episode return (mean over hands)"), ("success", "episode success"),
+                    ("angle_error", "articulation |target - angle| [rad]"), *PANELS[1:])
 
 
 def panels(columns) -> tuple[str, tuple]:
     """The algorithm and the panels of a progress.csv with these columns: the handover TD3 + BC's
-    has ``loss_aux``, D-Grasp TD3's ``loss_actor``, the grasp predictor's ``val_auc``."""
+    has ``loss_aux``, D-Grasp TD3's ``loss_actor``, the grasp predictor's ``val_auc``, ArtiGrasp's PPO ``angle_error``."""
     if "loss_aux" in columns:
         return "TD3 + BC", TD3BC_PANELS
     if "loss_actor" in columns:
         return "TD3", TD3_PANELS
     if "val_auc" in columns:
         return "grasp predictor", PREDICTOR_PANELS
+    if "angle_error" in columns:
+        return "ArtiGrasp PPO", ARTIGRASP_PANELS
     return "PPO", (PANELS[:1] + (PPO_SUCCESS,) + PANELS[1:]) if PPO_SUCCESS[0] in columns else PANELS
 
 

@@ -24,7 +24,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from hoi_agents import checkpoint, registry
-from hoi_agents.config import TrainConfig, to_dict
+from hoi_agents.config import PPOConfig, TrainConfig, to_dict
 from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
 
@@ -52,21 +52,24 @@ class PPOTrainer(DGraspTrainer):
     CONFIG = TrainConfig
     RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references", "eval_seeds")  # fields a resumed run may change
 
+    GROUP: str | None = None  # the TorchRL group of a multi-agent env's agents (None: one agent, root keys)
+
     def __init__(self, cfg: TrainConfig, run_dir: str | Path, resume: bool = False):
         state, _ = self._start(cfg, run_dir, resume)
-        self.norm, self.actor, self.critic = make_agent(self.obs_dim, self.act_dim, cfg.ppo)
+        self.norm, self.actor, self.critic = self._make_agent()
         self.policy = collection_policy(self.norm, self.actor)
         p = cfg.ppo
-        self.loss = ClipPPOLoss(self.actor, self.critic, clip_epsilon=p.clip, entropy_bonus=p.entropy_coef > 0,
-                                entropy_coeff=p.entropy_coef, critic_coeff=p.value_coef, loss_critic_type="l2",
-                                normalize_advantage=True, clip_value=p.clip if p.clip_value else None)
-        self.gae = GAE(gamma=p.gamma, lmbda=p.lmbda, value_network=self.critic, average_gae=False)
+        self.loss, self.gae = ppo_loss(self.actor, self.critic, p, self.GROUP)
         self.lr = p.lr
         self.optim = torch.optim.Adam(self.loss.parameters(), lr=self.lr)
         self.iteration, self.frames = 0, 0
         if state is not None:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
+
+    def _make_agent(self):
+        """(normalizer, actor, critic): ``make_agent``'s."""
+        return make_agent(self.obs_dim, self.act_dim, self.cfg.ppo)
 
     # ------------------------------------------------------------------ state
 
@@ -110,9 +113,10 @@ class PPOTrainer(DGraspTrainer):
         """GAE, then ``epochs`` × ``minibatches`` clipped-PPO steps; then the normalizer takes the
         batch's statistics. Returns mean losses, KL and the learning rate."""
         p = self.cfg.ppo
+        reward = ("next", *group_key(self.GROUP, "reward"))
         with torch.no_grad():
             if p.reward_scale != 1.0:
-                data["next", "reward"] = data["next", "reward"] * p.reward_scale
+                data[reward] = data[reward] * p.reward_scale
             self.norm(data["next"])
             self.gae(data)
         flat = data.reshape(-1)
@@ -137,7 +141,7 @@ class PPOTrainer(DGraspTrainer):
                 logs["loss_critic"] += float(out["loss_critic"].detach())
                 logs["kl"] += kl
                 steps += 1
-        self.norm.module.update(data[OBS])
+        self.norm.module.update(data[group_key(self.GROUP, OBS)])
         self.collector.update_policy_weights_()
         return {k: v / steps for k, v in logs.items()} | {"lr": self.lr}
 
@@ -153,20 +157,49 @@ class PPOTrainer(DGraspTrainer):
         t0 = time.perf_counter()
         data = self.collect()
         t1 = time.perf_counter()
-        stats = episode_stats(data)  # before the update scales the rewards
+        stats = self._batch_stats(data)  # before the update scales the rewards
         logs = self.update(data)
         t2 = time.perf_counter()
         self.frames += data.numel()
         self.iteration += 1
         return {"iteration": self.iteration, "frames": self.frames, **stats, **logs, "std": self._std(),
-                "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0),
-                "eval_success": self.evaluate_success() if self._eval_due() else float("nan")}
+                "collect_s": t1 - t0, "update_s": t2 - t1, "fps": data.numel() / (t2 - t0), **self._evaluation()}
+
+    def _batch_stats(self, data: TensorDict) -> dict:
+        """The row's figures of the batch (``episode_stats``)."""
+        return episode_stats(data)
+
+    def _evaluation(self) -> dict:
+        """The row's success evaluation (NaN when not due)."""
+        return {"eval_success": self.evaluate_success() if self._eval_due() else float("nan")}
 
     def _std(self) -> float:
         """Mean policy std over the action dims (state-independent)."""
         with torch.no_grad():
             probe = TensorDict({OBS_NORM: torch.zeros(1, self.obs_dim)}, [1])
             return float(self.actor(probe)["scale"].mean())
+
+
+def group_key(group: str | None, name: str) -> tuple[str, ...]:
+    """The key of entry ``name`` of an agent group's (``(group, name)``), or the root's (``(name,)``)."""
+    return (name,) if group is None else (group, name)
+
+
+def ppo_loss(actor, critic, p: PPOConfig, group: str | None = None) -> tuple[ClipPPOLoss, GAE]:
+    """``ClipPPOLoss`` (value clipping at ``p.clip`` when ``p.clip_value``, advantages normalized
+    per minibatch) and ``GAE`` of PPO settings ``p``; with ``group``, on the keys of that TorchRL
+    agent group (rewards, dones, values and advantages per agent, each agent's advantages normalized
+    on their own)."""
+    loss = ClipPPOLoss(actor, critic, clip_epsilon=p.clip, entropy_bonus=p.entropy_coef > 0,
+                       entropy_coeff=p.entropy_coef, critic_coeff=p.value_coef, loss_critic_type="l2",
+                       normalize_advantage=True, clip_value=p.clip if p.clip_value else None,
+                       normalize_advantage_exclude_dims=() if group is None else (-2,))  # (..., agents, 1)
+    gae = GAE(gamma=p.gamma, lmbda=p.lmbda, value_network=critic, average_gae=False)
+    if group is not None:
+        keys = {name: (group, name) for name in ("reward", "done", "terminated", "advantage", "value_target")}
+        loss.set_keys(**keys, value=(group, "state_value"), action=(group, "action"))
+        gae.set_keys(**keys, value=(group, "state_value"))
+    return loss, gae
 
 
 def _ray_collector(cfg: TrainConfig, makers: list, policy):
@@ -185,13 +218,14 @@ def _ray_collector(cfg: TrainConfig, makers: list, policy):
     return collector
 
 
-def episode_stats(data: TensorDict) -> dict:
+def episode_stats(data: TensorDict, group: str | None = None) -> dict:
     """Mean return of the episodes that ended in ``data`` (NaN if none), mean step reward, and the
-    fraction of episodes that ended early (physics blow-ups, or terminations)."""
+    fraction of episodes that ended early (physics blow-ups, or terminations); with ``group``, the
+    returns and rewards are that agent group's, averaged over its agents."""
     done = data["next", "done"].squeeze(-1)
-    returns = data["next", "episode_reward"].squeeze(-1)[done]
+    returns = data[("next", *group_key(group, "episode_reward"))][done]
     steps = data["next", "step_count"].squeeze(-1)[done]
     full = int(steps.max()) if len(steps) else 0
     return {"episode_return": float(returns.mean()) if len(returns) else float("nan"),
-            "step_reward": float(data["next", "reward"].mean()), "episodes": int(done.sum()),
+            "step_reward": float(data[("next", *group_key(group, "reward"))].mean()), "episodes": int(done.sum()),
             "early_end": float((steps < full).float().mean()) if len(steps) else 0.0}

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
 from hoi_agents import evaluate, evaluate_handover
+from hoi_agents.artigrasp_config import HAND_ENV, ArtiGraspRun, ArtiGraspTask
 from hoi_agents.config import PRESETS as PPO_PRESETS
 from hoi_agents.config import TD3_PRESETS, DGraspTask, TD3RunConfig, TrainConfig
 from hoi_agents.handover_config import PRESETS, GraspPredictorConfig, HandoverTask, TD3BCConfig
@@ -127,3 +128,8 @@ register_task(Task(
     Evaluation("the handover benchmark (HandoverSim's table: success, contact / drop / timeout, times)",
                evaluate_handover.add_arguments, evaluate_handover.prepare_args, evaluate_handover.run_args),
     algorithms=("td3bc", "grasp-predictor")))
+register_algorithm(Algorithm("mappo", "PPO per hand: --stage 1 (right) or 2 (left) alone, --stage 3 both hands "
+                             "(multi-agent PPO, --init-right / --init-left the stage runs)", ArtiGraspRun,
+                             "hoi_agents.mappo:MAPPOTrainer"))
+register_task(Task("artigrasp", "ArtiGrasp's curriculum, one hand (stages 1-2) or both (stage 3)", ArtiGraspTask,
+                   (HAND_ENV, "artigrasp_v0.parallel_env"), algorithms=("mappo",)))

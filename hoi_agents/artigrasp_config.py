@@ -1,0 +1,123 @@
+"""Typed configuration of ArtiGrasp's training (SPEC §2, ``hoi train artigrasp``): the task's env
+(``ArtiGraspTask``: the envs' own ``ArtiGraspConfig`` and stage 3's roles) and the run
+(``ArtiGraspRun``: the curriculum stage, stage 3's start from stages 1–2, the critic, PPO).
+
+PPO's settings are ``PPOConfig``'s, the D-Grasp reference's (SPEC gives ArtiGrasp no PPO settings
+of its own; the thesis trains it with the same PPO). Every field is a flag (``hoi train artigrasp
+--stage 3 --init-right runs/s1 --init-left runs/s2 --critic central --env.objects arctic/phone
+--ppo.lr 3e-4 ...``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Callable
+
+from hoi_agents.config import LAYOUT_CHECKS, PPO_CHECKS, PPOConfig, RunLayout, validate_run
+from hoi_gym import checks
+from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
+from hoi_gym.tasks import artigrasp as task
+
+HAND_ENV = "HOI/ArtiGraspHand-v0"  # stages 1–2
+STAGE_HANDS = {1: "right_hand", 2: "left_hand"}  # the agent each one-hand stage trains (stage 3: both)
+STAGE3_FIELDS = ("left_role", "right_role", "fixed_base")  # the env fields of stage 3 only
+HAND_FIELDS = ("articulation_prob",)  # ... and of stages 1–2 only
+_ROLES = tuple(role.value for role in task.Role)
+
+
+@dataclass(frozen=True)
+class ArtiGraspTask(ArtiGraspConfig):
+    """The env of an ArtiGrasp run: every option of the envs' ArtiGraspConfig (its defaults and
+    checks), plus stage 3's roles and base, which are ``artigrasp_v0.parallel_env``'s arguments
+    rather than options of both envs."""
+
+    left_role: str = "grasp"         # stage 3: the left hand's role (grasp, articulate, hold_static, motion)
+    right_role: str = "articulate"   # stage 3: the right hand's (the reference's stage 3: right turns the top,
+                                     # left grasps the base)
+    fixed_base: bool = False         # stage 3: weld the object's base to the table (stages 1–2 always do)
+
+    def env_options(self) -> dict:
+        """The ArtiGraspConfig fields as the envs' kwargs."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(ArtiGraspConfig)}
+
+    def hand_env(self, stage: int) -> HandStageEnv:
+        """The one-hand env of curriculum stage ``stage`` (1 or 2), as ``hoi_agents.envs.make_env`` takes it."""
+        return HandStageEnv(self, stage)
+
+    def parallel_env(self):
+        """Stage 3's env: ``artigrasp_v0.parallel_env`` with these options, roles and base."""
+        from hoi_gym.envs import artigrasp_v0
+
+        options = {k: v for k, v in self.env_options().items() if k not in HAND_FIELDS}
+        return artigrasp_v0.parallel_env(**options, roles={"left_hand": self.left_role, "right_hand": self.right_role},
+                                         fixed_base=self.fixed_base)
+
+    def validate(self, spell: Callable[[str], str] = str) -> None:
+        """ArtiGraspConfig's checks, its message's field spelled by ``spell``, then the roles' and the base's."""
+        try:
+            super().validate()
+        except (ValueError, TypeError) as exc:  # the envs' config names the field first; re-spelled for the CLI
+            name, _, rest = str(exc).partition(" ")
+            raise type(exc)(f"{spell(name)} {rest}") from None
+        for name in ("left_role", "right_role"):
+            checks.check_choice(spell(name), getattr(self, name), _ROLES)
+        checks.check_bool(spell("fixed_base"), self.fixed_base)
+
+
+@dataclass(frozen=True)
+class HandStageEnv:
+    """``HOI/ArtiGraspHand-v0`` of curriculum stage ``stage`` (1: right hand, 2: left) on ``task``'s
+    options: ``env_id()`` / ``env_kwargs()`` as ``hoi_agents.envs.make_env`` reads them."""
+
+    task: ArtiGraspTask
+    stage: int
+
+    def env_id(self) -> str:
+        return HAND_ENV
+
+    def env_kwargs(self, index: int | None = None) -> dict:
+        """gym.make's kwargs (every env of a run alike; ``index`` unused); the TimeLimit at ``episode_steps``."""
+        limit = {"max_episode_steps": self.task.episode_steps} if self.task.episode_steps is not None else {}
+        return {"stage": self.stage, **self.task.env_options(), **limit}
+
+
+@dataclass
+class ArtiGraspRun(RunLayout):
+    """One run of ArtiGrasp's curriculum (SPEC §2): stage 1 the right hand, stage 2 the left, each
+    alone on the fixed-base object (``HOI/ArtiGraspHand-v0``, PPO); stage 3 both hands on the
+    free-base object (``artigrasp_v0.parallel_env``, multi-agent PPO), each hand's actor started from
+    its stage run (``init_right``, ``init_left``), or both from scratch."""
+
+    env: ArtiGraspTask = field(default_factory=ArtiGraspTask)  # the task's env config (hoi_agents.registry)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    stage: int = 1                   # curriculum stage: 1 right hand, 2 left hand (fixed base), 3 both (free base)
+    init_right: str = ""             # stage 3: the stage-1 run (folder or checkpoint.pt) the right hand's actor starts from
+    init_left: str = ""              # stage 3: the stage-2 run the left hand's actor starts from (neither: from
+                                     # scratch, the thesis' w/o-curriculum ablation)
+    critic: str = "central"          # stage 3: central (MAPPO: each hand's critic sees both observations, i.e.
+                                     # state()) or local (IPPO: its own observation)
+    steps_per_env: int = 300         # frames per env per iteration: one whole episode (env.episode_steps)
+
+    def validate(self, spell: Callable[[str], str] = str) -> None:
+        """ValueError naming every run and PPO field outside its domain as ``spell(dotted name)``, then
+        the env's checks, then that no option is set for an env the stage does not train on."""
+        validate_run(self, _CHECKS, spell)
+        default = ArtiGraspTask()
+        for name in HAND_FIELDS if self.stage == 3 else STAGE3_FIELDS:
+            if getattr(self.env, name) != getattr(default, name):
+                raise ValueError(f"{spell('env.' + name)} is not an option of stage {self.stage}'s env "
+                                 f"({'artigrasp_v0.parallel_env' if self.stage == 3 else HAND_ENV})")
+
+
+_CHECKS = (
+    ("stage", lambda c: c.stage in (1, 2, 3), "must be 1 (right hand), 2 (left hand) or 3 (both hands)"),
+    *LAYOUT_CHECKS,
+    *PPO_CHECKS,
+    ("critic", lambda c: c.critic in ("central", "local"), "must be central or local"),
+    ("critic", lambda c: c.stage == 3 or c.critic == "central", "applies to stage 3 only (one hand: its own critic)"),
+    ("init_right", lambda c: c.stage == 3 or not c.init_right, "applies to stage 3 only"),
+    ("init_left", lambda c: c.stage == 3 or not c.init_left, "applies to stage 3 only"),
+    ("init_left", lambda c: bool(c.init_left) == bool(c.init_right),
+     "must come with the right hand's run (both: stage 3 from stages 1-2; neither: from scratch)"),
+)
