@@ -6,6 +6,8 @@ Collection (``hoi_agents.dgrasp_trainer``, shared with TD3): ``Collector`` (one 
 episode by default, as the reference's 195 steps per update). Learning: ``GAE`` and ``ClipPPOLoss``
 (value clipping, per-minibatch advantage normalization), Adam with grad-norm clipping and the
 reference's adaptive-KL learning-rate schedule on the loss' approximate KL (or a fixed rate).
+Subclasses may train the agents of one TorchRL group instead (``GROUP``, ``_make_agent``: ArtiGrasp's
+two hands, ``hoi_agents.mappo``), the loss and GAE then on the group's keys (``ppo_loss``).
 
 Determinism and resume: every iteration starts by re-seeding the collector (envs and the workers'
 sampling RNG) from (seed, iteration) and shuffles minibatches with a generator seeded the same way,

@@ -12,6 +12,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
+from hoi_agents import checkpoint
 from hoi_agents.artigrasp_config import ArtiGraspRun, ArtiGraspTask
 from hoi_agents.cli import main
 from hoi_agents.config import PPOConfig
@@ -143,6 +144,10 @@ def test_stage_3_refuses_runs_of_the_wrong_stage_or_network(tmp_path, stage_runs
         MAPPOTrainer(scaled, tmp_path / "c")
     with pytest.raises(ValueError, match=r"init_left \(--init-left\): no checkpoint at"):
         MAPPOTrainer(tiny(3, init_right=str(right_run), init_left=str(tmp_path / "none")), tmp_path / "d")
+    checkpoint.save_atomic({"task": "dgrasp", "config": {}}, tmp_path / "dgrasp.pt")
+    with pytest.raises(ValueError, match=r"init_left \(--init-left\): .*dgrasp.pt is not an ArtiGrasp run "
+                                         r"\(hoi train artigrasp --stage 2\)"):
+        MAPPOTrainer(tiny(3, init_right=str(right_run), init_left=str(tmp_path / "dgrasp.pt")), tmp_path / "e")
     assert not (tmp_path / "a").exists()  # refused before anything was written
 
 
