@@ -3,7 +3,8 @@ its raw physics, and through TorchRL's ``PettingZooWrapper``.
 
 Raw physics = the time the env spends inside mj_step (its frame_skip substeps), timed within the same
 run; only env.step is timed (resets excluded). TorchRL: ``env.rollout`` of the wrapped env with
-random actions, resets included. Prints ``name: value`` lines.
+random actions, resets included, as ``PettingZooWrapper`` makes it and as stage-3 training makes it
+(``hoi_agents.envs.make_parallel_env``). Prints ``name: value`` lines.
 
     python benchmarks/artigrasp_throughput.py [--steps 2000]
 """
@@ -54,6 +55,25 @@ def torchrl_steps_per_second(steps: int) -> float:
     return rate
 
 
+def training_env_steps_per_second(steps: int) -> float:
+    """Steps per wall-clock second of the env stage 3 trains on (``hoi_agents.envs.make_parallel_env``:
+    TorchRL's wrapper without its per-step ``dir()``, the infos cut to what training reads), ``rollout``."""
+    import torch
+
+    from hoi_agents.artigrasp_config import ArtiGraspTask
+    from hoi_agents.envs import make_parallel_env
+    from hoi_agents.mappo import INFO_KEYS
+
+    torch.set_num_threads(1)
+    env = make_parallel_env(ArtiGraspTask(), info_keys=INFO_KEYS)
+    env.set_seed(0)
+    start = time.perf_counter()
+    env.rollout(steps, break_when_any_done=False)
+    rate = steps / (time.perf_counter() - start)
+    env.close()
+    return rate
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=2000)
@@ -64,7 +84,11 @@ def main() -> None:
     print(f"artigrasp_parallel_env_steps_per_s: {env_rate:.0f}")
     print(f"artigrasp_raw_physics_steps_per_s: {raw_rate:.0f}")
     print(f"artigrasp_parallel_env_overhead: {raw_rate / env_rate - 1:.2f}")
-    print(f"artigrasp_torchrl_wrapper_steps_per_s: {torchrl_steps_per_second(args.steps):.0f}")
+    wrapper = torchrl_steps_per_second(args.steps)
+    training = training_env_steps_per_second(args.steps)
+    print(f"artigrasp_torchrl_wrapper_steps_per_s: {wrapper:.0f}")
+    print(f"artigrasp_training_env_steps_per_s: {training:.0f}")
+    print(f"artigrasp_training_env_over_torchrl_wrapper: {training / wrapper:.2f}")
 
 
 if __name__ == "__main__":

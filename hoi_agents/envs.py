@@ -22,7 +22,9 @@ import gymnasium
 import torch
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Compose, EnvBase, GymWrapper, InitTracker, RewardSum, SerialEnv, StepCounter, TransformedEnv
+from pettingzoo.utils.wrappers import BaseParallelWrapper
 from torchrl.envs.gym_like import BaseInfoDictReader
+from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
 GROUP = "hands"  # the TorchRL group of a multi-agent task's agents (keys ("hands", "observation"), ...)
 
@@ -55,18 +57,53 @@ class ScalarInfoReader(BaseInfoDictReader):
         return self._spec
 
 
-def make_parallel_env(cfg, index: int | None = None) -> EnvBase:
+def make_parallel_env(cfg, index: int | None = None, info_keys: tuple[str, ...] | None = None) -> EnvBase:
     """One TorchRL env of the multi-agent task config ``cfg``: ``cfg.parallel_env()`` behind
     ``PettingZooWrapper``, every agent in the group :data:`GROUP` (in ``possible_agents`` order),
-    each agent's ``info`` under ``(GROUP, "info")``, the env's ``state()`` as "state"; ``index``
-    unused (every env of a run is alike)."""
-    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
-
+    each agent's ``info`` under ``(GROUP, "info")`` (only ``info_keys`` of it if given), the env's
+    ``state()`` as "state"; ``index`` unused (every env of a run is alike)."""
     env = cfg.parallel_env()
+    if info_keys is not None:
+        env = InfoSubset(env, info_keys)
     with warnings.catch_warnings():  # TorchRL names the PettingZoo version it was tested with
         warnings.filterwarnings("ignore", "PettingZoo in TorchRL is tested using version")
-        wrapped = PettingZooWrapper(env, return_state=True, group_map={GROUP: list(env.possible_agents)})
+        wrapped = _PettingZooWrapper(env, return_state=True, group_map={GROUP: list(env.possible_agents)})
     return TransformedEnv(wrapped, StepCounter())
+
+
+class InfoSubset(BaseParallelWrapper):
+    """A PettingZoo parallel env whose per-agent ``info`` holds only ``keys`` (TorchRL's wrapper
+    copies and converts every entry of every agent at every step; the ArtiGrasp env has 19)."""
+
+    def __init__(self, env, keys: tuple[str, ...]):
+        super().__init__(env)
+        self.keys = tuple(keys)
+
+    def _subset(self, infos: dict) -> dict:
+        return {agent: {k: info[k] for k in self.keys} for agent, info in infos.items()}
+
+    def reset(self, seed=None, options=None):
+        observations, infos = self.env.reset(seed=seed, options=options)
+        return observations, self._subset(infos)
+
+    def step(self, actions):
+        *out, infos = self.env.step(actions)
+        return (*out, self._subset(infos))
+
+    def state(self):
+        return self.env.state()
+
+
+class _PettingZooWrapper(PettingZooWrapper):
+    """TorchRL's PettingZooWrapper with the env's ``agents`` and ``state()`` read from it directly:
+    its attribute fallback (``EnvBase.__getattr__``) calls ``dir()`` for each, 1.5 ms of a step here."""
+
+    @property
+    def agents(self):
+        return self._env.agents
+
+    def state(self):
+        return self._env.state()
 
 
 def make_batched_env(cfg, num_envs: int, first: int = 0, init_tracker: bool = False,

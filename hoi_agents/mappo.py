@@ -101,7 +101,7 @@ class MAPPOTrainer(PPOTrainer):
 
     def _env_source(self):
         if self.cfg.stage == 3:
-            return self.cfg.env, make_parallel_env, (GROUP, OBS), (GROUP, "reward")
+            return self.cfg.env, functools.partial(make_parallel_env, info_keys=INFO_KEYS), (GROUP, OBS), (GROUP, "reward")
         return self.cfg.env.hand_env(self.cfg.stage), functools.partial(make_env, info_keys=INFO_KEYS), OBS, "reward"
 
     def _make_agent(self):

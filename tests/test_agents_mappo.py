@@ -221,3 +221,31 @@ def test_cli_bad_input_is_one_line(tmp_path, stage_runs):
                   "--ppo.hidden", "16", "16"])
         assert str(info.value.code).startswith(message), info.value.code
     assert not (tmp_path / "run").exists()
+
+
+def test_the_training_env_steps_as_torchrls_wrapper_with_the_infos_cut_to_what_training_reads():
+    import warnings
+
+    from torchrl.envs.libs.pettingzoo import PettingZooWrapper
+
+    from hoi_agents.envs import make_parallel_env
+    from hoi_agents.mappo import INFO_KEYS
+
+    task = ArtiGraspTask(episode_steps=4)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "PettingZoo in TorchRL is tested using version")
+        plain = PettingZooWrapper(task.parallel_env(), return_state=True, group_map={GROUP: ["left_hand", "right_hand"]})
+    ours = make_parallel_env(task, info_keys=INFO_KEYS)
+    runs = []
+    for env in (plain, ours):
+        env.set_seed(3)
+        torch.manual_seed(0)
+        runs.append(env.rollout(6, break_when_any_done=False))  # past an episode's end: a reset inside
+    a, b = runs
+    assert sorted(b[GROUP, "info"].keys()) == sorted(INFO_KEYS) and len(a[GROUP, "info"].keys()) > len(INFO_KEYS)
+    for key in ((GROUP, "observation"), (GROUP, "action"), ("next", GROUP, "reward"), ("next", GROUP, "done"),
+                ("next", "state")):
+        assert torch.equal(a[key], b[key]), key
+    for key in INFO_KEYS:
+        assert torch.equal(a["next", GROUP, "info", key], b["next", GROUP, "info", key]), key
+    assert ours.base_env.agents == ours.base_env._env.agents and ours.base_env.state().shape == (552,)
