@@ -35,7 +35,7 @@ import numpy as np
 from hoi_gym import metrics
 from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
 from hoi_gym.envs.base import SimCore
-from hoi_gym.envs.hand_state import LINEAR_FIRST, HandReader, check_action
+from hoi_gym.envs.hand_state import LINEAR_FIRST, DataViews, HandReader, check_action
 from hoi_gym.grasps import GraspReference
 from hoi_gym.hand import joint_limits
 from hoi_gym.objects import ArticulatedAsset
@@ -45,6 +45,7 @@ from hoi_gym.tasks import dgrasp, imitation
 
 ROLE_KINDS = {task.Role.GRASP: "grasp", task.Role.ARTICULATE: "articulate", task.Role.HOLD_STATIC: "grasp",
               task.Role.MOTION: "grasp"}  # the reference kind each role's goal comes from
+_NO_REWARD = {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}  # the info's terms before a reward (or after a blow-up)
 
 
 class ArticulationReader:
@@ -55,15 +56,19 @@ class ArticulationReader:
         self.scene, self.asset = scene, asset
         self.index: ArticulatedIndex = scene.parts[asset.name]
         self.fixed_base = self.index.free_qpos is None
-        self._base_mass = 0.0 if self.fixed_base else asset.base.mass
+        # what ArticulationState's checks would make of the asset's line and masses, once
+        self._line = (np.array(asset.axis, dtype=np.float64), np.array(asset.anchor, dtype=np.float64))
+        self._masses = (float(asset.top.mass), 0.0 if self.fixed_base else float(asset.base.mass))
         self._velocity = np.empty(6)
+        self._views = DataViews.of(scene.data)
 
     def state(self) -> task.ArticulationState:
-        m, d, idx = self.scene.model, self.scene.data, self.index
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, idx.base, self._velocity, 0)
-        return task.ArticulationState(d.xpos[idx.base], d.xquat[idx.base], self._velocity[LINEAR_FIRST],
-                                      float(d.qpos[idx.hinge_qpos]), float(d.qvel[idx.hinge_dof]),
-                                      self.asset.axis, self.asset.anchor, self.asset.top.mass, self._base_mass)
+        """The object now, read without checks (:meth:`ArticulationState.trusted`)."""
+        v, base = self._views, self.index.base
+        mujoco.mj_objectVelocity(self.scene.model, self.scene.data, mujoco.mjtObj.mjOBJ_BODY, base, self._velocity, 0)
+        return task.ArticulationState.trusted(
+            v.xpos[base].copy(), v.xquat[base].copy(), v.xmat[base].reshape(3, 3), self._velocity[LINEAR_FIRST],
+            float(v.qpos[self.index.hinge_qpos]), float(v.qvel[self.index.hinge_dof]), *self._line, *self._masses)
 
 
 def reference_base_pose(asset: ArticulatedAsset, reference: GraspReference) -> tuple[np.ndarray, np.ndarray]:
@@ -112,6 +117,7 @@ class ArtiGraspCore:
         self.limits = joint_limits(side)  # (51, 2) lower, upper
         self._lower, self._upper = self.limits.T.copy()
         self.observation_size = task.FEATURE_DIM
+        self._weights = task.weight_values(config.reward_weights)
         self.motion_goal: tuple[np.ndarray, np.ndarray] | None = None
         self.observation: np.ndarray | None = None  # none before the first reset
 
@@ -179,8 +185,11 @@ class ArtiGraspCore:
 
     def before_step(self, action) -> None:
         """Check ``action`` (51,) (ValueError: wrong shape, NaN or inf) and set the hand's PD targets."""
-        a = check_action(action)
-        self._views.ctrl[self._actuators] = self._targets(a)
+        self.set_targets(check_action(action))
+
+    def set_targets(self, action: np.ndarray) -> None:
+        """:meth:`before_step` on an action :func:`check_action` has checked (float64 (51,))."""
+        self._views.ctrl[self._actuators] = self._targets(action)
 
     def after_step(self, stable: bool, obj: task.ArticulationState | None) -> tuple[np.ndarray, float, bool, dict]:
         """After the physics step (``stable``: SimCore.step's result; ``obj``: the object's state
@@ -193,9 +202,9 @@ class ArtiGraspCore:
             return self.observation, 0.0, True, self._info(None, None, None)
         hand = self._reader.state()
         errors = dgrasp.goal_errors(hand, self._grasp_goal)  # shared by the reward and Φ
-        terms = task.reward_terms(self.role, hand, self.goal, obj, self._base_start, self.config.impulse_cap_per_kg,
-                                  errors)
-        total, weighted = task.reward(terms, self.config.reward_weights)
+        terms = task.reward_terms_unchecked(self.role, hand, self.goal, obj, self._base_start,
+                                            self.config.impulse_cap_per_kg, errors)
+        total, weighted = task.reward_unchecked(terms, self._weights)
         self.observation = task.artigrasp_features(hand, self.goal, obj, errors)
         done = self.config.episode_steps is not None and self._steps >= self.config.episode_steps
         return self.observation, total, done, self._info(hand, obj, errors, weighted)
@@ -222,8 +231,8 @@ class ArtiGraspCore:
               errors: dgrasp.GoalErrors | None, weighted: dict | None = None) -> dict:
         """The step's ``info`` (``hand`` None after a blow-up)."""
         target = self._grasp_goal.target_contacts
-        achieved = np.zeros_like(target) if errors is None else errors.touching.astype(bool)
-        ratio = 0.0 if errors is None else imitation.contact_reward(target, achieved.astype(float))
+        achieved = np.zeros_like(target) if errors is None else errors.touching.copy()
+        ratio = 0.0 if errors is None else imitation.contact_reward_unchecked(target, errors.matched)
         angle = float("nan") if obj is None else obj.angle
         if self.role is task.Role.ARTICULATE:
             success = bool(abs(self.goal.angle - angle) < metrics.TASK_AAE_RAD)
@@ -232,7 +241,7 @@ class ArtiGraspCore:
         # numbers and arrays only, the same keys every step and role: TorchRL's PettingZooWrapper makes
         # a spec of each (the role, reference and motion goal are the core's attributes)
         return {
-            **(weighted or {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}),
+            **(weighted or _NO_REWARD),
             "angle": angle, "target_angle": self.goal.angle,
             "achieved_contacts": achieved, "target_contacts": target.copy(), "contact_ratio": ratio,
             "is_success": success, "sim_unstable": self._unstable,

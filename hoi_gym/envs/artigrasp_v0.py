@@ -235,10 +235,10 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
         if not isinstance(actions, Mapping) or set(actions) != set(self.agents):
             keys = sorted(actions) if isinstance(actions, Mapping) else type(actions).__name__
             raise ValueError(f"actions: expected one per agent {self.agents}, got {keys}")
-        for agent in self.agents:  # every action checked before any hand's targets change
-            check_action(actions[agent], f"actions[{agent!r}]")
-        for agent in self.agents:
-            self.cores[agent].before_step(actions[agent])
+        # every action checked before any hand's targets change
+        checked = {agent: check_action(actions[agent], f"actions[{agent!r}]") for agent in self.agents}
+        for agent, action in checked.items():
+            self.cores[agent].set_targets(action)
         stable = self.sim.step()
         obj = self._articulation.state() if stable else None
         results = {agent: self.cores[agent].after_step(stable, obj) for agent in self.agents}

@@ -106,7 +106,9 @@ def hinge_in_wrist_unchecked(wrist_pos: np.ndarray, wrist_rot: np.ndarray, hinge
                              hinge_axis: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """:func:`hinge_in_wrist` on float64 arrays, the wrist's (3, 3) rotation matrix."""
     to_axis = closest_point_on_axis_unchecked(wrist_pos, hinge_point, hinge_axis) - wrist_pos
-    both = np.stack([hinge_axis, to_axis]).dot(wrist_rot)  # world rows -> wrist frame: v @ R
+    both = np.empty((2, 3))  # np.stack's result, less its overhead
+    both[0], both[1] = hinge_axis, to_axis
+    both = both.dot(wrist_rot)  # world rows -> wrist frame: v @ R
     return both[0], both[1], math.sqrt(to_axis.dot(to_axis))
 
 
@@ -157,6 +159,21 @@ class ArticulationState:
         rot = frames.matrix(self.base_quat)  # as hinge_line, on the checked arrays
         set_(self, "hinge_point", frames.to_world_unchecked(self.anchor, self.base_pos, rot))
         set_(self, "hinge_axis", rot.dot(self.axis))
+
+    @classmethod
+    def trusted(cls, base_pos: np.ndarray, base_quat: np.ndarray, base_rot: np.ndarray, base_vel: np.ndarray,
+                angle: float, angle_velocity: float, axis: np.ndarray, anchor: np.ndarray, top_mass: float,
+                base_mass: float) -> ArticulationState:
+        """A state of fresh float64 arrays of the shapes above and floats, kept as given: no copies,
+        no checks; ``base_rot`` (3, 3) is the rotation matrix of ``base_quat`` (MuJoCo's xmat, which
+        is mju_quat2Mat of xquat, as :func:`frames.matrix`). For the env, which reads them so every
+        step; everyone else constructs it checked."""
+        state = object.__new__(cls)
+        state.__dict__.update(base_pos=base_pos, base_quat=base_quat, base_vel=base_vel, angle=angle,
+                              angle_velocity=angle_velocity, axis=axis, anchor=anchor, top_mass=top_mass,
+                              base_mass=base_mass, hinge_point=frames.to_world_unchecked(anchor, base_pos, base_rot),
+                              hinge_axis=base_rot.dot(axis))  # what the frozen __init__ does, less its checks
+        return state
 
     @classmethod
     def from_asset(cls, asset: ArticulatedAsset, base_pos: np.ndarray, base_quat: np.ndarray,
@@ -229,17 +246,19 @@ def artigrasp_features(hand: DGraspState, goal: ArtiGraspGoal, obj: Articulation
     obj: the articulated object. errors: this step's ``dgrasp.goal_errors(hand, goal.grasp)``.
     """
     errors = errors or dgrasp.goal_errors(hand, goal.grasp)
-    axis, to_axis, distance = hinge_in_wrist_unchecked(hand.wrist_pos, hand.wrist_rot, obj.hinge_point, obj.hinge_axis)
+    # I_art as hinge_in_wrist_unchecked, its two vectors rotated with the others in one product
+    to_axis = closest_point_on_axis_unchecked(hand.wrist_pos, obj.hinge_point, obj.hinge_axis) - hand.wrist_pos
     world = np.concatenate([hand.wrist_pos - hand.object_pos, hand.object_vel - hand.wrist_vel,
-                            errors.offsets.ravel()]).reshape(-1, 3)
+                            errors.offsets.ravel(), obj.hinge_axis, to_axis]).reshape(-1, 3)
     wrist = world.dot(hand.wrist_rot).ravel()  # world rows -> wrist frame: v @ R
+    scalars = np.array((obj.angle, obj.angle_velocity, math.sqrt(to_axis.dot(to_axis)), obj.top_mass, obj.base_mass,
+                        goal.angle - obj.angle))
     # deviation: SPEC's g_c = [c̄ | c̄ − c]; the reference has c̄ ⊙ c (the matched contacts) instead of c̄ − c
     target = goal.grasp.target_contacts.astype(np.float64)
     return np.concatenate([
         hand.qpos[6:], hand.finger_vel, hand.link_forces, hand.wrist_vel.reshape(2, 3).dot(hand.object_rot).ravel(),
-        wrist[:3], (obj.angle,), wrist[3:9], (obj.angle_velocity,), axis, to_axis,
-        (distance, obj.top_mass, obj.base_mass),
-        errors.pose, wrist[9:], target, target - errors.touching, (goal.angle - obj.angle,),
+        wrist[:3], scalars[:1], wrist[3:9], scalars[1:2], wrist[72:78], scalars[2:5],
+        errors.pose, wrist[9:72], target, target - errors.touching.astype(np.float64), scalars[5:],
     ], dtype=np.float32)
 
 
@@ -301,13 +320,23 @@ def reward_terms(role: Role | str, hand: DGraspState, goal: ArtiGraspGoal, obj: 
     hand, goal, obj, errors: as :func:`artigrasp_features`. base_start_pos (3,): the base's WORLD
     position at the episode start. impulse_cap_per_kg: λ, the impulse cap per kg of m_top + m_base.
     """
-    applies = ROLE_TERMS[Role(check_choice("role", role, _ROLE_NAMES))]
-    if not applies:
-        return dict.fromkeys(REWARD_TERMS, 0.0)
+    role = Role(check_choice("role", role, _ROLE_NAMES))
     start = as_array("base_start_pos", base_start_pos, (3,))
     errors = errors or dgrasp.goal_errors(hand, goal.grasp)
+    return dict(zip(REWARD_TERMS, reward_terms_unchecked(role, hand, goal, obj, start, impulse_cap_per_kg, errors)))
+
+
+def reward_terms_unchecked(role: Role, hand: DGraspState, goal: ArtiGraspGoal, obj: ArticulationState,
+                           base_start_pos: np.ndarray, impulse_cap_per_kg: float,
+                           errors: GoalErrors) -> tuple[float, ...]:
+    """:func:`reward_terms` as a tuple of floats in :data:`REWARD_TERMS` order (``base_start_pos``
+    float64 (3,))."""
+    applies = _ROLE_MASKS[role]
+    if not any(applies):
+        return _NO_TERMS
     target = goal.grasp.target_contacts
-    wrist, base = hand.wrist_vel.tolist(), obj.base_vel.tolist()
+    wrist, base, part = hand.wrist_vel.tolist(), obj.base_vel.tolist(), hand.object_vel.tolist()
+    (x, y, z), (x0, y0, z0) = obj.base_pos.tolist(), base_start_pos.tolist()  # floats: numpy's differences, cheaper
     penalty = imitation.velocity_penalty_unchecked  # −‖v‖² of a 3-vector's components, clipped
     # interpretation: the wrist angular term is on the angular velocity (as D-Grasp's); the
     # reference's is on the wrist's Euler joint rates
@@ -315,14 +344,16 @@ def reward_terms(role: Role | str, hand: DGraspState, goal: ArtiGraspGoal, obj: 
         imitation.position_reward_unchecked(errors.offsets), imitation.pose_reward_unchecked(errors.pose),
         imitation.contact_reward_unchecked(target, errors.matched),
         imitation.impulse_reward_unchecked(target, hand.link_forces, obj.mass, impulse_cap_per_kg),
-        penalty(*(hand.object_vel[:3] - hand.wrist_vel[:3]).tolist()), penalty(*wrist[:3]), penalty(*wrist[3:]),
+        penalty(part[0] - wrist[0], part[1] - wrist[1], part[2] - wrist[2]), penalty(*wrist[:3]), penalty(*wrist[3:]),
         max(TERM_CLIP, -abs(goal.angle - obj.angle)), max(TERM_CLIP, -obj.angle_velocity ** 2),
-        penalty(*(obj.base_pos - start).tolist()), penalty(*base[:3]), penalty(*base[3:]),
+        penalty(x - x0, y - y0, z - z0), penalty(*base[:3]), penalty(*base[3:]),
     )
-    return {name: value if name in applies else 0.0 for name, value in zip(REWARD_TERMS, values)}
+    return tuple(value if keep else 0.0 for value, keep in zip(values, applies))
 
 
 _REWARD_KEYS = {name: f"reward_{name}" for name in REWARD_TERMS}
+_ROLE_MASKS = {role: tuple(name in terms for name in REWARD_TERMS) for role, terms in ROLE_TERMS.items()}
+_NO_TERMS = (0.0,) * len(REWARD_TERMS)
 
 
 def reward(terms: dict[str, float], weights: RewardWeights = RewardWeights()) -> tuple[float, dict[str, float]]:
@@ -330,7 +361,17 @@ def reward(terms: dict[str, float], weights: RewardWeights = RewardWeights()) ->
     ``reward_<term>`` (the same keys every step, for ``info``)."""
     if terms.keys() != _REWARD_KEYS.keys():
         raise ValueError(f"reward terms: expected keys {REWARD_TERMS}, got {tuple(terms)}")
-    weighted = {key: getattr(weights, name) * float(terms[name]) for name, key in _REWARD_KEYS.items()}
+    return reward_unchecked(tuple(float(terms[name]) for name in REWARD_TERMS), weight_values(weights))
+
+
+def weight_values(weights: RewardWeights) -> tuple[float, ...]:
+    """The weights in :data:`REWARD_TERMS` order."""
+    return tuple(getattr(weights, name) for name in REWARD_TERMS)
+
+
+def reward_unchecked(terms: tuple[float, ...], weights: tuple[float, ...]) -> tuple[float, dict[str, float]]:
+    """:func:`reward` on the terms and the :func:`weight_values`, both in :data:`REWARD_TERMS` order."""
+    weighted = {key: w * t for key, w, t in zip(_REWARD_KEYS.values(), weights, terms)}
     return min(REWARD_CLIP, max(-REWARD_CLIP, sum(weighted.values()))), weighted
 
 

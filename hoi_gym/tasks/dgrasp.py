@@ -139,10 +139,13 @@ def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     # interpretation: the reference code does not wrap this difference; wrapping removes 2*pi jumps
     current = frames.relative_euler_xyz(state.object_quat, state.wrist_quat)
     error = np.empty(3 + N_FINGER_DOF)
-    error[:3] = [wrap_angle(g - c) for g, c in zip(goal.wrist_euler.tolist(), current)]  # floats: cheaper for 3
+    # wrap_angle on floats, inlined: cheaper for 3
+    error[:3] = [(g - c + math.pi) % _TWO_PI - math.pi for g, c in zip(goal.wrist_euler.tolist(), current)]
     np.subtract(goal.finger_pose, state.qpos[6:], out=error[3:])
     return error
 
+
+_TWO_PI = 2 * math.pi  # wrap_angle's period, as it computes it
 
 # -------------------------------------------------------------------------------------- rewards
 
