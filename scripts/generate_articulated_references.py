@@ -1,19 +1,21 @@
 """Generate grasp and articulation references on the 10 ARCTIC stand-ins (ArtiGrasp, SPEC §2):
-for each object, hand and kind, ``--n`` references with hoi_gym.synthesis.generate_articulated
-('grasp' on ``--grasp-part``, 'articulate' on the top, each at its default angle), two per call,
-from successive seeds of the (object, hand, kind), on the table first and without it where that
-falls short (those record ``quality["table"] = 0``).
+for each object, hand and kind, ``--train + --test`` references with hoi_gym.synthesis.generate_articulated
+('grasp' on ``--grasp-part`` at angle 0, 'articulate' on the top at its default angle or the
+object's in ``ARTICULATE_ANGLES``), two per call, from successive seeds of the (object, hand, kind), on
+the table first and without it where that falls short (those record ``quality["table"] = 0``), split
+per (object, hand, kind) into train and test (``train_count``).
 
 Work is spread over ``--workers`` processes and checkpointed per (object, hand, kind) and per
 finished chunk under ``--work``, so an interrupted run continues where it stopped; the references
 of each hand end up in ``--out/arctic_<side>.npz``.
 
-    python scripts/generate_articulated_references.py                # both hands, both kinds, 8 each
-    python scripts/generate_articulated_references.py --objects arctic/laptop --sides right --n 2
+    python scripts/generate_articulated_references.py                # both hands, both kinds, 3 + 1 each
+    python scripts/generate_articulated_references.py --objects arctic/laptop --sides right --train 2 --test 0
     python scripts/generate_articulated_references.py --bundled      # the set bundled for the ArtiGrasp envs
 
 ``--bundled`` regenerates ``hoi_gym/grasps/data/arctic_<side>.npz``, the references the ArtiGrasp envs
-use by default: ``ARCTIC_PER_KIND`` per object, hand and kind on ``ARCTIC_OBJECTS``
+use by default: ``ARCTIC_TRAIN`` + ``ARCTIC_TEST`` per object, hand and kind, articulation references
+on ``ARCTIC_ARTICULATION_OBJECTS``, grasp references on ``ARCTIC_OBJECTS``
 (:mod:`hoi_gym.grasps.reference_sets`).
 """
 
@@ -30,7 +32,8 @@ from tqdm import tqdm
 
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.grasps.reference import KINDS
-from hoi_gym.grasps.reference_sets import ARCTIC_OBJECTS, ARCTIC_PER_KIND, extend_in_chunks, set_notes
+from hoi_gym.grasps.reference_sets import (ARCTIC_ARTICULATION_OBJECTS, ARCTIC_OBJECTS, ARCTIC_TEST, ARCTIC_TRAIN,
+                                           ARTICULATE_ANGLES, extend_in_chunks, set_notes, train_count)
 from hoi_gym.objects import list_articulated, load_articulated
 from hoi_gym.objects.articulated import PART_NAMES
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate_articulated
@@ -39,28 +42,30 @@ CHUNK = 2  # references per call: a run of rejected placements costs one chunk, 
 SEEDS_PER_REFERENCE = 8  # seeds an (object, hand, kind) may try per reference before it ends short
 
 
-def _job(name: str, side: str, kind: str, part: str, n: int, out: Path) -> str:
+def _job(name: str, side: str, kind: str, part: str, angle: float | None, n: int, out: Path) -> str:
     """Synthesize the references of one (object, hand, kind) on ``part`` into ``out``, unless it
-    exists; returns a note on the table-free fallback and on a short set. ``CHUNK`` references per
+    exists (at hinge ``angle``, None: the kind's default); returns a note on the table-free fallback
+    and on a short set. ``CHUNK`` references per
     seed (:func:`_chunk`); after ``SEEDS_PER_REFERENCE * n`` seeds the set ends with what it has;
     every finished chunk is saved at once (``extend_in_chunks``), so a rerun continues after it."""
     if out.exists():
         return ""
     asset = load_articulated(name)
     refs, seeds = extend_in_chunks(out, n, zlib.crc32(f"{name}/{side}/{kind}/{part}".encode()),
-                                   SEEDS_PER_REFERENCE * n, lambda k, seed: _chunk(asset, side, kind, part,
+                                   SEEDS_PER_REFERENCE * n, lambda k, seed: _chunk(asset, side, kind, part, angle,
                                                                                  min(CHUNK, k), seed))
     return set_notes(f"{name} ({side}, {kind} on the {part})", refs, n, seeds)
 
 
-def _chunk(asset, side: str, kind: str, part: str, k: int, seed: int) -> list | None:
+def _chunk(asset, side: str, kind: str, part: str, angle: float | None, k: int, seed: int) -> list | None:
     """Up to ``k`` references from ``seed``: on the table, and where that call falls short (its
     ShortfallWarning, silenced: the next config or seed fills in) the rest without it; None if none."""
     refs = []
     for config in (None, GeneratorConfig(table=False)):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ShortfallWarning)
-            refs += generate_articulated(asset, side, kind, k - len(refs), seed, part=part, config=config)
+            refs += generate_articulated(asset, side, kind, k - len(refs), seed, part=part, angle=angle,
+                                         config=config)
         if len(refs) == k:
             break
     return refs or None
@@ -72,37 +77,51 @@ def main() -> None:
     parser.add_argument("--sides", nargs="+", default=["right", "left"])
     parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
     parser.add_argument("--grasp-part", default="base", choices=PART_NAMES, help="the part 'grasp' references hold")
-    parser.add_argument("--n", type=int, default=8, help="references per (object, hand, kind)")
+    parser.add_argument("--train", type=int, default=ARCTIC_TRAIN, help="train references per (object, hand, kind)")
+    parser.add_argument("--test", type=int, default=ARCTIC_TEST, help="test references per (object, hand, kind)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--work", type=Path, default=Path("out/articulated_reference_work"))
     parser.add_argument("--out", type=Path, default=Path("out/articulated_references"))
     parser.add_argument("--bundled", action="store_true",
-                        help="the envs' bundled set: its objects and --n, written to hoi_gym/grasps/data")
+                        help="the envs' bundled set: its objects, kinds and counts, written to hoi_gym/grasps/data")
     args = parser.parse_args()
+    if args.train < 1 or args.test < 0:
+        parser.error(f"--train must be >= 1 and --test >= 0, got {args.train}, {args.test}")
+    objects = {kind: args.objects for kind in args.kinds}
     if args.bundled:
-        args.objects, args.n = list(ARCTIC_OBJECTS), ARCTIC_PER_KIND
+        objects = {"grasp": ARCTIC_OBJECTS, "articulate": ARCTIC_ARTICULATION_OBJECTS}
+        args.kinds, args.train, args.test = list(KINDS), ARCTIC_TRAIN, ARCTIC_TEST
         args.out = Path(__file__).resolve().parents[1] / "hoi_gym" / "grasps" / "data"
+    n = args.train + args.test
     args.work.mkdir(parents=True, exist_ok=True)
-    jobs = {(name, side, kind, "top" if kind == "articulate" else args.grasp_part):
-            args.work / f"{name.replace('/', '_')}_{side}_{kind}_n{args.n}.npz"
-            for side in args.sides for name in args.objects for kind in args.kinds}
+    jobs = {(name, side, kind, "top" if kind == "articulate" else args.grasp_part,
+             ARTICULATE_ANGLES.get(name) if kind == "articulate" else None):
+            args.work / f"{name.replace('/', '_')}_{side}_{kind}_n{n}.npz"
+            for side in args.sides for kind in args.kinds for name in objects[kind]}
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
-        futures = [pool.submit(_job, *job, args.n, path) for job, path in jobs.items()]
+        futures = [pool.submit(_job, *job, n, path) for job, path in jobs.items()]
         notes = [f.result() for f in tqdm(as_completed(futures), total=len(futures), desc="objects x hands x kinds")]
     for note in filter(None, notes):
         print(note)
     args.out.mkdir(parents=True, exist_ok=True)
     for side in args.sides:
-        refs = [r for (_, s, _, _), path in jobs.items() if s == side and path.exists() for r in load_references(path)]
+        refs, splits = [], []
+        for (_, s, _, _, _), path in jobs.items():
+            if s == side and path.exists():  # no file: no references at all (its note says so)
+                chunk = load_references(path)
+                train = train_count(len(chunk), args.train, args.test)
+                refs += chunk
+                splits += ["train"] * train + ["test"] * (len(chunk) - train)
         if not refs:
             print(f"{side} hand: no references")
             continue
         path = args.out / f"arctic_{side}.npz"
-        save_references(path, refs)
+        save_references(path, refs, splits=splits)
         seconds = sum(r.quality["time_s"] for r in refs) / len(refs)
-        print(f"{path}: {len(refs)} references of {args.n * len(args.objects) * len(args.kinds)} asked "
-              f"({seconds:.1f} s of search each; {time.perf_counter() - start:.0f} s in all)")
+        print(f"{path}: {len(refs)} references of {n * sum(1 for job in jobs if job[1] == side)} asked, "
+              f"{splits.count('train')} train, {splits.count('test')} test ({seconds:.1f} s of search each; "
+              f"{time.perf_counter() - start:.0f} s in all)")
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from tqdm import tqdm
 from hoi_gym.evaluation import scripted_holds
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
-from hoi_gym.grasps.reference_sets import extend_in_chunks, set_notes, reference_set_file
+from hoi_gym.grasps.reference_sets import extend_in_chunks, reference_set_file, set_notes, train_count
 from hoi_gym.objects import list_objects, load_object
 
 
@@ -87,15 +87,6 @@ def _reselect(part: Path, out: Path, seeds: int) -> str:
         kept = [r for r in refs if scripted_holds(r, seeds=tuple(range(seeds))) > 0.5]
         save_references(out, kept)
     return f"{part.stem}: {len(kept)} of {len(refs)} held from {seeds} starts"
-
-
-def train_count(k: int, train: int, test: int) -> int:
-    """How many of an (object, hand)'s ``k`` references go to train when ``train`` + ``test`` were
-    asked for: ``train`` of a full set; a short set keeps the test share (at least one test
-    reference from two on), so that no object is missing from the test split."""
-    if k >= train + test:
-        return train
-    return k - (max(1, round(k * test / (train + test))) if k >= 2 else 0)
 
 
 def main() -> None:

@@ -17,7 +17,9 @@ import hoi_gym  # noqa: F401  (registers the ids)
 from hoi_gym.envs import ArtiGraspHandEnv, artigrasp_v0
 from hoi_gym.envs.artigrasp_core import reference_base_pose
 from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
-from hoi_gym.grasps.reference_sets import ARCTIC_OBJECTS
+from hoi_gym.grasps.reference_sets import (ARCTIC_ARTICULATION_OBJECTS, ARCTIC_OBJECTS, ARCTIC_TEST, ARCTIC_TRAIN,
+                                           ARTICULATE_ANGLES)
+from hoi_gym.synthesis.articulated import ARTICULATE_ANGLE
 from hoi_gym.sim import hands_penetration
 from hoi_gym.tasks import artigrasp as task
 
@@ -239,3 +241,28 @@ def test_bundled_references_cover_both_hands_and_kinds():
     with pytest.raises(ValueError, match="no 'grasp' reference of the left hand"):
         ReferencePool(ARCTIC_OBJECTS, {"left": ("grasp",)},
                       references=pool.references("arctic/phone", "right", "grasp"))
+
+
+def test_bundled_split_holds_articulation_references_on_every_stand_in():
+    needs = {"left": ("articulate",), "right": ("articulate",)}
+    train, test = (ReferencePool(ARCTIC_ARTICULATION_OBJECTS, needs, split=split) for split in ("train", "test"))
+    grasps = ReferencePool(ARCTIC_OBJECTS, {"left": ("grasp",), "right": ("grasp",)}, split="test")
+    for name in ARCTIC_ARTICULATION_OBJECTS:
+        angle = ARTICULATE_ANGLES.get(name, ARTICULATE_ANGLE)
+        for side in ("left", "right"):
+            kept, held_out = train.references(name, side, "articulate"), test.references(name, side, "articulate")
+            assert 1 <= len(kept) <= ARCTIC_TRAIN and 1 <= len(held_out) <= ARCTIC_TEST
+            assert all(r.part == "top" and r.angle == pytest.approx(angle) for r in kept + held_out)
+            assert not any(r.allclose(k) for r in held_out for k in kept)  # held out: none of them in train
+            if name in ARCTIC_OBJECTS:
+                assert grasps.references(name, side, "grasp")[0].part == "base"
+
+
+def test_hand_env_articulates_every_stand_in():
+    env = ArtiGraspHandEnv(objects=ARCTIC_ARTICULATION_OBJECTS, articulation_prob=1.0)
+    _, info = env.reset(seed=0, options={"object": "arctic/capsulemachine"})
+    assert info["angle"] == pytest.approx(ARTICULATE_ANGLES["arctic/capsulemachine"], abs=1e-6)
+    assert env.reference.kind == "articulate" and env.reference.object_name == "arctic/capsulemachine"
+    observation, reward, *_ = env.step(np.zeros(51, dtype=np.float32))
+    assert observation.shape == (276,) and np.isfinite(reward)
+    env.close()

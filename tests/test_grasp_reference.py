@@ -489,8 +489,6 @@ def test_load_reference_set_argument_errors():
         load_reference_set("ycb", "both")
     with pytest.raises(ValueError, match=re.escape("unknown split 'val'; valid: ('train', 'test', 'all')")):
         load_reference_set("ycb", "right", "val")
-    with pytest.raises(ValueError, match="no 'split' key"):  # the arctic set has none: split 'all'
-        load_reference_set("arctic", "right", "train")
 
 
 def test_load_reference_set_missing_file_says_how_to_regenerate(tmp_path, monkeypatch):
@@ -509,6 +507,10 @@ def test_load_reference_set_reads_splits(tmp_path, monkeypatch):
     assert len(train) == 3 and train[2].allclose(refs[3])
     assert load_reference_set(split="test")[0].allclose(refs[2])
     assert len(load_reference_set(split="all")) == 4
+    save_references(tmp_path / "arctic_right.npz", refs)  # no splits: 'all' only
+    assert len(load_reference_set("arctic", split="all")) == 4
+    with pytest.raises(ValueError, match="no 'split' key"):
+        load_reference_set("arctic", "right", "train")
 
 
 

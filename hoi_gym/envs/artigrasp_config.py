@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 from hoi_gym import checks
+from hoi_gym.grasps.reference import SPLITS
 from hoi_gym.grasps.reference_sets import ARCTIC_OBJECTS
 from hoi_gym.tasks import artigrasp as task
 from hoi_gym.tasks import dgrasp
@@ -35,6 +36,7 @@ class ArtiGraspConfig:
     """
 
     objects: tuple[str, ...] = ARCTIC_OBJECTS      # the articulated objects the episodes draw from
+    split: str = "train"                     # the bundled references' split they draw from ('train', 'test', 'all')
     articulation_prob: float = 0.5           # one-hand env: the share of episodes on articulation references
     angle_range: tuple[float, float] = task.TRAINING_ANGLES  # ω̄ of an articulating hand: uniform in this [rad]
     reward_weights: task.RewardWeights = task.RewardWeights()  # weights of r_im + r_task
@@ -55,6 +57,7 @@ class ArtiGraspConfig:
         """Raise ValueError / TypeError naming the first field outside its domain."""
         if isinstance(self.objects, str) or not self.objects or not all(isinstance(o, str) for o in self.objects):
             raise TypeError(f"objects must be a non-empty sequence of object names, got {self.objects!r}")
+        checks.check_choice("split", self.split, (*SPLITS, "all"))
         checks.check_in_range("articulation_prob", self.articulation_prob, 0.0, 1.0)
         if (not isinstance(self.angle_range, (tuple, list)) or len(self.angle_range) != 2
                 or not all(math.isfinite(a) for a in self.angle_range) or self.angle_range[0] > self.angle_range[1]):

@@ -19,17 +19,18 @@ BASE_POSE_TOLERANCE = 1e-3  # references of one episode must imply one base pose
 class ReferencePool:
     """The references an env draws from, by (object name, side, kind), and the env's assets.
 
-    references: the references to use (None: the bundled 'arctic' sets of the ``needs`` sides), kept
-    for ``objects`` only; those of one object must imply one base pose (:func:`episode_start`).
+    references: the references to use (None: the ``split`` of the bundled 'arctic' sets of the
+    ``needs`` sides), kept for ``objects`` only; those of one object must imply one base pose
+    (:func:`episode_start`).
     needs: side -> the kinds an episode may ask of that hand; each (object, side, kind) needed must
     have a reference. ValueError naming the object otherwise.
     """
 
     def __init__(self, objects: Sequence[str], needs: Mapping[str, Iterable[str]],
-                 references: Sequence[GraspReference] | None = None):
+                 references: Sequence[GraspReference] | None = None, split: str = "train"):
         self.assets = {name: load_articulated(name) for name in objects}  # ValueError for an unknown name
         if references is None:
-            references = [r for side in needs for r in load_reference_set("arctic", side, "all")]
+            references = [r for side in needs for r in load_reference_set("arctic", side, split)]
         references = checks.check_instances("references", references, GraspReference)
         self._by_key: dict[tuple[str, str, str], list[GraspReference]] = {}
         for ref in references:

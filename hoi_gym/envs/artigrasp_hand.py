@@ -72,7 +72,7 @@ class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
         self.side = STAGE_SIDES[stage]
         kinds = [kind for kind, share in (("articulate", config.articulation_prob),
                                           ("grasp", 1.0 - config.articulation_prob)) if share > 0]
-        self.pool = ReferencePool(config.objects, {self.side: kinds}, references)
+        self.pool = ReferencePool(config.objects, {self.side: kinds}, references, config.split)
         self.sim = SimCore(config.frame_skip, render_mode, (config.width, config.height))  # checks render_mode
         self.core = ArtiGraspCore(config, self.sim, self.side)
         self.render_mode = render_mode

@@ -82,7 +82,7 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
         self.roles = self._roles("roles", roles, DEFAULT_ROLES)
         # every kind for both hands: a reset may give any role
         self.pool = ReferencePool(config.objects, {side: set(ROLE_KINDS.values()) for side in AGENT_SIDES.values()},
-                                  references)
+                                  references, config.split)
         self.sim = SimCore(config.frame_skip, render_mode, (config.width, config.height))  # checks render_mode
         self.cores = {agent: ArtiGraspCore(config, self.sim, side) for agent, side in AGENT_SIDES.items()}
         self.render_mode = render_mode

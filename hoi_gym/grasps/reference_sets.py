@@ -1,10 +1,10 @@
 """The grasp reference sets bundled with hoi-gym (``hoi_gym/grasps/data/<collection>_<side>.npz``).
 
-Each file is written by :func:`~hoi_gym.grasps.reference.save_references`: 'ycb' with a
-per-reference 'train' / 'test' split, by ``scripts/generate_reference_set.py``; 'arctic' (grasp and
-articulation references on a few ARCTIC stand-ins, split 'all' only) by
-``scripts/generate_articulated_references.py --bundled``; :func:`extend_in_chunks` is the
-resumable bookkeeping of both scripts.
+Each file is written by :func:`~hoi_gym.grasps.reference.save_references` with a per-reference
+'train' / 'test' split (:func:`train_count`): 'ycb' by ``scripts/generate_reference_set.py``;
+'arctic' (articulation references on the 10 ARCTIC stand-ins, grasp references on those a hand can
+hold by the base) by ``scripts/generate_articulated_references.py --bundled``;
+:func:`extend_in_chunks` is the resumable bookkeeping of both scripts.
 """
 
 from __future__ import annotations
@@ -20,9 +20,19 @@ from hoi_gym.hand import SIDES
 if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
 
-COLLECTIONS = ("ycb", "arctic")  # arctic: a few ARCTIC stand-ins, both kinds (ArtiGrasp), no split
-ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/phone")  # the objects of the bundled arctic set
-ARCTIC_PER_KIND = 2  # its references per object, hand and kind
+COLLECTIONS = ("ycb", "arctic")  # arctic: the ARCTIC stand-ins (ArtiGrasp)
+# the bundled arctic set: articulation references on every stand-in; grasp references on the objects
+# one hand holds by the base (the others are too large for the generator's one-hand grasps: CHANGELOG),
+# which are the objects with both kinds, the ArtiGrasp envs' default
+ARCTIC_ARTICULATION_OBJECTS = ("arctic/box", "arctic/capsulemachine", "arctic/espressomachine", "arctic/ketchup",
+                               "arctic/laptop", "arctic/microwave", "arctic/mixer", "arctic/notebook", "arctic/phone",
+                               "arctic/waffleiron")
+ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/phone")
+ARCTIC_TRAIN, ARCTIC_TEST = 3, 1  # its references per object, hand and kind, by split (sized to the busy machine)
+# hinge angle [rad] of an object's articulation references where the default (synthesis.ARTICULATE_ANGLE,
+# 0.5) leaves no room: the capsule machine's flap, 10.5 mm thin and flush on the block's top, is then
+# 24 mm up at its free edge, too little for a thumb under it (no placement's thumb clears the base)
+ARTICULATE_ANGLES = {"arctic/capsulemachine": 1.0}
 _SCRIPTS = {"ycb": "scripts/generate_reference_set.py", "arctic": "scripts/generate_articulated_references.py --bundled"}
 
 
@@ -51,6 +61,15 @@ def load_reference_set(collection: str = "ycb", side: str = "right",
             f"it with: python {_SCRIPTS[collection]} (from a source checkout)")
     with resources.as_file(source) as path:
         return load_references(path, split=split)
+
+
+def train_count(k: int, train: int, test: int) -> int:
+    """How many of an (object, hand)'s ``k`` references go to train when ``train`` + ``test`` were
+    asked for: ``train`` of a full set; a short set keeps the test share (at least one test
+    reference from two on), so that no object is missing from the test split."""
+    if k >= train + test:
+        return train
+    return k - (max(1, round(k * test / (train + test))) if k >= 2 else 0)
 
 
 def extend_in_chunks(out: Path, n: int, base_seed: int, seeds: int,

@@ -30,7 +30,8 @@ def par():
     ({"angle_range": (1.5, 0.5)}, ValueError, "angle_range"),
     ({"articulation_prob": 1.5}, ValueError, "articulation_prob"),
     ({"objects": "arctic/ketchup"}, TypeError, "objects must be a non-empty sequence"),
-    ({"objects": ("arctic/laptop",)}, ValueError, "no 'articulate' reference of the right hand on 'arctic/laptop'"),
+    ({"objects": ("arctic/laptop",)}, ValueError, "no 'grasp' reference of the right hand on 'arctic/laptop'"),
+    ({"split": "val"}, ValueError, "split must be one of"),
     ({"objects": ("arctic/kettle",)}, ValueError, "kettle"),
     ({"reward_weights": RewardWeights()}, TypeError, "hoi_gym.tasks.artigrasp.RewardWeights"),  # D-Grasp's
     ({"frame_skip": 0}, ValueError, "frame_skip"),
