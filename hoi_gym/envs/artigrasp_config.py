@@ -26,8 +26,11 @@ HOLD_KP = 500.0  # wrist translation gain of a hold-static hand (SPEC §2)
 class ArtiGraspConfig:
     """Every option of the ArtiGrasp envs with its SPEC default.
 
-    Episodes: the object (one of ``objects``, drawn uniformly) on the table at the base pose its
-    references were made in, the hinge at the reference's angle; each hand starts at its
+    Episodes: the object (one of ``objects``, drawn uniformly; the default: the bundled set's objects
+    with both kinds, :data:`~hoi_gym.grasps.reference_sets.ARCTIC_OBJECTS`; articulation-only
+    episodes, ``articulation_prob=1``, may take any of ``ARCTIC_ARTICULATION_OBJECTS``) on the table
+    at the base pose its references (the bundled ``split``, unless the env is given ``references``)
+    were made in, the hinge at the reference's angle; each hand starts at its
     reference's pre-grasp (``start_qpos``) with D-Grasp's reset noise and lift. A hand that
     articulates gets ω̄ ~ U(``angle_range``) (clipped into the hinge limits), any other ω̄ = 0.
     Actions: residual PD targets on the current joints (51, in [-action_bound, action_bound], scaled

@@ -28,10 +28,11 @@ ARCTIC_ARTICULATION_OBJECTS = ("arctic/box", "arctic/capsulemachine", "arctic/es
                                "arctic/laptop", "arctic/microwave", "arctic/mixer", "arctic/notebook", "arctic/phone",
                                "arctic/waffleiron")
 ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/phone")
-ARCTIC_TRAIN, ARCTIC_TEST = 3, 1  # its references per object, hand and kind, by split (sized to the busy machine)
+ARCTIC_TRAIN, ARCTIC_TEST = 4, 2  # its references per object, hand and kind, by split
 # hinge angle [rad] of an object's articulation references where the default (synthesis.ARTICULATE_ANGLE,
 # 0.5) leaves no room: the capsule machine's flap, 10.5 mm thin and flush on the block's top, is then
-# 24 mm up at its free edge, too little for a thumb under it (no placement's thumb clears the base)
+# about 23 mm up at its free edge (48 mm x sin 0.5), too little for a thumb under it: placements fail on the
+# thumb stand-off colliding with the base or the thumb not touching; at 1.0 rad (40 mm) they succeed
 ARTICULATE_ANGLES = {"arctic/capsulemachine": 1.0}
 _SCRIPTS = {"ycb": "scripts/generate_reference_set.py", "arctic": "scripts/generate_articulated_references.py --bundled"}
 
