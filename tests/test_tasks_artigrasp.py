@@ -175,6 +175,26 @@ def test_articulation_state_checks_and_derives_the_world_hinge():
     np.testing.assert_allclose(from_asset.hinge_axis, asset.axis)
 
 
+def test_trusted_state_and_unchecked_terms_equal_the_checked_ones():
+    obj = make_obj(base_vel=np.arange(6) * 0.1, angle_velocity=0.3)
+    fields = ("base_pos", "base_quat", "base_vel", "angle", "angle_velocity", "axis", "anchor", "top_mass", "base_mass")
+    trusted = ag.ArticulationState.trusted(*(getattr(obj, f) for f in fields[:2]), frames.matrix(obj.base_quat),
+                                           *(getattr(obj, f) for f in fields[2:]))
+    for name in (*fields, "hinge_point", "hinge_axis"):  # bit for bit
+        assert np.array_equal(getattr(trusted, name), getattr(obj, name)), name
+    goal = make_goal()
+    forces = np.where(np.isin(np.arange(16), TARGETS[:2]), 0.4, 0.0)
+    hand = make_hand(goal, obj, link_forces=forces, wrist_vel=np.full(6, 0.2), object_vel=np.full(6, -0.1))
+    errors = dg.goal_errors(hand, goal.grasp)
+    start = obj.base_pos - [0.05, 0.0, 0.0]
+    for role in ag.Role:
+        terms = ag.reward_terms(role, hand, goal, obj, start)
+        unchecked = ag.reward_terms_unchecked(role, hand, goal, obj, start, ag.IMPULSE_CAP_PER_KG, errors)
+        assert tuple(terms.values()) == unchecked and tuple(terms) == ag.REWARD_TERMS
+        assert ag.reward(terms) == ag.reward_unchecked(unchecked, ag.weight_values(ag.RewardWeights()))
+    assert any(ag.reward_terms_unchecked(ag.Role.ARTICULATE, hand, goal, obj, start, 5.0, errors))
+
+
 def test_goal_checks_its_part_and_angle():
     grasp = make_goal().grasp
     with pytest.raises(ValueError, match="part"):
