@@ -82,7 +82,7 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
         self.roles = self._roles("roles", roles, DEFAULT_ROLES)
         # every kind for both hands: a reset may give any role
         self.pool = ReferencePool(config.objects, {side: set(ROLE_KINDS.values()) for side in AGENT_SIDES.values()},
-                                  references)
+                                  references, config.split)
         self.sim = SimCore(config.frame_skip, render_mode, (config.width, config.height))  # checks render_mode
         self.cores = {agent: ArtiGraspCore(config, self.sim, side) for agent, side in AGENT_SIDES.items()}
         self.render_mode = render_mode
@@ -235,10 +235,10 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
         if not isinstance(actions, Mapping) or set(actions) != set(self.agents):
             keys = sorted(actions) if isinstance(actions, Mapping) else type(actions).__name__
             raise ValueError(f"actions: expected one per agent {self.agents}, got {keys}")
-        for agent in self.agents:  # every action checked before any hand's targets change
-            check_action(actions[agent], f"actions[{agent!r}]")
-        for agent in self.agents:
-            self.cores[agent].before_step(actions[agent])
+        # every action checked before any hand's targets change
+        checked = {agent: check_action(actions[agent], f"actions[{agent!r}]") for agent in self.agents}
+        for agent, action in checked.items():
+            self.cores[agent].set_targets(action)
         stable = self.sim.step()
         obj = self._articulation.state() if stable else None
         results = {agent: self.cores[agent].after_step(stable, obj) for agent in self.agents}
