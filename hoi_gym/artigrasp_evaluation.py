@@ -57,6 +57,7 @@ ARTICULATION_STEPS = 300  # the reference: pre_grasp_steps 100 + trail_steps 200
 RELOCATION_GRASP_STEPS = 300  # the reference switches the grasping hands to motion synthesis here
 RELOCATION_STEPS = 600  # ... and runs trans_steps 300 more
 TASKS = ("articulation", "relocation")
+EVAL_SPLIT = "test"  # the held-out references of the bundled sets (training draws from 'train')
 EVAL_ENV = dict(reset_noise_pos=0.0, reset_noise_rot=0.0, episode_steps=None)  # the protocol's env kwargs
 
 Policy = Callable[[HandView, np.ndarray], np.ndarray]
@@ -100,6 +101,7 @@ class Episode:
     setup: str
     angle: float | None = None
     goal: tuple[np.ndarray, np.ndarray] | None = None
+    split: str = EVAL_SPLIT  # the bundled split the reference indices point into
 
 
 def bundled_objects() -> list[str]:
@@ -109,12 +111,13 @@ def bundled_objects() -> list[str]:
     return [n for n in names if all((n, kind) in pairs for pairs in have.values() for kind in ("grasp", "articulate"))]
 
 
-def episode_pool(objects: Sequence[str]) -> ReferencePool:
-    """The bundled references of both hands on ``objects`` (ValueError naming an unknown object or
-    one that lacks a kind for a hand)."""
+def episode_pool(objects: Sequence[str], split: str = EVAL_SPLIT) -> ReferencePool:
+    """The bundled ``split`` references of both hands on ``objects`` (ValueError naming an unknown
+    object or one that lacks a kind for a hand)."""
     if isinstance(objects, str) or not objects:
         raise ValueError(f"objects: expected a non-empty list of object names, got {objects!r}")
-    return ReferencePool(list(objects), {side: ("grasp", "articulate") for side in artigrasp_v0.AGENT_SIDES.values()})
+    return ReferencePool(list(objects), {side: ("grasp", "articulate") for side in artigrasp_v0.AGENT_SIDES.values()},
+                         split=split)
 
 
 def articulation_targets(limits: tuple[float, float], start: float, targets: Sequence[float], relative: bool,
@@ -149,7 +152,7 @@ def articulation_episodes(pool: ReferencePool, targets: Sequence[float] = ARTICU
             for i, ref in enumerate(pool.references(name, side, "articulate")):
                 for angle in articulation_targets(asset.limits, ref.angle, targets, relative, name):
                     episodes.append(Episode("articulation", name, {agent: "articulate", other: "hold_static"},
-                                            {agent: i, other: 0}, f"{side} {i}", angle=angle))
+                                            {agent: i, other: 0}, f"{side} {i}", angle=angle, split=pool.split))
     return episodes
 
 
@@ -175,7 +178,8 @@ def relocation_episodes(pool: ReferencePool, goals: int = task.N_RELOCATION_GOAL
         grasps = [r for side in artigrasp_v0.AGENT_SIDES.values() for r in pool.references(name, side, "grasp")]
         positions, quats = task.relocation_goals(seed, *common_base_pose(asset, grasps), goals)
         for label, roles, refs in relocation_setups(pool, name):
-            episodes += [Episode("relocation", name, roles, refs, label, goal=(p, q)) for p, q in zip(positions, quats)]
+            episodes += [Episode("relocation", name, roles, refs, label, goal=(p, q), split=pool.split)
+                         for p, q in zip(positions, quats)]
     return episodes
 
 
@@ -231,7 +235,10 @@ def _run_slice(method: Method, seed: int, episodes: list[Episode], offset: int, 
     """:func:`run_episode` of ``method`` on ``episodes`` (from index ``offset``; seeds ``seed + index``)
     in one env on their objects."""
     objects = tuple(dict.fromkeys(e.object for e in episodes))
-    env = artigrasp_v0.parallel_env(objects=objects, **{**EVAL_ENV, **method.env_kwargs})
+    splits = {e.split for e in episodes}
+    if len(splits) != 1:
+        raise ValueError(f"episodes: expected references of one split, got {sorted(splits)}")
+    env = artigrasp_v0.parallel_env(objects=objects, **{**EVAL_ENV, "split": splits.pop(), **method.env_kwargs})
     try:
         return [run_episode(env, method.policies, e, seed + offset + i)
                 for i, e in enumerate(tqdm(episodes, desc=desc, leave=False, disable=desc is None))]
@@ -277,15 +284,15 @@ def _mean(values: list[float]) -> float:
 
 def protocol_episodes(objects: Sequence[str], targets: Sequence[float] = ARTICULATION_TARGETS,
                       goals: int = task.N_RELOCATION_GOALS, seed: int = 0, relative: bool = False,
-                      kinds: Sequence[str] = TASKS) -> list[Episode]:
-    """The protocol's episodes on ``objects`` (the bundled references): the articulation episodes,
+                      kinds: Sequence[str] = TASKS, split: str = EVAL_SPLIT) -> list[Episode]:
+    """The protocol's episodes on ``objects`` (the bundled ``split`` references): the articulation episodes,
     then the relocation episodes, of those of :data:`TASKS` in ``kinds``. Every input checked
     (ValueError naming it)."""
     if isinstance(kinds, str) or not kinds:
         raise ValueError(f"kinds: expected some of {TASKS}, got {kinds!r}")
     for kind in kinds:
         check_choice("kind", kind, TASKS)
-    pool = episode_pool(objects)
+    pool = episode_pool(objects, split)
     return ((articulation_episodes(pool, targets, relative) if "articulation" in kinds else [])
             + (relocation_episodes(pool, goals, seed) if "relocation" in kinds else []))
 

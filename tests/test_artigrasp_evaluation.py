@@ -19,7 +19,7 @@ ESPRESSO = "arctic/espressomachine"
 
 @pytest.fixture(scope="module")
 def pool():
-    return protocol.episode_pool([ESPRESSO, "arctic/phone"])
+    return protocol.episode_pool([ESPRESSO, "arctic/phone"], split="train")  # train: references PD+IK turns
 
 
 @pytest.fixture(scope="module")

@@ -29,6 +29,7 @@ class ReferencePool:
     def __init__(self, objects: Sequence[str], needs: Mapping[str, Iterable[str]],
                  references: Sequence[GraspReference] | None = None, split: str = "train"):
         self.assets = {name: load_articulated(name) for name in objects}  # ValueError for an unknown name
+        self.split = split
         if references is None:
             references = [r for side in needs for r in load_reference_set("arctic", side, split)]
         references = checks.check_instances("references", references, GraspReference)
