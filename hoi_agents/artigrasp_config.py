@@ -23,6 +23,9 @@ HAND_ENV = "HOI/ArtiGraspHand-v0"  # stages 1–2
 STAGE_HANDS = {1: "right_hand", 2: "left_hand"}  # the agent each one-hand stage trains (stage 3: both)
 STAGE3_FIELDS = ("left_role", "right_role", "fixed_base")  # the env fields of stage 3 only
 HAND_FIELDS = ("articulation_prob",)  # ... and of stages 1–2 only
+# what a trained hand depends on (what its actions do, the physics): its evaluation keeps them; the
+# rest (objects, angles, reward, noise, length, the held hands' gain) is the evaluation's own
+POLICY_FIELDS = ("wrist_guidance", "action_bound", "timestep", "frame_skip")
 _ROLES = tuple(role.value for role in task.Role)
 
 
@@ -40,6 +43,10 @@ class ArtiGraspTask(ArtiGraspConfig):
     def env_options(self) -> dict:
         """The ArtiGraspConfig fields as the envs' kwargs."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(ArtiGraspConfig)}
+
+    def policy_kwargs(self) -> dict:
+        """The env kwargs (:data:`POLICY_FIELDS`) a policy trained on this env must be evaluated with."""
+        return {name: getattr(self, name) for name in POLICY_FIELDS}
 
     def hand_env(self, stage: int) -> HandStageEnv:
         """The one-hand env of curriculum stage ``stage`` (1 or 2), as ``hoi_agents.envs.make_env`` takes it."""

@@ -1,9 +1,10 @@
 """``hoi eval artigrasp``: the ArtiGrasp evaluation protocol of ``hoi_gym.artigrasp_evaluation``
-(articulation at the SPEC's target angles, relocation to random 6D goals) for the scripted
-baselines PD+IK and D-Grasp-adapted; writes <out>.json and <out>.md.
+(articulation at the SPEC's target angles, relocation to random 6D goals) for a trained policy
+("ours": a stage-3 run with ``--policy``, or a stage-1 and a stage-2 run with ``--policy-right``
+and ``--policy-left``; :mod:`hoi_agents.artigrasp_policy`) and the scripted baselines PD+IK and
+D-Grasp-adapted (``--baselines``), in one table; writes <out>.json and <out>.md.
 
-Learned per-hand policies plug in through ``hoi_gym.artigrasp_evaluation.Method`` (per-agent
-callables); this command does not load checkpoints yet.
+Imports no torch until a policy is loaded (the CLI builds its flags from here).
 """
 
 from __future__ import annotations
@@ -22,6 +23,11 @@ DEFAULT_OUT = Path("out") / "artigrasp_eval"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``hoi eval artigrasp``."""
+    parser.add_argument("--policy", default=None,
+                        help="a stage-3 run of hoi train artigrasp (its folder, checkpoint.pt or exported policy "
+                             "file): both hands, the row 'ours'")
+    parser.add_argument("--policy-right", default=None, help="a stage-1 run: the right hand (with --policy-left)")
+    parser.add_argument("--policy-left", default=None, help="a stage-2 run: the left hand (with --policy-right)")
     parser.add_argument("--baselines", action="store_true", help="evaluate the PD+IK and D-Grasp-adapted baselines")
     parser.add_argument("--objects", nargs="+", default=None,
                         help="articulated objects, e.g. arctic/ketchup (default: every bundled one with references "
@@ -40,24 +46,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"output stem: <out>.json and <out>.md (default: {DEFAULT_OUT})")
 
 
-def prepare_args(args: argparse.Namespace) -> tuple[dict, list, Path]:
-    """Every input check before the first episode: something to evaluate, the objects (known, with
-    references), the targets (within each object's hinge limits), ``--goals``, ``--workers``,
-    ``--out`` (writable). Returns the methods, the episodes and the out stem."""
-    if not args.baselines:
-        raise ValueError("nothing to evaluate: pass --baselines (learned ArtiGrasp policies are not wired into "
-                         "this command yet)")
+POLICY_FLAGS = ("policy", "policy_right", "policy_left")
+
+
+def prepare_args(args: argparse.Namespace) -> tuple[dict, list, Path, dict]:
+    """Every input check before the first episode: something to evaluate, the trained runs
+    (loaded: ArtiGrasp runs of the flag's stage, hands that share their env settings), the objects
+    (known, with references), the targets (within each object's hinge limits), ``--goals``,
+    ``--workers``, ``--out`` (writable). Returns the methods, the episodes, the out stem and what
+    the learned row was made of."""
+    learned = any(getattr(args, name) for name in POLICY_FLAGS)
+    if not (args.baselines or learned):
+        raise ValueError("nothing to evaluate: pass --policy RUN (a stage-3 run), --policy-right RUN --policy-left RUN "
+                         "(stage-1 and stage-2 runs) and/or --baselines")
     if isinstance(args.workers, bool) or args.workers < 1:
         raise ValueError(f"--workers must be a positive integer, got {args.workers}")
     objects = args.objects if args.objects is not None else protocol.bundled_objects()
     episodes = protocol.protocol_episodes(objects, args.targets, args.goals, args.seed, args.relative_targets, args.tasks)
     out = Path(args.out)
     check_out(out)
-    return protocol.baseline_methods(), episodes, out
+    methods, sources = {}, {}
+    if learned:
+        from hoi_agents.artigrasp_policy import learned_method
+
+        method, sources = learned_method(args.policy, args.policy_right, args.policy_left)
+        methods[method.name] = method
+    if args.baselines:
+        methods |= protocol.baseline_methods()
+    return methods, episodes, out, sources
 
 
-def header(args: argparse.Namespace, objects: list[str]) -> str:
-    """The table's first lines: what ran, and where it departs from the full protocol."""
+def header(args: argparse.Namespace, objects: list[str], sources: dict) -> str:
+    """The table's first lines: what ran (the learned row's runs), and where it departs from the full protocol."""
     reduced = []
     if args.goals != protocol.task.N_RELOCATION_GOALS:
         reduced.append(f"{args.goals} goals per relocation setup instead of {protocol.task.N_RELOCATION_GOALS}")
@@ -67,6 +87,10 @@ def header(args: argparse.Namespace, objects: list[str]) -> str:
         reduced.append(f"only {args.tasks}")
     lines = [f"ArtiGrasp protocol on {', '.join(objects)} (free base, {', '.join(args.tasks)}; "
              f"targets {'relative to the start angle' if args.relative_targets else 'absolute'})."]
+    if sources:
+        lines.append("ours: the mean actions of " + ", ".join(f"{flag} {s['path']} (iteration {s['iteration']}, "
+                                                              f"{s['frames']} frames)" for flag, s in sources.items())
+                     + ", in the env settings it was trained with.")
     if reduced:
         lines.append("REDUCED: " + "; ".join(reduced) + ".")
     lines.append("Suc.G / PE / AE from the relocation episodes, Suc.A / AAE / SD from the articulation episodes; "
@@ -76,20 +100,23 @@ def header(args: argparse.Namespace, objects: list[str]) -> str:
 
 def run_args(args: argparse.Namespace, prepared: tuple[dict, list, Path]) -> None:
     """Run every method on the episodes ``prepare_args`` made; write and print the table."""
-    methods, episodes, out = prepared
+    methods, episodes, out, sources = prepared
     start = time.perf_counter()
     results = protocol.evaluate_artigrasp(methods, episodes, args.seed, args.workers)
     objects = list(dict.fromkeys(e.object for e in episodes))
-    command = ("hoi eval artigrasp --baselines"
+    command = ("hoi eval artigrasp"
+               + "".join(f" {flag} {source['path']}" for flag, source in sources.items())
+               + (" --baselines" if args.baselines else "")
                + (f" --objects {' '.join(args.objects)}" if args.objects else "")
                + (f" --tasks {' '.join(args.tasks)}" if set(args.tasks) != set(protocol.TASKS) else "")
                + (f" --targets {' '.join(map(str, args.targets))}" if list(args.targets) != list(protocol.ARTICULATION_TARGETS) else "")
                + (" --relative-targets" if args.relative_targets else "")
                + (f" --goals {args.goals}" if args.goals != protocol.task.N_RELOCATION_GOALS else "")
                + (f" --seed {args.seed}" if args.seed else "") + f" --workers {args.workers} --out {args.out}")
-    meta = {"command": command, "objects": objects, "tasks": args.tasks, "targets": args.targets,
+    meta = {"command": command, "policies": sources, "env_kwargs": {n: dict(m.env_kwargs) for n, m in methods.items()},
+            "objects": objects, "tasks": args.tasks, "targets": args.targets,
             "relative_targets": args.relative_targets, "goals": args.goals, "seed": args.seed, "workers": args.workers,
             "mujoco": mujoco.__version__, "wall_clock_s": round(time.perf_counter() - start, 1)}
-    protocol.write_results(results, out, meta, header(args, objects) + f"\nCommand: `{command}`\n")
+    protocol.write_results(results, out, meta, header(args, objects, sources) + f"\nCommand: `{command}`\n")
     print(out.with_suffix(".md").read_text())
     print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")

@@ -45,23 +45,33 @@ INITS = {"init_right": 1, "init_left": 2}  # stage 3's start: the stage whose ru
 KEPT = ("ppo.hidden", "ppo.min_std", "ppo.obs_clip", "env.action_bound")
 
 
+def load_run(path: str | Path, label: str, stage: int, purpose: str) -> dict:
+    """The checkpoint of the ArtiGrasp stage-``stage`` run at ``path`` (its folder, checkpoint or
+    exported policy file); ValueError starting with ``label`` when it is missing, not an ArtiGrasp
+    run, or a run of another stage (then saying ``purpose``: what is asked for)."""
+    path = Path(path)
+    try:
+        state = checkpoint.load(path / CHECKPOINT if path.is_dir() else path)
+    except (FileNotFoundError, ValueError) as exc:
+        raise ValueError(f"{label}: {exc}") from None
+    if state["task"] != "artigrasp" or state.get("algorithm") != "mappo":
+        raise ValueError(f"{label}: {path} is not an ArtiGrasp run (hoi train artigrasp --stage {stage}) but a "
+                         f"checkpoint of task {state['task']!r}")
+    run = from_dict(ArtiGraspRun, state["config"])
+    if run.stage != stage:
+        raise ValueError(f"{label}: {path} is a stage-{run.stage} run ({STAGE_HANDS.get(run.stage, 'both hands')}); "
+                         f"{purpose}")
+    return state
+
+
 def stage_checkpoint(cfg: ArtiGraspRun, name: str) -> dict:
     """The checkpoint of the stage run ``getattr(cfg, name)`` (``name`` in :data:`INITS`; its folder
     or checkpoint file); ValueError naming ``name`` when it is missing, not an ArtiGrasp run, a run
     of another stage (hand), or one whose :data:`KEPT` settings are not ``cfg``'s."""
     path, stage = Path(getattr(cfg, name)), INITS[name]
     label = f"{name} (--{name.replace('_', '-')})"
-    try:
-        state = checkpoint.load(path / CHECKPOINT if path.is_dir() else path)
-    except (FileNotFoundError, ValueError) as exc:
-        raise ValueError(f"{label}: {exc}") from None
-    if state["task"] != "artigrasp" or state.get("algorithm") != "mappo":
-        raise ValueError(f"{label}: {path} is not an ArtiGrasp run (hoi train artigrasp --stage {stage})")
+    state = load_run(path, label, stage, f"the {STAGE_HANDS[stage]} starts from a stage-{stage} run")
     run = from_dict(ArtiGraspRun, state["config"])
-    if run.stage != stage:
-        trained = STAGE_HANDS.get(run.stage, "both hands")
-        raise ValueError(f"{label}: {path} is a stage-{run.stage} run ({trained}); the {STAGE_HANDS[stage]} "
-                         f"starts from a stage-{stage} run")
     changed = [(n, a, b) for n, a, b in differences(run, cfg) if n in KEPT]
     if changed:
         raise ValueError(f"{label}: stage 3 keeps the stage run's actor, but "

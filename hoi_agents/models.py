@@ -11,7 +11,8 @@ the controller itself); twin critics MLP(normalized observation ‖ action) → 
 
 Multi-agent PPO (``make_group_agent``, ArtiGrasp's hands): the same per agent of a TorchRL group,
 on TorchRL's MultiAgentMLP with parameters of each agent's own; ``copy_into_agent`` puts a
-single-agent actor into one agent's place (ArtiGrasp's stage 3 from stages 1–2).
+single-agent actor into one agent's place (ArtiGrasp's stage 3 from stages 1–2), ``copy_from_agent``
+takes one out (a stage-3 hand as a policy of its own).
 """
 
 from __future__ import annotations
@@ -130,17 +131,33 @@ def _actor_body(actor: ProbabilisticActor) -> nn.Sequential:
     return actor.module[0].module
 
 
+def _agent_slots(norm: TensorDictModule, actor: ProbabilisticActor, agent: int, single_norm: TensorDictModule,
+                 single_actor: ProbabilisticActor) -> list[tuple]:
+    """(agent ``agent``'s slot of a ``make_group_agent`` normalizer and actor, the same of a
+    single-agent ``make_agent`` one) pairs, views of the weights: statistics, MLP weights, std."""
+    pairs = [(getattr(norm.module, name)[agent], getattr(single_norm.module, name)) for name in ("mean", "var", "count")]
+    (nets, scale), (net, single_scale) = _actor_body(actor), _actor_body(single_actor)
+    return pairs + [(nets.params.data[agent], TensorDict.from_module(net).data),
+                    (scale.state_independent_scale[agent], single_scale.state_independent_scale)]
+
+
 @torch.no_grad()
 def copy_into_agent(norm: TensorDictModule, actor: ProbabilisticActor, agent: int, single_norm: TensorDictModule,
                     single_actor: ProbabilisticActor) -> None:
     """Agent ``agent`` of a ``make_group_agent`` normalizer and actor becomes the single-agent
     ``make_agent`` normalizer and actor ``single_norm``, ``single_actor`` (statistics, MLP weights,
     std): what the other agents do is unchanged. The shapes must agree (a RuntimeError otherwise)."""
-    for name in ("mean", "var", "count"):
-        getattr(norm.module, name)[agent].copy_(getattr(single_norm.module, name))
-    (nets, scale), (net, single_scale) = _actor_body(actor), _actor_body(single_actor)
-    nets.params.data[agent].update_(TensorDict.from_module(net).data)
-    scale.state_independent_scale[agent].copy_(single_scale.state_independent_scale)
+    for slot, single in _agent_slots(norm, actor, agent, single_norm, single_actor):
+        slot.copy_(single)
+
+
+@torch.no_grad()
+def copy_from_agent(norm: TensorDictModule, actor: ProbabilisticActor, agent: int, single_norm: TensorDictModule,
+                    single_actor: ProbabilisticActor) -> None:
+    """The inverse of :func:`copy_into_agent`: the single-agent ``single_norm``, ``single_actor``
+    become agent ``agent`` of the group's ``norm``, ``actor`` (ArtiGrasp's stage-3 hands as policies of their own)."""
+    for slot, single in _agent_slots(norm, actor, agent, single_norm, single_actor):
+        single.copy_(slot)
 
 
 class BoundedTanh(nn.Module):

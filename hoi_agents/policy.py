@@ -2,7 +2,8 @@
 act deterministically (PPO: the Gaussian mean; TD3: the actor's action), plug into ``hoi_gym.evaluation`` and the demo.
 
 A checkpoint names its algorithm (``state["algorithm"]``: "ppo" or "td3"; PPO's saved before they
-did have none). Policy files hold the algorithm, the config, the observation normalizer and the actor only (a few hundred kB);
+did have none; "mappo": an ArtiGrasp run, a one-hand one acts here as it is, a stage-3 one's hands
+through ``hoi_agents.artigrasp_policy``). Policy files hold the algorithm, the config, the observation normalizer and the actor only (a few hundred kB);
 ``export_policy`` writes one from a training checkpoint. The bundled right-hand YCB policy lives in
 ``hoi_agents/policies`` (``bundled_policy_path()``).
 """
@@ -17,10 +18,12 @@ import torch
 from tensordict import TensorDict
 
 from hoi_agents import checkpoint
+from hoi_agents.artigrasp_config import ArtiGraspRun
 from hoi_agents.config import TD3RunConfig, TrainConfig, from_dict
 from hoi_agents.models import ACTION, OBS, collection_policy, make_agent, make_td3_agent
 
 BUNDLED = "dgrasp_right_ycb.pt"
+PPO_CONFIGS = {"ppo": TrainConfig, "mappo": ArtiGraspRun}  # the run config of each PPO-trained algorithm's checkpoints
 
 
 def bundled_policy_path() -> Path:
@@ -34,8 +37,8 @@ def bundled_policy_path() -> Path:
 class TrainedPolicy:
     """``policy(env, obs) -> action`` (51,) float32, the mean action of a trained actor.
 
-    ``task``: the registry task it was trained on; ``algorithm``: "ppo" or "td3"; ``config``: the
-    run config it was trained with (TrainConfig, TD3RunConfig); ``meta``: training figures (frames,
+    ``task``: the registry task it was trained on; ``algorithm``: "ppo", "td3" or "mappo"; ``config``: the
+    run config it was trained with (TrainConfig, TD3RunConfig, ArtiGraspRun); ``meta``: training figures (frames,
     wall-clock). ``state``: a checkpoint as ``checkpoint.load`` returns it."""
 
     def __init__(self, state: dict):
@@ -44,16 +47,19 @@ class TrainedPolicy:
         self.meta: dict = state.get("meta", {})
         self.obs_dim, self.act_dim = int(state["obs_dim"]), int(state["act_dim"])
         if self.algorithm == "td3":
-            self.config: TrainConfig | TD3RunConfig = from_dict(TD3RunConfig, state["config"])
+            self.config: TrainConfig | TD3RunConfig | ArtiGraspRun = from_dict(TD3RunConfig, state["config"])
             bounds = torch.zeros(self.act_dim)  # the actor's own bounds come with its state
             norm, actor, _ = make_td3_agent(self.obs_dim, bounds, bounds, self.config.td3)
             self._out = ACTION
-        elif self.algorithm == "ppo":
-            self.config = from_dict(TrainConfig, state["config"])
+        elif self.algorithm in PPO_CONFIGS:
+            if state["norm"]["module.mean"].ndim > 1:
+                raise ValueError("a checkpoint of several agents (an ArtiGrasp stage-3 run): "
+                                 "hoi_agents.artigrasp_policy.hand_policies gives each hand's policy")
+            self.config = from_dict(PPO_CONFIGS[self.algorithm], state["config"])
             norm, actor, _ = make_agent(self.obs_dim, self.act_dim, self.config.ppo)
             self._out = "loc"
         else:
-            raise ValueError(f"a policy of algorithm {self.algorithm!r}: only ppo and td3 policies act here")
+            raise ValueError(f"a policy of algorithm {self.algorithm!r}: only ppo, mappo and td3 policies act here")
         norm.load_state_dict(state["norm"])
         actor.load_state_dict(state["actor"])
         self._module = collection_policy(norm, actor).eval()
@@ -61,7 +67,7 @@ class TrainedPolicy:
     @property
     def env_kwargs(self) -> dict:
         """The env kwargs the policy was trained with that evaluation must match (what it observes,
-        how its actions act, the physics: ``DGraspConfig.policy_kwargs``)."""
+        how its actions act, the physics: ``DGraspConfig.policy_kwargs``, ``ArtiGraspTask.policy_kwargs``)."""
         return self.config.env.policy_kwargs()
 
     @torch.no_grad()
@@ -70,7 +76,7 @@ class TrainedPolicy:
         x = torch.as_tensor(np.asarray(obs, dtype=np.float32))
         if x.shape[-1] != self.obs_dim:
             raise ValueError(f"observation has {x.shape[-1]} features, the policy expects {self.obs_dim} "
-                             f"(trained with features={self.config.env.features!r}, flat={self.config.env.flat})")
+                             f"(trained on {self.task} with {self.env_kwargs})")
         td = self._module(TensorDict({OBS: x}, x.shape[:-1]))
         return td[self._out].numpy()
 

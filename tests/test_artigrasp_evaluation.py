@@ -123,7 +123,7 @@ def test_bad_inputs_fail_early(pool):
 
 
 def test_cli_checks_its_inputs_before_work(tmp_path):
-    with pytest.raises(SystemExit, match="nothing to evaluate: pass --baselines"):
+    with pytest.raises(SystemExit, match="nothing to evaluate: pass --policy"):
         main(["eval", "artigrasp", "--out", str(tmp_path / "r")])
     with pytest.raises(SystemExit, match="outside the hinge limits"):
         main(["eval", "artigrasp", "--baselines", "--objects", ESPRESSO, "--targets", "1.6", "--out", str(tmp_path / "r")])
