@@ -14,6 +14,8 @@
     hoi eval handover [--policy expert | expert-no-hand | runs/handover/checkpoint.pt] [--grasp expert | runs/grasp]
                       [--setting sequential simultaneous] [--split s0] [--subset test] [--scenes 2 29 30]
                       [--out out/handover_expert_s0_test]
+    hoi eval artigrasp [--policy runs/ag_both | --policy-right runs/ag_right --policy-left runs/ag_left]
+                       [--baselines] [--objects arctic/phone ...] [--goals 10] [--out out/artigrasp_eval]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
     hoi rollout artigrasp [--object arctic/espressomachine ...] [--references right0:right0 ...] [--angles 1.0]
                           [--controller D-Grasp-adapted] [--size 320 240] [--out out/rollout]

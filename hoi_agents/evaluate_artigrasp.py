@@ -23,11 +23,11 @@ DEFAULT_OUT = Path("out") / "artigrasp_eval"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``hoi eval artigrasp``."""
-    parser.add_argument("--policy", default=None,
+    parser.add_argument("--policy", default=None, metavar="RUN",
                         help="a stage-3 run of hoi train artigrasp (its folder, checkpoint.pt or exported policy "
                              "file): both hands, the row 'ours'")
-    parser.add_argument("--policy-right", default=None, help="a stage-1 run: the right hand (with --policy-left)")
-    parser.add_argument("--policy-left", default=None, help="a stage-2 run: the left hand (with --policy-right)")
+    parser.add_argument("--policy-right", default=None, metavar="RUN", help="a stage-1 run: the right hand (with --policy-left)")
+    parser.add_argument("--policy-left", default=None, metavar="RUN", help="a stage-2 run: the left hand (with --policy-right)")
     parser.add_argument("--baselines", action="store_true", help="evaluate the PD+IK and D-Grasp-adapted baselines")
     parser.add_argument("--objects", nargs="+", default=None,
                         help="articulated objects, e.g. arctic/ketchup (default: every bundled one with references "
