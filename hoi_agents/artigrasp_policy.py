@@ -70,7 +70,8 @@ def learned_method(policy: str | Path | None = None, right: str | Path | None = 
                                                  f"run ({agent})"))
                    for agent, stage, path in (("right_hand", 1, right), ("left_hand", 2, left))}
         hands = {agent: hand_policies(sources[FLAGS[agent]][1])[agent] for agent in FLAGS}
-        name = f"ours (stages 1+2, {sources['--policy-right'][1]['frames']}+{sources['--policy-left'][1]['frames']} frames)"
+        frames = [sources[FLAGS[agent]][1]["frames"] for agent in ("right_hand", "left_hand")]
+        name = f"ours (stages 1+2, {frames[0]}+{frames[1]} frames)"
     elif right or left:
         raise ValueError("--policy-right and --policy-left come together (the stage-1 and the stage-2 run)")
     else:

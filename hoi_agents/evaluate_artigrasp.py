@@ -26,8 +26,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--policy", default=None, metavar="RUN",
                         help="a stage-3 run of hoi train artigrasp (its folder, checkpoint.pt or exported policy "
                              "file): both hands, the row 'ours'")
-    parser.add_argument("--policy-right", default=None, metavar="RUN", help="a stage-1 run: the right hand (with --policy-left)")
-    parser.add_argument("--policy-left", default=None, metavar="RUN", help="a stage-2 run: the left hand (with --policy-right)")
+    parser.add_argument("--policy-right", default=None, metavar="RUN",
+                        help="a stage-1 run: the right hand (with --policy-left)")
+    parser.add_argument("--policy-left", default=None, metavar="RUN",
+                        help="a stage-2 run: the left hand (with --policy-right)")
     parser.add_argument("--baselines", action="store_true", help="evaluate the PD+IK and D-Grasp-adapted baselines")
     parser.add_argument("--objects", nargs="+", default=None,
                         help="articulated objects, e.g. arctic/ketchup (default: every bundled one with references "
@@ -98,7 +100,7 @@ def header(args: argparse.Namespace, objects: list[str], sources: dict) -> str:
     return "\n\n".join(lines) + "\n"
 
 
-def run_args(args: argparse.Namespace, prepared: tuple[dict, list, Path]) -> None:
+def run_args(args: argparse.Namespace, prepared: tuple[dict, list, Path, dict]) -> None:
     """Run every method on the episodes ``prepare_args`` made; write and print the table."""
     methods, episodes, out, sources = prepared
     start = time.perf_counter()

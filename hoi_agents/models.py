@@ -135,7 +135,8 @@ def _agent_slots(norm: TensorDictModule, actor: ProbabilisticActor, agent: int, 
                  single_actor: ProbabilisticActor) -> list[tuple]:
     """(agent ``agent``'s slot of a ``make_group_agent`` normalizer and actor, the same of a
     single-agent ``make_agent`` one) pairs, views of the weights: statistics, MLP weights, std."""
-    pairs = [(getattr(norm.module, name)[agent], getattr(single_norm.module, name)) for name in ("mean", "var", "count")]
+    pairs = [(getattr(norm.module, name)[agent], getattr(single_norm.module, name))
+             for name in ("mean", "var", "count")]
     (nets, scale), (net, single_scale) = _actor_body(actor), _actor_body(single_actor)
     return pairs + [(nets.params.data[agent], TensorDict.from_module(net).data),
                     (scale.state_independent_scale[agent], single_scale.state_independent_scale)]
