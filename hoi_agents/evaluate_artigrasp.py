@@ -87,7 +87,8 @@ def header(args: argparse.Namespace, objects: list[str], sources: dict) -> str:
         reduced.append(f"targets {args.targets} rad instead of {list(protocol.ARTICULATION_TARGETS)}")
     if set(args.tasks) != set(protocol.TASKS):
         reduced.append(f"only {args.tasks}")
-    lines = [f"ArtiGrasp protocol on {', '.join(objects)} (free base, {', '.join(args.tasks)}; "
+    lines = [f"ArtiGrasp protocol on the {protocol.EVAL_SPLIT} references of {', '.join(objects)} "
+             f"(free base, {', '.join(args.tasks)}; "
              f"targets {'relative to the start angle' if args.relative_targets else 'absolute'})."]
     if sources:
         lines.append("ours: the mean actions of " + ", ".join(f"{flag} {s['path']} (iteration {s['iteration']}, "
