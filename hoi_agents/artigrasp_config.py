@@ -25,7 +25,7 @@ STAGE3_FIELDS = ("left_role", "right_role", "fixed_base")  # the env fields of s
 HAND_FIELDS = ("articulation_prob",)  # ... and of stages 1–2 only
 # what a trained hand depends on (what its actions do, the physics): its evaluation keeps them; the
 # rest (objects, angles, reward, noise, length, the held hands' gain) is the evaluation's own
-POLICY_FIELDS = ("wrist_guidance", "action_bound", "timestep", "frame_skip")
+POLICY_FIELDS = ("wrist_guidance", "articulation_info", "action_bound", "timestep", "frame_skip")
 _ROLES = tuple(role.value for role in task.Role)
 
 

@@ -52,8 +52,9 @@ def test_stage_3_hands_act_as_the_trainers_mean(runs, tmp_path):
         method, info = learned_method(source)
         assert method.name == f"ours (stage 3, {trainer.frames} frames)"
         assert info == {"--policy": {"path": str(source), "iteration": 1, "frames": trainer.frames}}
-        assert dict(method.env_kwargs) == ENV.policy_kwargs() == {"wrist_guidance": True, "action_bound": 1.0,
-                                                                  "timestep": 0.0025, "frame_skip": 4}
+        assert dict(method.env_kwargs) == ENV.policy_kwargs() == {"wrist_guidance": True, "articulation_info": True,
+                                                                  "action_bound": 1.0, "timestep": 0.0025,
+                                                                  "frame_skip": 4}
         for i, agent in enumerate(AGENTS):
             np.testing.assert_allclose(method.policies[agent](None, obs[:, i].numpy()), expected[:, i],
                                        rtol=1e-5, atol=1e-6)

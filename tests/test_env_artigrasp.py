@@ -266,3 +266,23 @@ def test_hand_env_articulates_every_stand_in():
     observation, reward, *_ = env.step(np.zeros(51, dtype=np.float32))
     assert observation.shape == (276,) and np.isfinite(reward)
     env.close()
+
+
+def test_without_articulation_info_only_i_art_is_zeroed_and_the_episode_is_the_same():
+    def episode(**kwargs):
+        env = artigrasp_v0.parallel_env(episode_steps=10, **kwargs)
+        observations, _ = env.reset(seed=4)
+        rng, steps = np.random.default_rng(4), [observations]
+        for _ in range(10):
+            steps.append(env.step(_random_actions(env, rng))[0])
+        return steps
+
+    with_info, without = episode(), episode(articulation_info=False)
+    keep = np.setdiff1d(np.arange(task.FEATURE_DIM), task.ART_INFO_FEATURES)
+    assert len(task.ART_INFO_FEATURES) == 9
+    for a, b in zip(with_info, without):
+        for agent in ("left_hand", "right_hand"):
+            np.testing.assert_array_equal(a[agent][keep], b[agent][keep])
+            assert not b[agent][task.ART_INFO_FEATURES].any() and a[agent][task.ART_INFO_FEATURES].any()
+    with pytest.raises(TypeError, match="articulation_info"):
+        artigrasp_v0.parallel_env(articulation_info="no")

@@ -45,6 +45,7 @@ class ArtiGraspConfig:
     reward_weights: task.RewardWeights = task.RewardWeights()  # weights of r_im + r_task
     impulse_cap_per_kg: float = task.IMPULSE_CAP_PER_KG  # λ: the impulse term's cap per kg of m_top + m_base
     wrist_guidance: bool = True              # a grasping hand's wrist guided to its reference (articulating: never)
+    articulation_info: bool = True           # I_art in Φ (false: its 9 entries zeroed, the w/o I_art ablation)
     action_bound: float = 1.0                # action space [-b, b]^51
     reset_noise_pos: float = 0.02            # reset noise on the wrist x, y: uniform in ± this [m]
     reset_noise_rot: float = 0.05            # reset noise on the 48 angles: ± this [rad]
@@ -71,6 +72,7 @@ class ArtiGraspConfig:
         for name, weight in vars(self.reward_weights).items():  # the terms carry their signs
             checks.check_non_negative(f"reward_weights.{name}", weight)
         checks.check_bool("wrist_guidance", self.wrist_guidance)
+        checks.check_bool("articulation_info", self.articulation_info)
         for name in ("impulse_cap_per_kg", "reset_noise_pos", "reset_noise_rot", "reset_lift"):
             checks.check_non_negative(name, getattr(self, name))
         for name in ("action_bound", "hold_kp", "timestep"):

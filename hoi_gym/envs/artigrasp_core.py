@@ -211,7 +211,7 @@ class ArtiGraspCore:
         """The first observation and ``info`` of the episode (after every hand's :meth:`reset`)."""
         hand = self._reader.state()
         errors = dgrasp.goal_errors(hand, self._grasp_goal)
-        self.observation = task.artigrasp_features(hand, self.goal, obj, errors)
+        self.observation = self._features(hand, obj, errors)
         return self.observation, self._info(hand, obj, errors)
 
     def before_step(self, action) -> None:
@@ -236,9 +236,16 @@ class ArtiGraspCore:
         terms = task.reward_terms_unchecked(self.role, hand, self.goal, obj, self._base_start,
                                             self.config.impulse_cap_per_kg, errors)
         total, weighted = task.reward_unchecked(terms, self._weights)
-        self.observation = task.artigrasp_features(hand, self.goal, obj, errors)
+        self.observation = self._features(hand, obj, errors)
         done = self.config.episode_steps is not None and self._steps >= self.config.episode_steps
         return self.observation, total, done, self._info(hand, obj, errors, weighted)
+
+    def _features(self, hand: dgrasp.DGraspState, obj: task.ArticulationState, errors: dgrasp.GoalErrors) -> np.ndarray:
+        """Φ (276,) float32, I_art zeroed without ``articulation_info`` (the ablation)."""
+        features = task.artigrasp_features(hand, self.goal, obj, errors)
+        if not self.config.articulation_info:
+            features[task.ART_INFO_FEATURES] = 0.0
+        return features
 
     def _targets(self, a: np.ndarray) -> np.ndarray:
         """(51,) PD targets by role: the hold pose; residuals on the current joints, a grasping

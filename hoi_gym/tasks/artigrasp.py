@@ -236,6 +236,8 @@ FEATURE_LAYOUT = dgrasp.layout((
     ("angle_goal", 1),                        # g_a = ω̄ − ω
 ))
 FEATURE_DIM = 276  # SPEC's reference size per hand
+ART_INFO_BLOCKS = ("axis_direction", "wrist_to_axis", "axis_distance", "top_mass", "base_mass")  # I_art's blocks
+ART_INFO_FEATURES = np.concatenate([np.arange(FEATURE_LAYOUT[b].start, FEATURE_LAYOUT[b].stop) for b in ART_INFO_BLOCKS])
 
 
 def artigrasp_features(hand: DGraspState, goal: ArtiGraspGoal, obj: ArticulationState,
