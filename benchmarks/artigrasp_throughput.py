@@ -47,6 +47,11 @@ def torchrl_steps_per_second(steps: int) -> float:
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "PettingZoo in TorchRL is tested using version")
         env = PettingZooWrapper(artigrasp_v0.parallel_env(), return_state=True)
+    return rollout_rate(env, steps)
+
+
+def rollout_rate(env, steps: int) -> float:
+    """Steps per wall-clock second of ``env.rollout(steps)`` (a TorchRL env, seed 0), then closed."""
     env.set_seed(0)
     start = time.perf_counter()
     env.rollout(steps, break_when_any_done=False)
@@ -65,13 +70,7 @@ def training_env_steps_per_second(steps: int) -> float:
     from hoi_agents.mappo import INFO_KEYS
 
     torch.set_num_threads(1)
-    env = make_parallel_env(ArtiGraspTask(), info_keys=INFO_KEYS)
-    env.set_seed(0)
-    start = time.perf_counter()
-    env.rollout(steps, break_when_any_done=False)
-    rate = steps / (time.perf_counter() - start)
-    env.close()
-    return rate
+    return rollout_rate(make_parallel_env(ArtiGraspTask(), info_keys=INFO_KEYS), steps)
 
 
 def main() -> None:

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from gif_frames import gif_frames
+
 from hoi_agents import demo
 from hoi_agents.policy import bundled_policy_path, load_policy
 from hoi_gym.envs.dgrasp import FRAME_SKIP, GRASP_STEPS
@@ -29,16 +31,6 @@ def test_bundled_policy_ships_with_its_config():
     assert policy.config.env.side == "right" and policy.config.env.split == "train"
     assert policy.meta["frames"] > 0 and policy.obs_dim == 279 and policy.act_dim == 51
     assert (bundled_policy_path().with_suffix(".json")).is_file()
-
-
-def _frames(path):
-    gif = Image.open(path)
-    frames, durations = [], []
-    for i in range(gif.n_frames):
-        gif.seek(i)
-        frames.append(np.asarray(gif.convert("RGB")).astype(int))
-        durations.append(gif.info["duration"])
-    return frames, durations
 
 
 def _has_colour(img, rgb, tol=40):
@@ -72,7 +64,7 @@ def test_demo_chooses_and_reports_a_reference(tmp_path, capsys):
         assert r["sim_unstable"] or (np.isfinite(r["mpe"]) and np.isfinite(r["sim_dist"]))
 
     # the GIF: the policy's episode, then Label+PD's, every VIDEO_EVERY control steps, at the sim rate
-    frames, durations = _frames(tmp_path / "demo.gif")
+    frames, durations = gif_frames(tmp_path / "demo.gif")
     assert frames[0].shape == (H, W, 3)
     env_dt = TIMESTEP * FRAME_SKIP
     states = GRASP_STEPS + window_steps(env_dt, WINDOW) + 1  # reset state + one per control step

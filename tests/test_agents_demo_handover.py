@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from gif_frames import gif_frames
+
 from hoi_agents import demo
 from hoi_agents.demo_handover import INSET
 from hoi_gym.envs.handover import HandoverEnv
@@ -15,16 +17,6 @@ from hoi_gym.handover_benchmark import run_episode
 from hoi_gym.experts import HandoverExpert
 
 W, H = 160, 120
-
-
-def _gif(path):
-    gif = Image.open(path)
-    frames, durations = [], []
-    for i in range(gif.n_frames):
-        gif.seek(i)
-        frames.append(np.asarray(gif.convert("RGB")).astype(int))
-        durations.append(gif.info["duration"])
-    return frames, durations
 
 
 def test_expert_demo_on_a_scene_writes_the_episode_at_the_sim_rate_with_the_cloud_inset(tmp_path, capsys):
@@ -42,7 +34,7 @@ def test_expert_demo_on_a_scene_writes_the_episode_at_the_sim_rate_with_the_clou
     same = ('status', 'time', 'steps', 'object_name')
     assert [getattr(episode, k) for k in same] == [getattr(plain, k) for k in same] and episode.success
     assert re.search(rf"expert: success after {plain.time:.2f} s simulated", text)
-    frames, durations = _gif(out / "handover.gif")
+    frames, durations = gif_frames(out / "handover.gif")
     assert result["gif"]["frames"] == len(frames) > 20
     # one frame per action period (0.15 s; the gripper's close a longer one), the last held 1.5 s
     assert durations[-1] == 1500 and durations[0] == 150
