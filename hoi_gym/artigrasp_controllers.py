@@ -34,6 +34,8 @@ stand-in for a D-Grasp policy); in the turn, the wrist rigidly attached to the t
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import numpy as np
 
 from hoi_gym import frames
@@ -128,7 +130,7 @@ def commanded_angle(start: float, target: float, steps_in_turn: int, turn_steps:
     return start + (target - start) * min(1.0, steps_in_turn / turn_steps)
 
 
-class _WristController:
+class _WristController(ABC):
     """The wrist of both baselines by phase (module docstring); subclasses choose the fingers
     (:meth:`_fingers`) and the grasp carried in the turn (:meth:`_carried`)."""
 
@@ -155,11 +157,13 @@ class _WristController:
             targets[:6] = wrist_targets(*compose(*hand.part_pose(), goal.wrist_pos, goal.wrist_quat), q)
         return target_action(hand, targets)
 
+    @abstractmethod
     def _fingers(self, hand: HandView, q: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
+        """(45,) the fingers' PD targets now."""
 
+    @abstractmethod
     def _carried(self, hand: HandView) -> tuple[np.ndarray, np.ndarray]:
-        raise NotImplementedError
+        """The wrist pose (pos (3,), quat (4,)) in the top frame that the turn carries."""
 
 
 class PDIKController(_WristController):
