@@ -8,7 +8,7 @@ delay 2, explore ratio 0.5, 70% random starts 0.2–0.5 m from the object, 3–1
 5 < step < 12 with p 0.5, DART ±0.04 m / ±0.2 rad); the rest (batch, buffer, noise, episode cap,
 update ratio) are marked as this project's. The networks default to ``CPU_SIZES`` (what this
 machine trains in hours); the preset ``spec`` (``hoi train handover --preset spec``) gives SPEC's
-sizes. Every field is a flag of ``hoi train handover`` (``--td3.tau 5e-3 --stage1.dagger-p 0 ...``).
+sizes, ``small`` a recipe that learns one easy scene in minutes (``small_recipe``). Every field is a flag of ``hoi train handover`` (``--td3.tau 5e-3 --stage1.dagger-p 0 ...``).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Callable, ClassVar
 
 from hoi_agents.config import get
-from hoi_agents.handover_sizes import CPU_SIZES, NetSizes
+from hoi_agents.handover_sizes import CPU_SIZES, SMALL_SIZES, NetSizes
 from hoi_gym import checks
 from hoi_gym.envs.handover import CAMERA_SIZE
 from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
@@ -200,10 +200,22 @@ _CHECKS = (
     ("stage2.max_steps", lambda c: c.stage2.max_steps > 0, "must be positive"),
 )
 
+def small_recipe(cfg: TD3BCConfig) -> TD3BCConfig:
+    """``--preset small``: a stage-1 recipe that learns an easy scene in minutes, not SPEC's (a handover on
+    s0 test scene 2 after 30-40 episodes, tests/test_handover_learning.py): ``SMALL_SIZES``, lr 3e-3
+    (encoders too), an actor step per critic step, home starts only, and λ = 1 (with SPEC's 0.9 the
+    untrained critic's term kept the actor from the standoff in 50 episodes), DAgger on every actor
+    step (the actor drifted off near the standoff, where the expert's episodes give few labels)."""
+    return dataclasses.replace(
+        cfg, net=SMALL_SIZES, td3=dataclasses.replace(cfg.td3, lr=3e-3, encoder_lr=3e-3, policy_delay=1, bc_weight=1.0),
+        stage1=dataclasses.replace(cfg.stage1, random_start=0.0, dagger_before=cfg.stage1.max_steps, dagger_p=1.0))
+
+
 # `hoi train handover --preset NAME`: a new run's defaults, before the flags given
 PRESETS: dict[str, Callable[[TD3BCConfig], TD3BCConfig]] = {
     "cpu": lambda cfg: cfg,  # the defaults: CPU_SIZES (hoi_agents.handover_models says what is shrunk)
     "spec": lambda cfg: dataclasses.replace(cfg, net=NetSizes()),  # SPEC §3's network sizes and 1,024 points
+    "small": small_recipe,
 }
 
 

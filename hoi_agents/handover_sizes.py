@@ -2,7 +2,8 @@
 CLI read them without importing torch.
 
 ``NetSizes()`` is SPEC's PointNet++ and MLPs; ``CPU_SIZES`` the smaller set ``hoi train handover``
-trains with on this 2-core CPU (its comment says what is shrunk and by how much).
+trains with on this 2-core CPU (its comment says what is shrunk and by how much); ``SMALL_SIZES`` the
+smaller still of ``--preset small`` (one scene in minutes).
 """
 
 from __future__ import annotations
@@ -63,3 +64,9 @@ class NetSizes:
 CPU_SIZES = NetSizes(points=256, sa1_centres=16, sa1_samples=16, sa1_widths=(32, 64), sa2_centres=8,
                      sa2_samples=16, sa2_widths=(64, 128), sa3_widths=(128, 256), fc_widths=(256, 128),
                      actor_hidden=128, critic_hidden=128)
+
+# `--preset small` (a learning check on one easy scene, tests/test_handover_learning.py): 128 points, one-layer
+# MLPs. The test network of tests/test_agents_td3bc.py (64 points, widths 16) stopped 3 cm / 0.1 rad short of
+# the expert's standoff and drifted off in 70 episodes (CHANGELOG)
+SMALL_SIZES = NetSizes(points=128, sa1_centres=16, sa1_samples=8, sa1_widths=(32,), sa2_centres=8, sa2_samples=8,
+                       sa2_widths=(32,), sa3_widths=(64,), fc_widths=(64,), actor_hidden=64, critic_hidden=64)
