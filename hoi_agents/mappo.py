@@ -32,7 +32,6 @@ from tensordict import TensorDict
 from hoi_agents import checkpoint
 from hoi_agents.artigrasp_config import STAGE_HANDS, ArtiGraspRun
 from hoi_agents.config import differences, from_dict
-from hoi_agents.dgrasp_trainer import DGraspTrainer
 from hoi_agents.envs import GROUP, make_env, make_parallel_env
 from hoi_agents.models import OBS, OBS_NORM, copy_into_agent, make_agent, make_group_agent
 from hoi_agents.ppo import PPOTrainer, episode_stats
@@ -120,8 +119,7 @@ class MAPPOTrainer(PPOTrainer):
                                     central_critic=self.cfg.critic == "central")
         return super()._make_agent()
 
-    _make_collector = DGraspTrainer._make_collector  # local collectors only (no Ray backend)
-    _seed_collector = DGraspTrainer._seed_collector
+    backend = "local"  # local collectors only (no Ray backend)
 
     def state_dict(self) -> dict:
         return {**super().state_dict(), "algorithm": "mappo"}

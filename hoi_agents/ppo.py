@@ -94,15 +94,20 @@ class PPOTrainer(DGraspTrainer):
 
     # ------------------------------------------------------------------ collection
 
+    @property
+    def backend(self) -> str:
+        """The collectors' backend, 'local' or 'ray' (the run config's)."""
+        return self.cfg.backend
+
     def _make_collector(self):
-        if self.cfg.backend == "ray":
+        if self.backend == "ray":
             return _ray_collector(self.cfg, self.env_makers(), self.policy)
-        if self.cfg.backend != "local":
-            raise ValueError(f"backend must be 'local' or 'ray', got {self.cfg.backend!r}")
+        if self.backend != "local":
+            raise ValueError(f"backend must be 'local' or 'ray', got {self.backend!r}")
         return super()._make_collector()
 
     def _seed_collector(self, seed: int) -> None:
-        if self.cfg.backend == "ray":  # one remote collector per worker: seed each, then reset
+        if self.backend == "ray":  # one remote collector per worker: seed each, then reset
             n = self.cfg.envs_per_worker
             self.collector.map_fn("set_seed", [(seed + i * n,) for i in range(self.cfg.workers)])
             self.collector.map_fn("reset")

@@ -92,7 +92,7 @@ def prepare_args(args: argparse.Namespace) -> tuple[list[sequence.ObjectPlan], P
     angles = _per_object("--angles", list(args.angles), len(objects))
     if any(isinstance(v, bool) or v < 1 for v in args.size):
         raise ValueError(f"--size: expected two positive integers W H, got {args.size}")
-    pool = episode_pool(list(dict.fromkeys(objects)))
+    pool = episode_pool(list(dict.fromkeys(objects)), sequence.SEQUENCE_ENV["split"])
     plans = []
     for name, token, angle in zip(objects, tokens, angles):
         grasp, articulate = parse_references(token)

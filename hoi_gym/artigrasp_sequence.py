@@ -81,7 +81,8 @@ from hoi_gym.tasks import dgrasp
 
 AGENTS = tuple(artigrasp_v0.AGENT_SIDES)
 PHASES = ("grasp", "lift", "place", "release", "approach", "articulate")
-SEQUENCE_ENV = {**EVAL_ENV, **SCRIPTED_ENV}  # no reset noise, no step limit; the scripted controllers' bound
+# no reset noise, no step limit; the scripted controllers' bound; the train references (whose plans are tuned)
+SEQUENCE_ENV = {**EVAL_ENV, **SCRIPTED_ENV, "split": "train"}
 FORMAT = "hoi-gym/artigrasp-4d"  # the track file's ``format`` entry
 VERSION = 1
 
@@ -506,7 +507,7 @@ def run_chain(plans: Sequence[ObjectPlan], policies: Mapping[str, Policy] | None
         raise ValueError("plans: expected a non-empty list of ObjectPlan")
     config.validate()
     objects = list(dict.fromkeys(p.object for p in plans))  # the env's; the track names one per plan
-    pool = episode_pool(objects)
+    pool = episode_pool(objects, SEQUENCE_ENV["split"] if env is None else env.config.split)  # the env's references
     for plan in plans:
         check_plan(plan, pool)
     policies = default_policies() if policies is None else dict(policies)

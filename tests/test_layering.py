@@ -17,6 +17,7 @@ RANKS = {
     "synthesis": 3, "tasks": 3, "approach_close": 3,  # the scripted controller, also the envs' base controller
     "envs": 4,
     "evaluation": 5, "experts": 5, "handover_benchmark": 5,
+    "artigrasp_controllers": 5, "artigrasp_evaluation": 5, "artigrasp_sequence": 5,
     "hoi_gym": 6,  # the package root registers the env ids
     "hoi_agents": 7,
 }

@@ -47,7 +47,7 @@ def test_license_is_an_spdx_string_with_a_setuptools_that_reads_it():
     assert "setuptools>=77" in meta["build-system"]["requires"]
 
 
-def test_pettingzoo_is_pinned_and_imported_by_the_parallel_env_only():
+def test_pettingzoo_is_pinned_and_imported_by_the_parallel_env_and_its_training_wrapper_only():
     # hoi-gym's PettingZoo env (hoi_gym/envs/artigrasp_v0.py) imports it; gymnasium-robotics also
     # declares and imports it (its MaMuJoCo envs load with `gym.register_envs(gymnasium_robotics)`)
     import re
@@ -57,7 +57,7 @@ def test_pettingzoo_is_pinned_and_imported_by_the_parallel_env_only():
     root = Path(__file__).resolve().parents[1]
     importers = sorted(p.relative_to(root).as_posix() for d in ("hoi_gym", "hoi_agents") for p in (root / d).rglob("*.py")
                        if re.search(r"^\s*(import|from) pettingzoo\b", p.read_text(), re.M))
-    assert importers == ["hoi_gym/envs/artigrasp_v0.py"]
+    assert importers == ["hoi_agents/envs.py", "hoi_gym/envs/artigrasp_v0.py"]  # and the training env's info filter
     assert any(r.lower().startswith("pettingzoo") for r in requires("gymnasium-robotics"))
     assert "pettingzoo==1.28.0" in _pyproject()["project"]["dependencies"]
     code = "import sys, gymnasium as gym, gymnasium_robotics; gym.register_envs(gymnasium_robotics); assert 'pettingzoo' in sys.modules"

@@ -248,7 +248,7 @@ def test_eval_handover_checks_its_inputs_before_any_episode(tmp_path):
     assert "--limit must be positive" in error(["eval", "handover", "--limit", "0"])
     (tmp_path / "table.json").mkdir()
     assert "is a folder" in error(["eval", "handover", "--out", str(tmp_path / "table")])
-    assert "--policy oracle: neither expert, expert-no-hand nor a checkpoint file" in error(
+    assert "--policy oracle: neither expert, expert-no-hand, bundled nor a checkpoint file" in error(
         ["eval", "handover", "--policy", "oracle"])
     (tmp_path / "not.pt").write_text("no checkpoint")
     assert "not a readable hoi-agents checkpoint" in error(["eval", "handover", "--policy", str(tmp_path / "not.pt")])
