@@ -33,7 +33,7 @@ def learning_run(cfg: TD3BCConfig, run_dir) -> tuple[float, dict[int, float]]:
     return before, {r["iteration"]: r["eval_success"] for r in rows if r["eval_success"] == r["eval_success"]}
 
 
-@pytest.mark.slow
+@pytest.mark.learning  # ~2 min: outside the default suite, `pytest -m learning`
 def test_stage1_lifts_the_benchmark_success_on_an_easy_scene(tmp_path):
     before, during = learning_run(LEARN, tmp_path / "run")
     assert before == 0.0, before
