@@ -1,4 +1,5 @@
-"""Text captions on rendered frames (the demos' GIFs): a font sized to the frame, lines in boxes."""
+"""Text captions on rendered frames (the demos' GIFs): a font sized to the frame, lines in boxes; the
+GIFs' frame durations and writing."""
 
 from __future__ import annotations
 
@@ -25,3 +26,16 @@ def caption(image: np.ndarray, lines: list[tuple[str, tuple[int, int, int]]], fa
         draw.text((6, y), text, fill=colour, font=face)
         y = box[3] + 5
     return np.asarray(img)
+
+
+def durations_ms(times, hold_s: float) -> list[int]:
+    """GIF frame durations [ms] of frames at the simulated ``times`` [s]: the real rate in GIF's 10 ms
+    steps (at least one), the last frame held ``hold_s`` [s]."""
+    steps = [max(round(100 * b) - round(100 * a), 1) for a, b in zip(times, times[1:])]
+    return [10 * n for n in steps] + [10 * round(100 * hold_s)]
+
+
+def write_gif(path, frames, durations) -> None:
+    """``frames`` ((H, W, 3) uint8 each) as a looping GIF at ``path``, ``durations`` [ms] (one, or one per frame)."""
+    images = [Image.fromarray(f) for f in frames]
+    images[0].save(path, save_all=True, append_images=images[1:], duration=durations, loop=0)

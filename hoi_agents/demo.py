@@ -235,9 +235,7 @@ def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path,
                 if n == len(picks) - 1:
                     lines.append((verdict[0], verdict[1]))
                 frames.append(captions.caption(renderer.render(data, markers=markers, **camera), lines, font))
-            # durations from the recorded times: real rate, the last interval may be shorter
-            d = [10 * (round(100 * b) - round(100 * a)) for a, b in zip(times, times[1:])]
-            durations += d + [10 * round(100 * HOLD_S)]
+            durations += captions.durations_ms(times, HOLD_S)  # the real rate; the last interval may be shorter
             segments.append(len(picks))
         stills = {}
         for name, k in (("grasp.png", env.grasp_steps), ("goal.png", len(shown.qpos) - 1)):
@@ -249,8 +247,7 @@ def render_media(env: DGraspMotionEnv, episodes: list[Episode], goal, out: Path,
     finally:
         renderer.close()
     out.mkdir(parents=True, exist_ok=True)
-    images = [Image.fromarray(f) for f in frames]
-    images[0].save(out / "demo.gif", save_all=True, append_images=images[1:], duration=durations, loop=0)
+    captions.write_gif(out / "demo.gif", frames, durations)
     for name, image in stills.items():
         Image.fromarray(image).save(out / name)
     return {"segments": segments, "durations": durations, "frame_ms": 1000 * env.dt * every}

@@ -33,7 +33,7 @@ from hoi_gym.experts import HandoverExpert
 from hoi_gym.handover_benchmark import Episode, run_episode
 from hoi_gym.human.sets import SUBSETS
 
-from hoi_agents.captions import caption, font
+from hoi_agents.captions import caption, durations_ms, font, write_gif
 from hoi_agents.demo import HOLD_S
 
 BUDGET = 6  # scenes tried before showing one the policy fails
@@ -83,13 +83,11 @@ def write_media(rec: Recording, out: Path) -> dict:
     """``handover.gif`` at the simulated rate (the last frame held ``HOLD_S``) and ``handover.png``;
     returns the GIF's frame count and durations [ms]."""
     out.mkdir(parents=True, exist_ok=True)
-    durations = [10 * (round(100 * b) - round(100 * a)) for a, b in zip(rec.times, rec.times[1:])]
-    durations = [max(d, 10) for d in durations] + [10 * round(100 * HOLD_S)]
-    images = [Image.fromarray(f) for f in rec.frames]
-    images[0].save(out / "handover.gif", save_all=True, append_images=images[1:], duration=durations, loop=0)
+    durations = durations_ms(rec.times, HOLD_S)
+    write_gif(out / "handover.gif", rec.frames, durations)
     still = rec.frames[rec.grasp_frame if rec.grasp_frame is not None else -1]
     Image.fromarray(still).save(out / "handover.png")
-    return {"frames": len(images), "durations": durations}
+    return {"frames": len(rec.frames), "durations": durations}
 
 
 def _describe(name: str, episode: Episode) -> str:

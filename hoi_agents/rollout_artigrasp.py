@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
 
 from hoi_agents import captions
 from hoi_gym import artigrasp_sequence as sequence
@@ -129,9 +128,8 @@ def run_args(args: argparse.Namespace, prepared: tuple[list[sequence.ObjectPlan]
         env.close()
     wall = time.perf_counter() - start
     sequence.save_track(out / "rollout.npz", rollout.track)
-    images = [Image.fromarray(f) for f in frames]
     frame_ms = round(1000 * VIDEO_EVERY * dt)
-    images[0].save(out / "rollout.gif", save_all=True, append_images=images[1:], duration=frame_ms, loop=0)
+    captions.write_gif(out / "rollout.gif", frames, frame_ms)
     for result in rollout.phases:
         print(f"{result.object:24s} {result.phase:10s} {'reached' if result.reached else 'NOT reached':12s} "
               f"{result.steps:4d} steps")
@@ -141,6 +139,6 @@ def run_args(args: argparse.Namespace, prepared: tuple[list[sequence.ObjectPlan]
     if rollout.unstable:
         print("the physics blew up: the sequence stopped there")
     print(f"{len(rollout.track)} control steps ({rollout.track.time[-1]:.2f} s simulated) in {wall:.1f} s; "
-          f"wrote {out / 'rollout.gif'} ({len(images)} frames) and {out / 'rollout.npz'}")
-    return {"rollout": rollout, "wall_clock_s": wall, "frames": len(images), "frame_ms": frame_ms,
+          f"wrote {out / 'rollout.gif'} ({len(frames)} frames) and {out / 'rollout.npz'}")
+    return {"rollout": rollout, "wall_clock_s": wall, "frames": len(frames), "frame_ms": frame_ms,
             "size": (width, height), "steps": int(np.size(rollout.track.time))}
