@@ -3,21 +3,23 @@ maybe the other hand.
 
 :class:`ArtiGraspCore` is one hand's part of ``HOI/ArtiGraspHand-v0`` and of
 ``artigrasp_v0.parallel_env`` without Gymnasium or PettingZoo (no spaces, seeding, reset options or
-rendering: the adapters add them); the physics steps once for all the hands::
+rendering: the adapters add them): the hand's task, bound per episode. The per-step work of all the
+hands of a scene (targets, state, reward, Φ, ``info``) is :class:`~hoi_gym.envs.artigrasp_hands.ArtiGraspHands`'s,
+in one set of array operations; the physics steps once for all the hands::
 
     sim.use(key, asset, build)                     # the scene: the hands, the object, a table
     obj = ArticulationReader(sim.scene, asset)     # the object's state, read once per step for all hands
+    hands = ArtiGraspHands(cores)                  # once, over the cores of the scene's hands
     for core, ref, role in zip(cores, refs, roles):
         core.load(asset, ref, role)                # indices and data views, the goal D in its part's frame
     reset_articulated_scene(sim, asset, base_pos, base_quat, angle, table_free)  # once
     for core in cores:
         core.reset(rng)                            # each hand at its start, ω̄ drawn
-    first = [core.observe(obj.state()) for core in cores]  # (obs, info) per hand
-    for core, action in zip(cores, actions):
-        core.before_step(action)                   # each hand's PD targets
+    observations, infos = hands.observe(obj.state())  # (n, 276), one info per hand
+    hands.set_targets(actions)                     # (n, 51) checked actions: every hand's PD targets
     stable = sim.step()
     state = obj.state() if stable else None
-    results = [core.after_step(stable, state) for core in cores]  # (obs, reward, done, info) per hand
+    observations, rewards, done, infos = hands.after_step(stable, state)
 
 Roles (:class:`~hoi_gym.tasks.artigrasp.Role`): GRASP and ARTICULATE act through residual PD targets
 (the wrist learned when articulating, guided towards the reference when grasping with
@@ -32,20 +34,18 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from hoi_gym import metrics
 from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
 from hoi_gym.envs.base import SimCore
-from hoi_gym.envs.hand_state import LINEAR_FIRST, DataViews, HandReader, check_action
+from hoi_gym.envs.hand_state import LINEAR_FIRST, DataViews, as_slice
 from hoi_gym.grasps import GraspReference
 from hoi_gym.hand import joint_limits
 from hoi_gym.objects import ArticulatedAsset
 from hoi_gym.sim import ArticulatedIndex, Scene, critical_damping, set_pd_gains
 from hoi_gym.tasks import artigrasp as task
-from hoi_gym.tasks import dgrasp, imitation
+from hoi_gym.tasks import dgrasp
 
 ROLE_KINDS = {task.Role.GRASP: "grasp", task.Role.ARTICULATE: "articulate", task.Role.HOLD_STATIC: "grasp",
               task.Role.MOTION: "grasp"}  # the reference kind each role's goal comes from
-_NO_REWARD = {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}  # the info's terms before a reward (or after a blow-up)
 
 
 class ArticulationReader:
@@ -101,15 +101,22 @@ def reset_articulated_scene(sim: SimCore, asset: ArticulatedAsset, base_pos: np.
 
 
 class ArtiGraspCore:
-    """One hand's ArtiGrasp episode: start pose, PD targets from actions by role, Φ (276), reward
-    r_im + r_task (every weighted term in ``info["reward_*"]``, the total clipped ±10), ``info``.
+    """One hand's ArtiGrasp episode: its start pose, role, goal and the episode's changes to the
+    model; :class:`~hoi_gym.envs.artigrasp_hands.ArtiGraspHands` steps it (PD targets from actions
+    by role, Φ (276), reward r_im + r_task, every weighted term in ``info["reward_*"]``, the total
+    clipped ±10, ``info``).
 
     config: checked (:meth:`ArtiGraspConfig.validate`). sim: the SimCore whose current scene holds
     hand ``side`` and the episode's articulated object. Per episode: :meth:`load`,
-    :func:`reset_articulated_scene` (once for all the cores), :meth:`reset`, :meth:`observe`; per
-    control step: :meth:`before_step`, the physics, :meth:`after_step`. Attributes: ``asset``,
-    ``reference``, ``role``, ``goal`` (:class:`~hoi_gym.tasks.artigrasp.ArtiGraspGoal`), ``steps``,
-    ``observation`` (the last one), ``motion_goal`` (the base's goal (pos, quat) WORLD, MOTION only).
+    :func:`reset_articulated_scene` (once for all the cores), :meth:`reset`; mid-episode maybe
+    :meth:`start_motion`, :meth:`set_reference`. Attributes: ``asset``, ``reference``, ``role``,
+    ``goal`` (:class:`~hoi_gym.tasks.artigrasp.ArtiGraspGoal`), ``grasp_goal`` (its D-Grasp goal),
+    ``part_body`` (the body of the part it works on), ``contact_bodies`` (the bodies its contacts
+    count on), ``guided`` (wrist guidance on), ``hold`` (HOLD_STATIC's (51,) targets, else None),
+    ``base_start`` (3,) (the base's WORLD position the displacement counts from), ``steps``,
+    ``observation`` (the last one), ``unstable`` (the physics blew up this episode), ``motion_goal``
+    (the base's goal (pos, quat) WORLD, MOTION only), ``generation`` (counts the changes of all
+    these by :meth:`load`, :meth:`reset`, :meth:`start_motion`, :meth:`set_reference`).
     """
 
     def __init__(self, config: ArtiGraspConfig, sim: SimCore, side: str):
@@ -117,9 +124,9 @@ class ArtiGraspCore:
         self.limits = joint_limits(side)  # (51, 2) lower, upper
         self._lower, self._upper = self.limits.T.copy()
         self.observation_size = task.FEATURE_DIM
-        self._weights = task.weight_values(config.reward_weights)
         self.motion_goal: tuple[np.ndarray, np.ndarray] | None = None
         self.observation: np.ndarray | None = None  # none before the first reset
+        self.generation = 0
 
     def load(self, asset: ArticulatedAsset, reference: GraspReference, role: task.Role | str) -> None:
         """Bind the episode's ``asset`` (in the sim's current scene), this hand's ``reference`` (its
@@ -130,17 +137,15 @@ class ArtiGraspCore:
         scene: Scene = self.sim.scene
         self.scene, self.asset, self.reference, self.role = scene, asset, reference, task.Role(role)
         index: ArticulatedIndex = scene.parts[asset.name]
-        self._part = index.top if reference.part == "top" else index.base
+        self.part_body = index.top if reference.part == "top" else index.base
         self._base = index.base
         # the articulating hand's contacts count on the part it turns (the reference); the others' on both parts
-        contacts = self._part if self.role is task.Role.ARTICULATE else np.array([index.base, index.top])
-        self._reader = reader = HandReader(scene, self.side, self._part, contacts)
-        self._hand, self._views = reader.hand, reader.views
-        self._joints, self._actuators = reader.joints, reader.actuators
-        self._part_xpos = self._views.xpos[self._part]  # live views: MuJoCo's xmat is mju_quat2Mat of xquat
-        self._part_xmat = self._views.xmat[self._part].reshape(3, 3)
-        self._grasp_goal = dgrasp.DGraspGoal.from_reference(reference)
-        self._guided = self.config.wrist_guidance and self.role is task.Role.GRASP
+        self.contact_bodies = self.part_body if self.role is task.Role.ARTICULATE else np.array([index.base, index.top])
+        self._hand, self._views = scene.hands[self.side], DataViews.of(scene.data)
+        self._joints = as_slice(self._hand.qpos)
+        self.grasp_goal = dgrasp.DGraspGoal.from_reference(reference)
+        self.guided = self.config.wrist_guidance and self.role is task.Role.GRASP
+        self.generation += 1
 
     def reset(self, rng: np.random.Generator, start_qpos: np.ndarray | None = None, angle: float | None = None,
               motion_goal: tuple[np.ndarray, np.ndarray] | None = None) -> None:
@@ -161,16 +166,17 @@ class ArtiGraspCore:
         self.scene.set_hand_qpos(self.side, start)
         if angle is None:
             angle = task.target_angle(rng, self.role, self.asset.limits, cfg.angle_range)
-        self.goal = task.ArtiGraspGoal(self._grasp_goal, self.reference.part, angle)
-        self._hold = start.copy() if self.role is task.Role.HOLD_STATIC else None
+        self.goal = task.ArtiGraspGoal(self.grasp_goal, self.reference.part, angle)
+        self.hold = start.copy() if self.role is task.Role.HOLD_STATIC else None
         base_pos, base_quat = self._views.xpos[self._base].copy(), self._views.xquat[self._base].copy()
-        self._base_start, self._steps, self._unstable = base_pos, 0, False
+        self.base_start, self._steps, self.unstable = base_pos, 0, False
         self.motion_goal = None
         if self.role is task.Role.MOTION:
             self.start_motion(motion_goal if motion_goal is not None else dgrasp.sample_goal(
                 rng, base_pos, base_quat, task.RELOCATION_RANGE))
         elif self.role is task.Role.HOLD_STATIC:
             self._stiff_wrist()
+        self.generation += 1
 
     def start_motion(self, goal: tuple[np.ndarray, np.ndarray]) -> None:
         """Hand the wrist to D-Grasp's motion synthesis from now on, towards the base's ``goal``
@@ -178,10 +184,11 @@ class ArtiGraspCore:
         ``hold_kp``, the feed-forward lift), its ramps counted from this step. At reset for a MOTION
         hand; mid-episode after a grasp phase, as the reference's evaluation switches a grasping
         hand's control (``control_switch_all``)."""
-        self.role, self._guided = task.Role.MOTION, False
+        self.role, self.guided = task.Role.MOTION, False
         self.motion_goal, self._motion_from = goal, self._steps
         self.scene.data.xfrc_applied[self._hand.palm_body, 2] = dgrasp.FEED_FORWARD_PER_KG * self.asset.mass
         self._stiff_wrist()
+        self.generation += 1
 
     def set_reference(self, reference: GraspReference, role: task.Role | str, angle: float = 0.0) -> None:
         """Mid-episode, give the hand another task from now on (a sequence's phase change, e.g. from
@@ -195,10 +202,11 @@ class ArtiGraspCore:
         if role not in (task.Role.GRASP, task.Role.ARTICULATE):
             raise ValueError(f"set_reference: role must be 'grasp' or 'articulate', got {role.value!r}")
         self.load(self.asset, reference, role)
-        self.goal = task.ArtiGraspGoal(self._grasp_goal, reference.part, angle)
-        self._hold, self.motion_goal = None, None
+        self.goal = task.ArtiGraspGoal(self.grasp_goal, reference.part, angle)
+        self.hold, self.motion_goal = None, None
         self.scene.data.xfrc_applied[self._hand.palm_body, 2] = 0.0
-        self._base_start = self._views.xpos[self._base].copy()
+        self.base_start = self._views.xpos[self._base].copy()
+        self.generation += 1
 
     def _stiff_wrist(self) -> None:
         """The wrist translation's gain raised to ``hold_kp`` (critically damped) for this episode."""
@@ -207,83 +215,21 @@ class ArtiGraspCore:
         self.sim.keep("actuator_biasprm", wrist)
         set_pd_gains(model, wrist, kp, critical_damping(model, self._hand, kp))
 
-    def observe(self, obj: task.ArticulationState) -> tuple[np.ndarray, dict]:
-        """The first observation and ``info`` of the episode (after every hand's :meth:`reset`)."""
-        hand = self._reader.state()
-        errors = dgrasp.goal_errors(hand, self._grasp_goal)
-        self.observation = self._features(hand, obj, errors)
-        return self.observation, self._info(hand, obj, errors)
+    def motion_wrist(self, wrist_euler: np.ndarray) -> np.ndarray:
+        """(6,) a MOTION hand's wrist PD targets now (position, intrinsic XYZ Euler; within the joint
+        limits): the motion module's (:func:`~hoi_gym.tasks.dgrasp.motion_wrist_targets`) at its
+        ramps' step, the wrist joints' current Euler angles ``wrist_euler`` (3,)."""
+        v, palm, base = self._views, self._hand.palm_body, self._base
+        wrist = dgrasp.motion_wrist_targets(v.xpos[palm], v.xquat[palm], v.xpos[base], v.xquat[base],
+                                            *self.motion_goal, self._steps - self._motion_from, wrist_euler)
+        return np.clip(wrist, self._lower[:6], self._upper[:6])
 
-    def before_step(self, action) -> None:
-        """Check ``action`` (51,) (ValueError: wrong shape, NaN or inf) and set the hand's PD targets."""
-        self.set_targets(check_action(action))
-
-    def set_targets(self, action: np.ndarray) -> None:
-        """:meth:`before_step` on an action :func:`check_action` has checked (float64 (51,))."""
-        self._views.ctrl[self._actuators] = self._targets(action)
-
-    def after_step(self, stable: bool, obj: task.ArticulationState | None) -> tuple[np.ndarray, float, bool, dict]:
-        """After the physics step (``stable``: SimCore.step's result; ``obj``: the object's state
-        now, None if not stable): (observation, reward, done, info). done: the episode's last step
-        (``episode_steps``) or a blow-up, after which the observation is the last valid one, the
-        reward 0 and ``info["sim_unstable"]`` True."""
+    def stepped(self, stable: bool) -> None:
+        """Count a control step (``stable``: SimCore.step's result; False: the physics blew up, and
+        MuJoCo reset the data: ``unstable`` until the next reset)."""
         self._steps += 1
-        if not stable:  # MuJoCo has reset the data; the next reset starts clean
-            self._unstable = True
-            return self.observation, 0.0, True, self._info(None, None, None)
-        hand = self._reader.state()
-        errors = dgrasp.goal_errors(hand, self._grasp_goal)  # shared by the reward and Φ
-        terms = task.reward_terms_unchecked(self.role, hand, self.goal, obj, self._base_start,
-                                            self.config.impulse_cap_per_kg, errors)
-        total, weighted = task.reward_unchecked(terms, self._weights)
-        self.observation = self._features(hand, obj, errors)
-        done = self.config.episode_steps is not None and self._steps >= self.config.episode_steps
-        return self.observation, total, done, self._info(hand, obj, errors, weighted)
-
-    def _features(self, hand: dgrasp.DGraspState, obj: task.ArticulationState, errors: dgrasp.GoalErrors) -> np.ndarray:
-        """Φ (276,) float32, I_art zeroed without ``articulation_info`` (the ablation)."""
-        features = task.artigrasp_features(hand, self.goal, obj, errors)
-        if not self.config.articulation_info:
-            features[task.ART_INFO_FEATURES] = 0.0
-        return features
-
-    def _targets(self, a: np.ndarray) -> np.ndarray:
-        """(51,) PD targets by role: the hold pose; residuals on the current joints, a grasping
-        hand's wrist position biased by wrist guidance (the reference wrist carried by its part);
-        MOTION: the wrist's from the motion module."""
-        if self._hold is not None:
-            return self._hold.copy()
-        q, wrist = self._views.qpos[self._joints], None
-        if self._guided:
-            wrist = dgrasp.wrist_guidance_target_unchecked(self._grasp_goal.wrist_pos, self._part_xpos, self._part_xmat)
-        targets = dgrasp.pd_targets_unchecked(a, dgrasp.action_base_unchecked(q, wrist), self._lower, self._upper,
-                                              dgrasp.ACTION_SCALE, self.config.action_bound)
-        if self.motion_goal is not None:
-            v, palm, base = self._views, self._hand.palm_body, self._base
-            wrist = dgrasp.motion_wrist_targets(v.xpos[palm], v.xquat[palm], v.xpos[base], v.xquat[base],
-                                                *self.motion_goal, self._steps - self._motion_from, q[3:6])
-            targets[:6] = np.clip(wrist, self._lower[:6], self._upper[:6])  # the module, not the policy
-        return targets
-
-    def _info(self, hand: dgrasp.DGraspState | None, obj: task.ArticulationState | None,
-              errors: dgrasp.GoalErrors | None, weighted: dict | None = None) -> dict:
-        """The step's ``info`` (``hand`` None after a blow-up)."""
-        target = self._grasp_goal.target_contacts
-        achieved = np.zeros_like(target) if errors is None else errors.touching.copy()
-        ratio = 0.0 if errors is None else imitation.contact_reward_unchecked(target, errors.matched)
-        angle = float("nan") if obj is None else obj.angle
-        if self.role is task.Role.ARTICULATE:
-            success = bool(abs(self.goal.angle - angle) < metrics.TASK_AAE_RAD)
-        else:
-            success = self.role is not task.Role.HOLD_STATIC and dgrasp.grasp_success(achieved, ratio)
-        # numbers and arrays only, the same keys every step and role: TorchRL's PettingZooWrapper makes
-        # a spec of each (the role, reference and motion goal are the core's attributes)
-        return {
-            **(weighted or _NO_REWARD),
-            "angle": angle, "target_angle": self.goal.angle,
-            "achieved_contacts": achieved, "target_contacts": target.copy(), "contact_ratio": ratio,
-            "is_success": success, "sim_unstable": self._unstable,
-        }
+        if not stable:
+            self.unstable = True
 
     # ------------------------------------------------------------------ read-only accessors
 

@@ -9,7 +9,8 @@ Observation: Φ = (H, O, G) with I_art (276, float32). Reward: r_im + r_task by 
 each weighted term in ``info`` as ``reward_*``.
 
 A thin adapter (spaces, seeding, reset options, the scene per object, rendering) over the task core
-:class:`~hoi_gym.envs.artigrasp_core.ArtiGraspCore`.
+:class:`~hoi_gym.envs.artigrasp_core.ArtiGraspCore`, stepped by an
+:class:`~hoi_gym.envs.artigrasp_hands.ArtiGraspHands` of that one hand.
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ from hoi_gym import checks
 from hoi_gym.envs.artigrasp_config import FRAME_SKIP, TIMESTEP, ArtiGraspConfig
 from hoi_gym.envs.artigrasp_core import ArticulationReader, ArtiGraspCore, reset_articulated_scene
 from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
+from hoi_gym.envs.artigrasp_hands import ArtiGraspHands
 from hoi_gym.envs.base import RENDER_MODES, SimCore, SimEnv
+from hoi_gym.envs.hand_state import check_action
 from hoi_gym.grasps import GraspReference
 from hoi_gym.grasps.reference import KINDS
 from hoi_gym.hand import HAND_DOF
@@ -75,6 +78,7 @@ class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
         self.pool = ReferencePool(config.objects, {self.side: kinds}, references, config.split)
         self.sim = SimCore(config.frame_skip, render_mode, (config.width, config.height))  # checks render_mode
         self.core = ArtiGraspCore(config, self.sim, self.side)
+        self.hands = ArtiGraspHands([self.core])
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / (config.timestep * config.frame_skip))}
         self.observation_space = feature_space(self.core.observation_size)
@@ -132,9 +136,9 @@ class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
         asset = self.pool.assets[name]
         reset_articulated_scene(self.sim, asset, *episode_start(asset, [ref]))
         self.core.reset(self.np_random, start, angle)
-        obs, info = self.core.observe(self._articulation.state())
+        observations, infos = self.hands.observe(self._articulation.state())
         self._show()
-        return obs, info
+        return observations[0], infos[0]
 
     def _choose(self, options: dict) -> tuple[GraspReference, str]:
         """The episode's reference and object name, from ``options`` or drawn (object, then kind, then reference)."""
@@ -163,11 +167,11 @@ class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
     def step(self, action):
         """(obs, reward, terminated (always False), truncated, info); truncated at ``episode_steps``
         (if not None) or a physics blow-up (``info["sim_unstable"]``, reward 0)."""
-        self.core.before_step(action)
+        self.hands.set_targets(check_action(action)[None])
         stable = self.sim.step()
-        obs, reward, done, info = self.core.after_step(stable, self._articulation.state() if stable else None)
+        observations, rewards, done, infos = self.hands.after_step(stable, self._articulation.state() if stable else None)
         self._show()
-        return obs, reward, False, done, info
+        return observations[0], rewards[0], False, done, infos[0]
 
     def render(self):
         """rgb_array: (height, width, 3) uint8; human: update the viewer window; None without a mode."""

@@ -15,7 +15,8 @@ actions residual PD targets (51, in [-1, 1]), observation Φ = (H, O, G) with I_
 reward r_im + r_task by role clipped ±10 with every weighted term in ``info["reward_*"]``.
 :meth:`ArtiGraspParallelEnv.state` (``state_space``: both observations, left then right, 552) is
 for centralized critics (MAPPO). Both hands share one physics step; each is a
-:class:`~hoi_gym.envs.artigrasp_core.ArtiGraspCore`.
+:class:`~hoi_gym.envs.artigrasp_core.ArtiGraspCore`, both stepped at once by one
+:class:`~hoi_gym.envs.artigrasp_hands.ArtiGraspHands`.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from hoi_gym import checks
 from hoi_gym.envs.artigrasp_config import FRAME_SKIP, TIMESTEP, ArtiGraspConfig
 from hoi_gym.envs.artigrasp_core import ROLE_KINDS, ArticulationReader, ArtiGraspCore, reset_articulated_scene
 from hoi_gym.envs.artigrasp_episodes import ReferencePool, episode_start
+from hoi_gym.envs.artigrasp_hands import ArtiGraspHands
 from hoi_gym.envs.artigrasp_hand import feature_space, render_view
 from hoi_gym.envs.base import RENDER_MODES, SimCore, SimEnv
 from hoi_gym.envs.hand_state import check_action
@@ -85,6 +87,7 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
                                   references, config.split)
         self.sim = SimCore(config.frame_skip, render_mode, (config.width, config.height))  # checks render_mode
         self.cores = {agent: ArtiGraspCore(config, self.sim, side) for agent, side in AGENT_SIDES.items()}
+        self.hands = ArtiGraspHands([self.cores[agent] for agent in self.possible_agents])
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / (config.timestep * config.frame_skip))}
         size = task.FEATURE_DIM
@@ -167,11 +170,10 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
                 core.reset(self.np_random, starts.get(agent), angle if roles[agent] == "articulate" else None, goal)
             if len(given) == len(self.possible_agents) or not self._hands_overlap():
                 break
-        obj = self._articulation.state()
         self.agents = list(self.possible_agents)
-        first = {agent: core.observe(obj) for agent, core in self.cores.items()}
+        observations, infos = self.hands.observe(self._articulation.state())
         self._show()
-        return {a: obs for a, (obs, _) in first.items()}, {a: info for a, (_, info) in first.items()}
+        return dict(zip(self.agents, observations)), dict(zip(self.agents, infos))
 
     def _per_agent(self, options: dict, key: str, check) -> dict:
         """``options[key]`` (agent -> value), each value checked by ``check(label, value)``."""
@@ -235,23 +237,27 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
         if not isinstance(actions, Mapping) or set(actions) != set(self.agents):
             keys = sorted(actions) if isinstance(actions, Mapping) else type(actions).__name__
             raise ValueError(f"actions: expected one per agent {self.agents}, got {keys}")
-        # every action checked before any hand's targets change
-        checked = {agent: check_action(actions[agent], f"actions[{agent!r}]") for agent in self.agents}
-        for agent, action in checked.items():
-            self.cores[agent].set_targets(action)
+        agents = self.agents  # every action checked before any hand's targets change
+        self.hands.set_targets(self._checked(actions, agents))
         stable = self.sim.step()
-        obj = self._articulation.state() if stable else None
-        results = {agent: self.cores[agent].after_step(stable, obj) for agent in self.agents}
-        done = any(r[2] for r in results.values())
-        observations = {a: r[0] for a, r in results.items()}
-        rewards = {a: r[1] for a, r in results.items()}
-        terminations = dict.fromkeys(results, False)
-        truncations = dict.fromkeys(results, done)
-        infos = {a: r[3] for a, r in results.items()}
+        observations, rewards, done, infos = self.hands.after_step(stable, self._articulation.state() if stable else None)
         if done:
             self.agents = []
         self._show()
-        return observations, rewards, terminations, truncations, infos
+        return (dict(zip(agents, observations)), dict(zip(agents, rewards)), dict.fromkeys(agents, False),
+                dict.fromkeys(agents, done), dict(zip(agents, infos)))
+
+    @staticmethod
+    def _checked(actions: Mapping[str, np.ndarray], agents: list[str]) -> np.ndarray:
+        """The agents' actions as one float64 (n, 51) array, checked as :func:`check_action` (ValueError
+        naming the agent); one conversion and finiteness test for all, each agent's own on a problem."""
+        try:
+            stacked = np.array([actions[agent] for agent in agents], dtype=np.float64)
+        except (TypeError, ValueError):
+            stacked = None
+        if stacked is None or stacked.shape != (len(agents), HAND_DOF) or not np.isfinite(stacked).all():
+            stacked = np.array([check_action(actions[agent], f"actions[{agent!r}]") for agent in agents])
+        return stacked
 
     def state(self) -> np.ndarray:
         """float32 (552,): both hands' observations, left then right (``state_space``)."""

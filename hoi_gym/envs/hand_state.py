@@ -2,19 +2,22 @@
 
 :class:`HandReader` gives the :class:`~hoi_gym.tasks.dgrasp.DGraspState` of one hand of a scene
 with one body as its object (D-Grasp: the rigid object; ArtiGrasp: the part the hand works on), the
-contacts counted on that body or on several; :func:`check_action` checks a hand's action. All
-WORLD frame, as :mod:`hoi_gym.tasks.dgrasp`.
+contacts counted on that body or on several; :class:`HandsReader` the same of several hands at once
+(ArtiGrasp's, :class:`~hoi_gym.tasks.artigrasp_hands.HandsState`); :func:`check_action` checks a
+hand's action. All WORLD frame, as :mod:`hoi_gym.tasks.dgrasp`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from hoi_gym.hand import HAND_DOF
-from hoi_gym.sim import Scene, contact_pair_links, link_contacts
+from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS
+from hoi_gym.sim import Scene, contact_pair_links, hands_pair_links, link_contacts
+from hoi_gym.tasks import artigrasp_hands as hands_task
 from hoi_gym.tasks import dgrasp as task
 
 LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
@@ -91,3 +94,41 @@ class HandReader:
             link_forces=forces * self._opt.timestep,
             keypoints=v.site_xpos.take(self.hand.keypoint_sites, axis=0),
         )
+
+
+class HandsReader:
+    """The state of several hands of ``scene`` as one :class:`~hoi_gym.tasks.artigrasp_hands.HandsState`
+    (n, ...): hand ``sides[i]`` with body ``bodies[i]`` as its object, its link forces the contacts
+    with ``contact_bodies[i]`` (an id or ids). Attributes: ``hands`` (their indices), ``views``,
+    ``joints``, ``actuators`` ((n, 51) qpos and actuator ids)."""
+
+    def __init__(self, scene: Scene, sides: Sequence[str], bodies: Sequence[int],
+                 contact_bodies: Sequence[int | np.ndarray]):
+        model = scene.model
+        self.scene, self.hands = scene, [scene.hands[side] for side in sides]
+        self.views = DataViews.of(scene.data)
+        self._timestep, n = model.opt.timestep, len(self.hands)
+        self.joints = np.array([hand.qpos for hand in self.hands])
+        self.actuators = np.array([hand.actuators for hand in self.hands])
+        self._finger_dof = np.array([hand.dof[6:] for hand in self.hands])
+        self._keypoints = np.array([hand.keypoint_sites for hand in self.hands])
+        self._frame_bodies = np.array([[hand.palm_body, body] for hand, body in zip(self.hands, bodies)])  # (n, 2)
+        self._velocity = np.empty((n, 2, 6))  # mj_objectVelocity's output for each palm and object
+        self._velocity_rows = tuple(zip(self._velocity.reshape(-1, 6), self._frame_bodies.ravel().tolist()))
+        self._pair_links = hands_pair_links(model, self.hands, contact_bodies)
+        self._n_links = N_CONTACT_LINKS * n
+
+    def state(self) -> hands_task.HandsState:
+        """The current state, as :meth:`HandReader.state` for each hand (the same values); fresh
+        arrays (wrist and object rows views of one), none checked."""
+        m, d, v, bodies = self.scene.model, self.scene.data, self.views, self._frame_bodies
+        for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
+        vel = self._velocity.take(LINEAR_FIRST, axis=2)
+        pos, quat = v.xpos.take(bodies, axis=0), v.xquat.take(bodies, axis=0)
+        rot = v.xmat.take(bodies, axis=0).reshape(*bodies.shape, 3, 3)  # mju_quat2Mat of xquat
+        _, forces = link_contacts(m, d, self._pair_links, self._n_links)
+        return hands_task.HandsState(
+            v.qpos.take(self.joints), vel[:, 0], v.qvel.take(self._finger_dof), pos[:, 0], quat[:, 0], pos[:, 1],
+            quat[:, 1], vel[:, 1], (forces * self._timestep).reshape(len(bodies), N_CONTACT_LINKS),  # impulses, as HandReader
+            v.site_xpos.take(self._keypoints, axis=0), rot[:, 0], rot[:, 1])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
@@ -31,6 +33,19 @@ def contact_pair_links(model: mujoco.MjModel, hand: HandIndex, body_id: int | np
     return table
 
 
+def hands_pair_links(model: mujoco.MjModel, hands: Sequence[HandIndex],
+                     body_ids: Sequence[int | np.ndarray]) -> np.ndarray:
+    """(ngeom, ngeom) the :func:`contact_pair_links` of several hands in one table, hand i's on
+    ``body_ids[i]`` (an id or ids), its links as 16 i + link (no two hands share a geom, so their
+    tables do not overlap); -1 for every other pair."""
+    table = np.full((model.ngeom, model.ngeom), -1, dtype=np.int64)
+    for i, (hand, body) in enumerate(zip(hands, body_ids)):
+        links = contact_pair_links(model, hand, body)
+        on = links >= 0
+        table[on] = links[on] + N_CONTACT_LINKS * i
+    return table
+
+
 def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand: HandIndex, body_id: int,
                   pair_links: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Contacts of the hand's links with body ``body_id`` (not one of those links).
@@ -51,23 +66,24 @@ _NO_LINKS = np.zeros(0, dtype=np.int64)
 _NO_LINKS.setflags(write=False)
 
 
-def link_contacts(model: mujoco.MjModel, data: mujoco.MjData,
-                  pair_links: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def link_contacts(model: mujoco.MjModel, data: mujoco.MjData, pair_links: np.ndarray,
+                  n_links: int = N_CONTACT_LINKS) -> tuple[np.ndarray, np.ndarray]:
     """The contact link of each of the current contacts that :func:`contact_pair_links`
-    (``pair_links``) maps to one, in contact order (k,), and the force magnitudes per link (16,) [N]."""
+    (``pair_links``) maps to one, in contact order (k,), and the force magnitudes per link
+    (``n_links``,) [N] (several hands' tables in one, hand i's links as 16 i + link: 16 per hand)."""
     if data.ncon == 0:
-        return _NO_LINKS, np.zeros(N_CONTACT_LINKS)
+        return _NO_LINKS, np.zeros(n_links)
     geom = data.contact.geom  # (ncon, 2)
     links = pair_links[geom[:, 0], geom[:, 1]]
     where = (links >= 0).nonzero()[0]  # np.flatnonzero less its wrapper
     if len(where) == 0:
-        return _NO_LINKS, np.zeros(N_CONTACT_LINKS)
+        return _NO_LINKS, np.zeros(n_links)
     link = links[where]
     wrench = np.empty((len(where), 6))
     for row, i in zip(wrench, where.tolist()):
         mujoco.mj_contactForce(model, data, i, row)
     # bincount sums in contact order, as a loop of forces[link] += ‖f‖ would
-    return link, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=N_CONTACT_LINKS)
+    return link, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=n_links)
 
 
 def hands_penetration(model: mujoco.MjModel, data: mujoco.MjData, a: HandIndex, b: HandIndex) -> float:

@@ -1,0 +1,153 @@
+"""The per-step work of the ArtiGrasp hands of one scene, all hands at once (SPEC §2).
+
+:class:`ArtiGraspHands` steps the :class:`~hoi_gym.envs.artigrasp_core.ArtiGraspCore` of each hand
+of a scene (the two of ``artigrasp_v0.parallel_env``, the one of ``HOI/ArtiGraspHand-v0``): the PD
+targets from the actions by role, then after the physics the hands' state, goal errors, reward
+terms and Φ as (n, ...) arrays (:mod:`hoi_gym.tasks.artigrasp_hands`: the per-hand functions' values
+to the bit) and each hand's ``info``. What a hand's task holds (its goal, role, indices) is stacked
+once per change of any core's task (their ``generation``), not per step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from hoi_gym import metrics
+from hoi_gym.envs.artigrasp_core import ArtiGraspCore
+from hoi_gym.envs.hand_state import HandsReader
+from hoi_gym.tasks import artigrasp as task
+from hoi_gym.tasks import artigrasp_hands as hands_task
+from hoi_gym.tasks import dgrasp
+
+_REWARD_KEYS = tuple(f"reward_{name}" for name in task.REWARD_TERMS)
+_NO_TERMS = [0.0] * len(task.REWARD_TERMS)  # the info's weighted terms before a reward (or after a blow-up)
+
+
+class ArtiGraspHands:
+    """The cores ``cores`` (the hands of one scene, bound to the same episode) stepped together.
+
+    Per episode, after every core's reset: :meth:`observe`; per control step: :meth:`set_targets`,
+    the physics, :meth:`after_step`. Each core's ``observation`` and step count follow.
+    """
+
+    def __init__(self, cores: Sequence[ArtiGraspCore]):
+        self.cores = tuple(cores)
+        config = self.cores[0].config
+        self._weights = np.array(task.weight_values(config.reward_weights))
+        self._cap, self._bound, self._episode_steps = config.impulse_cap_per_kg, config.action_bound, config.episode_steps
+        self._art_info = config.articulation_info
+        self._generations: tuple[int, ...] | None = None
+
+    def observe(self, obj: task.ArticulationState) -> tuple[np.ndarray, list[dict]]:
+        """The episode's first observations (n, 276) float32 and ``info`` per hand (after every
+        core's reset), from the object's state ``obj``."""
+        self._current()
+        state = self._reader.state()
+        errors = hands_task.goal_errors(state, self._goal)
+        ratio = hands_task.contact_ratio(self._goal, errors)
+        return self._observations(state, obj, errors), self._infos(obj, errors, ratio, None)
+
+    def set_targets(self, actions: np.ndarray) -> None:
+        """Every hand's PD targets from its action: ``actions`` (n, 51) float64, checked and finite
+        (:func:`~hoi_gym.envs.hand_state.check_action`'s). By role: the hold pose; residuals on the
+        current joints, a grasping hand's wrist position biased by wrist guidance (the reference
+        wrist carried by its part); MOTION: the wrist's from the motion module."""
+        self._current()
+        v, cores = self._reader.views, self.cores
+        q = v.qpos.take(self._reader.joints)  # (n, 51) the current joints, the action base
+        guided = self._guided
+        if len(guided):
+            q[guided, :3] = hands_task.guided_wrists(self._guided_wrists, v.xpos.take(self._guided_parts, axis=0),
+                                                     v.xmat.take(self._guided_parts, axis=0).reshape(-1, 3, 3))
+        targets = dgrasp.pd_targets_unchecked(actions, q, self._lower, self._upper, dgrasp.ACTION_SCALE, self._bound)
+        for i in self._motion:  # the module, not the policy
+            targets[i, :6] = cores[i].motion_wrist(q[i, 3:6])
+        for i, hold in self._holds:
+            targets[i] = hold
+        v.ctrl[self._reader.actuators] = targets
+
+    def after_step(self, stable: bool, obj: task.ArticulationState | None) -> tuple[np.ndarray, list[float], bool,
+                                                                                   list[dict]]:
+        """After the physics step (``stable``: SimCore.step's result; ``obj``: the object's state
+        now, None if not stable): (observations (n, 276), rewards, done, infos). done: any hand's
+        episode is at its last step (``episode_steps``), or the physics blew up, after which the
+        observations are the last valid ones, the rewards 0 and ``info["sim_unstable"]`` True."""
+        cores = self.cores
+        for core in cores:
+            core.stepped(stable)
+        if not stable:  # MuJoCo has reset the data; the next reset starts clean
+            return (np.stack([core.observation for core in cores]), [0.0] * len(cores), True,
+                    self._infos(None, None, None, None))
+        self._current()
+        state = self._reader.state()
+        goal = self._goal
+        errors = hands_task.goal_errors(state, goal)  # shared by the reward, Φ and info
+        ratio = hands_task.contact_ratio(goal, errors)
+        terms = hands_task.reward_terms(self._applies, state, goal, obj, self._base_start, self._cap, errors, ratio)
+        totals, weighted = hands_task.reward(terms, self._weights)
+        observations = self._observations(state, obj, errors)
+        steps = self._episode_steps
+        done = steps is not None and any(core.steps >= steps for core in cores)
+        return observations, totals.tolist(), done, self._infos(obj, errors, ratio, weighted)
+
+    # ------------------------------------------------------------------ per change of a task
+
+    def _current(self) -> None:
+        """Stack the hands' tasks again if a core's changed since the last call."""
+        generations = tuple(core.generation for core in self.cores)
+        if generations != self._generations:
+            self._stack()
+            self._generations = generations
+
+    def _stack(self) -> None:
+        cores = self.cores
+        self._reader = HandsReader(cores[0].scene, [c.side for c in cores], [c.part_body for c in cores],
+                                   [c.contact_bodies for c in cores])
+        self._goal = hands_task.HandsGoal.of([c.goal for c in cores])
+        self._applies = hands_task.role_masks([c.role for c in cores])
+        self._base_start = np.array([c.base_start for c in cores])
+        self._lower = np.array([c.limits[:, 0] for c in cores])
+        self._upper = np.array([c.limits[:, 1] for c in cores])
+        guided = [i for i, c in enumerate(cores) if c.guided]
+        self._guided = np.array(guided, dtype=np.int64)
+        self._guided_wrists = np.array([cores[i].grasp_goal.wrist_pos for i in guided]).reshape(-1, 3)
+        self._guided_parts = np.array([cores[i].part_body for i in guided], dtype=np.int64)
+        self._motion = [i for i, c in enumerate(cores) if c.motion_goal is not None]
+        self._holds = [(i, c.hold) for i, c in enumerate(cores) if c.hold is not None]
+        self._articulating = np.array([c.role is task.Role.ARTICULATE for c in cores])
+        self._holding = np.array([c.role is task.Role.HOLD_STATIC for c in cores])
+        self._target_angles = [c.goal.angle for c in cores]
+
+    # ------------------------------------------------------------------ per step
+
+    def _observations(self, state: hands_task.HandsState, obj: task.ArticulationState,
+                      errors: dgrasp.GoalErrors) -> np.ndarray:
+        """Φ (n, 276) float32, I_art zeroed without ``articulation_info`` (the ablation); each core's
+        ``observation`` its row."""
+        observations = hands_task.features(state, self._goal, obj, errors)
+        if not self._art_info:
+            observations[:, task.ART_INFO_FEATURES] = 0.0
+        for core, row in zip(self.cores, observations):
+            core.observation = row
+        return observations
+
+    def _infos(self, obj: task.ArticulationState | None, errors: dgrasp.GoalErrors | None, ratio: np.ndarray | None,
+               weighted: np.ndarray | None) -> list[dict]:
+        """Each hand's ``info`` (``obj`` None after a blow-up): numbers and arrays only, the same
+        keys every step and role (TorchRL's PettingZooWrapper makes a spec of each; the role,
+        reference and motion goal are the cores' attributes)."""
+        n, goal = len(self.cores), self._goal
+        targets = goal.target_contacts.copy()
+        if errors is None:
+            achieved, ratios, angle, success = np.zeros_like(targets), [0.0] * n, float("nan"), [False] * n
+        else:
+            achieved, ratios, angle = errors.touching, ratio.tolist(), obj.angle
+            success = np.where(self._articulating, np.abs(goal.angle - angle) < metrics.TASK_AAE_RAD,
+                               hands_task.grasp_success(errors, ratio) & ~self._holding).tolist()
+        rows = [_NO_TERMS] * n if weighted is None else weighted.tolist()
+        return [{**dict(zip(_REWARD_KEYS, rows[i])),
+                 "angle": angle, "target_angle": self._target_angles[i], "achieved_contacts": achieved[i],
+                 "target_contacts": targets[i], "contact_ratio": ratios[i], "is_success": success[i],
+                 "sim_unstable": core.unstable} for i, core in enumerate(self.cores)]
