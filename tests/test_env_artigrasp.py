@@ -84,7 +84,7 @@ def test_hand_env_wrist_is_learned_when_articulating_and_guided_when_grasping(ha
     for kind, guided in (("articulate", False), ("grasp", True)):
         hand.reset(seed=1, options={"object": "arctic/ketchup", "kind": kind})
         q = hand.core.hand_qpos()
-        hand.core.before_step(np.zeros(51))
+        hand.hands.set_targets(np.zeros((1, 51)))
         wrist = hand.data.ctrl[hand.scene.hands["right"].actuators[:3]]
         assert np.allclose(wrist, q[:3]) != guided  # zero action: the current wrist, or the guidance target
 

@@ -21,8 +21,7 @@ from hoi_gym.tasks import artigrasp as task
 from hoi_gym.tasks import artigrasp_hands as hands_task
 from hoi_gym.tasks import dgrasp
 
-_REWARD_KEYS = tuple(f"reward_{name}" for name in task.REWARD_TERMS)
-_NO_TERMS = [0.0] * len(task.REWARD_TERMS)  # the info's weighted terms before a reward (or after a blow-up)
+_NO_REWARD = {f"reward_{name}": 0.0 for name in task.REWARD_TERMS}  # the info's terms before a reward (or after a blow-up)
 
 
 class ArtiGraspHands:
@@ -35,7 +34,7 @@ class ArtiGraspHands:
     def __init__(self, cores: Sequence[ArtiGraspCore]):
         self.cores = tuple(cores)
         config = self.cores[0].config
-        self._weights = np.array(task.weight_values(config.reward_weights))
+        self._weights = task.weight_values(config.reward_weights)
         self._cap, self._bound, self._episode_steps = config.impulse_cap_per_kg, config.action_bound, config.episode_steps
         self._art_info = config.articulation_info
         self._generations: tuple[int, ...] | None = None
@@ -46,8 +45,8 @@ class ArtiGraspHands:
         self._current()
         state = self._reader.state()
         errors = hands_task.goal_errors(state, self._goal)
-        ratio = hands_task.contact_ratio(self._goal, errors)
-        return self._observations(state, obj, errors), self._infos(obj, errors, ratio, None)
+        ratios = hands_task.contact_ratios(self._goal, errors)
+        return self._observations(state, obj, errors), self._infos(obj, errors, ratios, [_NO_REWARD] * len(self.cores))
 
     def set_targets(self, actions: np.ndarray) -> None:
         """Every hand's PD targets from its action: ``actions`` (n, 51) float64, checked and finite
@@ -79,18 +78,18 @@ class ArtiGraspHands:
             core.stepped(stable)
         if not stable:  # MuJoCo has reset the data; the next reset starts clean
             return (np.stack([core.observation for core in cores]), [0.0] * len(cores), True,
-                    self._infos(None, None, None, None))
+                    self._infos(None, None, None, [_NO_REWARD] * len(cores)))
         self._current()
-        state = self._reader.state()
-        goal = self._goal
+        state, goal = self._reader.state(), self._goal
         errors = hands_task.goal_errors(state, goal)  # shared by the reward, Φ and info
-        ratio = hands_task.contact_ratio(goal, errors)
-        terms = hands_task.reward_terms(self._applies, state, goal, obj, self._base_start, self._cap, errors, ratio)
-        totals, weighted = hands_task.reward(terms, self._weights)
+        ratios = hands_task.contact_ratios(goal, errors)
+        terms = hands_task.reward_terms(state, goal, obj, self._base_start, self._cap, errors, ratios)
+        rewards = [task.reward_unchecked(t, self._weights) for t in terms]
         observations = self._observations(state, obj, errors)
         steps = self._episode_steps
         done = steps is not None and any(core.steps >= steps for core in cores)
-        return observations, totals.tolist(), done, self._infos(obj, errors, ratio, weighted)
+        return (observations, [total for total, _ in rewards], done,
+                self._infos(obj, errors, ratios, [weighted for _, weighted in rewards]))
 
     # ------------------------------------------------------------------ per change of a task
 
@@ -105,9 +104,8 @@ class ArtiGraspHands:
         cores = self.cores
         self._reader = HandsReader(cores[0].scene, [c.side for c in cores], [c.part_body for c in cores],
                                    [c.contact_bodies for c in cores])
-        self._goal = hands_task.HandsGoal.of([c.goal for c in cores])
-        self._applies = hands_task.role_masks([c.role for c in cores])
-        self._base_start = np.array([c.base_start for c in cores])
+        self._goal = hands_task.HandsGoal.of([c.goal for c in cores], [c.role for c in cores])
+        self._base_start = [c.base_start.tolist() for c in cores]
         self._lower = np.array([c.limits[:, 0] for c in cores])
         self._upper = np.array([c.limits[:, 1] for c in cores])
         guided = [i for i, c in enumerate(cores) if c.guided]
@@ -116,9 +114,6 @@ class ArtiGraspHands:
         self._guided_parts = np.array([cores[i].part_body for i in guided], dtype=np.int64)
         self._motion = [i for i, c in enumerate(cores) if c.motion_goal is not None]
         self._holds = [(i, c.hold) for i, c in enumerate(cores) if c.hold is not None]
-        self._articulating = np.array([c.role is task.Role.ARTICULATE for c in cores])
-        self._holding = np.array([c.role is task.Role.HOLD_STATIC for c in cores])
-        self._target_angles = [c.goal.angle for c in cores]
 
     # ------------------------------------------------------------------ per step
 
@@ -133,21 +128,23 @@ class ArtiGraspHands:
             core.observation = row
         return observations
 
-    def _infos(self, obj: task.ArticulationState | None, errors: dgrasp.GoalErrors | None, ratio: np.ndarray | None,
-               weighted: np.ndarray | None) -> list[dict]:
-        """Each hand's ``info`` (``obj`` None after a blow-up): numbers and arrays only, the same
-        keys every step and role (TorchRL's PettingZooWrapper makes a spec of each; the role,
-        reference and motion goal are the cores' attributes)."""
-        n, goal = len(self.cores), self._goal
+    def _infos(self, obj: task.ArticulationState | None, errors: dgrasp.GoalErrors | None,
+               ratios: list[float] | None, weighted: list[dict]) -> list[dict]:
+        """Each hand's ``info`` (``obj`` None after a blow-up) from its ``weighted`` reward terms:
+        numbers and arrays only, the same keys every step and role (TorchRL's PettingZooWrapper
+        makes a spec of each; the role, reference and motion goal are the cores' attributes)."""
+        goal = self._goal
         targets = goal.target_contacts.copy()
-        if errors is None:
-            achieved, ratios, angle, success = np.zeros_like(targets), [0.0] * n, float("nan"), [False] * n
-        else:
-            achieved, ratios, angle = errors.touching, ratio.tolist(), obj.angle
-            success = np.where(self._articulating, np.abs(goal.angle - angle) < metrics.TASK_AAE_RAD,
-                               hands_task.grasp_success(errors, ratio) & ~self._holding).tolist()
-        rows = [_NO_TERMS] * n if weighted is None else weighted.tolist()
-        return [{**dict(zip(_REWARD_KEYS, rows[i])),
-                 "angle": angle, "target_angle": self._target_angles[i], "achieved_contacts": achieved[i],
-                 "target_contacts": targets[i], "contact_ratio": ratios[i], "is_success": success[i],
-                 "sim_unstable": core.unstable} for i, core in enumerate(self.cores)]
+        achieved = np.zeros_like(targets) if errors is None else errors.touching
+        angle = float("nan") if obj is None else obj.angle
+        infos = []
+        for i, core in enumerate(self.cores):
+            ratio = 0.0 if ratios is None else ratios[i]
+            if core.role is task.Role.ARTICULATE:
+                success = bool(abs(goal.angle[i] - angle) < metrics.TASK_AAE_RAD)
+            else:
+                success = core.role is not task.Role.HOLD_STATIC and dgrasp.grasp_success(achieved[i], ratio)
+            infos.append({**weighted[i], "angle": angle, "target_angle": goal.angle[i],
+                          "achieved_contacts": achieved[i], "target_contacts": targets[i], "contact_ratio": ratio,
+                          "is_success": success, "sim_unstable": core.unstable})
+        return infos

@@ -15,12 +15,18 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS
+from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS
 from hoi_gym.sim import Scene, contact_pair_links, hands_pair_links, link_contacts
 from hoi_gym.tasks import artigrasp_hands as hands_task
 from hoi_gym.tasks import dgrasp as task
 
 LINEAR_FIRST = np.array([3, 4, 5, 0, 1, 2])  # mj_objectVelocity's (angular, linear) -> (linear, angular)
+# HandsReader's gather, field by field (HandsState's fields, in its order), each field's rows of all the hands
+READ_LAYOUT = task.layout((
+    ("qpos", HAND_DOF), ("wrist_vel", 6), ("finger_vel", N_FINGER_DOF), ("wrist_pos", 3), ("wrist_quat", 4),
+    ("object_pos", 3), ("object_quat", 4), ("object_vel", 6), ("link_forces", N_CONTACT_LINKS),
+    ("keypoints", 3 * N_KEYPOINTS), ("wrist_rot", 9), ("object_rot", 9)))
+_MATRICES = ("keypoints", "wrist_rot", "object_rot")  # (n, 21, 3) and (n, 3, 3) in HandsState
 
 
 class DataViews(NamedTuple):
@@ -104,31 +110,44 @@ class HandsReader:
 
     def __init__(self, scene: Scene, sides: Sequence[str], bodies: Sequence[int],
                  contact_bodies: Sequence[int | np.ndarray]):
-        model = scene.model
+        model, n = scene.model, len(sides)
         self.scene, self.hands = scene, [scene.hands[side] for side in sides]
         self.views = DataViews.of(scene.data)
-        self._timestep, n = model.opt.timestep, len(self.hands)
+        self._timestep = model.opt.timestep
         self.joints = np.array([hand.qpos for hand in self.hands])
         self.actuators = np.array([hand.actuators for hand in self.hands])
-        self._finger_dof = np.array([hand.dof[6:] for hand in self.hands])
-        self._keypoints = np.array([hand.keypoint_sites for hand in self.hands])
-        self._frame_bodies = np.array([[hand.palm_body, body] for hand, body in zip(self.hands, bodies)])  # (n, 2)
+        frame_bodies = [(hand.palm_body, body) for hand, body in zip(self.hands, bodies)]
         self._velocity = np.empty((n, 2, 6))  # mj_objectVelocity's output for each palm and object
-        self._velocity_rows = tuple(zip(self._velocity.reshape(-1, 6), self._frame_bodies.ravel().tolist()))
+        self._velocity_rows = tuple(zip(self._velocity.reshape(-1, 6), np.ravel(frame_bodies).tolist()))
         self._pair_links = hands_pair_links(model, self.hands, contact_bodies)
         self._n_links = N_CONTACT_LINKS * n
+        # every value read is one gather from the data's arrays and the step's velocities and impulses, laid end to end
+        sizes = {"qpos": model.nq, "qvel": model.nv, "xpos": 3 * model.nbody, "xquat": 4 * model.nbody,
+                 "xmat": 9 * model.nbody, "site_xpos": 3 * model.nsite, "velocity": 12 * n, "impulse": self._n_links}
+        at = dict(zip(sizes, np.cumsum([0, *sizes.values()]).tolist()))
+        fields = []  # per hand: each field's indices into the concatenated arrays
+        for i, (hand, (palm, body)) in enumerate(zip(self.hands, frame_bodies)):
+            velocity = at["velocity"] + 12 * i + LINEAR_FIRST
+            pos, quat, rot = (at[name] + size * np.array([palm, body])[:, None] + np.arange(size)
+                              for name, size in (("xpos", 3), ("xquat", 4), ("xmat", 9)))
+            fields.append(dict(
+                qpos=at["qpos"] + hand.qpos, wrist_vel=velocity, finger_vel=at["qvel"] + hand.dof[6:],
+                wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1], object_vel=velocity + 6,
+                link_forces=at["impulse"] + N_CONTACT_LINKS * i + np.arange(N_CONTACT_LINKS),
+                keypoints=at["site_xpos"] + 3 * hand.keypoint_sites[:, None] + np.arange(3), wrist_rot=rot[0],
+                object_rot=rot[1]))
+        self._gather = np.concatenate([hand[name] for name in READ_LAYOUT for hand in fields], axis=None)
+        self._fields = tuple((slice(n * at.start, n * at.stop), (n, -1, 3) if name in _MATRICES else (n, -1))
+                             for name, at in READ_LAYOUT.items())  # HandsState's, in its order
 
     def state(self) -> hands_task.HandsState:
-        """The current state, as :meth:`HandReader.state` for each hand (the same values); fresh
-        arrays (wrist and object rows views of one), none checked."""
-        m, d, v, bodies = self.scene.model, self.scene.data, self.views, self._frame_bodies
+        """The current state, as :meth:`HandReader.state` for each hand (the same values): views
+        of one fresh array (each field contiguous), none checked."""
+        m, d, v = self.scene.model, self.scene.data, self.views
         for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
-        vel = self._velocity.take(LINEAR_FIRST, axis=2)
-        pos, quat = v.xpos.take(bodies, axis=0), v.xquat.take(bodies, axis=0)
-        rot = v.xmat.take(bodies, axis=0).reshape(*bodies.shape, 3, 3)  # mju_quat2Mat of xquat
         _, forces = link_contacts(m, d, self._pair_links, self._n_links)
-        return hands_task.HandsState(
-            v.qpos.take(self.joints), vel[:, 0], v.qvel.take(self._finger_dof), pos[:, 0], quat[:, 0], pos[:, 1],
-            quat[:, 1], vel[:, 1], (forces * self._timestep).reshape(len(bodies), N_CONTACT_LINKS),  # impulses, as HandReader
-            v.site_xpos.take(self._keypoints, axis=0), rot[:, 0], rot[:, 1])
+        # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
+        x = np.concatenate((v.qpos, v.qvel, v.xpos, v.xquat, v.xmat, v.site_xpos, self._velocity,
+                            forces * self._timestep), axis=None).take(self._gather)
+        return hands_task.HandsState(*[x[at].reshape(shape) for at, shape in self._fields])

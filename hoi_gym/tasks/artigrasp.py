@@ -333,29 +333,42 @@ def reward_terms_unchecked(role: Role, hand: DGraspState, goal: ArtiGraspGoal, o
                            errors: GoalErrors) -> tuple[float, ...]:
     """:func:`reward_terms` as a tuple of floats in :data:`REWARD_TERMS` order (``base_start_pos``
     float64 (3,))."""
-    applies = _ROLE_MASKS[role]
+    applies = ROLE_MASKS[role]
     if not any(applies):
-        return _NO_TERMS
+        return NO_TERMS
     target = goal.grasp.target_contacts
-    wrist, base, part = hand.wrist_vel.tolist(), obj.base_vel.tolist(), hand.object_vel.tolist()
-    (x, y, z), (x0, y0, z0) = obj.base_pos.tolist(), base_start_pos.tolist()  # floats: numpy's differences, cheaper
+    return terms_unchecked(
+        applies, float(imitation.KEYPOINT_WEIGHTS.dot(errors.offsets.ravel() ** 2)), errors.pose.dot(errors.pose),
+        imitation.contact_reward_unchecked(target, errors.matched), np.add.reduce(hand.link_forces[target]),
+        impulse_cap_per_kg * obj.mass, hand.wrist_vel.tolist(), hand.object_vel.tolist(), goal.angle, obj,
+        base_start_pos.tolist())
+
+
+def terms_unchecked(applies: tuple[bool, ...], position: float, pose: float, contact: float, impulse: float,
+                    impulse_cap: float, wrist: list[float], part: list[float], angle: float, obj: ArticulationState,
+                    base_start: list[float]) -> tuple[float, ...]:
+    """The terms of :func:`reward_terms_unchecked` from one hand's sums: ``position`` Σ_i w_i d_i²,
+    ``pose`` ‖g̃_q‖², ``contact`` the contact reward, ``impulse`` c̄ᵀ f, ``impulse_cap`` λ (m_top +
+    m_base); its wrist and part velocities (6 floats each, linear then angular), ω̄ ``angle``, the
+    base's start (3 floats); ``applies``: the role's terms (:data:`ROLE_MASKS`)."""
+    base = obj.base_vel.tolist()
+    (x, y, z), (x0, y0, z0) = obj.base_pos.tolist(), base_start  # floats: numpy's differences, cheaper
     penalty = imitation.velocity_penalty_unchecked  # −‖v‖² of a 3-vector's components, clipped
     # interpretation: the wrist angular term is on the angular velocity (as D-Grasp's); the
     # reference's is on the wrist's Euler joint rates
     values = (
-        imitation.position_reward_unchecked(errors.offsets), imitation.pose_reward_unchecked(errors.pose),
-        imitation.contact_reward_unchecked(target, errors.matched),
-        imitation.impulse_reward_unchecked(target, hand.link_forces, obj.mass, impulse_cap_per_kg),
+        max(TERM_CLIP, -position), max(TERM_CLIP, -math.sqrt(pose)), contact,
+        max(TERM_CLIP, float(min(impulse, impulse_cap))),
         penalty(part[0] - wrist[0], part[1] - wrist[1], part[2] - wrist[2]), penalty(*wrist[:3]), penalty(*wrist[3:]),
-        max(TERM_CLIP, -abs(goal.angle - obj.angle)), max(TERM_CLIP, -obj.angle_velocity ** 2),
+        max(TERM_CLIP, -abs(angle - obj.angle)), max(TERM_CLIP, -obj.angle_velocity ** 2),
         penalty(x - x0, y - y0, z - z0), penalty(*base[:3]), penalty(*base[3:]),
     )
     return tuple(value if keep else 0.0 for value, keep in zip(values, applies))
 
 
 _REWARD_KEYS = {name: f"reward_{name}" for name in REWARD_TERMS}
-_ROLE_MASKS = {role: tuple(name in terms for name in REWARD_TERMS) for role, terms in ROLE_TERMS.items()}
-_NO_TERMS = (0.0,) * len(REWARD_TERMS)
+ROLE_MASKS = {role: tuple(name in terms for name in REWARD_TERMS) for role, terms in ROLE_TERMS.items()}  # per term
+NO_TERMS = (0.0,) * len(REWARD_TERMS)  # a role without reward terms (HOLD_STATIC)
 
 
 def reward(terms: dict[str, float], weights: RewardWeights = RewardWeights()) -> tuple[float, dict[str, float]]:

@@ -28,7 +28,8 @@ def keypoint_weights() -> np.ndarray:
     return (w * (w.size / w.sum())).ravel()
 
 
-_KEYPOINT_WEIGHTS = keypoint_weights()
+KEYPOINT_WEIGHTS = keypoint_weights()  # r_x's (63,), read-only
+KEYPOINT_WEIGHTS.setflags(write=False)
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
@@ -68,7 +69,7 @@ def position_reward(offsets: np.ndarray) -> float:
 
 
 def position_reward_unchecked(offsets: np.ndarray) -> float:
-    return max(TERM_CLIP, -float(_KEYPOINT_WEIGHTS.dot(offsets.ravel() ** 2)))  # .dot: @, less overhead
+    return max(TERM_CLIP, -float(KEYPOINT_WEIGHTS.dot(offsets.ravel() ** 2)))  # .dot: @, less overhead
 
 
 def pose_reward(pose_err: np.ndarray) -> float:
