@@ -1,4 +1,4 @@
-"""The batched per-step math of the ArtiGrasp hands (tasks.artigrasp_hands, HandsReader) gives the
+"""The batched per-step work of the ArtiGrasp hands (HandsReader, tasks.artigrasp_hands) gives the
 per-hand functions' values to the bit, on the parallel env's states and on random ones."""
 
 import numpy as np
@@ -7,6 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames
 from hoi_gym.envs import artigrasp_v0
+from hoi_gym.envs.artigrasp_core import ArticulationReader
 from hoi_gym.envs.hand_state import HandReader, HandsReader
 from hoi_gym.tasks import artigrasp as task
 from hoi_gym.tasks import artigrasp_hands as hands
@@ -43,15 +44,20 @@ def episode():
     env.close()
 
 
-def test_hands_reader_reads_each_hand_as_its_hand_reader(episode):
+def test_hands_reader_reads_each_hand_as_its_hand_reader_and_the_object_as_its_reader(episode):
     env, cores, readers = episode
+    articulation = ArticulationReader(env.scene, cores[0].asset)
     both = HandsReader(env.scene, [c.side for c in cores], [c.part_body for c in cores],
-                       [c.contact_bodies for c in cores])
-    state, singles = both.state(), [r.state() for r in readers]
+                       [c.contact_bodies for c in cores], articulation.index)
+    (state, values), singles = both.state(), [r.state() for r in readers]
     for name in hands.HandsState._fields:
         np.testing.assert_array_equal(getattr(state, name), np.stack([getattr(s, name) for s in singles]), name)
         assert getattr(state, name).flags.c_contiguous, name
     np.testing.assert_array_equal(both.joints, [c.scene.hands[c.side].qpos for c in cores])
+    read, expected = articulation.state_of(values), articulation.state()
+    for name in ("base_pos", "base_quat", "base_vel", "angle", "angle_velocity", "hinge_point", "hinge_axis", "mass"):
+        np.testing.assert_array_equal(getattr(read, name), getattr(expected, name), name)
+    assert HandsReader(env.scene, ["left"], [cores[0].part_body], [cores[0].contact_bodies]).state()[1] is None
 
 
 @pytest.mark.parametrize("seed", [None, 0, 1, 2])
@@ -78,16 +84,6 @@ def test_batched_goal_errors_features_and_reward_terms_equal_the_per_hand_ones(e
         assert terms == [task.reward_terms_unchecked(r, s, g, obj, b, 5.0, e)
                          for r, s, g, b, e in zip(roles, singles, goals, starts, per_hand)]
         assert [t == task.NO_TERMS for t in terms] == [r is task.Role.HOLD_STATIC for r in roles]
-
-
-def test_guided_wrists_equal_the_per_hand_guidance(episode):
-    env, cores, _ = episode
-    v = cores[0].scene.data
-    parts = [c.part_body for c in cores]
-    wrists = np.array([c.grasp_goal.wrist_pos for c in cores])
-    batched = hands.guided_wrists(wrists, v.xpos[parts], v.xmat[parts].reshape(-1, 3, 3))
-    np.testing.assert_array_equal(batched, [dgrasp.wrist_guidance_target_unchecked(
-        w, v.xpos[p], v.xmat[p].reshape(3, 3)) for w, p in zip(wrists, parts)])
 
 
 def test_a_mid_episode_change_of_a_hand_restacks_its_task(episode):

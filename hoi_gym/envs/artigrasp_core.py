@@ -36,7 +36,7 @@ import numpy as np
 
 from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
 from hoi_gym.envs.base import SimCore
-from hoi_gym.envs.hand_state import LINEAR_FIRST, DataViews, as_slice
+from hoi_gym.envs.hand_state import LINEAR_FIRST, OBJECT_LAYOUT, DataViews, as_slice
 from hoi_gym.grasps import GraspReference
 from hoi_gym.hand import joint_limits
 from hoi_gym.objects import ArticulatedAsset
@@ -69,6 +69,14 @@ class ArticulationReader:
         return task.ArticulationState.trusted(
             v.xpos[base].copy(), v.xquat[base].copy(), v.xmat[base].reshape(3, 3), self._velocity[LINEAR_FIRST],
             float(v.qpos[self.index.hinge_qpos]), float(v.qvel[self.index.hinge_dof]), *self._line, *self._masses)
+
+    def state_of(self, values: np.ndarray) -> task.ArticulationState:
+        """The object's state from its values read with the hands' (:class:`~hoi_gym.envs.hand_state.HandsReader`'s
+        :data:`~hoi_gym.envs.hand_state.OBJECT_LAYOUT`, fresh): :meth:`state`'s values."""
+        at = OBJECT_LAYOUT
+        return task.ArticulationState.trusted(
+            values[at["base_pos"]], values[at["base_quat"]], values[at["base_rot"]].reshape(3, 3), values[at["base_vel"]],
+            *values[at["hinge"]].tolist(), *self._line, *self._masses)
 
 
 def reference_base_pose(asset: ArticulatedAsset, reference: GraspReference) -> tuple[np.ndarray, np.ndarray]:

@@ -136,7 +136,7 @@ class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
         asset = self.pool.assets[name]
         reset_articulated_scene(self.sim, asset, *episode_start(asset, [ref]))
         self.core.reset(self.np_random, start, angle)
-        observations, infos = self.hands.observe(self._articulation.state())
+        observations, infos = self.hands.observe()
         self._show()
         return observations[0], infos[0]
 
@@ -169,7 +169,7 @@ class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
         (if not None) or a physics blow-up (``info["sim_unstable"]``, reward 0)."""
         self.hands.set_targets(check_action(action)[None])
         stable = self.sim.step()
-        observations, rewards, done, infos = self.hands.after_step(stable, self._articulation.state() if stable else None)
+        observations, rewards, done, infos = self.hands.after_step(stable)
         self._show()
         return observations[0], rewards[0], False, done, infos[0]
 

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from hoi_gym import metrics
-from hoi_gym.envs.artigrasp_core import ArtiGraspCore
+from hoi_gym.envs.artigrasp_core import ArticulationReader, ArtiGraspCore
 from hoi_gym.envs.hand_state import HandsReader
 from hoi_gym.tasks import artigrasp as task
 from hoi_gym.tasks import artigrasp_hands as hands_task
@@ -39,11 +39,11 @@ class ArtiGraspHands:
         self._art_info = config.articulation_info
         self._generations: tuple[int, ...] | None = None
 
-    def observe(self, obj: task.ArticulationState) -> tuple[np.ndarray, list[dict]]:
+    def observe(self) -> tuple[np.ndarray, list[dict]]:
         """The episode's first observations (n, 276) float32 and ``info`` per hand (after every
-        core's reset), from the object's state ``obj``."""
+        core's reset)."""
         self._current()
-        state = self._reader.state()
+        state, obj = self._read()
         errors = hands_task.goal_errors(state, self._goal)
         ratios = hands_task.contact_ratios(self._goal, errors)
         return self._observations(state, obj, errors), self._infos(obj, errors, ratios, [_NO_REWARD] * len(self.cores))
@@ -56,10 +56,8 @@ class ArtiGraspHands:
         self._current()
         v, cores = self._reader.views, self.cores
         q = v.qpos.take(self._reader.joints)  # (n, 51) the current joints, the action base
-        guided = self._guided
-        if len(guided):
-            q[guided, :3] = hands_task.guided_wrists(self._guided_wrists, v.xpos.take(self._guided_parts, axis=0),
-                                                     v.xmat.take(self._guided_parts, axis=0).reshape(-1, 3, 3))
+        for i, wrist, part_pos, part_rot in self._guided:  # live views: MuJoCo's xmat is mju_quat2Mat of xquat
+            q[i, :3] = dgrasp.wrist_guidance_target_unchecked(wrist, part_pos, part_rot)
         targets = dgrasp.pd_targets_unchecked(actions, q, self._lower, self._upper, dgrasp.ACTION_SCALE, self._bound)
         for i in self._motion:  # the module, not the policy
             targets[i, :6] = cores[i].motion_wrist(q[i, 3:6])
@@ -67,10 +65,9 @@ class ArtiGraspHands:
             targets[i] = hold
         v.ctrl[self._reader.actuators] = targets
 
-    def after_step(self, stable: bool, obj: task.ArticulationState | None) -> tuple[np.ndarray, list[float], bool,
-                                                                                   list[dict]]:
-        """After the physics step (``stable``: SimCore.step's result; ``obj``: the object's state
-        now, None if not stable): (observations (n, 276), rewards, done, infos). done: any hand's
+    def after_step(self, stable: bool) -> tuple[np.ndarray, list[float], bool, list[dict]]:
+        """After the physics step (``stable``: SimCore.step's result): (observations (n, 276),
+        rewards, done, infos). done: any hand's
         episode is at its last step (``episode_steps``), or the physics blew up, after which the
         observations are the last valid ones, the rewards 0 and ``info["sim_unstable"]`` True."""
         cores = self.cores
@@ -80,7 +77,7 @@ class ArtiGraspHands:
             return (np.stack([core.observation for core in cores]), [0.0] * len(cores), True,
                     self._infos(None, None, None, [_NO_REWARD] * len(cores)))
         self._current()
-        state, goal = self._reader.state(), self._goal
+        (state, obj), goal = self._read(), self._goal
         errors = hands_task.goal_errors(state, goal)  # shared by the reward, Φ and info
         ratios = hands_task.contact_ratios(goal, errors)
         terms = hands_task.reward_terms(state, goal, obj, self._base_start, self._cap, errors, ratios)
@@ -102,20 +99,25 @@ class ArtiGraspHands:
 
     def _stack(self) -> None:
         cores = self.cores
+        self._articulation = articulation = ArticulationReader(cores[0].scene, cores[0].asset)
         self._reader = HandsReader(cores[0].scene, [c.side for c in cores], [c.part_body for c in cores],
-                                   [c.contact_bodies for c in cores])
+                                   [c.contact_bodies for c in cores], articulation.index)
         self._goal = hands_task.HandsGoal.of([c.goal for c in cores], [c.role for c in cores])
         self._base_start = [c.base_start.tolist() for c in cores]
         self._lower = np.array([c.limits[:, 0] for c in cores])
         self._upper = np.array([c.limits[:, 1] for c in cores])
-        guided = [i for i, c in enumerate(cores) if c.guided]
-        self._guided = np.array(guided, dtype=np.int64)
-        self._guided_wrists = np.array([cores[i].grasp_goal.wrist_pos for i in guided]).reshape(-1, 3)
-        self._guided_parts = np.array([cores[i].part_body for i in guided], dtype=np.int64)
+        v = self._reader.views
+        self._guided = [(i, c.grasp_goal.wrist_pos, v.xpos[c.part_body], v.xmat[c.part_body].reshape(3, 3))
+                        for i, c in enumerate(cores) if c.guided]
         self._motion = [i for i, c in enumerate(cores) if c.motion_goal is not None]
         self._holds = [(i, c.hold) for i, c in enumerate(cores) if c.hold is not None]
 
     # ------------------------------------------------------------------ per step
+
+    def _read(self) -> tuple[hands_task.HandsState, task.ArticulationState]:
+        """The hands' state and the object's, in one read."""
+        state, values = self._reader.state()
+        return state, self._articulation.state_of(values)
 
     def _observations(self, state: hands_task.HandsState, obj: task.ArticulationState,
                       errors: dgrasp.GoalErrors) -> np.ndarray:

@@ -171,7 +171,7 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
             if len(given) == len(self.possible_agents) or not self._hands_overlap():
                 break
         self.agents = list(self.possible_agents)
-        observations, infos = self.hands.observe(self._articulation.state())
+        observations, infos = self.hands.observe()
         self._show()
         return dict(zip(self.agents, observations)), dict(zip(self.agents, infos))
 
@@ -240,7 +240,7 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
         agents = self.agents  # every action checked before any hand's targets change
         self.hands.set_targets(self._checked(actions, agents))
         stable = self.sim.step()
-        observations, rewards, done, infos = self.hands.after_step(stable, self._articulation.state() if stable else None)
+        observations, rewards, done, infos = self.hands.after_step(stable)
         if done:
             self.agents = []
         self._show()

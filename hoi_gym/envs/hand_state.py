@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS
-from hoi_gym.sim import Scene, contact_pair_links, hands_pair_links, link_contacts
+from hoi_gym.sim import ArticulatedIndex, Scene, contact_pair_links, hands_pair_links, link_contacts
 from hoi_gym.tasks import artigrasp_hands as hands_task
 from hoi_gym.tasks import dgrasp as task
 
@@ -26,7 +26,11 @@ READ_LAYOUT = task.layout((
     ("qpos", HAND_DOF), ("wrist_vel", 6), ("finger_vel", N_FINGER_DOF), ("wrist_pos", 3), ("wrist_quat", 4),
     ("object_pos", 3), ("object_quat", 4), ("object_vel", 6), ("link_forces", N_CONTACT_LINKS),
     ("keypoints", 3 * N_KEYPOINTS), ("wrist_rot", 9), ("object_rot", 9)))
+READ_SIZE = max(at.stop for at in READ_LAYOUT.values())  # a hand's values
 _MATRICES = ("keypoints", "wrist_rot", "object_rot")  # (n, 21, 3) and (n, 3, 3) in HandsState
+# the articulated object's values HandsReader reads with the hands': the base's pose (its rotation
+# matrix too), its velocity (linear, angular), the hinge angle and its velocity
+OBJECT_LAYOUT = task.layout((("base_pos", 3), ("base_quat", 4), ("base_rot", 9), ("base_vel", 6), ("hinge", 2)))
 
 
 class DataViews(NamedTuple):
@@ -105,11 +109,12 @@ class HandReader:
 class HandsReader:
     """The state of several hands of ``scene`` as one :class:`~hoi_gym.tasks.artigrasp_hands.HandsState`
     (n, ...): hand ``sides[i]`` with body ``bodies[i]`` as its object, its link forces the contacts
-    with ``contact_bodies[i]`` (an id or ids). Attributes: ``hands`` (their indices), ``views``,
-    ``joints``, ``actuators`` ((n, 51) qpos and actuator ids)."""
+    with ``contact_bodies[i]`` (an id or ids); with ``articulated`` (an articulated object's index)
+    that object's :data:`OBJECT_LAYOUT` values in the same read. Attributes: ``hands`` (their
+    indices), ``views``, ``joints``, ``actuators`` ((n, 51) qpos and actuator ids)."""
 
     def __init__(self, scene: Scene, sides: Sequence[str], bodies: Sequence[int],
-                 contact_bodies: Sequence[int | np.ndarray]):
+                 contact_bodies: Sequence[int | np.ndarray], articulated: ArticulatedIndex | None = None):
         model, n = scene.model, len(sides)
         self.scene, self.hands = scene, [scene.hands[side] for side in sides]
         self.views = DataViews.of(scene.data)
@@ -117,13 +122,15 @@ class HandsReader:
         self.joints = np.array([hand.qpos for hand in self.hands])
         self.actuators = np.array([hand.actuators for hand in self.hands])
         frame_bodies = [(hand.palm_body, body) for hand, body in zip(self.hands, bodies)]
-        self._velocity = np.empty((n, 2, 6))  # mj_objectVelocity's output for each palm and object
-        self._velocity_rows = tuple(zip(self._velocity.reshape(-1, 6), np.ravel(frame_bodies).tolist()))
+        velocity_bodies = np.ravel(frame_bodies).tolist() + ([] if articulated is None else [articulated.base])
+        self._velocity = np.empty((len(velocity_bodies), 6))  # mj_objectVelocity's output: each palm and object, the base
+        self._velocity_rows = tuple(zip(self._velocity, velocity_bodies))
         self._pair_links = hands_pair_links(model, self.hands, contact_bodies)
         self._n_links = N_CONTACT_LINKS * n
         # every value read is one gather from the data's arrays and the step's velocities and impulses, laid end to end
         sizes = {"qpos": model.nq, "qvel": model.nv, "xpos": 3 * model.nbody, "xquat": 4 * model.nbody,
-                 "xmat": 9 * model.nbody, "site_xpos": 3 * model.nsite, "velocity": 12 * n, "impulse": self._n_links}
+                 "xmat": 9 * model.nbody, "site_xpos": 3 * model.nsite, "velocity": self._velocity.size,
+                 "impulse": self._n_links}
         at = dict(zip(sizes, np.cumsum([0, *sizes.values()]).tolist()))
         fields = []  # per hand: each field's indices into the concatenated arrays
         for i, (hand, (palm, body)) in enumerate(zip(self.hands, frame_bodies)):
@@ -136,13 +143,21 @@ class HandsReader:
                 link_forces=at["impulse"] + N_CONTACT_LINKS * i + np.arange(N_CONTACT_LINKS),
                 keypoints=at["site_xpos"] + 3 * hand.keypoint_sites[:, None] + np.arange(3), wrist_rot=rot[0],
                 object_rot=rot[1]))
-        self._gather = np.concatenate([hand[name] for name in READ_LAYOUT for hand in fields], axis=None)
+        gather = [hand[name] for name in READ_LAYOUT for hand in fields]
+        if articulated is not None:
+            base = articulated.base
+            gather += [at["xpos"] + 3 * base + np.arange(3), at["xquat"] + 4 * base + np.arange(4),
+                       at["xmat"] + 9 * base + np.arange(9), at["velocity"] + 12 * n + LINEAR_FIRST,
+                       [at["qpos"] + articulated.hinge_qpos, at["qvel"] + articulated.hinge_dof]]
+        self._gather = np.concatenate(gather, axis=None)
+        self._object = None if articulated is None else slice(n * READ_SIZE, None)
         self._fields = tuple((slice(n * at.start, n * at.stop), (n, -1, 3) if name in _MATRICES else (n, -1))
                              for name, at in READ_LAYOUT.items())  # HandsState's, in its order
 
-    def state(self) -> hands_task.HandsState:
+    def state(self) -> tuple[hands_task.HandsState, np.ndarray | None]:
         """The current state, as :meth:`HandReader.state` for each hand (the same values): views
-        of one fresh array (each field contiguous), none checked."""
+        of one fresh array (each field contiguous), none checked; and the articulated object's
+        values (:data:`OBJECT_LAYOUT`, a view of the same array), None without one."""
         m, d, v = self.scene.model, self.scene.data, self.views
         for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
@@ -150,4 +165,5 @@ class HandsReader:
         # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
         x = np.concatenate((v.qpos, v.qvel, v.xpos, v.xquat, v.xmat, v.site_xpos, self._velocity,
                             forces * self._timestep), axis=None).take(self._gather)
-        return hands_task.HandsState(*[x[at].reshape(shape) for at, shape in self._fields])
+        hands = hands_task.HandsState(*[x[at].reshape(shape) for at, shape in self._fields])
+        return hands, None if self._object is None else x[self._object]

@@ -132,11 +132,3 @@ def reward_terms(state: HandsState, goal: HandsGoal, obj: ArticulationState, bas
     return [terms_unchecked(applies, position[i], pose[i], ratios[i], np.add.reduce(state.link_forces[i, links]), cap,
                             wrists[i], parts[i], goal.angle[i], obj, base_start[i])
             if any(applies) else NO_TERMS for i, (applies, links) in enumerate(zip(goal.applies, goal.target_links))]
-
-
-def guided_wrists(wrist_pos: np.ndarray, part_pos: np.ndarray, part_rot: np.ndarray) -> np.ndarray:
-    """(n, 3) each hand's :func:`~hoi_gym.tasks.dgrasp.wrist_guidance_target_unchecked`: its goal's
-    wrist position in its part's frame ``wrist_pos`` (n, 3) carried by the part's WORLD pose
-    (``part_pos`` (n, 3), ``part_rot`` (n, 3, 3))."""
-    return np.matmul(wrist_pos[:, None], part_rot.transpose(0, 2, 1))[:, 0] + part_pos
-
