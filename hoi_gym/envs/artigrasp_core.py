@@ -8,18 +8,19 @@ hands of a scene (targets, state, reward, Φ, ``info``) is :class:`~hoi_gym.envs
 in one set of array operations; the physics steps once for all the hands::
 
     sim.use(key, asset, build)                     # the scene: the hands, the object, a table
-    obj = ArticulationReader(sim.scene, asset)     # the object's state, read once per step for all hands
     hands = ArtiGraspHands(cores)                  # once, over the cores of the scene's hands
     for core, ref, role in zip(cores, refs, roles):
         core.load(asset, ref, role)                # indices and data views, the goal D in its part's frame
     reset_articulated_scene(sim, asset, base_pos, base_quat, angle, table_free)  # once
     for core in cores:
         core.reset(rng)                            # each hand at its start, ω̄ drawn
-    observations, infos = hands.observe(obj.state())  # (n, 276), one info per hand
+    observations, infos = hands.observe()          # (n, 276), one info per hand
     hands.set_targets(actions)                     # (n, 51) checked actions: every hand's PD targets
     stable = sim.step()
-    state = obj.state() if stable else None
-    observations, rewards, done, infos = hands.after_step(stable, state)
+    observations, rewards, done, infos = hands.after_step(stable)  # the hands and the object read once
+
+:class:`ArticulationReader` reads the object's state (the adapters' ``articulation_state()``; the
+hands read it with theirs).
 
 Roles (:class:`~hoi_gym.tasks.artigrasp.Role`): GRASP and ARTICULATE act through residual PD targets
 (the wrist learned when articulating, guided towards the reference when grasping with

@@ -2,10 +2,11 @@
 
 :class:`ArtiGraspHands` steps the :class:`~hoi_gym.envs.artigrasp_core.ArtiGraspCore` of each hand
 of a scene (the two of ``artigrasp_v0.parallel_env``, the one of ``HOI/ArtiGraspHand-v0``): the PD
-targets from the actions by role, then after the physics the hands' state, goal errors, reward
-terms and Φ as (n, ...) arrays (:mod:`hoi_gym.tasks.artigrasp_hands`: the per-hand functions' values
-to the bit) and each hand's ``info``. What a hand's task holds (its goal, role, indices) is stacked
-once per change of any core's task (their ``generation``), not per step.
+targets from the actions by role, then after the physics the hands' and the object's state (one
+read: :class:`~hoi_gym.envs.hand_state.HandsReader`), goal errors, reward terms and Φ as (n, ...)
+arrays (:mod:`hoi_gym.tasks.artigrasp_hands`: the per-hand functions' values to the bit) and each
+hand's ``info``. What a hand's task holds (its goal, role, indices) is stacked once per change of
+any core's task (their ``generation``), not per step.
 """
 
 from __future__ import annotations
@@ -67,9 +68,9 @@ class ArtiGraspHands:
 
     def after_step(self, stable: bool) -> tuple[np.ndarray, list[float], bool, list[dict]]:
         """After the physics step (``stable``: SimCore.step's result): (observations (n, 276),
-        rewards, done, infos). done: any hand's
-        episode is at its last step (``episode_steps``), or the physics blew up, after which the
-        observations are the last valid ones, the rewards 0 and ``info["sim_unstable"]`` True."""
+        rewards, done, infos). done: any hand's episode is at its last step (``episode_steps``), or
+        the physics blew up, after which the observations are the last valid ones, the rewards 0 and
+        ``info["sim_unstable"]`` True."""
         cores = self.cores
         for core in cores:
             core.stepped(stable)
@@ -98,6 +99,7 @@ class ArtiGraspHands:
             self._generations = generations
 
     def _stack(self) -> None:
+        """The readers, the goals and roles, the limits and the role's targets of the cores' tasks now."""
         cores = self.cores
         self._articulation = articulation = ArticulationReader(cores[0].scene, cores[0].asset)
         self._reader = HandsReader(cores[0].scene, [c.side for c in cores], [c.part_body for c in cores],
