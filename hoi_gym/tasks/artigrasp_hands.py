@@ -12,6 +12,7 @@ unless said otherwise, each hand's object is the part it works on.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -25,25 +26,13 @@ from hoi_gym.tasks.dgrasp import GoalErrors
 from hoi_gym.tasks.imitation import KEYPOINT_WEIGHTS
 
 
-class HandsState(NamedTuple):
-    """n hands' :class:`~hoi_gym.tasks.dgrasp.DGraspState` field by field, each with a leading
+# n hands' DGraspState field by field, each with a leading hand axis (the same names, in its order)
+HandsState = NamedTuple("HandsState", [(f.name, np.ndarray) for f in dataclasses.fields(dgrasp.DGraspState)])
+HandsState.__doc__ = """n hands' :class:`~hoi_gym.tasks.dgrasp.DGraspState` field by field, each with a leading
     hand axis: qpos (n, 51), wrist_vel (n, 6), finger_vel (n, 45), wrist_pos (n, 3), wrist_quat
     (n, 4), object_pos (n, 3), object_quat (n, 4), object_vel (n, 6), link_forces (n, 16),
     keypoints (n, 21, 3), wrist_rot, object_rot (n, 3, 3): the rotation matrices of the quaternions.
     The fields may be views of one array (each (3, 3) matrix and each row C-contiguous)."""
-
-    qpos: np.ndarray
-    wrist_vel: np.ndarray
-    finger_vel: np.ndarray
-    wrist_pos: np.ndarray
-    wrist_quat: np.ndarray
-    object_pos: np.ndarray
-    object_quat: np.ndarray
-    object_vel: np.ndarray
-    link_forces: np.ndarray
-    keypoints: np.ndarray
-    wrist_rot: np.ndarray
-    object_rot: np.ndarray
 
 
 class HandsGoal(NamedTuple):
