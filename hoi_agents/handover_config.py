@@ -1,6 +1,7 @@
 """Typed configuration of the handover agent's training (SPEC §3 "Agent"): the task's env, the TD3 + BC
 hyper-parameters, stage 1's and stage 2's episode recipes, the network sizes and the run
-(``TD3BCConfig``, ``hoi train handover --algo td3bc``); the grasp predictor's data and training
+(``TD3BCConfig``, ``hoi train handover --algo td3bc``); the offline behaviour-cloning warm start
+(``BCConfig``, ``hoi train handover --algo bc``); the grasp predictor's data and training
 (``GraspPredictorConfig``, ``hoi train handover --algo grasp-predictor``).
 
 Defaults are SPEC's values where SPEC gives one (γ 0.95, τ 1e-4, lr 3e-4 / encoders 1e-3, policy
@@ -14,6 +15,7 @@ sizes, ``small`` a recipe that learns one easy scene in minutes (``small_recipe`
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Callable, ClassVar
 
@@ -124,7 +126,8 @@ class TD3BCConfig:
     env: HandoverTask = field(default_factory=HandoverTask)  # the task's env config (hoi_agents.registry)
     td3: TD3Params = field(default_factory=TD3Params)
     stage: int = 1                   # 1: sequential, the expert as teacher; 2: simultaneous, stage 1's actor as teacher
-    init: str = ""                   # stage 2: the stage-1 run folder (or its checkpoint.pt) it starts from
+    init: str = ""                   # the run folder (or its checkpoint.pt) it starts from: stage 2 a stage-1 run
+                                     # or a warm start (--algo bc), stage 1 a warm start (empty: from scratch)
     stage1: Stage1Params = field(default_factory=Stage1Params)
     stage2: Stage2Params = field(default_factory=Stage2Params)
     net: NetSizes = field(default_factory=lambda: CPU_SIZES)  # network sizes (--preset spec: SPEC's)
@@ -193,7 +196,7 @@ _CHECKS = (
     ("stage1.dart_steps", lambda c: c.stage1.dart_steps >= 0, "must be 0 or positive"),
     ("stage1.max_steps", lambda c: c.stage1.max_steps > 0, "must be positive"),
     ("stage", lambda c: c.stage in (1, 2), "must be 1 or 2"),
-    ("init", lambda c: bool(c.init) == (c.stage == 2), "must name the stage-1 run with stage 2, and only then"),
+    ("init", lambda c: bool(c.init) or c.stage == 1, "must name the run stage 2 starts from"),
     ("stage2.explore_ratio", lambda c: _share(c.stage2.explore_ratio), "must be in [0, 1]"),
     ("stage2.bc_weight", lambda c: _share(c.stage2.bc_weight), "must be in [0, 1]"),
     ("stage2.grasp", lambda c: bool(c.stage2.grasp), "must be expert or a grasp-predictor checkpoint"),
@@ -217,6 +220,77 @@ PRESETS: dict[str, Callable[[TD3BCConfig], TD3BCConfig]] = {
     "spec": lambda cfg: dataclasses.replace(cfg, net=NetSizes()),  # SPEC §3's network sizes and 1,024 points
     "small": small_recipe,
 }
+
+
+@dataclass(frozen=True)
+class BCDataParams:
+    """The warm start's dataset (``hoi_agents.handover_bc_data``): stage 1's expert episodes, then the
+    DAgger rounds' episodes of the actor relabelled by the expert, in chunk files of its run's ``data/``."""
+
+    episodes: int = 1000             # expert episodes (on --resume: a larger number collects only the new ones)
+    chunk_episodes: int = 20         # episodes per chunk file (the unit a rerun keeps or collects)
+    val_chunks: int = 1              # the first chunks held out for the validation losses (0: none)
+    workers: int = 1                 # collection processes (collection only: each with its own env)
+    dagger_every: int = 0            # epochs between DAgger rounds (0: none): the actor drives, the expert labels
+                                     # every step it takes, the episodes join the dataset
+    dagger_episodes: int = 100       # episodes per DAgger round
+
+
+@dataclass
+class BCConfig:
+    """The handover agent's offline behaviour-cloning warm start (``hoi_agents.handover_bc``, ``hoi train
+    handover --algo bc``; not SPEC, whose stage 1 learns online from the start): the dataset, then
+    ``iterations`` epochs of the stage-1 actor's imitation terms, ``L_BC + aux_weight L_AUX``. Its
+    checkpoint starts a TD3 + BC run (``--init RUN``, stage 1 or 2) and evaluates as one."""
+
+    env: HandoverTask = field(default_factory=HandoverTask)  # the scenes (hoi_agents.registry)
+    stage1: Stage1Params = field(default_factory=Stage1Params)  # the episodes' starts, DART and cap; the expert
+                                     # episodes' explore ratio is 0 and a DAgger round's 1, relabelled on every
+                                     # actor step, so explore_ratio and dagger_* must keep their defaults
+    data: BCDataParams = field(default_factory=BCDataParams)
+    net: NetSizes = field(default_factory=lambda: CPU_SIZES)  # the actor's sizes (a TD3 + BC run from it: the same)
+    proprio: bool = False            # arm joints, gripper width and end-effector pose join the embedding
+    lr: float = 1e-3                 # Adam learning rate of the MLP and heads (not SPEC: the small case's order)
+    encoder_lr: float = 1e-3         # ... and of the PointNet++ encoder
+    aux_weight: float = 1.0          # weight of the auxiliary grasp-goal loss (0: off)
+    batch_size: int = 256            # labelled frames per step (not SPEC: sized for this CPU)
+    iterations: int = 20             # epochs over the labelled frames (on --resume: the new total)
+    seed: int = 0                    # seeds the episodes, the initialization and each epoch's order
+    torch_threads: int = 1           # learner threads
+    checkpoint_every: int = 1        # epochs between checkpoints
+
+    def validate(self, spell: Callable[[str], str] = str) -> None:
+        """ValueError naming every field outside its domain as ``spell(dotted name)``, then the env's
+        and the sizes' checks."""
+        bad = [f"{spell(name)} {message}, got {get(self, name)!r}" for name, ok, message in _BC_CHECKS if not ok(self)]
+        fixed = Stage1Params()
+        bad += [f"{spell(f'stage1.{name}')} is set by the warm start (expert episodes, then DAgger rounds), got "
+                f"{getattr(self.stage1, name)!r}" for name in BC_FIXED_STAGE1
+                if getattr(self.stage1, name) != getattr(fixed, name)]
+        if bad:
+            raise ValueError("; ".join(bad))
+        self.env.validate(lambda name: spell(f"env.{name}"))
+        self.net.validate(lambda name: spell(f"net.{name}"))
+        TD3BCConfig(stage1=self.stage1).validate(spell)  # stage 1's checks of the episode recipe
+
+
+BC_FIXED_STAGE1 = ("explore_ratio", "dagger_after", "dagger_before", "dagger_p")  # set per episode kind
+_BC_CHECKS = (
+    ("data.episodes", lambda c: c.data.episodes > 0, "must be positive"),
+    ("data.chunk_episodes", lambda c: c.data.chunk_episodes > 0, "must be positive"),
+    ("data.val_chunks", lambda c: 0 <= c.data.val_chunks < math.ceil(c.data.episodes / c.data.chunk_episodes),
+     "must be 0 or more and leave a training chunk"),
+    ("data.workers", lambda c: c.data.workers > 0, "must be positive"),
+    ("data.dagger_every", lambda c: c.data.dagger_every >= 0, "must be 0 or positive"),
+    ("data.dagger_episodes", lambda c: c.data.dagger_episodes > 0, "must be positive"),
+    ("lr", lambda c: c.lr > 0, "must be positive"),
+    ("encoder_lr", lambda c: c.encoder_lr > 0, "must be positive"),
+    ("aux_weight", lambda c: c.aux_weight >= 0, "must be 0 or positive"),
+    ("batch_size", lambda c: c.batch_size > 0, "must be positive"),
+    ("iterations", lambda c: c.iterations > 0, "must be positive"),
+    ("torch_threads", lambda c: c.torch_threads > 0, "must be positive"),
+    ("checkpoint_every", lambda c: c.checkpoint_every > 0, "must be positive"),
+)
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,6 @@
 """A trained handover actor as a policy of the handover benchmark (:mod:`hoi_gym.handover_benchmark`:
-``reset(env)``, ``act(obs, env) -> (action (6,), grasp)``), and loading one from a TD3 + BC checkpoint.
+``reset(env)``, ``act(obs, env) -> (action (6,), grasp)``), and loading one from a TD3 + BC checkpoint
+or a behaviour-cloning warm start's (``hoi train handover --algo bc``).
 
 The grasp decision is ``grasp``'s: ``"expert"`` (:class:`hoi_gym.experts.HandoverExpert` asked every
 step: it fires once the end-effector has reached, or stalled near, the standoff of the expert's
@@ -23,13 +24,14 @@ import torch
 from hoi_agents import checkpoint
 from hoi_agents.config import from_dict
 from hoi_agents.grasp_predictor import GraspPredictor, load_grasp_predictor
-from hoi_agents.handover_config import TD3BCConfig
+from hoi_agents.handover_config import BCConfig, TD3BCConfig
 from hoi_agents.handover_models import ACTION, make_actor, observation_td
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.experts import HandoverExpert
 
 EXPERT_GRASP = "expert"
 BUNDLED = "handover_s0.pt"  # the shipped stage-1 actor (s0 train scenes)
+WARM_START = "bc"  # the "algo" entry of a warm start's checkpoint (hoi_agents.handover_bc writes it)
 
 
 def grasp_decision(grasp: str | Path | GraspPredictor) -> GraspPredictor | None:
@@ -84,19 +86,27 @@ def bundled_actor_path() -> Path:
 
 
 def _actor_state(path: str | Path) -> dict:
-    """A TD3 + BC checkpoint or policy file (ValueError: another kind of checkpoint)."""
+    """A TD3 + BC checkpoint, a warm start's (``--algo bc``) or a policy file (ValueError: another kind
+    of checkpoint)."""
     state = checkpoint.load(path)
-    if "actor" not in state or not ("learner" in state or "meta" in state) or "stage" not in state["config"]:
-        raise ValueError(f"{path} is neither a TD3 + BC handover checkpoint (hoi train handover --algo td3bc) nor a "
-                         "policy file exported from one")
+    warm_start = state.get("algo") == WARM_START and "optim" in state
+    if "actor" not in state or not (warm_start or "learner" in state or "meta" in state):
+        raise ValueError(f"{path} is neither a TD3 + BC handover checkpoint (hoi train handover --algo td3bc or bc) nor "
+                         "a policy file exported from one")
     return state
+
+
+def actor_config(state: dict) -> TD3BCConfig | BCConfig:
+    """The run config of an actor checkpoint or policy file: a warm start's or a TD3 + BC run's (its
+    ``net`` and ``proprio`` build the actor)."""
+    return from_dict(BCConfig if state.get("algo") == WARM_START else TD3BCConfig, state["config"])
 
 
 def export_actor_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | None = None) -> Path:
     """Write the policy part of a TD3 + BC checkpoint (config, actor, iteration, frames, ``meta``) to
     ``out``, a file :func:`load_actor_policy` loads; returns ``out``."""
     state = _actor_state(checkpoint_path)
-    keep = {k: state[k] for k in ("config", "actor", "iteration", "frames")}
+    keep = {k: state[k] for k in ("config", "actor", "iteration", "frames", "algo") if k in state}
     return checkpoint.save_atomic({**keep, "meta": {**state.get("meta", {}), **(meta or {})}}, out)
 
 
@@ -108,10 +118,11 @@ def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspP
     exported file's ``meta``)."""
     state = _actor_state(bundled_actor_path() if path is None else path)
     predictor = grasp_decision(grasp)  # before building the actor
-    cfg = from_dict(TD3BCConfig, state["config"])
+    cfg = actor_config(state)
     actor = make_actor(cfg.proprio, cfg.net)
     actor.load_state_dict(state["actor"])
     policy = ActorPolicy(actor, cfg.net.points, grasp=predictor or EXPERT_GRASP)
-    policy.name = f"td3bc stage {cfg.stage} ({policy.decision}), iteration {state['iteration']}"
+    run = f"td3bc stage {cfg.stage}" if isinstance(cfg, TD3BCConfig) else "bc warm start"
+    policy.name = f"{run} ({policy.decision}), iteration {state['iteration']}"
     policy.meta = {"iteration": state["iteration"], "frames": state["frames"], **state.get("meta", {})}
     return policy

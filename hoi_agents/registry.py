@@ -21,7 +21,7 @@ from hoi_agents import evaluate, evaluate_artigrasp, evaluate_handover
 from hoi_agents.artigrasp_config import HAND_ENV, ArtiGraspRun, ArtiGraspTask
 from hoi_agents.config import PRESETS as PPO_PRESETS
 from hoi_agents.config import TD3_PRESETS, DGraspTask, TD3RunConfig, TrainConfig
-from hoi_agents.handover_config import PRESETS, GraspPredictorConfig, HandoverTask, TD3BCConfig
+from hoi_agents.handover_config import PRESETS, BCConfig, GraspPredictorConfig, HandoverTask, TD3BCConfig
 
 
 @dataclass(frozen=True)
@@ -121,13 +121,16 @@ register_algorithm(Algorithm("td3", "TD3 (+ BC towards the base controller with 
                              "hoi_agents.td3:TD3Trainer", TD3_PRESETS))
 register_algorithm(Algorithm("td3bc", "TD3 + BC, the handover agent's (--stage 1, or 2 with --init RUN)",
                              TD3BCConfig, "hoi_agents.td3bc:TD3BCTrainer", PRESETS))
+register_algorithm(Algorithm("bc", "the handover agent's offline behaviour-cloning warm start (expert episodes, "
+                             "DAgger rounds; a TD3 + BC run continues with --init RUN)", BCConfig,
+                             "hoi_agents.handover_bc:BCTrainer"))
 register_algorithm(Algorithm("grasp-predictor", "the handover agent's grasp predictor (offline, BCE)", GraspPredictorConfig,
                              "hoi_agents.grasp_training:GraspPredictorTrainer"))
 register_task(Task(
     "handover", "human-to-robot handover", HandoverTask, (HandoverTask.GYM_ID,),
     Evaluation("the handover benchmark (HandoverSim's table: success, contact / drop / timeout, times)",
                evaluate_handover.add_arguments, evaluate_handover.prepare_args, evaluate_handover.run_args),
-    algorithms=("td3bc", "grasp-predictor")))
+    algorithms=("td3bc", "bc", "grasp-predictor")))
 register_algorithm(Algorithm("mappo", "PPO per hand: --stage 1 (right) or 2 (left) alone, --stage 3 both hands "
                              "(multi-agent PPO, --init-right / --init-left the stage runs)", ArtiGraspRun,
                              "hoi_agents.mappo:MAPPOTrainer"))

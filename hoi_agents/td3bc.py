@@ -11,6 +11,8 @@ on batches of ``batch_size`` once the buffer holds that many. Every ``eval_every
 actor (with the stage's grasp decision, :class:`hoi_agents.handover_policy.ActorPolicy`) runs the
 handover benchmark's episode on each of the run's scenes (the stage's setting, the human moving).
 
+A warm start (``init``: a ``hoi train handover --algo bc`` run, :mod:`hoi_agents.handover_bc`, stage 1
+or 2): the actor and its target start as the warm start's actor, the critics fresh.
 Stage 2 (``stage=2``, ``init``: the stage-1 run): the actor, the critics and their targets start as
 the stage-1 checkpoint's (its network sizes and ``proprio`` must be the run's), the optimizers and
 the replay buffer start empty (stage 2's own), the teacher is a copy of the stage-1 actor that no
@@ -39,10 +41,10 @@ import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from hoi_agents import checkpoint
-from hoi_agents.config import differences, from_dict, to_dict
+from hoi_agents.config import differences, to_dict
 from hoi_agents.handover_config import TD3BCConfig
 from hoi_agents.handover_models import make_actor, make_critics
-from hoi_agents.handover_policy import ActorPolicy
+from hoi_agents.handover_policy import WARM_START, ActorPolicy, actor_config
 from hoi_agents.handover_stage1 import Stage1Collector
 from hoi_agents.handover_stage2 import Stage2Collector
 from hoi_agents.ppo import iteration_seed
@@ -55,19 +57,25 @@ LOSSES = ("loss_qvalue", "q", "loss_critic_aux", "loss_bc", "loss_ddpg", "loss_a
 SETTINGS = {1: "sequential", 2: "simultaneous"}  # each stage's env setting
 
 
-def stage1_checkpoint(cfg: TD3BCConfig) -> dict:
-    """The checkpoint of the stage-1 run ``cfg.init`` (its folder or its checkpoint file) that stage 2
-    starts from; ValueError when it is not one, or its networks (``net.*``, ``proprio``) are not ``cfg``'s."""
+def init_checkpoint(cfg: TD3BCConfig) -> dict:
+    """The checkpoint of the run ``cfg.init`` (its folder or its checkpoint file) the run starts from:
+    stage 2 a stage-1 TD3 + BC run or a warm start (``--algo bc``), stage 1 a warm start; ValueError
+    when it is neither, or its networks (``net.*``, ``proprio``) are not ``cfg``'s."""
     path = Path(cfg.init)
     state = checkpoint.load(path / CHECKPOINT if path.is_dir() else path)
-    if "actor" not in state or "learner" not in state:
-        raise ValueError(f"init: {path} is not a TD3 + BC handover run (hoi train handover --stage 1)")
-    first = from_dict(TD3BCConfig, state["config"])
-    if first.stage != 1:
-        raise ValueError(f"init: {path} is a stage-{first.stage} run; stage 2 starts from a stage-1 run")
-    changed = [(n, a, b) for n, a, b in differences(first, cfg) if n == "proprio" or n.startswith("net.")]
+    warm_start = state.get("algo") == WARM_START
+    if "actor" not in state or not (warm_start or "learner" in state):
+        raise ValueError(f"init: {path} is neither a TD3 + BC handover run (hoi train handover --stage 1) nor a warm "
+                         "start (--algo bc)")
+    first = actor_config(state)
+    if not warm_start and (first.stage != 1 or cfg.stage != 2):
+        raise ValueError(f"init: {path} is a stage-{first.stage} TD3 + BC run; stage 2 starts from a stage-1 run or a "
+                         f"warm start, stage 1 from a warm start (--algo bc; a TD3 + BC run continues with --resume)")
+    changed = [(f"net.{n}", a, b) for n, a, b in differences(first.net, cfg.net)]
+    if first.proprio != cfg.proprio:
+        changed.append(("proprio", first.proprio, cfg.proprio))
     if changed:
-        raise ValueError("init: stage 2 keeps stage 1's networks, but "
+        raise ValueError(f"init: stage {cfg.stage} keeps the networks of the run it starts from, but "
                          + ", ".join(f"{n} is {a!r} in {path}, {b!r} asked" for n, a, b in changed))
     return state
 
@@ -86,7 +94,7 @@ class TD3BCTrainer(RunFolder):
         state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
-        first = stage1_checkpoint(cfg) if cfg.stage == 2 and state is None else None
+        first = init_checkpoint(cfg) if cfg.init and state is None else None
         self.env = HandoverEnv(**{**cfg.env.env_kwargs(), "setting": SETTINGS[cfg.stage]})
         torch.manual_seed(cfg.seed)
         t = cfg.td3
@@ -110,10 +118,13 @@ class TD3BCTrainer(RunFolder):
         self._recent: deque[tuple[bool, bool]] = deque(maxlen=20)  # (rl, success) of the last episodes: the bar
         if state is not None:
             self._load_state(state)
-        elif first is not None:  # stage 2 from stage 1: its networks, a fresh buffer and optimizers
-            self.actor.load_state_dict(first["actor"])
-            self.learner.load_networks(first["learner"])
-            self.teacher.load_state_dict(first["actor"])
+        elif first is not None:  # from another run: its networks, a fresh buffer and optimizers
+            if "learner" in first:  # stage 2 from stage 1: the actor, critics and targets
+                self.learner.load_networks(first["learner"])
+            else:  # from a warm start: its actor (the targets with it), fresh critics
+                self.learner.load_actor(first["actor"])
+            if self.teacher is not None:
+                self.teacher.load_state_dict(first["actor"])
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
 
     def close(self) -> None:

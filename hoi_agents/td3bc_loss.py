@@ -19,6 +19,7 @@ same weight (TD3Loss does not return the heads' outputs, so they run once more h
 from __future__ import annotations
 
 import math
+import warnings
 
 import torch
 from tensordict import TensorDictBase
@@ -91,12 +92,25 @@ def aux_loss(goal: torch.Tensor, expert_goal: torch.Tensor, mask: torch.Tensor) 
     return _masked_l1(pose_control_points(goal), pose_control_points(expert_goal), mask)
 
 
-def _groups(params: TensorDictBase, lr: float, encoder_lr: float) -> list[dict]:
-    """Adam parameter groups: the PointNet++ encoder's at ``encoder_lr``, the rest at ``lr``."""
-    named = params.flatten_keys(".").items()
+def imitation_losses(out: TensorDictBase, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+    """L_BC and L_AUX of the actor's output ``out`` (``action``, ``goal_pose``) against ``batch``'s
+    labels (``expert_action``, ``expert_mask``, ``expert_goal``, ``goal_mask``)."""
+    return (bc_loss(out[ACTION], batch[EXPERT_ACTION], batch[EXPERT_MASK]),
+            aux_loss(out[ACTOR_GOAL], batch[EXPERT_GOAL], batch[GOAL_MASK]))
+
+
+def param_groups(named, lr: float, encoder_lr: float) -> list[dict]:
+    """Adam parameter groups of ``named`` ((dotted name, parameter) pairs): the PointNet++ encoder's
+    at ``encoder_lr``, the rest at ``lr``."""
+    named = list(named)
     encoder = [p for k, p in named if ".encoder." in f".{k}."]
     rest = [p for k, p in named if ".encoder." not in f".{k}."]
     return [{"params": encoder, "lr": encoder_lr}, {"params": rest, "lr": lr}]
+
+
+def _groups(params: TensorDictBase, lr: float, encoder_lr: float) -> list[dict]:
+    """:func:`param_groups` of a loss' parameter TensorDict."""
+    return param_groups(params.flatten_keys(".").items(), lr, encoder_lr)
 
 
 class TD3BCLearner:
@@ -124,8 +138,7 @@ class TD3BCLearner:
         loss = self.loss
         with loss.actor_network_params.to_module(loss.actor_network):
             out = loss.actor_network(batch.select(*loss.actor_network.in_keys).clone())
-        return (bc_loss(out[ACTION], batch[EXPERT_ACTION], batch[EXPERT_MASK]),
-                aux_loss(out[ACTOR_GOAL], batch[EXPERT_GOAL], batch[GOAL_MASK]))
+        return imitation_losses(out, batch)
 
     def critic_aux(self, batch: TensorDictBase) -> torch.Tensor:
         """L_AUX of the twin critics' goal heads (the loss' parameters) on ``batch``'s (s, a), mean over the twins."""
@@ -164,6 +177,14 @@ class TD3BCLearner:
     def state_dict(self) -> dict:
         return {"loss": self.loss.state_dict(), "actor_optim": self.actor_optim.state_dict(),
                 "critic_optim": self.critic_optim.state_dict(), "updates": self.updates}
+
+    def load_actor(self, actor_state: dict) -> None:
+        """The actor's weights from ``actor_state`` (a warm start's), the targets reset to the networks
+        (the critics' stay as initialized)."""
+        self.loss.actor_network.load_state_dict(actor_state)
+        with warnings.catch_warnings():  # TorchRL warns that the targets were initialized before: they are again
+            warnings.simplefilter("ignore", UserWarning)
+            self.target.init_()
 
     def load_networks(self, state: dict) -> None:
         """The actor, critics and their targets of a ``state_dict()`` (another run's: stage 2 starts from

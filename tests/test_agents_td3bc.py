@@ -266,11 +266,12 @@ def test_stage2_cli_and_its_refusals(stage1_run, tmp_path, capsys):
     cli.main(["train", "handover", "--run-dir", str(run), "--stage", "2", "--init", str(stage1_run),
               "--stage2.max-steps", "3", "--iterations", "1", *TINY_FLAGS])
     assert "trained to iteration 1" in capsys.readouterr().out
-    for flags, message in [(["--stage", "2"], "--init must name the stage-1 run with stage 2"),
-                           (["--init", str(stage1_run)], "--init must name the stage-1 run with stage 2"),
-                           (["--stage", "2", "--init", str(run)], "stage 2 starts from a stage-1 run"),
+    for flags, message in [(["--stage", "2"], "--init must name the run stage 2 starts from"),
+                           (["--init", str(stage1_run)], "is a stage-1 TD3 + BC run; stage 2 starts from a stage-1 "
+                                                         "run or a warm start, stage 1 from a warm start"),
+                           (["--stage", "2", "--init", str(run)], "is a stage-2 TD3 + BC run"),
                            (["--stage", "2", "--init", str(stage1_run), "--net.actor-hidden", "32"],
-                            "init: stage 2 keeps stage 1's networks, but net.actor_hidden is 16 in")]:
+                            "init: stage 2 keeps the networks of the run it starts from, but net.actor_hidden is 16 in")]:
         with pytest.raises(SystemExit, match=re.escape(message)):
             cli.main(["train", "handover", "--run-dir", str(tmp_path / "x"), "--iterations", "1", *TINY_FLAGS,
                       *flags])
