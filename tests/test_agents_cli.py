@@ -134,7 +134,7 @@ def test_a_registered_task_and_algorithm_get_their_subcommands_and_flags(monkeyp
     assert not any("--ppo." in l for l in lines)  # the flags are the chosen algorithm's
     for argv, message in ((["train", "nope"], "unknown task 'nope' for hoi train; registered: dgrasp, handover, artigrasp, toy"),
                           (["train", "toy", "--algo", "sac", "--run-dir", "x"],
-                           "unknown algorithm 'sac' (--algo); registered: ppo, td3, td3bc, grasp-predictor, mappo, toyalgo"),
+                           "unknown algorithm 'sac' (--algo); registered: ppo, td3, td3bc, bc, grasp-predictor, mappo, toyalgo"),
                           (["eval", "toy"], "unknown task 'toy' for hoi eval; registered: dgrasp, handover, artigrasp")):  # no evaluation
         with pytest.raises(SystemExit) as info:
             main(argv)

@@ -17,7 +17,12 @@ from test_agents_td3bc import TINY, TINY_FLAGS, TINY_NET
 
 from hoi_agents import cli, handover_bc_data
 from hoi_agents.handover_bc import BCTrainer
-from hoi_agents.handover_config import BCConfig, BCDataParams, HandoverTask, Stage1Params
+from hoi_agents.handover_config import (
+    BCConfig,
+    BCDataParams,
+    HandoverTask,
+    Stage1Params,
+)
 from hoi_agents.handover_policy import load_actor_policy
 from hoi_agents.td3bc import TD3BCTrainer
 from hoi_agents.td3bc_loss import EXPERT_MASK
