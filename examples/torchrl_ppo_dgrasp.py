@@ -2,7 +2,7 @@
 
     python examples/torchrl_ppo_dgrasp.py [--iterations 20] [--objects ycb/025_mug] [--workers 2]
 
-The trainer is built from TorchRL parts (GymEnv + SerialEnv in each collector worker,
+The trainer is built from TorchRL parts (GymWrapper over a Gymnasium vector env in each collector worker,
 MultiSyncCollector, GAE, ClipPPOLoss); every hyper-parameter is a field of ``TrainConfig``. The run
 folder gets ``checkpoint.pt`` (resumable), ``progress.csv``, ``tb/`` (TensorBoard) and ``curves.png``;
 the trained policy then runs the D-Grasp evaluation protocol on a few test references. Rerunning

@@ -2,7 +2,8 @@
 
 Collection: ``Collector`` in the learner's process (``workers`` 1) or ``MultiSyncCollector`` with
 ``workers`` processes (weights synced atomically through shared memory), each holding
-``envs_per_worker`` envs (``hoi_agents.envs.make_batched_env``); a batch is ``steps_per_env`` frames
+``envs_per_worker`` envs (``hoi_agents.envs.make_batched_env``: one vector env of them, or a
+``SerialEnv`` for a multi-agent task); a batch is ``steps_per_env`` frames
 per env, collected after re-seeding the envs and the sampling RNG from (seed, iteration) and
 resetting them, so that a resumed run collects what the uninterrupted one did.
 
@@ -22,7 +23,7 @@ from torchrl.envs import EnvBase
 from torchrl.weight_update import SharedMemWeightSyncScheme
 
 from hoi_agents.config import DGraspTask
-from hoi_agents.envs import make_batched_env, make_env
+from hoi_agents.envs import make_batched_env, make_vector_env
 from hoi_agents.models import OBS
 from hoi_agents.run_folder import RunFolder
 
@@ -31,24 +32,25 @@ def iteration_seed(seed: int, iteration: int) -> int:
     return (seed * 1_000_003 + iteration * 7_919) % 2**31
 
 
-def probe_env(env_cfg, make: Callable[..., EnvBase] = make_env, obs_key: str | tuple = OBS) -> tuple[int, object]:
-    """(observation size, action spec) of one env ``make(env_cfg)`` of the task config ``env_cfg``,
-    made and reset in this process (bad env settings fail here, before any worker starts)."""
-    probe = make(env_cfg)
+def probe_env(env_cfg, make: Callable[..., EnvBase] = make_vector_env, obs_key: str | tuple = OBS) -> tuple[int, object]:
+    """(observation size, action spec of one env) of a batch of one, ``make(env_cfg, 1)``, of the task
+    config ``env_cfg``, made and reset in this process (bad env settings fail here, before any worker
+    starts)."""
+    probe = make(env_cfg, 1)
     try:
         probe.reset()
-        return probe.observation_spec[obs_key].shape[-1], probe.full_action_spec[probe.action_key]
+        return probe.observation_spec[obs_key].shape[-1], probe.full_action_spec[probe.action_key][0]
     finally:
         probe.close()
 
 
 class EnvFactory:
     """Picklable ``() -> env`` for collector worker ``worker`` of run config ``cfg``: its
-    ``envs_per_worker`` envs (with ``is_init`` when ``init_tracker``), each ``make(env_cfg,
-    index)`` (``env_cfg``: default ``cfg.env``), their returns of ``reward_key`` tracked."""
+    ``envs_per_worker`` envs (with ``is_init`` when ``init_tracker``), ``make(env_cfg, n, first)``
+    (``env_cfg``: default ``cfg.env``), their returns of ``reward_key`` tracked."""
 
     def __init__(self, cfg, worker: int = 0, init_tracker: bool = False, env_cfg=None,
-                 make: Callable[..., EnvBase] = make_env, reward_key: str | tuple = "reward"):
+                 make: Callable[..., EnvBase] = make_vector_env, reward_key: str | tuple = "reward"):
         self.env_cfg, self.n, self.worker, self.init_tracker = env_cfg or cfg.env, cfg.envs_per_worker, worker, init_tracker
         self.make, self.reward_key = make, reward_key
 
@@ -101,9 +103,10 @@ class DGraspTrainer(RunFolder):
                 for w in range(max(self.cfg.workers, 1))]
 
     def _env_source(self) -> tuple[object, Callable[..., EnvBase], str | tuple, str | tuple]:
-        """(env config, maker ``(env config, index) -> one TorchRL env``, observation key, reward
-        key) of the run's envs: D-Grasp's, ``cfg.env`` through ``make_env``."""
-        return self.cfg.env, make_env, OBS, "reward"
+        """(env config, maker ``(env config, n, first) -> one TorchRL env of the run's envs first ...
+        first + n - 1``, observation key, reward key) of the run's envs: D-Grasp's, ``cfg.env``
+        through ``make_vector_env``."""
+        return self.cfg.env, make_vector_env, OBS, "reward"
 
     def _make_collector(self):
         cfg, makers = self.cfg, self.env_makers()

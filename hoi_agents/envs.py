@@ -6,10 +6,12 @@ A task config (``TrainConfig.env``, e.g. ``hoi_agents.config.DGraspTask``) names
 TorchRL's ``GymEnv`` does) and ``GymWrapper`` wraps it: ``GymEnv`` would take kwargs such as
 ``frame_skip`` as its own and repeat each action instead. A multi-agent task config makes its
 PettingZoo env with ``parallel_env()`` (``make_parallel_env``: its agents in one TorchRL group, the
-env's ``state()`` as "state"). Each collector worker holds a ``SerialEnv`` of ``envs_per_worker``
-copies; a ``RewardSum`` transform adds the running episode return (``episode_reward``) for logging,
-an ``InitTracker`` (on request) the ``is_init`` flag of each episode's first step (what resets
-TorchRL's Ornstein-Uhlenbeck noise).
+env's ``state()`` as "state"). Each collector worker holds ``envs_per_worker`` copies: a single-agent
+task's in one Gymnasium ``SyncVectorEnv`` behind one ``GymWrapper`` (``make_vector_env``: TorchRL
+converts one batch per step instead of one env at a time, 1.3x the frames/s of a ``SerialEnv`` of 24
+wrapped envs), a multi-agent task's in a ``SerialEnv`` (``serial_env``); a ``RewardSum`` transform
+adds the running episode return (``episode_reward``) for logging, an ``InitTracker`` (on request) the
+``is_init`` flag of each episode's first step (what resets TorchRL's Ornstein-Uhlenbeck noise).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import warnings
 from typing import Callable
 
 import gymnasium
+import numpy as np
 import torch
 from torchrl.data import Composite, Unbounded
 from torchrl.envs import Compose, EnvBase, GymWrapper, InitTracker, RewardSum, SerialEnv, StepCounter, TransformedEnv
@@ -41,20 +44,41 @@ def make_env(cfg, index: int | None = None, info_keys: tuple[str, ...] = ()) -> 
 
 class ScalarInfoReader(BaseInfoDictReader):
     """TorchRL info reader: the scalar ``info[key]`` (Python or numpy number or bool) of each of
-    ``keys`` as a float32 entry of the step (TorchRL's default reader needs numpy values)."""
+    ``keys`` as a float32 entry of the step; ``batch``: the env's batch shape, for a vector env's
+    info (each value an array of that shape; TorchRL's default reader needs numpy values)."""
 
-    def __init__(self, keys: tuple[str, ...]):
+    def __init__(self, keys: tuple[str, ...], batch: tuple[int, ...] = ()):
         self.keys = tuple(keys)
-        self._spec = Composite({key: Unbounded((), dtype=torch.float32) for key in self.keys}, shape=[])
+        self._spec = Composite({key: Unbounded(batch, dtype=torch.float32) for key in self.keys}, shape=batch)
 
     def __call__(self, info_dict: dict, tensordict):
         for key in self.keys:
-            tensordict.set(key, torch.tensor(float(info_dict[key]), dtype=torch.float32))
+            tensordict.set(key, torch.as_tensor(np.asarray(info_dict[key], dtype=np.float32)))
         return tensordict
 
     @property
     def info_spec(self) -> Composite:
         return self._spec
+
+
+def make_vector_env(cfg, num_envs: int, first: int = 0, info_keys: tuple[str, ...] = ()) -> EnvBase:
+    """The run's envs ``first`` ... ``first + num_envs - 1`` of the task config ``cfg`` (env i made
+    as :func:`make_env` makes it, ``cfg.env_kwargs(i)``) in one Gymnasium ``SyncVectorEnv`` behind
+    one ``GymWrapper``, batch size (num_envs,). Autoreset is off (``AutoresetMode.DISABLED``): TorchRL
+    resets the finished envs by mask, as it does a ``SerialEnv``'s. Seeding with s seeds env i with
+    s + i."""
+    makers = [functools.partial(gymnasium.make, cfg.env_id(), disable_env_checker=True, **cfg.env_kwargs(first + i))
+              for i in range(num_envs)]
+    vector = gymnasium.vector.SyncVectorEnv(makers, autoreset_mode=gymnasium.vector.AutoresetMode.DISABLED)
+    env = GymWrapper(vector)
+    if info_keys:
+        env.set_info_dict_reader(ScalarInfoReader(info_keys, (num_envs,)))
+    return TransformedEnv(env, StepCounter())
+
+
+def serial_env(make: Callable[..., EnvBase], cfg, num_envs: int, first: int = 0) -> EnvBase:
+    """A ``SerialEnv`` of ``make(cfg, first + i)`` for i < ``num_envs`` (one TorchRL env each)."""
+    return SerialEnv(num_envs, [functools.partial(make, cfg, first + i) for i in range(num_envs)])
 
 
 def make_parallel_env(cfg, index: int | None = None, info_keys: tuple[str, ...] | None = None) -> EnvBase:
@@ -107,12 +131,12 @@ class _PettingZooWrapper(PettingZooWrapper):
 
 
 def make_batched_env(cfg, num_envs: int, first: int = 0, init_tracker: bool = False,
-                     make: Callable[..., EnvBase] = make_env, reward_key: str | tuple = "reward") -> EnvBase:
-    """``num_envs`` envs (each ``make(cfg, index)``) stepped in one process, the run's envs ``first``
-    ... ``first + num_envs - 1``, with the episode return of ``reward_key`` tracked beside it (and
-    ``is_init`` with ``init_tracker``)."""
-    makers = [functools.partial(make, cfg, first + i) for i in range(num_envs)]
+                     make: Callable[..., EnvBase] = make_vector_env, reward_key: str | tuple = "reward") -> EnvBase:
+    """The run's envs ``first`` ... ``first + num_envs - 1`` stepped in one process, ``make(cfg,
+    num_envs, first)`` (:func:`make_vector_env`, or a ``functools.partial`` of :func:`serial_env`),
+    with the episode return of ``reward_key`` tracked beside it (and ``is_init`` with ``init_tracker``)."""
     episode = (*reward_key[:-1], "episode_reward") if isinstance(reward_key, tuple) else "episode_reward"
     returns = RewardSum(in_keys=[reward_key], out_keys=[episode])
     transform = Compose(returns, InitTracker()) if init_tracker else returns
-    return TransformedEnv(SerialEnv(num_envs, makers), transform)
+    env = make(cfg, num_envs, first)
+    return env.append_transform(transform) if isinstance(env, TransformedEnv) else TransformedEnv(env, transform)

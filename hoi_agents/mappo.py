@@ -32,7 +32,7 @@ from tensordict import TensorDict
 from hoi_agents import checkpoint
 from hoi_agents.artigrasp_config import STAGE_HANDS, ArtiGraspRun
 from hoi_agents.config import differences, from_dict
-from hoi_agents.envs import GROUP, make_env, make_parallel_env
+from hoi_agents.envs import GROUP, make_parallel_env, make_vector_env, serial_env
 from hoi_agents.models import OBS, OBS_NORM, copy_into_agent, make_agent, make_group_agent
 from hoi_agents.ppo import PPOTrainer, episode_stats
 from hoi_agents.run_folder import CHECKPOINT
@@ -110,8 +110,9 @@ class MAPPOTrainer(PPOTrainer):
 
     def _env_source(self):
         if self.cfg.stage == 3:
-            return self.cfg.env, functools.partial(make_parallel_env, info_keys=INFO_KEYS), (GROUP, OBS), (GROUP, "reward")
-        return self.cfg.env.hand_env(self.cfg.stage), functools.partial(make_env, info_keys=INFO_KEYS), OBS, "reward"
+            return (self.cfg.env, functools.partial(serial_env, functools.partial(make_parallel_env, info_keys=INFO_KEYS)),
+                    (GROUP, OBS), (GROUP, "reward"))
+        return self.cfg.env.hand_env(self.cfg.stage), functools.partial(make_vector_env, info_keys=INFO_KEYS), OBS, "reward"
 
     def _make_agent(self):
         if self.cfg.stage == 3:
