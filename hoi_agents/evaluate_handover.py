@@ -8,6 +8,12 @@ td3bc`` checkpoint (or a policy file exported from one): its actor
 (:class:`hoi_agents.handover_policy.ActorPolicy`), whose grasp decision is ``--grasp``'s: the
 expert's, or a grasp predictor's (``hoi train handover --algo grasp-predictor``: its run folder or
 checkpoint).
+
+Robustness (the thesis' study of noisy observations): ``--depth-noise`` scales the simulated Kinect
+depth noise of the clouds, ``--mislabel-parts K ...`` relabels K of the hand's 6 parts (palm and
+fingers, drawn per episode) as object in the segmentation, one row per K (``0 1 2 3 4 5 6``: the
+thesis' 0/6 ... 6/6). The expert plans from the simulator's state, not the clouds: only a learned
+actor's rows change.
 """
 
 from __future__ import annotations
@@ -17,7 +23,8 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from hoi_gym.envs.handover import SETTINGS
+from hoi_gym import checks
+from hoi_gym.envs.handover import N_HAND_PARTS, SETTINGS
 from hoi_gym.experts import ExpertConfig, HandoverExpert
 from hoi_gym.handover_benchmark import benchmark, write_report
 from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
@@ -43,6 +50,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenes", nargs="+", type=int, default=None,
                         help="only these scenes (indices into the subset; default: all)")
     parser.add_argument("--limit", type=int, default=None, help="only the first N scenes (default: all)")
+    parser.add_argument("--depth-noise", type=float, default=0.0,
+                        help="scale of the simulated Kinect depth noise on the clouds (0: none, the default; 1: the "
+                             "sensor's)")
+    parser.add_argument("--mislabel-parts", type=int, nargs="+", default=[0],
+                        help=f"hand parts (of {N_HAND_PARTS}: palm and fingers, drawn per episode) labelled as object "
+                             "in the clouds; several values give a row each (default: 0)")
     parser.add_argument("--out", default=None,
                         help="output stem: <out>.json and <out>.md (default: out/handover_<policy>_<split>_<subset>)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -53,11 +66,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
     """Every input check before the first episode: the policy (a name, or a checkpoint that loads, with
-    its ``--grasp`` decision),
-    ``--scenes``, ``--limit`` and ``--out`` (writable); returns the policy factory, its label in the
-    table, the benchmark's env kwargs and the out stem."""
+    its ``--grasp`` decision), ``--scenes``, ``--limit``, ``--depth-noise``, ``--mislabel-parts`` and
+    ``--out`` (writable); returns the policy factory, its label in the table, the benchmark's env
+    kwargs and the out stem."""
     if args.limit is not None and args.limit < 1:
         raise ValueError(f"--limit must be positive, got {args.limit}")
+    checks.check_non_negative("--depth-noise", args.depth_noise)
+    bad = [k for k in args.mislabel_parts if not 0 <= k <= N_HAND_PARTS]
+    if bad:
+        raise ValueError(f"--mislabel-parts {bad}: each must be in [0, {N_HAND_PARTS}] (palm and five fingers)")
     if args.policy in POLICIES:
         if args.grasp != "expert":
             raise ValueError(f"--grasp {args.grasp}: the grasp decision of a TD3 + BC checkpoint; --policy "
@@ -77,7 +94,7 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
         torch.set_num_threads(args.torch_threads)
         policy = load_actor_policy(None if bundled else args.policy, grasp=args.grasp)
         make, label = (lambda: policy), policy.name
-    env_kwargs = {}
+    env_kwargs = {"depth_noise": args.depth_noise}
     if args.scenes is not None:
         every = load_handover_set("ycb", args.split, args.subset)
         bad = [i for i in args.scenes if not 0 <= i < len(every)]
@@ -95,12 +112,16 @@ def run_args(args: argparse.Namespace, prepared: tuple[Callable, str, dict, Path
     make, name, env_kwargs, out = prepared
     start = time.perf_counter()
     rows, episodes = {}, {}
+    noise = f", depth noise {args.depth_noise:g}" if args.depth_noise else ""
     for setting in args.setting:
-        label = f"{name}, {setting}, {args.split} {args.subset}"
-        rows[label], episodes[label] = benchmark(make(), setting, args.split, args.subset, args.limit,
-                                                 show_progress=not args.quiet, **env_kwargs)
+        for parts in args.mislabel_parts:
+            mislabelled = f", {parts}/{N_HAND_PARTS} hand parts mislabelled" if args.mislabel_parts != [0] else ""
+            label = f"{name}, {setting}, {args.split} {args.subset}{noise}{mislabelled}"
+            rows[label], episodes[label] = benchmark(make(), setting, args.split, args.subset, args.limit,
+                                                     show_progress=not args.quiet, mislabel_parts=parts, **env_kwargs)
     meta = {"policy": args.policy, "split": args.split, "subset": args.subset, "scenes": args.scenes,
-            "limit": args.limit, "wall_clock_s": round(time.perf_counter() - start, 1)}
+            "limit": args.limit, "depth_noise": args.depth_noise, "mislabel_parts": args.mislabel_parts,
+            "wall_clock_s": round(time.perf_counter() - start, 1)}
     write_report(rows, episodes, out, meta)
     print(Path(f"{out}.md").read_text())
     print(f"wrote {out}.json and {out}.md")

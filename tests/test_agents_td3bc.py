@@ -24,6 +24,7 @@ from hoi_agents.handover_stage2 import Stage2Collector
 from hoi_agents.td3bc import TD3BCTrainer
 from hoi_agents.td3bc_loss import (EXPERT_ACTION, EXPERT_GOAL, EXPERT_MASK, GOAL_MASK, GRIPPER_POINTS, TD3BCLearner,
                                    control_points, pose_control_points)
+from hoi_gym import handover_benchmark
 from hoi_gym.experts import HandoverExpert
 from hoi_gym.robot.ik import action_to_delta
 from hoi_gym.robot.layout import HOME_JOINTS
@@ -172,13 +173,23 @@ def test_cli_trains_resumes_keeps_the_checkpoint_on_ctrl_c_plots_and_evaluates(t
     assert "trained to iteration 3" in capsys.readouterr().out
     cli.main(["plot", str(run)])
     assert (run / "curves.png").stat().st_size > 10_000
-    out = tmp_path / "table"
+    out, made = tmp_path / "table", []
+
+    class Recording(handover_benchmark.HandoverEnv):  # what the benchmark's envs are made with
+        def __init__(self, **kwargs):
+            made.append((kwargs["depth_noise"], kwargs["mislabel_parts"]))
+            super().__init__(**kwargs)
+    monkeypatch.setattr(handover_benchmark, "HandoverEnv", Recording)
     cli.main(["eval", "handover", "--policy", str(run / "checkpoint.pt"), "--scenes", "2", "--out", str(out),
-              "--quiet"])
+              "--quiet", "--depth-noise", "1", "--mislabel-parts", "0", "6"])  # the robustness study's rows
     result = json.loads(out.with_suffix(".json").read_text())
-    (label,) = result["results"]
-    assert label.startswith("td3bc stage 1 (expert grasp), iteration 3, sequential")
-    assert result["results"][label]["n"] == 1 and result["meta"]["scenes"] == [2]
+    clean, mislabelled = result["results"]
+    assert clean.startswith("td3bc stage 1 (expert grasp), iteration 3, sequential")
+    assert clean.endswith("s0 test, depth noise 1, 0/6 hand parts mislabelled")
+    assert mislabelled.endswith("s0 test, depth noise 1, 6/6 hand parts mislabelled")
+    assert result["results"][clean]["n"] == 1 and result["meta"]["scenes"] == [2]
+    assert (result["meta"]["depth_noise"], result["meta"]["mislabel_parts"]) == (1.0, [0, 6])
+    assert made == [(1.0, 0), (1.0, 6)]
 
 
 def test_presets_and_bad_flags():

@@ -255,6 +255,9 @@ def test_eval_handover_checks_its_inputs_before_any_episode(tmp_path):
     assert "--torch-threads must be positive, got 0" in error(
         ["eval", "handover", "--policy", str(tmp_path / "not.pt"), "--torch-threads", "0"])
     assert "--scenes [40]: the s0 test subset has scenes 0-33" in error(["eval", "handover", "--scenes", "2", "40"])
+    assert "--mislabel-parts [7, -1]: each must be in [0, 6]" in error(
+        ["eval", "handover", "--mislabel-parts", "0", "7", "-1"])
+    assert "--depth-noise must be >= 0, got -0.5" in error(["eval", "handover", "--depth-noise", "-0.5"])
     assert "--algo ppo does not train handover; its algorithms: td3bc" in error(
         ["train", "handover", "--algo", "ppo", "--run-dir", str(tmp_path)])
     assert "--preset sets a new run's defaults" in error(
