@@ -32,7 +32,8 @@ def iteration_seed(seed: int, iteration: int) -> int:
     return (seed * 1_000_003 + iteration * 7_919) % 2**31
 
 
-def probe_env(env_cfg, make: Callable[..., EnvBase] = make_vector_env, obs_key: str | tuple = OBS) -> tuple[int, object]:
+def probe_env(env_cfg, make: Callable[..., EnvBase] = make_vector_env,
+              obs_key: str | tuple = OBS) -> tuple[int, object]:
     """(observation size, action spec of one env) of a batch of one, ``make(env_cfg, 1)``, of the task
     config ``env_cfg``, made and reset in this process (bad env settings fail here, before any worker
     starts)."""

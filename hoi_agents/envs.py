@@ -8,7 +8,7 @@ TorchRL's ``GymEnv`` does) and ``GymWrapper`` wraps it: ``GymEnv`` would take kw
 PettingZoo env with ``parallel_env()`` (``make_parallel_env``: its agents in one TorchRL group, the
 env's ``state()`` as "state"). Each collector worker holds ``envs_per_worker`` copies: a single-agent
 task's in one Gymnasium ``SyncVectorEnv`` behind one ``GymWrapper`` (``make_vector_env``: TorchRL
-converts one batch per step instead of one env at a time, 1.3x the frames/s of a ``SerialEnv`` of 24
+converts one batch per step instead of one env at a time: 1.2x the training frames/s of a ``SerialEnv`` of 24
 wrapped envs), a multi-agent task's in a ``SerialEnv`` (``serial_env``); a ``RewardSum`` transform
 adds the running episode return (``episode_reward``) for logging, an ``InitTracker`` (on request) the
 ``is_init`` flag of each episode's first step (what resets TorchRL's Ornstein-Uhlenbeck noise).

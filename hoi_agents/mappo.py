@@ -110,9 +110,10 @@ class MAPPOTrainer(PPOTrainer):
 
     def _env_source(self):
         if self.cfg.stage == 3:
-            return (self.cfg.env, functools.partial(serial_env, functools.partial(make_parallel_env, info_keys=INFO_KEYS)),
-                    (GROUP, OBS), (GROUP, "reward"))
-        return self.cfg.env.hand_env(self.cfg.stage), functools.partial(make_vector_env, info_keys=INFO_KEYS), OBS, "reward"
+            hands = functools.partial(serial_env, functools.partial(make_parallel_env, info_keys=INFO_KEYS))
+            return self.cfg.env, hands, (GROUP, OBS), (GROUP, "reward")
+        hand = functools.partial(make_vector_env, info_keys=INFO_KEYS)
+        return self.cfg.env.hand_env(self.cfg.stage), hand, OBS, "reward"
 
     def _make_agent(self):
         if self.cfg.stage == 3:
