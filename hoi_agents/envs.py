@@ -32,11 +32,17 @@ from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 GROUP = "hands"  # the TorchRL group of a multi-agent task's agents (keys ("hands", "observation"), ...)
 
 
+def gym_env(cfg, index: int | None = None) -> gymnasium.Env:
+    """The Gymnasium env ``index`` of the task config ``cfg`` (``cfg.env_kwargs(index)``), without
+    the env checker."""
+    return gymnasium.make(cfg.env_id(), disable_env_checker=True, **cfg.env_kwargs(index))
+
+
 def make_env(cfg, index: int | None = None, info_keys: tuple[str, ...] = ()) -> EnvBase:
     """One TorchRL env of the task config ``cfg`` (float32 observation and action, reward,
     done/terminated/truncated); ``index``: its place among the run's envs (``cfg.env_kwargs``);
     ``info_keys``: scalar entries of the env's ``info`` copied into each step as float32."""
-    env = GymWrapper(gymnasium.make(cfg.env_id(), disable_env_checker=True, **cfg.env_kwargs(index)))
+    env = GymWrapper(gym_env(cfg, index))
     if info_keys:
         env.set_info_dict_reader(ScalarInfoReader(info_keys))
     return TransformedEnv(env, StepCounter())
@@ -62,13 +68,12 @@ class ScalarInfoReader(BaseInfoDictReader):
 
 
 def make_vector_env(cfg, num_envs: int, first: int = 0, info_keys: tuple[str, ...] = ()) -> EnvBase:
-    """The run's envs ``first`` ... ``first + num_envs - 1`` of the task config ``cfg`` (env i made
-    as :func:`make_env` makes it, ``cfg.env_kwargs(i)``) in one Gymnasium ``SyncVectorEnv`` behind
+    """The run's envs ``first`` ... ``first + num_envs - 1`` of the task config ``cfg`` (env i
+    :func:`gym_env` ``(cfg, i)``) in one Gymnasium ``SyncVectorEnv`` behind
     one ``GymWrapper``, batch size (num_envs,). Autoreset is off (``AutoresetMode.DISABLED``): TorchRL
     resets the finished envs by mask, as it does a ``SerialEnv``'s. Seeding with s seeds env i with
     s + i."""
-    makers = [functools.partial(gymnasium.make, cfg.env_id(), disable_env_checker=True, **cfg.env_kwargs(first + i))
-              for i in range(num_envs)]
+    makers = [functools.partial(gym_env, cfg, first + i) for i in range(num_envs)]
     vector = gymnasium.vector.SyncVectorEnv(makers, autoreset_mode=gymnasium.vector.AutoresetMode.DISABLED)
     env = GymWrapper(vector)
     if info_keys:

@@ -116,7 +116,9 @@ def collect_round(cfg: BCConfig, folder: Path, round_: int, actor_state: dict | 
 
 
 def _read(path: Path) -> dict:
-    return torch.load(path, map_location="cpu", weights_only=True)
+    """A chunk file, its tensors memory-mapped (counting a chunk's episodes reads no frames; loading a
+    round holds the chunks in the page cache, not beside their concatenation)."""
+    return torch.load(path, map_location="cpu", weights_only=True, mmap=True)
 
 
 def _complete(path: Path, n: int) -> bool:
