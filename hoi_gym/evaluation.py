@@ -211,6 +211,7 @@ def summarize(episodes: Sequence[dict]) -> dict:
 GRASP_COLUMNS = (("Success", lambda r: f"{r['success']:.2f}"),
                  ("SimDist [mm/s]", lambda r: f"{r['sim_dist_mean']:.1f} ± {r['sim_dist_std']:.1f}"),
                  ("Interp. [cm³]", lambda r: f"{r['interpenetration_cm3']:.2f}"))
+CONTACT_COLUMN = ("Contact ratio", lambda r: f"{r['contact_ratio']:.2f}")
 MOTION_COLUMNS = (("Success", lambda r: f"{r['success']:.2f}"), ("MPE [m]", lambda r: f"{r['mpe']:.3f}"),
                   ("Geod. [rad]", lambda r: f"{r['geodesic']:.3f}"))
 
@@ -226,9 +227,9 @@ def _table(rows: dict[str, dict[str, dict]], columns) -> str:
     return "\n".join(lines) + "\n"
 
 
-def markdown_table(rows: dict[str, dict[str, dict]]) -> str:
-    """A thesis-style table: one row per method, Success / SimDist / Interp. per split."""
-    return _table(rows, GRASP_COLUMNS)
+def markdown_table(rows: dict[str, dict[str, dict]], columns=GRASP_COLUMNS) -> str:
+    """A thesis-style table: one row per method, Success / SimDist / Interp. (``columns``) per split."""
+    return _table(rows, columns)
 
 
 def markdown_motion_table(rows: dict[str, dict[str, dict]]) -> str:
@@ -237,10 +238,11 @@ def markdown_motion_table(rows: dict[str, dict[str, dict]]) -> str:
 
 
 def write_results(rows: dict[str, dict[str, dict]], out: Path, meta: dict,
-                  motion: dict[str, dict[str, dict]] | None = None) -> None:
-    """``out``.json (summaries and ``meta``) and ``out``.md (the grasp table, then the motion table)."""
+                  motion: dict[str, dict[str, dict]] | None = None, columns=GRASP_COLUMNS) -> None:
+    """``out``.json (summaries and ``meta``) and ``out``.md (the grasp table with ``columns``, then the
+    motion table)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {"meta": meta, "results": rows, **({"motion": motion} if motion else {})}
     out.with_suffix(".json").write_text(json.dumps(payload, indent=2))
-    text = markdown_table(rows) + (f"\nMotion synthesis to random goals:\n\n{markdown_motion_table(motion)}" if motion else "")
+    text = markdown_table(rows, columns) + (f"\nMotion synthesis to random goals:\n\n{markdown_motion_table(motion)}" if motion else "")
     out.with_suffix(".md").write_text(text)

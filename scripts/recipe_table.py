@@ -6,13 +6,18 @@ non-learned baselines, through the evaluation protocol.
 
 Each run's checkpoint is evaluated (the policy's mean action, ``hoi_gym.evaluation.evaluate``) on
 every train and test reference of its task; Label+PD and the scripted approach+close controller run
-on the references of the first run (all runs must share them: the same side, objects and reference
-file). ``--untrained NAME``: also the row of that run's policy as initialised (iteration 0, the
-run's seed: what the recipe gives before it learns). ``--seeds K``: every reference K times, repeat r of
-reference i seeded r · (number of references) + i (``evaluate`` on the list repeated), so the rows resolve differences K times finer (a grasp's
-outcome is close to a coin flip over reset noise: results/NOTES.md). Per row: success, SimDist, interpenetration, contact ratio (``markdown_table``), plus the run's
-frames and training hours (collection + update wall-clock from its progress.csv) in the JSON's meta
-and the Markdown's footer. Writes <out>.json and <out>.md.
+once per reference set among the runs (runs on the same side, objects and reference file share
+them). Runs on different reference sets make a per-object table (issue 13, item 4), every row named
+"<object>: <method>", e.g. ``--runs "SPEC PPO=runs/mustard" "SPEC PPO=runs/wood"`` (a name repeats only
+across reference sets).
+
+``--untrained NAME``: also the row of that run's policy as initialised (iteration 0, the run's seed:
+what the recipe gives before it learns). ``--seeds K``: every reference K times, repeat r of
+reference i seeded r · (number of references) + i (``evaluate`` on the list repeated), so the rows
+resolve differences K times finer (a grasp's outcome is close to a coin flip over reset noise:
+results/NOTES.md). Per row and split: success, SimDist, interpenetration, contact ratio; the runs'
+frames and training hours (collection + update wall-clock from progress.csv) in the JSON's meta and
+the Markdown's footer. Writes <out>.json and <out>.md.
 """
 
 from __future__ import annotations
@@ -27,7 +32,8 @@ from pathlib import Path
 from hoi_agents import checkpoint, registry
 from hoi_agents.policy import TrainedPolicy, load_policy
 from hoi_agents.run_folder import CHECKPOINT
-from hoi_gym.evaluation import ApproachClosePolicy, evaluate, summarize, write_results, zero_policy
+from hoi_gym.evaluation import (CONTACT_COLUMN, GRASP_COLUMNS, ApproachClosePolicy, evaluate, summarize,
+                                write_results, zero_policy)
 
 SPLITS = ("train", "test")
 
@@ -49,6 +55,19 @@ def untrained_policy(run_dir: Path) -> TrainedPolicy:
             return TrainedPolicy(trainer.state_dict())
 
 
+def reference_label(env) -> str:
+    """A reference set's name in the table: its objects (without the collection) or its file."""
+    if env.reference_file:
+        return Path(env.reference_file).stem
+    return ", ".join(o.split("/")[-1] for o in env.objects) or f"all {env.collection} objects"
+
+
+def split_rows(policy, refs: dict, seeds: int, workers: int, name: str, **kwargs) -> dict:
+    """``policy``'s summary on every reference of each split, each ``seeds`` times."""
+    return {split: summarize(evaluate(policy, refs[split] * seeds, desc=f"{name} {split}", workers=workers, **kwargs))
+            for split in SPLITS}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", nargs="+", required=True, help="NAME=RUN_DIR: a row name and its run folder")
@@ -59,49 +78,52 @@ def main() -> None:
     args = parser.parse_args()
     if args.seeds < 1:
         raise SystemExit(f"error: --seeds must be positive, got {args.seeds}")
-    runs = {}
+    runs = []  # (row name, run folder)
     for spec in args.runs:
         name, sep, folder = spec.partition("=")
         if not sep or not (Path(folder) / CHECKPOINT).is_file():
             raise SystemExit(f"error: --runs {spec!r}: expected NAME=RUN_DIR with a {CHECKPOINT} in it")
-        runs[name] = Path(folder)
-    unknown = sorted(set(args.untrained) - set(runs))
+        runs.append((name, Path(folder)))
+    unknown = sorted(set(args.untrained) - {name for name, _ in runs})
     if unknown:
-        raise SystemExit(f"error: --untrained {unknown}: not among the --runs names {sorted(runs)}")
+        raise SystemExit(f"error: --untrained {unknown}: not among the --runs names {sorted(n for n, _ in runs)}")
     start = time.perf_counter()
-    policies = {name: load_policy(folder / CHECKPOINT) for name, folder in runs.items()}
-    policies.update({f"{name}, untrained": untrained_policy(runs[name]) for name in args.untrained})
-    first = next(iter(policies.values()))
-    refs = {split: first.config.env.references(split) for split in SPLITS}
-    for name, policy in policies.items():
-        theirs = {split: [r.qpos.tobytes() for r in policy.config.env.references(split)] for split in SPLITS}
-        if theirs != {split: [r.qpos.tobytes() for r in refs[split]] for split in SPLITS}:
-            raise SystemExit(f"error: run {name!r} was trained on other references than {next(iter(runs))!r}")
-    rows, costs = {}, {}
-    for name, policy in policies.items():
-        rows[name] = {split: summarize(evaluate(policy, refs[split] * args.seeds, desc=f"{name} {split}",
-                                                      workers=args.workers, **policy.env_kwargs)) for split in SPLITS}
-        costs[name] = training_cost(runs[name]) if name in runs else {"iterations": 0, "frames": 0, "hours": 0.0}
-        print(name, costs[name], {s: rows[name][s]["success"] for s in SPLITS})
-    rows["Label+PD"] = {split: summarize(evaluate(zero_policy, refs[split] * args.seeds, from_label=True,
-                                                        desc=f"Label+PD {split}", workers=args.workers))
-                        for split in SPLITS}
-    rows["Scripted approach+close"] = {split: summarize(evaluate(ApproachClosePolicy(), refs[split] * args.seeds,
-                                                                       desc=f"scripted {split}", workers=args.workers))
-                                       for split in SPLITS}
-    env = first.config.env
-    meta = {"runs": {name: str(folder) for name, folder in runs.items()}, "training": costs, "side": env.side,
-            "objects": list(env.objects), "reference_file": env.reference_file,
-            "references": {split: len(refs[split]) for split in SPLITS}, "seeds": args.seeds,
-            "wall_clock_s": round(time.perf_counter() - start, 1),
+    groups = {}  # reference set (the qpos bytes of every split) -> its label, references and rows' policies + runs
+    for name, folder in runs:
+        policy = load_policy(folder / CHECKPOINT)
+        refs = {split: policy.config.env.references(split) for split in SPLITS}
+        key = tuple(tuple(r.qpos.tobytes() for r in refs[split]) for split in SPLITS)
+        label, _, members = groups.setdefault(key, (reference_label(policy.config.env), refs, {}))
+        if name in members:
+            raise SystemExit(f"error: --runs: two runs named {name!r} on the references of {label}")
+        members[name] = (policy, folder)
+        if name in args.untrained:
+            members[f"{name}, untrained"] = (untrained_policy(folder), None)
+    prefix = (lambda label, name: f"{label}: {name}") if len(groups) > 1 else (lambda label, name: name)
+    rows, costs, sets = {}, {}, {}
+    for label, refs, members in groups.values():
+        for name, (policy, folder) in members.items():
+            row = prefix(label, name)
+            rows[row] = split_rows(policy, refs, args.seeds, args.workers, name, **policy.env_kwargs)
+            costs[row] = training_cost(folder) if folder else {"iterations": 0, "frames": 0, "hours": 0.0}
+            print(row, costs[row], {s: rows[row][s]["success"] for s in SPLITS})
+        rows[prefix(label, "Label+PD")] = split_rows(zero_policy, refs, args.seeds, args.workers, "Label+PD",
+                                                     from_label=True)
+        rows[prefix(label, "Scripted approach+close")] = split_rows(ApproachClosePolicy(), refs, args.seeds,
+                                                                    args.workers, "scripted")
+        env = next(iter(members.values()))[0].config.env
+        sets[label] = {"side": env.side, "objects": list(env.objects), "reference_file": env.reference_file,
+                       "references": {split: len(refs[split]) for split in SPLITS}}
+    meta = {"runs": [[name, str(folder)] for name, folder in runs], "training": costs, "reference_sets": sets,
+            "seeds": args.seeds, "wall_clock_s": round(time.perf_counter() - start, 1),
             "command": shlex.join(["python", "scripts/recipe_table.py", "--runs", *args.runs,
                                    *(["--untrained", *args.untrained] if args.untrained else []),
                                    *(["--seeds", str(args.seeds)] if args.seeds > 1 else []), "--out", str(args.out)])}
-    write_results(rows, args.out, meta)
+    write_results(rows, args.out, meta, columns=GRASP_COLUMNS + (CONTACT_COLUMN,))
     footer = "\n".join(f"- {name}: {c['frames']:,} frames, {c['iterations']} iterations, {c['hours']} h"
                        for name, c in costs.items())
     md = args.out.with_suffix(".md")
-    md.write_text(md.read_text().rstrip("\n") + f"\n\nTraining:\n\n{footer}\n")
+    md.write_text(md.read_text().rstrip("\n") + f"\n\nTraining (collection + updates, one process):\n\n{footer}\n")
     print(md.read_text())
 
 

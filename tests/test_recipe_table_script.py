@@ -1,10 +1,14 @@
-"""scripts/recipe_table.py's bookkeeping: a run's training cost and its refusal of bad --runs."""
+"""scripts/recipe_table.py: a run's training cost, its refusal of bad --runs, the per-object table."""
 
 import importlib.util
+import json
 import sys
 from pathlib import Path
 
 import pytest
+
+from hoi_gym.grasps import load_reference_set, save_references
+from test_agents_cli import TINY, hoi
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "recipe_table.py"
 
@@ -35,4 +39,32 @@ def test_bad_runs_are_refused_before_any_work(script, tmp_path, monkeypatch, arg
 def test_seeds_below_one_are_refused_before_any_work(script, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", "a=b", "--seeds", "0"])
     with pytest.raises(SystemExit, match="--seeds must be positive"):
+        script.main()
+
+
+@pytest.mark.slow
+def test_runs_on_two_objects_make_a_per_object_table(script, tmp_path, monkeypatch):
+    refs = load_reference_set("ycb", "right", "all")
+    runs = []
+    for name in ("ycb/025_mug", "ycb/011_banana"):
+        file = tmp_path / f"{name.split('/')[-1]}.npz"
+        save_references(file, [r for r in refs if r.object_name == name][:2], splits=["train", "test"])
+        run = tmp_path / file.stem
+        r = hoi("train", "dgrasp", "--run-dir", str(run), "--iterations", "1", "--quiet", "--env.reference-file",
+                str(file), *TINY[2:], cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        runs.append(f"PPO={run}")
+    out = tmp_path / "table"
+    monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", *runs, "--workers", "1", "--out", str(out)])
+    script.main()
+    result = json.loads(out.with_suffix(".json").read_text())
+    assert list(result["results"]) == [f"{obj}: {row}" for obj in ("025_mug", "011_banana")
+                                       for row in ("PPO", "Label+PD", "Scripted approach+close")]
+    assert all(r[split]["episodes"] == 1 for r in result["results"].values() for split in ("train", "test"))
+    assert result["meta"]["training"]["011_banana: PPO"]["frames"] == 10
+    assert result["meta"]["reference_sets"]["025_mug"]["references"] == {"train": 1, "test": 1}
+    table = out.with_suffix(".md").read_text()
+    assert "test: Contact ratio" in table and "- 025_mug: PPO: 10 frames, 1 iterations" in table
+    monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", runs[0], runs[0], "--out", str(out)])
+    with pytest.raises(SystemExit, match="two runs named 'PPO' on the references of 025_mug"):
         script.main()
