@@ -62,6 +62,7 @@ class ArticulationReader:
         self._masses = (float(asset.top.mass), 0.0 if self.fixed_base else float(asset.base.mass))
         self._velocity = np.empty(6)
         self._views = DataViews.of(scene.data)
+        self._values, self._fields = None, ()  # state_of's last values and its views of them
 
     def state(self) -> task.ArticulationState:
         """The object now, read without checks (:meth:`ArticulationState.trusted`)."""
@@ -73,11 +74,14 @@ class ArticulationReader:
 
     def state_of(self, values: np.ndarray) -> task.ArticulationState:
         """The object's state from its values read with the hands' (:class:`~hoi_gym.envs.hand_state.HandsReader`'s
-        :data:`~hoi_gym.envs.hand_state.OBJECT_LAYOUT`, fresh): :meth:`state`'s values."""
-        at = OBJECT_LAYOUT
-        return task.ArticulationState.trusted(
-            values[at["base_pos"]], values[at["base_quat"]], values[at["base_rot"]].reshape(3, 3), values[at["base_vel"]],
-            *values[at["hinge"]].tolist(), *self._line, *self._masses)
+        :data:`~hoi_gym.envs.hand_state.OBJECT_LAYOUT`): :meth:`state`'s values, its arrays views of
+        ``values`` (made once for the reader's buffer, which every read overwrites)."""
+        if values is not self._values:
+            at = OBJECT_LAYOUT
+            self._values, self._fields = values, (values[at["base_pos"]], values[at["base_quat"]],
+                                                  values[at["base_rot"]].reshape(3, 3), values[at["base_vel"]])
+        angle, velocity = values[OBJECT_LAYOUT["hinge"]].tolist()
+        return task.ArticulationState.trusted(*self._fields, angle, velocity, *self._line, *self._masses)
 
 
 def reference_base_pose(asset: ArticulatedAsset, reference: GraspReference) -> tuple[np.ndarray, np.ndarray]:

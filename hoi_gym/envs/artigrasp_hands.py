@@ -17,7 +17,7 @@ import numpy as np
 
 from hoi_gym import metrics
 from hoi_gym.envs.artigrasp_core import ArticulationReader, ArtiGraspCore
-from hoi_gym.envs.hand_state import HandsReader
+from hoi_gym.envs.hand_state import HandsReader, as_slice
 from hoi_gym.tasks import artigrasp as task
 from hoi_gym.tasks import artigrasp_hands as hands_task
 from hoi_gym.tasks import dgrasp
@@ -64,7 +64,7 @@ class ArtiGraspHands:
             targets[i, :6] = cores[i].motion_wrist(q[i, 3:6])
         for i, hold in self._holds:
             targets[i] = hold
-        v.ctrl[self._reader.actuators] = targets
+        v.ctrl[self._actuators] = targets.reshape(-1)
 
     def after_step(self, stable: bool) -> tuple[np.ndarray, list[float], bool, list[dict]]:
         """After the physics step (``stable``: SimCore.step's result): (observations (n, 276),
@@ -108,6 +108,7 @@ class ArtiGraspHands:
         self._base_start = [c.base_start.tolist() for c in cores]
         self._lower = np.array([c.limits[:, 0] for c in cores])
         self._upper = np.array([c.limits[:, 1] for c in cores])
+        self._actuators = as_slice(self._reader.actuators.reshape(-1))  # every hand's, a slice where consecutive
         v = self._reader.views
         self._guided = [(i, c.grasp_goal.wrist_pos, v.xpos[c.part_body], v.xmat[c.part_body].reshape(3, 3))
                         for i, c in enumerate(cores) if c.guided]

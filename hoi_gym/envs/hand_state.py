@@ -111,7 +111,10 @@ class HandsReader:
     (n, ...): hand ``sides[i]`` with body ``bodies[i]`` as its object, its link forces the contacts
     with ``contact_bodies[i]`` (an id or ids); with ``articulated`` (an articulated object's index)
     that object's :data:`OBJECT_LAYOUT` values in the same read. Attributes: ``hands`` (their
-    indices), ``views``, ``joints``, ``actuators`` ((n, 51) qpos and actuator ids)."""
+    indices), ``views``, ``joints``, ``actuators`` ((n, 51) qpos and actuator ids).
+
+    Every read goes into the reader's own buffers (no per-read allocation, the state's field views
+    made once): a state read is overwritten by the next :meth:`state`."""
 
     def __init__(self, scene: Scene, sides: Sequence[str], bodies: Sequence[int],
                  contact_bodies: Sequence[int | np.ndarray], articulated: ArticulatedIndex | None = None):
@@ -123,15 +126,19 @@ class HandsReader:
         self.actuators = np.array([hand.actuators for hand in self.hands])
         frame_bodies = [(hand.palm_body, body) for hand, body in zip(self.hands, bodies)]
         velocity_bodies = np.ravel(frame_bodies).tolist() + ([] if articulated is None else [articulated.base])
-        self._velocity = np.empty((len(velocity_bodies), 6))  # mj_objectVelocity's output: each palm and object, the base
-        self._velocity_rows = tuple(zip(self._velocity, velocity_bodies))
         self._pair_links = hands_pair_links(model, self.hands, contact_bodies)
         self._n_links = N_CONTACT_LINKS * n
-        # every value read is one gather from the data's arrays and the step's velocities and impulses, laid end to end
+        # every value read is one gather from the data's arrays and the step's velocities and impulses, laid end to
+        # end in one buffer (the data's copied in, mj_objectVelocity and the impulses written in place)
         sizes = {"qpos": model.nq, "qvel": model.nv, "xpos": 3 * model.nbody, "xquat": 4 * model.nbody,
-                 "xmat": 9 * model.nbody, "site_xpos": 3 * model.nsite, "velocity": self._velocity.size,
+                 "xmat": 9 * model.nbody, "site_xpos": 3 * model.nsite, "velocity": 6 * len(velocity_bodies),
                  "impulse": self._n_links}
         at = dict(zip(sizes, np.cumsum([0, *sizes.values()]).tolist()))
+        self._sources = np.empty(at["impulse"] + self._n_links)
+        self._data_part = self._sources[:at["velocity"]]
+        velocity = self._sources[at["velocity"]:at["impulse"]].reshape(-1, 6)  # each palm and object, the base
+        self._velocity_rows = tuple(zip(velocity, velocity_bodies))
+        self._impulses = self._sources[at["impulse"]:]
         fields = []  # per hand: each field's indices into the concatenated arrays
         for i, (hand, (palm, body)) in enumerate(zip(self.hands, frame_bodies)):
             velocity = at["velocity"] + 12 * i + LINEAR_FIRST
@@ -150,20 +157,25 @@ class HandsReader:
                        at["xmat"] + 9 * base + np.arange(9), at["velocity"] + 12 * n + LINEAR_FIRST,
                        [at["qpos"] + articulated.hinge_qpos, at["qvel"] + articulated.hinge_dof]]
         self._gather = np.concatenate(gather, axis=None)
-        self._object = None if articulated is None else slice(n * READ_SIZE, None)
-        self._fields = tuple((slice(n * at.start, n * at.stop), (n, -1, 3) if name in _MATRICES else (n, -1))
-                             for name, at in READ_LAYOUT.items())  # HandsState's, in its order
+        self._values = values = np.empty(len(self._gather))
+        self._data = (self.views.qpos, self.views.qvel, self.views.xpos, self.views.xquat, self.views.xmat,
+                      self.views.site_xpos)
+        self._hands = hands_task.HandsState(*[  # HandsState's fields, in its order, each a view of ``values``
+            values[n * at.start:n * at.stop].reshape((n, -1, 3) if name in _MATRICES else (n, -1))
+            for name, at in READ_LAYOUT.items()])
+        self._object = None if articulated is None else values[n * READ_SIZE:]
 
     def state(self) -> tuple[hands_task.HandsState, np.ndarray | None]:
         """The current state, as :meth:`HandReader.state` for each hand (the same values): views
-        of one fresh array (each field contiguous), none checked; and the articulated object's
-        values (:data:`OBJECT_LAYOUT`, a view of the same array), None without one."""
-        m, d, v = self.scene.model, self.scene.data, self.views
+        of the reader's buffer (each field contiguous), none checked; and the articulated object's
+        values (:data:`OBJECT_LAYOUT`, a view of the same buffer), None without one. The same
+        objects every call, their values the current ones."""
+        m, d = self.scene.model, self.scene.data
         for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
         _, forces = link_contacts(m, d, self._pair_links, self._n_links)
         # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
-        x = np.concatenate((v.qpos, v.qvel, v.xpos, v.xquat, v.xmat, v.site_xpos, self._velocity,
-                            forces * self._timestep), axis=None).take(self._gather)
-        hands = hands_task.HandsState(*[x[at].reshape(shape) for at, shape in self._fields])
-        return hands, None if self._object is None else x[self._object]
+        np.multiply(forces, self._timestep, out=self._impulses)
+        np.concatenate(self._data, axis=None, out=self._data_part)
+        self._sources.take(self._gather, out=self._values, mode="clip")  # "clip": no buffered copy (ids in range)
+        return self._hands, self._object
