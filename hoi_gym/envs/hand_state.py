@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS
-from hoi_gym.sim import ArticulatedIndex, Scene, contact_pair_links, hands_pair_links, link_contacts
+from hoi_gym.sim import ArticulatedIndex, Scene, contact_pair_links, hands_pair_links, link_contacts, pair_link_map
 from hoi_gym.tasks import artigrasp_hands as hands_task
 from hoi_gym.tasks import dgrasp as task
 
@@ -84,7 +84,8 @@ class HandReader:
         self._frame_bodies = np.array([self.hand.palm_body, body])  # palm, object
         self._velocity = np.empty((2, 6))  # mj_objectVelocity's output for the palm and the object
         self._velocity_rows = tuple(zip(self._velocity, self._frame_bodies.tolist()))
-        self._pair_links = contact_pair_links(model, self.hand, body if contact_bodies is None else contact_bodies)
+        self._pair_links = pair_link_map(
+            contact_pair_links(model, self.hand, body if contact_bodies is None else contact_bodies))
 
     def state(self) -> task.DGraspState:
         """The current state; every array a fresh copy (``take``: numpy's cheaper path for rows),
@@ -125,8 +126,10 @@ class HandsReader:
         self.joints = np.array([hand.qpos for hand in self.hands])
         self.actuators = np.array([hand.actuators for hand in self.hands])
         frame_bodies = [(hand.palm_body, body) for hand, body in zip(self.hands, bodies)]
-        velocity_bodies = np.ravel(frame_bodies).tolist() + ([] if articulated is None else [articulated.base])
-        self._pair_links = hands_pair_links(model, self.hands, contact_bodies)
+        extra = [] if articulated is None else [articulated.base]
+        # mj_objectVelocity's bodies: each palm and object, the base, each once (a hand's object may be the base)
+        velocity_bodies = list(dict.fromkeys(np.ravel(frame_bodies).tolist() + extra))
+        self._pair_links = pair_link_map(hands_pair_links(model, self.hands, contact_bodies))
         self._n_links = N_CONTACT_LINKS * n
         # every value read is one gather from the data's arrays and the step's velocities and impulses, laid end to
         # end in one buffer (the data's copied in, mj_objectVelocity and the impulses written in place)
@@ -136,17 +139,18 @@ class HandsReader:
         at = dict(zip(sizes, np.cumsum([0, *sizes.values()]).tolist()))
         self._sources = np.empty(at["impulse"] + self._n_links)
         self._data_part = self._sources[:at["velocity"]]
-        velocity = self._sources[at["velocity"]:at["impulse"]].reshape(-1, 6)  # each palm and object, the base
+        velocity = self._sources[at["velocity"]:at["impulse"]].reshape(-1, 6)
         self._velocity_rows = tuple(zip(velocity, velocity_bodies))
+        velocity_at = {body: at["velocity"] + 6 * row + LINEAR_FIRST for row, body in enumerate(velocity_bodies)}
         self._impulses = self._sources[at["impulse"]:]
         fields = []  # per hand: each field's indices into the concatenated arrays
         for i, (hand, (palm, body)) in enumerate(zip(self.hands, frame_bodies)):
-            velocity = at["velocity"] + 12 * i + LINEAR_FIRST
             pos, quat, rot = (at[name] + size * np.array([palm, body])[:, None] + np.arange(size)
                               for name, size in (("xpos", 3), ("xquat", 4), ("xmat", 9)))
             fields.append(dict(
-                qpos=at["qpos"] + hand.qpos, wrist_vel=velocity, finger_vel=at["qvel"] + hand.dof[6:],
-                wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1], object_vel=velocity + 6,
+                qpos=at["qpos"] + hand.qpos, wrist_vel=velocity_at[palm], finger_vel=at["qvel"] + hand.dof[6:],
+                wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1],
+                object_vel=velocity_at[body],
                 link_forces=at["impulse"] + N_CONTACT_LINKS * i + np.arange(N_CONTACT_LINKS),
                 keypoints=at["site_xpos"] + 3 * hand.keypoint_sites[:, None] + np.arange(3), wrist_rot=rot[0],
                 object_rot=rot[1]))
@@ -154,7 +158,7 @@ class HandsReader:
         if articulated is not None:
             base = articulated.base
             gather += [at["xpos"] + 3 * base + np.arange(3), at["xquat"] + 4 * base + np.arange(4),
-                       at["xmat"] + 9 * base + np.arange(9), at["velocity"] + 12 * n + LINEAR_FIRST,
+                       at["xmat"] + 9 * base + np.arange(9), velocity_at[base],
                        [at["qpos"] + articulated.hinge_qpos, at["qvel"] + articulated.hinge_dof]]
         self._gather = np.concatenate(gather, axis=None)
         self._values = values = np.empty(len(self._gather))

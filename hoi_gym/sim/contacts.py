@@ -46,6 +46,14 @@ def hands_pair_links(model: mujoco.MjModel, hands: Sequence[HandIndex],
     return table
 
 
+def pair_link_map(pair_links: np.ndarray) -> dict[tuple[int, int], int]:
+    """The pairs of a :func:`contact_pair_links` (or :func:`hands_pair_links`) table that map to a
+    link, as {(g1, g2): link}: for :func:`link_contacts`' lookup per contact in Python, cheaper than
+    indexing the table for the few contacts of a step."""
+    first, second = (pair_links >= 0).nonzero()
+    return dict(zip(zip(first.tolist(), second.tolist()), pair_links[first, second].tolist()))
+
+
 def hand_contacts(model: mujoco.MjModel, data: mujoco.MjData, hand: HandIndex, body_id: int,
                   pair_links: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Contacts of the hand's links with body ``body_id`` (not one of those links).
@@ -66,21 +74,29 @@ _NO_LINKS = np.zeros(0, dtype=np.int64)
 _NO_LINKS.setflags(write=False)
 
 
-def link_contacts(model: mujoco.MjModel, data: mujoco.MjData, pair_links: np.ndarray,
+def link_contacts(model: mujoco.MjModel, data: mujoco.MjData, pair_links: np.ndarray | dict[tuple[int, int], int],
                   n_links: int = N_CONTACT_LINKS) -> tuple[np.ndarray, np.ndarray]:
     """The contact link of each of the current contacts that :func:`contact_pair_links`
-    (``pair_links``) maps to one, in contact order (k,), and the force magnitudes per link
-    (``n_links``,) [N] (several hands' tables in one, hand i's links as 16 i + link: 16 per hand)."""
-    if data.ncon == 0:
-        return _NO_LINKS, np.zeros(n_links)
-    geom = data.contact.geom  # (ncon, 2)
-    links = pair_links[geom[:, 0], geom[:, 1]]
-    where = (links >= 0).nonzero()[0]  # np.flatnonzero less its wrapper
-    if len(where) == 0:
-        return _NO_LINKS, np.zeros(n_links)
-    link = links[where]
+    (``pair_links``: the table, or its :func:`pair_link_map`) maps to one, in contact order (k,),
+    and the force magnitudes per link (``n_links``,) [N] (several hands' tables in one, hand i's
+    links as 16 i + link: 16 per hand)."""
+    if isinstance(pair_links, dict):  # a lookup per contact
+        found = [(i, pair_links[a, b]) for i, (a, b) in enumerate(data.contact.geom.tolist()) if (a, b) in pair_links]
+        if not found:
+            return _NO_LINKS, np.zeros(n_links)
+        where, link = zip(*found)
+        link = np.array(link)
+    else:
+        if data.ncon == 0:
+            return _NO_LINKS, np.zeros(n_links)
+        geom = data.contact.geom  # (ncon, 2)
+        links = pair_links[geom[:, 0], geom[:, 1]]
+        where = (links >= 0).nonzero()[0]  # np.flatnonzero less its wrapper
+        if len(where) == 0:
+            return _NO_LINKS, np.zeros(n_links)
+        link, where = links[where], where.tolist()
     wrench = np.empty((len(where), 6))
-    for row, i in zip(wrench, where.tolist()):
+    for row, i in zip(wrench, where):
         mujoco.mj_contactForce(model, data, i, row)
     # bincount sums in contact order, as a loop of forces[link] += ‖f‖ would
     return link, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=n_links)
