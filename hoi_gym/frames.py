@@ -91,19 +91,30 @@ def matrix(quat: np.ndarray) -> np.ndarray:
 
 def relative_quat(quat_a: np.ndarray, quat_b: np.ndarray) -> np.ndarray:
     """wxyz quaternion of frame b in frame a: conj(a) * b."""
-    return np.array(_relative(quat_a, quat_b))
+    return np.array(_relative(_floats(quat_a), _floats(quat_b)))
 
 
 def relative_euler_xyz(quat_a: np.ndarray, quat_b: np.ndarray) -> tuple[float, float, float]:
     """Intrinsic XYZ Euler angles of frame b in frame a, as 3 floats:
     ``euler_xyz_from_quat(relative_quat(quat_a, quat_b))``, computed on plain floats."""
+    return relative_euler_xyz_of(_floats(quat_a), _floats(quat_b))
+
+
+def relative_euler_xyz_of(quat_a: list[float], quat_b: list[float]) -> tuple[float, float, float]:
+    """:func:`relative_euler_xyz` of two wxyz quaternions given as 4 floats each (e.g. the rows of
+    an array's ``tolist()``: no conversion per quaternion)."""
     return _euler_xyz(*_relative(quat_a, quat_b))
 
 
-def _relative(quat_a: np.ndarray, quat_b: np.ndarray) -> tuple[float, float, float, float]:
-    """conj(a) * b as floats, in the term order of MuJoCo's mju_mulQuat (the same values)."""
-    a0, a1, a2, a3 = np.asarray(quat_a, dtype=np.float64).tolist()
-    b0, b1, b2, b3 = np.asarray(quat_b, dtype=np.float64).tolist()
+def _floats(quat: np.ndarray) -> list[float]:
+    return np.asarray(quat, dtype=np.float64).tolist()
+
+
+def _relative(quat_a: list[float], quat_b: list[float]) -> tuple[float, float, float, float]:
+    """conj(a) * b as floats (each quaternion 4 floats), in the term order of MuJoCo's mju_mulQuat
+    (the same values)."""
+    a0, a1, a2, a3 = quat_a
+    b0, b1, b2, b3 = quat_b
     a1, a2, a3 = -a1, -a2, -a3
     return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
             a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,

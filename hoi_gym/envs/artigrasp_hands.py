@@ -38,7 +38,7 @@ class ArtiGraspHands:
         self._weights = task.weight_values(config.reward_weights)
         self._cap, self._bound, self._episode_steps = config.impulse_cap_per_kg, config.action_bound, config.episode_steps
         self._art_info = config.articulation_info
-        self._generations: tuple[int, ...] | None = None
+        self._generations: list[int] | None = None
 
     def observe(self) -> tuple[np.ndarray, list[dict]]:
         """The episode's first observations (n, 276) float32 and ``info`` per hand (after every
@@ -67,17 +67,16 @@ class ArtiGraspHands:
         v.ctrl[self._actuators] = targets.reshape(-1)
 
     def after_step(self, stable: bool) -> tuple[np.ndarray, list[float], bool, list[dict]]:
-        """After the physics step (``stable``: SimCore.step's result): (observations (n, 276),
-        rewards, done, infos). done: any hand's episode is at its last step (``episode_steps``), or
-        the physics blew up, after which the observations are the last valid ones, the rewards 0 and
-        ``info["sim_unstable"]`` True."""
+        """After the physics step (``stable``: SimCore.step's result), with the tasks
+        :meth:`set_targets` stacked: (observations (n, 276), rewards, done, infos). done: any
+        hand's episode is at its last step (``episode_steps``), or the physics blew up, after which
+        the observations are the last valid ones, the rewards 0 and ``info["sim_unstable"]`` True."""
         cores = self.cores
         for core in cores:
             core.stepped(stable)
         if not stable:  # MuJoCo has reset the data; the next reset starts clean
             return (np.stack([core.observation for core in cores]), [0.0] * len(cores), True,
                     self._infos(None, None, None, [_NO_REWARD] * len(cores)))
-        self._current()
         (state, obj), goal = self._read(), self._goal
         errors = hands_task.goal_errors(state, goal)  # shared by the reward, Φ and info
         ratios = hands_task.contact_ratios(goal, errors)
@@ -93,7 +92,7 @@ class ArtiGraspHands:
 
     def _current(self) -> None:
         """Stack the hands' tasks again if a core's changed since the last call."""
-        generations = tuple(core.generation for core in self.cores)
+        generations = [core.generation for core in self.cores]
         if generations != self._generations:
             self._stack()
             self._generations = generations

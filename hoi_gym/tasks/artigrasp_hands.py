@@ -67,7 +67,7 @@ def goal_errors(state: HandsState, goal: HandsGoal) -> GoalErrors:
     (n, 48), touching and matched (n, 16) bool."""
     offsets = np.matmul(goal.keypoints, state.object_rot.transpose(0, 2, 1)) + state.object_pos[:, None] - state.keypoints
     wrists = [dgrasp.wrist_euler_error(euler, object_quat, wrist_quat) for euler, object_quat, wrist_quat
-              in zip(goal.wrist_euler, state.object_quat, state.wrist_quat)]
+              in zip(goal.wrist_euler, state.object_quat.tolist(), state.wrist_quat.tolist())]
     pose = np.concatenate([wrists, goal.finger_pose - state.qpos[:, 6:]], axis=1)
     touching = state.link_forces > 0.0
     return GoalErrors(offsets, pose, touching, goal.target_contacts & touching)
@@ -104,7 +104,7 @@ def features(state: HandsState, goal: HandsGoal, obj: ArticulationState, errors:
 def contact_ratios(goal: HandsGoal, errors: GoalErrors) -> list[float]:
     """Each hand's matched / target contacts (0 without target contacts): its contact reward
     (:func:`~hoi_gym.tasks.imitation.contact_reward_unchecked`)."""
-    return [matched / count if count else 0.0 for matched, count in zip(errors.matched.sum(axis=1).tolist(),
+    return [matched / count if count else 0.0 for matched, count in zip(np.add.reduce(errors.matched, axis=1).tolist(),
                                                                          goal.target_count)]
 
 

@@ -137,17 +137,17 @@ def pose_error(state: DGraspState, goal: DGraspGoal) -> np.ndarray:
     frame), intrinsic XYZ, wrapped to [-pi, pi).
     """
     error = np.empty(3 + N_FINGER_DOF)
-    error[:3] = wrist_euler_error(goal.wrist_euler.tolist(), state.object_quat, state.wrist_quat)
+    error[:3] = wrist_euler_error(goal.wrist_euler.tolist(), state.object_quat.tolist(), state.wrist_quat.tolist())
     np.subtract(goal.finger_pose, state.qpos[6:], out=error[3:])
     return error
 
 
-def wrist_euler_error(goal_euler: list[float], object_quat: np.ndarray, wrist_quat: np.ndarray) -> list[float]:
+def wrist_euler_error(goal_euler: list[float], object_quat: list[float], wrist_quat: list[float]) -> list[float]:
     """:func:`pose_error`'s wrist part, 3 floats: the target wrist's intrinsic XYZ Euler angles in
-    the object frame (``goal_euler``, 3 floats) minus the current wrist's (from the (4,) WORLD
-    quaternions), wrapped to [-pi, pi)."""
+    the object frame (``goal_euler``, 3 floats) minus the current wrist's (from the WORLD wxyz
+    quaternions, 4 floats each), wrapped to [-pi, pi)."""
     # interpretation: the reference code does not wrap this difference; wrapping removes 2*pi jumps
-    current = frames.relative_euler_xyz(object_quat, wrist_quat)
+    current = frames.relative_euler_xyz_of(object_quat, wrist_quat)
     # wrap_angle on floats, inlined: cheaper for 3
     return [(g - c + math.pi) % _TWO_PI - math.pi for g, c in zip(goal_euler, current)]
 
