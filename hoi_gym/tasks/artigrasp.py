@@ -363,7 +363,7 @@ def terms_unchecked(applies: tuple[bool, ...], position: float, pose: float, con
         max(TERM_CLIP, -abs(angle - obj.angle)), max(TERM_CLIP, -obj.angle_velocity ** 2),
         penalty(x - x0, y - y0, z - z0), penalty(*base[:3]), penalty(*base[3:]),
     )
-    return tuple(value if keep else 0.0 for value, keep in zip(values, applies))
+    return tuple([value if keep else 0.0 for value, keep in zip(values, applies)])
 
 
 _REWARD_KEYS = {name: f"reward_{name}" for name in REWARD_TERMS}

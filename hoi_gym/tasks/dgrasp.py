@@ -504,7 +504,7 @@ GOAL_RANGES = {  # SPEC motion test: |xy| <= 0.2 m, z 0.01-0.3 m above the start
 def grasp_success(achieved: np.ndarray, contact_ratio: float) -> bool:
     """The grasp phase's success: the thumb and at least half of the target links touch the
     object. achieved (16,) bool: the links touching; contact_ratio: matched / target links."""
-    return bool(np.count_nonzero(achieved[THUMB_LINKS]) and contact_ratio >= 0.5)
+    return bool(contact_ratio >= 0.5 and np.count_nonzero(achieved[THUMB_LINKS]))  # the cheap test first
 
 
 def start_pose(mode: str, reference: GraspReference, object_centre: np.ndarray, limits: np.ndarray,
