@@ -117,7 +117,8 @@ def reward_terms(state: HandsState, goal: HandsGoal, obj: ArticulationState, bas
     n = len(state.qpos)
     position = np.vecdot(np.square(errors.offsets.reshape(n, 3 * N_KEYPOINTS)), KEYPOINT_WEIGHTS).tolist()
     pose = np.vecdot(errors.pose, errors.pose).tolist()
-    cap, wrists, parts = impulse_cap_per_kg * obj.mass, state.wrist_vel.tolist(), state.object_vel.tolist()
-    return [terms_unchecked(applies, position[i], pose[i], ratios[i], np.add.reduce(state.link_forces[i, links]), cap,
+    cap, forces = impulse_cap_per_kg * obj.mass, state.link_forces
+    wrists, parts = state.wrist_vel.tolist(), state.object_vel.tolist()
+    return [terms_unchecked(applies, position[i], pose[i], ratios[i], np.add.reduce(forces[i].take(links)), cap,
                             wrists[i], parts[i], goal.angle[i], obj, base_start[i])
             if any(applies) else NO_TERMS for i, (applies, links) in enumerate(zip(goal.applies, goal.target_links))]
