@@ -164,9 +164,10 @@ class ArticulationState:
     def trusted(cls, base_pos: np.ndarray, base_quat: np.ndarray, base_rot: np.ndarray, base_vel: np.ndarray,
                 angle: float, angle_velocity: float, axis: np.ndarray, anchor: np.ndarray, top_mass: float,
                 base_mass: float) -> ArticulationState:
-        """A state of fresh float64 arrays of the shapes above and floats, kept as given: no copies,
-        no checks; ``base_rot`` (3, 3) is the rotation matrix of ``base_quat`` (MuJoCo's xmat, which
-        is mju_quat2Mat of xquat, as :func:`frames.matrix`). For the env, which reads them so every
+        """A state of float64 arrays of the shapes above and floats, kept as given: no copies, no
+        checks (arrays fresh, or buffers the caller overwrites only once done with the state);
+        ``base_rot`` (3, 3) is the rotation matrix of ``base_quat`` (MuJoCo's xmat, which is
+        mju_quat2Mat of xquat, as :func:`frames.matrix`). For the env, which reads them so every
         step; everyone else constructs it checked."""
         state = object.__new__(cls)
         state.__dict__.update(base_pos=base_pos, base_quat=base_quat, base_vel=base_vel, angle=angle,
