@@ -137,12 +137,12 @@ class HandsReader:
                  "xmat": 9 * model.nbody, "site_xpos": 3 * model.nsite, "velocity": 6 * len(velocity_bodies),
                  "impulse": self._n_links}
         at = dict(zip(sizes, np.cumsum([0, *sizes.values()]).tolist()))
-        self._sources = np.empty(at["impulse"] + self._n_links)
+        self._sources = np.zeros(at["impulse"] + self._n_links)
         self._data_part = self._sources[:at["velocity"]]
         velocity = self._sources[at["velocity"]:at["impulse"]].reshape(-1, 6)
         self._velocity_rows = tuple(zip(velocity, velocity_bodies))
         velocity_at = {body: at["velocity"] + 6 * row + LINEAR_FIRST for row, body in enumerate(velocity_bodies)}
-        self._impulses = self._sources[at["impulse"]:]
+        self._impulses, self._touching = self._sources[at["impulse"]:], False  # the impulses 0 until a contact
         fields = []  # per hand: each field's indices into the concatenated arrays
         for i, (hand, (palm, body)) in enumerate(zip(self.hands, frame_bodies)):
             pos, quat, rot = (at[name] + size * np.array([palm, body])[:, None] + np.arange(size)
@@ -177,9 +177,11 @@ class HandsReader:
         m, d = self.scene.model, self.scene.data
         for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
-        _, forces = link_contacts(m, d, self._pair_links, self._n_links)
-        # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
-        np.multiply(forces, self._timestep, out=self._impulses)
+        links, forces = link_contacts(m, d, self._pair_links, self._n_links)
+        if len(links) or self._touching:  # else the impulses are 0 already
+            # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
+            np.multiply(forces, self._timestep, out=self._impulses)
+            self._touching = len(links) > 0
         np.concatenate(self._data, axis=None, out=self._data_part)
         self._sources.take(self._gather, out=self._values, mode="clip")  # "clip": no buffered copy (ids in range)
         return self._hands, self._object
