@@ -16,7 +16,8 @@ import mujoco
 import numpy as np
 
 from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS
-from hoi_gym.sim import ArticulatedIndex, Scene, contact_pair_links, hands_pair_links, link_contacts, pair_link_map
+from hoi_gym.sim import (ArticulatedIndex, Scene, contact_links, contact_pair_links, hands_pair_links, link_contacts,
+                         link_forces, pair_link_map)
 from hoi_gym.tasks import artigrasp_hands as hands_task
 from hoi_gym.tasks import dgrasp as task
 
@@ -142,7 +143,7 @@ class HandsReader:
         velocity = self._sources[at["velocity"]:at["impulse"]].reshape(-1, 6)
         self._velocity_rows = tuple(zip(velocity, velocity_bodies))
         velocity_at = {body: at["velocity"] + 6 * row + LINEAR_FIRST for row, body in enumerate(velocity_bodies)}
-        self._impulses, self._touching = self._sources[at["impulse"]:], False  # the impulses 0 until a contact
+        self._impulses, self._touching = self._sources[at["impulse"]:], False  # 0 until a contact
         fields = []  # per hand: each field's indices into the concatenated arrays
         for i, (hand, (palm, body)) in enumerate(zip(self.hands, frame_bodies)):
             pos, quat, rot = (at[name] + size * np.array([palm, body])[:, None] + np.arange(size)
@@ -177,11 +178,12 @@ class HandsReader:
         m, d = self.scene.model, self.scene.data
         for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
-        links, forces = link_contacts(m, d, self._pair_links, self._n_links)
-        if len(links) or self._touching:  # else the impulses are 0 already
-            # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
-            np.multiply(forces, self._timestep, out=self._impulses)
-            self._touching = len(links) > 0
+        contacts, links = contact_links(d, self._pair_links)
+        if contacts:  # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
+            np.multiply(link_forces(m, d, contacts, links, self._n_links), self._timestep, out=self._impulses)
+        elif self._touching:  # else they are 0 already
+            self._impulses.fill(0.0)
+        self._touching = bool(contacts)
         np.concatenate(self._data, axis=None, out=self._data_part)
         self._sources.take(self._gather, out=self._values, mode="clip")  # "clip": no buffered copy (ids in range)
         return self._hands, self._object

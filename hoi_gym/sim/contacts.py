@@ -79,27 +79,40 @@ def link_contacts(model: mujoco.MjModel, data: mujoco.MjData, pair_links: np.nda
     """The contact link of each of the current contacts that :func:`contact_pair_links`
     (``pair_links``: the table, or its :func:`pair_link_map`) maps to one, in contact order (k,),
     and the force magnitudes per link (``n_links``,) [N] (several hands' tables in one, hand i's
-    links as 16 i + link: 16 per hand)."""
+    links as 16 i + link: 16 per hand): :func:`contact_links`, then :func:`link_forces`."""
+    contacts, links = contact_links(data, pair_links)
+    if not contacts:
+        return _NO_LINKS, np.zeros(n_links)
+    return links, link_forces(model, data, contacts, links, n_links)
+
+
+def contact_links(data: mujoco.MjData,
+                  pair_links: np.ndarray | dict[tuple[int, int], int]) -> tuple[list[int], np.ndarray]:
+    """The current contacts that ``pair_links`` (as :func:`link_contacts`) maps to a link: their
+    ids in contact order (k ints) and their links (k,)."""
     if isinstance(pair_links, dict):  # a lookup per contact
         found = [(i, pair_links[a, b]) for i, (a, b) in enumerate(data.contact.geom.tolist()) if (a, b) in pair_links]
         if not found:
-            return _NO_LINKS, np.zeros(n_links)
-        where, link = zip(*found)
-        link = np.array(link)
-    else:
-        if data.ncon == 0:
-            return _NO_LINKS, np.zeros(n_links)
-        geom = data.contact.geom  # (ncon, 2)
-        links = pair_links[geom[:, 0], geom[:, 1]]
-        where = (links >= 0).nonzero()[0]  # np.flatnonzero less its wrapper
-        if len(where) == 0:
-            return _NO_LINKS, np.zeros(n_links)
-        link, where = links[where], where.tolist()
-    wrench = np.empty((len(where), 6))
-    for row, i in zip(wrench, where):
+            return [], _NO_LINKS
+        contacts, links = zip(*found)
+        return list(contacts), np.array(links)
+    if data.ncon == 0:
+        return [], _NO_LINKS
+    geom = data.contact.geom  # (ncon, 2)
+    links = pair_links[geom[:, 0], geom[:, 1]]
+    where = (links >= 0).nonzero()[0]  # np.flatnonzero less its wrapper
+    return where.tolist(), links[where]
+
+
+def link_forces(model: mujoco.MjModel, data: mujoco.MjData, contacts: list[int], links: np.ndarray,
+                n_links: int = N_CONTACT_LINKS) -> np.ndarray:
+    """(``n_links``,) [N] the force magnitudes of the ``contacts`` (ids, k >= 1) summed per link
+    (``links`` (k,): :func:`contact_links`)."""
+    wrench = np.empty((len(contacts), 6))
+    for row, i in zip(wrench, contacts):
         mujoco.mj_contactForce(model, data, i, row)
     # bincount sums in contact order, as a loop of forces[link] += ‖f‖ would
-    return link, np.bincount(link, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=n_links)
+    return np.bincount(links, weights=np.sqrt(np.vecdot(wrench[:, :3], wrench[:, :3])), minlength=n_links)
 
 
 def hands_penetration(model: mujoco.MjModel, data: mujoco.MjData, a: HandIndex, b: HandIndex) -> float:
