@@ -16,7 +16,8 @@ import mujoco
 import numpy as np
 
 from hoi_gym.hand import HAND_DOF, N_CONTACT_LINKS, N_FINGER_DOF, N_KEYPOINTS
-from hoi_gym.sim import ArticulatedIndex, Scene, contact_pair_links, hands_pair_links, link_contacts
+from hoi_gym.sim import (ArticulatedIndex, Scene, contact_links, contact_pair_links, hands_pair_links, link_contacts,
+                         link_forces, pair_link_map)
 from hoi_gym.tasks import artigrasp_hands as hands_task
 from hoi_gym.tasks import dgrasp as task
 
@@ -84,7 +85,8 @@ class HandReader:
         self._frame_bodies = np.array([self.hand.palm_body, body])  # palm, object
         self._velocity = np.empty((2, 6))  # mj_objectVelocity's output for the palm and the object
         self._velocity_rows = tuple(zip(self._velocity, self._frame_bodies.tolist()))
-        self._pair_links = contact_pair_links(model, self.hand, body if contact_bodies is None else contact_bodies)
+        self._pair_links = pair_link_map(
+            contact_pair_links(model, self.hand, body if contact_bodies is None else contact_bodies))
 
     def state(self) -> task.DGraspState:
         """The current state; every array a fresh copy (``take``: numpy's cheaper path for rows),
@@ -111,7 +113,10 @@ class HandsReader:
     (n, ...): hand ``sides[i]`` with body ``bodies[i]`` as its object, its link forces the contacts
     with ``contact_bodies[i]`` (an id or ids); with ``articulated`` (an articulated object's index)
     that object's :data:`OBJECT_LAYOUT` values in the same read. Attributes: ``hands`` (their
-    indices), ``views``, ``joints``, ``actuators`` ((n, 51) qpos and actuator ids)."""
+    indices), ``views``, ``joints``, ``actuators`` ((n, 51) qpos and actuator ids).
+
+    Every read goes into the reader's own buffers (no per-read allocation, the state's field views
+    made once): a state read is overwritten by the next :meth:`state`."""
 
     def __init__(self, scene: Scene, sides: Sequence[str], bodies: Sequence[int],
                  contact_bodies: Sequence[int | np.ndarray], articulated: ArticulatedIndex | None = None):
@@ -122,24 +127,31 @@ class HandsReader:
         self.joints = np.array([hand.qpos for hand in self.hands])
         self.actuators = np.array([hand.actuators for hand in self.hands])
         frame_bodies = [(hand.palm_body, body) for hand, body in zip(self.hands, bodies)]
-        velocity_bodies = np.ravel(frame_bodies).tolist() + ([] if articulated is None else [articulated.base])
-        self._velocity = np.empty((len(velocity_bodies), 6))  # mj_objectVelocity's output: each palm and object, the base
-        self._velocity_rows = tuple(zip(self._velocity, velocity_bodies))
-        self._pair_links = hands_pair_links(model, self.hands, contact_bodies)
+        extra = [] if articulated is None else [articulated.base]
+        # mj_objectVelocity's bodies: each palm and object, the base, each once (a hand's object may be the base)
+        velocity_bodies = list(dict.fromkeys(np.ravel(frame_bodies).tolist() + extra))
+        self._pair_links = pair_link_map(hands_pair_links(model, self.hands, contact_bodies))
         self._n_links = N_CONTACT_LINKS * n
-        # every value read is one gather from the data's arrays and the step's velocities and impulses, laid end to end
+        # every value read is one gather from the data's arrays and the step's velocities and impulses, laid end to
+        # end in one buffer (the data's copied in, mj_objectVelocity and the impulses written in place)
         sizes = {"qpos": model.nq, "qvel": model.nv, "xpos": 3 * model.nbody, "xquat": 4 * model.nbody,
-                 "xmat": 9 * model.nbody, "site_xpos": 3 * model.nsite, "velocity": self._velocity.size,
+                 "xmat": 9 * model.nbody, "site_xpos": 3 * model.nsite, "velocity": 6 * len(velocity_bodies),
                  "impulse": self._n_links}
         at = dict(zip(sizes, np.cumsum([0, *sizes.values()]).tolist()))
+        self._sources = np.zeros(at["impulse"] + self._n_links)
+        self._data_part = self._sources[:at["velocity"]]
+        velocity = self._sources[at["velocity"]:at["impulse"]].reshape(-1, 6)
+        self._velocity_rows = tuple(zip(velocity, velocity_bodies))
+        velocity_at = {body: at["velocity"] + 6 * row + LINEAR_FIRST for row, body in enumerate(velocity_bodies)}
+        self._impulses, self._touching = self._sources[at["impulse"]:], False  # 0 until a contact
         fields = []  # per hand: each field's indices into the concatenated arrays
         for i, (hand, (palm, body)) in enumerate(zip(self.hands, frame_bodies)):
-            velocity = at["velocity"] + 12 * i + LINEAR_FIRST
             pos, quat, rot = (at[name] + size * np.array([palm, body])[:, None] + np.arange(size)
                               for name, size in (("xpos", 3), ("xquat", 4), ("xmat", 9)))
             fields.append(dict(
-                qpos=at["qpos"] + hand.qpos, wrist_vel=velocity, finger_vel=at["qvel"] + hand.dof[6:],
-                wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1], object_vel=velocity + 6,
+                qpos=at["qpos"] + hand.qpos, wrist_vel=velocity_at[palm], finger_vel=at["qvel"] + hand.dof[6:],
+                wrist_pos=pos[0], wrist_quat=quat[0], object_pos=pos[1], object_quat=quat[1],
+                object_vel=velocity_at[body],
                 link_forces=at["impulse"] + N_CONTACT_LINKS * i + np.arange(N_CONTACT_LINKS),
                 keypoints=at["site_xpos"] + 3 * hand.keypoint_sites[:, None] + np.arange(3), wrist_rot=rot[0],
                 object_rot=rot[1]))
@@ -147,23 +159,31 @@ class HandsReader:
         if articulated is not None:
             base = articulated.base
             gather += [at["xpos"] + 3 * base + np.arange(3), at["xquat"] + 4 * base + np.arange(4),
-                       at["xmat"] + 9 * base + np.arange(9), at["velocity"] + 12 * n + LINEAR_FIRST,
+                       at["xmat"] + 9 * base + np.arange(9), velocity_at[base],
                        [at["qpos"] + articulated.hinge_qpos, at["qvel"] + articulated.hinge_dof]]
         self._gather = np.concatenate(gather, axis=None)
-        self._object = None if articulated is None else slice(n * READ_SIZE, None)
-        self._fields = tuple((slice(n * at.start, n * at.stop), (n, -1, 3) if name in _MATRICES else (n, -1))
-                             for name, at in READ_LAYOUT.items())  # HandsState's, in its order
+        self._values = values = np.empty(len(self._gather))
+        self._data = (self.views.qpos, self.views.qvel, self.views.xpos, self.views.xquat, self.views.xmat,
+                      self.views.site_xpos)
+        self._hands = hands_task.HandsState(*[  # HandsState's fields, in its order, each a view of ``values``
+            values[n * at.start:n * at.stop].reshape((n, -1, 3) if name in _MATRICES else (n, -1))
+            for name, at in READ_LAYOUT.items()])
+        self._object = None if articulated is None else values[n * READ_SIZE:]
 
     def state(self) -> tuple[hands_task.HandsState, np.ndarray | None]:
         """The current state, as :meth:`HandReader.state` for each hand (the same values): views
-        of one fresh array (each field contiguous), none checked; and the articulated object's
-        values (:data:`OBJECT_LAYOUT`, a view of the same array), None without one."""
-        m, d, v = self.scene.model, self.scene.data, self.views
+        of the reader's buffer (each field contiguous), none checked; and the articulated object's
+        values (:data:`OBJECT_LAYOUT`, a view of the same buffer), None without one. The same
+        objects every call, their values the current ones."""
+        m, d = self.scene.model, self.scene.data
         for row, body in self._velocity_rows:  # world-oriented velocity at the body frame origin
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, row, 0)
-        _, forces = link_contacts(m, d, self._pair_links, self._n_links)
-        # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
-        x = np.concatenate((v.qpos, v.qvel, v.xpos, v.xquat, v.xmat, v.site_xpos, self._velocity,
-                            forces * self._timestep), axis=None).take(self._gather)
-        hands = hands_task.HandsState(*[x[at].reshape(shape) for at, shape in self._fields])
-        return hands, None if self._object is None else x[self._object]
+        contacts, links = contact_links(d, self._pair_links)
+        if contacts:  # RaiSim reports contact impulses: force x sim step, so the cap lambda m_o keeps its scale
+            np.multiply(link_forces(m, d, contacts, links, self._n_links), self._timestep, out=self._impulses)
+        elif self._touching:  # else they are 0 already
+            self._impulses.fill(0.0)
+        self._touching = bool(contacts)
+        np.concatenate(self._data, axis=None, out=self._data_part)
+        self._sources.take(self._gather, out=self._values, mode="clip")  # "clip": no buffered copy (ids in range)
+        return self._hands, self._object

@@ -164,9 +164,10 @@ class ArticulationState:
     def trusted(cls, base_pos: np.ndarray, base_quat: np.ndarray, base_rot: np.ndarray, base_vel: np.ndarray,
                 angle: float, angle_velocity: float, axis: np.ndarray, anchor: np.ndarray, top_mass: float,
                 base_mass: float) -> ArticulationState:
-        """A state of fresh float64 arrays of the shapes above and floats, kept as given: no copies,
-        no checks; ``base_rot`` (3, 3) is the rotation matrix of ``base_quat`` (MuJoCo's xmat, which
-        is mju_quat2Mat of xquat, as :func:`frames.matrix`). For the env, which reads them so every
+        """A state of float64 arrays of the shapes above and floats, kept as given: no copies, no
+        checks (arrays fresh, or buffers the caller overwrites only once done with the state);
+        ``base_rot`` (3, 3) is the rotation matrix of ``base_quat`` (MuJoCo's xmat, which is
+        mju_quat2Mat of xquat, as :func:`frames.matrix`). For the env, which reads them so every
         step; everyone else constructs it checked."""
         state = object.__new__(cls)
         state.__dict__.update(base_pos=base_pos, base_quat=base_quat, base_vel=base_vel, angle=angle,
@@ -363,7 +364,7 @@ def terms_unchecked(applies: tuple[bool, ...], position: float, pose: float, con
         max(TERM_CLIP, -abs(angle - obj.angle)), max(TERM_CLIP, -obj.angle_velocity ** 2),
         penalty(x - x0, y - y0, z - z0), penalty(*base[:3]), penalty(*base[3:]),
     )
-    return tuple(value if keep else 0.0 for value, keep in zip(values, applies))
+    return tuple([value if keep else 0.0 for value, keep in zip(values, applies)])
 
 
 _REWARD_KEYS = {name: f"reward_{name}" for name in REWARD_TERMS}
