@@ -121,6 +121,7 @@ _CHECKS = (
     ("stage", lambda c: c.stage in (1, 2, 3), "must be 1 (right hand), 2 (left hand) or 3 (both hands)"),
     *LAYOUT_CHECKS,
     *PPO_CHECKS,
+    ("ppo.demos", lambda c: c.ppo.demos == "none", "is D-Grasp's (ArtiGrasp has no demonstrations): must be none"),
     ("critic", lambda c: c.critic in ("central", "local"), "must be central or local"),
     ("critic", lambda c: c.stage == 3 or c.critic == "central", "applies to stage 3 only (one hand: its own critic)"),
     ("init_right", lambda c: c.stage == 3 or not c.init_right, "applies to stage 3 only"),

@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 OLDER_RUNS_TASK = "dgrasp"  # the task of checkpoints saved before they recorded theirs (the only one then)
@@ -17,6 +18,11 @@ OLDER_RUNS_TASK = "dgrasp"  # the task of checkpoints saved before they recorded
 def save_atomic(obj: Any, path: str | Path) -> Path:
     """``torch.save(obj)`` to ``path`` atomically (the old file stays valid until the rename)."""
     return _write_atomic(path, lambda f: torch.save(obj, f))
+
+
+def save_arrays_atomic(arrays: dict, path: str | Path) -> Path:
+    """``np.savez(arrays)`` to ``path`` atomically, as ``save_atomic``."""
+    return _write_atomic(path, lambda f: np.savez(f, **arrays))
 
 
 def write_text_atomic(text: str, path: str | Path) -> Path:

@@ -119,6 +119,9 @@ class DGraspTask(DGraspConfig):
                 raise ValueError(f"{spell(name)} is not an option of {self.env_id()}, the env this run trains on")
 
 
+DEMONSTRATIONS = ("none", "scripted")  # PPOConfig.demos' choices
+
+
 @dataclass
 class PPOConfig:
     """PPO hyper-parameters (D-Grasp reference defaults)."""
@@ -140,6 +143,12 @@ class PPOConfig:
     max_grad_norm: float = 0.5             # gradient-norm clip
     obs_clip: float = 10.0                 # observations are normalized by running stats, then clipped
     reward_scale: float = 1.0              # rewards are multiplied by this for learning (logs stay unscaled)
+    demos: str = "none"                    # 'scripted': a DAPG-style BC term toward the scripted approach+close
+                                           # controller's held episodes (not the reference); 'none': its PPO
+    demo_seeds: int = 4                    # 'scripted': episodes per train reference (reset noise), the held kept
+    bc_weight: float = 1.0                 # weight of the BC term, mean (μ(s) - a)², at iteration 0
+    bc_decay: float = 0.99                 # the weight's factor per iteration (DAPG's λ1)
+    bc_pretrain: int = 100                 # a new run's warm start: epochs of the BC term alone (DAPG's)
 
 
 @dataclass
@@ -239,6 +248,11 @@ PPO_CHECKS = (
     ("ppo.max_grad_norm", lambda c: c.ppo.max_grad_norm > 0, "must be positive"),
     ("ppo.obs_clip", lambda c: c.ppo.obs_clip > 0, "must be positive"),
     ("ppo.reward_scale", lambda c: c.ppo.reward_scale > 0, "must be positive"),
+    ("ppo.demos", lambda c: c.ppo.demos in DEMONSTRATIONS, f"must be one of {', '.join(DEMONSTRATIONS)}"),
+    ("ppo.demo_seeds", lambda c: c.ppo.demo_seeds > 0, "must be positive"),
+    ("ppo.bc_weight", lambda c: c.ppo.bc_weight >= 0, "must be 0 or positive"),
+    ("ppo.bc_decay", lambda c: 0 <= c.ppo.bc_decay <= 1, "must be in [0, 1]"),
+    ("ppo.bc_pretrain", lambda c: c.ppo.bc_pretrain >= 0, "must be 0 or positive"),
 )
 
 # the same for D-Grasp's PPO run (the env's: its config's validate)

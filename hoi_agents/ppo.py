@@ -26,7 +26,7 @@ from tensordict import TensorDict
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from hoi_agents import checkpoint, registry
+from hoi_agents import checkpoint, demonstrations, registry
 from hoi_agents.config import PPOConfig, TrainConfig, to_dict
 from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
@@ -69,12 +69,50 @@ class PPOTrainer(DGraspTrainer):
         if state is not None:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
+        self.demos = self._demonstrations(resume=state is not None)
+        if self.demos is not None and state is None:
+            self._pretrain()
 
     def _make_agent(self):
         """(normalizer, actor, critic): ``make_agent``'s."""
         return make_agent(self.obs_dim, self.act_dim, self.cfg.ppo)
 
-    # ------------------------------------------------------------------ state
+    def _demonstrations(self, resume: bool) -> dict[str, torch.Tensor] | None:
+        """``ppo.demos``' (observation, action) pairs (``hoi_agents.demonstrations``) on the run's
+        training references, or None ('none')."""
+        p = self.cfg.ppo
+        if p.demos == "none":
+            return None
+        env = self.cfg.env
+        demos = demonstrations.load_or_make(self.run_dir, resume, env.references(env.split), p.demo_seeds,
+                                            env.policy_kwargs())
+        return {OBS: torch.as_tensor(demos["obs"]), "action": torch.as_tensor(demos["action"])}
+
+    def _normalized_demos(self) -> torch.Tensor:
+        """The demonstrations' observations through the normalizer (no gradient)."""
+        with torch.no_grad():
+            return self.norm(TensorDict({OBS: self.demos[OBS]}, [len(self.demos[OBS])]))[OBS_NORM]
+
+    def _bc_loss(self, demo_norm: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+        """Mean squared error of the actor's mean action against the demonstrations' at indices
+        ``idx`` (``demo_norm``: all the demonstrations' normalized observations)."""
+        loc = self.actor.module[0](TensorDict({OBS_NORM: demo_norm[idx]}, [len(idx)]))["loc"]  # the mean, no sampling
+        return ((loc - self.demos["action"][idx]) ** 2).mean()
+
+    def _pretrain(self, batch: int = 256) -> None:
+        """DAPG's warm start of a new run: the normalizer takes the demonstrations' statistics, then
+        ``ppo.bc_pretrain`` epochs of the BC term alone (Adam at ``ppo.lr``, minibatches of ``batch``)."""
+        p = self.cfg.ppo
+        self.norm.module.update(self.demos[OBS])
+        demo_norm = self._normalized_demos()
+        optim = torch.optim.Adam(self.actor.parameters(), lr=p.lr)
+        gen = torch.Generator().manual_seed(self.cfg.seed)
+        for _ in range(p.bc_pretrain):
+            for idx in torch.randperm(len(demo_norm), generator=gen).split(batch):
+                loss = self._bc_loss(demo_norm, idx)
+                optim.zero_grad()
+                loss.backward()
+                optim.step()
 
     def state_dict(self) -> dict:
         return {"task": registry.task_of(self.cfg.env), "config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames, "lr": self.lr,
@@ -127,15 +165,24 @@ class PPOTrainer(DGraspTrainer):
                 data[reward] = data[reward] * p.reward_scale
             self.norm(data["next"])
             self.gae(data)
+            if self.demos is not None:  # the BC term's inputs, normalized as the batch's are
+                demo_norm = self._normalized_demos()
+                bc = demonstrations.bc_weight(p.bc_weight, p.bc_decay, self.iteration)
         flat = data.reshape(-1)
         gen = torch.Generator().manual_seed(iteration_seed(self.cfg.seed, self.iteration) + 1)
         logs = {"loss_objective": 0.0, "loss_critic": 0.0, "kl": 0.0}
+        if self.demos is not None:
+            logs["loss_bc"] = 0.0
         steps = 0
         params = list(self.loss.parameters())
         for _ in range(p.epochs):
             for idx in torch.randperm(flat.shape[0], generator=gen).chunk(p.minibatches):
                 out = self.loss(flat[idx])
                 total = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", torch.zeros(()))
+                if self.demos is not None:
+                    loss_bc = self._bc_loss(demo_norm, torch.randint(len(demo_norm), (len(idx),), generator=gen))
+                    total = total + bc * loss_bc
+                    logs["loss_bc"] += float(loss_bc.detach())
                 self.optim.zero_grad()
                 total.backward()
                 torch.nn.utils.clip_grad_norm_(params, p.max_grad_norm)

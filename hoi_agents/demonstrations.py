@@ -1,0 +1,76 @@
+"""Demonstrations for PPO's DAPG-style behaviour-cloning term (``PPOConfig.demos``; issue 13's
+candidate recipes, not the thesis'): the scripted approach+close controller's episodes that hold,
+run through the D-Grasp evaluation protocol in the policy's own env settings, as the (observation,
+action) pairs of every step. The learner adds ``bc_weight · bc_decay^k · mean (μ(s) - a)²`` over a
+minibatch of them to each PPO step of iteration k (:func:`bc_weight`), pulling its mean action (what
+the evaluation runs) toward the controller's, in the spirit of Rajeswaran et al. 2018's DAPG (which
+weights a log-likelihood by the advantage; here the plain squared error on the mean)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hoi_agents.checkpoint import save_arrays_atomic
+from hoi_gym.approach_close import ApproachClosePolicy
+from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
+from hoi_gym.evaluation import run_episode
+from hoi_gym.grasps import GraspReference
+
+FILE = "demonstrations.npz"  # in the run folder: a resumed run trains on the same pairs
+
+
+class _Recorder:
+    """A policy that runs ``policy`` and keeps each step's (observation, action)."""
+
+    def __init__(self, policy):
+        self.policy, self.obs, self.actions = policy, [], []
+
+    def __call__(self, env, obs: np.ndarray) -> np.ndarray:
+        action = self.policy(env, obs)
+        self.obs.append(np.asarray(obs, np.float32))
+        self.actions.append(np.asarray(action, np.float32))
+        return action
+
+
+def scripted_demonstrations(references: list[GraspReference], seeds: int, env_kwargs: dict) -> dict[str, np.ndarray]:
+    """The held episodes of :class:`ApproachClosePolicy` on every reference ``seeds`` times (repeat r
+    of reference i seeded r · n + i, as the evaluation's ``--seeds``), in ``DGraspMotionEnv(**env_kwargs)``
+    (the policy's settings, ``DGraspTask.policy_kwargs``). Returns ``obs`` (N, obs_dim) float32,
+    ``action`` (N, 51) float32 (every step of the held episodes), ``episodes`` and ``held`` (counts)."""
+    env = DGraspMotionEnv(side=references[0].side, references=list(references), **env_kwargs)
+    obs, actions, held = [], [], 0
+    try:
+        for r in range(seeds):
+            for i, ref in enumerate(references):
+                recorder = _Recorder(ApproachClosePolicy())
+                if run_episode(env, recorder, ref, False, r * len(references) + i)["success"] == 1.0:
+                    obs += recorder.obs
+                    actions += recorder.actions
+                    held += 1
+    finally:
+        env.close()
+    if not held:
+        raise ValueError(f"ppo.demos 'scripted': the controller held none of {seeds} x {len(references)} episodes "
+                         "on these references, so there is nothing to imitate; use ppo.demos none")
+    return {"obs": np.stack(obs), "action": np.stack(actions), "episodes": np.array(seeds * len(references)),
+            "held": np.array(held)}
+
+
+def load_or_make(run_dir: Path, resume: bool, references: list[GraspReference], seeds: int,
+                 env_kwargs: dict) -> dict[str, np.ndarray]:
+    """The run's demonstrations: with ``resume``, ``run_dir/demonstrations.npz`` if it exists (the
+    pairs the run trained on); else :func:`scripted_demonstrations`, saved there atomically."""
+    path = Path(run_dir) / FILE
+    if resume and path.exists():
+        with np.load(path) as f:
+            return dict(f)
+    demos = scripted_demonstrations(references, seeds, env_kwargs)
+    save_arrays_atomic(demos, path)
+    return demos
+
+
+def bc_weight(weight: float, decay: float, iteration: int) -> float:
+    """The BC term's weight at (0-based) ``iteration``: ``weight · decay^iteration``."""
+    return weight * decay ** iteration

@@ -1,0 +1,116 @@
+"""PPO's DAPG-style BC term (``PPOConfig.demos``): the scripted controller's held episodes as
+demonstrations, kept in the run folder for a resume, pulling the mean action toward theirs."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+
+from hoi_agents import demonstrations
+from hoi_agents.artigrasp_config import ArtiGraspRun
+from hoi_agents.config import PPOConfig
+from hoi_agents.models import OBS, OBS_NORM
+from hoi_agents.ppo import PPOTrainer
+from hoi_gym.approach_close import ApproachClosePolicy
+from hoi_gym.grasps import load_reference_set, save_references
+from test_agents_ppo import tiny
+
+DEMOS = PPOConfig(demos="scripted", demo_seeds=1)
+
+
+@pytest.fixture(scope="module")
+def mug_file(tmp_path_factory):
+    """Two train and one test reference of the mug (the scripted controller holds the mug's often)."""
+    refs = [r for r in load_reference_set("ycb", "right", "all") if r.object_name == "ycb/025_mug"][:3]
+    path = tmp_path_factory.mktemp("refs") / "mug.npz"
+    save_references(path, refs, splits=["train", "train", "test"])
+    return str(path)
+
+
+def demo_config(mug_file, **ppo):
+    cfg = tiny(iterations=1)
+    return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, objects=(), reference_file=mug_file),
+                               ppo=dataclasses.replace(DEMOS, **ppo))
+
+
+def test_demonstrations_are_the_held_episodes_of_the_scripted_controller(mug_file):
+    cfg = demo_config(mug_file)
+    refs = cfg.env.references("train")
+    demos = demonstrations.scripted_demonstrations(refs, 2, cfg.env.policy_kwargs())
+    assert demos["episodes"] == 4 and 1 <= demos["held"] <= 4
+    assert demos["obs"].shape == (len(demos["action"]), 279) and demos["action"].shape[1] == 51
+    assert len(demos["action"]) % demos["held"] == 0  # whole episodes of equal length (the protocol's)
+    assert np.abs(demos["action"]).max() <= 1.0  # within the action space, as the controller acts
+    assert demos["obs"].dtype == demos["action"].dtype == np.float32
+
+
+def test_the_bc_term_pulls_the_mean_action_toward_the_demonstrations(mug_file, tmp_path):
+    """One iteration on the same batch: a heavy BC term leaves the mean action nearer the
+    demonstrations' than PPO alone does (both measured with the normalizer the update used: it
+    takes the batch's statistics after the update)."""
+    errors = {}
+    for weight in (0.0, 1000.0):
+        with PPOTrainer(demo_config(mug_file, bc_weight=weight, bc_pretrain=0, lr_schedule="fixed", lr=1e-3),
+                        tmp_path / str(weight)) as trainer:
+            assert (tmp_path / str(weight) / demonstrations.FILE).is_file()
+            norm, before = copy.deepcopy(trainer.norm.state_dict()), _bc_error(trainer)
+            (row,) = trainer.train(progress=False)
+            trainer.norm.load_state_dict(norm)
+            errors[weight] = _bc_error(trainer)
+            assert np.isfinite(row["loss_bc"])
+    assert errors[1000.0] < 0.75 * before and errors[1000.0] < 0.75 * errors[0.0]
+
+
+def _bc_error(trainer: PPOTrainer) -> float:
+    """Mean squared error of the trainer's mean action on all its demonstrations."""
+    with torch.no_grad():
+        td = trainer.norm(TensorDict({OBS: trainer.demos[OBS]}, [len(trainer.demos[OBS])]))
+        loc = trainer.actor.module[0](TensorDict({OBS_NORM: td[OBS_NORM]}, td.batch_size))["loc"]
+        return float(((loc - trainer.demos["action"]) ** 2).mean())
+
+
+def test_a_new_run_starts_from_behaviour_cloning(mug_file, tmp_path):
+    """``bc_pretrain`` epochs of the BC term alone bring the mean action onto the demonstrations'."""
+    errors = {}
+    for epochs in (0, 30):
+        with PPOTrainer(demo_config(mug_file, bc_pretrain=epochs), tmp_path / str(epochs)) as trainer:
+            errors[epochs] = _bc_error(trainer)
+    assert errors[30] < 0.1 * errors[0]
+
+
+def test_a_resumed_run_trains_on_the_saved_demonstrations(mug_file, tmp_path, monkeypatch):
+    with PPOTrainer(demo_config(mug_file, bc_pretrain=5), tmp_path) as trainer:
+        trainer.train(progress=False)
+        saved = {k: v.clone() for k, v in trainer.demos.items()}
+        weights = {k: v.clone() for k, v in trainer.actor.state_dict().items()}
+    monkeypatch.setattr(ApproachClosePolicy, "__call__", lambda *a: pytest.fail("demonstrations regenerated"))
+    cfg = dataclasses.replace(demo_config(mug_file, bc_pretrain=5), iterations=2)
+    with PPOTrainer(cfg, tmp_path, resume=True) as resumed:  # and not pretrained again
+        assert all(torch.equal(saved[k], resumed.demos[k]) for k in saved)
+        assert all(torch.equal(v, resumed.actor.state_dict()[k]) for k, v in weights.items())
+
+
+def test_bc_weight_decays_geometrically():
+    assert demonstrations.bc_weight(2.0, 0.5, 0) == 2.0 and demonstrations.bc_weight(2.0, 0.5, 3) == 0.25
+
+
+@pytest.mark.parametrize("ppo, message", [
+    ({"demos": "expert"}, "ppo.demos must be one of none, scripted"),
+    ({"demo_seeds": 0}, "ppo.demo_seeds must be positive"),
+    ({"bc_weight": -1.0}, "ppo.bc_weight must be 0 or positive"),
+    ({"bc_decay": 1.5}, r"ppo.bc_decay must be in \[0, 1\]"),
+    ({"bc_pretrain": -1}, "ppo.bc_pretrain must be 0 or positive"),
+])
+def test_bad_demonstration_settings_are_refused(ppo, message):
+    with pytest.raises(ValueError, match=message):
+        dataclasses.replace(tiny(), ppo=PPOConfig(**ppo)).validate()
+
+
+def test_artigrasp_runs_refuse_demonstrations():
+    with pytest.raises(ValueError, match="ppo.demos is D-Grasp's"):
+        ArtiGraspRun(ppo=DEMOS).validate()
