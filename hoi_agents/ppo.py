@@ -114,6 +114,8 @@ class PPOTrainer(DGraspTrainer):
                 loss.backward()
                 optim.step()
 
+    # ------------------------------------------------------------------ state
+
     def state_dict(self) -> dict:
         return {"task": registry.task_of(self.cfg.env), "config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames, "lr": self.lr,
                 "norm": self.norm.state_dict(), "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
