@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from hoi_agents.checkpoint import save_arrays_atomic
 from hoi_gym.approach_close import ApproachClosePolicy
@@ -42,13 +43,13 @@ def scripted_demonstrations(references: list[GraspReference], seeds: int, env_kw
     env = DGraspMotionEnv(side=references[0].side, references=list(references), **env_kwargs)
     obs, actions, held = [], [], 0
     try:
-        for r in range(seeds):
-            for i, ref in enumerate(references):
-                recorder = _Recorder(ApproachClosePolicy())
-                if run_episode(env, recorder, ref, False, r * len(references) + i)["success"] == 1.0:
-                    obs += recorder.obs
-                    actions += recorder.actions
-                    held += 1
+        n = len(references)
+        for k in tqdm(range(seeds * n), desc="scripted demonstrations", leave=False):
+            ref, recorder = references[k % n], _Recorder(ApproachClosePolicy())
+            if run_episode(env, recorder, ref, False, k)["success"] == 1.0:
+                obs += recorder.obs
+                actions += recorder.actions
+                held += 1
     finally:
         env.close()
     if not held:
