@@ -8,6 +8,7 @@ weights a log-likelihood by the advantage; here the plain squared error on the m
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -59,16 +60,28 @@ def scripted_demonstrations(references: list[GraspReference], seeds: int, env_kw
             "held": np.array(held)}
 
 
-def load_or_make(run_dir: Path, resume: bool, references: list[GraspReference], seeds: int,
-                 env_kwargs: dict) -> dict[str, np.ndarray]:
-    """The run's demonstrations: with ``resume``, ``run_dir/demonstrations.npz`` if it exists (the
-    pairs the run trained on); else :func:`scripted_demonstrations`, saved there atomically."""
-    path = Path(run_dir) / FILE
-    if resume and path.exists():
+def source_key(references: list[GraspReference], seeds: int, env_kwargs: dict) -> str:
+    """A digest of what :func:`scripted_demonstrations` makes its pairs from (every reference's
+    object, label, object pose and pre-grasp, the seeds, the env settings)."""
+    h = hashlib.sha256(repr((seeds, sorted(env_kwargs.items()))).encode())
+    for r in references:
+        h.update(r.object_name.encode())
+        for a in (r.qpos, r.object_pos, r.object_quat, () if r.start_qpos is None else r.start_qpos):
+            h.update(np.ascontiguousarray(a, np.float64).tobytes())
+    return h.hexdigest()
+
+
+def load_or_make(run_dir: Path, references: list[GraspReference], seeds: int, env_kwargs: dict) -> dict[str, np.ndarray]:
+    """The run's demonstrations: ``run_dir/demonstrations.npz`` if it was made from the same
+    references, seeds and env settings (:func:`source_key`: a resumed run, or a new run in a folder
+    holding a copy), else :func:`scripted_demonstrations`, saved there atomically with its key."""
+    path, key = Path(run_dir) / FILE, source_key(references, seeds, env_kwargs)
+    if path.exists():
         with np.load(path) as f:
-            return dict(f)
+            if "key" in f and str(f["key"]) == key:
+                return {k: f[k] for k in f if k != "key"}
     demos = scripted_demonstrations(references, seeds, env_kwargs)
-    save_arrays_atomic(demos, path)
+    save_arrays_atomic({**demos, "key": np.array(key)}, path)
     return demos
 
 

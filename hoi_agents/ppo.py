@@ -69,7 +69,7 @@ class PPOTrainer(DGraspTrainer):
         if state is not None:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
-        self.demos = self._demonstrations(resume=state is not None)
+        self.demos = self._demonstrations()
         if self.demos is not None and state is None:
             self._pretrain()
 
@@ -77,15 +77,14 @@ class PPOTrainer(DGraspTrainer):
         """(normalizer, actor, critic): ``make_agent``'s."""
         return make_agent(self.obs_dim, self.act_dim, self.cfg.ppo)
 
-    def _demonstrations(self, resume: bool) -> dict[str, torch.Tensor] | None:
+    def _demonstrations(self) -> dict[str, torch.Tensor] | None:
         """``ppo.demos``' (observation, action) pairs (``hoi_agents.demonstrations``) on the run's
         training references, or None ('none')."""
         p = self.cfg.ppo
         if p.demos == "none":
             return None
         env = self.cfg.env
-        demos = demonstrations.load_or_make(self.run_dir, resume, env.references(env.split), p.demo_seeds,
-                                            env.policy_kwargs())
+        demos = demonstrations.load_or_make(self.run_dir, env.references(env.split), p.demo_seeds, env.policy_kwargs())
         return {OBS: torch.as_tensor(demos["obs"]), "action": torch.as_tensor(demos["action"])}
 
     def _normalized_demos(self) -> torch.Tensor:

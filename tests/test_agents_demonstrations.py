@@ -95,6 +95,18 @@ def test_a_resumed_run_trains_on_the_saved_demonstrations(mug_file, tmp_path, mo
         assert all(torch.equal(v, resumed.actor.state_dict()[k]) for k, v in weights.items())
 
 
+def test_a_new_run_reuses_demonstrations_made_from_the_same_sources_only(mug_file, tmp_path, monkeypatch):
+    cfg = demo_config(mug_file)
+    refs, kwargs = cfg.env.references("train"), cfg.env.policy_kwargs()
+    made = demonstrations.load_or_make(tmp_path, refs, 1, kwargs)
+    monkeypatch.setattr(demonstrations, "scripted_demonstrations", lambda *a: pytest.fail("regenerated"))
+    again = demonstrations.load_or_make(tmp_path, refs, 1, kwargs)  # e.g. a copy in a new run's folder
+    assert made.keys() == again.keys() and all(np.array_equal(made[k], again[k]) for k in made)
+    monkeypatch.setattr(demonstrations, "scripted_demonstrations", lambda *a: {"obs": np.zeros((1, 279))})
+    assert demonstrations.load_or_make(tmp_path, refs, 2, kwargs)["obs"].shape == (1, 279)  # other seeds
+    assert demonstrations.source_key(refs[:1], 2, kwargs) != demonstrations.source_key(refs, 2, kwargs)
+
+
 def test_bc_weight_decays_geometrically():
     assert demonstrations.bc_weight(2.0, 0.5, 0) == 2.0 and demonstrations.bc_weight(2.0, 0.5, 3) == 0.25
 
