@@ -149,6 +149,8 @@ class PPOConfig:
     bc_weight: float = 1.0                 # weight of the BC term, mean (μ(s) - a)², at iteration 0
     bc_decay: float = 0.99                 # the weight's factor per iteration (DAPG's λ1)
     bc_pretrain: int = 100                 # a new run's warm start: epochs of the BC term alone (DAPG's)
+    demo_dagger: int = 0                   # then this many DAgger rounds: the policy's own states on every train
+                                           # reference (demo_seeds each), labelled by the controller, added, refitted
 
 
 @dataclass
@@ -253,6 +255,7 @@ PPO_CHECKS = (
     ("ppo.bc_weight", lambda c: c.ppo.bc_weight >= 0, "must be 0 or positive"),
     ("ppo.bc_decay", lambda c: 0 <= c.ppo.bc_decay <= 1, "must be in [0, 1]"),
     ("ppo.bc_pretrain", lambda c: c.ppo.bc_pretrain >= 0, "must be 0 or positive"),
+    ("ppo.demo_dagger", lambda c: c.ppo.demo_dagger >= 0, "must be 0 or positive"),
 )
 
 # the same for D-Grasp's PPO run (the env's: its config's validate)

@@ -21,19 +21,47 @@ from hoi_gym.evaluation import run_episode
 from hoi_gym.grasps import GraspReference
 
 FILE = "demonstrations.npz"  # in the run folder: a resumed run trains on the same pairs
+DAGGER_FILE = "dagger.npz"  # the run's DAgger rounds' states (``PPOConfig.demo_dagger``), for its resumes
 
 
 class _Recorder:
-    """A policy that runs ``policy`` and keeps each step's (observation, action)."""
+    """A policy that acts as ``act`` and keeps each step's observation and the action ``label``
+    takes on it (``label`` is called every step, so a stateful controller follows the episode)."""
 
-    def __init__(self, policy):
-        self.policy, self.obs, self.actions = policy, [], []
+    def __init__(self, act, label):
+        self.act, self.label, self.obs, self.actions = act, label, [], []
 
     def __call__(self, env, obs: np.ndarray) -> np.ndarray:
-        action = self.policy(env, obs)
+        labelled = self.label(env, obs)
         self.obs.append(np.asarray(obs, np.float32))
-        self.actions.append(np.asarray(action, np.float32))
-        return action
+        self.actions.append(np.asarray(labelled, np.float32))
+        return labelled if self.act is self.label else self.act(env, obs)
+
+
+def _labelled_episodes(act, references: list[GraspReference], seeds: int, env_kwargs: dict, first_seed: int,
+                       held_only: bool, desc: str) -> dict[str, np.ndarray]:
+    """Episodes of ``act`` (None: the scripted controller itself) on every reference ``seeds`` times
+    (episode k = r · n + i on reference i, seeded ``first_seed + k``) through the evaluation protocol
+    in ``DGraspMotionEnv(**env_kwargs)``, every step labelled with the scripted controller's action;
+    ``held_only``: only the episodes that hold. ``obs`` (N, obs_dim), ``action`` (N, 51) float32,
+    ``episodes`` and ``held`` (counts)."""
+    env = DGraspMotionEnv(side=references[0].side, references=list(references), **env_kwargs)
+    obs, actions, held, n = [], [], 0, len(references)
+    try:
+        for k in tqdm(range(seeds * n), desc=desc, leave=False):
+            expert = ApproachClosePolicy()
+            recorder = _Recorder(expert if act is None else act, expert)
+            success = run_episode(env, recorder, references[k % n], False, first_seed + k)["success"] == 1.0
+            held += success
+            if success or not held_only:
+                obs += recorder.obs
+                actions += recorder.actions
+    finally:
+        env.close()
+    if not obs:
+        raise ValueError(f"ppo.demos 'scripted': the controller held none of {seeds} x {n} episodes "
+                         "on these references, so there is nothing to imitate; use ppo.demos none")
+    return {"obs": np.stack(obs), "action": np.stack(actions), "episodes": np.array(seeds * n), "held": np.array(held)}
 
 
 def scripted_demonstrations(references: list[GraspReference], seeds: int, env_kwargs: dict) -> dict[str, np.ndarray]:
@@ -41,23 +69,17 @@ def scripted_demonstrations(references: list[GraspReference], seeds: int, env_kw
     of reference i seeded r · n + i, as the evaluation's ``--seeds``), in ``DGraspMotionEnv(**env_kwargs)``
     (the policy's settings, ``DGraspTask.policy_kwargs``). Returns ``obs`` (N, obs_dim) float32,
     ``action`` (N, 51) float32 (every step of the held episodes), ``episodes`` and ``held`` (counts)."""
-    env = DGraspMotionEnv(side=references[0].side, references=list(references), **env_kwargs)
-    obs, actions, held = [], [], 0
-    try:
-        n = len(references)
-        for k in tqdm(range(seeds * n), desc="scripted demonstrations", leave=False):
-            ref, recorder = references[k % n], _Recorder(ApproachClosePolicy())
-            if run_episode(env, recorder, ref, False, k)["success"] == 1.0:
-                obs += recorder.obs
-                actions += recorder.actions
-                held += 1
-    finally:
-        env.close()
-    if not held:
-        raise ValueError(f"ppo.demos 'scripted': the controller held none of {seeds} x {len(references)} episodes "
-                         "on these references, so there is nothing to imitate; use ppo.demos none")
-    return {"obs": np.stack(obs), "action": np.stack(actions), "episodes": np.array(seeds * len(references)),
-            "held": np.array(held)}
+    return _labelled_episodes(None, references, seeds, env_kwargs, 0, True, "scripted demonstrations")
+
+
+def dagger_states(policy, references: list[GraspReference], seeds: int, env_kwargs: dict,
+                  round_: int) -> dict[str, np.ndarray]:
+    """One DAgger round (Ross et al. 2011): every step of ``policy``'s episodes (``policy(env, obs)``,
+    held or not) on every reference ``seeds`` times, labelled with the action the scripted controller
+    takes there; round r >= 1 seeds its episodes after the demonstrations' and earlier rounds'.
+    Arrays as :func:`scripted_demonstrations` (``held``: the policy's held episodes)."""
+    return _labelled_episodes(policy, references, seeds, env_kwargs, round_ * seeds * len(references), False,
+                              f"DAgger round {round_}")
 
 
 def source_key(references: list[GraspReference], seeds: int, env_kwargs: dict) -> str:

@@ -21,6 +21,7 @@ import datetime
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 from torchrl.objectives import ClipPPOLoss
@@ -30,6 +31,7 @@ from hoi_agents import checkpoint, demonstrations, registry
 from hoi_agents.config import PPOConfig, TrainConfig, to_dict
 from hoi_agents.dgrasp_trainer import DGraspTrainer, iteration_seed
 from hoi_agents.models import OBS, OBS_NORM, collection_policy, make_agent
+from hoi_agents.policy import TrainedPolicy
 
 LR_BOUNDS = (1e-5, 1e-2)  # the reference schedule's limits
 
@@ -85,6 +87,10 @@ class PPOTrainer(DGraspTrainer):
             return None
         env = self.cfg.env
         demos = demonstrations.load_or_make(self.run_dir, env.references(env.split), p.demo_seeds, env.policy_kwargs())
+        dagger = self.run_dir / demonstrations.DAGGER_FILE
+        if self.saved_iteration is not None and dagger.exists():  # a resumed run: its DAgger rounds' states too
+            with np.load(dagger) as f:
+                demos = {k: np.concatenate([demos[k], f[k]]) for k in ("obs", "action")}
         return {OBS: torch.as_tensor(demos["obs"]), "action": torch.as_tensor(demos["action"])}
 
     def _normalized_demos(self) -> torch.Tensor:
@@ -100,18 +106,33 @@ class PPOTrainer(DGraspTrainer):
 
     def _pretrain(self, batch: int = 256) -> None:
         """DAPG's warm start of a new run: the normalizer takes the demonstrations' statistics, then
-        ``ppo.bc_pretrain`` epochs of the BC term alone (Adam at ``ppo.lr``, minibatches of ``batch``)."""
-        p = self.cfg.ppo
-        self.norm.module.update(self.demos[OBS])
-        demo_norm = self._normalized_demos()
+        ``ppo.bc_pretrain`` epochs of the BC term alone (Adam at ``ppo.lr``, minibatches of
+        ``batch``); then ``ppo.demo_dagger`` rounds of DAgger (``demonstrations.dagger_states`` of the
+        policy's mean action, added to the demonstrations and saved in the run folder, the normalizer
+        updated with them, the same epochs on all of them)."""
+        p, env = self.cfg.ppo, self.cfg.env
         optim = torch.optim.Adam(self.actor.parameters(), lr=p.lr)
         gen = torch.Generator().manual_seed(self.cfg.seed)
-        for _ in range(p.bc_pretrain):
-            for idx in torch.randperm(len(demo_norm), generator=gen).split(batch):
-                loss = self._bc_loss(demo_norm, idx)
-                optim.zero_grad()
-                loss.backward()
-                optim.step()
+        new_obs, added = self.demos[OBS], []
+        for round_ in range(p.demo_dagger + 1):
+            if round_:
+                states = demonstrations.dagger_states(TrainedPolicy(self.state_dict()), env.references(env.split),
+                                                      p.demo_seeds, env.policy_kwargs(), round_)
+                added.append(states)
+                new_obs = torch.as_tensor(states["obs"])
+                self.demos = {OBS: torch.cat([self.demos[OBS], new_obs]),
+                              "action": torch.cat([self.demos["action"], torch.as_tensor(states["action"])])}
+            self.norm.module.update(new_obs)
+            demo_norm = self._normalized_demos()
+            for _ in range(p.bc_pretrain):
+                for idx in torch.randperm(len(demo_norm), generator=gen).split(batch):
+                    loss = self._bc_loss(demo_norm, idx)
+                    optim.zero_grad()
+                    loss.backward()
+                    optim.step()
+        if added:
+            checkpoint.save_arrays_atomic({k: np.concatenate([a[k] for a in added]) for k in ("obs", "action")},
+                                          self.run_dir / demonstrations.DAGGER_FILE)
 
     # ------------------------------------------------------------------ state
 

@@ -107,6 +107,28 @@ def test_a_new_run_reuses_demonstrations_made_from_the_same_sources_only(mug_fil
     assert demonstrations.source_key(refs[:1], 2, kwargs) != demonstrations.source_key(refs, 2, kwargs)
 
 
+def test_dagger_labels_the_policys_own_states_with_the_controllers_actions(mug_file):
+    cfg = demo_config(mug_file)
+    refs, kwargs = cfg.env.references("train"), cfg.env.policy_kwargs()
+    still = lambda env, obs: np.zeros(51, np.float32)  # noqa: E731 - a policy that never closes the hand
+    states = demonstrations.dagger_states(still, refs, 1, kwargs, 1)
+    assert states["episodes"] == 2 and states["held"] == 0 and len(states["obs"]) == len(states["action"]) > 0
+    assert np.abs(states["action"][:, 6:]).max() > 0.1  # the controller would have closed the fingers
+
+
+def test_dagger_rounds_add_the_policys_states_and_a_resume_keeps_them(mug_file, tmp_path):
+    with PPOTrainer(demo_config(mug_file, demo_dagger=1, bc_pretrain=2), tmp_path) as trainer:
+        scripted = len(demonstrations.load_or_make(tmp_path, trainer.cfg.env.references("train"), 1,
+                                                   trainer.cfg.env.policy_kwargs())["obs"])
+        with np.load(tmp_path / demonstrations.DAGGER_FILE) as f:
+            added = len(f["obs"])
+        assert added > 0 and len(trainer.demos[OBS]) == scripted + added
+        trainer.train(progress=False)
+    cfg = dataclasses.replace(demo_config(mug_file, demo_dagger=1, bc_pretrain=2), iterations=2)
+    with PPOTrainer(cfg, tmp_path, resume=True) as resumed:
+        assert len(resumed.demos[OBS]) == scripted + added
+
+
 def test_bc_weight_decays_geometrically():
     assert demonstrations.bc_weight(2.0, 0.5, 0) == 2.0 and demonstrations.bc_weight(2.0, 0.5, 3) == 0.25
 
@@ -117,6 +139,7 @@ def test_bc_weight_decays_geometrically():
     ({"bc_weight": -1.0}, "ppo.bc_weight must be 0 or positive"),
     ({"bc_decay": 1.5}, r"ppo.bc_decay must be in \[0, 1\]"),
     ({"bc_pretrain": -1}, "ppo.bc_pretrain must be 0 or positive"),
+    ({"demo_dagger": -1}, "ppo.demo_dagger must be 0 or positive"),
 ])
 def test_bad_demonstration_settings_are_refused(ppo, message):
     with pytest.raises(ValueError, match=message):
