@@ -17,7 +17,6 @@ backend seeds the remote envs but not their sampling RNG).
 
 from __future__ import annotations
 
-import datetime
 import time
 from pathlib import Path
 
@@ -284,11 +283,7 @@ def _ray_collector(cfg: TrainConfig, makers: list, policy):
     batch of ``frames_per_batch``; a local Ray instance with ``workers`` CPUs unless ``ray_address``.
     (Its iterator stops at ``total_frames``, so that is set out of reach.)"""
     from torchrl.collectors.distributed import RayCollector
-    from torchrl.weight_update import _ray
 
-    # TorchRL's weight sync waits 60 s (a module constant) for the remote workers to join its process
-    # group; workers that import torch and MuJoCo on a loaded machine can take longer (DistStoreError)
-    _ray._DIST_TIMEOUT = max(_ray._DIST_TIMEOUT, datetime.timedelta(minutes=10))
     init = {"address": cfg.ray_address} if cfg.ray_address else {"num_cpus": cfg.workers, "include_dashboard": False}
     collector = RayCollector(makers, policy, frames_per_batch=cfg.frames_per_batch,
                              total_frames=2**62,
