@@ -144,7 +144,7 @@ class PPOConfig:
     obs_clip: float = 10.0                 # observations are normalized by running stats, then clipped
     reward_scale: float = 1.0              # rewards are multiplied by this for learning (logs stay unscaled)
     demos: str = "none"                    # 'scripted': a DAPG-style BC term toward the scripted approach+close
-                                           # controller's held episodes (not the reference); 'none': its PPO
+                                           # controller's held episodes (not the reference's); 'none': its PPO
     demo_seeds: int = 4                    # 'scripted': episodes per train reference (reset noise), the held kept
     bc_weight: float = 1.0                 # weight of the BC term, mean (μ(s) - a)², at iteration 0
     bc_decay: float = 0.99                 # the weight's factor per iteration (DAPG's λ1)
@@ -251,6 +251,9 @@ PPO_CHECKS = (
     ("ppo.obs_clip", lambda c: c.ppo.obs_clip > 0, "must be positive"),
     ("ppo.reward_scale", lambda c: c.ppo.reward_scale > 0, "must be positive"),
     ("ppo.demos", lambda c: c.ppo.demos in DEMONSTRATIONS, f"must be one of {', '.join(DEMONSTRATIONS)}"),
+    ("ppo.demos", lambda c: c.ppo.demos == "none" or (isinstance(c.env, DGraspTask) and not c.env.gym_id
+                                                       and c.env.base_controller == "none"),
+     "scripted needs a D-Grasp env of its own actions (env.gym_id empty, env.base_controller none)"),
     ("ppo.demo_seeds", lambda c: c.ppo.demo_seeds > 0, "must be positive"),
     ("ppo.bc_weight", lambda c: c.ppo.bc_weight >= 0, "must be 0 or positive"),
     ("ppo.bc_decay", lambda c: 0 <= c.ppo.bc_decay <= 1, "must be in [0, 1]"),

@@ -8,6 +8,7 @@ weights a log-likelihood by the advantage; here the plain squared error on the m
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from hoi_gym.evaluation import run_episode
 from hoi_gym.grasps import GraspReference
 
 FILE = "demonstrations.npz"  # in the run folder: a resumed run trains on the same pairs
+FIRST_SEED = 1_000_000  # the demonstrations' reset seeds start here, clear of the evaluation's (0, 1, ...)
 DAGGER_FILE = "dagger.npz"  # the run's DAgger rounds' states (``PPOConfig.demo_dagger``), for its resumes
 
 
@@ -66,42 +68,50 @@ def _labelled_episodes(act, references: list[GraspReference], seeds: int, env_kw
 
 def scripted_demonstrations(references: list[GraspReference], seeds: int, env_kwargs: dict) -> dict[str, np.ndarray]:
     """The held episodes of :class:`ApproachClosePolicy` on every reference ``seeds`` times (repeat r
-    of reference i seeded r · n + i, as the evaluation's ``--seeds``), in ``DGraspMotionEnv(**env_kwargs)``
+    of reference i seeded FIRST_SEED + r · n + i: other reset noise than the evaluation's), in
+    ``DGraspMotionEnv(**env_kwargs)``
     (the policy's settings, ``DGraspTask.policy_kwargs``). Returns ``obs`` (N, obs_dim) float32,
     ``action`` (N, 51) float32 (every step of the held episodes), ``episodes`` and ``held`` (counts)."""
-    return _labelled_episodes(None, references, seeds, env_kwargs, 0, True, "scripted demonstrations")
+    return _labelled_episodes(None, references, seeds, env_kwargs, FIRST_SEED, True, "scripted demonstrations")
 
 
 def dagger_states(policy, references: list[GraspReference], seeds: int, env_kwargs: dict,
                   round_: int) -> dict[str, np.ndarray]:
     """One DAgger round (Ross et al. 2011): every step of ``policy``'s episodes (``policy(env, obs)``,
     held or not) on every reference ``seeds`` times, labelled with the action the scripted controller
-    takes there; round r >= 1 seeds its episodes after the demonstrations' and earlier rounds'.
+    takes there; round r >= 1 seeds its episodes after the demonstrations' and earlier rounds' (from
+    FIRST_SEED).
     Arrays as :func:`scripted_demonstrations` (``held``: the policy's held episodes)."""
-    return _labelled_episodes(policy, references, seeds, env_kwargs, round_ * seeds * len(references), False,
-                              f"DAgger round {round_}")
+    first = FIRST_SEED + round_ * seeds * len(references)
+    return _labelled_episodes(policy, references, seeds, env_kwargs, first, False, f"DAgger round {round_}")
 
 
 def source_key(references: list[GraspReference], seeds: int, env_kwargs: dict) -> str:
-    """A digest of what :func:`scripted_demonstrations` makes its pairs from (every reference's
-    object, label, object pose and pre-grasp, the seeds, the env settings)."""
-    h = hashlib.sha256(repr((seeds, sorted(env_kwargs.items()))).encode())
+    """A digest of what :func:`scripted_demonstrations` makes its pairs from: every field of every
+    reference, the seeds (and FIRST_SEED), the env settings."""
+    h = hashlib.sha256(repr((FIRST_SEED, seeds, sorted(env_kwargs.items()))).encode())
     for r in references:
-        h.update(r.object_name.encode())
-        for a in (r.qpos, r.object_pos, r.object_quat, () if r.start_qpos is None else r.start_qpos):
-            h.update(np.ascontiguousarray(a, np.float64).tobytes())
+        for f in dataclasses.fields(r):
+            value = getattr(r, f.name)
+            part = np.ascontiguousarray(value).tobytes() if isinstance(value, np.ndarray) else repr(value).encode()
+            h.update(f"{f.name}:{len(part)}:".encode() + part)
     return h.hexdigest()
 
 
-def load_or_make(run_dir: Path, references: list[GraspReference], seeds: int, env_kwargs: dict) -> dict[str, np.ndarray]:
+def load_or_make(run_dir: Path, references: list[GraspReference], seeds: int, env_kwargs: dict,
+                 resume: bool) -> dict[str, np.ndarray]:
     """The run's demonstrations: ``run_dir/demonstrations.npz`` if it was made from the same
     references, seeds and env settings (:func:`source_key`: a resumed run, or a new run in a folder
-    holding a copy), else :func:`scripted_demonstrations`, saved there atomically with its key."""
+    holding a copy), else :func:`scripted_demonstrations`, saved there atomically with its key.
+    ``resume``: a file made from other sources is an error (ValueError), not remade."""
     path, key = Path(run_dir) / FILE, source_key(references, seeds, env_kwargs)
     if path.exists():
         with np.load(path) as f:
             if "key" in f and str(f["key"]) == key:
                 return {k: f[k] for k in f if k != "key"}
+        if resume:
+            raise ValueError(f"{path} was made from other references, seeds or env settings than this run's; "
+                             "resuming on other demonstrations would not continue the run")
     demos = scripted_demonstrations(references, seeds, env_kwargs)
     save_arrays_atomic({**demos, "key": np.array(key)}, path)
     return demos

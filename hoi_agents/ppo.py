@@ -84,12 +84,18 @@ class PPOTrainer(DGraspTrainer):
         p = self.cfg.ppo
         if p.demos == "none":
             return None
-        env = self.cfg.env
-        demos = demonstrations.load_or_make(self.run_dir, env.references(env.split), p.demo_seeds, env.policy_kwargs())
+        env, resume = self.cfg.env, self.saved_iteration is not None
+        demos = demonstrations.load_or_make(self.run_dir, env.references(env.split), p.demo_seeds, env.policy_kwargs(),
+                                            resume)
         dagger = self.run_dir / demonstrations.DAGGER_FILE
-        if self.saved_iteration is not None and dagger.exists():  # a resumed run: its DAgger rounds' states too
+        if resume and p.demo_dagger:  # its DAgger rounds' states too
+            if not dagger.exists():
+                raise FileNotFoundError(f"{dagger} is missing: the run's DAgger states (ppo.demo_dagger "
+                                        f"{p.demo_dagger}) cannot be remade without its warm start")
             with np.load(dagger) as f:
                 demos = {k: np.concatenate([demos[k], f[k]]) for k in ("obs", "action")}
+        elif not resume:
+            dagger.unlink(missing_ok=True)  # a stale file of an earlier, unfinished run in this folder
         return {OBS: torch.as_tensor(demos["obs"]), "action": torch.as_tensor(demos["action"])}
 
     def _normalized_demos(self) -> torch.Tensor:

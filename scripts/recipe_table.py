@@ -93,6 +93,10 @@ def main() -> None:
         policy = load_policy(folder / CHECKPOINT)
         refs = {split: policy.config.env.references(split) for split in SPLITS}
         key = tuple(tuple(r.qpos.tobytes() for r in refs[split]) for split in SPLITS)
+        if key not in groups and reference_label(policy.config.env) in [g[0] for g in groups.values()]:
+            raise SystemExit(f"error: --runs {name}={folder}: trained on other references than an earlier run "
+                             f"whose references are also named {reference_label(policy.config.env)!r} (side, "
+                             "label noise or a file of the same name): make one table per set")
         label, _, members = groups.setdefault(key, (reference_label(policy.config.env), refs, {}))
         if name in members:
             raise SystemExit(f"error: --runs: two runs named {name!r} on the references of {label}")

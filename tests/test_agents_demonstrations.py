@@ -83,7 +83,7 @@ def test_a_new_run_starts_from_behaviour_cloning(mug_file, tmp_path):
     assert errors[30] < 0.1 * errors[0]
 
 
-def test_a_resumed_run_trains_on_the_saved_demonstrations(mug_file, tmp_path, monkeypatch):
+def test_a_resumed_run_keeps_its_demonstrations_and_weights(mug_file, tmp_path, monkeypatch):
     with PPOTrainer(demo_config(mug_file, bc_pretrain=5), tmp_path) as trainer:
         trainer.train(progress=False)
         saved = {k: v.clone() for k, v in trainer.demos.items()}
@@ -98,13 +98,17 @@ def test_a_resumed_run_trains_on_the_saved_demonstrations(mug_file, tmp_path, mo
 def test_a_new_run_reuses_demonstrations_made_from_the_same_sources_only(mug_file, tmp_path, monkeypatch):
     cfg = demo_config(mug_file)
     refs, kwargs = cfg.env.references("train"), cfg.env.policy_kwargs()
-    made = demonstrations.load_or_make(tmp_path, refs, 1, kwargs)
+    made = demonstrations.load_or_make(tmp_path, refs, 1, kwargs, resume=False)
     monkeypatch.setattr(demonstrations, "scripted_demonstrations", lambda *a: pytest.fail("regenerated"))
-    again = demonstrations.load_or_make(tmp_path, refs, 1, kwargs)  # e.g. a copy in a new run's folder
+    again = demonstrations.load_or_make(tmp_path, refs, 1, kwargs, resume=False)  # e.g. a copy in a new run's folder
     assert made.keys() == again.keys() and all(np.array_equal(made[k], again[k]) for k in made)
+    with pytest.raises(ValueError, match="made from other references, seeds or env settings"):
+        demonstrations.load_or_make(tmp_path, refs, 2, kwargs, resume=True)  # a resume never remakes them
     monkeypatch.setattr(demonstrations, "scripted_demonstrations", lambda *a: {"obs": np.zeros((1, 279))})
-    assert demonstrations.load_or_make(tmp_path, refs, 2, kwargs)["obs"].shape == (1, 279)  # other seeds
-    assert demonstrations.source_key(refs[:1], 2, kwargs) != demonstrations.source_key(refs, 2, kwargs)
+    assert demonstrations.load_or_make(tmp_path, refs, 2, kwargs, resume=False)["obs"].shape == (1, 279)
+    key = demonstrations.source_key
+    assert key(refs[:1], 2, kwargs) != key(refs, 2, kwargs) != key(refs, 2, {**kwargs, "features": "raw"})
+    assert key(refs, 2, kwargs) != key([dataclasses.replace(refs[0], quality={"pinch": 1.0}), refs[1]], 2, kwargs)
 
 
 def test_dagger_labels_the_policys_own_states_with_the_controllers_actions(mug_file):
@@ -119,14 +123,18 @@ def test_dagger_labels_the_policys_own_states_with_the_controllers_actions(mug_f
 def test_dagger_rounds_add_the_policys_states_and_a_resume_keeps_them(mug_file, tmp_path):
     with PPOTrainer(demo_config(mug_file, demo_dagger=1, bc_pretrain=2), tmp_path) as trainer:
         scripted = len(demonstrations.load_or_make(tmp_path, trainer.cfg.env.references("train"), 1,
-                                                   trainer.cfg.env.policy_kwargs())["obs"])
+                                                   trainer.cfg.env.policy_kwargs(), resume=True)["obs"])
         with np.load(tmp_path / demonstrations.DAGGER_FILE) as f:
             added = len(f["obs"])
         assert added > 0 and len(trainer.demos[OBS]) == scripted + added
         trainer.train(progress=False)
+        used = {k: v.clone() for k, v in trainer.demos.items()}
     cfg = dataclasses.replace(demo_config(mug_file, demo_dagger=1, bc_pretrain=2), iterations=2)
     with PPOTrainer(cfg, tmp_path, resume=True) as resumed:
-        assert len(resumed.demos[OBS]) == scripted + added
+        assert all(torch.equal(used[k], resumed.demos[k]) for k in used)
+    (tmp_path / demonstrations.DAGGER_FILE).unlink()
+    with pytest.raises(FileNotFoundError, match="dagger.npz is missing"):
+        PPOTrainer(cfg, tmp_path, resume=True)
 
 
 def test_bc_weight_decays_geometrically():
@@ -144,6 +152,14 @@ def test_bc_weight_decays_geometrically():
 def test_bad_demonstration_settings_are_refused(ppo, message):
     with pytest.raises(ValueError, match=message):
         dataclasses.replace(tiny(), ppo=PPOConfig(**ppo)).validate()
+
+
+@pytest.mark.parametrize("env", [{"base_controller": "approach_close"}, {"gym_id": "Pendulum-v1"}])
+def test_demonstrations_need_a_d_grasp_env_of_its_own_actions(env):
+    cfg = tiny()
+    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, **env), ppo=DEMOS)
+    with pytest.raises(ValueError, match="ppo.demos scripted needs a D-Grasp env of its own actions"):
+        cfg.validate()
 
 
 def test_artigrasp_runs_refuse_demonstrations():

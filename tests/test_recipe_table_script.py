@@ -68,3 +68,12 @@ def test_runs_on_two_objects_make_a_per_object_table(script, tmp_path, monkeypat
     monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", runs[0], runs[0], "--out", str(out)])
     with pytest.raises(SystemExit, match="two runs named 'PPO' on the references of 025_mug"):
         script.main()
+    other = tmp_path / "other" / "025_mug.npz"  # other references, a file of the same name
+    other.parent.mkdir()
+    save_references(other, [r for r in refs if r.object_name == "ycb/025_mug"][2:4], splits=["train", "test"])
+    r = hoi("train", "dgrasp", "--run-dir", str(tmp_path / "other_run"), "--iterations", "1", "--quiet",
+            "--env.reference-file", str(other), *TINY[2:], cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", runs[0], f"PPO={tmp_path / 'other_run'}"])
+    with pytest.raises(SystemExit, match="whose references are also named '025_mug'"):
+        script.main()

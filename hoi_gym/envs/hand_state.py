@@ -162,6 +162,8 @@ class HandsReader:
                        at["xmat"] + 9 * base + np.arange(9), velocity_at[base],
                        [at["qpos"] + articulated.hinge_qpos, at["qvel"] + articulated.hinge_dof]]
         self._gather = np.concatenate(gather, axis=None)
+        if not 0 <= self._gather.min() <= self._gather.max() < len(self._sources):  # read() gathers with mode="clip"
+            raise ValueError(f"HandsReader: gather indices outside the {len(self._sources)} sources")
         self._values = values = np.empty(len(self._gather))
         self._data = (self.views.qpos, self.views.qvel, self.views.xpos, self.views.xquat, self.views.xmat,
                       self.views.site_xpos)
