@@ -165,3 +165,16 @@ def test_demonstrations_need_a_d_grasp_env_of_its_own_actions(env):
 def test_artigrasp_runs_refuse_demonstrations():
     with pytest.raises(ValueError, match="ppo.demos is D-Grasp's"):
         ArtiGraspRun(ppo=DEMOS).validate()
+
+
+def test_a_resumed_run_with_demonstrations_reproduces_the_uninterrupted_one(mug_file, tmp_path):
+    cfg = demo_config(mug_file, bc_pretrain=2, demo_dagger=1)
+    with PPOTrainer(dataclasses.replace(cfg, iterations=2), tmp_path / "a") as straight:
+        rows_a = straight.train(progress=False)
+        weights_a = {k: v.clone() for k, v in straight.actor.state_dict().items()}
+    with PPOTrainer(cfg, tmp_path / "b") as first:
+        first.train(progress=False)
+    with PPOTrainer(dataclasses.replace(cfg, iterations=2), tmp_path / "b", resume=True) as resumed:
+        rows_b = resumed.train(progress=False)
+        assert all(torch.equal(v, resumed.actor.state_dict()[k]) for k, v in weights_a.items())
+    assert [r["loss_bc"] for r in rows_a[1:]] == [r["loss_bc"] for r in rows_b]
