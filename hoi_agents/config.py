@@ -148,7 +148,7 @@ class PPOConfig:
     demo_seeds: int = 4                    # 'scripted': episodes per train reference (reset noise), the held kept
     bc_weight: float = 1.0                 # weight of the BC term, mean (μ(s) - a)², at iteration 0
     bc_decay: float = 0.99                 # the weight's factor per iteration (DAPG's λ1)
-    bc_pretrain: int = 100                 # a new run's warm start: epochs of the BC term alone (DAPG's)
+    bc_pretrain: int = 300                 # a new run's warm start: epochs of the BC term alone (DAPG's)
     demo_dagger: int = 0                   # then this many DAgger rounds: the policy's own states on every train
                                            # reference (demo_seeds each), labelled by the controller, added, refitted
 
