@@ -9,12 +9,11 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-from tensordict import TensorDict
 
 from hoi_agents import demonstrations
 from hoi_agents.artigrasp_config import ArtiGraspRun
 from hoi_agents.config import PPOConfig
-from hoi_agents.models import OBS, OBS_NORM
+from hoi_agents.models import OBS
 from hoi_agents.ppo import PPOTrainer
 from hoi_gym.approach_close import ApproachClosePolicy
 from hoi_gym.grasps import load_reference_set, save_references
@@ -69,9 +68,7 @@ def test_the_bc_term_pulls_the_mean_action_toward_the_demonstrations(mug_file, t
 def _bc_error(trainer: PPOTrainer) -> float:
     """Mean squared error of the trainer's mean action on all its demonstrations."""
     with torch.no_grad():
-        td = trainer.norm(TensorDict({OBS: trainer.demos[OBS]}, [len(trainer.demos[OBS])]))
-        loc = trainer.actor.module[0](TensorDict({OBS_NORM: td[OBS_NORM]}, td.batch_size))["loc"]
-        return float(((loc - trainer.demos["action"]) ** 2).mean())
+        return float(trainer._bc_loss(trainer._normalized_demos(), torch.arange(len(trainer.demos[OBS]))))
 
 
 def test_a_new_run_starts_from_behaviour_cloning(mug_file, tmp_path):
