@@ -219,12 +219,16 @@ def train(args: argparse.Namespace) -> None:
     with expected(ValueError, gymnasium.error.Error):  # bad env settings, unknown gym id, ...
         trainer = trainer_class(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
     with trainer:  # every way out of this block stops the collector's workers
-        if trainer.iteration >= cfg.iterations:
+        if trainer.iteration >= cfg.iterations and args.resume:
             print(f"{trainer.checkpoint_path} already holds iteration {trainer.iteration} (--iterations "
                   f"{cfg.iterations}): nothing to train; pass a larger --iterations to continue")
             return
         _writable_dir(run_dir, "--run-dir")
         checkpoint.write_text_atomic(json.dumps(to_dict(trainer.cfg), indent=2), run_dir / "config.json")
+        if trainer.iteration >= cfg.iterations:  # a new run of --iterations 0: its warm start, saved
+            print(f"{trainer.checkpoint_path} holds the warm start alone (iteration 0); "
+                  "continue it with --resume --iterations N")
+            return
         start = time.perf_counter()
         try:
             trainer.train(progress=not args.quiet)

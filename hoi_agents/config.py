@@ -261,9 +261,12 @@ PPO_CHECKS = (
     ("ppo.demo_dagger", lambda c: c.ppo.demo_dagger >= 0, "must be 0 or positive"),
 )
 
-# the same for D-Grasp's PPO run (the env's: its config's validate)
+# the same for D-Grasp's PPO run (the env's: its config's validate); with demonstrations,
+# iterations 0 is the warm start alone (saved as the run's iteration-0 checkpoint)
 _CHECKS = (
-    *_RUN_CHECKS,
+    *(c for c in _RUN_CHECKS if c[0] != "iterations"),
+    ("iterations", lambda c: c.iterations > 0 or (c.iterations == 0 and c.ppo.demos != "none"),
+     "must be positive (0, the warm start alone, needs ppo.demos)"),
     ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
     *PPO_CHECKS,
 )

@@ -73,6 +73,7 @@ class PPOTrainer(DGraspTrainer):
         self.demos = self._demonstrations()
         if self.demos is not None and state is None:
             self._pretrain()
+            self.save()  # iteration 0: minutes of demonstrations and fitting, kept before any PPO iteration
 
     def _make_agent(self):
         """(normalizer, actor, critic): ``make_agent``'s."""

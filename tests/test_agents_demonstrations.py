@@ -12,11 +12,13 @@ import torch
 
 from hoi_agents import demonstrations
 from hoi_agents.artigrasp_config import ArtiGraspRun
+from hoi_agents.cli import main
 from hoi_agents.config import PPOConfig
 from hoi_agents.models import OBS
 from hoi_agents.ppo import PPOTrainer
 from hoi_gym.approach_close import ApproachClosePolicy
 from hoi_gym.grasps import load_reference_set, save_references
+from test_agents_cli import TINY
 from test_agents_ppo import tiny
 
 DEMOS = PPOConfig(demos="scripted", demo_seeds=1)
@@ -175,3 +177,29 @@ def test_a_resumed_run_with_demonstrations_reproduces_the_uninterrupted_one(mug_
         rows_b = resumed.train(progress=False)
         assert all(torch.equal(v, resumed.actor.state_dict()[k]) for k, v in weights_a.items())
     assert [r["loss_bc"] for r in rows_a[1:]] == [r["loss_bc"] for r in rows_b]
+
+
+def test_the_warm_start_is_saved_as_iteration_0_and_a_resume_trains_on_from_it(mug_file, tmp_path, monkeypatch):
+    cfg = demo_config(mug_file, bc_pretrain=3)
+    with PPOTrainer(cfg, tmp_path / "straight") as straight:  # warm start, then one PPO iteration
+        straight.train(progress=False)
+        weights = {k: v.clone() for k, v in straight.actor.state_dict().items()}
+    with PPOTrainer(dataclasses.replace(cfg, iterations=0), tmp_path / "warm") as warm:
+        warm_start = {k: v.clone() for k, v in warm.actor.state_dict().items()}
+    monkeypatch.setattr(ApproachClosePolicy, "__call__", lambda *a: pytest.fail("demonstrations regenerated"))
+    with PPOTrainer(cfg, tmp_path / "warm", resume=True) as resumed:
+        assert resumed.iteration == 0 and all(torch.equal(v, resumed.actor.state_dict()[k]) for k, v in warm_start.items())
+        resumed.train(progress=False)
+        assert all(torch.equal(v, resumed.actor.state_dict()[k]) for k, v in weights.items())
+
+
+def test_iterations_0_is_the_warm_start_alone_and_needs_demonstrations(mug_file, tmp_path, capsys):
+    with pytest.raises(ValueError, match=r"iterations must be positive \(0, the warm start alone, needs ppo.demos\)"):
+        dataclasses.replace(tiny(), iterations=0).validate()
+    run = tmp_path / "run"
+    main(["train", "dgrasp", "--run-dir", str(run), "--iterations", "0", "--ppo.demos", "scripted",
+          "--ppo.demo-seeds", "1", "--ppo.bc-pretrain", "2", "--quiet", "--env.reference-file", mug_file,
+          *TINY[2:]])
+    assert "holds the warm start alone (iteration 0)" in capsys.readouterr().out
+    assert torch.load(run / "checkpoint.pt", weights_only=False)["iteration"] == 0 and (run / "config.json").is_file()
+    assert not (run / "progress.csv").exists()
