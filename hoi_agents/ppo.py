@@ -66,13 +66,15 @@ class PPOTrainer(DGraspTrainer):
         self.loss, self.gae = ppo_loss(self.actor, self.critic, p, self.GROUP)
         self.lr = p.lr
         self.optim = torch.optim.Adam(self.loss.parameters(), lr=self.lr)
-        self.iteration, self.frames = 0, 0
+        self.iteration, self.frames, self.warm_start_s = 0, 0, 0.0
         if state is not None:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
+        t0 = time.perf_counter()
         self.demos = self._demonstrations()
         if self.demos is not None and state is None:
             self._pretrain()
+            self.warm_start_s = time.perf_counter() - t0  # demonstrations (made or read) and fitting
             self.save()  # iteration 0: minutes of demonstrations and fitting, kept before any PPO iteration
 
     def _make_agent(self):
@@ -145,7 +147,8 @@ class PPOTrainer(DGraspTrainer):
     def state_dict(self) -> dict:
         return {"task": registry.task_of(self.cfg.env), "config": to_dict(self.cfg), "iteration": self.iteration, "frames": self.frames, "lr": self.lr,
                 "norm": self.norm.state_dict(), "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-                "optimizer": self.optim.state_dict(), "obs_dim": self.obs_dim, "act_dim": self.act_dim}
+                "optimizer": self.optim.state_dict(), "obs_dim": self.obs_dim, "act_dim": self.act_dim,
+                "warm_start_s": self.warm_start_s}
 
     def _load_state(self, state: dict) -> None:
         self.norm.load_state_dict(state["norm"])
@@ -153,6 +156,7 @@ class PPOTrainer(DGraspTrainer):
         self.critic.load_state_dict(state["critic"])
         self.optim.load_state_dict(state["optimizer"])
         self.iteration, self.frames, self.lr = state["iteration"], state["frames"], state["lr"]
+        self.warm_start_s = state.get("warm_start_s", 0.0)  # checkpoints before it was kept: none recorded
 
     def save(self) -> Path:
         path = checkpoint.save_atomic(self.state_dict(), self.checkpoint_path)

@@ -41,17 +41,23 @@ def save_run(run: Path) -> None:
 def export(run: Path) -> None:
     """Write the package's bundled policy files from the run's checkpoint."""
     state = checkpoint.load(run / CHECKPOINT)
-    cols = read_progress(run / PROGRESS)
-    n = state["iteration"]
-    seconds = sum(c + u for c, u, i in zip(cols["collect_s"], cols["update_s"], cols["iteration"]) if i <= n)
-    tail = [r for r, i in zip(cols["episode_return"], cols["iteration"]) if n - 20 < i <= n]
+    n, curves = state["iteration"], (POLICIES / BUNDLED).with_name(BUNDLED.replace(".pt", "_curves.png"))
+    seconds, tail = state.get("warm_start_s", 0.0), []  # a warm start alone (iteration 0) has no progress.csv
+    if n > 0:
+        cols = read_progress(run / PROGRESS)
+        seconds += sum(c + u for c, u, i in zip(cols["collect_s"], cols["update_s"], cols["iteration"]) if i <= n)
+        tail = [r for r, i in zip(cols["episode_return"], cols["iteration"]) if n - 20 < i <= n]
     meta = {"iterations": n, "frames": state["frames"], "wall_clock_h": round(seconds / 3600, 2),
-            "final_episode_return_mean20": sum(tail) / len(tail), "torch": str(torch.__version__),
+            "warm_start_h": round(state.get("warm_start_s", 0.0) / 3600, 2),
+            "final_episode_return_mean20": sum(tail) / len(tail) if tail else None, "torch": str(torch.__version__),
             "torchrl": str(torchrl.__version__), "command": "bash scripts/train_bundled_policy.sh",
             "machine": "2 CPU cores, no GPU"}
     out = export_policy(run / CHECKPOINT, POLICIES / BUNDLED, meta)
     (POLICIES / BUNDLED).with_suffix(".json").write_text(json.dumps({"meta": meta, "config": state["config"]}, indent=2))
-    plot_progress(run, (POLICIES / BUNDLED).with_name(BUNDLED.replace(".pt", "_curves.png")))
+    if n > 0:
+        plot_progress(run, curves)
+    else:  # no PPO iteration, no curves: an older run's would mislead
+        curves.unlink(missing_ok=True)
     print(f"exported {out} ({out.stat().st_size / 1024:.0f} kB): {meta}")
 
 

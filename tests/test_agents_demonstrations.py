@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import importlib.util
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +18,7 @@ from hoi_agents.artigrasp_config import ArtiGraspRun
 from hoi_agents.cli import main
 from hoi_agents.config import PPOConfig
 from hoi_agents.models import OBS
+from hoi_agents.policy import BUNDLED
 from hoi_agents.ppo import PPOTrainer
 from hoi_gym.approach_close import ApproachClosePolicy
 from hoi_gym.grasps import load_reference_set, save_references
@@ -22,6 +26,7 @@ from test_agents_cli import TINY
 from test_agents_ppo import tiny
 
 DEMOS = PPOConfig(demos="scripted", demo_seeds=1)
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -203,3 +208,23 @@ def test_iterations_0_is_the_warm_start_alone_and_needs_demonstrations(mug_file,
     assert "holds the warm start alone (iteration 0)" in capsys.readouterr().out
     assert torch.load(run / "checkpoint.pt", weights_only=False)["iteration"] == 0 and (run / "config.json").is_file()
     assert not (run / "progress.csv").exists()
+
+
+def test_the_export_script_ships_a_warm_start_alone_with_its_cost(mug_file, tmp_path, monkeypatch):
+    spec = importlib.util.spec_from_file_location("export_bundled_policy", ROOT / "scripts" / "export_bundled_policy.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    monkeypatch.setattr(script, "POLICIES", tmp_path / "policies")
+    (tmp_path / "policies").mkdir()
+    stale = tmp_path / "policies" / BUNDLED.replace(".pt", "_curves.png")
+    stale.write_bytes(b"an older run's curves")
+    with PPOTrainer(dataclasses.replace(demo_config(mug_file, bc_pretrain=2), iterations=0), tmp_path / "run") as warm:
+        actor = {k: v.clone() for k, v in warm.actor.state_dict().items()}
+    script.export(tmp_path / "run")
+    meta = json.loads((tmp_path / "policies" / BUNDLED).with_suffix(".json").read_text())["meta"]
+    assert meta["iterations"] == 0 and meta["frames"] == 0 and meta["final_episode_return_mean20"] is None
+    assert meta["wall_clock_h"] == meta["warm_start_h"]  # rounded to 0.01 h: the seconds are in the checkpoint
+    assert torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=False)["warm_start_s"] > 0
+    shipped = torch.load(tmp_path / "policies" / BUNDLED, weights_only=False)
+    assert all(torch.equal(v, shipped["actor"][k]) for k, v in actor.items())
+    assert not stale.exists()  # no PPO iteration, no curves
