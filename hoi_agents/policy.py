@@ -39,12 +39,13 @@ class TrainedPolicy:
 
     ``task``: the registry task it was trained on; ``algorithm``: "ppo", "td3" or "mappo"; ``config``: the
     run config it was trained with (TrainConfig, TD3RunConfig, ArtiGraspRun); ``meta``: training figures (frames,
-    wall-clock). ``state``: a checkpoint as ``checkpoint.load`` returns it."""
+    wall-clock); ``iteration``: its training iterations. ``state``: a checkpoint as ``checkpoint.load`` returns it."""
 
     def __init__(self, state: dict):
         self.task: str = state["task"]
         self.algorithm: str = state.get("algorithm", "ppo")
         self.meta: dict = state.get("meta", {})
+        self.iteration: int = int(state.get("iteration", 0))  # training iterations behind it (0: a warm start alone)
         self.obs_dim, self.act_dim = int(state["obs_dim"]), int(state["act_dim"])
         if self.algorithm == "td3":
             self.config: TrainConfig | TD3RunConfig | ArtiGraspRun = from_dict(TD3RunConfig, state["config"])

@@ -30,10 +30,13 @@ SAVED_RUN = ROOT / "results" / "bundled_policy_run"
 
 
 def save_run(run: Path) -> None:
-    """Copy the run's progress.csv and config.json to ``SAVED_RUN`` (checkpoints stay out of git)."""
+    """Copy the run's progress.csv and config.json to ``SAVED_RUN`` (checkpoints stay out of git); one
+    the run lacks (a warm start alone has no progress.csv) is removed there, not left from an older run."""
     SAVED_RUN.mkdir(parents=True, exist_ok=True)
     for name in (PROGRESS, "config.json"):
-        if (run / name).is_file() and (run / name).resolve() != (SAVED_RUN / name).resolve():
+        if not (run / name).is_file():
+            (SAVED_RUN / name).unlink(missing_ok=True)
+        elif (run / name).resolve() != (SAVED_RUN / name).resolve():
             shutil.copy2(run / name, SAVED_RUN / name)
     print(f"run saved in {SAVED_RUN}")
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 
-from hoi_agents import demonstrations
+from hoi_agents import demonstrations, evaluate
 from hoi_agents.artigrasp_config import ArtiGraspRun
 from hoi_agents.cli import main
 from hoi_agents.config import PPOConfig
@@ -228,3 +228,5 @@ def test_the_export_script_ships_a_warm_start_alone_with_its_cost(mug_file, tmp_
     shipped = torch.load(tmp_path / "policies" / BUNDLED, weights_only=False)
     assert all(torch.equal(v, shipped["actor"][k]) for k, v in actor.items())
     assert not stale.exists()  # no PPO iteration, no curves
+    table = evaluate.evaluate_dgrasp(tmp_path / "policies" / BUNDLED, splits=("test",), limit=1, out=tmp_path / "table")
+    assert set(json.loads(table.with_suffix(".json").read_text())["results"]) == {evaluate.WARM_START_ROW}
