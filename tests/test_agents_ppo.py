@@ -7,6 +7,7 @@ import csv
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -18,11 +19,12 @@ from hoi_gym import evaluation as hoi_evaluation
 from hoi_agents.config import PRESETS, DGraspTask, PPOConfig, TrainConfig, from_dict, to_dict
 from hoi_agents.envs import make_env
 from hoi_agents.models import RunningNorm, make_agent
-from hoi_agents.policy import bundled_policy_path, export_policy, load_policy
+from hoi_agents.policy import export_policy, load_policy
 from hoi_agents.ppo import PPOTrainer, adapt_lr
 from hoi_agents.run_folder import CHECKPOINT, PROGRESS
 
 MUG = ("ycb/025_mug",)
+OLDER_POLICY = Path(__file__).parent / "data" / "policy_before_tasks.pt"  # the bundled policy of sessions 1-14
 
 
 def tiny(workers: int = 1, iterations: int = 2, **kw) -> TrainConfig:
@@ -96,8 +98,8 @@ def test_configs_of_older_runs_load():
     # what gym.make("HOI/DGrasp-v0") gets: the saved values, the env's defaults, and the id's own episode_steps
     assert cfg.env.env_kwargs() == {**DGraspEnv.config_kwargs(DGraspConfig()), "side": "left", "features": "raw",
                                     "goal_space": False, "start_pose": "open", "episode_steps": None}
-    bundled = load_policy().config  # saved before start_pose, action_bound, object_inertia existed
-    assert bundled.env.start_pose == "open" and bundled.env.action_bound == 1.0 and bundled.ppo.reward_scale == 0.01
+    older = load_policy(OLDER_POLICY).config  # saved before start_pose, action_bound, object_inertia existed
+    assert older.env.start_pose == "open" and older.env.action_bound == 1.0 and older.ppo.reward_scale == 0.01
     weighted = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, reward_weights=RewardWeights(pose=0.5)))
     assert from_dict(TrainConfig, to_dict(weighted)) == weighted  # nested configs round-trip
 
@@ -279,7 +281,7 @@ def test_checkpoint_errors_are_clear(tmp_path):
 
 def test_checkpoints_record_their_task_and_older_ones_load_as_dgrasp(tmp_path):
     """A run's checkpoint and its exported policy name the registry task (``hoi train <task>``);
-    checkpoints saved before they did (the bundled policy) load as "dgrasp"; ``hoi eval dgrasp``
+    checkpoints saved before they did (the policy bundled until session 15) load as "dgrasp"; ``hoi eval dgrasp``
     refuses a policy of another task."""
     trainer = PPOTrainer(tiny(), tmp_path / "run")
     try:
@@ -289,9 +291,9 @@ def test_checkpoints_record_their_task_and_older_ones_load_as_dgrasp(tmp_path):
     assert torch.load(saved, weights_only=True)["task"] == "dgrasp"  # in the file, not only a default
     policy_file = export_policy(saved, tmp_path / "policy.pt")
     assert torch.load(policy_file, weights_only=True)["task"] == "dgrasp" and load_policy(policy_file).task == "dgrasp"
-    bundled = torch.load(bundled_policy_path(), weights_only=True)
-    assert "task" not in bundled and load_policy().task == "dgrasp"
-    checkpoint.save_atomic({**bundled, "task": "artigrasp"}, tmp_path / "other.pt")
+    older = torch.load(OLDER_POLICY, weights_only=True)
+    assert "task" not in older and load_policy(OLDER_POLICY).task == "dgrasp"
+    checkpoint.save_atomic({**older, "task": "artigrasp"}, tmp_path / "other.pt")
     assert load_policy(tmp_path / "other.pt").task == "artigrasp"
     with pytest.raises(ValueError, match="was trained on task 'artigrasp'"):
         evaluate.prepare(tmp_path / "other.pt", out=tmp_path / "out")
