@@ -35,12 +35,18 @@ PHASES = ("approach", "close", "hold", "all")
 
 
 class NoisyFingers:
-    """:class:`ApproachClosePolicy` plus ``sigma`` · N(0, 1) on the finger actions in ``phase``."""
+    """:class:`ApproachClosePolicy` plus ``sigma`` · N(0, 1) on the finger actions in ``phase``; each
+    object's model gets ``physics`` (:func:`change_physics`) at its first step (the env builds one
+    model per object)."""
 
-    def __init__(self, sigma: float, phase: str, rng: np.random.Generator):
+    def __init__(self, sigma: float, phase: str, rng: np.random.Generator, physics: tuple[str, float] = ("base", 0.0)):
         self.controller, self.sigma, self.phase, self.rng = ApproachClosePolicy(), sigma, phase, rng
+        self.physics, self.changed = physics, []
 
     def __call__(self, env, obs: np.ndarray) -> np.ndarray:
+        if not any(m is env.model for m in self.changed):
+            change_physics(env.model, *self.physics)
+            self.changed.append(env.model)
         a = self.controller(env, obs).astype(np.float64)
         closing = bool(a[6:].any())  # the controller's fingers are compliant (zero) until it closes
         phase = "hold" if env.steps >= GRASP_STEPS else ("close" if closing else "approach")
@@ -67,8 +73,7 @@ def success(task: DGraspTask, repeats: int, sigma: float, phase: str, physics: t
     """Mean success of :class:`NoisyFingers` over the task's train references × ``repeats``."""
     refs = task.references("train") * repeats
     env = DGraspMotionEnv(side=task.side, references=refs, **task.policy_kwargs())
-    change_physics(env.model, *physics)
-    policy, held = NoisyFingers(sigma, phase, np.random.default_rng(0)), []
+    policy, held = NoisyFingers(sigma, phase, np.random.default_rng(0), physics), []
     try:
         for k, ref in enumerate(refs):
             held.append(run_episode(env, policy, ref, False, k)["success"])

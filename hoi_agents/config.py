@@ -265,8 +265,8 @@ PPO_CHECKS = (
 # iterations 0 is the warm start alone (saved as the run's iteration-0 checkpoint)
 _CHECKS = (
     *(c for c in _RUN_CHECKS if c[0] != "iterations"),
-    ("iterations", lambda c: c.iterations > 0 or (c.iterations == 0 and c.ppo.demos != "none"),
-     "must be positive (0, the warm start alone, needs ppo.demos)"),
+    ("iterations", lambda c: c.iterations > 0 or (c.iterations == 0 and c.ppo.demos != "none" and c.ppo.bc_pretrain > 0),
+     "must be positive (0, the warm start alone, needs ppo.demos and ppo.bc_pretrain epochs)"),
     ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
     *PPO_CHECKS,
 )

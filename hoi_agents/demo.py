@@ -39,7 +39,6 @@ from hoi_gym.metrics import WINDOW_S
 from hoi_gym.sim.render import SceneRenderer, goal_markers
 
 from hoi_agents import captions
-from hoi_agents.evaluate import WARM_START_ROW, policy_row
 from hoi_agents.policy import load_policy
 
 VIDEO_EVERY = 2  # one GIF frame every 2 control steps (2 × 28.9 ms of simulated time)
@@ -291,7 +290,7 @@ def main(argv: list[str] | None = None) -> dict:
     pool = f"{args.split} references" + (f" of {args.object}" if args.object else "")
     meta = policy.meta
     trained = ("a BC warm start on the scripted controller's demonstrations, no PPO iteration"
-               if policy_row(policy) == WARM_START_ROW else f"{meta.get('frames', '?')} training frames")
+               if policy.warm_start_only else f"{meta.get('frames', '?')} training frames")
     print(f"policy: {args.policy} ({trained}, {meta.get('wall_clock_h', '?')} h)")
     env = DGraspMotionEnv(side=side, references=refs, goal_range=args.goal_range, window_s=args.window,
                           **policy.env_kwargs)

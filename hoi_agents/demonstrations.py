@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import time
 from pathlib import Path
 
 import numpy as np
@@ -100,7 +101,8 @@ def source_key(references: list[GraspReference], seeds: int, env_kwargs: dict) -
 
 def load_or_make(run_dir: Path, references: list[GraspReference], seeds: int, env_kwargs: dict,
                  resume: bool) -> dict[str, np.ndarray]:
-    """The run's demonstrations: ``run_dir/demonstrations.npz`` if it was made from the same
+    """The run's demonstrations (arrays as :func:`scripted_demonstrations`, plus ``seconds``: how long
+    they took to make, when recorded): ``run_dir/demonstrations.npz`` if it was made from the same
     references, seeds and env settings (:func:`source_key`: a resumed run, or a new run in a folder
     holding a copy), else :func:`scripted_demonstrations`, saved there atomically with its key.
     ``resume``: a file made from other sources is an error (ValueError), not remade."""
@@ -112,7 +114,9 @@ def load_or_make(run_dir: Path, references: list[GraspReference], seeds: int, en
         if resume:
             raise ValueError(f"{path} was made from other references, seeds or env settings than this run's; "
                              "resuming on other demonstrations would not continue the run")
+    start = time.perf_counter()
     demos = scripted_demonstrations(references, seeds, env_kwargs)
+    demos["seconds"] = np.array(time.perf_counter() - start)  # their cost, counted by every run that uses them
     save_arrays_atomic({**demos, "key": np.array(key)}, path)
     return demos
 

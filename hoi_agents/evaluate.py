@@ -22,14 +22,13 @@ if TYPE_CHECKING:
 POLICY_ROW = "Ours (PPO)"
 WARM_START_ROW = "Ours (BC warm start)"  # a PPO run's iteration 0 with --ppo.demos: no PPO iteration yet
 STATIC_ROW = "Ours + static grasp"
+SCRIPTED_ROW = "Scripted approach+close"  # scripts/evaluate_baselines.py's name for it
+CHECKPOINT = "checkpoint.pt"  # hoi_agents.run_folder.CHECKPOINT (not imported: that pulls in torch)
 
 
 def policy_row(policy: TrainedPolicy) -> str:
     """The table's name of ``policy``'s row: WARM_START_ROW for a warm start alone, else POLICY_ROW."""
-    warm = policy.iteration == 0 and getattr(policy.config, "ppo", None) is not None and policy.config.ppo.demos != "none"
-    return WARM_START_ROW if warm else POLICY_ROW
-SCRIPTED_ROW = "Scripted approach+close"  # scripts/evaluate_baselines.py's name for it
-CHECKPOINT = "checkpoint.pt"  # hoi_agents.run_folder.CHECKPOINT (not imported: that pulls in torch)
+    return WARM_START_ROW if policy.warm_start_only else POLICY_ROW
 
 
 def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:
@@ -97,11 +96,11 @@ def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: boo
     """The evaluation itself, on inputs ``prepare`` checked."""
     env_kwargs = policy.env_kwargs
     start = time.perf_counter()
-    name = policy_row(policy)
-    rows: dict[str, dict] = {name: {}}
+    ours = policy_row(policy)
+    rows: dict[str, dict] = {ours: {}}
     for split in splits:
         refs = _references(policy, split, limit)
-        rows[name][split] = summarize(evaluate(policy, refs, seed=seed, desc=f"policy {split}", **env_kwargs))
+        rows[ours][split] = summarize(evaluate(policy, refs, seed=seed, desc=f"policy {split}", **env_kwargs))
         if baselines:
             for name, prepare_refs in BASELINES.items():
                 rows.setdefault(name, {})[split] = summarize(
@@ -114,9 +113,9 @@ def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: boo
     motion_rows = None
     if motion:
         refs = _references(policy, "test" if "test" in splits else splits[0], limit)
-        motion_rows = {name: {}, STATIC_ROW: {}}
+        motion_rows = {ours: {}, STATIC_ROW: {}}
         for goal_range in ("easy", "hard"):
-            for row, static in ((name, False), (STATIC_ROW, True)):
+            for row, static in ((ours, False), (STATIC_ROW, True)):
                 motion_rows[row][goal_range] = summarize(evaluate_motion(
                     policy, refs, goal_range, goals, seed, desc=f"{row} {goal_range}", static_grasp=static, **env_kwargs))
     meta = {"policy": str(policy_spec), "compared_with": str(compare) if compare else None, "side": policy.config.env.side, "collection": policy.config.env.collection,

@@ -66,6 +66,12 @@ class TrainedPolicy:
         self._module = collection_policy(norm, actor).eval()
 
     @property
+    def warm_start_only(self) -> bool:
+        """Whether it is a PPO run's warm start alone: iteration 0, fitted to demonstrations (``ppo.demos``)."""
+        ppo = getattr(self.config, "ppo", None)
+        return self.iteration == 0 and ppo is not None and ppo.demos != "none" and ppo.bc_pretrain > 0
+
+    @property
     def env_kwargs(self) -> dict:
         """The env kwargs the policy was trained with that evaluation must match (what it observes,
         how its actions act, the physics: ``DGraspConfig.policy_kwargs``, ``ArtiGraspTask.policy_kwargs``)."""

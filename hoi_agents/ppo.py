@@ -70,26 +70,27 @@ class PPOTrainer(DGraspTrainer):
         if state is not None:
             self._load_state(state)
         self.saved_iteration = self.iteration if state is not None else None  # the checkpoint's, if any
-        t0 = time.perf_counter()
-        self.demos = self._demonstrations()
+        self.demos, demo_seconds = self._demonstrations()
         if self.demos is not None and state is None:
+            t0 = time.perf_counter()
             self._pretrain()
-            self.warm_start_s = time.perf_counter() - t0  # demonstrations (made or read) and fitting
+            self.warm_start_s = demo_seconds + time.perf_counter() - t0  # making the demonstrations, and fitting
             self.save()  # iteration 0: minutes of demonstrations and fitting, kept before any PPO iteration
 
     def _make_agent(self):
         """(normalizer, actor, critic): ``make_agent``'s."""
         return make_agent(self.obs_dim, self.act_dim, self.cfg.ppo)
 
-    def _demonstrations(self) -> dict[str, torch.Tensor] | None:
+    def _demonstrations(self) -> tuple[dict[str, torch.Tensor] | None, float]:
         """``ppo.demos``' (observation, action) pairs (``hoi_agents.demonstrations``) on the run's
-        training references, or None ('none')."""
+        training references, or None ('none'); and the seconds their making took (0 if not recorded)."""
         p = self.cfg.ppo
         if p.demos == "none":
-            return None
+            return None, 0.0
         env, resume = self.cfg.env, self.saved_iteration is not None
         demos = demonstrations.load_or_make(self.run_dir, env.references(env.split), p.demo_seeds, env.policy_kwargs(),
                                             resume)
+        seconds = float(demos.get("seconds", 0.0))
         dagger = self.run_dir / demonstrations.DAGGER_FILE
         if resume and p.demo_dagger:  # its DAgger rounds' states too
             if not dagger.exists():
@@ -99,7 +100,7 @@ class PPOTrainer(DGraspTrainer):
                 demos = {k: np.concatenate([demos[k], f[k]]) for k in ("obs", "action")}
         elif not resume:
             dagger.unlink(missing_ok=True)  # a stale file of an earlier, unfinished run in this folder
-        return {OBS: torch.as_tensor(demos["obs"]), "action": torch.as_tensor(demos["action"])}
+        return {OBS: torch.as_tensor(demos["obs"]), "action": torch.as_tensor(demos["action"])}, seconds
 
     def _normalized_demos(self) -> torch.Tensor:
         """The demonstrations' observations through the normalizer (no gradient)."""

@@ -5,6 +5,7 @@ trainers that run one ``step()`` per iteration (progress.csv, TensorBoard, bar, 
 
 from __future__ import annotations
 
+import csv
 import math
 import shutil
 from pathlib import Path
@@ -108,3 +109,21 @@ class RunFolder:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def training_cost(run_dir: str | Path, state: dict | None = None) -> dict:
+    """A run's training cost: ``iterations`` and ``frames`` (its checkpoint's), ``hours`` of collection
+    and updates (progress.csv's rows up to that iteration) plus its warm start's (``warm_start_s``: a
+    PPO run with demonstrations), and ``warm_start_h`` alone. ``state``: the checkpoint, default
+    ``run_dir``'s. FileNotFoundError when a run of iterations has no progress.csv."""
+    run_dir = Path(run_dir)
+    state = checkpoint.load(run_dir / CHECKPOINT) if state is None else state
+    n, warm = state["iteration"], state.get("warm_start_s", 0.0)
+    seconds = warm
+    if n > 0:
+        if not (run_dir / PROGRESS).is_file():
+            raise FileNotFoundError(f"{run_dir / PROGRESS} is missing: the run's {n} iterations have no record of their cost")
+        with (run_dir / PROGRESS).open(newline="") as f:
+            seconds += sum(float(r["collect_s"]) + float(r["update_s"]) for r in csv.DictReader(f) if int(r["iteration"]) <= n)
+    return {"iterations": n, "frames": state["frames"], "hours": round(seconds / 3600, 2),
+            "warm_start_h": round(warm / 3600, 2)}

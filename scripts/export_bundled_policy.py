@@ -1,12 +1,14 @@
-"""Export a training run as the bundled policy: hoi_agents/policies/dgrasp_right_ycb.{pt,json,png}.
+"""Export a training run as the bundled policy: hoi_agents/policies/dgrasp_right_ycb.{pt,json} and,
+after PPO iterations, dgrasp_right_ycb_curves.png.
 
     python scripts/export_bundled_policy.py runs/bundled_right [--save-run-only]
 
 The .pt holds the config, normalizer and actor; the .json the training config and figures (frames,
-iterations, wall-clock of collection + learning from progress.csv); the .png the learning curves.
-The run's record (progress.csv, config.json) is copied to results/bundled_policy_run; its checkpoint
-stays in the run directory, out of git (``scripts/train_bundled_policy.sh`` continues a run from
-there). ``--save-run-only`` does only the copy, leaving the shipped policy as it is.
+iterations, hours of the warm start and of collection + learning: ``run_folder.training_cost``); the
+.png the learning curves (a warm start alone has none). The run's record (progress.csv, config.json)
+is copied to results/bundled_policy_run; its checkpoint stays in the run directory, out of git
+(``scripts/train_bundled_policy.sh`` continues a run from there). ``--save-run-only`` does only the
+copy, leaving the shipped policy as it is.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import torchrl
 from hoi_agents import checkpoint
 from hoi_agents.plot import plot_progress, read_progress
 from hoi_agents.policy import BUNDLED, export_policy
-from hoi_agents.run_folder import CHECKPOINT, PROGRESS
+from hoi_agents.run_folder import CHECKPOINT, PROGRESS, training_cost
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ROOT / "hoi_agents" / "policies"
@@ -30,8 +32,13 @@ SAVED_RUN = ROOT / "results" / "bundled_policy_run"
 
 
 def save_run(run: Path) -> None:
-    """Copy the run's progress.csv and config.json to ``SAVED_RUN`` (checkpoints stay out of git); one
-    the run lacks (a warm start alone has no progress.csv) is removed there, not left from an older run."""
+    """Copy the run's progress.csv and config.json to ``SAVED_RUN`` (checkpoints stay out of git); a warm
+    start alone (iteration 0) has no progress.csv, and an older run's is removed there. A run of
+    iterations without one is an error (SystemExit), before anything is copied or removed."""
+    warm_start_only = checkpoint.load(run / CHECKPOINT)["iteration"] == 0
+    for name in (PROGRESS, "config.json"):
+        if not (run / name).is_file() and not (name == PROGRESS and warm_start_only):
+            raise SystemExit(f"{run / name} is missing: nothing saved")
     SAVED_RUN.mkdir(parents=True, exist_ok=True)
     for name in (PROGRESS, "config.json"):
         if not (run / name).is_file():
@@ -45,13 +52,12 @@ def export(run: Path) -> None:
     """Write the package's bundled policy files from the run's checkpoint."""
     state = checkpoint.load(run / CHECKPOINT)
     n, curves = state["iteration"], (POLICIES / BUNDLED).with_name(BUNDLED.replace(".pt", "_curves.png"))
-    seconds, tail = state.get("warm_start_s", 0.0), []  # a warm start alone (iteration 0) has no progress.csv
+    cost = training_cost(run, state)
+    tail = []
     if n > 0:
         cols = read_progress(run / PROGRESS)
-        seconds += sum(c + u for c, u, i in zip(cols["collect_s"], cols["update_s"], cols["iteration"]) if i <= n)
         tail = [r for r, i in zip(cols["episode_return"], cols["iteration"]) if n - 20 < i <= n]
-    meta = {"iterations": n, "frames": state["frames"], "wall_clock_h": round(seconds / 3600, 2),
-            "warm_start_h": round(state.get("warm_start_s", 0.0) / 3600, 2),
+    meta = {"iterations": n, "frames": state["frames"], "wall_clock_h": cost["hours"], "warm_start_h": cost["warm_start_h"],
             "final_episode_return_mean20": sum(tail) / len(tail) if tail else None, "torch": str(torch.__version__),
             "torchrl": str(torchrl.__version__), "command": "bash scripts/train_bundled_policy.sh",
             "machine": "2 CPU cores, no GPU"}

@@ -16,14 +16,14 @@ what the recipe gives before it learns). ``--seeds K``: every reference K times,
 reference i seeded r · (number of references) + i (``evaluate`` on the list repeated), so the rows
 resolve differences K times finer (a grasp's outcome is close to a coin flip over reset noise:
 results/NOTES.md). Per row and split: success, SimDist, interpenetration, contact ratio; the runs'
-frames and training hours (collection + update wall-clock from progress.csv) in the JSON's meta and
+frames and training hours (a warm start's and the collection + update wall-clock of progress.csv,
+``run_folder.training_cost``) in the JSON's meta and
 the Markdown's footer. Writes <out>.json and <out>.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import shlex
 import tempfile
 import time
@@ -31,19 +31,11 @@ from pathlib import Path
 
 from hoi_agents import checkpoint, registry
 from hoi_agents.policy import TrainedPolicy, load_policy
-from hoi_agents.run_folder import CHECKPOINT
+from hoi_agents.run_folder import CHECKPOINT, training_cost
 from hoi_gym.evaluation import (CONTACT_COLUMN, GRASP_COLUMNS, ApproachClosePolicy, evaluate, summarize,
                                 write_results, zero_policy)
 
 SPLITS = ("train", "test")
-
-
-def training_cost(run_dir: Path) -> dict:
-    """Frames and hours of collection + updates (progress.csv) of a run."""
-    with (run_dir / "progress.csv").open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    hours = sum(float(r["collect_s"]) + float(r["update_s"]) for r in rows) / 3600
-    return {"iterations": int(rows[-1]["iteration"]), "frames": int(rows[-1]["frames"]), "hours": round(hours, 2)}
 
 
 def untrained_policy(run_dir: Path) -> TrainedPolicy:

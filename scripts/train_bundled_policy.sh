@@ -4,7 +4,8 @@
 #   [EXPORT=1] bash scripts/train_bundled_policy.sh [ITERATIONS]   # resumes runs/bundled_right if it exists
 # A new run is the warm start of --ppo.demos scripted over every right-hand train reference: the scripted
 # approach+close controller's held episodes (4 reset seeds per reference), its mean action fitted to them
-# (300 epochs); about 1 h on the 2-core machine, saved as iteration 0. ITERATIONS (default 0: the warm
+# (300 epochs); about 30 min on the 2-core machine (17 of demonstrations, 10 of fitting),
+# saved as iteration 0. ITERATIONS (default 0: the warm
 # start alone, today's bundled policy) PPO iterations with the decaying BC term train on from it; they
 # have not improved on the warm start yet (results/NOTES.md). Checkpoints stay in runs/bundled_right
 # (not in git); rerunning continues where it stopped. The export step copies its progress.csv (if any)

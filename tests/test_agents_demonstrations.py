@@ -18,8 +18,9 @@ from hoi_agents.artigrasp_config import ArtiGraspRun
 from hoi_agents.cli import main
 from hoi_agents.config import PPOConfig
 from hoi_agents.models import OBS
-from hoi_agents.policy import BUNDLED
+from hoi_agents.policy import BUNDLED, load_policy
 from hoi_agents.ppo import PPOTrainer
+from hoi_agents.run_folder import training_cost
 from hoi_gym.approach_close import ApproachClosePolicy
 from hoi_gym.grasps import load_reference_set, save_references
 from test_agents_cli import TINY
@@ -199,8 +200,11 @@ def test_the_warm_start_is_saved_as_iteration_0_and_a_resume_trains_on_from_it(m
 
 
 def test_iterations_0_is_the_warm_start_alone_and_needs_demonstrations(mug_file, tmp_path, capsys):
-    with pytest.raises(ValueError, match=r"iterations must be positive \(0, the warm start alone, needs ppo.demos\)"):
+    message = r"iterations must be positive \(0, the warm start alone, needs ppo.demos and ppo.bc_pretrain epochs\)"
+    with pytest.raises(ValueError, match=message):
         dataclasses.replace(tiny(), iterations=0).validate()
+    with pytest.raises(ValueError, match=message):  # nothing fitted: no warm start
+        dataclasses.replace(tiny(), iterations=0, ppo=dataclasses.replace(DEMOS, bc_pretrain=0)).validate()
     run = tmp_path / "run"
     main(["train", "dgrasp", "--run-dir", str(run), "--iterations", "0", "--ppo.demos", "scripted",
           "--ppo.demo-seeds", "1", "--ppo.bc-pretrain", "2", "--quiet", "--env.reference-file", mug_file,
@@ -215,18 +219,60 @@ def test_the_export_script_ships_a_warm_start_alone_with_its_cost(mug_file, tmp_
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)
     monkeypatch.setattr(script, "POLICIES", tmp_path / "policies")
+    monkeypatch.setattr(script, "SAVED_RUN", tmp_path / "saved")
     (tmp_path / "policies").mkdir()
-    stale = tmp_path / "policies" / BUNDLED.replace(".pt", "_curves.png")
-    stale.write_bytes(b"an older run's curves")
-    with PPOTrainer(dataclasses.replace(demo_config(mug_file, bc_pretrain=2), iterations=0), tmp_path / "run") as warm:
+    (tmp_path / "saved").mkdir()
+    stale = [tmp_path / "policies" / BUNDLED.replace(".pt", "_curves.png"), tmp_path / "saved" / "progress.csv"]
+    for path in stale:
+        path.write_bytes(b"an older run's")
+    run = tmp_path / "run"
+    with PPOTrainer(dataclasses.replace(demo_config(mug_file, bc_pretrain=2), iterations=0), run) as warm:
         actor = {k: v.clone() for k, v in warm.actor.state_dict().items()}
-    script.export(tmp_path / "run")
+        assert warm.warm_start_s > 0
+    state = torch.load(run / "checkpoint.pt", weights_only=False)
+    torch.save({**state, "warm_start_s": 5400.0}, run / "checkpoint.pt")  # as if it had taken 1.5 h
+    (run / "config.json").write_text("{}")
+    script.export(run)
+    script.save_run(run)
     meta = json.loads((tmp_path / "policies" / BUNDLED).with_suffix(".json").read_text())["meta"]
     assert meta["iterations"] == 0 and meta["frames"] == 0 and meta["final_episode_return_mean20"] is None
-    assert meta["wall_clock_h"] == meta["warm_start_h"]  # rounded to 0.01 h: the seconds are in the checkpoint
-    assert torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=False)["warm_start_s"] > 0
+    assert meta["wall_clock_h"] == meta["warm_start_h"] == 1.5
     shipped = torch.load(tmp_path / "policies" / BUNDLED, weights_only=False)
     assert all(torch.equal(v, shipped["actor"][k]) for k, v in actor.items())
-    assert not stale.exists()  # no PPO iteration, no curves
+    assert not any(path.exists() for path in stale)  # no PPO iteration: no curves, no progress
     table = evaluate.evaluate_dgrasp(tmp_path / "policies" / BUNDLED, splits=("test",), limit=1, out=tmp_path / "table")
     assert set(json.loads(table.with_suffix(".json").read_text())["results"]) == {evaluate.WARM_START_ROW}
+    # one PPO iteration on: its collection and update add to the warm start's 1.5 h
+    with PPOTrainer(demo_config(mug_file, bc_pretrain=2), run, resume=True) as resumed:
+        resumed.train(progress=False)
+    cost = training_cost(run)
+    assert cost["iterations"] == 1 and cost["warm_start_h"] == 1.5 and cost["hours"] >= 1.5
+    (run / "progress.csv").unlink()  # a run of iterations without its record: refused, nothing removed
+    (tmp_path / "saved" / "progress.csv").write_text("kept")
+    with pytest.raises(SystemExit, match="progress.csv is missing: nothing saved"):
+        script.save_run(run)
+    assert (tmp_path / "saved" / "progress.csv").read_text() == "kept"
+    with pytest.raises(FileNotFoundError, match="progress.csv is missing"):
+        script.export(run)
+
+
+def test_the_evaluation_keeps_the_policys_row_beside_baselines_and_motion(tmp_path, monkeypatch):
+    """Every row gets every split and the motion table its own two rows (stubbed episodes: each
+    summary names the call that made it)."""
+    calls = []
+    monkeypatch.setattr(evaluate, "evaluate", lambda policy, refs, **kw: calls.append(kw.get("desc")) or [calls[-1]])
+    monkeypatch.setattr(evaluate, "evaluate_motion", lambda policy, refs, goal_range, goals, seed, desc, **kw: [desc])
+    episode = {"object": "o", "success": 1.0, "sim_dist": 1.0, "drop_m": 0.0, "interpenetration_cm3": 0.0,
+               "contact_ratio": 0.5, "mpe": 0.1, "geodesic": 0.1, "sim_unstable": False}
+    summarize = evaluate.summarize
+    monkeypatch.setattr(evaluate, "summarize", lambda episodes: {**summarize([episode]), "from": episodes[0]})
+    policy = load_policy()  # the bundled warm start
+    evaluate.run(policy, "bundled", ("train", "test"), True, True, 1, 1, tmp_path / "t", 0, None, None)
+    result = json.loads((tmp_path / "t.json").read_text())
+    ours = evaluate.WARM_START_ROW
+    assert {split: row["from"] for split, row in result["results"][ours].items()} == {"train": "policy train",
+                                                                                      "test": "policy test"}
+    assert set(result["results"]) == {ours, "Label+PD", "Label+IK", evaluate.SCRIPTED_ROW}
+    assert all(set(row) == {"train", "test"} for row in result["results"].values())
+    assert set(result["motion"]) == {ours, evaluate.STATIC_ROW}
+    assert result["motion"][ours]["easy"]["from"] == f"{ours} easy"

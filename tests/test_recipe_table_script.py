@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from hoi_agents import checkpoint
 from hoi_gym.grasps import load_reference_set, save_references
 from test_agents_cli import TINY, hoi
 
@@ -21,9 +22,11 @@ def script():
     return module
 
 
-def test_training_cost_sums_collection_and_updates(script, tmp_path):
-    (tmp_path / "progress.csv").write_text("iteration,frames,collect_s,update_s\n1,100,1800,0\n2,200,1700,100\n")
-    assert script.training_cost(tmp_path) == {"iterations": 2, "frames": 200, "hours": 1.0}
+def test_training_cost_sums_a_warm_start_collection_and_updates_to_the_checkpoint(script, tmp_path):
+    (tmp_path / "progress.csv").write_text("iteration,frames,episode_return,collect_s,update_s\n"
+                                           "1,100,0,1800,0\n2,200,0,1700,100\n3,300,0,3600,0\n")
+    checkpoint.save_atomic({"config": {}, "iteration": 2, "frames": 200, "warm_start_s": 1800.0}, tmp_path / "checkpoint.pt")
+    assert script.training_cost(tmp_path) == {"iterations": 2, "frames": 200, "hours": 1.5, "warm_start_h": 0.5}
 
 
 @pytest.mark.parametrize("argv, message", [
