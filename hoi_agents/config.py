@@ -151,6 +151,8 @@ class PPOConfig:
     bc_pretrain: int = 300                 # a new run's warm start: epochs of the BC term alone (DAPG's)
     demo_dagger: int = 0                   # then this many DAgger rounds: the policy's own states on every train
                                            # reference (demo_seeds each), labelled by the controller, added, refitted
+    critic_warmup: int = 0                 # the first this many iterations train the critic alone (actor and
+                                           # normalizer kept), so a warm-started actor meets a fitted critic (ours)
 
 
 @dataclass
@@ -259,6 +261,7 @@ PPO_CHECKS = (
     ("ppo.bc_decay", lambda c: 0 <= c.ppo.bc_decay <= 1, "must be in [0, 1]"),
     ("ppo.bc_pretrain", lambda c: c.ppo.bc_pretrain >= 0, "must be 0 or positive"),
     ("ppo.demo_dagger", lambda c: c.ppo.demo_dagger >= 0, "must be 0 or positive"),
+    ("ppo.critic_warmup", lambda c: c.ppo.critic_warmup >= 0, "must be 0 or positive"),
 )
 
 # the same for D-Grasp's PPO run (the env's: its config's validate); with demonstrations,

@@ -190,7 +190,8 @@ class PPOTrainer(DGraspTrainer):
 
     def update(self, data: TensorDict) -> dict:
         """GAE, then ``epochs`` × ``minibatches`` clipped-PPO steps; then the normalizer takes the
-        batch's statistics. Returns mean losses, KL and the learning rate."""
+        batch's statistics. In the first ``ppo.critic_warmup`` iterations the steps train the critic
+        alone and the normalizer stays (``loss_bc`` NaN). Returns mean losses, KL and the learning rate."""
         p = self.cfg.ppo
         reward = ("next", *group_key(self.GROUP, "reward"))
         with torch.no_grad():
@@ -208,11 +209,13 @@ class PPOTrainer(DGraspTrainer):
             logs["loss_bc"] = 0.0
         steps = 0
         params = list(self.loss.parameters())
+        warmup = self.iteration < p.critic_warmup  # the critic alone: the actor's terms left out
         for _ in range(p.epochs):
             for idx in torch.randperm(flat.shape[0], generator=gen).chunk(p.minibatches):
                 out = self.loss(flat[idx])
-                total = out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", torch.zeros(()))
-                if self.demos is not None:
+                total = out["loss_critic"] if warmup else (
+                    out["loss_objective"] + out["loss_critic"] + out.get("loss_entropy", torch.zeros(())))
+                if self.demos is not None and not warmup:
                     loss_bc = self._bc_loss(demo_norm, torch.randint(len(demo_norm), (len(idx),), generator=gen))
                     total = total + bc * loss_bc
                     logs["loss_bc"] += float(loss_bc.detach())
@@ -220,7 +223,7 @@ class PPOTrainer(DGraspTrainer):
                 total.backward()
                 torch.nn.utils.clip_grad_norm_(params, p.max_grad_norm)
                 kl = float(out["kl_approx"].detach())
-                if p.lr_schedule == "adaptive":
+                if p.lr_schedule == "adaptive" and not warmup:  # an unchanged actor's KL says nothing
                     self.lr = adapt_lr(self.lr, kl, p.desired_kl)
                 for group in self.optim.param_groups:
                     group["lr"] = self.lr
@@ -229,7 +232,10 @@ class PPOTrainer(DGraspTrainer):
                 logs["loss_critic"] += float(out["loss_critic"].detach())
                 logs["kl"] += kl
                 steps += 1
-        self.norm.module.update(data[group_key(self.GROUP, OBS)])
+        if warmup and "loss_bc" in logs:
+            logs["loss_bc"] = float("nan")
+        if not warmup:
+            self.norm.module.update(data[group_key(self.GROUP, OBS)])
         self.collector.update_policy_weights_()
         return {k: v / steps for k, v in logs.items()} | {"lr": self.lr}
 

@@ -276,3 +276,16 @@ def test_the_evaluation_keeps_the_policys_row_beside_baselines_and_motion(tmp_pa
     assert all(set(row) == {"train", "test"} for row in result["results"].values())
     assert set(result["motion"]) == {ours, evaluate.STATIC_ROW}
     assert result["motion"][ours]["easy"]["from"] == f"{ours} easy"
+
+
+def test_critic_warmup_trains_the_critic_alone_first(mug_file, tmp_path):
+    cfg = dataclasses.replace(demo_config(mug_file, bc_pretrain=2, critic_warmup=1), iterations=2)
+    with PPOTrainer(cfg, tmp_path) as trainer:
+        before = [copy.deepcopy(m.state_dict()) for m in (trainer.actor, trainer.norm, trainer.critic)]
+        row = trainer.step()  # iteration 1: the warmup
+        after = [m.state_dict() for m in (trainer.actor, trainer.norm, trainer.critic)]
+        same = [all(torch.equal(v, b[k]) for k, v in a.items()) for a, b in zip(after, before)]
+        assert same == [True, True, False] and np.isnan(row["loss_bc"])
+        row = trainer.step()  # iteration 2: PPO on the actor too
+        assert not all(torch.equal(v, before[0][k]) for k, v in trainer.actor.state_dict().items())
+        assert np.isfinite(row["loss_bc"])
