@@ -153,6 +153,8 @@ class PPOConfig:
                                            # reference (demo_seeds each), labelled by the controller, added, refitted
     critic_warmup: int = 0                 # the first this many iterations train the critic alone (actor and
                                            # normalizer kept), so a warm-started actor meets a fitted critic (ours)
+    update_norm: bool = True               # the observation normalizer takes every batch's statistics (reference);
+                                           # false: it keeps its start's (a warm start's demonstrations') (ours)
 
 
 @dataclass
@@ -262,6 +264,7 @@ PPO_CHECKS = (
     ("ppo.bc_pretrain", lambda c: c.ppo.bc_pretrain >= 0, "must be 0 or positive"),
     ("ppo.demo_dagger", lambda c: c.ppo.demo_dagger >= 0, "must be 0 or positive"),
     ("ppo.critic_warmup", lambda c: c.ppo.critic_warmup >= 0, "must be 0 or positive"),
+    ("ppo.update_norm", lambda c: isinstance(c.ppo.update_norm, bool), "must be true or false"),
 )
 
 # the same for D-Grasp's PPO run (the env's: its config's validate); with demonstrations,

@@ -191,7 +191,8 @@ class PPOTrainer(DGraspTrainer):
     def update(self, data: TensorDict) -> dict:
         """GAE, then ``epochs`` × ``minibatches`` clipped-PPO steps; then the normalizer takes the
         batch's statistics. In the first ``ppo.critic_warmup`` iterations the steps train the critic
-        alone and the normalizer stays (``loss_bc`` NaN). Returns mean losses, KL and the learning rate."""
+        alone and the normalizer stays (``loss_bc`` NaN); with ``ppo.update_norm`` false it always
+        stays. Returns mean losses, KL and the learning rate."""
         p = self.cfg.ppo
         reward = ("next", *group_key(self.GROUP, "reward"))
         with torch.no_grad():
@@ -234,7 +235,7 @@ class PPOTrainer(DGraspTrainer):
                 steps += 1
         if warmup and "loss_bc" in logs:
             logs["loss_bc"] = float("nan")
-        if not warmup:
+        if p.update_norm and not warmup:
             self.norm.module.update(data[group_key(self.GROUP, OBS)])
         self.collector.update_policy_weights_()
         return {k: v / steps for k, v in logs.items()} | {"lr": self.lr}

@@ -289,3 +289,12 @@ def test_critic_warmup_trains_the_critic_alone_first(mug_file, tmp_path):
         row = trainer.step()  # iteration 2: PPO on the actor too
         assert not all(torch.equal(v, before[0][k]) for k, v in trainer.actor.state_dict().items())
         assert np.isfinite(row["loss_bc"])
+
+
+def test_a_normalizer_kept_keeps_the_warm_starts_statistics(mug_file, tmp_path):
+    for update_norm in (True, False):
+        with PPOTrainer(demo_config(mug_file, bc_pretrain=2, update_norm=update_norm), tmp_path / str(update_norm)) as trainer:
+            before = copy.deepcopy(trainer.norm.state_dict())
+            trainer.step()
+            kept = all(torch.equal(v, before[k]) for k, v in trainer.norm.state_dict().items())
+        assert kept is not update_norm
