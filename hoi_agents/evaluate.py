@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from hoi_agents.policy import TrainedPolicy
 
 POLICY_ROW = "Ours (PPO)"
+TD3_ROW = "Ours (TD3)"  # a policy trained with --algo td3
 WARM_START_ROW = "Ours (BC warm start)"  # a PPO run's iteration 0 with --ppo.demos: no PPO iteration yet
 STATIC_ROW = "Ours + static grasp"
 SCRIPTED_ROW = "Scripted approach+close"  # scripts/evaluate_baselines.py's name for it
@@ -27,8 +28,11 @@ CHECKPOINT = "checkpoint.pt"  # hoi_agents.run_folder.CHECKPOINT (not imported: 
 
 
 def policy_row(policy: TrainedPolicy) -> str:
-    """The table's name of ``policy``'s row: WARM_START_ROW for a warm start alone, else POLICY_ROW."""
-    return WARM_START_ROW if policy.warm_start_only else POLICY_ROW
+    """The table's name of ``policy``'s row: WARM_START_ROW for a warm start alone, TD3_ROW for a TD3
+    policy, else POLICY_ROW."""
+    if policy.warm_start_only:
+        return WARM_START_ROW
+    return TD3_ROW if policy.algorithm == "td3" else POLICY_ROW
 
 
 def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:

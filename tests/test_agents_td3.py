@@ -11,7 +11,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from hoi_agents import registry
+from hoi_agents import evaluate, registry
 from hoi_agents.cli import flag, main, parser
 from hoi_agents.config import DGraspTask, TD3Config, TD3RunConfig
 from hoi_agents.models import make_td3_agent
@@ -164,6 +164,7 @@ def test_cli_trains_td3_and_the_checkpoint_is_a_policy(tmp_path, monkeypatch, ca
     assert int(row["frames"]) == 16 and int(row["updates"]) == 4 and np.isfinite(float(row["loss_qvalue"]))
     policy = load_policy(run / CHECKPOINT)
     assert policy.algorithm == "td3" and policy.task == "dgrasp" and policy.config.td3.hidden == (16, 16)
+    assert evaluate.policy_row(policy) == evaluate.TD3_ROW  # its eval table says what trained it
     action = policy.act(np.zeros(policy.obs_dim, np.float32))
     assert action.shape == (51,) and np.abs(action).max() <= 1.0
     exported = load_policy(export_policy(run / CHECKPOINT, tmp_path / "policy.pt"))
