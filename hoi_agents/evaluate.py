@@ -35,8 +35,19 @@ def policy_row(policy: TrainedPolicy) -> str:
     return TD3_ROW if policy.algorithm == "td3" else POLICY_ROW
 
 
-def _references(policy: TrainedPolicy, split: str, limit: int | None) -> list:
-    refs = policy.config.env.references(split)
+def split_references(policy: TrainedPolicy, split: str, limit: int | None, references: Path | None = None) -> list:
+    """The first ``limit`` (None: all) references of ``split`` the policy is evaluated on: those of
+    its hand in the file ``references`` if given (ValueError if it has none), else those of its
+    training collection (its run's reference file, objects and label noise)."""
+    if references is None:
+        refs = policy.config.env.references(split)
+    else:
+        from hoi_gym.grasps import load_references
+
+        refs = [r for r in load_references(references, split) if r.side == policy.config.env.side]
+        if not refs:
+            raise ValueError(f"--references: {references} holds no {split} references of the "
+                             f"{policy.config.env.side} hand (the policy's)")
     return refs[:limit] if limit else refs
 
 
@@ -61,9 +72,11 @@ def check_out(out: Path) -> None:
 
 
 def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compare: Path | None = None,
-            out: Path | None = None, limit: int | None = None, goals: int = 100) -> tuple[TrainedPolicy, dict | None, Path]:
+            out: Path | None = None, limit: int | None = None, goals: int = 100,
+            references: Path | None = None) -> tuple[TrainedPolicy, dict | None, Path]:
     """Every input check of ``evaluate_dgrasp``, before any episode runs: the policy (loaded),
-    ``compare`` (read), ``out`` (writable; default ``default_out``). ValueError / OSError on bad input."""
+    ``compare`` (read), ``out`` (writable; default ``default_out``), ``references`` (every split of
+    the policy's hand in it). ValueError / OSError on bad input."""
     if limit is not None and limit < 1:
         raise ValueError(f"--limit must be positive, got {limit}")
     if goals < 1:
@@ -75,6 +88,11 @@ def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compa
         raise ValueError(f"hoi eval dgrasp evaluates D-Grasp policies; {policy_spec} was trained on task {policy.task!r}")
     if policy.config.env.flat:
         raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
+    if references is not None:
+        if not Path(references).is_file():
+            raise FileNotFoundError(f"--references: no references file {references}")
+        for split in splits:
+            split_references(policy, split, limit, Path(references))
     rows = None if compare is None else _rows_from(Path(compare), splits)
     out = Path(out) if out is not None else default_out(policy_spec)
     check_out(out)
@@ -83,27 +101,30 @@ def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compa
 
 def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"), baselines: bool = False,
                     motion: bool = False, goals: int = 100, limit: int | None = None,
-                    out: Path | None = None, seed: int = 0, compare: Path | None = None) -> Path:
+                    out: Path | None = None, seed: int = 0, compare: Path | None = None,
+                    references: Path | None = None) -> Path:
     """Evaluate the policy (``policy_spec``: a checkpoint / policy file, or 'bundled') on each
-    reference split of its training collection; ``baselines`` adds the Label+PD, Label+IK and
+    reference split of its training collection, or of the references file ``references`` (objects
+    it never saw: ``scripts/generate_reference_set.py --objects ... --out``); ``baselines`` adds the Label+PD, Label+IK and
     scripted approach+close rows,
     ``motion`` the easy / hard goal table (policy, and the policy with fingers frozen in motion);
     ``compare``: a results JSON written earlier (e.g. results/dgrasp_baselines.json) whose rows are
     added to the table for the same splits. ``out``: the output stem (default ``default_out``).
     Inputs are checked first (``prepare``). Returns the stem written."""
-    policy, compare_rows, out = prepare(policy_spec, splits, compare, out, limit, goals)
-    return run(policy, policy_spec, splits, baselines, motion, goals, limit, out, seed, compare, compare_rows)
+    policy, compare_rows, out = prepare(policy_spec, splits, compare, out, limit, goals, references)
+    return run(policy, policy_spec, splits, baselines, motion, goals, limit, out, seed, compare, compare_rows,
+               references)
 
 
 def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: bool, goals: int, limit: int | None,
-        out: Path, seed: int, compare: Path | None, compare_rows: dict | None) -> Path:
+        out: Path, seed: int, compare: Path | None, compare_rows: dict | None, references: Path | None = None) -> Path:
     """The evaluation itself, on inputs ``prepare`` checked."""
     env_kwargs = policy.env_kwargs
     start = time.perf_counter()
     ours = policy_row(policy)
     rows: dict[str, dict] = {ours: {}}
     for split in splits:
-        refs = _references(policy, split, limit)
+        refs = split_references(policy, split, limit, references)
         rows[ours][split] = summarize(evaluate(policy, refs, seed=seed, desc=f"policy {split}", **env_kwargs))
         if baselines:
             for name, prepare_refs in BASELINES.items():
@@ -116,13 +137,14 @@ def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: boo
         rows.update(compare_rows)
     motion_rows = None
     if motion:
-        refs = _references(policy, "test" if "test" in splits else splits[0], limit)
+        refs = split_references(policy, "test" if "test" in splits else splits[0], limit, references)
         motion_rows = {ours: {}, STATIC_ROW: {}}
         for goal_range in ("easy", "hard"):
             for row, static in ((ours, False), (STATIC_ROW, True)):
                 motion_rows[row][goal_range] = summarize(evaluate_motion(
                     policy, refs, goal_range, goals, seed, desc=f"{row} {goal_range}", static_grasp=static, **env_kwargs))
     meta = {"policy": str(policy_spec), "compared_with": str(compare) if compare else None, "side": policy.config.env.side, "collection": policy.config.env.collection,
+            "references": str(references) if references else None,
             "training": policy.meta, "limit": limit, "seed": seed, "goals": goals if motion else None,
             "wall_clock_s": round(time.perf_counter() - start, 1)}
     write_results(rows, out, meta, motion_rows)
@@ -156,6 +178,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="reference splits of the policy's training collection (default: train test)")
     parser.add_argument("--baselines", action="store_true",
                         help="add the Label+PD, Label+IK and scripted approach+close rows")
+    parser.add_argument("--references", default=None,
+                        help="evaluate on this references file's splits instead of the training collection's (e.g. "
+                             "objects it never saw: scripts/generate_reference_set.py --objects ... --out)")
     parser.add_argument("--compare", default=None,
                         help="add the rows of an earlier results JSON (e.g. results/dgrasp_baselines.json)")
     parser.add_argument("--motion", action="store_true", help="add the motion table over random easy and hard goals")
@@ -171,13 +196,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def prepare_args(args: argparse.Namespace) -> tuple[TrainedPolicy, dict | None, Path]:
     """``prepare`` on the parsed flags."""
     return prepare(args.policy, args.splits, Path(args.compare) if args.compare else None,
-                   Path(args.out) if args.out else None, args.limit, args.goals)
+                   Path(args.out) if args.out else None, args.limit, args.goals,
+                   Path(args.references) if args.references else None)
 
 
 def run_args(args: argparse.Namespace, prepared: tuple[TrainedPolicy, dict | None, Path]) -> None:
     """``run`` on the parsed flags and what ``prepare_args`` checked; prints the table."""
     policy, compare_rows, out = prepared
     run(policy, args.policy, args.splits, args.baselines, args.motion, args.goals, args.limit, out, args.seed,
-        Path(args.compare) if args.compare else None, compare_rows)
+        Path(args.compare) if args.compare else None, compare_rows, Path(args.references) if args.references else None)
     print(out.with_suffix(".md").read_text())
     print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")

@@ -9,6 +9,11 @@ chunk under ``--work``, so an interrupted run continues where it stopped.
     python scripts/generate_reference_set.py            # both hands, 20 train + 6 test each
     python scripts/generate_reference_set.py --reachability-seeds 3 --work out/work3   # stricter selection
     python scripts/generate_reference_set.py --reselect 3   # the finished sets, re-checked from 3 starts
+    python scripts/generate_reference_set.py --objects procedural/0/{0..11} --sides right --train 0 --test 4 \
+        --work out/unseen_work --out out/unseen      # objects no policy trained on: out/unseen_right.npz
+
+``--objects`` takes any names ``hoi_gym.objects.load_object`` knows (default: the 21 YCB proxies);
+``--out STEM`` writes ``<STEM>_<side>.npz`` instead of the bundled sets (which it must, for other objects).
 
 A work folder holds the sets of one selection rule: start another rule in a fresh ``--work``.
 """
@@ -28,7 +33,7 @@ from hoi_gym.evaluation import scripted_holds
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
 from hoi_gym.grasps.reference_sets import extend_in_chunks, reference_set_file, set_notes, train_count
-from hoi_gym.objects import list_objects, load_object
+from hoi_gym.objects import check_object_name, list_objects, load_object
 
 
 CHUNK = 2  # references per generate() call: a run of rejected placements costs one chunk, not the object
@@ -91,6 +96,10 @@ def _reselect(part: Path, out: Path, seeds: int) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--objects", nargs="+", default=None,
+                        help="object names (default: the 21 YCB proxies, whose bundled sets it then rewrites)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="write <OUT>_<side>.npz instead of the bundled sets (required with --objects)")
     parser.add_argument("--sides", nargs="+", default=["right", "left"])
     parser.add_argument("--train", type=int, default=20)
     parser.add_argument("--test", type=int, default=6)
@@ -107,8 +116,12 @@ def main() -> None:
     args = parser.parse_args()
     if args.reachability_seeds < 0:
         parser.error(f"--reachability-seeds must be 0 or positive, got {args.reachability_seeds}")
+    names = args.objects or list_objects("ycb")
+    if args.objects and args.out is None:
+        parser.error("--objects makes a set of other objects than the bundled one: name its file stem with --out")
+    for name in names:  # a typo fails here, not in a worker minutes later
+        check_object_name(name)
     args.work.mkdir(parents=True, exist_ok=True)
-    names = list_objects("ycb")
     n = args.train + args.test
     parts = {(name, side): args.work / f"{name.replace('/', '_')}_{side}_n{n}.npz"
              for side in args.sides for name in names}
@@ -133,9 +146,18 @@ def main() -> None:
             refs += chunk
             train = train_count(len(chunk), args.train, args.test)
             splits += ["train"] * train + ["test"] * (len(chunk) - train)
-        with resources.as_file(reference_set_file("ycb", side)) as path:
-            save_references(path, refs, splits=splits)
-            print(f"{path}: {len(refs)} references ({splits.count('train')} train, {splits.count('test')} test)")
+        if args.out is not None:
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            save_set(Path(f"{args.out}_{side}.npz"), refs, splits)
+        else:
+            with resources.as_file(reference_set_file("ycb", side)) as path:
+                save_set(path, refs, splits)
+
+
+def save_set(path: Path, refs: list, splits: list[str]) -> None:
+    """Write one hand's set with its splits, and say so."""
+    save_references(path, refs, splits=splits)
+    print(f"{path}: {len(refs)} references ({splits.count('train')} train, {splits.count('test')} test)")
 
 
 if __name__ == "__main__":

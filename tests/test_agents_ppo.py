@@ -299,6 +299,30 @@ def test_checkpoints_record_their_task_and_older_ones_load_as_dgrasp(tmp_path):
         evaluate.prepare(tmp_path / "other.pt", out=tmp_path / "out")
 
 
+def test_eval_on_a_references_file_of_objects_the_policy_never_saw(tmp_path):
+    """``--references FILE``: the policy (trained on the mug) is evaluated on the file's references of
+    its hand, here a banana's; a file without them, or no file, fails before any episode."""
+    from hoi_gym.grasps import load_reference_set, save_references
+
+    with PPOTrainer(tiny(iterations=1), tmp_path / "run") as trainer:
+        trainer.train(progress=False)
+    policy_file = tmp_path / "run" / CHECKPOINT
+    banana = next(r for r in load_reference_set("ycb", "right", "test") if r.object_name == "ycb/011_banana")
+    left = load_reference_set("ycb", "left", "test")[0]
+    save_references(tmp_path / "unseen.npz", [banana, left], splits=["test", "train"])
+    table = evaluate.evaluate_dgrasp(policy_file, splits=("test",), out=tmp_path / "table",
+                                     references=tmp_path / "unseen.npz")
+    saved = json.loads(table.with_suffix(".json").read_text())
+    policy = load_policy(policy_file)
+    expected = hoi_evaluation.summarize(hoi_evaluation.evaluate(policy, [banana], seed=0, **policy.env_kwargs))
+    assert saved["results"][evaluate.POLICY_ROW]["test"] == pytest.approx(expected, nan_ok=True)
+    assert saved["meta"]["references"] == str(tmp_path / "unseen.npz")
+    with pytest.raises(ValueError, match="holds no train references of the right hand"):
+        evaluate.prepare(policy_file, splits=("train",), out=tmp_path / "x", references=tmp_path / "unseen.npz")
+    with pytest.raises(FileNotFoundError, match="--references: no references file"):
+        evaluate.prepare(policy_file, out=tmp_path / "x", references=tmp_path / "missing.npz")
+
+
 def test_exported_policy_acts_like_the_trainer(tmp_path):
     cfg = tiny(iterations=1)
     cfg.env = dataclasses.replace(cfg.env, action_bound=5.0)

@@ -112,3 +112,16 @@ def test_a_short_set_keeps_its_share_of_test_references(script):
     assert script.train_count(26, 20, 6) == 20 and script.train_count(30, 20, 6) == 20
     assert script.train_count(8, 20, 6) == 6  # the left power drill's 8: 6 train, 2 test
     assert script.train_count(2, 20, 6) == 1 and script.train_count(1, 20, 6) == 1
+    assert script.train_count(1, 0, 4) == 0 and script.train_count(3, 0, 4) == 0  # a test-only set
+
+
+def test_other_objects_need_their_own_output_and_known_names(script, monkeypatch, tmp_path, capsys):
+    """``--objects`` never rewrites the bundled sets, and a misspelt object fails before any work."""
+    work = tmp_path / "work"
+    for argv, message in ((["--objects", "procedural/0/1"], "name its file stem with --out"),
+                          (["--objects", "ycb/999_nothing", "--out", str(tmp_path / "x")], "ycb/999_nothing")):
+        monkeypatch.setattr("sys.argv", ["generate_reference_set.py", *argv, "--work", str(work)])
+        with pytest.raises((SystemExit, ValueError), match=None) as caught:
+            script.main()
+        assert message in (str(caught.value) + capsys.readouterr().err)
+    assert not work.exists()

@@ -67,8 +67,9 @@ def load_reference_set(collection: str = "ycb", side: str = "right",
 def train_count(k: int, train: int, test: int) -> int:
     """How many of an (object, hand)'s ``k`` references go to train when ``train`` + ``test`` were
     asked for: ``train`` of a full set; a short set keeps the test share (at least one test
-    reference from two on), so that no object is missing from the test split."""
-    if k >= train + test:
+    reference from two on), so that no object is missing from the test split; none if ``train``
+    is 0 (a test-only set)."""
+    if k >= train + test or train == 0:
         return train
     return k - (max(1, round(k * test / (train + test))) if k >= 2 else 0)
 
