@@ -193,6 +193,18 @@ def _is_interrupt(exc: BaseException | None) -> bool:
     return False
 
 
+def _kept_before_training(run_dir: Path) -> str:
+    """What an interrupt while a trainer was being made leaves in ``run_dir``, and how to go on."""
+    from hoi_agents import demonstrations
+    from hoi_agents.run_folder import CHECKPOINT
+
+    if (run_dir / CHECKPOINT).exists():
+        return f"{run_dir / CHECKPOINT} is as it was; continue with --resume"
+    if (run_dir / demonstrations.FILE).exists():
+        return f"no checkpoint yet; the same command reuses the demonstrations saved in {run_dir / demonstrations.FILE}"
+    return "no checkpoint yet; the same command starts the run over"
+
+
 def train(args: argparse.Namespace) -> None:
     import gymnasium
 
@@ -216,8 +228,14 @@ def train(args: argparse.Namespace) -> None:
                            + "; drop them, or start a new run in another --run-dir")
     else:
         cfg = config_from_args(args, base=registry.run_config(task, algorithm, getattr(args, "preset", None)))
-    with expected(ValueError, gymnasium.error.Error):  # bad env settings, unknown gym id, ...
-        trainer = trainer_class(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
+    try:
+        with expected(ValueError, gymnasium.error.Error):  # bad env settings, unknown gym id, ...
+            trainer = trainer_class(cfg, run_dir, resume=args.resume)  # refuses a missing or an existing run
+    except BaseException as exc:  # Ctrl-C in a warm start (minutes of demonstrations and fitting)
+        if not _is_interrupt(exc):
+            raise
+        print(f"hoi: interrupted before iteration 1; {_kept_before_training(run_dir)}", file=sys.stderr)
+        raise SystemExit(130) from None
     with trainer:  # every way out of this block stops the collector's workers
         if trainer.iteration >= cfg.iterations and args.resume:
             print(f"{trainer.checkpoint_path} already holds iteration {trainer.iteration} (--iterations "

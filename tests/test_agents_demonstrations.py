@@ -214,6 +214,28 @@ def test_iterations_0_is_the_warm_start_alone_and_needs_demonstrations(mug_file,
     assert not (run / "progress.csv").exists()
 
 
+def test_ctrl_c_in_the_warm_start_keeps_the_demonstrations_and_says_so(mug_file, tmp_path, capsys, monkeypatch):
+    """Ctrl-C while fitting the warm start: exit 130 with one line (no traceback); the demonstrations
+    made before it stay in the run folder and the same command reuses them (none made again)."""
+    from hoi_agents import demonstrations, ppo
+
+    def interrupted(self):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(ppo.PPOTrainer, "_pretrain", interrupted)
+    run = tmp_path / "run"
+    argv = ["train", "dgrasp", "--run-dir", str(run), "--iterations", "0", "--ppo.demos", "scripted",
+            "--ppo.demo-seeds", "1", "--ppo.bc-pretrain", "2", "--quiet", "--env.reference-file", mug_file, *TINY[2:]]
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert info.value.code == 130 and "Traceback" not in err
+    assert f"interrupted before iteration 1; no checkpoint yet; the same command reuses the demonstrations saved in {run / demonstrations.FILE}" in err
+    made = (run / demonstrations.FILE).stat().st_mtime_ns
+    monkeypatch.undo()
+    main(argv)
+    assert (run / demonstrations.FILE).stat().st_mtime_ns == made and (run / "checkpoint.pt").is_file()
+
+
 def test_the_export_script_ships_a_warm_start_alone_with_its_cost(mug_file, tmp_path, monkeypatch):
     spec = importlib.util.spec_from_file_location("export_bundled_policy", ROOT / "scripts" / "export_bundled_policy.py")
     script = importlib.util.module_from_spec(spec)
