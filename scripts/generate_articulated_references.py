@@ -13,59 +13,75 @@ of each hand end up in ``--out/arctic_<side>.npz``.
     python scripts/generate_articulated_references.py --objects arctic/laptop --sides right --train 2 --test 0
     python scripts/generate_articulated_references.py --bundled      # the set bundled for the ArtiGrasp envs
 
-``--bundled`` regenerates ``hoi_gym/grasps/data/arctic_<side>.npz``, the references the ArtiGrasp envs
+``--bundled`` writes ``hoi_gym/grasps/data/arctic_<side>.npz``, the references the ArtiGrasp envs
 use by default: ``ARCTIC_TRAIN`` + ``ARCTIC_TEST`` per object, hand and kind, articulation references
-on ``ARCTIC_ARTICULATION_OBJECTS``, grasp references on ``ARCTIC_OBJECTS``
-(:mod:`hoi_gym.grasps.reference_sets`).
+on ``ARCTIC_ARTICULATION_OBJECTS``, grasp references on ``ARCTIC_OBJECTS`` (:mod:`hoi_gym.grasps.reference_sets`;
+those of ``GRASP_AIMS`` aimed at their point, with the hold test's limit ``AIMED_HOLD_SLIP``), restricted to
+``--objects`` where given. It adds to the bundled files: an (object, hand, kind) a file already has
+keeps its references, bit for bit and in their place (``append_references``), and is not
+regenerated; the new sets follow them (delete the files to regenerate them whole).
+
+    python scripts/generate_articulated_references.py --bundled --objects arctic/mixer --workers 1
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 import warnings
 import zlib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
-from hoi_gym.grasps import load_references, save_references
+from hoi_gym.grasps import append_references, load_references, save_references
 from hoi_gym.grasps.reference import KINDS
-from hoi_gym.grasps.reference_sets import (ARCTIC_ARTICULATION_OBJECTS, ARCTIC_OBJECTS, ARCTIC_TEST, ARCTIC_TRAIN,
-                                           ARTICULATE_ANGLES, extend_in_chunks, set_notes, train_count)
+from hoi_gym.grasps.reference_sets import (AIMED_HOLD_SLIP, ARCTIC_ARTICULATION_OBJECTS, ARCTIC_OBJECTS, ARCTIC_TEST,
+                                           ARCTIC_TRAIN, ARTICULATE_ANGLES, GRASP_AIMS, extend_in_chunks, set_notes,
+                                           train_count)
 from hoi_gym.objects import list_articulated, load_articulated
 from hoi_gym.objects.articulated import PART_NAMES
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate_articulated
 
 CHUNK = 2  # references per call: a run of rejected placements costs one chunk, not the object
+REPEAT = 1e-4  # hand poses (51,) this close in every coordinate [m, rad] are one grasp found twice (seen: 1.3e-6)
 SEEDS_PER_REFERENCE = 8  # seeds an (object, hand, kind) may try per reference before it ends short
 
 
 def _job(name: str, side: str, kind: str, part: str, angle: float | None, n: int, out: Path) -> str:
     """Synthesize the references of one (object, hand, kind) on ``part`` into ``out``, unless it
-    exists (at hinge ``angle``, None: the kind's default); returns a note on the table-free fallback
-    and on a short set. ``CHUNK`` references per
+    exists (at hinge ``angle``, None: the kind's default; grasps on an object of ``GRASP_AIMS`` at its
+    aim, with ``AIMED_HOLD_SLIP``); returns a note on the table-free fallback and on a short set. ``CHUNK`` references per
     seed (:func:`_chunk`); after ``SEEDS_PER_REFERENCE * n`` seeds the set ends with what it has;
     every finished chunk is saved at once (``extend_in_chunks``), so a rerun continues after it."""
     if out.exists():
         return ""
     asset = load_articulated(name)
+    aim = GRASP_AIMS.get(name) if kind == "grasp" else None
+    config = GeneratorConfig() if aim is None else GeneratorConfig(hold_slip=AIMED_HOLD_SLIP)
     refs, seeds = extend_in_chunks(out, n, zlib.crc32(f"{name}/{side}/{kind}/{part}".encode()),
                                    SEEDS_PER_REFERENCE * n, lambda k, seed: _chunk(asset, side, kind, part, angle,
-                                                                                 min(CHUNK, k), seed))
+                                                                                 min(CHUNK, k), seed, config, aim))
     return set_notes(f"{name} ({side}, {kind} on the {part})", refs, n, seeds)
 
 
-def _chunk(asset, side: str, kind: str, part: str, angle: float | None, k: int, seed: int) -> list | None:
-    """Up to ``k`` references from ``seed``: on the table, and where that call falls short (its
-    ShortfallWarning, silenced: the next config or seed fills in) the rest without it; None if none."""
+def _chunk(asset, side: str, kind: str, part: str, angle: float | None, k: int, seed: int, config: GeneratorConfig,
+           aim: tuple | None) -> list | None:
+    """Up to ``k`` references from ``seed`` with ``config`` (aimed at ``aim``, None: the default):
+    on the table, and where that call falls short (its ShortfallWarning, silenced: the next config or
+    seed fills in) the rest without it. The table-free call draws the on-table call's placements
+    first and re-finds the grasps the table played no part in (to within rounding): it is asked for
+    all ``k`` and its repeats (hand poses within ``REPEAT``) are dropped (before, they were kept twice,
+    the copy marked table 0). None if none."""
     refs = []
-    for config in (None, GeneratorConfig(table=False)):
+    for cfg in (config, dataclasses.replace(config, table=False)):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ShortfallWarning)
-            refs += generate_articulated(asset, side, kind, k - len(refs), seed, part=part, angle=angle,
-                                         config=config)
+            found = generate_articulated(asset, side, kind, k, seed, part=part, angle=angle, config=cfg, aim=aim)
+        refs += [r for r in found if not any(np.allclose(r.qpos, s.qpos, rtol=0.0, atol=REPEAT) for s in refs)][:k - len(refs)]
         if len(refs) == k:
             break
     return refs or None
@@ -73,7 +89,7 @@ def _chunk(asset, side: str, kind: str, part: str, angle: float | None, k: int, 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--objects", nargs="+", default=list_articulated("arctic"))
+    parser.add_argument("--objects", nargs="+", help="default: all 10 (with --bundled: the bundled set's)")
     parser.add_argument("--sides", nargs="+", default=["right", "left"])
     parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
     parser.add_argument("--grasp-part", default="base", choices=PART_NAMES, help="the part 'grasp' references hold")
@@ -87,17 +103,21 @@ def main() -> None:
     args = parser.parse_args()
     if args.train < 1 or args.test < 0:
         parser.error(f"--train must be >= 1 and --test >= 0, got {args.train}, {args.test}")
-    objects = {kind: args.objects for kind in args.kinds}
+    objects = {kind: args.objects or list_articulated("arctic") for kind in args.kinds}
+    kept = {side: set() for side in args.sides}  # --bundled: the (object, kind) sets already bundled
     if args.bundled:
-        objects = {"grasp": ARCTIC_OBJECTS, "articulate": ARCTIC_ARTICULATION_OBJECTS}
+        objects = {kind: [name for name in names if args.objects is None or name in args.objects]
+                   for kind, names in (("grasp", ARCTIC_OBJECTS), ("articulate", ARCTIC_ARTICULATION_OBJECTS))}
         args.kinds, args.train, args.test = list(KINDS), ARCTIC_TRAIN, ARCTIC_TEST
         args.out = Path(__file__).resolve().parents[1] / "hoi_gym" / "grasps" / "data"
+        kept = {side: _bundled(args.out / f"arctic_{side}.npz") for side in args.sides}
     n = args.train + args.test
     args.work.mkdir(parents=True, exist_ok=True)
     jobs = {(name, side, kind, "top" if kind == "articulate" else args.grasp_part,
              ARTICULATE_ANGLES.get(name) if kind == "articulate" else None):
             args.work / f"{name.replace('/', '_')}_{side}_{kind}_n{n}.npz"
-            for side in args.sides for kind in args.kinds for name in objects[kind]}
+            for side in args.sides for kind in args.kinds for name in objects[kind]
+            if (name, kind) not in kept[side]}
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
         futures = [pool.submit(_job, *job, n, path) for job, path in jobs.items()]
@@ -114,14 +134,19 @@ def main() -> None:
                 refs += chunk
                 splits += ["train"] * train + ["test"] * (len(chunk) - train)
         if not refs:
-            print(f"{side} hand: no references")
+            print(f"{side} hand: no new references")
             continue
         path = args.out / f"arctic_{side}.npz"
-        save_references(path, refs, splits=splits)
+        (append_references if kept[side] else save_references)(path, refs, splits=splits)
         seconds = sum(r.quality["time_s"] for r in refs) / len(refs)
-        print(f"{path}: {len(refs)} references of {n * sum(1 for job in jobs if job[1] == side)} asked, "
-              f"{splits.count('train')} train, {splits.count('test')} test ({seconds:.1f} s of search each; "
-              f"{time.perf_counter() - start:.0f} s in all)")
+        print(f"{path}: {len(refs)} references of {n * sum(1 for job in jobs if job[1] == side)} asked"
+              f"{' added' if kept[side] else ''}, {splits.count('train')} train, {splits.count('test')} test "
+              f"({seconds:.1f} s of search each; {time.perf_counter() - start:.0f} s in all)")
+
+
+def _bundled(path: Path) -> set[tuple[str, str]]:
+    """The (object name, kind) sets a bundled file holds (none if there is no file)."""
+    return {(r.object_name, r.kind) for r in load_references(path)} if path.exists() else set()
 
 
 if __name__ == "__main__":

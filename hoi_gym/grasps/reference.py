@@ -171,12 +171,40 @@ def save_references(path: str | os.PathLike, refs: Iterable[GraspReference],
 
     splits: optional per-reference 'train' / 'test' labels, read back by ``load_references(split=)``.
     """
+    save_npz_atomic(Path(path), _file_arrays("save_references", path, refs, splits))
+
+
+def append_references(path: str | os.PathLike, refs: Iterable[GraspReference],
+                      splits: Sequence[str] | None = None) -> None:
+    """Add references after those of the file ``path`` (written by :func:`save_references`, at
+    this ``format_version``), atomically; the file's own arrays are kept bit for bit (loading and
+    saving them again would renormalize their quaternions). ``splits`` as for
+    :func:`save_references`: required if the file records splits, refused if it does not (ValueError)."""
+    new = _file_arrays("append_references", path, refs, splits)
+    old = read_npz(Path(path), "grasp reference file")
+    if int(old.get("format_version", -1)) != FORMAT_VERSION:
+        raise ValueError(f"append_references: {path} is not a grasp reference file of format_version {FORMAT_VERSION}")
+    if ("split" in old) != ("split" in new):
+        raise ValueError(f"append_references: {path} {'records' if 'split' in old else 'has no'} splits; "
+                         f"give {'splits' if 'split' in old else 'none'} for the new references")
+    if set(old) != set(new):
+        raise ValueError(f"append_references: {path} has keys {sorted(old)}, expected {sorted(new)}")
+    merged = {key: (old[key] if key == "format_version" else
+                    np.array(json.dumps(json.loads(str(old[key])) + json.loads(str(new[key])))) if key == "quality" else
+                    np.concatenate([old[key], new[key]]))
+              for key in new}
+    save_npz_atomic(Path(path), merged)
+
+
+def _file_arrays(caller: str, path, refs: Iterable[GraspReference], splits: Sequence[str] | None) -> dict:
+    """The arrays of a reference file (module docstring) holding ``refs`` (with ``splits``), checked
+    (TypeError / ValueError naming ``caller`` and ``path``)."""
     refs = list(refs)
     if not refs:
-        raise ValueError(f"save_references: no references to save to {path}")
+        raise ValueError(f"{caller}: no references to save to {path}")
     for i, ref in enumerate(refs):
         if not isinstance(ref, GraspReference):
-            raise TypeError(f"save_references: item {i} is a {type(ref).__name__}, not a GraspReference")
+            raise TypeError(f"{caller}: item {i} is a {type(ref).__name__}, not a GraspReference")
     arrays = {
         "format_version": np.array(FORMAT_VERSION),
         "side": np.array([r.side for r in refs]),
@@ -192,12 +220,12 @@ def save_references(path: str | os.PathLike, refs: Iterable[GraspReference],
     if splits is not None:
         splits = list(splits)
         if len(splits) != len(refs):
-            raise ValueError(f"save_references: {len(splits)} splits for {len(refs)} references")
+            raise ValueError(f"{caller}: {len(splits)} splits for {len(refs)} references")
         bad = sorted({s for s in splits if s not in SPLITS})
         if bad:
-            raise ValueError(f"save_references: unknown split {bad}; valid: {SPLITS}")
+            raise ValueError(f"{caller}: unknown split {bad}; valid: {SPLITS}")
         arrays["split"] = np.array(splits)
-    save_npz_atomic(Path(path), arrays)
+    return arrays
 
 
 def load_references(path: str | os.PathLike, split: str | None = None) -> list[GraspReference]:

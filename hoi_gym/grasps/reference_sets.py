@@ -27,7 +27,14 @@ COLLECTIONS = ("ycb", "arctic")  # arctic: the ARCTIC stand-ins (ArtiGrasp)
 ARCTIC_ARTICULATION_OBJECTS = ("arctic/box", "arctic/capsulemachine", "arctic/espressomachine", "arctic/ketchup",
                                "arctic/laptop", "arctic/microwave", "arctic/mixer", "arctic/notebook", "arctic/phone",
                                "arctic/waffleiron")
-ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/phone")
+ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/mixer", "arctic/phone")
+# aim point [m, object frame] of the grasp references on an object whose base's bounding box is wider than
+# the hand's span but has a piece the hand wraps (synthesis.generate_articulated's aim): the mixer's back
+# column, 48 x 102 x 159 mm (aimed at the base's box centre, above the foot under the head, no candidate
+# passes the contact checks); made with the hold test's slip limit AIMED_HOLD_SLIP (GeneratorConfig.hold_slip;
+# the default, inf, keeps the least slipping candidate even where the object falls: half the mixer's do)
+GRASP_AIMS = {"arctic/mixer": (-0.072, 0.0, 0.08)}
+AIMED_HOLD_SLIP = 0.05  # [m]
 ARCTIC_TRAIN, ARCTIC_TEST = 4, 2  # its references per object, hand and kind, by split
 # hinge angle [rad] of an object's articulation references where the default (synthesis.ARTICULATE_ANGLE,
 # 0.5) leaves no room: the capsule machine's flap, 10.5 mm thin and flush on the block's top, is then

@@ -15,7 +15,14 @@ closed on the chosen part's geoms; the open and the closed hand may enter neithe
 stops ``gap`` from whichever part comes first), penetration counts both parts, the contact checks
 (thumb, fingers, opposition) the chosen part only. For "articulate", the aim point is the centroid
 of the top's free edge (:func:`free_edge_centre`: the hull points at least ``FREE_EDGE`` of the
-largest distance from the hinge axis), as a hand opens a lid at its front edge.
+largest distance from the hinge axis), as a hand opens a lid at its front edge; for "grasp", the
+centre of the part's bounding box. ``aim`` (a point in the object frame, within the part's bounds)
+replaces either: where the part's bounding box is wider than the hand's span but a piece of it is
+not, the candidates aim at that piece (the mixer's base is a foot 192 x 102 x 40 mm and a back
+column 48 x 102 x 159 mm: aimed at its centre, the open hand is stopped short by the head above the
+foot or its thumb stand-off runs into the foot and no candidate passes the contact checks; aimed at
+the column, the hand wraps it; :data:`hoi_gym.grasps.reference_sets.GRASP_AIMS`). The aim is only
+where candidates are placed: the checks and the hold test are the same.
 
 Closing and test (the generator's module docstring; the scenes of :func:`hold_scene`):
 
@@ -68,7 +75,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames
-from hoi_gym.checks import check_choice, check_in_range
+from hoi_gym.checks import check_array, check_choice, check_in_range
 from hoi_gym.grasps.reference import KINDS, GraspReference
 from hoi_gym.hand.skeleton import MIRROR
 from hoi_gym.objects import load_articulated
@@ -86,8 +93,8 @@ FREE_EDGE = 0.75  # the top's free edge: hull points at least this fraction of t
 
 def generate_articulated(asset: ArticulatedAsset | str, side: str = "right", kind: str = "grasp", n: int = 1,
                          seed: int = 0, part: str | None = None, angle: float | None = None,
-                         approach: np.ndarray | None = None,
-                         config: GeneratorConfig | None = None) -> list[GraspReference]:
+                         approach: np.ndarray | None = None, config: GeneratorConfig | None = None,
+                         aim: np.ndarray | None = None) -> list[GraspReference]:
     """Synthesize ``n`` references of ``kind`` ('grasp' or 'articulate') on an articulated object
     (the module docstring), with :func:`hoi_gym.synthesis.generate`'s search, checks and selection.
 
@@ -96,8 +103,11 @@ def generate_articulated(asset: ArticulatedAsset | str, side: str = "right", kin
     'top' (default; the only one) for 'articulate'. angle: the hinge angle [rad] within the limits;
     default 0 for 'grasp', ARTICULATE_ANGLE (clipped into the limits) for 'articulate'. approach:
     (3,) unit vector in the object (base) frame from the object towards the hand; None samples one
-    per reference. Bad arguments raise TypeError / ValueError before any work; a short call warns
-    with a ShortfallWarning, as :func:`generate`."""
+    per reference. aim: (3,) point [m] in the object (base) frame, within the bounding box of
+    ``part`` at ``angle``, that the candidates aim at (the palm centre, jittered by
+    ``config.aim_jitter`` of the part's extents); None: the kind's default (module docstring).
+    Bad arguments raise TypeError / ValueError before any work; a short call warns with a
+    ShortfallWarning, as :func:`generate`."""
     if isinstance(asset, (str, os.PathLike)):
         asset = load_articulated(os.fspath(asset))
     if not isinstance(asset, ArticulatedAsset):
@@ -112,16 +122,33 @@ def generate_articulated(asset: ArticulatedAsset | str, side: str = "right", kin
         angle = float(np.clip(ARTICULATE_ANGLE if kind == "articulate" else 0.0, lower, upper))
     angle = check_in_range("angle", angle, lower, upper)
     approach = check_request("generate_articulated", n, approach)
+    if aim is not None:
+        aim = check_aim(asset, part, angle, aim)
     cfg = config or GeneratorConfig()
-    ss = cached_scene((asset.name, part, kind, angle, side, cfg), asset,
-                      lambda: synthesis_scene(asset, side, kind, part, angle, cfg))
+    key = None if aim is None else tuple(aim)
+    ss = cached_scene((asset.name, part, kind, angle, side, cfg, key), asset,
+                      lambda: synthesis_scene(asset, side, kind, part, angle, cfg, aim))
     return synthesize(ss, side, approach, n, seed, cfg)
 
 
+def check_aim(asset: ArticulatedAsset, part: str, angle: float, aim) -> np.ndarray:
+    """``aim`` as a finite (3,) point in the object frame (float64), or a ValueError unless it lies
+    within the bounding box of ``part`` at hinge ``angle`` [rad] (object frame)."""
+    aim = check_array("aim", aim, (3,))
+    hull = getattr(asset, part).visual.convex_hull.vertices
+    points = frames.to_world(hull, *part_pose(asset, part, angle, (np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]))))
+    low, high = points.min(axis=0), points.max(axis=0)
+    if np.any(aim < low) or np.any(aim > high):
+        raise ValueError(f"generate_articulated: aim {aim.tolist()} is outside the {part}'s bounding box "
+                         f"{np.round(low, 4).tolist()} .. {np.round(high, 4).tolist()} (object frame, m)")
+    return aim
+
+
 def synthesis_scene(asset: ArticulatedAsset, side: str, kind: str, part: str, angle: float,
-                    cfg: GeneratorConfig) -> SynthesisScene:
+                    cfg: GeneratorConfig, aim: np.ndarray | None = None) -> SynthesisScene:
     """The generator's scene (module docstring) of ``part`` of ``asset`` at hinge ``angle`` [rad]
-    for references of ``kind``, and its hold scene (:func:`hold_scene`)."""
+    for references of ``kind``, and its hold scene (:func:`hold_scene`); ``aim`` (3,): the aim
+    point in the object frame (None: the kind's default)."""
     held = dataclasses.replace(asset, rest_angle=angle)  # scenes start (and reset) at the reference angle
     base_pose = (np.array([0.0, 0.0, cfg.table_height]), np.array([1.0, 0.0, 0.0, 0.0]))
     scene = hand_articulated_scene(held, hands=(side,), pose=base_pose, table=cfg.table, table_height=cfg.table_height,
@@ -130,8 +157,9 @@ def synthesis_scene(asset: ArticulatedAsset, side: str, kind: str, part: str, an
     scene.model.jnt_range[index.hinge] = angle  # locked: the label is a static pose on the object at `angle`
     body, other = (index.base, index.top) if part == "base" else (index.top, index.base)
     shape, pose = getattr(asset, part), part_pose(asset, part, angle, base_pose)
-    aim = None
-    if kind == "articulate":
+    if aim is not None:
+        aim = frames.to_world(aim, *base_pose)
+    elif kind == "articulate":
         aim = free_edge_centre(asset, frames.to_world(shape.visual.convex_hull.vertices, *pose), base_pose)
     hold = hold_scene(held, side, kind, part, base_pose, cfg)
     return SynthesisScene(scene, side, cfg, asset.name, body, shape, pose, hold, other_bodies=(other,),
