@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 from hoi_gym import frames
-from hoi_gym.grasps import load_references, save_references
+from hoi_gym.grasps import load_reference_set, load_references, save_references
+from hoi_gym.grasps.reference_sets import AIMED_HOLD_SLIP, ARCTIC_OBJECTS, ARCTIC_TEST, ARCTIC_TRAIN, GRASP_AIMS
 from hoi_gym.hand import keypoints_fk
 from hoi_gym.objects import load_articulated
-from hoi_gym.synthesis import GeneratorConfig, complete_references, generate_articulated
+from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, complete_references, generate_articulated
 from hoi_gym.synthesis.articulated import ARTICULATE_ANGLE, part_pose, synthesis_scene, turn_test
+from hoi_gym.synthesis.generator import hold_test
 
 OBJECT = "arctic/ketchup"  # a bottle the hand wraps and a small flip lid: both kinds come within seconds
 BASE = (np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0, 0.0]))  # the generator's canonical base pose
@@ -77,6 +79,40 @@ def test_the_synthesis_scene_locks_the_hinge_and_the_grips_place_their_part():
         np.testing.assert_allclose(quat, ss.object_quat, atol=1e-12)
 
 
+def test_an_aim_at_the_mixer_column_gives_a_base_grasp_that_holds_the_whole_mixer():
+    asset, aim = load_articulated("arctic/mixer"), GRASP_AIMS["arctic/mixer"]
+    cfg = GeneratorConfig(hold_slip=AIMED_HOLD_SLIP)
+    with pytest.warns(ShortfallWarning) as caught:  # aimed at the base's box centre: no candidate holds
+        assert generate_articulated(asset, "right", "grasp", n=1, seed=8, config=cfg) == []
+    assert caught[0].message.placements == 2 * cfg.max_attempts
+    [ref] = generate_articulated(asset, "right", "grasp", n=1, seed=8, config=cfg, aim=aim)
+    assert (ref.part, ref.kind, ref.angle) == ("base", "grasp", 0.0)
+    assert ref.quality["thumb_contact"] == 1 and ref.quality["hold_slip_mm"] <= 1000 * AIMED_HOLD_SLIP
+    wrist = frames.to_local(ref.wrist_pos, ref.object_pos, ref.object_quat)
+    assert wrist[0] < -0.048  # the hand is behind the column's front face (x = -48 mm), not over the foot
+    # replayed: the base free, the hinge locked, the full mass hanging on the hand, with gravity
+    hold = synthesis_scene(asset, "right", "grasp", "base", 0.0, cfg, np.asarray(aim)).hold
+    index = hold.scene.parts[asset.name]
+    assert index.free_qpos is not None
+    assert hold.scene.model.body_mass[[index.base, index.top]].sum() == pytest.approx(asset.mass)
+    slip, carrying = hold_test(hold, "right", ref.qpos, (ref.object_pos, ref.object_quat), cfg.hold_time)
+    assert slip == pytest.approx(ref.quality["hold_slip_mm"] / 1000, rel=0.01) and carrying[13:].any()
+    # the same hand 5 cm back from the column (the palm faces -y) holds nothing: the mixer falls
+    away = ref.qpos.copy()
+    away[:3] += 0.05 * frames.rotation(ref.wrist_quat).apply([0.0, 1.0, 0.0])
+    assert hold_test(hold, "right", away, (ref.object_pos, ref.object_quat), cfg.hold_time)[0] > 0.2
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_the_bundled_set_holds_aimed_grasp_references_on_the_added_objects(side):
+    for name in GRASP_AIMS:
+        assert name in ARCTIC_OBJECTS
+        for split, count in (("train", ARCTIC_TRAIN), ("test", ARCTIC_TEST)):
+            grasps = [r for r in load_reference_set("arctic", side, split) if r.object_name == name and r.kind == "grasp"]
+            assert len(grasps) == count and all(r.part == "base" and r.side == side for r in grasps)
+            assert all(r.quality["hold_slip_mm"] <= 1000 * AIMED_HOLD_SLIP for r in grasps)
+
+
 def test_references_on_parts_round_trip_through_a_file(refs, tmp_path):
     path = tmp_path / "ketchup.npz"
     save_references(path, list(refs[1]))
@@ -94,6 +130,10 @@ def test_references_on_parts_round_trip_through_a_file(refs, tmp_path):
     ({"angle": 3.0}, ValueError, "angle"),
     ({"n": 0}, ValueError, "n must be >= 1"),
     ({"approach": np.zeros(3)}, ValueError, "approach must be a finite non-zero"),
+    ({"aim": (0.0, 0.0)}, ValueError, "aim: expected shape (3,)"),
+    ({"aim": (0.0, np.nan, 0.1)}, ValueError, "aim contains NaN or inf"),
+    ({"aim": (0.0, 0.0, 0.5)}, ValueError, "aim [0.0, 0.0, 0.5] is outside the base's bounding box"),
+    ({"kind": "articulate", "aim": (0.0, 0.0, 0.05)}, ValueError, "outside the top's bounding box"),
 ])
 def test_bad_arguments_fail_before_any_work(kwargs, error, message):
     with pytest.raises(error, match=re.escape(message)):

@@ -13,7 +13,8 @@ from scipy.spatial.transform import Rotation
 
 from hoi_gym import frames
 from hoi_gym.grasps import (
-    GraspReference, load_dgrasp_labels, load_reference_set, load_references, perturb, save_references,
+    GraspReference, append_references, load_dgrasp_labels, load_reference_set, load_references, perturb,
+    save_references,
 )
 from hoi_gym.grasps import reference_sets
 from hoi_gym.grasps.perturb import UNIT_NOISE
@@ -185,6 +186,36 @@ def test_save_load_many_with_splits(tmp_path):
     assert load_references(path, split="test")[0].start_qpos is None
     with pytest.raises(ValueError, match="holds 3 references; use load_references"):
         GraspReference.load(path)
+
+
+def test_append_keeps_the_file_s_references_bit_for_bit(tmp_path):
+    path = tmp_path / "set.npz"
+    save_references(path, [make_ref(seed=0), make_ref("left", seed=1)], splits=["train", "test"])
+    with np.load(path) as npz:  # a quaternion 2e-16 off unit length (one of arctic_left.npz): loading renormalizes it
+        quats = npz["wrist_quat"].copy()
+    quats[0] = [0.6249707561820779, 0.7328101013064651, 0.2667729079427682, -0.035115878576076516]
+    _rewrite(path, wrist_quat=quats)
+    with np.load(path) as npz:
+        before = {k: npz[k] for k in npz.files}
+    assert load_references(path)[0].wrist_quat.tobytes() != quats[0].tobytes()
+    added = [make_ref(object_name="arctic/laptop", seed=2, part="base"), make_ref(seed=3)]
+    append_references(path, added, splits=["test", "train"])
+    with np.load(path) as npz:
+        after = {k: npz[k] for k in npz.files}
+    assert set(after) == set(before) and after["format_version"] == before["format_version"]
+    for key in set(before) - {"format_version", "quality"}:
+        assert after[key][:2].tobytes() == before[key].astype(after[key].dtype).tobytes(), key
+    loaded = load_references(path)
+    assert len(loaded) == 4 and all(a.allclose(b, atol=0.0) for a, b in zip(loaded[2:], added))
+    assert [r.quality for r in loaded[:2]] == [make_ref(seed=0).quality, make_ref("left", seed=1).quality]
+    assert list(after["split"]) == ["train", "test", "test", "train"] and loaded[2].part == "base"
+    with pytest.raises(ValueError, match="records splits; give splits"):
+        append_references(path, added)
+    save_references(path, added)
+    with pytest.raises(ValueError, match="has no splits; give none"):
+        append_references(path, added, splits=["train", "test"])
+    with pytest.raises(ValueError, match="append_references: no references"):
+        append_references(path, [])
 
 
 def test_articulated_fields_round_trip(tmp_path):

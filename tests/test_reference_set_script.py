@@ -112,3 +112,33 @@ def test_a_short_set_keeps_its_share_of_test_references(script):
     assert script.train_count(26, 20, 6) == 20 and script.train_count(30, 20, 6) == 20
     assert script.train_count(8, 20, 6) == 6  # the left power drill's 8: 6 train, 2 test
     assert script.train_count(2, 20, 6) == 1 and script.train_count(1, 20, 6) == 1
+
+
+def test_the_articulated_table_free_call_drops_the_grasps_the_table_call_found(monkeypatch, recwarn):
+    """scripts/generate_articulated_references.py: the table-free call of a seed redraws the table
+    call's placements and re-finds its grasps (to within rounding): it is asked for all k and its
+    repeats are dropped, so no grasp is kept twice."""
+    import warnings
+
+    from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning
+
+    path = SCRIPT.with_name("generate_articulated_references.py")
+    spec = importlib.util.spec_from_file_location("generate_articulated_references", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    grasps = [r for r in load_reference_set("arctic", "right", "all") if r.kind == "grasp"]
+    stock = [next(r for r in grasps if r.object_name == name) for name in ("arctic/ketchup", "arctic/phone")]
+    repeat = stock[0].replace(wrist_pos=stock[0].wrist_pos + 0.5 * module.REPEAT)
+    calls = []
+
+    def fake_generate(asset, side, kind, n, seed, part=None, angle=None, config=None, aim=None):
+        calls.append((config.table, n, aim))
+        refs = [stock[0]] if config.table else [repeat, stock[1]]
+        if len(refs) < n:
+            warnings.warn(ShortfallWarning(f"generate: {len(refs)} of {n} references"))
+        return refs[:n]
+
+    monkeypatch.setattr(module, "generate_articulated", fake_generate)
+    aim = (0.0, 0.0, 0.1)
+    assert module._chunk(None, "right", "grasp", "base", None, 2, 0, GeneratorConfig(), aim) == stock
+    assert calls == [(True, 2, aim), (False, 2, aim)] and not recwarn.list

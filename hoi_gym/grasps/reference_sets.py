@@ -30,9 +30,10 @@ ARCTIC_ARTICULATION_OBJECTS = ("arctic/box", "arctic/capsulemachine", "arctic/es
 ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/mixer", "arctic/phone")
 # aim point [m, object frame] of the grasp references on an object whose base's bounding box is wider than
 # the hand's span but has a piece the hand wraps (synthesis.generate_articulated's aim): the mixer's back
-# column, 48 x 102 x 159 mm (aimed at the base's box centre, above the foot under the head, no candidate
-# passes the contact checks); made with the hold test's slip limit AIMED_HOLD_SLIP (GeneratorConfig.hold_slip;
-# the default, inf, keeps the least slipping candidate even where the object falls: half the mixer's do)
+# column, 48 x 102 x 159 mm (aimed at the base's box centre, above the foot under the head, 1 of 20 calls
+# of 25 placements per hand makes a grasp that holds; at the column, 7 of 20); made with the hold test's slip
+# limit AIMED_HOLD_SLIP (GeneratorConfig.hold_slip; the default, inf, keeps the least slipping candidate even
+# where the object falls: half the mixer's do)
 GRASP_AIMS = {"arctic/mixer": (-0.072, 0.0, 0.08)}
 AIMED_HOLD_SLIP = 0.05  # [m]
 ARCTIC_TRAIN, ARCTIC_TEST = 4, 2  # its references per object, hand and kind, by split

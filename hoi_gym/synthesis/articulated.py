@@ -19,10 +19,11 @@ largest distance from the hinge axis), as a hand opens a lid at its front edge; 
 centre of the part's bounding box. ``aim`` (a point in the object frame, within the part's bounds)
 replaces either: where the part's bounding box is wider than the hand's span but a piece of it is
 not, the candidates aim at that piece (the mixer's base is a foot 192 x 102 x 40 mm and a back
-column 48 x 102 x 159 mm: aimed at its centre, the open hand is stopped short by the head above the
-foot or its thumb stand-off runs into the foot and no candidate passes the contact checks; aimed at
-the column, the hand wraps it; :data:`hoi_gym.grasps.reference_sets.GRASP_AIMS`). The aim is only
-where candidates are placed: the checks and the hold test are the same.
+column 48 x 102 x 159 mm: aimed at the box centre, in the air above the foot under the head, the
+open hand is mostly stopped short by the head or its thumb stand-off runs into the foot, and 1 of
+20 calls of 25 placements per hand makes a grasp that holds (slip at most 50 mm); aimed at the
+column, 7 of 20; :data:`hoi_gym.grasps.reference_sets.GRASP_AIMS`). The aim is only where
+candidates are placed: the checks and the hold test are the same.
 
 Closing and test (the generator's module docstring; the scenes of :func:`hold_scene`):
 
