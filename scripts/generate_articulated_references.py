@@ -53,10 +53,11 @@ SEEDS_PER_REFERENCE = 8  # seeds an (object, hand, kind) may try per reference b
 
 def _job(name: str, side: str, kind: str, part: str, angle: float | None, n: int, out: Path) -> str:
     """Synthesize the references of one (object, hand, kind) on ``part`` into ``out``, unless it
-    exists (at hinge ``angle``, None: the kind's default; grasps on an object of ``GRASP_AIMS`` at its
-    aim, with ``AIMED_HOLD_SLIP``); returns a note on the table-free fallback and on a short set. ``CHUNK`` references per
-    seed (:func:`_chunk`); after ``SEEDS_PER_REFERENCE * n`` seeds the set ends with what it has;
-    every finished chunk is saved at once (``extend_in_chunks``), so a rerun continues after it."""
+    exists (at hinge ``angle``, None: the kind's default; grasps on an object of ``GRASP_AIMS`` at
+    its aim, with ``AIMED_HOLD_SLIP``); returns a note on the table-free fallback and on a short
+    set. ``CHUNK`` references per seed (:func:`_chunk`); after ``SEEDS_PER_REFERENCE * n`` seeds the
+    set ends with what it has; every finished chunk is saved at once (``extend_in_chunks``), so a
+    rerun continues after it."""
     if out.exists():
         return ""
     asset = load_articulated(name)
@@ -74,14 +75,14 @@ def _chunk(asset, side: str, kind: str, part: str, angle: float | None, k: int, 
     on the table, and where that call falls short (its ShortfallWarning, silenced: the next config or
     seed fills in) the rest without it. The table-free call draws the on-table call's placements
     first and re-finds the grasps the table played no part in (to within rounding): it is asked for
-    all ``k`` and its repeats (hand poses within ``REPEAT``) are dropped (before, they were kept twice,
-    the copy marked table 0). None if none."""
+    all ``k`` and its repeats (hand poses within ``REPEAT``) are dropped. None if none."""
     refs = []
     for cfg in (config, dataclasses.replace(config, table=False)):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ShortfallWarning)
             found = generate_articulated(asset, side, kind, k, seed, part=part, angle=angle, config=cfg, aim=aim)
-        refs += [r for r in found if not any(np.allclose(r.qpos, s.qpos, rtol=0.0, atol=REPEAT) for s in refs)][:k - len(refs)]
+        new = [r for r in found if not any(np.allclose(r.qpos, s.qpos, rtol=0.0, atol=REPEAT) for s in refs)]
+        refs += new[:k - len(refs)]
         if len(refs) == k:
             break
     return refs or None

@@ -108,7 +108,8 @@ def test_the_bundled_set_holds_aimed_grasp_references_on_the_added_objects(side)
     for name in GRASP_AIMS:
         assert name in ARCTIC_OBJECTS
         for split, count in (("train", ARCTIC_TRAIN), ("test", ARCTIC_TEST)):
-            grasps = [r for r in load_reference_set("arctic", side, split) if r.object_name == name and r.kind == "grasp"]
+            grasps = [r for r in load_reference_set("arctic", side, split)
+                      if r.object_name == name and r.kind == "grasp"]
             assert len(grasps) == count and all(r.part == "base" and r.side == side for r in grasps)
             assert all(r.quality["hold_slip_mm"] <= 1000 * AIMED_HOLD_SLIP for r in grasps)
 

@@ -7,4 +7,5 @@ from hoi_gym.grasps.perturb import perturb
 from hoi_gym.grasps.reference import GraspReference, append_references, load_references, save_references
 from hoi_gym.grasps.reference_sets import load_reference_set
 
-__all__ = ["GraspReference", "append_references", "load_dgrasp_labels", "load_reference_set", "load_references", "perturb", "save_references"]
+__all__ = ["GraspReference", "append_references", "load_dgrasp_labels", "load_reference_set", "load_references",
+           "perturb", "save_references"]
