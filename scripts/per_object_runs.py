@@ -1,0 +1,96 @@
+"""Issue 13's per-object runs: train (or continue) a set of D-Grasp runs with the faithful recipe
+(``--preset reference``: SPEC PPO, stratified batches of every train label x 2 envs), each to the
+same frame budget, then their table beside Label+PD and the scripted controller
+(``scripts/recipe_table.py``, 5 reset seeds per reference).
+
+    python scripts/per_object_runs.py objects     # item 4: five YCB proxies -> results/dgrasp_per_object
+    python scripts/per_object_runs.py ablations   # item 5: the thesis ablations on one object -> results/dgrasp_ablations
+    python scripts/per_object_runs.py objects --frames 4350000 --workers 2 --runs runs/per_object --out OUT
+
+Sets (:data:`SETS`): ``objects``: one run per object; ``ablations``: on ``--object`` (default the wood
+block, where the faithful recipe learns within the budget), the recipe and each thesis ablation
+(without contact reward, goal space, feature layer, wrist guidance) at a reduced budget (default
+2.1 M frames, half the per-object one). A run folder that holds a checkpoint is continued
+(``--resume``), so rerunning picks up where a stopped one left off. At 4.35 M frames an object takes
+about 4 h of one core here (``--workers 2``: about 2 h on two). The committed tables' runs are
+results/NOTES.md's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+from hoi_agents.cli import main as hoi
+from hoi_agents.config import DGraspTask
+from hoi_agents.run_folder import CHECKPOINT
+
+STEPS = 195  # the reference's steps per env per iteration
+ENVS_PER_LABEL = 2
+OBJECTS = ("ycb/006_mustard_bottle", "ycb/036_wood_block", "ycb/003_cracker_box", "ycb/004_sugar_box", "ycb/025_mug")
+ABLATIONS = {"SPEC PPO": (), "w/o contact reward": ("--env.contact-reward", "false"),
+             "w/o goal space": ("--env.goal-space", "false"), "w/o feature layer": ("--env.features", "raw"),
+             "w/o wrist guidance": ("--env.wrist-guidance", "false")}
+SETS = {"objects": {"frames": 4_350_000, "out": "results/dgrasp_per_object"},
+        "ablations": {"frames": 2_100_000, "out": "results/dgrasp_ablations"}}
+
+
+def runs_of(which: str, obj: str) -> list[tuple[str, str, tuple[str, ...]]]:
+    """(row name, object, extra ``hoi train`` flags) of each run of set ``which``."""
+    if which == "objects":
+        return [("SPEC PPO", name, ()) for name in OBJECTS]
+    return [(name, obj, flags) for name, flags in ABLATIONS.items()]
+
+
+def folder_name(name: str, obj: str) -> str:
+    """A run's folder under ``--runs``: the object, and the row name where it is not the recipe's."""
+    tail = obj.split("/")[-1]
+    return tail if name == "SPEC PPO" else f"{tail}_{name.replace('w/o ', 'without_').replace(' ', '_')}"
+
+
+def train_argv(run: Path, obj: str, flags: tuple[str, ...], frames: int, workers: int, labels: int) -> list[str]:
+    """``hoi`` arguments that train (or, with a checkpoint in ``run``, continue) one run to at least
+    ``frames`` frames; ValueError if ``workers`` does not divide its envs (``labels`` x 2)."""
+    envs = ENVS_PER_LABEL * labels
+    if envs % workers:
+        raise ValueError(f"--workers {workers} does not divide {obj}'s {envs} envs ({ENVS_PER_LABEL} per train label)")
+    iterations = str(math.ceil(frames / (envs * STEPS)))
+    if (run / CHECKPOINT).is_file():
+        return ["train", "dgrasp", "--run-dir", str(run), "--resume", "--iterations", iterations, "--quiet"]
+    return ["train", "dgrasp", "--preset", "reference", "--env.objects", obj, *flags, "--workers", str(workers),
+            "--envs-per-worker", str(envs // workers), "--iterations", iterations, "--eval-every", "25",
+            "--eval-references", "6", "--eval-seeds", "2", "--checkpoint-every", "10", "--run-dir", str(run), "--quiet"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("set", choices=sorted(SETS))
+    parser.add_argument("--object", default="ycb/036_wood_block", help="the ablations' object")
+    parser.add_argument("--frames", type=int, default=None, help="frame budget per run (default: the set's)")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--runs", type=Path, default=Path("runs/per_object"), help="folder of the run folders")
+    parser.add_argument("--out", type=Path, default=None, help="the table's stem (default: the set's)")
+    args = parser.parse_args()
+    frames = args.frames or SETS[args.set]["frames"]
+    if frames < 1 or args.workers < 1:
+        parser.error("--frames and --workers must be positive")
+    runs = runs_of(args.set, args.object)
+    argvs = []  # every run's arguments, checked (labels, workers) before the first trains
+    for name, obj, flags in runs:
+        try:
+            labels = len(DGraspTask(objects=(obj,)).references("train"))
+            argvs.append(train_argv(args.runs / folder_name(name, obj), obj, flags, frames, args.workers, labels))
+        except ValueError as exc:  # an unknown object, or workers that do not divide the envs
+            parser.error(str(exc))
+    for argv in argvs:
+        hoi(argv)
+    table = [f"{name}={args.runs / folder_name(name, obj)}" for name, obj, _ in runs]
+    subprocess.run([sys.executable, str(Path(__file__).with_name("recipe_table.py")), "--runs", *table, "--seeds", "5",
+                    "--workers", "1", "--out", str(args.out or SETS[args.set]["out"])], check=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,52 @@
+"""scripts/per_object_runs.py: every run's ``hoi train`` arguments parse into the config it names."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from hoi_agents import registry
+from hoi_agents.cli import config_from_args, parser
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "per_object_runs.py"
+
+
+@pytest.fixture(scope="module")
+def script():
+    spec = importlib.util.spec_from_file_location("per_object_runs", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def config_of(argv):
+    args = parser("ppo").parse_args(argv)
+    return config_from_args(args, base=registry.run_config(registry.TASKS["dgrasp"], registry.ALGORITHMS["ppo"],
+                                                           args.preset))
+
+
+def test_each_ablation_switches_off_its_part_and_nothing_else(script, tmp_path):
+    base = None
+    for name, obj, flags in script.runs_of("ablations", "ycb/036_wood_block"):
+        cfg = config_of(script.train_argv(tmp_path / script.folder_name(name, obj), obj, flags, 2_100_000, 2, 18))
+        assert cfg.env.objects == ("ycb/036_wood_block",) and cfg.env.stratified  # the reference preset
+        assert cfg.workers * cfg.envs_per_worker == 36 and cfg.iterations == 300  # 2.1 M frames / (36 x 195)
+        env = (cfg.env.contact_reward, cfg.env.goal_space, cfg.env.features == "dgrasp", cfg.env.wrist_guidance)
+        if name == "SPEC PPO":
+            base = env
+            assert env == (True, True, True, True)
+        else:
+            assert sum(a != b for a, b in zip(env, base)) == 1, name
+    names = [script.folder_name(n, o) for n, o, _ in script.runs_of("ablations", "ycb/036_wood_block")]
+    assert len(set(names)) == 5 and names[0] == "036_wood_block"
+
+
+def test_a_run_with_a_checkpoint_is_continued_and_odd_workers_are_refused(script, tmp_path):
+    run = tmp_path / "mug"
+    run.mkdir()
+    (run / "checkpoint.pt").write_bytes(b"")
+    argv = script.train_argv(run, "ycb/025_mug", (), 4_350_000, 1, 18)
+    assert argv[argv.index("--iterations") + 1] == "620" and "--resume" in argv and "--preset" not in argv
+    with pytest.raises(ValueError, match="--workers 5 does not divide ycb/025_mug's 36 envs"):
+        script.train_argv(tmp_path / "x", "ycb/025_mug", (), 4_350_000, 5, 18)
+    assert [o for _, o, _ in script.runs_of("objects", "")] == list(script.OBJECTS)
