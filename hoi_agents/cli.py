@@ -201,7 +201,8 @@ def _kept_before_training(run_dir: Path) -> str:
     if (run_dir / CHECKPOINT).exists():
         return f"{run_dir / CHECKPOINT} is as it was; continue with --resume"
     if (run_dir / demonstrations.FILE).exists():
-        return f"no checkpoint yet; the same command reuses the demonstrations saved in {run_dir / demonstrations.FILE}"
+        return (f"no checkpoint yet; the same command reuses the demonstrations saved in {run_dir / demonstrations.FILE} "
+                "(made with the same references and settings)")
     return "no checkpoint yet; the same command starts the run over"
 
 
@@ -234,7 +235,7 @@ def train(args: argparse.Namespace) -> None:
     except BaseException as exc:  # Ctrl-C in a warm start (minutes of demonstrations and fitting)
         if not _is_interrupt(exc):
             raise
-        print(f"hoi: interrupted before iteration 1; {_kept_before_training(run_dir)}", file=sys.stderr)
+        print(f"hoi: interrupted before training started; {_kept_before_training(run_dir)}", file=sys.stderr)
         raise SystemExit(130) from None
     with trainer:  # every way out of this block stops the collector's workers
         if trainer.iteration >= cfg.iterations and args.resume:

@@ -7,6 +7,7 @@ Imports no torch until a policy is loaded: the CLI builds its flags from here (`
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -39,16 +40,40 @@ def split_references(policy: TrainedPolicy, split: str, limit: int | None, refer
     """The first ``limit`` (None: all) references of ``split`` the policy is evaluated on: those of
     its hand in the file ``references`` if given (ValueError if it has none), else those of its
     training collection (its run's reference file, objects and label noise)."""
-    if references is None:
-        refs = policy.config.env.references(split)
-    else:
-        from hoi_gym.grasps import load_references
-
-        refs = [r for r in load_references(references, split) if r.side == policy.config.env.side]
-        if not refs:
-            raise ValueError(f"--references: {references} holds no {split} references of the "
-                             f"{policy.config.env.side} hand (the policy's)")
+    env = policy.config.env
+    if references is not None:  # the file as it is: none of the run's object selection or label noise
+        env = dataclasses.replace(env, reference_file=str(references), objects=(), label_noise=0.0)
+    refs = env.references(split)
     return refs[:limit] if limit else refs
+
+
+def check_references_file(policy: TrainedPolicy, splits, references: Path, compare: Path | None) -> None:
+    """``--references``' checks: the file exists, has references of the policy's hand in every split,
+    all of rigid objects the D-Grasp env loads; ``--compare`` only with a results JSON made on the
+    same file (its rows would otherwise sit beside ours under the same split names). ValueError /
+    FileNotFoundError naming the problem."""
+    from hoi_gym.objects import check_object_name
+
+    if not references.is_file():
+        raise FileNotFoundError(f"--references: no references file {references}")
+    for split in splits:
+        try:
+            refs = split_references(policy, split, None, references)
+        except ValueError as exc:
+            raise ValueError(f"--references: {exc} (--splits chooses the splits)") from None
+        for ref in refs:
+            if ref.part is not None:
+                raise ValueError(f"--references: {references} holds references on a part of {ref.object_name!r} "
+                                 "(articulated); hoi eval dgrasp grasps rigid objects")
+            try:
+                check_object_name(ref.object_name)
+            except (ValueError, FileNotFoundError) as exc:
+                raise ValueError(f"--references: {references}: {exc}") from None
+    if compare is not None:
+        made_on = json.loads(Path(compare).read_text()).get("meta", {}).get("references")
+        if made_on != str(references):
+            raise ValueError(f"--compare {compare} was measured on {made_on or 'its policy collection'}, not on "
+                             f"--references {references}: its rows would not compare")
 
 
 def default_out(policy_spec: str | Path) -> Path:
@@ -88,12 +113,9 @@ def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compa
         raise ValueError(f"hoi eval dgrasp evaluates D-Grasp policies; {policy_spec} was trained on task {policy.task!r}")
     if policy.config.env.flat:
         raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
-    if references is not None:
-        if not Path(references).is_file():
-            raise FileNotFoundError(f"--references: no references file {references}")
-        for split in splits:
-            split_references(policy, split, limit, Path(references))
     rows = None if compare is None else _rows_from(Path(compare), splits)
+    if references is not None:
+        check_references_file(policy, splits, Path(references), compare)
     out = Path(out) if out is not None else default_out(policy_spec)
     check_out(out)
     return policy, rows, out
@@ -175,7 +197,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags of ``hoi eval dgrasp``."""
     parser.add_argument("--policy", default="bundled", help="checkpoint or policy file, or 'bundled' (default)")
     parser.add_argument("--splits", nargs="+", default=["train", "test"], choices=["train", "test", "all"],
-                        help="reference splits of the policy's training collection (default: train test)")
+                        help="reference splits of the policy's training collection, or of --references "
+                             "(default: train test)")
     parser.add_argument("--baselines", action="store_true",
                         help="add the Label+PD, Label+IK and scripted approach+close rows")
     parser.add_argument("--references", default=None,

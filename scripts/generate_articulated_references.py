@@ -51,6 +51,13 @@ REPEAT = 1e-4  # hand poses (51,) this close in every coordinate [m, rad] are on
 SEEDS_PER_REFERENCE = 8  # seeds an (object, hand, kind) may try per reference before it ends short
 
 
+def _aim_tag(name: str, kind: str) -> str:
+    """The work file's mark of an aimed set (``GRASP_AIMS``, ``AIMED_HOLD_SLIP``), so that a set made
+    without the aim (or with another) in the same ``--work`` is not taken for it."""
+    aim = GRASP_AIMS.get(name) if kind == "grasp" else None
+    return "" if aim is None else f"_aim{zlib.crc32(repr((aim, AIMED_HOLD_SLIP)).encode()):08x}"
+
+
 def _job(name: str, side: str, kind: str, part: str, angle: float | None, n: int, out: Path) -> str:
     """Synthesize the references of one (object, hand, kind) on ``part`` into ``out``, unless it
     exists (at hinge ``angle``, None: the kind's default; grasps on an object of ``GRASP_AIMS`` at
@@ -104,6 +111,9 @@ def main() -> None:
     args = parser.parse_args()
     if args.train < 1 or args.test < 0:
         parser.error(f"--train must be >= 1 and --test >= 0, got {args.train}, {args.test}")
+    unknown = sorted(set(args.objects or ()) - set(list_articulated("arctic")))
+    if unknown:  # a typo would otherwise select nothing, silently
+        parser.error(f"--objects {unknown}: not ARCTIC stand-ins; they are {list_articulated('arctic')}")
     objects = {kind: args.objects or list_articulated("arctic") for kind in args.kinds}
     kept = {side: set() for side in args.sides}  # --bundled: the (object, kind) sets already bundled
     if args.bundled:
@@ -116,7 +126,7 @@ def main() -> None:
     args.work.mkdir(parents=True, exist_ok=True)
     jobs = {(name, side, kind, "top" if kind == "articulate" else args.grasp_part,
              ARTICULATE_ANGLES.get(name) if kind == "articulate" else None):
-            args.work / f"{name.replace('/', '_')}_{side}_{kind}_n{n}.npz"
+            args.work / f"{name.replace('/', '_')}_{side}_{kind}{_aim_tag(name, kind)}_n{n}.npz"
             for side in args.sides for kind in args.kinds for name in objects[kind]
             if (name, kind) not in kept[side]}
     start = time.perf_counter()

@@ -12,7 +12,7 @@ chunk under ``--work``, so an interrupted run continues where it stopped.
     python scripts/generate_reference_set.py --objects procedural/0/{0..11} --sides right --train 0 --test 4 \
         --work out/unseen_work --out out/unseen      # objects no policy trained on: out/unseen_right.npz
 
-``--objects`` takes any names ``hoi_gym.objects.load_object`` knows (default: the 21 YCB proxies);
+``--objects`` takes YCB and procedural names (default: the 21 YCB proxies);
 ``--out STEM`` writes ``<STEM>_<side>.npz`` instead of the bundled sets (which it must, for other objects).
 
 A work folder holds the sets of one selection rule: start another rule in a fresh ``--work``.
@@ -33,7 +33,8 @@ from hoi_gym.evaluation import scripted_holds
 from hoi_gym.grasps import load_references, save_references
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, generate
 from hoi_gym.grasps.reference_sets import extend_in_chunks, reference_set_file, set_notes, train_count
-from hoi_gym.objects import check_object_name, list_objects, load_object
+from hoi_gym.io import check_writable_dir
+from hoi_gym.objects import COLLECTIONS, check_object_name, list_objects, load_object
 
 
 CHUNK = 2  # references per generate() call: a run of rejected placements costs one chunk, not the object
@@ -116,11 +117,17 @@ def main() -> None:
     args = parser.parse_args()
     if args.reachability_seeds < 0:
         parser.error(f"--reachability-seeds must be 0 or positive, got {args.reachability_seeds}")
-    names = args.objects or list_objects("ycb")
+    if args.train < 0 or args.test < 0 or args.train + args.test < 1:
+        parser.error(f"--train and --test must be >= 0 and ask for at least one reference, got {args.train}, {args.test}")
+    names = list(dict.fromkeys(args.objects or list_objects("ycb")))
     if args.objects and args.out is None:
         parser.error("--objects makes a set of other objects than the bundled one: name its file stem with --out")
     for name in names:  # a typo fails here, not in a worker minutes later
+        if name.partition("/")[0] not in COLLECTIONS:  # a mesh file's references name "mesh/<stem>", which no env loads
+            parser.error(f"--objects {name!r}: expected a name of {COLLECTIONS} (e.g. procedural/0/3)")
         check_object_name(name)
+    if args.out is not None:  # before the hours of synthesis, not after
+        check_writable_dir(args.out.parent)
     args.work.mkdir(parents=True, exist_ok=True)
     n = args.train + args.test
     parts = {(name, side): args.work / f"{name.replace('/', '_')}_{side}_n{n}.npz"
@@ -146,8 +153,9 @@ def main() -> None:
             refs += chunk
             train = train_count(len(chunk), args.train, args.test)
             splits += ["train"] * train + ["test"] * (len(chunk) - train)
-        if args.out is not None:
-            args.out.parent.mkdir(parents=True, exist_ok=True)
+        if not refs:
+            print(f"no references for the {side} hand: nothing written")
+        elif args.out is not None:
             save_set(Path(f"{args.out}_{side}.npz"), refs, splits)
         else:
             with resources.as_file(reference_set_file("ycb", side)) as path:

@@ -11,7 +11,8 @@ Sets (:data:`SETS`): ``objects``: one run per object; ``ablations``: on ``--obje
 block, where the faithful recipe learns within the budget), the recipe and each thesis ablation
 (without contact reward, goal space, feature layer, wrist guidance) at a reduced budget (default
 2.1 M frames, half the per-object one). A run folder that holds a checkpoint is continued
-(``--resume``), so rerunning picks up where a stopped one left off. At 4.35 M frames an object takes
+(``--resume``, with the run's object and flags, so a folder holding another run is refused), so
+rerunning picks up where a stopped one left off. At 4.35 M frames an object takes
 about 4 h of one core here (``--workers 2``: about 2 h on two). The committed tables' runs are
 results/NOTES.md's.
 """
@@ -58,8 +59,9 @@ def train_argv(run: Path, obj: str, flags: tuple[str, ...], frames: int, workers
     if envs % workers:
         raise ValueError(f"--workers {workers} does not divide {obj}'s {envs} envs ({ENVS_PER_LABEL} per train label)")
     iterations = str(math.ceil(frames / (envs * STEPS)))
-    if (run / CHECKPOINT).is_file():
-        return ["train", "dgrasp", "--run-dir", str(run), "--resume", "--iterations", iterations, "--quiet"]
+    if (run / CHECKPOINT).is_file():  # the object and flags again: hoi train refuses a run made with others
+        return ["train", "dgrasp", "--run-dir", str(run), "--resume", "--iterations", iterations, "--env.objects", obj,
+                *flags, "--quiet"]
     return ["train", "dgrasp", "--preset", "reference", "--env.objects", obj, *flags, "--workers", str(workers),
             "--envs-per-worker", str(envs // workers), "--iterations", iterations, "--eval-every", "25",
             "--eval-references", "6", "--eval-seeds", "2", "--checkpoint-every", "10", "--run-dir", str(run), "--quiet"]
@@ -71,10 +73,11 @@ def main() -> None:
     parser.add_argument("--object", default="ycb/036_wood_block", help="the ablations' object")
     parser.add_argument("--frames", type=int, default=None, help="frame budget per run (default: the set's)")
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--runs", type=Path, default=Path("runs/per_object"), help="folder of the run folders")
+    parser.add_argument("--runs", type=Path, default=Path("runs/per_object"),
+                        help="the run folders go in <RUNS>/<set>/ (default runs/per_object)")
     parser.add_argument("--out", type=Path, default=None, help="the table's stem (default: the set's)")
     args = parser.parse_args()
-    frames = args.frames or SETS[args.set]["frames"]
+    frames = SETS[args.set]["frames"] if args.frames is None else args.frames
     if frames < 1 or args.workers < 1:
         parser.error("--frames and --workers must be positive")
     runs = runs_of(args.set, args.object)
@@ -82,12 +85,13 @@ def main() -> None:
     for name, obj, flags in runs:
         try:
             labels = len(DGraspTask(objects=(obj,)).references("train"))
-            argvs.append(train_argv(args.runs / folder_name(name, obj), obj, flags, frames, args.workers, labels))
+            argvs.append(train_argv(args.runs / args.set / folder_name(name, obj), obj, flags, frames, args.workers,
+                                labels))
         except ValueError as exc:  # an unknown object, or workers that do not divide the envs
             parser.error(str(exc))
     for argv in argvs:
         hoi(argv)
-    table = [f"{name}={args.runs / folder_name(name, obj)}" for name, obj, _ in runs]
+    table = [f"{name}={args.runs / args.set / folder_name(name, obj)}" for name, obj, _ in runs]
     subprocess.run([sys.executable, str(Path(__file__).with_name("recipe_table.py")), "--runs", *table, "--seeds", "5",
                     "--workers", "1", "--out", str(args.out or SETS[args.set]["out"])], check=True)
 

@@ -229,7 +229,8 @@ def test_ctrl_c_in_the_warm_start_keeps_the_demonstrations_and_says_so(mug_file,
         main(argv)
     err = capsys.readouterr().err
     assert info.value.code == 130 and "Traceback" not in err
-    assert f"interrupted before iteration 1; no checkpoint yet; the same command reuses the demonstrations saved in {run / demonstrations.FILE}" in err
+    assert ("interrupted before training started; no checkpoint yet; the same command reuses the demonstrations "
+            f"saved in {run / demonstrations.FILE}") in err
     made = (run / demonstrations.FILE).stat().st_mtime_ns
     monkeypatch.undo()
     main(argv)

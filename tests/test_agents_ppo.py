@@ -310,6 +310,7 @@ def test_eval_on_a_references_file_of_objects_the_policy_never_saw(tmp_path):
     banana = next(r for r in load_reference_set("ycb", "right", "test") if r.object_name == "ycb/011_banana")
     left = load_reference_set("ycb", "left", "test")[0]
     save_references(tmp_path / "unseen.npz", [banana, left], splits=["test", "train"])
+    evaluate.evaluate_dgrasp(policy_file, splits=("test",), limit=1, out=tmp_path / "ycb_table")  # its own collection
     table = evaluate.evaluate_dgrasp(policy_file, splits=("test",), out=tmp_path / "table",
                                      references=tmp_path / "unseen.npz")
     saved = json.loads(table.with_suffix(".json").read_text())
@@ -321,6 +322,14 @@ def test_eval_on_a_references_file_of_objects_the_policy_never_saw(tmp_path):
         evaluate.prepare(policy_file, splits=("train",), out=tmp_path / "x", references=tmp_path / "unseen.npz")
     with pytest.raises(FileNotFoundError, match="--references: no references file"):
         evaluate.prepare(policy_file, out=tmp_path / "x", references=tmp_path / "missing.npz")
+    arctic = Path(evaluate.__file__).parents[1] / "hoi_gym" / "grasps" / "data" / "arctic_right.npz"
+    with pytest.raises(ValueError, match="on a part of 'arctic/.*' \\(articulated\\)"):
+        evaluate.prepare(policy_file, out=tmp_path / "x", references=arctic)
+    with pytest.raises(ValueError, match="was measured on its policy collection, not on --references"):
+        evaluate.prepare(policy_file, splits=("test",), out=tmp_path / "x", references=tmp_path / "unseen.npz",
+                         compare=table.with_name("ycb_table.json"))
+    assert evaluate.prepare(policy_file, splits=("test",), out=tmp_path / "x", references=tmp_path / "unseen.npz",
+                            compare=table.with_suffix(".json"))[1] is not None  # made on the same file
 
 
 def test_exported_policy_acts_like_the_trainer(tmp_path):

@@ -216,6 +216,10 @@ def test_append_keeps_the_file_s_references_bit_for_bit(tmp_path):
         append_references(path, added, splits=["train", "test"])
     with pytest.raises(ValueError, match="append_references: no references"):
         append_references(path, [])
+    with np.load(path) as npz:  # a file load_references would reject is not appended to
+        _rewrite(path, keypoints=npz["keypoints"][:1])
+    with pytest.raises(ValueError, match="keypoints"):
+        append_references(path, added)
 
 
 def test_articulated_fields_round_trip(tmp_path):

@@ -47,6 +47,7 @@ def test_a_run_with_a_checkpoint_is_continued_and_odd_workers_are_refused(script
     (run / "checkpoint.pt").write_bytes(b"")
     argv = script.train_argv(run, "ycb/025_mug", (), 4_350_000, 1, 18)
     assert argv[argv.index("--iterations") + 1] == "620" and "--resume" in argv and "--preset" not in argv
+    assert argv[argv.index("--env.objects") + 1] == "ycb/025_mug"  # hoi train --resume refuses another run's folder
     with pytest.raises(ValueError, match="--workers 5 does not divide ycb/025_mug's 36 envs"):
         script.train_argv(tmp_path / "x", "ycb/025_mug", (), 4_350_000, 5, 18)
     assert [o for _, o, _ in script.runs_of("objects", "")] == list(script.OBJECTS)

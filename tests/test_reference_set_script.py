@@ -113,13 +113,16 @@ def test_a_short_set_keeps_its_share_of_test_references(script):
     assert script.train_count(8, 20, 6) == 6  # the left power drill's 8: 6 train, 2 test
     assert script.train_count(2, 20, 6) == 1 and script.train_count(1, 20, 6) == 1
     assert script.train_count(1, 0, 4) == 0 and script.train_count(3, 0, 4) == 0  # a test-only set
+    assert script.train_count(3, 4, 0) == 3 and script.train_count(10, 20, 0) == 10  # a train-only set
 
 
 def test_other_objects_need_their_own_output_and_known_names(script, monkeypatch, tmp_path, capsys):
     """``--objects`` never rewrites the bundled sets, and a misspelt object fails before any work."""
     work = tmp_path / "work"
     for argv, message in ((["--objects", "procedural/0/1"], "name its file stem with --out"),
-                          (["--objects", "ycb/999_nothing", "--out", str(tmp_path / "x")], "ycb/999_nothing")):
+                          (["--objects", "ycb/999_nothing", "--out", str(tmp_path / "x")], "ycb/999_nothing"),
+                          (["--objects", "box.obj", "--out", str(tmp_path / "x")], "expected a name of"),
+                          (["--train", "0", "--test", "0"], "ask for at least one reference")):
         monkeypatch.setattr("sys.argv", ["generate_reference_set.py", *argv, "--work", str(work)])
         with pytest.raises((SystemExit, ValueError), match=None) as caught:
             script.main()
@@ -155,3 +158,18 @@ def test_the_articulated_table_free_call_drops_the_grasps_the_table_call_found(m
     aim = (0.0, 0.0, 0.1)
     assert module._chunk(None, "right", "grasp", "base", None, 2, 0, GeneratorConfig(), aim) == stock
     assert calls == [(True, 2, aim), (False, 2, aim)] and not recwarn.list
+
+
+def test_the_articulated_script_refuses_unknown_objects_and_marks_aimed_work_files(monkeypatch, capsys, tmp_path):
+    """A misspelt --objects fails before any work (it used to select nothing, silently); an aimed
+    set's work file is named apart from an unaimed one's, so a stale one is not reused for it."""
+    path = SCRIPT.with_name("generate_articulated_references.py")
+    spec = importlib.util.spec_from_file_location("generate_articulated_references", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr("sys.argv", ["x", "--bundled", "--objects", "arctic/mxier", "--work", str(tmp_path / "w")])
+    with pytest.raises(SystemExit):
+        module.main()
+    assert "--objects ['arctic/mxier']: not ARCTIC stand-ins" in capsys.readouterr().err and not (tmp_path / "w").exists()
+    assert module._aim_tag("arctic/mixer", "grasp").startswith("_aim") and module._aim_tag("arctic/mixer", "articulate") == ""
+    assert module._aim_tag("arctic/phone", "grasp") == ""

@@ -179,11 +179,11 @@ def append_references(path: str | os.PathLike, refs: Iterable[GraspReference],
     """Add references after those of the file ``path`` (written by :func:`save_references`, at
     this ``format_version``), atomically; the file's own arrays are kept bit for bit (loading and
     saving them again would renormalize their quaternions). ``splits`` as for
-    :func:`save_references`: required if the file records splits, refused if it does not (ValueError)."""
+    :func:`save_references`: required if the file records splits, refused if it does not (ValueError);
+    a file :func:`load_references` would not read raises its error."""
     new = _file_arrays("append_references", path, refs, splits)
+    load_references(path)  # the file itself checked first: its keys, shapes, version and quality (errors name it)
     old = read_npz(Path(path), "grasp reference file")
-    if int(old.get("format_version", -1)) != FORMAT_VERSION:
-        raise ValueError(f"append_references: {path} is not a grasp reference file of format_version {FORMAT_VERSION}")
     if ("split" in old) != ("split" in new):
         raise ValueError(f"append_references: {path} {'records' if 'split' in old else 'has no'} splits; "
                          f"give {'splits' if 'split' in old else 'none'} for the new references")

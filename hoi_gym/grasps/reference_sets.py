@@ -75,10 +75,10 @@ def load_reference_set(collection: str = "ycb", side: str = "right",
 def train_count(k: int, train: int, test: int) -> int:
     """How many of an (object, hand)'s ``k`` references go to train when ``train`` + ``test`` were
     asked for: ``train`` of a full set; a short set keeps the test share (at least one test
-    reference from two on), so that no object is missing from the test split; none if ``train``
-    is 0 (a test-only set)."""
-    if k >= train + test or train == 0:
-        return train
+    reference from two on), so that no object is missing from the test split; a set asked for one
+    split only (``train`` or ``test`` 0) keeps to it."""
+    if k >= train + test or train == 0 or test == 0:
+        return min(train, k)
     return k - (max(1, round(k * test / (train + test))) if k >= 2 else 0)
 
 
