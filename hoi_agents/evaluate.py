@@ -127,9 +127,8 @@ def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"
                     references: Path | None = None) -> Path:
     """Evaluate the policy (``policy_spec``: a checkpoint / policy file, or 'bundled') on each
     reference split of its training collection, or of the references file ``references`` (objects
-    it never saw: ``scripts/generate_reference_set.py --objects ... --out``); ``baselines`` adds the Label+PD, Label+IK and
-    scripted approach+close rows,
-    ``motion`` the easy / hard goal table (policy, and the policy with fingers frozen in motion);
+    it never saw: ``scripts/generate_reference_set.py --objects ... --out``); ``baselines`` adds
+    the Label+PD, Label+IK and scripted approach+close rows, ``motion`` the easy / hard goal table (policy, and the policy with fingers frozen in motion);
     ``compare``: a results JSON written earlier (e.g. results/dgrasp_baselines.json) whose rows are
     added to the table for the same splits. ``out``: the output stem (default ``default_out``).
     Inputs are checked first (``prepare``). Returns the stem written."""
