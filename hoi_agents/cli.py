@@ -210,6 +210,7 @@ def train(args: argparse.Namespace) -> None:
     import gymnasium
 
     from hoi_agents import checkpoint
+    from hoi_agents.run_folder import CONFIG
 
     task, algorithm = registry.TASKS[args.task], registry.ALGORITHMS[args.algo]
     trainer_class = algorithm.trainer_class()
@@ -243,7 +244,7 @@ def train(args: argparse.Namespace) -> None:
                   f"{cfg.iterations}): nothing to train; pass a larger --iterations to continue")
             return
         _writable_dir(run_dir, "--run-dir")
-        checkpoint.write_text_atomic(json.dumps(to_dict(trainer.cfg), indent=2), run_dir / "config.json")
+        checkpoint.write_text_atomic(json.dumps(to_dict(trainer.cfg), indent=2), run_dir / CONFIG)
         if trainer.iteration >= cfg.iterations:  # a new run of --iterations 0: its warm start, saved
             print(f"{trainer.checkpoint_path} holds the warm start alone (iteration 0); "
                   "continue it with --resume --iterations N")

@@ -4,12 +4,13 @@ act deterministically (PPO: the Gaussian mean; TD3: the actor's action), plug in
 A checkpoint names its algorithm (``state["algorithm"]``: "ppo" or "td3"; PPO's saved before they
 did have none; "mappo": an ArtiGrasp run, a one-hand one acts here as it is, a stage-3 one's hands
 through ``hoi_agents.artigrasp_policy``). Policy files hold the algorithm, the config, the observation normalizer and the actor only (a few hundred kB);
-``export_policy`` writes one from a training checkpoint. The bundled right-hand YCB policy lives in
+``export_policy`` writes one from a training checkpoint, ``save_run`` a run's policy file with its record. The bundled right-hand YCB policy lives in
 ``hoi_agents/policies`` (``bundled_policy_path()``).
 """
 
 from __future__ import annotations
 
+import shutil
 from importlib import resources
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from hoi_agents import checkpoint
 from hoi_agents.artigrasp_config import ArtiGraspRun
 from hoi_agents.config import TD3RunConfig, TrainConfig, from_dict
 from hoi_agents.models import ACTION, OBS, collection_policy, make_agent, make_td3_agent
+from hoi_agents.run_folder import CHECKPOINT, CONFIG, POLICY, PROGRESS
 
 BUNDLED = "dgrasp_right_ycb.pt"
 PPO_CONFIGS = {"ppo": TrainConfig, "mappo": ArtiGraspRun}  # the run config of each PPO-trained algorithm's checkpoints
@@ -101,4 +103,26 @@ def export_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | Non
     ``meta``)."""
     state = checkpoint.load(checkpoint_path)
     keep = {k: state[k] for k in ("task", "config", "norm", "actor", "obs_dim", "act_dim", "iteration", "frames")}
+    if "warm_start_s" in state:  # a warm start's cost, for run_folder.training_cost of a saved run
+        keep["warm_start_s"] = state["warm_start_s"]
     return checkpoint.save_atomic({**keep, "algorithm": state.get("algorithm", "ppo"), "meta": meta or {}}, out)
+
+
+def save_run(run_dir: str | Path, out: str | Path) -> Path:
+    """Keep a trained run small enough for git in folder ``out``: its policy (:func:`export_policy` of the
+    checkpoint, as ``run_folder.POLICY``) with the run's progress.csv (and config.json, if the CLI wrote
+    one), so that ``load_policy`` runs it and ``run_folder.training_cost(out, state)`` gives its cost.
+    Returns ``out``; FileNotFoundError naming what ``run_dir`` lacks, before anything is written."""
+    run_dir, out = Path(run_dir), Path(out)
+    if not (run_dir / CHECKPOINT).is_file():
+        raise FileNotFoundError(f"{run_dir / CHECKPOINT} is missing: nothing saved to {out}")
+    state = checkpoint.load(run_dir / CHECKPOINT)
+    if state["iteration"] > 0 and not (run_dir / PROGRESS).is_file():
+        raise FileNotFoundError(f"{run_dir / PROGRESS} is missing (the run's {state['iteration']} iterations' cost): "
+                                f"nothing saved to {out}")
+    out.mkdir(parents=True, exist_ok=True)
+    for name in (CONFIG, PROGRESS):
+        if (run_dir / name).is_file() and (run_dir / name).resolve() != (out / name).resolve():
+            shutil.copy2(run_dir / name, out / name)
+    export_policy(run_dir / CHECKPOINT, out / POLICY, {"run_dir": str(run_dir)})
+    return out

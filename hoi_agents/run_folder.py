@@ -17,6 +17,8 @@ from hoi_agents.config import differences, from_dict
 CHECKPOINT = "checkpoint.pt"
 BUFFER = "buffer-{}"  # the replay buffer's dump beside an off-policy run's checkpoint, by iteration
 PROGRESS = "progress.csv"
+CONFIG = "config.json"
+POLICY = "policy.pt"  # a saved run's policy file (policy.save_run), where git keeps it
 
 
 class RunFolder:

@@ -12,7 +12,9 @@ block, where the faithful recipe learns within the budget), the recipe and each 
 (without contact reward, goal space, feature layer, wrist guidance) at a reduced budget (default
 2.1 M frames, half the per-object one). A run folder that holds a checkpoint is continued
 (``--resume``, with the run's object and flags, so a folder holding another run is refused), so
-rerunning picks up where a stopped one left off. At 4.35 M frames an object takes
+rerunning picks up where a stopped one left off. Each trained run is saved (``policy.save_run``: its
+policy file, config.json and progress.csv, a few hundred kB) in ``<out>_runs/<folder>``, which git keeps
+and the table is made from; a run saved there at the budget is not trained again. At 4.35 M frames an object takes
 about 4 h of one core here (``--workers 2``: about 2 h on two). The committed tables' runs are
 results/NOTES.md's.
 """
@@ -27,7 +29,9 @@ from pathlib import Path
 
 from hoi_agents.cli import main as hoi
 from hoi_agents.config import DGraspTask
-from hoi_agents.run_folder import CHECKPOINT
+from hoi_agents import checkpoint
+from hoi_agents.policy import save_run
+from hoi_agents.run_folder import CHECKPOINT, POLICY
 
 STEPS = 195  # the reference's steps per env per iteration
 ENVS_PER_LABEL = 2
@@ -52,13 +56,23 @@ def folder_name(name: str, obj: str) -> str:
     return tail if name == "SPEC PPO" else f"{tail}_{name.replace('w/o ', 'without_').replace(' ', '_')}"
 
 
+def budget_iterations(frames: int, labels: int) -> int:
+    """Iterations of a run on ``labels`` train labels (x 2 envs) that reach ``frames`` frames."""
+    return math.ceil(frames / (ENVS_PER_LABEL * labels * STEPS))
+
+
+def saved_iterations(saved: Path) -> int:
+    """The iterations of the run saved in ``saved`` (``policy.save_run``), 0 when there is none."""
+    return checkpoint.load(saved / POLICY)["iteration"] if (saved / POLICY).is_file() else 0
+
+
 def train_argv(run: Path, obj: str, flags: tuple[str, ...], frames: int, workers: int, labels: int) -> list[str]:
     """``hoi`` arguments that train (or, with a checkpoint in ``run``, continue) one run to at least
     ``frames`` frames; ValueError if ``workers`` does not divide its envs (``labels`` x 2)."""
     envs = ENVS_PER_LABEL * labels
     if envs % workers:
         raise ValueError(f"--workers {workers} does not divide {obj}'s {envs} envs ({ENVS_PER_LABEL} per train label)")
-    iterations = str(math.ceil(frames / (envs * STEPS)))
+    iterations = str(budget_iterations(frames, labels))
     if (run / CHECKPOINT).is_file():  # the object and flags again: hoi train refuses a run made with others
         return ["train", "dgrasp", "--run-dir", str(run), "--resume", "--iterations", iterations, "--env.objects", obj,
                 *flags, "--quiet"]
@@ -81,19 +95,26 @@ def main() -> None:
     if frames < 1 or args.workers < 1:
         parser.error("--frames and --workers must be positive")
     runs = runs_of(args.set, args.object)
-    argvs = []  # every run's arguments, checked (labels, workers) before the first trains
+    out = args.out or Path(SETS[args.set]["out"])
+    saved = Path(f"{out}_runs")  # what git keeps of each run (policy.save_run): the table is made from these
+    todo = []  # (run folder, its saved copy, arguments) of every run short of the budget, checked first
     for name, obj, flags in runs:
+        run, kept = args.runs / args.set / folder_name(name, obj), saved / folder_name(name, obj)
         try:
             labels = len(DGraspTask(objects=(obj,)).references("train"))
-            argvs.append(train_argv(args.runs / args.set / folder_name(name, obj), obj, flags, frames, args.workers,
-                                labels))
+            argv = train_argv(run, obj, flags, frames, args.workers, labels)
         except ValueError as exc:  # an unknown object, or workers that do not divide the envs
             parser.error(str(exc))
-    for argv in argvs:
+        if saved_iterations(kept) >= budget_iterations(frames, labels):
+            print(f"{kept} holds the run at the budget: not trained again")
+        else:
+            todo.append((run, kept, argv))
+    for run, kept, argv in todo:
         hoi(argv)
-    table = [f"{name}={args.runs / args.set / folder_name(name, obj)}" for name, obj, _ in runs]
+        save_run(run, kept)
+    table = [f"{name}={saved / folder_name(name, obj)}" for name, obj, _ in runs]
     subprocess.run([sys.executable, str(Path(__file__).with_name("recipe_table.py")), "--runs", *table, "--seeds", "5",
-                    "--workers", "1", "--out", str(args.out or SETS[args.set]["out"])], check=True)
+                    "--workers", "1", "--out", str(out)], check=True)
 
 
 if __name__ == "__main__":

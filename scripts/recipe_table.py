@@ -11,6 +11,13 @@ them). Runs on different reference sets make a per-object table (issue 13, item 
 "<object>: <method>", e.g. ``--runs "SPEC PPO=runs/mustard" "SPEC PPO=runs/wood"`` (a name repeats only
 across reference sets).
 
+A RUN_DIR is a training run's folder (its checkpoint.pt) or a run saved by ``policy.save_run`` (its
+policy.pt, config.json and progress.csv: what git keeps of a per-object run).
+
+``--keep``: keep the rows of the existing <out>.json on reference sets that none of ``--runs`` is on
+(their training costs, sets and commands too), so a table grows over sessions without rerunning
+runs whose checkpoints are gone; refused unless <out>.json was made with the same ``--seeds``.
+
 ``--untrained NAME``: also the row of that run's policy as initialised (iteration 0, the run's seed:
 what the recipe gives before it learns). ``--seeds K``: every reference K times, repeat r of
 reference i seeded r · (number of references) + i (``evaluate`` on the list repeated), so the rows
@@ -18,33 +25,64 @@ resolve differences K times finer (a grasp's outcome is close to a coin flip ove
 results/NOTES.md). Per row and split: success, SimDist, interpenetration, contact ratio; the runs'
 frames and training hours (a warm start's and the collection + update wall-clock of progress.csv,
 ``run_folder.training_cost``) in the JSON's meta and
-the Markdown's footer. Writes <out>.json and <out>.md.
+the Markdown's footer; the meta's ``runs`` pairs each row with its folder, ``commands`` lists the
+commands that made the table (more than one with ``--keep``). Writes <out>.json and <out>.md.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import tempfile
 import time
 from pathlib import Path
 
 from hoi_agents import checkpoint, registry
+from hoi_agents.config import from_dict
 from hoi_agents.policy import TrainedPolicy, load_policy
-from hoi_agents.run_folder import CHECKPOINT, training_cost
+from hoi_agents.run_folder import CHECKPOINT, POLICY, training_cost
 from hoi_gym.evaluation import (CONTACT_COLUMN, GRASP_COLUMNS, ApproachClosePolicy, evaluate, summarize,
                                 write_results, zero_policy)
 
 SPLITS = ("train", "test")
 
 
+def policy_file(run_dir: Path) -> Path | None:
+    """The file holding ``run_dir``'s policy: its checkpoint, else a saved run's policy file; None if neither."""
+    return next((f for f in (run_dir / CHECKPOINT, run_dir / POLICY) if f.is_file()), None)
+
+
 def untrained_policy(run_dir: Path) -> TrainedPolicy:
     """The policy of ``run_dir``'s config at iteration 0 (the same seed, so the run's initial weights),
-    built by the run's own trainer (its checkpoint's algorithm)."""
-    trainer_class = registry.ALGORITHMS[checkpoint.load(run_dir / CHECKPOINT).get("algorithm", "ppo")].trainer_class()
+    built by the run's own trainer (its checkpoint's or saved policy's algorithm)."""
+    state = checkpoint.load(policy_file(run_dir))
+    trainer_class = registry.ALGORITHMS[state.get("algorithm", "ppo")].trainer_class()
     with tempfile.TemporaryDirectory() as tmp:
-        with trainer_class(trainer_class.saved_config(run_dir), tmp) as trainer:
+        with trainer_class(from_dict(trainer_class.CONFIG, state["config"]), tmp) as trainer:
             return TrainedPolicy(trainer.state_dict())
+
+
+def kept_table(out: Path, seeds: int, labels: set[str]) -> dict:
+    """What ``--keep`` keeps of ``out``.json: the rows, costs, runs and sets of its reference sets not in
+    ``labels`` (each row named "<set>: <method>"), and its commands; SystemExit if the file is missing or
+    unreadable, or was made with other ``seeds``."""
+    try:
+        old = json.loads(out.with_suffix(".json").read_text())
+        meta = old["meta"]
+        only = next(iter(meta["reference_sets"])) if len(meta["reference_sets"]) == 1 else None
+        named = (lambda row: f"{only}: {row}") if only else (lambda row: row)  # a one-set table's rows: unprefixed
+        sets = {k: v for k, v in meta["reference_sets"].items() if k not in labels}
+        kept = lambda table: {named(r): v for r, v in table.items() if named(r).partition(": ")[0] in sets}  # noqa: E731
+        table = {"rows": kept(old["results"]), "training": kept(meta["training"]), "sets": sets,
+                 "runs": [[row, folder] for row, folder in kept(dict(meta["runs"])).items()],
+                 "commands": meta["commands"]}
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise SystemExit(f"error: --keep: cannot read the table {out.with_suffix('.json')}: {exc!r}") from None
+    if meta.get("seeds") != seeds:
+        raise SystemExit(f"error: --keep: {out.with_suffix('.json')} was made with --seeds {meta.get('seeds')}, "
+                         f"not {seeds}: its rows would not compare")
+    return table
 
 
 def reference_label(env) -> str:
@@ -67,22 +105,26 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("results/dgrasp_recipes"))
     parser.add_argument("--workers", type=int, default=2, help="processes (the results do not depend on it)")
     parser.add_argument("--seeds", type=int, default=1, help="episodes per reference, each from other reset noise")
+    parser.add_argument("--keep", action="store_true", help="keep <out>.json's rows on the other reference sets")
     args = parser.parse_args()
     if args.seeds < 1:
         raise SystemExit(f"error: --seeds must be positive, got {args.seeds}")
     runs = []  # (row name, run folder)
     for spec in args.runs:
         name, sep, folder = spec.partition("=")
-        if not sep or not (Path(folder) / CHECKPOINT).is_file():
-            raise SystemExit(f"error: --runs {spec!r}: expected NAME=RUN_DIR with a {CHECKPOINT} in it")
+        if not sep or policy_file(Path(folder)) is None:
+            raise SystemExit(f"error: --runs {spec!r}: expected NAME=RUN_DIR with a {CHECKPOINT} (or a saved run's "
+                             f"{POLICY}) in it")
         runs.append((name, Path(folder)))
     unknown = sorted(set(args.untrained) - {name for name, _ in runs})
     if unknown:
         raise SystemExit(f"error: --untrained {unknown}: not among the --runs names {sorted(n for n, _ in runs)}")
+    if args.keep and not args.out.with_suffix(".json").is_file():
+        raise SystemExit(f"error: --keep: no table {args.out.with_suffix('.json')} to keep rows of")
     start = time.perf_counter()
     groups = {}  # reference set (the qpos bytes of every split) -> its label, references and rows' policies + runs
     for name, folder in runs:
-        policy = load_policy(folder / CHECKPOINT)
+        policy = load_policy(policy_file(folder))
         refs = {split: policy.config.env.references(split) for split in SPLITS}
         key = tuple(tuple(r.qpos.tobytes() for r in refs[split]) for split in SPLITS)
         if key not in groups and reference_label(policy.config.env) in [g[0] for g in groups.values()]:
@@ -95,13 +137,19 @@ def main() -> None:
         members[name] = (policy, folder)
         if name in args.untrained:
             members[f"{name}, untrained"] = (untrained_policy(folder), None)
-    prefix = (lambda label, name: f"{label}: {name}") if len(groups) > 1 else (lambda label, name: name)
-    rows, costs, sets = {}, {}, {}
+    kept = kept_table(args.out, args.seeds, {g[0] for g in groups.values()}) if args.keep else \
+        {"rows": {}, "training": {}, "sets": {}, "runs": [], "commands": []}
+    multi = len(groups) + len(kept["sets"]) > 1
+    prefix = (lambda label, name: f"{label}: {name}") if multi else (lambda label, name: name)
+    rows, costs, sets, run_rows = dict(kept["rows"]), dict(kept["training"]), dict(kept["sets"]), list(kept["runs"])
     for label, refs, members in groups.values():
         for name, (policy, folder) in members.items():
             row = prefix(label, name)
             rows[row] = split_rows(policy, refs, args.seeds, args.workers, name, **policy.env_kwargs)
-            costs[row] = training_cost(folder) if folder else {"iterations": 0, "frames": 0, "hours": 0.0}
+            costs[row] = training_cost(folder, checkpoint.load(policy_file(folder))) if folder else \
+                {"iterations": 0, "frames": 0, "hours": 0.0}
+            if folder:
+                run_rows.append([row, str(folder)])
             print(row, costs[row], {s: rows[row][s]["success"] for s in SPLITS})
         rows[prefix(label, "Label+PD")] = split_rows(zero_policy, refs, args.seeds, args.workers, "Label+PD",
                                                      from_label=True)
@@ -110,11 +158,12 @@ def main() -> None:
         env = next(iter(members.values()))[0].config.env
         sets[label] = {"side": env.side, "objects": list(env.objects), "reference_file": env.reference_file,
                        "references": {split: len(refs[split]) for split in SPLITS}}
-    meta = {"runs": [[name, str(folder)] for name, folder in runs], "training": costs, "reference_sets": sets,
-            "seeds": args.seeds, "wall_clock_s": round(time.perf_counter() - start, 1),
-            "command": shlex.join(["python", "scripts/recipe_table.py", "--runs", *args.runs,
-                                   *(["--untrained", *args.untrained] if args.untrained else []),
-                                   *(["--seeds", str(args.seeds)] if args.seeds > 1 else []), "--out", str(args.out)])}
+    command = shlex.join(["python", "scripts/recipe_table.py", "--runs", *args.runs,
+                          *(["--untrained", *args.untrained] if args.untrained else []),
+                          *(["--seeds", str(args.seeds)] if args.seeds > 1 else []), *(["--keep"] if args.keep else []),
+                          "--out", str(args.out)])
+    meta = {"runs": run_rows, "training": costs, "reference_sets": sets, "seeds": args.seeds,
+            "wall_clock_s": round(time.perf_counter() - start, 1), "commands": [*kept["commands"], command]}
     write_results(rows, args.out, meta, columns=GRASP_COLUMNS + (CONTACT_COLUMN,))
     footer = "\n".join(f"- {name}: {c['frames']:,} frames, {c['iterations']} iterations, {c['hours']} h"
                        for name, c in costs.items())

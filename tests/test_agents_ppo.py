@@ -7,6 +7,7 @@ import csv
 import dataclasses
 import json
 import math
+import shutil
 from pathlib import Path
 
 import gymnasium
@@ -19,9 +20,9 @@ from hoi_gym import evaluation as hoi_evaluation
 from hoi_agents.config import PRESETS, DGraspTask, PPOConfig, TrainConfig, from_dict, to_dict
 from hoi_agents.envs import make_env
 from hoi_agents.models import RunningNorm, make_agent
-from hoi_agents.policy import export_policy, load_policy
+from hoi_agents.policy import export_policy, load_policy, save_run
 from hoi_agents.ppo import PPOTrainer, adapt_lr
-from hoi_agents.run_folder import CHECKPOINT, PROGRESS
+from hoi_agents.run_folder import CHECKPOINT, POLICY, PROGRESS, training_cost
 
 MUG = ("ycb/025_mug",)
 OLDER_POLICY = Path(__file__).parent / "data" / "policy_before_tasks.pt"  # the bundled policy of sessions 1-14
@@ -355,6 +356,27 @@ def test_exported_policy_acts_like_the_trainer(tmp_path):
     np.testing.assert_allclose(policy.act(obs), expected, rtol=1e-6)
     with pytest.raises(ValueError, match="features"):
         policy.act(np.zeros(138))
+
+
+def test_a_saved_run_holds_the_policy_and_the_cost_of_its_run(tmp_path):
+    trainer = PPOTrainer(tiny(iterations=2), tmp_path / "run")
+    try:
+        trainer.train(progress=False)
+    finally:
+        trainer.close()
+    with pytest.raises(FileNotFoundError, match="checkpoint.pt is missing"):
+        save_run(tmp_path / "nothing", tmp_path / "bad")
+    (tmp_path / "no_record").mkdir()
+    shutil.copy2(tmp_path / "run" / CHECKPOINT, tmp_path / "no_record" / CHECKPOINT)
+    with pytest.raises(FileNotFoundError, match="progress.csv is missing"):
+        save_run(tmp_path / "no_record", tmp_path / "bad")
+    assert not (tmp_path / "bad").exists()
+    saved = save_run(tmp_path / "run", tmp_path / "saved")
+    assert sorted(f.name for f in saved.iterdir()) == [POLICY, PROGRESS]  # no config.json: the CLI writes it
+    state = checkpoint.load(saved / POLICY)
+    assert training_cost(saved, state) == training_cost(tmp_path / "run") and state["iteration"] == 2
+    obs = np.random.default_rng(1).normal(size=(3, 279)).astype(np.float32)
+    np.testing.assert_array_equal(load_policy(saved / POLICY).act(obs), load_policy(tmp_path / "run" / CHECKPOINT).act(obs))
 
 
 @pytest.mark.slow

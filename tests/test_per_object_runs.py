@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from hoi_agents import registry
+from hoi_agents import checkpoint, registry
 from hoi_agents.cli import config_from_args, parser
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "per_object_runs.py"
@@ -51,3 +51,9 @@ def test_a_run_with_a_checkpoint_is_continued_and_odd_workers_are_refused(script
     with pytest.raises(ValueError, match="--workers 5 does not divide ycb/025_mug's 36 envs"):
         script.train_argv(tmp_path / "x", "ycb/025_mug", (), 4_350_000, 5, 18)
     assert [o for _, o, _ in script.runs_of("objects", "")] == list(script.OBJECTS)
+
+
+def test_a_run_saved_at_the_budget_counts_as_done(script, tmp_path):
+    assert script.budget_iterations(4_350_000, 18) == 620 and script.saved_iterations(tmp_path) == 0
+    checkpoint.save_atomic({"config": {}, "iteration": 619}, tmp_path / "policy.pt")
+    assert script.saved_iterations(tmp_path) == 619 < script.budget_iterations(4_350_000, 18)  # continued

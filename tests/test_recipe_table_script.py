@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from hoi_agents import checkpoint
+from hoi_agents.policy import save_run
 from hoi_gym.grasps import load_reference_set, save_references
 from test_agents_cli import TINY, hoi
 
@@ -31,11 +32,37 @@ def test_training_cost_sums_a_warm_start_collection_and_updates_to_the_checkpoin
 
 @pytest.mark.parametrize("argv, message", [
     (["--runs", "no-equals-sign"], "expected NAME=RUN_DIR"),
-    (["--runs", "a={tmp}"], "expected NAME=RUN_DIR with a checkpoint.pt"),
+    (["--runs", "a={tmp}"], r"expected NAME=RUN_DIR with a checkpoint.pt \(or a saved run's policy.pt\)"),
 ])
 def test_bad_runs_are_refused_before_any_work(script, tmp_path, monkeypatch, argv, message):
     monkeypatch.setattr(sys, "argv", ["recipe_table.py", *[a.format(tmp=tmp_path) for a in argv]])
     with pytest.raises(SystemExit, match=message):
+        script.main()
+
+
+def test_keep_takes_the_rows_of_the_other_reference_sets_and_refuses_other_seeds(script, tmp_path, monkeypatch):
+    row = {"train": {"success": 0.5}, "test": {"success": 0.25}}
+    cost = {"iterations": 3, "frames": 30, "hours": 0.1, "warm_start_h": 0.0}
+    table = {"meta": {"runs": [["a: PPO", "runs/a"], ["b: PPO", "runs/b"]], "training": {"a: PPO": cost, "b: PPO": cost},
+                      "reference_sets": {"a": {"side": "right"}, "b": {"side": "left"}}, "seeds": 5, "commands": ["one"]},
+             "results": {"a: PPO": row, "a: Label+PD": row, "b: PPO": row, "b: Label+PD": row}}
+    out = tmp_path / "table"
+    out.with_suffix(".json").write_text(json.dumps(table))
+    kept = script.kept_table(out, 5, {"a"})
+    assert list(kept["rows"]) == ["b: PPO", "b: Label+PD"] and list(kept["training"]) == ["b: PPO"]
+    assert kept["runs"] == [["b: PPO", "runs/b"]] and kept["sets"] == {"b": {"side": "left"}} and kept["commands"] == ["one"]
+    with pytest.raises(SystemExit, match="made with --seeds 5, not 1"):
+        script.kept_table(out, 1, {"a"})
+    one = {"meta": {**table["meta"], "runs": [["PPO", "runs/c"]], "training": {"PPO": cost}, "reference_sets": {"c": {}}},
+           "results": {"PPO": row, "Label+PD": row}}  # a one-set table names its rows without the set
+    out.with_suffix(".json").write_text(json.dumps(one))
+    assert list(script.kept_table(out, 5, {"a"})["rows"]) == ["c: PPO", "c: Label+PD"]
+    out.with_suffix(".json").write_text("{")
+    with pytest.raises(SystemExit, match="cannot read the table"):
+        script.kept_table(out, 5, {"a"})
+    monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", f"a={tmp_path}", "--keep", "--out", str(tmp_path / "x")])
+    (tmp_path / "policy.pt").write_bytes(b"")
+    with pytest.raises(SystemExit, match="no table .*x.json to keep rows of"):
         script.main()
 
 
@@ -68,6 +95,16 @@ def test_runs_on_two_objects_make_a_per_object_table(script, tmp_path, monkeypat
     assert result["meta"]["reference_sets"]["025_mug"]["references"] == {"train": 1, "test": 1}
     table = out.with_suffix(".md").read_text()
     assert "test: Contact ratio" in table and "- 025_mug: PPO: 10 frames, 1 iterations" in table
+    saved = save_run(tmp_path / "025_mug", tmp_path / "saved" / "025_mug")  # what git keeps of the run
+    monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", f"PPO={saved}", "--workers", "1", "--keep",
+                                      "--out", str(out)])
+    script.main()
+    again = json.loads(out.with_suffix(".json").read_text())
+    assert list(again["results"]) == [f"{obj}: {row}" for obj in ("011_banana", "025_mug")
+                                      for row in ("PPO", "Label+PD", "Scripted approach+close")]
+    assert {k: again["results"][k] for k in result["results"]} == result["results"]  # the mug's measured again alike
+    assert again["meta"]["runs"] == [["011_banana: PPO", runs[1].partition("=")[2]], ["025_mug: PPO", str(saved)]]
+    assert again["meta"]["training"] == result["meta"]["training"] and len(again["meta"]["commands"]) == 2
     monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", runs[0], runs[0], "--out", str(out)])
     with pytest.raises(SystemExit, match="two runs named 'PPO' on the references of 025_mug"):
         script.main()
