@@ -21,8 +21,9 @@ from hoi_gym import artigrasp_evaluation as protocol
 DEFAULT_OUT = Path("out") / "artigrasp_eval"
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The flags of ``hoi eval artigrasp``."""
+def add_policy_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--policy`` / ``--policy-right`` / ``--policy-left``: the trained hands (``POLICY_FLAGS``), as
+    :func:`hoi_agents.artigrasp_policy.learned_method` takes them."""
     parser.add_argument("--policy", default=None, metavar="RUN",
                         help="a stage-3 run of hoi train artigrasp (its folder, checkpoint.pt or exported policy "
                              "file): both hands, the row 'ours'")
@@ -30,6 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a stage-1 run: the right hand (with --policy-left)")
     parser.add_argument("--policy-left", default=None, metavar="RUN",
                         help="a stage-2 run: the left hand (with --policy-right)")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of ``hoi eval artigrasp``."""
+    add_policy_arguments(parser)
     parser.add_argument("--baselines", action="store_true", help="evaluate the PD+IK and D-Grasp-adapted baselines")
     parser.add_argument("--objects", nargs="+", default=None,
                         help="articulated objects, e.g. arctic/ketchup (default: every bundled one with references "

@@ -1,6 +1,8 @@
 """``hoi rollout artigrasp``: ArtiGrasp sequences over one or more objects
 (:mod:`hoi_gym.artigrasp_sequence`: grasp, relocate, release, approach, articulate; the objects
-chained in the order given) with the scripted per-hand controllers; writes ``<out>/rollout.gif``
+chained in the order given) with the scripted per-hand controllers (``--controller``) or trained hands
+(``--policy`` a stage-3 run, or ``--policy-right`` a stage-1 with ``--policy-left`` a stage-2 run, in
+the env settings they were trained with: :func:`hoi_agents.artigrasp_policy.learned_method`); writes ``<out>/rollout.gif``
 (the sequence, captioned with the object and phase) and ``<out>/rollout.npz`` (the 4D track,
 :func:`hoi_gym.artigrasp_sequence.load_track`), and prints each phase's outcome and each object's
 final angle and base displacement.
@@ -22,8 +24,9 @@ import numpy as np
 
 from hoi_agents import captions
 from hoi_gym import artigrasp_sequence as sequence
-from hoi_gym.artigrasp_controllers import CONTROLLERS
-from hoi_gym.artigrasp_evaluation import episode_pool
+from hoi_agents.evaluate_artigrasp import POLICY_FLAGS, add_policy_arguments
+from hoi_gym.artigrasp_controllers import CONTROLLERS, SCRIPTED_ENV
+from hoi_gym.artigrasp_evaluation import Method, episode_pool
 from hoi_gym.envs import artigrasp_v0
 from hoi_gym.io import check_writable_dir
 
@@ -34,6 +37,7 @@ DEFAULT_OBJECTS = ("arctic/phone", "arctic/espressomachine")
 DEFAULT_REFERENCES = {"arctic/phone": "left1:right1", "arctic/espressomachine": "right0:right0",
                       "arctic/ketchup": "left0:right1"}
 FALLBACK_REFERENCES = "left0:right0"  # other objects: the reference's stage-3 split (left grasps, right articulates)
+DEFAULT_CONTROLLER = "D-Grasp-adapted"
 VIDEO_EVERY = 4  # one GIF frame every 4 control steps (40 ms, the GIF plays in real time)
 _HAND = re.compile(r"(left|right)(\d+)")
 
@@ -51,8 +55,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="target hinge angle per object [rad] (one serves every object; default: 1.0)")
     parser.add_argument("--move", nargs=3, type=float, default=list(sequence.ObjectPlan.move), metavar=("DX", "DY", "YAW"),
                         help="the relocation of each base on the table: x, y [m] and yaw [rad] (default: 0.05 0.05 0.3)")
-    parser.add_argument("--controller", default="D-Grasp-adapted", choices=list(CONTROLLERS),
-                        help="the scripted per-hand controller of both hands (default: D-Grasp-adapted)")
+    parser.add_argument("--controller", default=None, choices=list(CONTROLLERS),
+                        help=f"the scripted per-hand controller of both hands (default: {DEFAULT_CONTROLLER}; "
+                             "not with the trained hands of --policy)")
+    add_policy_arguments(parser)
     parser.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
     parser.add_argument("--size", nargs=2, type=int, default=[320, 240], metavar=("W", "H"),
                         help="video frame size [px] (default: 320 240)")
@@ -81,10 +87,24 @@ def _per_object(name: str, values: list, n: int) -> list:
     return values * n if len(values) == 1 else values
 
 
-def prepare_args(args: argparse.Namespace) -> tuple[list[sequence.ObjectPlan], Path]:
-    """Every input check before the first step: the objects (known, with references of both
-    kinds), the reference tokens and angles (one or one per object; indices in range, angles
-    within the hinge limits), ``--size`` (positive) and ``--out`` (a writable folder)."""
+def hands_of(args: argparse.Namespace) -> Method:
+    """The hands that run the sequence: the trained runs of ``--policy`` (or ``--policy-right`` with
+    ``--policy-left``), else the scripted ``--controller``; ValueError for both, or for a bad run."""
+    if not any(getattr(args, name) for name in POLICY_FLAGS):
+        name = args.controller or DEFAULT_CONTROLLER
+        return Method(name, sequence.default_policies(name), SCRIPTED_ENV)
+    if args.controller:
+        raise ValueError(f"--controller {args.controller} drives scripted hands, --policy trained ones: pass one")
+    from hoi_agents.artigrasp_policy import learned_method  # torch, only for trained hands
+
+    return learned_method(args.policy, args.policy_right, args.policy_left)[0]
+
+
+def prepare_args(args: argparse.Namespace) -> tuple[list[sequence.ObjectPlan], Path, Method]:
+    """Every input check before the first step: the hands (:func:`hands_of`), the objects (known,
+    with references of both kinds), the reference tokens and angles (one or one per object; indices
+    in range, angles within the hinge limits), ``--size`` (positive) and ``--out`` (a writable folder)."""
+    hands = hands_of(args)
     objects = list(args.object)
     tokens = (_per_object("--references", args.references, len(objects)) if args.references
               else [DEFAULT_REFERENCES.get(name, FALLBACK_REFERENCES) for name in objects])
@@ -100,30 +120,30 @@ def prepare_args(args: argparse.Namespace) -> tuple[list[sequence.ObjectPlan], P
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} is a file, not a folder")
     check_writable_dir(out)
-    return plans, out
+    return plans, out, hands
 
 
-def run_args(args: argparse.Namespace, prepared: tuple[list[sequence.ObjectPlan], Path]) -> dict:
-    """Run the sequence, write the GIF and the track, print the outcome; returns the
-    :class:`~hoi_gym.artigrasp_sequence.Rollout` and the wall-clock [s]."""
-    plans, out = prepared
+def run_args(args: argparse.Namespace, prepared: tuple[list[sequence.ObjectPlan], Path, Method]) -> dict:
+    """Run the sequence with the prepared hands, in their env settings, write the GIF and the track,
+    print the outcome; returns the :class:`~hoi_gym.artigrasp_sequence.Rollout`, the hands' name and
+    the wall-clock [s]."""
+    plans, out, hands = prepared
     width, height = args.size
     env = artigrasp_v0.parallel_env(objects=tuple(dict.fromkeys(p.object for p in plans)), render_mode="rgb_array",
-                                    width=width, height=height, **sequence.SEQUENCE_ENV)
+                                    width=width, height=height, **{**sequence.SEQUENCE_ENV, **hands.env_kwargs})
     face, frames, count = captions.font(height), [], [0]
     dt = env.config.timestep * env.config.frame_skip
 
     def on_step(env, phase: str) -> None:
         if count[0] % VIDEO_EVERY == 0:
             lines = [(f"{env.cores['left_hand'].asset.name}: {phase}", (255, 255, 255)),
-                     (f"t = {count[0] * dt:.2f} s", (220, 220, 220))]
+                     (f"t = {count[0] * dt:.2f} s", (220, 220, 220)), (hands.name, (220, 220, 220))]
             frames.append(captions.caption(env.render(), lines, face))
         count[0] += 1
 
     start = time.perf_counter()
     try:
-        rollout = sequence.run_chain(plans, sequence.default_policies(args.controller), seed=args.seed, env=env,
-                                     on_step=on_step)
+        rollout = sequence.run_chain(plans, hands.policies, seed=args.seed, env=env, on_step=on_step)
     finally:
         env.close()
     wall = time.perf_counter() - start
@@ -138,7 +158,7 @@ def run_args(args: argparse.Namespace, prepared: tuple[list[sequence.ObjectPlan]
               f"{final['target_angle']:.2f}), base displacement {final['base_displacement']:.3f} m")
     if rollout.unstable:
         print("the physics blew up: the sequence stopped there")
-    print(f"{len(rollout.track)} control steps ({rollout.track.time[-1]:.2f} s simulated) in {wall:.1f} s; "
+    print(f"{hands.name}: {len(rollout.track)} control steps ({rollout.track.time[-1]:.2f} s simulated) in {wall:.1f} s; "
           f"wrote {out / 'rollout.gif'} ({len(frames)} frames) and {out / 'rollout.npz'}")
-    return {"rollout": rollout, "wall_clock_s": wall, "frames": len(frames), "frame_ms": frame_ms,
+    return {"rollout": rollout, "hands": hands.name, "wall_clock_s": wall, "frames": len(frames), "frame_ms": frame_ms,
             "size": (width, height), "steps": int(np.size(rollout.track.time))}

@@ -35,7 +35,11 @@ from hoi_agents.run_folder import CHECKPOINT, POLICY
 
 STEPS = 195  # the reference's steps per env per iteration
 ENVS_PER_LABEL = 2
-OBJECTS = ("ycb/006_mustard_bottle", "ycb/036_wood_block", "ycb/003_cracker_box", "ycb/004_sugar_box", "ycb/025_mug")
+# Label+PD train / test (results/NOTES.md): two below 0.2 (wood block 0.17 / 0.17, cracker box 0.11 / 0.50), two
+# between (mustard 0.42 / 0.50, sugar box 0.39 / 0.60), one easy on train (tomato soup can 0.73 / 0.40; not the
+# mug, 0.94 / 1.00, whose test references leave nothing to beat)
+OBJECTS = ("ycb/006_mustard_bottle", "ycb/036_wood_block", "ycb/003_cracker_box", "ycb/004_sugar_box",
+           "ycb/005_tomato_soup_can")
 ABLATIONS = {"SPEC PPO": (), "w/o contact reward": ("--env.contact-reward", "false"),
              "w/o goal space": ("--env.goal-space", "false"), "w/o feature layer": ("--env.features", "raw"),
              "w/o wrist guidance": ("--env.wrist-guidance", "false")}

@@ -151,3 +151,35 @@ def test_cli_evaluates_ours_alone_or_beside_the_baselines(runs, tmp_path, capsys
             main(["eval", "artigrasp", *argv, "--objects", KETCHUP, "--out", str(bad)])
         assert str(info.value.code).startswith(message), info.value.code
     assert not bad.with_suffix(".md").exists() and not bad.with_suffix(".json").exists()
+
+
+def test_rollout_runs_the_trained_hands_in_their_env_settings(runs, tmp_path, monkeypatch):
+    from hoi_agents import rollout_artigrasp
+    from hoi_gym import artigrasp_sequence as seq
+    from hoi_gym.envs import artigrasp_v0
+
+    made = []  # the env kwargs of every parallel env the rollout makes
+    original = artigrasp_v0.parallel_env
+    monkeypatch.setattr(artigrasp_v0, "parallel_env", lambda **kw: made.append(kw) or original(**kw))
+    monkeypatch.setattr(rollout_artigrasp, "VIDEO_EVERY", 50)  # few frames: software rendering is slow
+    args = parser().parse_args(["rollout", "artigrasp", "--policy", str(runs[3][0]), "--object", KETCHUP,
+                                "--references", "left0:right0", "--size", "32", "24", "--out", str(tmp_path / "ro")])
+    prepared = rollout_artigrasp.prepare_args(args)
+    trained = runs[3][1].cfg.env.policy_kwargs()
+    assert prepared[2].env_kwargs == trained and trained["action_bound"] != SCRIPTED_ENV["action_bound"]
+    result = rollout_artigrasp.run_args(args, prepared)
+    assert result["hands"].startswith("ours (stage 3") and len(made) == 1
+    assert {k: made[0][k] for k in trained} == trained and made[0]["split"] == "train"  # the sequence's references
+    track = seq.load_track(tmp_path / "ro" / "rollout.npz")
+    assert track.objects == [KETCHUP] and len(track) == result["steps"] > 0
+    assert (tmp_path / "ro" / "rollout.gif").stat().st_size > 0
+
+
+def test_rollout_refuses_a_controller_with_trained_hands_and_bad_runs(runs, tmp_path):
+    out = tmp_path / "ro"
+    for flags, message in ((["--policy", str(runs[3][0]), "--controller", "PD+IK"], "--controller PD\\+IK drives scripted"),
+                           (["--policy", str(tmp_path / "nothing")], "--policy"),
+                           (["--policy-right", str(runs[1][0])], "come together")):
+        with pytest.raises(SystemExit, match=message):
+            main(["rollout", "artigrasp", *flags, "--out", str(out)])
+    assert not out.exists()
