@@ -17,7 +17,7 @@
     hoi eval artigrasp [--policy runs/ag_both | --policy-right runs/ag_right --policy-left runs/ag_left]
                        [--baselines] [--objects arctic/phone ...] [--goals 10] [--out out/artigrasp_eval]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
-    hoi rollout artigrasp [--object arctic/espressomachine ...] [--references right0:right0 ...] [--angles 1.0]
+    hoi rollout artigrasp [--object arctic/mixer ...] [--references right2:right1 ...] [--angles 1.0]
                           [--controller D-Grasp-adapted] [--size 320 240] [--out out/rollout]
 
 The tasks and algorithms are those of ``hoi_agents.registry``. Every field of the algorithm's run

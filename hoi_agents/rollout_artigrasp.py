@@ -28,11 +28,11 @@ from hoi_gym.envs import artigrasp_v0
 from hoi_gym.io import check_writable_dir
 
 DEFAULT_OUT = Path("out") / "rollout"
-DEFAULT_OBJECTS = ("arctic/phone", "arctic/espressomachine")
+DEFAULT_OBJECTS = ("arctic/phone", "arctic/mixer")
 # the bundled objects' default tokens: references the scripted controllers do best on (the phone is
-# relocated, the espresso machine articulated; neither both: the controllers' limits, not the sequence's)
-DEFAULT_REFERENCES = {"arctic/phone": "left1:right1", "arctic/espressomachine": "right0:right0",
-                      "arctic/ketchup": "left0:right1"}
+# relocated, the mixer grasped and articulated, the ketchup bottle relocated, its lid flipping open on
+# the way and turned back to the target; none both: the controllers' limits, not the sequence's)
+DEFAULT_REFERENCES = {"arctic/phone": "left1:right1", "arctic/mixer": "right2:right1", "arctic/ketchup": "left1:right2"}
 FALLBACK_REFERENCES = "left0:right0"  # other objects: the reference's stage-3 split (left grasps, right articulates)
 VIDEO_EVERY = 4  # one GIF frame every 4 control steps (40 ms, the GIF plays in real time)
 _HAND = re.compile(r"(left|right)(\d+)")

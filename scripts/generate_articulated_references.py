@@ -16,10 +16,11 @@ of each hand end up in ``--out/arctic_<side>.npz``.
 ``--bundled`` writes ``hoi_gym/grasps/data/arctic_<side>.npz``, the references the ArtiGrasp envs
 use by default: ``ARCTIC_TRAIN`` + ``ARCTIC_TEST`` per object, hand and kind, articulation references
 on ``ARCTIC_ARTICULATION_OBJECTS``, grasp references on ``ARCTIC_OBJECTS`` (:mod:`hoi_gym.grasps.reference_sets`;
-those of ``GRASP_AIMS`` aimed at their point, with the hold test's limit ``AIMED_HOLD_SLIP``), restricted to
-``--objects`` where given. It adds to the bundled files: an (object, hand, kind) a file already has
-keeps its references, bit for bit and in their place (``append_references``), and is not
-regenerated; the new sets follow them (delete the files to regenerate them whole).
+those of ``GRASP_AIMS`` aimed at their point; all with the hold test's limit ``AIMED_HOLD_SLIP``, so that
+none lets its object fall), restricted to ``--objects`` where given. It adds to the bundled files: an
+(object, hand, kind) a file already has keeps its references, bit for bit and in their place
+(``append_references``), and is not regenerated; the new sets follow them (delete the files to
+regenerate them whole).
 
     python scripts/generate_articulated_references.py --bundled --objects arctic/mixer --workers 1
 """
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import time
 import warnings
 import zlib
@@ -51,25 +53,35 @@ REPEAT = 1e-4  # hand poses (51,) this close in every coordinate [m, rad] are on
 SEEDS_PER_REFERENCE = 8  # seeds an (object, hand, kind) may try per reference before it ends short
 
 
-def _aim_tag(name: str, kind: str) -> str:
-    """The work file's mark of an aimed set (``GRASP_AIMS``, ``AIMED_HOLD_SLIP``), so that a set made
-    without the aim (or with another) in the same ``--work`` is not taken for it."""
+def _hold_slip(name: str, kind: str, bundled: bool) -> float:
+    """The hold test's slip limit [m] of an (object, kind) set: ``AIMED_HOLD_SLIP`` for the grasps
+    of ``--bundled`` or of ``GRASP_AIMS`` (the default, inf, keeps a grasp that drops its object),
+    else the generator's default."""
+    return AIMED_HOLD_SLIP if kind == "grasp" and (bundled or name in GRASP_AIMS) else GeneratorConfig.hold_slip
+
+
+def _work_tag(name: str, kind: str, hold_slip: float) -> str:
+    """The work file's mark of an aimed set (``GRASP_AIMS``) or one with a finite ``hold_slip``, so
+    that a set made without the aim or limit (or with others) in the same ``--work`` is not taken for it."""
     aim = GRASP_AIMS.get(name) if kind == "grasp" else None
-    return "" if aim is None else f"_aim{zlib.crc32(repr((aim, AIMED_HOLD_SLIP)).encode()):08x}"
+    if aim is None:
+        return "" if math.isinf(hold_slip) else f"_slip{1000 * hold_slip:g}mm"
+    return f"_aim{zlib.crc32(repr((aim, hold_slip)).encode()):08x}"
 
 
-def _job(name: str, side: str, kind: str, part: str, angle: float | None, n: int, out: Path) -> str:
+def _job(name: str, side: str, kind: str, part: str, angle: float | None, hold_slip: float, n: int,
+         out: Path) -> str:
     """Synthesize the references of one (object, hand, kind) on ``part`` into ``out``, unless it
     exists (at hinge ``angle``, None: the kind's default; grasps on an object of ``GRASP_AIMS`` at
-    its aim, with ``AIMED_HOLD_SLIP``); returns a note on the table-free fallback and on a short
-    set. ``CHUNK`` references per seed (:func:`_chunk`); after ``SEEDS_PER_REFERENCE * n`` seeds the
-    set ends with what it has; every finished chunk is saved at once (``extend_in_chunks``), so a
-    rerun continues after it."""
+    its aim; the hold test's limit ``hold_slip`` [m]); returns a note on the table-free fallback and
+    on a short set. ``CHUNK`` references per seed (:func:`_chunk`); after ``SEEDS_PER_REFERENCE * n``
+    seeds the set ends with what it has; every finished chunk is saved at once (``extend_in_chunks``),
+    so a rerun continues after it."""
     if out.exists():
         return ""
     asset = load_articulated(name)
     aim = GRASP_AIMS.get(name) if kind == "grasp" else None
-    config = GeneratorConfig() if aim is None else GeneratorConfig(hold_slip=AIMED_HOLD_SLIP)
+    config = GeneratorConfig(hold_slip=hold_slip)
     refs, seeds = extend_in_chunks(out, n, zlib.crc32(f"{name}/{side}/{kind}/{part}".encode()),
                                    SEEDS_PER_REFERENCE * n, lambda k, seed: _chunk(asset, side, kind, part, angle,
                                                                                  min(CHUNK, k), seed, config, aim))
@@ -124,9 +136,10 @@ def main() -> None:
         kept = {side: _bundled(args.out / f"arctic_{side}.npz") for side in args.sides}
     n = args.train + args.test
     args.work.mkdir(parents=True, exist_ok=True)
+    slips = {(name, kind): _hold_slip(name, kind, args.bundled) for kind in args.kinds for name in objects[kind]}
     jobs = {(name, side, kind, "top" if kind == "articulate" else args.grasp_part,
-             ARTICULATE_ANGLES.get(name) if kind == "articulate" else None):
-            args.work / f"{name.replace('/', '_')}_{side}_{kind}{_aim_tag(name, kind)}_n{n}.npz"
+             ARTICULATE_ANGLES.get(name) if kind == "articulate" else None, slips[name, kind]):
+            args.work / f"{name.replace('/', '_')}_{side}_{kind}{_work_tag(name, kind, slips[name, kind])}_n{n}.npz"
             for side in args.sides for kind in args.kinds for name in objects[kind]
             if (name, kind) not in kept[side]}
     start = time.perf_counter()
@@ -138,7 +151,7 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     for side in args.sides:
         refs, splits = [], []
-        for (_, s, _, _, _), path in jobs.items():
+        for (_, s, *_), path in jobs.items():
             if s == side and path.exists():  # no file: no references at all (its note says so)
                 chunk = load_references(path)
                 train = train_count(len(chunk), args.train, args.test)

@@ -18,6 +18,7 @@ from hoi_gym.synthesis.generator import hold_test
 
 OBJECT = "arctic/ketchup"  # a bottle the hand wraps and a small flip lid: both kinds come within seconds
 BASE = (np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0, 0.0]))  # the generator's canonical base pose
+REPEAT = 1e-6  # [m, rad]: two references of an object this close in every hand coordinate are one found twice
 
 
 @pytest.fixture(scope="module")
@@ -112,6 +113,19 @@ def test_the_bundled_set_holds_aimed_grasp_references_on_the_added_objects(side)
                       if r.object_name == name and r.kind == "grasp"]
             assert len(grasps) == count and all(r.part == "base" and r.side == side for r in grasps)
             assert all(r.quality["hold_slip_mm"] <= 1000 * AIMED_HOLD_SLIP for r in grasps)
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_the_bundled_set_holds_no_reference_twice_and_only_grasps_that_held_their_object(side):
+    # a table-free call re-found its seed's on-table grasps (within 1.7e-13 here): one was kept per pair
+    refs = [r for split in ("train", "test") for r in load_reference_set("arctic", side, split)]
+    for name in {r.object_name for r in refs}:
+        qpos = np.stack([r.qpos for r in refs if r.object_name == name])  # (k, 51), both kinds, both splits
+        apart = np.abs(qpos[:, None] - qpos[None]).max(axis=-1) + np.eye(len(qpos))
+        assert apart.min() > REPEAT, name
+    grasps = [r for r in refs if r.kind == "grasp"]
+    assert {r.object_name for r in grasps} == set(ARCTIC_OBJECTS)  # not the espresso machine's, which fell
+    assert max(r.quality["hold_slip_mm"] for r in grasps) <= 1000 * AIMED_HOLD_SLIP  # the data: 33.4 mm
 
 
 def test_references_on_parts_round_trip_through_a_file(refs, tmp_path):

@@ -14,19 +14,20 @@ from hoi_gym import metrics
 from hoi_gym.artigrasp_controllers import SCRIPTED_ENV, DGraspAdaptedController, PDIKController, commanded_angle
 from hoi_gym.envs import artigrasp_v0
 
-ESPRESSO = "arctic/espressomachine"
+MIXER = "arctic/mixer"  # hinge limits (0, π)
 
 
 @pytest.fixture(scope="module")
 def pool():
-    return protocol.episode_pool([ESPRESSO, "arctic/phone"], split="train")  # train: references PD+IK turns
+    return protocol.episode_pool([MIXER, "arctic/phone"], split="train")  # train: references PD+IK turns
 
 
 @pytest.fixture(scope="module")
 def pdik(pool):
-    """PD+IK on the espresso machine's first right-hand articulation reference at 1.0 and 1.5 rad."""
-    episodes = [e for e in protocol.articulation_episodes(pool, (1.0, 1.5))
-                if e.object == ESPRESSO and e.setup == "right 0"]
+    """PD+IK on the mixer's first right-hand articulation reference at 1.5 and 2.0 rad (from 0.5 it
+    turns the head to 1.16 and 1.52 rad; towards 1.0 only 0.2 rad, too little to test)."""
+    episodes = [e for e in protocol.articulation_episodes(pool, (1.5, 2.0))
+                if e.object == MIXER and e.setup == "right 0"]
     method = protocol.baseline_methods()["PD+IK"]
     return episodes, protocol.evaluate_method(method, episodes, seed=3)
 
@@ -56,7 +57,7 @@ def test_summary_of_constructed_tracks():
 
 def test_one_articulation_episode_per_baseline_has_finite_metrics(pool, pdik):
     _, result = pdik
-    episode = [e for e in protocol.articulation_episodes(pool, (1.0,)) if e.object == ESPRESSO][0]
+    episode = [e for e in protocol.articulation_episodes(pool, (1.0,)) if e.object == MIXER][0]
     dgrasp = protocol.evaluate_method(protocol.baseline_methods()["D-Grasp-adapted"], [episode])
     for r in (result, dgrasp):
         for record in r["episodes"]:
@@ -101,21 +102,21 @@ def test_commanded_angle_ramps_to_the_target():
 
 
 def test_bad_inputs_fail_early(pool):
-    with pytest.raises(ValueError, match=r"target angle 2.0 rad is outside the hinge limits .* 'arctic/espressomachine'"):
-        protocol.articulation_episodes(pool, (1.0, 2.0))
+    with pytest.raises(ValueError, match=r"target angle 3.5 rad is outside the hinge limits .* 'arctic/mixer'"):
+        protocol.articulation_episodes(pool, (1.0, 3.5))
     with pytest.raises(ValueError, match="relative target must be a turn > 0"):
         protocol.articulation_episodes(pool, (0.0,), relative=True)
-    relative = protocol.articulation_episodes(pool, (1.5,), relative=True)
-    assert {e.angle for e in relative if e.object == ESPRESSO} == {1.5}  # 0.5 + 1.5 clipped to the limit
+    relative = protocol.articulation_episodes(pool, (3.0,), relative=True)
+    assert {e.angle for e in relative if e.object == MIXER} == {pool.assets[MIXER].limits[1]}  # 0.5 + 3.0 clipped
     with pytest.raises(ValueError, match="unknown articulated object 'arctic/nope'"):
         protocol.episode_pool(["arctic/nope"])
     with pytest.raises(ValueError, match="kind"):
-        protocol.protocol_episodes([ESPRESSO], kinds=("grasping",))
+        protocol.protocol_episodes([MIXER], kinds=("grasping",))
     with pytest.raises(ValueError, match="goals"):
         protocol.relocation_episodes(pool, goals=0)
     with pytest.raises(ValueError, match="policies must map each of"):
         protocol.Method("m", {"right_hand": PDIKController()})
-    env = artigrasp_v0.parallel_env(objects=(ESPRESSO,), **protocol.EVAL_ENV, **SCRIPTED_ENV)
+    env = artigrasp_v0.parallel_env(objects=(MIXER,), **protocol.EVAL_ENV, **SCRIPTED_ENV)
     episode = [e for e in protocol.articulation_episodes(pool, (1.0,)) if e.roles["right_hand"] == "articulate"][0]
     short = {"left_hand": PDIKController(), "right_hand": lambda hand, obs: np.zeros(50)}
     with pytest.raises(ValueError, match=r"the policy of 'right_hand': expected shape \(51,\)"):
@@ -126,7 +127,7 @@ def test_cli_checks_its_inputs_before_work(tmp_path):
     with pytest.raises(SystemExit, match="nothing to evaluate: pass --policy"):
         main(["eval", "artigrasp", "--out", str(tmp_path / "r")])
     with pytest.raises(SystemExit, match="outside the hinge limits"):
-        main(["eval", "artigrasp", "--baselines", "--objects", ESPRESSO, "--targets", "1.6", "--out", str(tmp_path / "r")])
+        main(["eval", "artigrasp", "--baselines", "--objects", MIXER, "--targets", "3.5", "--out", str(tmp_path / "r")])
     with pytest.raises(SystemExit, match="workers"):
         main(["eval", "artigrasp", "--baselines", "--workers", "0", "--out", str(tmp_path / "r")])
     assert not list(tmp_path.iterdir())

@@ -17,7 +17,7 @@ from hoi_gym.artigrasp_evaluation import episode_pool
 from hoi_gym.envs import artigrasp_v0
 from hoi_gym.tasks import artigrasp as task
 
-PHONE, ESPRESSO = "arctic/phone", "arctic/espressomachine"
+PHONE, MIXER = "arctic/phone", "arctic/mixer"
 CFG = seq.SequenceConfig()
 
 
@@ -87,7 +87,7 @@ def test_config_and_plan_checks():
     good = seq.ObjectPlan(PHONE, {"left_hand": 1}, ("right_hand", 0), 1.0)
     assert seq.check_plan(good, pool) is good
     bad = {
-        "unknown object": seq.ObjectPlan(ESPRESSO, {"left_hand": 0}, ("right_hand", 0), 1.0),
+        "unknown object": seq.ObjectPlan(MIXER, {"left_hand": 0}, ("right_hand", 0), 1.0),
         "grasp reference of left_hand": seq.ObjectPlan(PHONE, {"left_hand": 5}, ("right_hand", 0), 1.0),
         "grasp agent": seq.ObjectPlan(PHONE, {"middle_hand": 0}, ("right_hand", 0), 1.0),
         "articulation reference of right_hand": seq.ObjectPlan(PHONE, {"left_hand": 0}, ("right_hand", 9), 1.0),
@@ -106,11 +106,11 @@ def test_config_and_plan_checks():
 @pytest.fixture(scope="module")
 def chain():
     """The phone relocated by the left hand (its right hand then tries to open it), then the
-    espresso machine grasped and articulated by the right hand; the object's centre of mass and
-    the articulating hand's reference recorded at every step."""
+    mixer grasped and articulated by the right hand; the object's centre of mass and the
+    articulating hand's reference recorded at every step."""
     plans = [seq.ObjectPlan(PHONE, {"left_hand": 1}, ("right_hand", 1), 1.0),
-             seq.ObjectPlan(ESPRESSO, {"right_hand": 0}, ("right_hand", 0), 1.0)]
-    env = artigrasp_v0.parallel_env(objects=(PHONE, ESPRESSO), **seq.SEQUENCE_ENV)
+             seq.ObjectPlan(MIXER, {"right_hand": 2}, ("right_hand", 1), 1.0)]
+    env = artigrasp_v0.parallel_env(objects=(PHONE, MIXER), **seq.SEQUENCE_ENV)
     centres, goals = [], []
 
     def on_step(env, phase):
@@ -130,7 +130,7 @@ def _span(track, object_id, phase):
 def test_chain_runs_every_phase_in_order_with_one_clock(chain):
     plans, _, rollout, centres, _ = chain
     track = rollout.track
-    assert not rollout.unstable and track.objects == [PHONE, ESPRESSO]
+    assert not rollout.unstable and track.objects == [PHONE, MIXER]
     assert [(r.object, r.phase) for r in rollout.phases] == [(p.object, ph) for p in plans for ph in seq.PHASES]
     for i in (0, 1):  # each object: one record after its reset, then one per step of its phases
         assert np.sum(track.object == i) == 1 + sum(r.steps for r in rollout.phases if r.object == plans[i].object)
@@ -139,7 +139,7 @@ def test_chain_runs_every_phase_in_order_with_one_clock(chain):
     assert len(centres) == len(track)
     reached = {(r.object, r.phase): r.reached for r in rollout.phases}
     assert reached[(PHONE, "place")] and reached[(PHONE, "release")] and reached[(PHONE, "approach")]
-    assert reached[(ESPRESSO, "grasp")] and reached[(ESPRESSO, "articulate")]
+    assert reached[(MIXER, "grasp")] and reached[(MIXER, "articulate")]
 
 
 def test_relocation_moves_the_phone_and_the_release_backs_off(chain):
@@ -248,15 +248,15 @@ def test_set_reference_switches_a_hand_mid_episode_and_checks_its_inputs():
 def test_cli_writes_the_video_and_the_track(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(rollout_artigrasp, "VIDEO_EVERY", 20)  # fewer frames: software rendering is slow
     out = tmp_path / "ro"
-    main(["rollout", "artigrasp", "--object", ESPRESSO, "--size", "48", "36", "--out", str(out)])
+    main(["rollout", "artigrasp", "--object", MIXER, "--size", "48", "36", "--out", str(out)])
     text = capsys.readouterr().out
-    assert "articulate reached" in text and "angle 0.00 -> 0.9" in text and "rollout.gif" in text
+    assert "articulate reached" in text and "angle 0.00 -> 1.00" in text and "rollout.gif" in text
     from PIL import Image
 
     with Image.open(out / "rollout.gif") as gif:
         assert gif.size == (48, 36) and gif.n_frames == -(-len(seq.load_track(out / "rollout.npz")) // 20)
     track = seq.load_track(out / "rollout.npz")
-    assert track.objects == [ESPRESSO] and abs(track.angle[-1] - 1.0) < CFG.angle_tolerance
+    assert track.objects == [MIXER] and abs(track.angle[-1] - 1.0) < CFG.angle_tolerance
 
 
 def test_cli_checks_its_inputs_before_work(tmp_path):
@@ -265,7 +265,7 @@ def test_cli_checks_its_inputs_before_work(tmp_path):
              (["--references", "left0-right0"], "expected GRASP:ARTICULATE"),
              (["--references", "left0+left1:right0"], "a hand grasps once"),
              (["--references", "left7:right0"], "grasp reference of left_hand"),
-             (["--angles", "2.0"], "angle"),
+             (["--angles", "3.5"], "angle"),
              (["--angles", "1.0", "1.0", "1.0"], "one value or one per object"),
              (["--size", "0", "10"], "--size"))
     for flags, message in cases:

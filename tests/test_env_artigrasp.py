@@ -134,14 +134,18 @@ def test_parallel_env_spaces_state_and_roles(par):
 
 
 def test_parallel_env_draws_again_while_the_hands_start_inside_each_other(par):
-    # these two espresso-machine references start the hands 1 cm inside each other
-    pair = {"object": "arctic/espressomachine", "references": {"left_hand": 1, "right_hand": 0}}
+    # these two ketchup-bottle references start the hands 3 cm inside each other
+    pair = {"object": "arctic/ketchup", "references": {"left_hand": 3, "right_hand": 1}}
     par.reset(seed=0, options=pair)  # both given: kept as asked
     hands = par.scene.hands
     assert hands_penetration(par.sim.model, par.sim.data, hands["left"], hands["right"]) > 0.005
+    overlapping = par.cores["right_hand"].reference
+    par.reset(seed=1, options={**pair, "references": {"left_hand": 0}})
+    assert par.cores["right_hand"].reference is overlapping  # seed 1 draws it first
     for seed in range(4):  # the right hand's drawn: drawn again until the hands start apart
-        par.reset(seed=seed, options={**pair, "references": {"left_hand": 1}})
+        par.reset(seed=seed, options={**pair, "references": {"left_hand": 3}})
         assert hands_penetration(par.sim.model, par.sim.data, hands["left"], hands["right"]) <= 0.002
+        assert par.cores["right_hand"].reference is not overlapping
 
 
 def test_parallel_env_same_seed_same_episode_bit_for_bit():

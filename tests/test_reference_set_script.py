@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from hoi_gym.grasps import load_reference_set, load_references
+from hoi_gym.grasps.reference_sets import AIMED_HOLD_SLIP
 import pinned
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "generate_reference_set.py"
@@ -162,7 +163,8 @@ def test_the_articulated_table_free_call_drops_the_grasps_the_table_call_found(m
 
 def test_the_articulated_script_refuses_unknown_objects_and_marks_aimed_work_files(monkeypatch, capsys, tmp_path):
     """A misspelt --objects fails before any work (it used to select nothing, silently); an aimed
-    set's work file is named apart from an unaimed one's, so a stale one is not reused for it."""
+    set's work file, or one made with a finite hold-test limit (every bundled grasp set's, so that
+    none drops its object), is named apart from the others, so a stale one is not reused for it."""
     path = SCRIPT.with_name("generate_articulated_references.py")
     spec = importlib.util.spec_from_file_location("generate_articulated_references", path)
     module = importlib.util.module_from_spec(spec)
@@ -171,5 +173,12 @@ def test_the_articulated_script_refuses_unknown_objects_and_marks_aimed_work_fil
     with pytest.raises(SystemExit):
         module.main()
     assert "--objects ['arctic/mxier']: not ARCTIC stand-ins" in capsys.readouterr().err and not (tmp_path / "w").exists()
-    assert module._aim_tag("arctic/mixer", "grasp").startswith("_aim") and module._aim_tag("arctic/mixer", "articulate") == ""
-    assert module._aim_tag("arctic/phone", "grasp") == ""
+    slips = {(name, kind, bundled): module._hold_slip(name, kind, bundled) for name in ("arctic/mixer", "arctic/phone")
+             for kind in ("grasp", "articulate") for bundled in (True, False)}
+    assert {key for key, slip in slips.items() if slip == AIMED_HOLD_SLIP} == {
+        ("arctic/mixer", "grasp", True), ("arctic/mixer", "grasp", False), ("arctic/phone", "grasp", True)}
+    assert all(slip == float("inf") for slip in slips.values() if slip != AIMED_HOLD_SLIP)
+    assert module._work_tag("arctic/mixer", "grasp", AIMED_HOLD_SLIP).startswith("_aim")
+    assert module._work_tag("arctic/mixer", "articulate", float("inf")) == ""
+    assert module._work_tag("arctic/phone", "grasp", float("inf")) == ""
+    assert module._work_tag("arctic/phone", "grasp", AIMED_HOLD_SLIP) == "_slip50mm"

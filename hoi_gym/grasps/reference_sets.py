@@ -23,11 +23,12 @@ if TYPE_CHECKING:
 COLLECTIONS = ("ycb", "arctic")  # arctic: the ARCTIC stand-ins (ArtiGrasp)
 # the bundled arctic set: articulation references on every stand-in; grasp references on the objects
 # one hand holds by the base (the others are too large for the generator's one-hand grasps: CHANGELOG),
-# which are the objects with both kinds, the ArtiGrasp envs' default
+# which are the objects with both kinds, the ArtiGrasp envs' default; not the espresso machine: its base,
+# 118 mm wide, is beyond the hand's ~80 mm wrap, and its grasps dropped it in their own hold test
 ARCTIC_ARTICULATION_OBJECTS = ("arctic/box", "arctic/capsulemachine", "arctic/espressomachine", "arctic/ketchup",
                                "arctic/laptop", "arctic/microwave", "arctic/mixer", "arctic/notebook", "arctic/phone",
                                "arctic/waffleiron")
-ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/mixer", "arctic/phone")
+ARCTIC_OBJECTS = ("arctic/ketchup", "arctic/mixer", "arctic/phone")
 # aim point [m, object frame] of the grasp references on an object whose base's bounding box is wider than
 # the hand's span but has a piece the hand wraps (synthesis.generate_articulated's aim): the mixer's back
 # column, 48 x 102 x 159 mm (aimed at the base's box centre, above the foot under the head, 1 of 20 calls
@@ -35,8 +36,8 @@ ARCTIC_OBJECTS = ("arctic/espressomachine", "arctic/ketchup", "arctic/mixer", "a
 # limit AIMED_HOLD_SLIP (GeneratorConfig.hold_slip; the default, inf, keeps the least slipping candidate even
 # where the object falls: half the mixer's do)
 GRASP_AIMS = {"arctic/mixer": (-0.072, 0.0, 0.08)}
-AIMED_HOLD_SLIP = 0.05  # [m]
-ARCTIC_TRAIN, ARCTIC_TEST = 4, 2  # its references per object, hand and kind, by split
+AIMED_HOLD_SLIP = 0.05  # [m]; with --bundled every grasp set's: no bundled grasp lets its object fall
+ARCTIC_TRAIN, ARCTIC_TEST = 4, 2  # its references asked per object, hand and kind, by split (3 sets are 1 short)
 # hinge angle [rad] of an object's articulation references where the default (synthesis.ARTICULATE_ANGLE,
 # 0.5) leaves no room: the capsule machine's flap, 10.5 mm thin and flush on the block's top, is then
 # about 23 mm up at its free edge (48 mm x sin 0.5), too little for a thumb under it: placements fail on the
