@@ -2,6 +2,7 @@
 part and kind they record, their frames, the hinge-turn test they passed, their files."""
 
 import re
+from collections import Counter
 
 import mujoco
 import numpy as np
@@ -9,7 +10,8 @@ import pytest
 
 from hoi_gym import frames
 from hoi_gym.grasps import load_reference_set, load_references, save_references
-from hoi_gym.grasps.reference_sets import AIMED_HOLD_SLIP, ARCTIC_OBJECTS, ARCTIC_TEST, ARCTIC_TRAIN, GRASP_AIMS
+from hoi_gym.grasps.reference_sets import (AIMED_HOLD_SLIP, ARCTIC_ARTICULATION_OBJECTS, ARCTIC_OBJECTS, ARCTIC_TEST,
+                                           ARCTIC_TRAIN, GRASP_AIMS)
 from hoi_gym.hand import keypoints_fk
 from hoi_gym.objects import load_articulated
 from hoi_gym.synthesis import GeneratorConfig, ShortfallWarning, complete_references, generate_articulated
@@ -19,6 +21,9 @@ from hoi_gym.synthesis.generator import hold_test
 OBJECT = "arctic/ketchup"  # a bottle the hand wraps and a small flip lid: both kinds come within seconds
 BASE = (np.array([0.0, 0.0, 0.5]), np.array([1.0, 0.0, 0.0, 0.0]))  # the generator's canonical base pose
 REPEAT = 1e-6  # [m, rad]: two references of an object this close in every hand coordinate are one found twice
+# the bundled (side, object, kind) sets with fewer than ARCTIC_TRAIN + ARCTIC_TEST references: (train, test)
+SHORT_SETS = {("right", "arctic/capsulemachine", "articulate"): (3, 2), ("right", "arctic/mixer", "articulate"): (3, 2),
+              ("left", "arctic/microwave", "articulate"): (3, 1)}  # the repeat of one (two) removed
 
 
 @pytest.fixture(scope="module")
@@ -125,6 +130,12 @@ def test_the_bundled_set_holds_no_reference_twice_and_only_grasps_that_held_thei
         assert apart.min() > REPEAT, name
     grasps = [r for r in refs if r.kind == "grasp"]
     assert {r.object_name for r in grasps} == set(ARCTIC_OBJECTS)  # not the espresso machine's, which fell
+    counts = Counter((r.object_name, r.kind, split) for split in ("train", "test")
+                     for r in load_reference_set("arctic", side, split))
+    for name, kind in {(r.object_name, r.kind) for r in refs}:
+        expected = SHORT_SETS.get((side, name, kind), (ARCTIC_TRAIN, ARCTIC_TEST))
+        assert (counts[name, kind, "train"], counts[name, kind, "test"]) == expected, (name, kind)
+    assert len({(r.object_name, r.kind) for r in refs}) == len(ARCTIC_ARTICULATION_OBJECTS) + len(ARCTIC_OBJECTS)
     assert max(r.quality["hold_slip_mm"] for r in grasps) <= 1000 * AIMED_HOLD_SLIP  # the data: 33.4 mm
 
 
