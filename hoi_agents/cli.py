@@ -18,7 +18,7 @@
                        [--baselines] [--objects arctic/phone ...] [--goals 10] [--out out/artigrasp_eval]
     hoi plot runs/dgrasp [--out runs/dgrasp/curves.png]
     hoi rollout artigrasp [--object arctic/mixer ...] [--references right2:right1 ...] [--angles 1.0]
-                          [--controller D-Grasp-adapted] [--size 320 240] [--out out/rollout]
+                          [--controller D-Grasp-adapted | --policy runs/ag_both] [--size 320 240] [--out out/rollout]
 
 The tasks and algorithms are those of ``hoi_agents.registry``. Every field of the algorithm's run
 config (PPO: ``hoi_agents.config.TrainConfig``; TD3: ``hoi_agents.config.TD3RunConfig``; TD3 + BC:
