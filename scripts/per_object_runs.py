@@ -14,9 +14,15 @@ block, where the faithful recipe learns within the budget), the recipe and each 
 (``--resume``, with the run's object and flags, so a folder holding another run is refused), so
 rerunning picks up where a stopped one left off. Each trained run is saved (``policy.save_run``: its
 policy file, config.json and progress.csv, a few hundred kB) in ``<out>_runs/<folder>``, which git keeps
-and the table is made from; a run saved there at the budget is not trained again. At 4.35 M frames an object takes
-about 4 h of one core here (``--workers 2``: about 2 h on two). The committed tables' runs are
-results/NOTES.md's.
+and the table is made from (every run of the set saved there so far); a run saved there at the
+budget is not trained again. ``--only FOLDER ...`` trains those runs alone; ``--keep`` keeps the
+table's rows on reference sets that no saved run is on (rows whose run is gone):
+
+    python scripts/per_object_runs.py objects --only 005_tomato_soup_can --workers 2 --keep
+
+At 4.35 M frames an object takes about 1 h with ``--workers 2`` on this 2-core machine when nothing
+else runs (the sugar box: SUGAR_H h), about 4 h of one core beside other jobs. The committed
+tables' runs are results/NOTES.md's.
 """
 
 from __future__ import annotations
@@ -94,11 +100,19 @@ def main() -> None:
     parser.add_argument("--runs", type=Path, default=Path("runs/per_object"),
                         help="the run folders go in <RUNS>/<set>/ (default runs/per_object)")
     parser.add_argument("--out", type=Path, default=None, help="the table's stem (default: the set's)")
+    parser.add_argument("--only", nargs="+", default=None, metavar="FOLDER",
+                        help="train only these runs (their folder names, e.g. 005_tomato_soup_can)")
+    parser.add_argument("--keep", action="store_true",
+                        help="keep the table's rows on reference sets without a saved run (recipe_table.py --keep)")
     args = parser.parse_args()
     frames = SETS[args.set]["frames"] if args.frames is None else args.frames
     if frames < 1 or args.workers < 1:
         parser.error("--frames and --workers must be positive")
     runs = runs_of(args.set, args.object)
+    unknown = sorted(set(args.only or ()) - {folder_name(name, obj) for name, obj, _ in runs})
+    if unknown:
+        parser.error(f"--only {unknown}: not runs of the set {args.set!r} "
+                     f"({', '.join(folder_name(name, obj) for name, obj, _ in runs)})")
     out = args.out or Path(SETS[args.set]["out"])
     saved = Path(f"{out}_runs")  # what git keeps of each run (policy.save_run): the table is made from these
     todo = []  # (run folder, its saved copy, arguments) of every run short of the budget, checked first
@@ -111,14 +125,15 @@ def main() -> None:
             parser.error(str(exc))
         if saved_iterations(kept) >= budget_iterations(frames, labels):
             print(f"{kept} holds the run at the budget: not trained again")
-        else:
+        elif args.only is None or folder_name(name, obj) in args.only:
             todo.append((run, kept, argv))
     for run, kept, argv in todo:
         hoi(argv)
         save_run(run, kept)
-    table = [f"{name}={saved / folder_name(name, obj)}" for name, obj, _ in runs]
+    table = [f"{name}={saved / folder_name(name, obj)}" for name, obj, _ in runs
+             if (saved / folder_name(name, obj) / POLICY).is_file()]  # the runs saved so far
     subprocess.run([sys.executable, str(Path(__file__).with_name("recipe_table.py")), "--runs", *table, "--seeds", "5",
-                    "--workers", "1", "--out", str(out)], check=True)
+                    "--workers", "1", *(["--keep"] if args.keep else []), "--out", str(out)], check=True)
 
 
 if __name__ == "__main__":

@@ -57,3 +57,10 @@ def test_a_run_saved_at_the_budget_counts_as_done(script, tmp_path):
     assert script.budget_iterations(4_350_000, 18) == 620 and script.saved_iterations(tmp_path) == 0
     checkpoint.save_atomic({"config": {}, "iteration": 619}, tmp_path / "policy.pt")
     assert script.saved_iterations(tmp_path) == 619 < script.budget_iterations(4_350_000, 18)  # continued
+
+
+def test_only_names_runs_of_the_set(script, monkeypatch, capsys):
+    monkeypatch.setattr("sys.argv", ["per_object_runs.py", "objects", "--only", "025_mug", "--runs", "unused"])
+    with pytest.raises(SystemExit):
+        script.main()
+    assert "--only ['025_mug']: not runs of the set 'objects' (006_mustard_bottle, " in capsys.readouterr().err
