@@ -94,10 +94,33 @@ def hands_of(args: argparse.Namespace) -> Method:
         name = args.controller or DEFAULT_CONTROLLER
         return Method(name, sequence.default_policies(name), SCRIPTED_ENV)
     if args.controller:
-        raise ValueError(f"--controller {args.controller} drives scripted hands, --policy trained ones: pass one")
+        given = " ".join("--" + name.replace("_", "-") for name in POLICY_FLAGS if getattr(args, name))
+        raise ValueError(f"--controller {args.controller} drives scripted hands, {given} trained ones: pass one")
     from hoi_agents.artigrasp_policy import learned_method  # torch, only for trained hands
 
     return learned_method(args.policy, args.policy_right, args.policy_left)[0]
+
+
+class BoundedPolicy:
+    """A per-hand policy with its actions clipped to ±``bound`` (51,): a trained hand in an env of a
+    larger action bound sets the PD targets it would in its own."""
+
+    def __init__(self, policy: sequence.Policy, bound: float):
+        self.policy, self.bound = policy, float(bound)
+
+    def __call__(self, hand, obs: np.ndarray) -> np.ndarray:
+        return np.clip(self.policy(hand, obs), -self.bound, self.bound)
+
+
+def sequence_setup(hands: Method) -> tuple[dict, dict]:
+    """(agent -> policy, env kwargs) of the sequence run by ``hands``: the sequence's env
+    (``SEQUENCE_ENV``) in the hands' settings but the action bound, which stays the scripted one
+    (the release and approach lead the joints by up to it); hands of a smaller bound are clipped to
+    it (:class:`BoundedPolicy`), the same PD targets as in their own env."""
+    bound = hands.env_kwargs.get("action_bound", SCRIPTED_ENV["action_bound"])
+    policies = {agent: policy if bound >= SCRIPTED_ENV["action_bound"] else BoundedPolicy(policy, bound)
+                for agent, policy in hands.policies.items()}
+    return policies, {**sequence.SEQUENCE_ENV, **hands.env_kwargs, "action_bound": max(bound, SCRIPTED_ENV["action_bound"])}
 
 
 def prepare_args(args: argparse.Namespace) -> tuple[list[sequence.ObjectPlan], Path, Method]:
@@ -124,13 +147,14 @@ def prepare_args(args: argparse.Namespace) -> tuple[list[sequence.ObjectPlan], P
 
 
 def run_args(args: argparse.Namespace, prepared: tuple[list[sequence.ObjectPlan], Path, Method]) -> dict:
-    """Run the sequence with the prepared hands, in their env settings, write the GIF and the track,
-    print the outcome; returns the :class:`~hoi_gym.artigrasp_sequence.Rollout`, the hands' name and
-    the wall-clock [s]."""
+    """Run the sequence with the prepared hands, in their env settings (:func:`sequence_setup`), write
+    the GIF and the track, print the outcome; returns the :class:`~hoi_gym.artigrasp_sequence.Rollout`,
+    the hands' name and the wall-clock [s]."""
     plans, out, hands = prepared
     width, height = args.size
+    policies, env_kwargs = sequence_setup(hands)
     env = artigrasp_v0.parallel_env(objects=tuple(dict.fromkeys(p.object for p in plans)), render_mode="rgb_array",
-                                    width=width, height=height, **{**sequence.SEQUENCE_ENV, **hands.env_kwargs})
+                                    width=width, height=height, **env_kwargs)
     face, frames, count = captions.font(height), [], [0]
     dt = env.config.timestep * env.config.frame_skip
 
@@ -143,7 +167,7 @@ def run_args(args: argparse.Namespace, prepared: tuple[list[sequence.ObjectPlan]
 
     start = time.perf_counter()
     try:
-        rollout = sequence.run_chain(plans, hands.policies, seed=args.seed, env=env, on_step=on_step)
+        rollout = sequence.run_chain(plans, policies, seed=args.seed, env=env, on_step=on_step)
     finally:
         env.close()
     wall = time.perf_counter() - start

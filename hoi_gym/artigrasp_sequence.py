@@ -433,7 +433,8 @@ class _Sequence:
             centre = self._centre()
             for agent in grasping:
                 core = env.cores[agent]
-                env.set_reference(agent, core.reference, "grasp")  # the motion module lets go of the wrist
+                # the motion module lets go of the wrist, and guidance does not hold it: the release moves it
+                env.set_reference(agent, core.reference, "grasp", guided=False)
                 q = core.hand_qpos()
                 away = q[:3] + cfg.back_off * away_direction(q[:3], centre)
                 plan[agent] = (q, pregrasp_fingers(core.reference, core.limits), away)

@@ -167,12 +167,23 @@ def test_rollout_runs_the_trained_hands_in_their_env_settings(runs, tmp_path, mo
     prepared = rollout_artigrasp.prepare_args(args)
     trained = runs[3][1].cfg.env.policy_kwargs()
     assert prepared[2].env_kwargs == trained and trained["action_bound"] != SCRIPTED_ENV["action_bound"]
+    policies, env_kwargs = rollout_artigrasp.sequence_setup(prepared[2])
+    assert all(p.bound == trained["action_bound"] for p in policies.values())  # the trained hands' own bound
+    obs = np.full(276, 50.0, np.float32)
+    assert np.abs(policies["left_hand"](None, obs)).max() <= trained["action_bound"]
     result = rollout_artigrasp.run_args(args, prepared)
     assert result["hands"].startswith("ours (stage 3") and len(made) == 1
-    assert {k: made[0][k] for k in trained} == trained and made[0]["split"] == "train"  # the sequence's references
+    assert made[0] == {**made[0], **trained, "action_bound": SCRIPTED_ENV["action_bound"], "split": "train"}
     track = seq.load_track(tmp_path / "ro" / "rollout.npz")
     assert track.objects == [KETCHUP] and len(track) == result["steps"] > 0
     assert (tmp_path / "ro" / "rollout.gif").stat().st_size > 0
+    # hands trained at the bound 1 with wrist guidance, here still (zero residuals): the sequence's scripted
+    # release still backs the wrist off (in an env of the hands' bound it cannot lead the joints: not reached)
+    args = parser().parse_args(["rollout", "artigrasp", "--object", "arctic/phone", "--references", "left1:right1",
+                                "--size", "16", "12", "--out", str(tmp_path / "still")])
+    still = protocol.Method("still", {agent: lambda hand, obs: np.zeros(51) for agent in AGENTS}, trained)
+    phases = rollout_artigrasp.run_args(args, (*rollout_artigrasp.prepare_args(args)[:2], still))["rollout"].phases
+    assert [r.reached for r in phases if r.phase == "release"] == [True]
 
 
 def test_rollout_refuses_a_controller_with_trained_hands_and_bad_runs(runs, tmp_path):

@@ -243,6 +243,24 @@ def test_set_reference_switches_a_hand_mid_episode_and_checks_its_inputs():
     env.close()
 
 
+def test_set_reference_can_take_the_wrist_guidance_off_a_grasp():
+    env = artigrasp_v0.parallel_env(objects=(PHONE,))  # wrist guidance on, as a trained hand's env
+    grasp = env.pool.references(PHONE, "right", "grasp")[0]
+    env.reset(seed=0, options={"object": PHONE, "roles": {"left_hand": "hold_static", "right_hand": "grasp"}})
+    core = env.cores["right_hand"]
+    env.set_reference("right_hand", grasp, "grasp")
+    assert core.guided  # the env's
+    with pytest.raises(TypeError, match="guided"):
+        env.set_reference("right_hand", grasp, "grasp", guided="no")
+    generation = core.generation
+    env.set_reference("right_hand", grasp, "grasp", guided=False)
+    assert not core.guided and core.generation > generation  # the hands' targets are stacked again
+    q = core.hand_qpos()
+    env.step({a: np.zeros(51, np.float32) for a in seq.AGENTS})  # zero residuals hold the wrist where it is
+    assert np.linalg.norm(env.sim.data.ctrl[env.scene.hands["right"].actuators[:3]] - q[:3]) < 1e-9
+    env.close()
+
+
 # ----------------------------------------------------------------------------- CLI
 
 def test_cli_writes_the_video_and_the_track(tmp_path, capsys, monkeypatch):

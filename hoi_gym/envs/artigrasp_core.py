@@ -203,18 +203,23 @@ class ArtiGraspCore:
         self._stiff_wrist()
         self.generation += 1
 
-    def set_reference(self, reference: GraspReference, role: task.Role | str, angle: float = 0.0) -> None:
+    def set_reference(self, reference: GraspReference, role: task.Role | str, angle: float = 0.0,
+                      guided: bool | None = None) -> None:
         """Mid-episode, give the hand another task from now on (a sequence's phase change, e.g. from
         grasping to articulating): ``reference`` (on this episode's object and hand), ``role`` (GRASP
         or ARTICULATE) and ω̄ ``angle`` [rad] bound as :meth:`load` and :meth:`reset` bind them, the
         physics untouched; the motion synthesis and its lift stop, the base displacement counts
         from now, the steps go on. A wrist made stiff (MOTION, HOLD_STATIC) stays so until the next
-        reset. ValueError for another role (HOLD_STATIC and MOTION start at reset or by
-        :meth:`start_motion`); the other arguments are the caller's to check."""
+        reset. ``guided``: wrist guidance of a GRASP hand (default: the config's; False where a scripted
+        phase moves the wrist itself, e.g. a sequence's release). ValueError for another role
+        (HOLD_STATIC and MOTION start at reset or by :meth:`start_motion`); the other arguments are
+        the caller's to check."""
         role = task.Role(role)
         if role not in (task.Role.GRASP, task.Role.ARTICULATE):
             raise ValueError(f"set_reference: role must be 'grasp' or 'articulate', got {role.value!r}")
         self.load(self.asset, reference, role)
+        if guided is not None:
+            self.guided = self.guided and guided
         self.goal = task.ArtiGraspGoal(self.grasp_goal, reference.part, angle)
         self.hold, self.motion_goal = None, None
         self.scene.data.xfrc_applied[self._hand.palm_body, 2] = 0.0

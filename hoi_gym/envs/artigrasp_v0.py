@@ -267,13 +267,15 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
 
     # ------------------------------------------------------------------ accessors, rendering
 
-    def set_reference(self, agent: str, reference: GraspReference, role: str, angle: float = 0.0) -> None:
+    def set_reference(self, agent: str, reference: GraspReference, role: str, angle: float = 0.0,
+                      guided: bool | None = None) -> None:
         """Mid-episode, switch ``agent`` to ``reference`` (a GraspReference of its hand on this
         episode's object) in ``role`` ('grasp' or 'articulate') with ω̄ ``angle`` [rad] (within the
         hinge limits) from the next step on (:meth:`ArtiGraspCore.set_reference
         <hoi_gym.envs.artigrasp_core.ArtiGraspCore.set_reference>`); e.g. a sequence's hand going
-        from the grasp it released to an articulation reference. ValueError / TypeError naming the
-        problem before anything changes."""
+        from the grasp it released to an articulation reference. ``guided`` False: no wrist guidance for
+        this 'grasp' (a scripted phase moves the wrist; default the env's ``wrist_guidance``).
+        ValueError / TypeError naming the problem before anything changes."""
         if not self.agents:
             raise RuntimeError("set_reference() outside an episode: call reset() first")
         checks.check_choice("agent", agent, self.possible_agents)
@@ -284,7 +286,9 @@ class ArtiGraspParallelEnv(SimEnv, ParallelEnv, EzPickle):
         if reference.side != core.side or reference.object_name != core.asset.name or reference.part is None:
             raise ValueError(f"reference: a reference of the {reference.side} hand on {reference.object_name!r} "
                              f"(part {reference.part}); {agent} needs the {core.side} hand's on {core.asset.name!r}")
-        core.set_reference(reference, role, checks.check_in_range("angle", angle, *core.asset.limits))
+        if guided is not None:
+            checks.check_bool("guided", guided)
+        core.set_reference(reference, role, checks.check_in_range("angle", angle, *core.asset.limits), guided)
 
     def articulation_state(self) -> task.ArticulationState:
         """The articulated object now (WORLD)."""
