@@ -26,7 +26,7 @@ def add_policy_arguments(parser: argparse.ArgumentParser) -> None:
     :func:`hoi_agents.artigrasp_policy.learned_method` takes them."""
     parser.add_argument("--policy", default=None, metavar="RUN",
                         help="a stage-3 run of hoi train artigrasp (its folder, checkpoint.pt or exported policy "
-                             "file): both hands, the row 'ours'")
+                             "file): both hands ('ours')")
     parser.add_argument("--policy-right", default=None, metavar="RUN",
                         help="a stage-1 run: the right hand (with --policy-left)")
     parser.add_argument("--policy-left", default=None, metavar="RUN",

@@ -112,17 +112,26 @@ def save_run(run_dir: str | Path, out: str | Path) -> Path:
     """Keep a trained run small enough for git in folder ``out``: its policy (:func:`export_policy` of the
     checkpoint, as ``run_folder.POLICY``) with the run's progress.csv (and config.json, if the CLI wrote
     one), so that ``load_policy`` runs it and ``run_folder.training_cost(out, state)`` gives its cost.
-    Returns ``out``; FileNotFoundError naming what ``run_dir`` lacks, before anything is written."""
+    Returns ``out``; FileNotFoundError naming what ``run_dir`` lacks, or FileExistsError for an ``out``
+    holding another training run (its checkpoint would shadow the saved policy), before anything is
+    written. A file of ``out`` the run lacks is removed (it told of another run)."""
     run_dir, out = Path(run_dir), Path(out)
     if not (run_dir / CHECKPOINT).is_file():
         raise FileNotFoundError(f"{run_dir / CHECKPOINT} is missing: nothing saved to {out}")
+    same = out.resolve() == run_dir.resolve()
+    if (out / CHECKPOINT).exists() and not same:
+        raise FileExistsError(f"{out} holds a training run ({CHECKPOINT}): save {run_dir} to another folder")
     state = checkpoint.load(run_dir / CHECKPOINT)
     if state["iteration"] > 0 and not (run_dir / PROGRESS).is_file():
         raise FileNotFoundError(f"{run_dir / PROGRESS} is missing (the run's {state['iteration']} iterations' cost): "
                                 f"nothing saved to {out}")
     out.mkdir(parents=True, exist_ok=True)
     for name in (CONFIG, PROGRESS):
-        if (run_dir / name).is_file() and (run_dir / name).resolve() != (out / name).resolve():
+        if same:
+            continue
+        if (run_dir / name).is_file():
             shutil.copy2(run_dir / name, out / name)
+        else:
+            (out / name).unlink(missing_ok=True)
     export_policy(run_dir / CHECKPOINT, out / POLICY, {"run_dir": str(run_dir)})
     return out

@@ -16,7 +16,8 @@ rerunning picks up where a stopped one left off. Each trained run is saved (``po
 policy file, config.json and progress.csv, a few hundred kB) in ``<out>_runs/<folder>``, which git keeps
 and the table is made from (every run of the set saved there so far); a run saved there at the
 budget is not trained again. ``--only FOLDER ...`` trains those runs alone; ``--keep`` keeps the
-table's rows on reference sets that no saved run is on (rows whose run is gone):
+table's rows on the reference sets that no saved run is on (per set: the objects whose run is gone;
+the ablations share one set, so their table is always every saved ablation run's):
 
     python scripts/per_object_runs.py objects --only 005_tomato_soup_can --workers 2 --keep
 
@@ -103,7 +104,7 @@ def main() -> None:
     parser.add_argument("--only", nargs="+", default=None, metavar="FOLDER",
                         help="train only these runs (their folder names, e.g. 005_tomato_soup_can)")
     parser.add_argument("--keep", action="store_true",
-                        help="keep the table's rows on reference sets without a saved run (recipe_table.py --keep)")
+                        help="keep the table's rows on the reference sets no saved run is on (recipe_table.py --keep)")
     args = parser.parse_args()
     frames = SETS[args.set]["frames"] if args.frames is None else args.frames
     if frames < 1 or args.workers < 1:
@@ -118,15 +119,16 @@ def main() -> None:
     todo = []  # (run folder, its saved copy, arguments) of every run short of the budget, checked first
     for name, obj, flags in runs:
         run, kept = args.runs / args.set / folder_name(name, obj), saved / folder_name(name, obj)
+        if args.only is not None and folder_name(name, obj) not in args.only:
+            continue
         try:
             labels = len(DGraspTask(objects=(obj,)).references("train"))
-            argv = train_argv(run, obj, flags, frames, args.workers, labels)
+            if saved_iterations(kept) >= budget_iterations(frames, labels):
+                print(f"{kept} holds the run at the budget: not trained again")
+            else:
+                todo.append((run, kept, train_argv(run, obj, flags, frames, args.workers, labels)))
         except ValueError as exc:  # an unknown object, or workers that do not divide the envs
             parser.error(str(exc))
-        if saved_iterations(kept) >= budget_iterations(frames, labels):
-            print(f"{kept} holds the run at the budget: not trained again")
-        elif args.only is None or folder_name(name, obj) in args.only:
-            todo.append((run, kept, argv))
     for run, kept, argv in todo:
         hoi(argv)
         save_run(run, kept)

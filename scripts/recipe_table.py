@@ -63,26 +63,38 @@ def untrained_policy(run_dir: Path) -> TrainedPolicy:
             return TrainedPolicy(trainer.state_dict())
 
 
-def kept_table(out: Path, seeds: int, labels: set[str]) -> dict:
-    """What ``--keep`` keeps of ``out``.json: the rows, costs, runs and sets of its reference sets not in
-    ``labels`` (each row named "<set>: <method>"), and its commands; SystemExit if the file is missing or
-    unreadable, or was made with other ``seeds``."""
+def read_table(out: Path, seeds: int) -> dict:
+    """``out``.json for ``--keep``: SystemExit if it is missing or unreadable, of the older layout
+    (a top-level ``command``, no ``reference_sets``), or made with other ``seeds``."""
+    path = out.with_suffix(".json")
+    if not path.is_file():
+        raise SystemExit(f"error: --keep: no table {path} to keep rows of")
     try:
-        old = json.loads(out.with_suffix(".json").read_text())
-        meta = old["meta"]
-        only = next(iter(meta["reference_sets"])) if len(meta["reference_sets"]) == 1 else None
-        named = (lambda row: f"{only}: {row}") if only else (lambda row: row)  # a one-set table's rows: unprefixed
-        sets = {k: v for k, v in meta["reference_sets"].items() if k not in labels}
-        kept = lambda table: {named(r): v for r, v in table.items() if named(r).partition(": ")[0] in sets}  # noqa: E731
-        table = {"rows": kept(old["results"]), "training": kept(meta["training"]), "sets": sets,
-                 "runs": [[row, folder] for row, folder in kept(dict(meta["runs"])).items()],
-                 "commands": meta["commands"]}
+        table = json.loads(path.read_text())
+        meta = table["meta"]
+        if not {"reference_sets", "training", "runs", "commands"} <= set(meta) or "results" not in table:
+            raise ValueError("not a table of this script's layout (meta: reference_sets, training, runs, commands)")
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise SystemExit(f"error: --keep: cannot read the table {out.with_suffix('.json')}: {exc!r}") from None
+        raise SystemExit(f"error: --keep: cannot read the table {path}: {exc}") from None
     if meta.get("seeds") != seeds:
-        raise SystemExit(f"error: --keep: {out.with_suffix('.json')} was made with --seeds {meta.get('seeds')}, "
-                         f"not {seeds}: its rows would not compare")
+        raise SystemExit(f"error: --keep: {path} was made with --seeds {meta.get('seeds')}, not {seeds}: "
+                         "its rows would not compare")
     return table
+
+
+def kept_table(table: dict, labels: set[str]) -> dict:
+    """What ``--keep`` keeps of ``table`` (:func:`read_table`): the rows, costs, runs and sets of its
+    reference sets not in ``labels`` (each row named "<set>: <method>"), and its commands."""
+    meta = table["meta"]
+    only = next(iter(meta["reference_sets"])) if len(meta["reference_sets"]) == 1 else None
+    sets = {k: v for k, v in meta["reference_sets"].items() if k not in labels}
+
+    def kept(rows: dict) -> dict:
+        named = {f"{only}: {r}" if only else r: v for r, v in rows.items()}  # a one-set table's rows: unprefixed
+        return {r: v for r, v in named.items() if r.partition(": ")[0] in sets}
+
+    return {"rows": kept(table["results"]), "training": kept(meta["training"]), "sets": sets,
+            "runs": [list(pair) for pair in kept(dict(meta["runs"])).items()], "commands": meta["commands"]}
 
 
 def reference_label(env) -> str:
@@ -119,8 +131,7 @@ def main() -> None:
     unknown = sorted(set(args.untrained) - {name for name, _ in runs})
     if unknown:
         raise SystemExit(f"error: --untrained {unknown}: not among the --runs names {sorted(n for n, _ in runs)}")
-    if args.keep and not args.out.with_suffix(".json").is_file():
-        raise SystemExit(f"error: --keep: no table {args.out.with_suffix('.json')} to keep rows of")
+    old = read_table(args.out, args.seeds) if args.keep else None  # checked before any work
     start = time.perf_counter()
     groups = {}  # reference set (the qpos bytes of every split) -> its label, references and rows' policies + runs
     for name, folder in runs:
@@ -137,7 +148,7 @@ def main() -> None:
         members[name] = (policy, folder)
         if name in args.untrained:
             members[f"{name}, untrained"] = (untrained_policy(folder), None)
-    kept = kept_table(args.out, args.seeds, {g[0] for g in groups.values()}) if args.keep else \
+    kept = kept_table(old, {g[0] for g in groups.values()}) if old else \
         {"rows": {}, "training": {}, "sets": {}, "runs": [], "commands": []}
     multi = len(groups) + len(kept["sets"]) > 1
     prefix = (lambda label, name: f"{label}: {name}") if multi else (lambda label, name: name)

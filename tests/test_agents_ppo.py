@@ -371,8 +371,12 @@ def test_a_saved_run_holds_the_policy_and_the_cost_of_its_run(tmp_path):
     with pytest.raises(FileNotFoundError, match="progress.csv is missing"):
         save_run(tmp_path / "no_record", tmp_path / "bad")
     assert not (tmp_path / "bad").exists()
+    (tmp_path / "saved").mkdir()
+    (tmp_path / "saved" / "config.json").write_text("{}")  # another run's
     saved = save_run(tmp_path / "run", tmp_path / "saved")
     assert sorted(f.name for f in saved.iterdir()) == [POLICY, PROGRESS]  # no config.json: the CLI writes it
+    with pytest.raises(FileExistsError, match="holds a training run"):
+        save_run(tmp_path / "run", tmp_path / "no_record")
     state = checkpoint.load(saved / POLICY)
     assert training_cost(saved, state) == training_cost(tmp_path / "run") and state["iteration"] == 2
     obs = np.random.default_rng(1).normal(size=(3, 279)).astype(np.float32)

@@ -7,6 +7,7 @@ import pytest
 
 from hoi_agents import checkpoint, registry
 from hoi_agents.cli import config_from_args, parser
+from hoi_agents.config import DGraspTask
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "per_object_runs.py"
 
@@ -53,10 +54,23 @@ def test_a_run_with_a_checkpoint_is_continued_and_odd_workers_are_refused(script
     assert [o for _, o, _ in script.runs_of("objects", "")] == list(script.OBJECTS)
 
 
-def test_a_run_saved_at_the_budget_counts_as_done(script, tmp_path):
+def test_a_run_saved_at_the_budget_is_not_trained_again(script, tmp_path, monkeypatch):
     assert script.budget_iterations(4_350_000, 18) == 620 and script.saved_iterations(tmp_path) == 0
-    checkpoint.save_atomic({"config": {}, "iteration": 619}, tmp_path / "policy.pt")
-    assert script.saved_iterations(tmp_path) == 619 < script.budget_iterations(4_350_000, 18)  # continued
+    out, names = tmp_path / "table", [script.folder_name(n, o) for n, o, _ in script.runs_of("objects", "")]
+    budgets = [script.budget_iterations(4_350_000, len(DGraspTask(objects=(o,)).references("train")))
+               for _, o, _ in script.runs_of("objects", "")]
+    for name, iterations in zip(names, [*budgets[:-1], budgets[-1] - 1]):  # each at its budget, the last one short
+        (tmp_path / "table_runs" / name).mkdir(parents=True)
+        checkpoint.save_atomic({"config": {}, "iteration": iterations}, tmp_path / "table_runs" / name / "policy.pt")
+    trained, saved, tables = [], [], []
+    monkeypatch.setattr(script, "hoi", trained.append)
+    monkeypatch.setattr(script, "save_run", lambda run, kept: saved.append((run.name, kept.name)))
+    monkeypatch.setattr(script.subprocess, "run", lambda argv, check: tables.append(argv))
+    monkeypatch.setattr("sys.argv", ["per_object_runs.py", "objects", "--runs", str(tmp_path / "runs"), "--out", str(out)])
+    script.main()
+    assert len(trained) == 1 and trained[0][trained[0].index("--env.objects") + 1] == "ycb/005_tomato_soup_can"
+    assert saved == [(names[-1], names[-1])]
+    assert [a for a in tables[0] if "=" in a] == [f"SPEC PPO={tmp_path / 'table_runs' / n}" for n in names]
 
 
 def test_only_names_runs_of_the_set(script, monkeypatch, capsys):

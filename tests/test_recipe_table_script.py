@@ -48,18 +48,20 @@ def test_keep_takes_the_rows_of_the_other_reference_sets_and_refuses_other_seeds
              "results": {"a: PPO": row, "a: Label+PD": row, "b: PPO": row, "b: Label+PD": row}}
     out = tmp_path / "table"
     out.with_suffix(".json").write_text(json.dumps(table))
-    kept = script.kept_table(out, 5, {"a"})
+    kept = script.kept_table(script.read_table(out, 5), {"a"})
     assert list(kept["rows"]) == ["b: PPO", "b: Label+PD"] and list(kept["training"]) == ["b: PPO"]
     assert kept["runs"] == [["b: PPO", "runs/b"]] and kept["sets"] == {"b": {"side": "left"}} and kept["commands"] == ["one"]
     with pytest.raises(SystemExit, match="made with --seeds 5, not 1"):
-        script.kept_table(out, 1, {"a"})
+        script.read_table(out, 1)
     one = {"meta": {**table["meta"], "runs": [["PPO", "runs/c"]], "training": {"PPO": cost}, "reference_sets": {"c": {}}},
            "results": {"PPO": row, "Label+PD": row}}  # a one-set table names its rows without the set
     out.with_suffix(".json").write_text(json.dumps(one))
-    assert list(script.kept_table(out, 5, {"a"})["rows"]) == ["c: PPO", "c: Label+PD"]
-    out.with_suffix(".json").write_text("{")
-    with pytest.raises(SystemExit, match="cannot read the table"):
-        script.kept_table(out, 5, {"a"})
+    assert list(script.kept_table(script.read_table(out, 5), {"a"})["rows"]) == ["c: PPO", "c: Label+PD"]
+    older = {"meta": {"command": "x", "seeds": 5, "side": "right"}, "results": {}}  # before reference_sets
+    for text in ("{", json.dumps(older)):
+        out.with_suffix(".json").write_text(text)
+        with pytest.raises(SystemExit, match="cannot read the table"):
+            script.read_table(out, 5)
     monkeypatch.setattr(sys, "argv", ["recipe_table.py", "--runs", f"a={tmp_path}", "--keep", "--out", str(tmp_path / "x")])
     (tmp_path / "policy.pt").write_bytes(b"")
     with pytest.raises(SystemExit, match="no table .*x.json to keep rows of"):

@@ -37,7 +37,8 @@ ARCTIC_OBJECTS = ("arctic/ketchup", "arctic/mixer", "arctic/phone")
 # where the object falls: half the mixer's do)
 GRASP_AIMS = {"arctic/mixer": (-0.072, 0.0, 0.08)}
 AIMED_HOLD_SLIP = 0.05  # [m]; with --bundled every grasp set's: no bundled grasp lets its object fall
-ARCTIC_TRAIN, ARCTIC_TEST = 4, 2  # its references asked per object, hand and kind, by split (3 sets are 1 short)
+ARCTIC_TRAIN, ARCTIC_TEST = 4, 2  # its references asked per object, hand and kind, by split (three sets are short: right capsule
+# machine and mixer articulation 3 + 2, left microwave articulation 3 + 1)
 # hinge angle [rad] of an object's articulation references where the default (synthesis.ARTICULATE_ANGLE,
 # 0.5) leaves no room: the capsule machine's flap, 10.5 mm thin and flush on the block's top, is then
 # about 23 mm up at its free edge (48 mm x sin 0.5), too little for a thumb under it: placements fail on the
