@@ -179,7 +179,7 @@ def main() -> None:
     footer = "\n".join(f"- {name}: {c['frames']:,} frames, {c['iterations']} iterations, {c['hours']} h"
                        for name, c in costs.items())
     md = args.out.with_suffix(".md")
-    md.write_text(md.read_text().rstrip("\n") + f"\n\nTraining (collection + updates, one process):\n\n{footer}\n")
+    md.write_text(md.read_text().rstrip("\n") + f"\n\nTraining (wall-clock of collection + updates; the workers of each run in its config):\n\n{footer}\n")
     print(md.read_text())
 
 
