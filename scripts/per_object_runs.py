@@ -21,9 +21,9 @@ the ablations share one set, so their table is always every saved ablation run's
 
     python scripts/per_object_runs.py objects --only 005_tomato_soup_can --workers 2 --keep
 
-At 4.35 M frames an object takes about 1 h with ``--workers 2`` on this 2-core machine when nothing
-else runs (the sugar box: SUGAR_H h), about 4 h of one core beside other jobs. The committed
-tables' runs are results/NOTES.md's.
+At 4.35 M frames an object takes about 1.5 h with ``--workers 2`` on this 2-core machine (the sugar
+box: 1.46 h beside an evaluation and a test run), about 4 h of one core. The committed tables' runs
+are results/NOTES.md's.
 """
 
 from __future__ import annotations
