@@ -1,8 +1,8 @@
 """``hoi rollout artigrasp``: ArtiGrasp sequences over one or more objects
 (:mod:`hoi_gym.artigrasp_sequence`: grasp, relocate, release, approach, articulate; the objects
-chained in the order given) with the scripted per-hand controllers (``--controller``) or trained hands
-(``--policy`` a stage-3 run, or ``--policy-right`` a stage-1 with ``--policy-left`` a stage-2 run, in
-the env settings they were trained with: :func:`hoi_agents.artigrasp_policy.learned_method`); writes ``<out>/rollout.gif``
+chained in the order given) with the scripted per-hand controllers (``--controller``) or trained
+hands (``--policy`` a stage-3 run, or ``--policy-right`` a stage-1 with ``--policy-left`` a stage-2
+run, in the env settings they were trained with: :func:`sequence_setup`); writes ``<out>/rollout.gif``
 (the sequence, captioned with the object and phase) and ``<out>/rollout.npz`` (the 4D track,
 :func:`hoi_gym.artigrasp_sequence.load_track`), and prints each phase's outcome and each object's
 final angle and base displacement.
