@@ -120,7 +120,8 @@ def sequence_setup(hands: Method) -> tuple[dict, dict]:
     bound = hands.env_kwargs.get("action_bound", SCRIPTED_ENV["action_bound"])
     policies = {agent: policy if bound >= SCRIPTED_ENV["action_bound"] else BoundedPolicy(policy, bound)
                 for agent, policy in hands.policies.items()}
-    return policies, {**sequence.SEQUENCE_ENV, **hands.env_kwargs, "action_bound": max(bound, SCRIPTED_ENV["action_bound"])}
+    env_kwargs = {**sequence.SEQUENCE_ENV, **hands.env_kwargs, "action_bound": max(bound, SCRIPTED_ENV["action_bound"])}
+    return policies, env_kwargs
 
 
 def prepare_args(args: argparse.Namespace) -> tuple[list[sequence.ObjectPlan], Path, Method]:
@@ -182,7 +183,7 @@ def run_args(args: argparse.Namespace, prepared: tuple[list[sequence.ObjectPlan]
               f"{final['target_angle']:.2f}), base displacement {final['base_displacement']:.3f} m")
     if rollout.unstable:
         print("the physics blew up: the sequence stopped there")
-    print(f"{hands.name}: {len(rollout.track)} control steps ({rollout.track.time[-1]:.2f} s simulated) in {wall:.1f} s; "
-          f"wrote {out / 'rollout.gif'} ({len(frames)} frames) and {out / 'rollout.npz'}")
+    print(f"{hands.name}: {len(rollout.track)} control steps ({rollout.track.time[-1]:.2f} s simulated) in "
+          f"{wall:.1f} s; wrote {out / 'rollout.gif'} ({len(frames)} frames) and {out / 'rollout.npz'}")
     return {"rollout": rollout, "hands": hands.name, "wall_clock_s": wall, "frames": len(frames), "frame_ms": frame_ms,
             "size": (width, height), "steps": int(np.size(rollout.track.time))}
