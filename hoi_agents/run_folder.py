@@ -50,7 +50,12 @@ class RunFolder:
     @classmethod
     def saved_config(cls, run_dir: str | Path) -> Any:
         """The config of the run in ``run_dir`` (FileNotFoundError / ValueError: no readable checkpoint)."""
-        return from_dict(cls.CONFIG, checkpoint.load(Path(run_dir) / CHECKPOINT)["config"])
+        return cls.config_of(checkpoint.load(Path(run_dir) / CHECKPOINT))
+
+    @classmethod
+    def config_of(cls, state: dict) -> Any:
+        """The config a checkpoint or policy file ``state`` was made with."""
+        return from_dict(cls.CONFIG, state["config"])
 
     @property
     def checkpoint_path(self) -> Path:

@@ -39,8 +39,7 @@ import time
 from pathlib import Path
 
 from hoi_agents import checkpoint, registry
-from hoi_agents.config import from_dict
-from hoi_agents.policy import TrainedPolicy, load_policy
+from hoi_agents.policy import TrainedPolicy
 from hoi_agents.run_folder import CHECKPOINT, POLICY, training_cost
 from hoi_gym.evaluation import (CONTACT_COLUMN, GRASP_COLUMNS, ApproachClosePolicy, evaluate, summarize,
                                 write_results, zero_policy)
@@ -53,13 +52,12 @@ def policy_file(run_dir: Path) -> Path | None:
     return next((f for f in (run_dir / CHECKPOINT, run_dir / POLICY) if f.is_file()), None)
 
 
-def untrained_policy(run_dir: Path) -> TrainedPolicy:
-    """The policy of ``run_dir``'s config at iteration 0 (the same seed, so the run's initial weights),
-    built by the run's own trainer (its checkpoint's or saved policy's algorithm)."""
-    state = checkpoint.load(policy_file(run_dir))
+def untrained_policy(state: dict) -> TrainedPolicy:
+    """The policy of a run's config at iteration 0 (``state``: its checkpoint or saved policy; the same
+    seed, so the run's initial weights), built by the run's own trainer (its algorithm)."""
     trainer_class = registry.ALGORITHMS[state.get("algorithm", "ppo")].trainer_class()
     with tempfile.TemporaryDirectory() as tmp:
-        with trainer_class(from_dict(trainer_class.CONFIG, state["config"]), tmp) as trainer:
+        with trainer_class(trainer_class.config_of(state), tmp) as trainer:
             return TrainedPolicy(trainer.state_dict())
 
 
@@ -135,7 +133,8 @@ def main() -> None:
     start = time.perf_counter()
     groups = {}  # reference set (the qpos bytes of every split) -> its label, references and rows' policies + runs
     for name, folder in runs:
-        policy = load_policy(policy_file(folder))
+        state = checkpoint.load(policy_file(folder))  # read once: the policy, its cost, its untrained row
+        policy = TrainedPolicy(state)
         refs = {split: policy.config.env.references(split) for split in SPLITS}
         key = tuple(tuple(r.qpos.tobytes() for r in refs[split]) for split in SPLITS)
         if key not in groups and reference_label(policy.config.env) in [g[0] for g in groups.values()]:
@@ -145,19 +144,19 @@ def main() -> None:
         label, _, members = groups.setdefault(key, (reference_label(policy.config.env), refs, {}))
         if name in members:
             raise SystemExit(f"error: --runs: two runs named {name!r} on the references of {label}")
-        members[name] = (policy, folder)
+        members[name] = (policy, folder, state)
         if name in args.untrained:
-            members[f"{name}, untrained"] = (untrained_policy(folder), None)
+            members[f"{name}, untrained"] = (untrained_policy(state), None, None)
     kept = kept_table(old, {g[0] for g in groups.values()}) if old else \
         {"rows": {}, "training": {}, "sets": {}, "runs": [], "commands": []}
     multi = len(groups) + len(kept["sets"]) > 1
     prefix = (lambda label, name: f"{label}: {name}") if multi else (lambda label, name: name)
     rows, costs, sets, run_rows = dict(kept["rows"]), dict(kept["training"]), dict(kept["sets"]), list(kept["runs"])
     for label, refs, members in groups.values():
-        for name, (policy, folder) in members.items():
+        for name, (policy, folder, state) in members.items():
             row = prefix(label, name)
             rows[row] = split_rows(policy, refs, args.seeds, args.workers, name, **policy.env_kwargs)
-            costs[row] = training_cost(folder, checkpoint.load(policy_file(folder))) if folder else \
+            costs[row] = training_cost(folder, state) if folder else \
                 {"iterations": 0, "frames": 0, "hours": 0.0}
             if folder:
                 run_rows.append([row, str(folder)])
