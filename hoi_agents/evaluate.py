@@ -24,6 +24,7 @@ POLICY_ROW = "Ours (PPO)"
 TD3_ROW = "Ours (TD3)"  # a policy trained with --algo td3
 WARM_START_ROW = "Ours (BC warm start)"  # a PPO run's iteration 0 with --ppo.demos: no PPO iteration yet
 STATIC_ROW = "Ours + static grasp"
+FLAT_ROW = "Flat-RL"  # --flat-policy: a policy trained with --env.flat true (no grasp / motion split)
 SCRIPTED_ROW = "Scripted approach+close"  # scripts/evaluate_baselines.py's name for it
 CHECKPOINT = "checkpoint.pt"  # hoi_agents.run_folder.CHECKPOINT (not imported: that pulls in torch)
 
@@ -98,10 +99,12 @@ def check_out(out: Path) -> None:
 
 def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compare: Path | None = None,
             out: Path | None = None, limit: int | None = None, goals: int = 100,
-            references: Path | None = None) -> tuple[TrainedPolicy, dict | None, Path]:
+            references: Path | None = None, motion: bool = False,
+            flat_policy: str | Path | None = None) -> tuple[TrainedPolicy, dict | None, Path, TrainedPolicy | None]:
     """Every input check of ``evaluate_dgrasp``, before any episode runs: the policy (loaded),
     ``compare`` (read), ``out`` (writable; default ``default_out``), ``references`` (every split of
-    the policy's hand in it). ValueError / OSError on bad input."""
+    the policy's hand in it), ``flat_policy`` (loaded: a Flat-RL policy of the same hand, with
+    ``motion``). ValueError / OSError on bad input."""
     if limit is not None and limit < 1:
         raise ValueError(f"--limit must be positive, got {limit}")
     if goals < 1:
@@ -112,34 +115,56 @@ def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compa
     if policy.task != "dgrasp":
         raise ValueError(f"hoi eval dgrasp evaluates D-Grasp policies; {policy_spec} was trained on task {policy.task!r}")
     if policy.config.env.flat:
-        raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase")
+        raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase "
+                         "(--flat-policy adds one to the motion table)")
     rows = None if compare is None else _rows_from(Path(compare), splits)
     if references is not None:
         check_references_file(policy, splits, Path(references), compare)
+    flat = None if flat_policy is None else load_flat_policy(flat_policy, policy, motion)
     out = Path(out) if out is not None else default_out(policy_spec)
     check_out(out)
-    return policy, rows, out
+    return policy, rows, out, flat
+
+
+def load_flat_policy(spec: str | Path, policy: TrainedPolicy, motion: bool) -> TrainedPolicy:
+    """``--flat-policy``: the Flat-RL policy (trained with ``--env.flat true``) of ``policy``'s hand,
+    for the motion table (``motion`` must be set). ValueError naming the problem."""
+    from hoi_agents.policy import load_policy
+
+    if not motion:
+        raise ValueError("--flat-policy adds a row to the motion table: it needs --motion")
+    flat = load_policy(spec)
+    if flat.task != "dgrasp" or not flat.config.env.flat:
+        raise ValueError(f"--flat-policy {spec} is not a Flat-RL policy (a D-Grasp run trained with --env.flat true)")
+    if flat.config.env.side != policy.config.env.side:
+        raise ValueError(f"--flat-policy {spec} is a {flat.config.env.side} hand's, the policy a "
+                         f"{policy.config.env.side} hand's")
+    return flat
 
 
 def evaluate_dgrasp(policy_spec: str | Path = "bundled", splits=("train", "test"), baselines: bool = False,
                     motion: bool = False, goals: int = 100, limit: int | None = None,
                     out: Path | None = None, seed: int = 0, compare: Path | None = None,
-                    references: Path | None = None) -> Path:
+                    references: Path | None = None, flat_policy: str | Path | None = None) -> Path:
     """Evaluate the policy (``policy_spec``: a checkpoint / policy file, or 'bundled') on each
     reference split of its training collection, or of the references file ``references`` (objects
     it never saw: ``scripts/generate_reference_set.py --objects ... --out``); ``baselines`` adds
     the Label+PD, Label+IK and scripted approach+close rows, ``motion`` the easy / hard goal table (policy, and the policy with fingers frozen in motion);
     ``compare``: a results JSON written earlier (e.g. results/dgrasp_baselines.json) whose rows are
-    added to the table for the same splits. ``out``: the output stem (default ``default_out``).
+    added to the table for the same splits. ``flat_policy``: a Flat-RL policy (``--env.flat true``)
+    whose row joins the motion table. ``out``: the output stem (default ``default_out``).
     Inputs are checked first (``prepare``). Returns the stem written."""
-    policy, compare_rows, out = prepare(policy_spec, splits, compare, out, limit, goals, references)
+    policy, compare_rows, out, flat = prepare(policy_spec, splits, compare, out, limit, goals, references, motion,
+                                              flat_policy)
     return run(policy, policy_spec, splits, baselines, motion, goals, limit, out, seed, compare, compare_rows,
-               references)
+               references, flat, flat_policy)
 
 
 def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: bool, goals: int, limit: int | None,
-        out: Path, seed: int, compare: Path | None, compare_rows: dict | None, references: Path | None = None) -> Path:
-    """The evaluation itself, on inputs ``prepare`` checked."""
+        out: Path, seed: int, compare: Path | None, compare_rows: dict | None, references: Path | None = None,
+        flat: TrainedPolicy | None = None, flat_spec: str | Path | None = None) -> Path:
+    """The evaluation itself, on inputs ``prepare`` checked (``flat``: the Flat-RL policy loaded from
+    ``flat_spec``, or None)."""
     env_kwargs = policy.env_kwargs
     start = time.perf_counter()
     ours = policy_row(policy)
@@ -164,9 +189,13 @@ def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: boo
             for row, static in ((ours, False), (STATIC_ROW, True)):
                 motion_rows[row][goal_range] = summarize(evaluate_motion(
                     policy, refs, goal_range, goals, seed, desc=f"{row} {goal_range}", static_grasp=static, **env_kwargs))
+            if flat is not None:  # the same references and goals, its own env settings (flat=True among them)
+                motion_rows.setdefault(FLAT_ROW, {})[goal_range] = summarize(evaluate_motion(
+                    flat, refs, goal_range, goals, seed, desc=f"{FLAT_ROW} {goal_range}", **flat.env_kwargs))
     meta = {"policy": str(policy_spec), "compared_with": str(compare) if compare else None, "side": policy.config.env.side, "collection": policy.config.env.collection,
             "references": str(references) if references else None,
-            "training": policy.meta, "limit": limit, "seed": seed, "goals": goals if motion else None,
+            "training": policy.meta, "flat_policy": str(flat_spec) if flat else None,
+            "flat_training": flat.meta if flat else None, "limit": limit, "seed": seed, "goals": goals if motion else None,
             "wall_clock_s": round(time.perf_counter() - start, 1)}
     write_results(rows, out, meta, motion_rows)
     return out
@@ -207,6 +236,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="add the rows of an earlier results JSON (e.g. results/dgrasp_baselines.json)")
     parser.add_argument("--motion", action="store_true", help="add the motion table over random easy and hard goals")
     parser.add_argument("--goals", type=int, default=100, help="goals per motion set (default: 100, as SPEC)")
+    parser.add_argument("--flat-policy", default=None,
+                        help="with --motion: add the Flat-RL row, this policy (a run trained with --env.flat true) on "
+                             "the same references and goals")
     parser.add_argument("--limit", type=int, default=None,
                         help="evaluate only the first N references of each split (default: all)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episodes and goals (default: 0)")
@@ -215,17 +247,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "checkpoint.pt, else out/dgrasp_eval_<policy name>)")
 
 
-def prepare_args(args: argparse.Namespace) -> tuple[TrainedPolicy, dict | None, Path]:
+def prepare_args(args: argparse.Namespace) -> tuple[TrainedPolicy, dict | None, Path, TrainedPolicy | None]:
     """``prepare`` on the parsed flags."""
     return prepare(args.policy, args.splits, Path(args.compare) if args.compare else None,
                    Path(args.out) if args.out else None, args.limit, args.goals,
-                   Path(args.references) if args.references else None)
+                   Path(args.references) if args.references else None, args.motion, args.flat_policy)
 
 
-def run_args(args: argparse.Namespace, prepared: tuple[TrainedPolicy, dict | None, Path]) -> None:
+def run_args(args: argparse.Namespace, prepared: tuple[TrainedPolicy, dict | None, Path, TrainedPolicy | None]) -> None:
     """``run`` on the parsed flags and what ``prepare_args`` checked; prints the table."""
-    policy, compare_rows, out = prepared
+    policy, compare_rows, out, flat = prepared
     run(policy, args.policy, args.splits, args.baselines, args.motion, args.goals, args.limit, out, args.seed,
-        Path(args.compare) if args.compare else None, compare_rows, Path(args.references) if args.references else None)
+        Path(args.compare) if args.compare else None, compare_rows, Path(args.references) if args.references else None,
+        flat, args.flat_policy)
     print(out.with_suffix(".md").read_text())
     print(f"wrote {out.with_suffix('.json')} and {out.with_suffix('.md')}")

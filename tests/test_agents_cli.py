@@ -11,6 +11,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hoi_agents import registry
@@ -172,9 +173,36 @@ def test_train_resume_plot_eval(tmp_path):
     result = json.loads(out.with_suffix(".json").read_text())
     assert result["results"]["Ours (PPO)"]["test"]["episodes"] == 1
     assert result["results"]["Label+PD"]["test"] == json.loads(baselines.read_text())["results"]["Label+PD"]["test"]
-    assert set(result["motion"]["Ours (PPO)"]) == {"easy", "hard"}
+    assert set(result["motion"]["Ours (PPO)"]) == {"easy", "hard"} and "Flat-RL" not in result["motion"]
     table = out.with_suffix(".md").read_text()
     assert "| Ours (PPO) |" in table and "| Label+IK |" in table and "easy: MPE [m]" in table
+
+
+@pytest.mark.slow
+def test_eval_adds_the_flat_rl_row_to_the_motion_table(tmp_path):
+    """--flat-policy: a run trained with --env.flat true (its success evaluated while training in the
+    flat env too) evaluated on the grasping policy's references and goals, in its own env (the flat
+    one: its observation holds the goal)."""
+    runs = {name: tmp_path / name for name in ("grasp", "flat")}
+    flat_flags = ("--env.flat", "true", "--eval-every", "1", "--eval-references", "1", "--eval-seeds", "1")
+    for name, extra in (("grasp", ()), ("flat", flat_flags)):
+        r = hoi("train", "dgrasp", "--run-dir", str(runs[name]), "--iterations", "1", "--quiet", *TINY, *extra,
+                cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+    assert (runs["flat"] / "progress.csv").read_text().splitlines()[1].split(",")[-1] in ("0.0", "1.0")
+    out = tmp_path / "table"
+    r = hoi("eval", "dgrasp", "--policy", str(runs["grasp"] / "checkpoint.pt"), "--splits", "test", "--limit", "1",
+            "--out", str(out), "--motion", "--goals", "2", "--flat-policy", str(runs["flat"] / "checkpoint.pt"),
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    result = json.loads(out.with_suffix(".json").read_text())
+    assert set(result["motion"]) == {"Ours (PPO)", "Ours + static grasp", "Flat-RL"}
+    for goal_range in ("easy", "hard"):
+        flat = result["motion"]["Flat-RL"][goal_range]
+        assert flat["episodes"] == 2 and np.isfinite(flat["mpe"])
+        assert flat["mpe"] != result["motion"]["Ours (PPO)"][goal_range]["mpe"]  # another policy, another episode
+    assert result["meta"]["flat_policy"] == str(runs["flat"] / "checkpoint.pt") and "flat_training" in result["meta"]
+    assert "| Flat-RL |" in out.with_suffix(".md").read_text()
 
 
 def test_bad_input_is_named(tmp_path):

@@ -116,8 +116,10 @@ class DGraspConfig:
     def policy_kwargs(self) -> dict:
         """The options a policy trained with this config depends on (what it observes, what its
         actions do, the physics it acts in): an evaluation of the policy keeps them. The others are
-        the episode protocol (start, noise, length, goals) and the reward, the evaluation's own."""
-        return {name: getattr(self, name) for name in _POLICY_KWARGS}
+        the episode protocol (start, noise, length, goals) and the reward, the evaluation's own.
+        A Flat-RL policy's adds ``flat=True`` (it observes the goal and drives the wrist: only the
+        flat motion env runs it)."""
+        return {name: getattr(self, name) for name in _POLICY_KWARGS} | ({"flat": True} if self.flat else {})
 
 
 MOTION_KWARGS = ("grasp_steps", "window_s", "goal_range", "flat", "static_grasp", "motion_wrist_kp")  # motion env only

@@ -186,6 +186,15 @@ def test_eval_checks_its_inputs_before_evaluating(tmp_path, no_evaluation):
     assert not (tmp_path / "table.json").exists()
 
 
+def test_eval_checks_the_flat_policy_first(run2, tmp_path, no_evaluation):
+    base = ["eval", "dgrasp", "--policy", str(run2 / "checkpoint.pt"), "--splits", "test", "--out", str(tmp_path / "t")]
+    assert "--flat-policy adds a row to the motion table: it needs --motion" in error(
+        [*base, "--flat-policy", str(run2 / "checkpoint.pt")])
+    assert "is not a Flat-RL policy" in error([*base, "--motion", "--flat-policy", str(run2 / "checkpoint.pt")])
+    assert "no checkpoint" in error([*base, "--motion", "--flat-policy", str(tmp_path / "missing.pt")])
+    assert not (tmp_path / "t.json").exists()
+
+
 def test_eval_without_out_writes_beside_the_run_not_into_results(run2, tmp_path):
     from hoi_agents.evaluate import default_out
 
