@@ -14,8 +14,9 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
-from hoi_agents.config import LAYOUT_CHECKS, PPO_CHECKS, PPOConfig, RunLayout, validate_run
+from hoi_agents.config import LAYOUT_CHECKS, PPO_CHECKS, PPO_ITERATIONS_CHECK, PPOConfig, RunLayout, validate_run
 from hoi_gym import checks
+from hoi_gym.artigrasp_controllers import SCRIPTED_ENV
 from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
 from hoi_gym.tasks import artigrasp as task
 
@@ -110,18 +111,40 @@ class ArtiGraspRun(RunLayout):
         """ValueError naming every run and PPO field outside its domain as ``spell(dotted name)``, then
         the env's checks, then that no option is set for an env the stage does not train on."""
         validate_run(self, _CHECKS, spell)
+        self._check_scripted_env(spell)
         default = ArtiGraspTask()
         for name in HAND_FIELDS if self.stage == 3 else STAGE3_FIELDS:
             if getattr(self.env, name) != getattr(default, name):
                 raise ValueError(f"{spell('env.' + name)} is not an option of stage {self.stage}'s env "
                                  f"({'artigrasp_v0.parallel_env' if self.stage == 3 else HAND_ENV})")
 
+    def _check_scripted_env(self, spell: Callable[[str], str]) -> None:
+        """ValueError naming the env fields (and the values to pass) that ``ppo.demos`` 'scripted'
+        needs and the run does not have: its demonstrations are the D-Grasp-adapted controller's, in
+        the run's own env settings (:data:`~hoi_gym.artigrasp_controllers.SCRIPTED_ENV`)."""
+        wrong = {name: value for name, value in SCRIPTED_ENV.items() if getattr(self.env, name) != value}
+        if self.ppo.demos != "none" and wrong:
+            given = ", ".join(f"{spell('env.' + name)} {_text(getattr(self.env, name))}" for name in wrong)
+            needed = " ".join(f"{spell('env.' + name)} {_text(value)}" for name, value in wrong.items())
+            raise ValueError(f"{spell('ppo.demos')} scripted records the D-Grasp-adapted controller, which commands "
+                             f"PD targets and aims the wrist itself: pass {needed} (the run's: {given})")
+
+
+def _text(value) -> str:
+    """``value`` as a flag takes it (true / false, numbers as given)."""
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
 
 _CHECKS = (
     ("stage", lambda c: c.stage in (1, 2, 3), "must be 1 (right hand), 2 (left hand) or 3 (both hands)"),
-    *LAYOUT_CHECKS,
+    *(c for c in LAYOUT_CHECKS if c[0] != "iterations"),
+    PPO_ITERATIONS_CHECK,
     *PPO_CHECKS,
-    ("ppo.demos", lambda c: c.ppo.demos == "none", "is D-Grasp's (ArtiGrasp has no demonstrations): must be none"),
+    ("ppo.demos", lambda c: c.ppo.demos == "none" or c.stage in STAGE_HANDS,
+     "applies to stages 1-2 (one hand): stage 3's hands start from their warm-started stage runs "
+     "(--init-right, --init-left)"),
+    ("env.episode_steps", lambda c: c.ppo.demos == "none" or c.env.episode_steps is not None,
+     "must be set with ppo.demos scripted (the demonstrations' episodes end there)"),
     ("critic", lambda c: c.critic in ("central", "local"), "must be central or local"),
     ("critic", lambda c: c.stage == 3 or c.critic == "central", "applies to stage 3 only (one hand: its own critic)"),
     ("init_right", lambda c: c.stage == 3 or not c.init_right, "applies to stage 3 only"),

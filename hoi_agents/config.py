@@ -255,9 +255,6 @@ PPO_CHECKS = (
     ("ppo.obs_clip", lambda c: c.ppo.obs_clip > 0, "must be positive"),
     ("ppo.reward_scale", lambda c: c.ppo.reward_scale > 0, "must be positive"),
     ("ppo.demos", lambda c: c.ppo.demos in DEMONSTRATIONS, f"must be one of {', '.join(DEMONSTRATIONS)}"),
-    ("ppo.demos", lambda c: c.ppo.demos == "none" or (isinstance(c.env, DGraspTask) and not c.env.gym_id
-                                                       and c.env.base_controller == "none"),
-     "scripted needs a D-Grasp env of its own actions (env.gym_id empty, env.base_controller none)"),
     ("ppo.demo_seeds", lambda c: c.ppo.demo_seeds > 0, "must be positive"),
     ("ppo.bc_weight", lambda c: c.ppo.bc_weight >= 0, "must be 0 or positive"),
     ("ppo.bc_decay", lambda c: 0 <= c.ppo.bc_decay <= 1, "must be in [0, 1]"),
@@ -267,14 +264,20 @@ PPO_CHECKS = (
     ("ppo.update_norm", lambda c: isinstance(c.ppo.update_norm, bool), "must be true or false"),
 )
 
-# the same for D-Grasp's PPO run (the env's: its config's validate); with demonstrations,
-# iterations 0 is the warm start alone (saved as the run's iteration-0 checkpoint)
+# a PPO run's iterations: with demonstrations, 0 is the warm start alone (saved as the run's iteration-0 checkpoint)
+PPO_ITERATIONS_CHECK = (
+    "iterations", lambda c: c.iterations > 0 or (c.iterations == 0 and c.ppo.demos != "none" and c.ppo.bc_pretrain > 0),
+    "must be positive (0, the warm start alone, needs ppo.demos and ppo.bc_pretrain epochs)")
+
+# the same for D-Grasp's PPO run (the env's: its config's validate)
 _CHECKS = (
     *(c for c in _RUN_CHECKS if c[0] != "iterations"),
-    ("iterations", lambda c: c.iterations > 0 or (c.iterations == 0 and c.ppo.demos != "none" and c.ppo.bc_pretrain > 0),
-     "must be positive (0, the warm start alone, needs ppo.demos and ppo.bc_pretrain epochs)"),
+    PPO_ITERATIONS_CHECK,
     ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
     *PPO_CHECKS,
+    ("ppo.demos", lambda c: c.ppo.demos == "none" or (isinstance(c.env, DGraspTask) and not c.env.gym_id
+                                                       and c.env.base_controller == "none"),
+     "scripted needs a D-Grasp env of its own actions (env.gym_id empty, env.base_controller none)"),
 )
 
 

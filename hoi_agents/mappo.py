@@ -18,6 +18,8 @@ Each iteration logs, besides PPO's figures, the batch's episode outcomes: ``succ
 of episodes whose last step has ``info["is_success"]``: |ω̄ − ω| < 0.5 rad when articulating, the
 D-Grasp contact criterion when grasping) and ``angle_error`` (mean |ω̄ − ω| [rad] at the last
 step of the articulation episodes, ω̄ > 0); stage 3 also per hand (``success_left_hand``, ...).
+Stages 1–2 may start from a behaviour-cloning warm start and keep its BC term (``ppo.demos``
+'scripted', as D-Grasp's: :class:`~hoi_agents.demonstrations.HandEpisodes`).
 Run folder, checkpoints, exact resume and Ctrl-C as D-Grasp's PPO (``RunFolder``).
 """
 
@@ -29,13 +31,14 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from hoi_agents import checkpoint
+from hoi_agents import checkpoint, demonstrations
 from hoi_agents.artigrasp_config import STAGE_HANDS, ArtiGraspRun
 from hoi_agents.config import differences, from_dict
 from hoi_agents.envs import GROUP, make_parallel_env, make_vector_env, serial_env
 from hoi_agents.models import OBS, OBS_NORM, copy_into_agent, make_agent, make_group_agent
 from hoi_agents.ppo import PPOTrainer, episode_stats
 from hoi_agents.run_folder import CHECKPOINT
+from hoi_gym.envs.artigrasp_hand import stage_references
 
 AGENTS = ("left_hand", "right_hand")  # the parallel env's agents, in its (and the group's) order
 INFO_KEYS = ("is_success", "angle", "target_angle")  # the envs' info entries the outcomes are read from
@@ -105,6 +108,13 @@ class MAPPOTrainer(PPOTrainer):
         norm.load_state_dict(state["norm"])
         actor.load_state_dict(state["actor"])
         copy_into_agent(self.norm, self.actor, AGENTS.index(STAGE_HANDS[run.stage]), norm, actor)
+
+    def _demo_episodes(self) -> demonstrations.HandEpisodes:
+        """Stages 1–2's demonstration episodes: the stage env's own (its references of both kinds,
+        its target angles, the run's env settings) under the D-Grasp-adapted controller."""
+        env, stage = self.cfg.env, self.cfg.stage
+        kwargs = {"stage": stage, **env.env_options()}
+        return demonstrations.HandEpisodes(stage_references(**kwargs), kwargs)
 
     # ------------------------------------------------------------------ the stage's envs and agent
 

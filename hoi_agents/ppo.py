@@ -81,15 +81,20 @@ class PPOTrainer(DGraspTrainer):
         """(normalizer, actor, critic): ``make_agent``'s."""
         return make_agent(self.obs_dim, self.act_dim, self.cfg.ppo)
 
+    def _demo_episodes(self) -> demonstrations.Episodes:
+        """The episodes ``ppo.demos`` records: D-Grasp's protocol on the run's training references
+        in the policy's env settings."""
+        env = self.cfg.env
+        return demonstrations.DGraspEpisodes(env.references(env.split), env.policy_kwargs())
+
     def _demonstrations(self) -> tuple[dict[str, torch.Tensor] | None, float]:
-        """``ppo.demos``' (observation, action) pairs (``hoi_agents.demonstrations``) on the run's
-        training references, or None ('none'); and the seconds their making took (0 if not recorded)."""
+        """``ppo.demos``' (observation, action) pairs (``hoi_agents.demonstrations``) of
+        :meth:`_demo_episodes`, or None ('none'); and the seconds their making took (0 if not recorded)."""
         p = self.cfg.ppo
         if p.demos == "none":
             return None, 0.0
-        env, resume = self.cfg.env, self.saved_iteration is not None
-        demos = demonstrations.load_or_make(self.run_dir, env.references(env.split), p.demo_seeds, env.policy_kwargs(),
-                                            resume)
+        resume = self.saved_iteration is not None
+        demos = demonstrations.load_or_make(self.run_dir, self._demo_episodes(), p.demo_seeds, resume)
         seconds = float(demos.get("seconds", 0.0))
         dagger = self.run_dir / demonstrations.DAGGER_FILE
         if resume and p.demo_dagger:  # its DAgger rounds' states too
@@ -119,14 +124,14 @@ class PPOTrainer(DGraspTrainer):
         ``batch``); then ``ppo.demo_dagger`` rounds of DAgger (``demonstrations.dagger_states`` of the
         policy's mean action, added to the demonstrations and saved in the run folder, the normalizer
         updated with them, the same epochs on all of them)."""
-        p, env = self.cfg.ppo, self.cfg.env
+        p = self.cfg.ppo
         optim = torch.optim.Adam(self.actor.parameters(), lr=p.lr)
         gen = torch.Generator().manual_seed(self.cfg.seed)
         new_obs, added = self.demos[OBS], []
         for round_ in range(p.demo_dagger + 1):
             if round_:
-                states = demonstrations.dagger_states(TrainedPolicy(self.state_dict()), env.references(env.split),
-                                                      p.demo_seeds, env.policy_kwargs(), round_)
+                states = demonstrations.dagger_states(TrainedPolicy(self.state_dict()), self._demo_episodes(),
+                                                      p.demo_seeds, round_)
                 added.append(states)
                 new_obs = torch.as_tensor(states["obs"])
                 self.demos = {OBS: torch.cat([self.demos[OBS], new_obs]),

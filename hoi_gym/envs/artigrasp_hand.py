@@ -46,6 +46,23 @@ def feature_space(size: int) -> spaces.Box:
     return spaces.Box(-big, big, (size,), np.float32)
 
 
+def episode_kinds(config: ArtiGraspConfig) -> list[str]:
+    """The reference kinds the one-hand env's episodes draw (those with a share of ``articulation_prob``)."""
+    return [kind for kind, share in (("articulate", config.articulation_prob),
+                                     ("grasp", 1.0 - config.articulation_prob)) if share > 0]
+
+
+def stage_references(*, stage: int, **kwargs) -> list[GraspReference]:
+    """The bundled references the episodes of ``ArtiGraspHandEnv(stage=stage, **kwargs)`` draw from
+    (its ``kwargs``: ArtiGraspConfig fields): the stage's hand's of each kind it draws, on each object,
+    in the order of ``objects`` then :func:`episode_kinds`."""
+    config = ArtiGraspConfig(**kwargs)
+    config.validate()
+    side, kinds = STAGE_SIDES[checks.check_choice("stage", stage, tuple(STAGE_SIDES))], episode_kinds(config)
+    pool = ReferencePool(config.objects, {side: kinds}, None, config.split)
+    return [r for name in config.objects for kind in kinds for r in pool.references(name, side, kind)]
+
+
 def render_view(scene: Scene, asset: ArticulatedAsset) -> dict:
     """The free camera on the articulated object ``asset`` of ``scene``: SimCore.render's view kwargs."""
     base = scene.data.xpos[scene.parts[asset.name].base]
@@ -73,8 +90,8 @@ class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
         config.validate()
         self.stage = checks.check_choice("stage", stage, tuple(STAGE_SIDES))
         self.side = STAGE_SIDES[stage]
-        kinds = [kind for kind, share in (("articulate", config.articulation_prob),
-                                          ("grasp", 1.0 - config.articulation_prob)) if share > 0]
+        self.agent = f"{self.side}_hand"  # artigrasp_v0's name of this hand
+        kinds = episode_kinds(config)
         self.pool = ReferencePool(config.objects, {self.side: kinds}, references, config.split)
         self.sim = SimCore(config.frame_skip, render_mode, (config.width, config.height))  # checks render_mode
         self.core = ArtiGraspCore(config, self.sim, self.side)
@@ -101,6 +118,12 @@ class ArtiGraspHandEnv(SimEnv, gym.Env, EzPickle):
     @property
     def frame_skip(self) -> int:
         return self.config.frame_skip
+
+    @property
+    def cores(self) -> dict[str, ArtiGraspCore]:
+        """agent -> core of the env's one hand, as ``artigrasp_v0``'s ``cores``: what a per-hand
+        policy's :class:`~hoi_gym.artigrasp_controllers.HandView` of ``(env, env.agent)`` reads."""
+        return {self.agent: self.core}
 
     @property
     def reference(self) -> GraspReference:
