@@ -14,7 +14,6 @@ import pytest
 import torch
 
 from hoi_agents import demonstrations, evaluate
-from hoi_agents.artigrasp_config import ArtiGraspRun
 from hoi_agents.cli import main
 from hoi_agents.config import PPOConfig
 from hoi_agents.models import OBS
@@ -47,8 +46,8 @@ def demo_config(mug_file, **ppo):
 
 def test_demonstrations_are_the_held_episodes_of_the_scripted_controller(mug_file):
     cfg = demo_config(mug_file)
-    refs = cfg.env.references("train")
-    demos = demonstrations.scripted_demonstrations(refs, 2, cfg.env.policy_kwargs())
+    episodes = demonstrations.DGraspEpisodes(cfg.env.references("train"), cfg.env.policy_kwargs())
+    demos = demonstrations.scripted_demonstrations(episodes, 2)
     assert demos["episodes"] == 4 and 1 <= demos["held"] <= 4
     assert demos["obs"].shape == (len(demos["action"]), 279) and demos["action"].shape[1] == 51
     assert len(demos["action"]) % demos["held"] == 0  # whole episodes of equal length (the protocol's)
@@ -103,32 +102,35 @@ def test_a_resumed_run_keeps_its_demonstrations_and_weights(mug_file, tmp_path, 
 def test_a_new_run_reuses_demonstrations_made_from_the_same_sources_only(mug_file, tmp_path, monkeypatch):
     cfg = demo_config(mug_file)
     refs, kwargs = cfg.env.references("train"), cfg.env.policy_kwargs()
-    made = demonstrations.load_or_make(tmp_path, refs, 1, kwargs, resume=False)
+    episodes = demonstrations.DGraspEpisodes(refs, kwargs)
+    made = demonstrations.load_or_make(tmp_path, episodes, 1, resume=False)
     monkeypatch.setattr(demonstrations, "scripted_demonstrations", lambda *a: pytest.fail("regenerated"))
-    again = demonstrations.load_or_make(tmp_path, refs, 1, kwargs, resume=False)  # e.g. a copy in a new run's folder
+    again = demonstrations.load_or_make(tmp_path, episodes, 1, resume=False)  # e.g. a copy in a new run's folder
     assert made.keys() == again.keys() and all(np.array_equal(made[k], again[k]) for k in made)
     with pytest.raises(ValueError, match="made from other references, seeds or env settings"):
-        demonstrations.load_or_make(tmp_path, refs, 2, kwargs, resume=True)  # a resume never remakes them
+        demonstrations.load_or_make(tmp_path, episodes, 2, resume=True)  # a resume never remakes them
     monkeypatch.setattr(demonstrations, "scripted_demonstrations", lambda *a: {"obs": np.zeros((1, 279))})
-    assert demonstrations.load_or_make(tmp_path, refs, 2, kwargs, resume=False)["obs"].shape == (1, 279)
-    key = demonstrations.source_key
+    assert demonstrations.load_or_make(tmp_path, episodes, 2, resume=False)["obs"].shape == (1, 279)
+
+    def key(refs, seeds, kwargs):
+        return demonstrations.source_key(demonstrations.DGraspEpisodes(refs, kwargs), seeds)
     assert key(refs[:1], 2, kwargs) != key(refs, 2, kwargs) != key(refs, 2, {**kwargs, "features": "raw"})
     assert key(refs, 2, kwargs) != key([dataclasses.replace(refs[0], quality={"pinch": 1.0}), refs[1]], 2, kwargs)
 
 
 def test_dagger_labels_the_policys_own_states_with_the_controllers_actions(mug_file):
     cfg = demo_config(mug_file)
-    refs, kwargs = cfg.env.references("train"), cfg.env.policy_kwargs()
+    episodes = demonstrations.DGraspEpisodes(cfg.env.references("train"), cfg.env.policy_kwargs())
     still = lambda env, obs: np.zeros(51, np.float32)  # noqa: E731 - a policy that never closes the hand
-    states = demonstrations.dagger_states(still, refs, 1, kwargs, 1)
+    states = demonstrations.dagger_states(still, episodes, 1, 1)
     assert states["episodes"] == 2 and states["held"] == 0 and len(states["obs"]) == len(states["action"]) > 0
     assert np.abs(states["action"][:, 6:]).max() > 0.1  # the controller would have closed the fingers
 
 
 def test_dagger_rounds_add_the_policys_states_and_a_resume_keeps_them(mug_file, tmp_path):
     with PPOTrainer(demo_config(mug_file, demo_dagger=1, bc_pretrain=2), tmp_path) as trainer:
-        scripted = len(demonstrations.load_or_make(tmp_path, trainer.cfg.env.references("train"), 1,
-                                                   trainer.cfg.env.policy_kwargs(), resume=True)["obs"])
+        episodes = demonstrations.DGraspEpisodes(trainer.cfg.env.references("train"), trainer.cfg.env.policy_kwargs())
+        scripted = len(demonstrations.load_or_make(tmp_path, episodes, 1, resume=True)["obs"])
         with np.load(tmp_path / demonstrations.DAGGER_FILE) as f:
             added = len(f["obs"])
         assert added > 0 and len(trainer.demos[OBS]) == scripted + added
@@ -165,11 +167,6 @@ def test_demonstrations_need_a_d_grasp_env_of_its_own_actions(env):
     cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, **env), ppo=DEMOS)
     with pytest.raises(ValueError, match="ppo.demos scripted needs a D-Grasp env of its own actions"):
         cfg.validate()
-
-
-def test_artigrasp_runs_refuse_demonstrations():
-    with pytest.raises(ValueError, match="ppo.demos is D-Grasp's"):
-        ArtiGraspRun(ppo=DEMOS).validate()
 
 
 def test_a_resumed_run_with_demonstrations_reproduces_the_uninterrupted_one(mug_file, tmp_path):
