@@ -143,8 +143,9 @@ class PPOConfig:
     max_grad_norm: float = 0.5             # gradient-norm clip
     obs_clip: float = 10.0                 # observations are normalized by running stats, then clipped
     reward_scale: float = 1.0              # rewards are multiplied by this for learning (logs stay unscaled)
-    demos: str = "none"                    # 'scripted': a DAPG-style BC term toward the scripted approach+close
-                                           # controller's held episodes (not the reference's); 'none': its PPO
+    demos: str = "none"                    # 'scripted': a DAPG-style BC term toward a scripted controller's
+                                           # succeeding episodes (D-Grasp: approach+close; ArtiGrasp stages 1-2:
+                                           # D-Grasp-adapted) (not the reference's); 'none': its PPO
     demo_seeds: int = 4                    # 'scripted': episodes per train reference (reset noise), the held kept
     bc_weight: float = 1.0                 # weight of the BC term, mean (μ(s) - a)², at iteration 0
     bc_decay: float = 0.99                 # the weight's factor per iteration (DAPG's λ1)

@@ -81,11 +81,16 @@ class HandEpisodes:
     env_kwargs: dict
     expert = DGraspAdaptedController
 
+    def __post_init__(self) -> None:
+        if "episode_steps" in self.env_kwargs and self.env_kwargs["episode_steps"] is None:
+            raise ValueError("HandEpisodes: episode_steps None: the env's episodes would never end")
+
     def make_env(self) -> ArtiGraspHandEnv:
         return ArtiGraspHandEnv(references=list(self.references), **self.env_kwargs)
 
     def run(self, env: ArtiGraspHandEnv, policy, reference: GraspReference, seed: int) -> bool:
-        """One episode of ``policy`` on ``reference`` from reset ``seed`` to the env's truncation; whether it succeeded."""
+        """One episode of ``policy`` on ``reference`` from reset ``seed`` to the env's truncation;
+        whether it succeeded."""
         obs, _ = env.reset(seed=seed, options={"reference": reference})
         hand = HandView(env, env.agent, ARTICULATION_GRASP_STEPS)
         truncated = False
@@ -94,7 +99,7 @@ class HandEpisodes:
         return bool(info["is_success"]) and not info["sim_unstable"]
 
 
-Episodes = DGraspEpisodes | HandEpisodes  # a task's demonstration episodes: references, env_kwargs, expert, make_env, run
+Episodes = DGraspEpisodes | HandEpisodes  # a task's demonstrations: references, env_kwargs, expert, make_env, run
 
 
 def _labelled_episodes(act, episodes: Episodes, seeds: int, first_seed: int, held_only: bool,

@@ -72,7 +72,8 @@ def test_a_setting_the_controller_fails_in_has_nothing_to_imitate():
     """Grasp episodes cut at 5 steps: no grasp yet. (An articulation episode can succeed by then: ω̄
     drawn within 0.5 rad of the start angle.)"""
     with pytest.raises(ValueError, match=r"the controller held none of 1 x 2 episodes .* nothing to imitate"):
-        demonstrations.scripted_demonstrations(hand_episodes(env=dataclasses.replace(ENV, articulation_prob=0.0, episode_steps=5), count=2), 1)
+        grasping = dataclasses.replace(ENV, articulation_prob=0.0, episode_steps=5)
+        demonstrations.scripted_demonstrations(hand_episodes(env=grasping, count=2), 1)
 
 
 def test_the_source_key_changes_with_references_seeds_and_env_settings():
@@ -145,6 +146,15 @@ def test_the_warm_start_fits_the_demonstrations(tmp_path):
             errors[epochs] = _bc_error(trainer)
             assert trainer.iteration == 0 and (tmp_path / str(epochs) / CHECKPOINT).is_file()
     assert errors[20] < 0.5 * errors[0]
+
+
+def test_dagger_rounds_run_the_warm_start_in_the_stage_env(tmp_path):
+    with MAPPOTrainer(tiny(1, demo_dagger=1), tmp_path) as trainer:
+        scripted = len(demonstrations.load_or_make(tmp_path, hand_episodes(), 1, resume=True)["obs"])
+        with np.load(tmp_path / demonstrations.DAGGER_FILE) as f:
+            added = len(f["obs"])
+        assert added == len(hand_episodes().references) * ENV.episode_steps  # every step, succeeding or not
+        assert len(trainer.demos[OBS]) == scripted + added
 
 
 def test_cli_warm_start_then_resume_reuses_the_demonstrations(tmp_path, warm_runs, no_episodes, capsys):
