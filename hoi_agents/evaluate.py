@@ -192,10 +192,11 @@ def run(policy: TrainedPolicy, policy_spec, splits, baselines: bool, motion: boo
             if flat is not None:  # the same references and goals, its own env settings (flat=True among them)
                 motion_rows.setdefault(FLAT_ROW, {})[goal_range] = summarize(evaluate_motion(
                     flat, refs, goal_range, goals, seed, desc=f"{FLAT_ROW} {goal_range}", **flat.env_kwargs))
-    meta = {"policy": str(policy_spec), "compared_with": str(compare) if compare else None, "side": policy.config.env.side, "collection": policy.config.env.collection,
-            "references": str(references) if references else None,
-            "training": policy.meta, "flat_policy": str(flat_spec) if flat else None,
-            "flat_training": flat.meta if flat else None, "limit": limit, "seed": seed, "goals": goals if motion else None,
+    meta = {"policy": str(policy_spec), "compared_with": str(compare) if compare else None,
+            "side": policy.config.env.side, "collection": policy.config.env.collection,
+            "references": str(references) if references else None, "training": policy.meta,
+            "flat_policy": str(flat_spec) if flat else None, "flat_training": flat.meta if flat else None,
+            "limit": limit, "seed": seed, "goals": goals if motion else None,
             "wall_clock_s": round(time.perf_counter() - start, 1)}
     write_results(rows, out, meta, motion_rows)
     return out

@@ -180,6 +180,7 @@ def test_stage_3_starts_from_warm_started_stage_runs_and_they_evaluate_in_their_
         assert np.isfinite(row["loss_objective"])
     method, _ = learned_method(right=right, left=left)
     assert {k: method.env_kwargs[k] for k in SCRIPTED_ENV} == SCRIPTED_ENV
+    assert method.name == "ours (stages 1+2, BC warm start)"
     out = tmp_path / "table"
     main(["eval", "artigrasp", "--policy-right", str(right), "--policy-left", str(left), "--objects", OBJECT,
           "--tasks", "articulation", "--targets", "0.5", "--out", str(out)])
