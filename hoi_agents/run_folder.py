@@ -21,6 +21,11 @@ CONFIG = "config.json"
 POLICY = "policy.pt"  # a saved run's policy file (policy.save_run), where git keeps it
 
 
+def policy_file(run_dir: Path) -> Path | None:
+    """The file holding ``run_dir``'s policy: its checkpoint, else a saved run's policy file; None if neither."""
+    return next((f for f in (run_dir / CHECKPOINT, run_dir / POLICY) if f.is_file()), None)
+
+
 class RunFolder:
     """Base of a trainer whose run lives in ``run_dir``. Subclasses set ``CONFIG`` (their config
     dataclass) and ``RESUMABLE`` (fields a resumed run may change), call :meth:`_open` first in

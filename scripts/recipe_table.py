@@ -40,16 +40,11 @@ from pathlib import Path
 
 from hoi_agents import checkpoint, registry
 from hoi_agents.policy import TrainedPolicy
-from hoi_agents.run_folder import CHECKPOINT, POLICY, training_cost
+from hoi_agents.run_folder import CHECKPOINT, POLICY, policy_file, training_cost
 from hoi_gym.evaluation import (CONTACT_COLUMN, GRASP_COLUMNS, ApproachClosePolicy, evaluate, summarize,
                                 write_results, zero_policy)
 
 SPLITS = ("train", "test")
-
-
-def policy_file(run_dir: Path) -> Path | None:
-    """The file holding ``run_dir``'s policy: its checkpoint, else a saved run's policy file; None if neither."""
-    return next((f for f in (run_dir / CHECKPOINT, run_dir / POLICY) if f.is_file()), None)
 
 
 def untrained_policy(state: dict) -> TrainedPolicy:

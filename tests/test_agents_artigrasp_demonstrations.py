@@ -187,3 +187,17 @@ def test_stage_3_starts_from_warm_started_stage_runs_and_they_evaluate_in_their_
     result = json.loads(out.with_suffix(".json").read_text())
     assert {k: result["meta"]["env_kwargs"][method.name][k] for k in SCRIPTED_ENV} == SCRIPTED_ENV
     assert result["results"][method.name]["articulation"]["n"] == 4  # 2 test references a hand, one target
+
+
+def test_saved_stage_runs_evaluate_as_their_runs(tmp_path, warm_runs):
+    """``policy.save_run``'s folders (what git keeps) stand in for the runs: same row, settings, actions."""
+    from hoi_agents.policy import save_run
+
+    saved = [save_run(run, tmp_path / run.name) for run in warm_runs]
+    assert not any((folder / CHECKPOINT).exists() for folder in saved)
+    (method, _), (from_saved, info) = learned_method(*(None, *warm_runs)), learned_method(None, *saved)
+    assert from_saved.name == method.name and from_saved.env_kwargs == method.env_kwargs
+    assert info["--policy-right"]["path"] == str(saved[0])
+    obs = np.random.default_rng(0).normal(size=(4, 276)).astype(np.float32)
+    for agent, hand in method.policies.items():
+        np.testing.assert_array_equal(from_saved.policies[agent].act(obs), hand.act(obs))
