@@ -100,7 +100,8 @@ class ArtiGraspRun(RunLayout):
     env: ArtiGraspTask = field(default_factory=ArtiGraspTask)  # the task's env config (hoi_agents.registry)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     stage: int = 1                   # curriculum stage: 1 right hand, 2 left hand (fixed base), 3 both (free base)
-    init_right: str = ""             # stage 3: the stage-1 run (folder or checkpoint.pt) the right hand's actor starts from
+    init_right: str = ""             # stage 3: the stage-1 run (folder, saved run's folder, checkpoint.pt) the
+                                     # right hand's actor starts from
     init_left: str = ""              # stage 3: the stage-2 run the left hand's actor starts from (neither: from
                                      # scratch, the thesis' w/o-curriculum ablation)
     critic: str = "central"          # stage 3: central (MAPPO: each hand's critic sees both observations, i.e.
@@ -122,8 +123,20 @@ class ArtiGraspRun(RunLayout):
         """ValueError naming the env fields (and the values to pass) that ``ppo.demos`` 'scripted'
         needs and the run does not have: its demonstrations are the D-Grasp-adapted controller's, in
         the run's own env settings (:data:`~hoi_gym.artigrasp_controllers.SCRIPTED_ENV`)."""
+        if self.ppo.demos == "none":
+            return
+        from hoi_gym.artigrasp_controllers import TURN_STEPS
+        from hoi_gym.artigrasp_evaluation import ARTICULATION_GRASP_STEPS
+
+        # the controller grasps for ARTICULATION_GRASP_STEPS, then ramps the angle over TURN_STEPS
+        least = ARTICULATION_GRASP_STEPS + (TURN_STEPS if self.env.articulation_prob > 0 else 0)
+        if self.env.episode_steps is None or self.env.episode_steps < least:
+            raise ValueError(f"{spell('env.episode_steps')} must be at least {least} with {spell('ppo.demos')} "
+                             f"scripted (the controller's "
+                             f"{'grasp and turn take' if least > ARTICULATION_GRASP_STEPS else 'grasp takes'} {least} "
+                             f"steps; the run's: {self.env.episode_steps})")
         wrong = {name: value for name, value in SCRIPTED_ENV.items() if getattr(self.env, name) != value}
-        if self.ppo.demos != "none" and wrong:
+        if wrong:
             given = ", ".join(f"{spell('env.' + name)} {_text(getattr(self.env, name))}" for name in wrong)
             needed = " ".join(f"{spell('env.' + name)} {_text(value)}" for name, value in wrong.items())
             raise ValueError(f"{spell('ppo.demos')} scripted records the D-Grasp-adapted controller, which commands "
@@ -142,9 +155,7 @@ _CHECKS = (
     *PPO_CHECKS,
     ("ppo.demos", lambda c: c.ppo.demos == "none" or c.stage in STAGE_HANDS,
      "applies to stages 1-2 (one hand): stage 3's hands start from their warm-started stage runs "
-     "(--init-right, --init-left)"),
-    ("env.episode_steps", lambda c: c.ppo.demos == "none" or c.env.episode_steps is not None,
-     "must be set with ppo.demos scripted (the demonstrations' episodes end there)"),
+     "(init_right, init_left)"),
     ("critic", lambda c: c.critic in ("central", "local"), "must be central or local"),
     ("critic", lambda c: c.stage == 3 or c.critic == "central", "applies to stage 3 only (one hand: its own critic)"),
     ("init_right", lambda c: c.stage == 3 or not c.init_right, "applies to stage 3 only"),

@@ -123,7 +123,7 @@ def _labelled_episodes(act, episodes: Episodes, seeds: int, first_seed: int, hel
     finally:
         env.close()
     if not obs:
-        raise ValueError(f"ppo.demos 'scripted': the controller held none of {seeds} x {n} episodes "
+        raise ValueError(f"ppo.demos 'scripted': the controller succeeded in none of {seeds} x {n} episodes "
                          "on these references, so there is nothing to imitate; use ppo.demos none")
     return {"obs": np.stack(obs), "action": np.stack(actions), "episodes": np.array(seeds * n), "held": np.array(held)}
 

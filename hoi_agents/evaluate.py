@@ -115,8 +115,9 @@ def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compa
     if policy.task != "dgrasp":
         raise ValueError(f"hoi eval dgrasp evaluates D-Grasp policies; {policy_spec} was trained on task {policy.task!r}")
     if policy.config.env.flat:
-        raise ValueError("hoi eval dgrasp evaluates grasping policies; a Flat-RL policy has no grasp phase "
-                         "(--flat-policy adds one to the motion table)")
+        raise ValueError(f"--policy {policy_spec} is a Flat-RL policy (it drives the wrist itself, so the motion "
+                         "table's rows, the motion module's and the static grasp's, do not apply to it): pass it as "
+                         "--flat-policy with --motion, beside a grasping policy")
     rows = None if compare is None else _rows_from(Path(compare), splits)
     if references is not None:
         check_references_file(policy, splits, Path(references), compare)
@@ -127,13 +128,19 @@ def prepare(policy_spec: str | Path = "bundled", splits=("train", "test"), compa
 
 
 def load_flat_policy(spec: str | Path, policy: TrainedPolicy, motion: bool) -> TrainedPolicy:
-    """``--flat-policy``: the Flat-RL policy (trained with ``--env.flat true``) of ``policy``'s hand,
-    for the motion table (``motion`` must be set). ValueError naming the problem."""
+    """``--flat-policy``: the Flat-RL policy (trained with ``--env.flat true``; its run folder, a saved
+    run's folder, checkpoint or policy file) of ``policy``'s hand, for the motion table (``motion``
+    must be set). ValueError naming the flag and the problem."""
     from hoi_agents.policy import load_policy
+    from hoi_agents.run_folder import policy_file
 
     if not motion:
         raise ValueError("--flat-policy adds a row to the motion table: it needs --motion")
-    flat = load_policy(spec)
+    path = Path(spec)
+    try:
+        flat = load_policy((policy_file(path) or path / CHECKPOINT) if path.is_dir() else path)
+    except (FileNotFoundError, ValueError) as exc:
+        raise ValueError(f"--flat-policy {spec}: {exc}") from None
     if flat.task != "dgrasp" or not flat.config.env.flat:
         raise ValueError(f"--flat-policy {spec} is not a Flat-RL policy (a D-Grasp run trained with --env.flat true)")
     if flat.config.env.side != policy.config.env.side:
@@ -238,8 +245,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--motion", action="store_true", help="add the motion table over random easy and hard goals")
     parser.add_argument("--goals", type=int, default=100, help="goals per motion set (default: 100, as SPEC)")
     parser.add_argument("--flat-policy", default=None,
-                        help="with --motion: add the Flat-RL row, this policy (a run trained with --env.flat true) on "
-                             "the same references and goals")
+                        help="with --motion: add the Flat-RL row, this policy (a run trained with --env.flat true: "
+                             "its folder, checkpoint or policy file) on the same references and goals")
     parser.add_argument("--limit", type=int, default=None,
                         help="evaluate only the first N references of each split (default: all)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episodes and goals (default: 0)")

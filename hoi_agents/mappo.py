@@ -37,7 +37,7 @@ from hoi_agents.config import differences, from_dict
 from hoi_agents.envs import GROUP, make_parallel_env, make_vector_env, serial_env
 from hoi_agents.models import OBS, OBS_NORM, copy_into_agent, make_agent, make_group_agent
 from hoi_agents.ppo import PPOTrainer, episode_stats
-from hoi_agents.run_folder import CHECKPOINT, policy_file
+from hoi_agents.run_folder import CHECKPOINT, POLICY, policy_file
 from hoi_gym.envs.artigrasp_hand import stage_references
 
 AGENTS = ("left_hand", "right_hand")  # the parallel env's agents, in its (and the group's) order
@@ -53,8 +53,10 @@ def load_run(path: str | Path, label: str, stage: int, purpose: str) -> dict:
     ``label`` when it is missing, not an ArtiGrasp run, or a run of another stage (then saying
     ``purpose``: what is asked for)."""
     path = Path(path)
+    if path.is_dir() and policy_file(path) is None:
+        raise ValueError(f"{label}: no {CHECKPOINT} (a run) or {POLICY} (a saved run) in {path}")
     try:
-        state = checkpoint.load((policy_file(path) or path / CHECKPOINT) if path.is_dir() else path)
+        state = checkpoint.load(policy_file(path) if path.is_dir() else path)
     except (FileNotFoundError, ValueError) as exc:
         raise ValueError(f"{label}: {exc}") from None
     if state["task"] != "artigrasp" or state.get("algorithm") != "mappo":
@@ -68,9 +70,10 @@ def load_run(path: str | Path, label: str, stage: int, purpose: str) -> dict:
 
 
 def stage_checkpoint(cfg: ArtiGraspRun, name: str) -> dict:
-    """The checkpoint of the stage run ``getattr(cfg, name)`` (``name`` in :data:`INITS`; its folder
-    or checkpoint file); ValueError naming ``name`` when it is missing, not an ArtiGrasp run, a run
-    of another stage (hand), or one whose :data:`KEPT` settings are not ``cfg``'s."""
+    """The checkpoint of the stage run ``getattr(cfg, name)`` (``name`` in :data:`INITS`; its
+    folder, a saved run's folder or its checkpoint file); ValueError naming ``name`` when it is
+    missing, not an ArtiGrasp run, a run of another stage (hand), or one whose :data:`KEPT`
+    settings are not ``cfg``'s."""
     path, stage = Path(getattr(cfg, name)), INITS[name]
     label = f"{name} (--{name.replace('_', '-')})"
     state = load_run(path, label, stage, f"the {STAGE_HANDS[stage]} starts from a stage-{stage} run")

@@ -71,7 +71,7 @@ def test_demonstrations_are_the_succeeding_episodes_of_the_d_grasp_adapted_contr
 def test_a_setting_the_controller_fails_in_has_nothing_to_imitate():
     """Grasp episodes cut at 5 steps: no grasp yet. (An articulation episode can succeed by then: ω̄
     drawn within 0.5 rad of the start angle.)"""
-    with pytest.raises(ValueError, match=r"the controller held none of 1 x 2 episodes .* nothing to imitate"):
+    with pytest.raises(ValueError, match=r"the controller succeeded in none of 1 x 2 episodes .* nothing to imitate"):
         grasping = dataclasses.replace(ENV, articulation_prob=0.0, episode_steps=5)
         demonstrations.scripted_demonstrations(hand_episodes(env=grasping, count=2), 1)
 
@@ -99,7 +99,12 @@ def test_dagger_labels_the_policys_own_states_with_the_controllers_actions():
     (dict(env=dataclasses.replace(ENV, wrist_guidance=True)), r"pass env.wrist_guidance false \(the run's"),
     (dict(stage=3), r"ppo.demos applies to stages 1-2 \(one hand\): stage 3's hands start from their warm-started "
                     r"stage runs"),
-    (dict(env=dataclasses.replace(ENV, episode_steps=None)), "env.episode_steps must be set with ppo.demos scripted"),
+    (dict(env=dataclasses.replace(ENV, episode_steps=None)),
+     r"^env.episode_steps must be at least 200 with ppo.demos scripted \(the controller's grasp and turn take 200 "
+     r"steps; the run's: None\)$"),
+    (dict(env=dataclasses.replace(ENV, episode_steps=199)), r"at least 200 .* the run's: 199\)$"),
+    (dict(env=dataclasses.replace(ENV, episode_steps=99, articulation_prob=0.0)),
+     r"at least 100 with ppo.demos scripted \(the controller's grasp takes 100 steps"),
 ])
 def test_demonstrations_need_the_controllers_env_settings_and_a_one_hand_stage(changes, message):
     with pytest.raises(ValueError, match=message):
@@ -201,3 +206,11 @@ def test_saved_stage_runs_evaluate_as_their_runs(tmp_path, warm_runs):
     obs = np.random.default_rng(0).normal(size=(4, 276)).astype(np.float32)
     for agent, hand in method.policies.items():
         np.testing.assert_array_equal(from_saved.policies[agent].act(obs), hand.act(obs))
+    cfg = ArtiGraspRun(env=dataclasses.replace(ENV, episode_steps=8), ppo=PPOConfig(hidden=(16, 16)), stage=3,
+                       iterations=1, steps_per_env=8, envs_per_worker=1, workers=1, init_right=str(saved[0]),
+                       init_left=str(saved[1]))
+    with MAPPOTrainer(cfg, tmp_path / "s3") as trainer:  # stage 3 starts from the saved folders too
+        (row,) = trainer.train(progress=False)
+        assert np.isfinite(row["loss_objective"])
+    with pytest.raises(ValueError, match=r"no checkpoint.pt \(a run\) or policy.pt \(a saved run\) in"):
+        learned_method(None, tmp_path, saved[1])

@@ -192,7 +192,7 @@ def test_eval_adds_the_flat_rl_row_to_the_motion_table(tmp_path):
     assert (runs["flat"] / "progress.csv").read_text().splitlines()[1].split(",")[-1] in ("0.0", "1.0")
     out = tmp_path / "table"
     r = hoi("eval", "dgrasp", "--policy", str(runs["grasp"] / "checkpoint.pt"), "--splits", "test", "--limit", "1",
-            "--out", str(out), "--motion", "--goals", "2", "--flat-policy", str(runs["flat"] / "checkpoint.pt"),
+            "--out", str(out), "--motion", "--goals", "2", "--flat-policy", str(runs["flat"]),
             cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     result = json.loads(out.with_suffix(".json").read_text())
@@ -201,7 +201,7 @@ def test_eval_adds_the_flat_rl_row_to_the_motion_table(tmp_path):
         flat = result["motion"]["Flat-RL"][goal_range]
         assert flat["episodes"] == 2 and np.isfinite(flat["mpe"])
         assert flat["mpe"] != result["motion"]["Ours (PPO)"][goal_range]["mpe"]  # another policy, another episode
-    assert result["meta"]["flat_policy"] == str(runs["flat"] / "checkpoint.pt") and "flat_training" in result["meta"]
+    assert result["meta"]["flat_policy"] == str(runs["flat"]) and "flat_training" in result["meta"]
     assert "| Flat-RL |" in out.with_suffix(".md").read_text()
 
 

@@ -313,8 +313,26 @@ def test_critic_warmup_trains_the_critic_alone_first(mug_file, tmp_path):
 
 def test_a_normalizer_kept_keeps_the_warm_starts_statistics(mug_file, tmp_path):
     for update_norm in (True, False):
-        with PPOTrainer(demo_config(mug_file, bc_pretrain=2, update_norm=update_norm), tmp_path / str(update_norm)) as trainer:
+        cfg = demo_config(mug_file, bc_pretrain=2, update_norm=update_norm)
+        with PPOTrainer(cfg, tmp_path / str(update_norm)) as trainer:
             before = copy.deepcopy(trainer.norm.state_dict())
             trainer.step()
             kept = all(torch.equal(v, before[k]) for k, v in trainer.norm.state_dict().items())
         assert kept is not update_norm
+
+
+def test_the_source_key_of_d_grasp_runs_is_the_one_their_saved_demonstrations_carry():
+    """The key of D-Grasp's demonstrations as the code before ArtiGrasp's demonstrations made it
+    (recorded from commit 7800347): a run's demonstrations.npz made then is still its own."""
+    from hoi_agents.config import DGraspTask
+
+    env = DGraspTask(objects=("ycb/025_mug",))
+    episodes = demonstrations.DGraspEpisodes(env.references("train")[:2], env.policy_kwargs())
+    assert demonstrations.source_key(episodes, 3) == "314d5aa99bc51a5ee259122cc85805e8b918b911fb00cf30e500805918b3cbb3"
+
+
+def test_only_a_flat_rl_config_asks_its_evaluation_for_the_flat_env():
+    from hoi_agents.config import DGraspTask
+
+    assert DGraspTask(flat=True).policy_kwargs()["flat"] is True
+    assert "flat" not in DGraspTask().policy_kwargs()

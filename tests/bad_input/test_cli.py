@@ -191,7 +191,10 @@ def test_eval_checks_the_flat_policy_first(run2, tmp_path, no_evaluation):
     assert "--flat-policy adds a row to the motion table: it needs --motion" in error(
         [*base, "--flat-policy", str(run2 / "checkpoint.pt")])
     assert "is not a Flat-RL policy" in error([*base, "--motion", "--flat-policy", str(run2 / "checkpoint.pt")])
-    assert "no checkpoint" in error([*base, "--motion", "--flat-policy", str(tmp_path / "missing.pt")])
+    assert f"--flat-policy {tmp_path / 'missing.pt'}: no checkpoint" in error(
+        [*base, "--motion", "--flat-policy", str(tmp_path / "missing.pt")])
+    assert f"--flat-policy {tmp_path}: no checkpoint" in error([*base, "--motion", "--flat-policy", str(tmp_path)])
+    assert "is not a Flat-RL policy" in error([*base, "--motion", "--flat-policy", str(run2)])  # a run's folder
     assert not (tmp_path / "t.json").exists()
 
 
