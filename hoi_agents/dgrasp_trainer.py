@@ -172,6 +172,6 @@ class DGraspTrainer(RunFolder):
         from hoi_gym.evaluation import evaluate
 
         policy = TrainedPolicy(self.state_dict())
-        episodes = evaluate(policy, self.evaluation_references() * self.cfg.eval_seeds, seed=0, desc="success evaluation",
-                            **policy.env_kwargs)
+        episodes = evaluate(policy, self.evaluation_references() * self.cfg.eval_seeds, seed=0,
+                            desc="success evaluation" if self.progress else None, **policy.env_kwargs)
         return float(np.mean([e["success"] for e in episodes]))

@@ -33,6 +33,7 @@ class RunFolder:
 
     CONFIG: ClassVar[type]
     RESUMABLE: ClassVar[tuple[str, ...]] = ()
+    progress = True  # progress bars (iterations, in-training evaluations); iterate's ``progress`` sets it
 
     def _open(self, cfg: Any, run_dir: str | Path, resume: bool) -> dict | None:
         """Bind ``run_dir``; with ``resume`` return its checkpoint (ValueError naming every field
@@ -85,14 +86,14 @@ class RunFolder:
 
     def iterate(self, desc: str, progress: bool = True, postfix: Callable[[dict], dict] | None = None) -> list[dict]:
         """Run ``self.step()`` (one iteration: returns its row, advances ``self.iteration``) until
-        ``self.cfg.iterations``: each row appended to progress.csv (rows after a resumed checkpoint's
+        ``self.cfg.iterations`` (``progress``: bars, kept in ``self.progress``): each row appended to progress.csv (rows after a resumed checkpoint's
         iteration dropped first) and TensorBoard (``tb/``, NaNs left out), the bar (``desc``,
         ``postfix(row)``) moved, ``self.save()`` every ``cfg.checkpoint_every`` iterations and at
         the last; returns the rows of this call."""
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
 
-        cfg = self.cfg
+        cfg, self.progress = self.cfg, progress
         self.run_dir.mkdir(parents=True, exist_ok=True)
         checkpoint.truncate_progress(self.run_dir / PROGRESS, self.iteration)
         writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.iteration)

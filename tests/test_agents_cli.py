@@ -189,6 +189,7 @@ def test_eval_adds_the_flat_rl_row_to_the_motion_table(tmp_path):
         r = hoi("train", "dgrasp", "--run-dir", str(runs[name]), "--iterations", "1", "--quiet", *TINY, *extra,
                 cwd=tmp_path)
         assert r.returncode == 0, r.stderr
+        assert "success evaluation" not in r.stderr  # --quiet: no bar of the in-training evaluation either
     assert (runs["flat"] / "progress.csv").read_text().splitlines()[1].split(",")[-1] in ("0.0", "1.0")
     out = tmp_path / "table"
     r = hoi("eval", "dgrasp", "--policy", str(runs["grasp"] / "checkpoint.pt"), "--splits", "test", "--limit", "1",
