@@ -142,6 +142,10 @@ def test_stage_3_refuses_runs_of_the_wrong_stage_or_network(tmp_path, stage_runs
     scaled = dataclasses.replace(scaled, env=dataclasses.replace(ENV, action_bound=2.0))
     with pytest.raises(ValueError, match=r"env.action_bound is 1.0 in .*2.0 asked"):
         MAPPOTrainer(scaled, tmp_path / "c")
+    unguided = dataclasses.replace(scaled, env=dataclasses.replace(ENV, wrist_guidance=not ENV.wrist_guidance))
+    guided = ENV.wrist_guidance
+    with pytest.raises(ValueError, match=rf"env.wrist_guidance is {guided} in .*{not guided} asked"):
+        MAPPOTrainer(unguided, tmp_path / "c")
     with pytest.raises(ValueError, match=r"init_left \(--init-left\): no checkpoint at"):
         MAPPOTrainer(tiny(3, init_right=str(right_run), init_left=str(tmp_path / "none")), tmp_path / "d")
     checkpoint.save_atomic({"task": "dgrasp", "config": {}}, tmp_path / "dgrasp.pt")
