@@ -54,10 +54,11 @@ def learned_method(policy: str | Path | None = None, right: str | Path | None = 
     """The row of the stage-3 run ``policy`` (its folder, checkpoint or exported file), or of the
     stage-1 run ``right`` with the stage-2 run ``left``: the :class:`Method` "ours (stage 3, N
     frames)" / "ours (stages 1+2, N+M frames)" ("ours (stages 1+2, BC warm start)" for two
-    warm starts alone, ``ppo.demos``' iteration 0; "BC warm start+M frames" for one) (its env kwargs the hands' training ones) and what
-    it was made of (flag -> path, iteration, frames). ValueError naming the flag (``--policy``,
-    ``--policy-right``, ``--policy-left``) for a missing file, a checkpoint of another task or stage,
-    a combination that is not one of those two, or hands that need different env settings."""
+    warm starts alone, ``ppo.demos``' iteration 0; "BC warm start+M frames" for one; its env
+    kwargs the hands' training ones) and what it was made of (flag -> path, iteration, frames).
+    ValueError naming the flag (``--policy``, ``--policy-right``, ``--policy-left``) for a missing
+    file, a checkpoint of another task or stage, a combination that is not one of those two, or
+    hands that need different env settings."""
     if policy and (right or left):
         raise ValueError("--policy (a stage-3 run: both hands) or --policy-right with --policy-left "
                          "(a stage-1 and a stage-2 run), not both")
@@ -73,10 +74,13 @@ def learned_method(policy: str | Path | None = None, right: str | Path | None = 
         hands = {agent: hand_policies(sources[FLAGS[agent]][1])[agent] for agent in FLAGS}
         frames = [sources[FLAGS[agent]][1]["frames"] for agent in ("right_hand", "left_hand")]
         warm = [hands[agent].warm_start_only for agent in ("right_hand", "left_hand")]  # ppo.demos' fit alone
-        parts = ["BC warm start" if w else str(n) for w, n in zip(warm, frames)]
-        name = ("ours (stages 1+2, BC warm start)" if all(warm) else
-                f"ours (stages 1+2, {'+'.join(parts)} frames)" if not any(warm) else
-                f"ours (stages 1+2, {'+'.join(p if w else f'{p} frames' for w, p in zip(warm, parts))})")
+        if all(warm):
+            name = "ours (stages 1+2, BC warm start)"
+        elif not any(warm):
+            name = f"ours (stages 1+2, {frames[0]}+{frames[1]} frames)"
+        else:
+            parts = ("BC warm start" if w else f"{n} frames" for w, n in zip(warm, frames))
+            name = f"ours (stages 1+2, {'+'.join(parts)})"
     elif right or left:
         raise ValueError("--policy-right and --policy-left come together (the stage-1 and the stage-2 run)")
     else:

@@ -86,10 +86,10 @@ class RunFolder:
 
     def iterate(self, desc: str, progress: bool = True, postfix: Callable[[dict], dict] | None = None) -> list[dict]:
         """Run ``self.step()`` (one iteration: returns its row, advances ``self.iteration``) until
-        ``self.cfg.iterations`` (``progress``: bars, kept in ``self.progress``): each row appended to progress.csv (rows after a resumed checkpoint's
+        ``self.cfg.iterations``: each row appended to progress.csv (rows after a resumed checkpoint's
         iteration dropped first) and TensorBoard (``tb/``, NaNs left out), the bar (``desc``,
-        ``postfix(row)``) moved, ``self.save()`` every ``cfg.checkpoint_every`` iterations and at
-        the last; returns the rows of this call."""
+        ``postfix(row)``; ``progress``, kept in ``self.progress``: bars at all) moved, ``self.save()``
+        every ``cfg.checkpoint_every`` iterations and at the last; returns the rows of this call."""
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
 

@@ -173,6 +173,9 @@ def test_cli_warm_start_then_resume_reuses_the_demonstrations(tmp_path, warm_run
     assert (run / demonstrations.FILE).stat().st_mtime_ns == made
     row = (run / "progress.csv").read_text().splitlines()
     assert len(row) == 2 and "loss_bc" in row[0]
+    method, _ = learned_method(right=run, left=warm_runs[1])  # one hand trained on, one a warm start alone
+    frames = torch.load(run / CHECKPOINT, weights_only=False)["frames"]
+    assert frames > 0 and method.name == f"ours (stages 1+2, {frames} frames+BC warm start)"
 
 
 def test_stage_3_starts_from_warm_started_stage_runs_and_they_evaluate_in_their_settings(tmp_path, warm_runs):
