@@ -9,8 +9,9 @@ same frame budget, then their table beside Label+PD and the scripted controller
 
 Sets (:data:`SETS`): ``objects``: one run per object; ``ablations``: on ``--object`` (default the wood
 block, where the faithful recipe learns within the budget), the recipe and each thesis ablation
-(without contact reward, goal space, feature layer, wrist guidance) at a reduced budget (default
-2.1 M frames, half the per-object one). A run folder that holds a checkpoint is continued
+(without contact reward, goal space, feature layer, wrist guidance) at the per-object budget (4.35 M
+frames: at half of it the recipe itself held 0.01 / 0.00 of the wood block's references, leaving an
+ablation nothing to lose). A run folder that holds a checkpoint is continued
 (``--resume``, with the run's object and flags, so a folder holding another run is refused), so
 rerunning picks up where a stopped one left off. Each trained run is saved (``policy.save_run``: its
 policy file, config.json and progress.csv, a few hundred kB) in ``<out>_runs/<folder>``, which git keeps
@@ -51,7 +52,7 @@ ABLATIONS = {"SPEC PPO": (), "w/o contact reward": ("--env.contact-reward", "fal
              "w/o goal space": ("--env.goal-space", "false"), "w/o feature layer": ("--env.features", "raw"),
              "w/o wrist guidance": ("--env.wrist-guidance", "false")}
 SETS = {"objects": {"frames": 4_350_000, "out": "results/dgrasp_per_object"},
-        "ablations": {"frames": 2_100_000, "out": "results/dgrasp_ablations"}}
+        "ablations": {"frames": 4_350_000, "out": "results/dgrasp_ablations"}}
 
 
 def runs_of(which: str, obj: str) -> list[tuple[str, str, tuple[str, ...]]]:
