@@ -14,7 +14,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
-from hoi_agents.config import LAYOUT_CHECKS, PPO_CHECKS, PPO_ITERATIONS_CHECK, PPOConfig, RunLayout, validate_run
+from hoi_agents.config import LAYOUT_CHECKS, PPO_CHECKS, PPOConfig, RunLayout, validate_run, with_ppo_iterations
 from hoi_gym import checks
 from hoi_gym.artigrasp_controllers import SCRIPTED_ENV
 from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
@@ -150,8 +150,7 @@ def _text(value) -> str:
 
 _CHECKS = (
     ("stage", lambda c: c.stage in (1, 2, 3), "must be 1 (right hand), 2 (left hand) or 3 (both hands)"),
-    *(c for c in LAYOUT_CHECKS if c[0] != "iterations"),
-    PPO_ITERATIONS_CHECK,
+    *with_ppo_iterations(LAYOUT_CHECKS),
     *PPO_CHECKS,
     ("ppo.demos", lambda c: c.ppo.demos == "none" or c.stage in STAGE_HANDS,
      "applies to stages 1-2 (one hand): stage 3's hands start from their warm-started stage runs "

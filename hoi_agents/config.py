@@ -270,10 +270,15 @@ PPO_ITERATIONS_CHECK = (
     "iterations", lambda c: c.iterations > 0 or (c.iterations == 0 and c.ppo.demos != "none" and c.ppo.bc_pretrain > 0),
     "must be positive (0, the warm start alone, needs ppo.demos and ppo.bc_pretrain epochs)")
 
+
+def with_ppo_iterations(checks: tuple) -> tuple:
+    """``checks`` with :data:`PPO_ITERATIONS_CHECK` in place of their plain iterations check."""
+    return tuple(PPO_ITERATIONS_CHECK if c[0] == "iterations" else c for c in checks)
+
+
 # the same for D-Grasp's PPO run (the env's: its config's validate)
 _CHECKS = (
-    *(c for c in _RUN_CHECKS if c[0] != "iterations"),
-    PPO_ITERATIONS_CHECK,
+    *with_ppo_iterations(_RUN_CHECKS),
     ("backend", lambda c: c.backend in ("local", "ray"), "must be local or ray"),
     *PPO_CHECKS,
     ("ppo.demos", lambda c: c.ppo.demos == "none" or (isinstance(c.env, DGraspTask) and not c.env.gym_id

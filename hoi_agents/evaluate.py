@@ -132,13 +132,12 @@ def load_flat_policy(spec: str | Path, policy: TrainedPolicy, motion: bool) -> T
     run's folder, checkpoint or policy file) of ``policy``'s hand, for the motion table (``motion``
     must be set). ValueError naming the flag and the problem."""
     from hoi_agents.policy import load_policy
-    from hoi_agents.run_folder import policy_file
+    from hoi_agents.run_folder import policy_path
 
     if not motion:
         raise ValueError("--flat-policy adds a row to the motion table: it needs --motion")
-    path = Path(spec)
     try:
-        flat = load_policy((policy_file(path) or path / CHECKPOINT) if path.is_dir() else path)
+        flat = load_policy(policy_path(spec))
     except (FileNotFoundError, ValueError) as exc:
         raise ValueError(f"--flat-policy {spec}: {exc}") from None
     if flat.task != "dgrasp" or not flat.config.env.flat:

@@ -37,7 +37,7 @@ from hoi_agents.config import differences, from_dict
 from hoi_agents.envs import GROUP, make_parallel_env, make_vector_env, serial_env
 from hoi_agents.models import OBS, OBS_NORM, copy_into_agent, make_agent, make_group_agent
 from hoi_agents.ppo import PPOTrainer, episode_stats
-from hoi_agents.run_folder import CHECKPOINT, POLICY, policy_file
+from hoi_agents.run_folder import policy_path
 from hoi_gym.envs.artigrasp_hand import stage_references
 
 AGENTS = ("left_hand", "right_hand")  # the parallel env's agents, in its (and the group's) order
@@ -54,10 +54,8 @@ def load_run(path: str | Path, label: str, stage: int, purpose: str) -> dict:
     ``label`` when it is missing, not an ArtiGrasp run, or a run of another stage (then saying
     ``purpose``: what is asked for)."""
     path = Path(path)
-    if path.is_dir() and policy_file(path) is None:
-        raise ValueError(f"{label}: no {CHECKPOINT} (a run) or {POLICY} (a saved run) in {path}")
     try:
-        state = checkpoint.load(policy_file(path) if path.is_dir() else path)
+        state = checkpoint.load(policy_path(path))
     except (FileNotFoundError, ValueError) as exc:
         raise ValueError(f"{label}: {exc}") from None
     if state["task"] != "artigrasp" or state.get("algorithm") != "mappo":

@@ -26,6 +26,18 @@ def policy_file(run_dir: Path) -> Path | None:
     return next((f for f in (run_dir / CHECKPOINT, run_dir / POLICY) if f.is_file()), None)
 
 
+def policy_path(path: str | Path) -> Path:
+    """The file a policy argument names: ``path`` itself, or for a folder its :func:`policy_file`
+    (FileNotFoundError when it holds neither a run's checkpoint nor a saved run's policy file)."""
+    path = Path(path)
+    if not path.is_dir():
+        return path
+    found = policy_file(path)
+    if found is None:
+        raise FileNotFoundError(f"no {CHECKPOINT} (a run) or {POLICY} (a saved run) in {path}")
+    return found
+
+
 class RunFolder:
     """Base of a trainer whose run lives in ``run_dir``. Subclasses set ``CONFIG`` (their config
     dataclass) and ``RESUMABLE`` (fields a resumed run may change), call :meth:`_open` first in
