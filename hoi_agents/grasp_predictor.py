@@ -27,7 +27,7 @@ from torchrl.modules import MLP
 from hoi_agents import checkpoint
 from hoi_agents.config import from_dict, to_dict
 from hoi_agents.handover_config import GraspPredictorConfig
-from hoi_agents.handover_models import POINT_CHANNELS, POINTS, encoder, observation_td
+from hoi_agents.handover_models import POINT_CHANNELS, POINTS, encoder, observation_td, seen_points
 from hoi_agents.handover_sizes import NetSizes
 from hoi_agents.run_folder import CHECKPOINT
 from hoi_gym import checks
@@ -41,12 +41,12 @@ class GraspPredictorNet(nn.Module):
 
     def __init__(self, sizes: NetSizes, hidden: int, xyz_scale: float = 10.0, point_channels: int = POINT_CHANNELS):
         super().__init__()
-        self.encoder = encoder(sizes, point_channels, xyz_scale)
+        self.encoder, self.hand_points = encoder(sizes, point_channels, xyz_scale), sizes.hand_points
         self.head = MLP(in_features=self.encoder.feature_dim, out_features=1, num_cells=[hidden, hidden],
                         activation_class=nn.ReLU)
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
-        return self.head(self.encoder(points))[..., 0]
+        return self.head(self.encoder(seen_points(points, self.hand_points)))[..., 0]
 
 
 class GraspPredictor:

@@ -13,6 +13,7 @@ observation's entries at the root: ``points`` (..., 1024, 5), ``joints`` (..., 7
 
 Sizes (:class:`hoi_agents.handover_sizes.NetSizes`): SPEC §3's by default; ``CPU_SIZES`` is the
 smaller set ``hoi train handover`` trains with on a CPU (what is shrunk and by how much: there).
+With ``hand_points`` false each network sees its clouds' object points alone (:func:`object_points_only`).
 
 The goal pose is position [m] then a unit wxyz quaternion, in the end-effector frame of the points
 (``ee_pose``'s layout; GA-DDPG's head puts the quaternion first). Proprioception (``joints``,
@@ -51,6 +52,26 @@ def subsample_points(points: torch.Tensor, n: int) -> torch.Tensor:
     return points[..., torch.arange(n) * total // n, :]
 
 
+def object_points_only(points: torch.Tensor) -> torch.Tensor:
+    """(..., N, C) clouds as the networks see them without the hand (``NetSizes.hand_points`` false):
+    each cloud's object rows (one-hot channel 3), evenly resampled in their order to all N rows, the hand
+    channel 0 (the env's own rule when no hand is seen: all points the object's); a cloud without object
+    rows becomes N zero rows (no class)."""
+    is_object = points[..., 3] > 0.5
+    count = is_object.sum(-1, keepdim=True)                                       # (..., 1)
+    order = torch.argsort((~is_object).to(torch.int8), dim=-1, stable=True)       # object rows first
+    n = points.shape[-2]
+    pick = torch.gather(order, -1, torch.arange(n) * count // n)                 # (..., N)
+    out = torch.gather(points, -2, pick[..., None].expand(*pick.shape, points.shape[-1])).clone()
+    out[..., 4] = 0.0
+    return out * (count[..., None] > 0)
+
+
+def seen_points(points: torch.Tensor, hand_points: bool) -> torch.Tensor:
+    """``points`` (..., N, C) as networks with ``hand_points`` see them (:func:`object_points_only` when false)."""
+    return points if hand_points else object_points_only(points)
+
+
 def observation_td(obs: dict, points: int) -> TensorDict:
     """An env observation as the networks' input (batch size []): ``points`` (points, 5), evenly
     subsampled from the env's 1,024 (:func:`subsample_points`), and the proprioception keys, float32."""
@@ -81,14 +102,14 @@ class HandoverActor(nn.Module):
     def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM,
                  sizes: NetSizes = NetSizes()):
         super().__init__()
-        self.encoder = encoder(sizes, point_channels)
+        self.encoder, self.hand_points = encoder(sizes, point_channels), sizes.hand_points
         hidden = sizes.actor_hidden
         self.trunk = _mlp(self.encoder.feature_dim + proprio_dim, hidden, hidden, 1, activate_last=True)  # 2 layers
         self.action_head = nn.Linear(hidden, action_dim)
         self.goal_head = nn.Linear(hidden, GOAL_DIM)
 
     def forward(self, points: torch.Tensor, *proprio: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        hidden = self.trunk(torch.cat([self.encoder(points), *proprio], -1))
+        hidden = self.trunk(torch.cat([self.encoder(seen_points(points, self.hand_points)), *proprio], -1))
         return torch.tanh(self.action_head(hidden)), goal_pose(self.goal_head(hidden))
 
 
@@ -98,13 +119,14 @@ class HandoverCritic(nn.Module):
     def __init__(self, proprio_dim: int = 0, point_channels: int = POINT_CHANNELS, action_dim: int = ACTION_DIM,
                  sizes: NetSizes = NetSizes()):
         super().__init__()
-        self.encoder = encoder(sizes, point_channels + action_dim)
+        self.encoder, self.hand_points = encoder(sizes, point_channels + action_dim), sizes.hand_points
         width, hidden = self.encoder.feature_dim + proprio_dim, sizes.critic_hidden
         self.q = _mlp(width, 1, hidden, 3)
         self.goal_head = _mlp(width, GOAL_DIM, hidden, 2)
 
     def forward(self, points: torch.Tensor, action: torch.Tensor,
                 *proprio: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        points = seen_points(points, self.hand_points)
         per_point = action[..., None, :].expand(*points.shape[:-1], action.shape[-1])
         embedding = torch.cat([self.encoder(torch.cat([points, per_point], -1)), *proprio], -1)
         return self.q(embedding), goal_pose(self.goal_head(embedding))

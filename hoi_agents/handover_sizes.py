@@ -39,6 +39,8 @@ class NetSizes:
     fc_widths: tuple[int, ...] = FC_WIDTHS    # the encoder's FC head; the last is the embedding size
     actor_hidden: int = 256                # the actor's 2 hidden layers
     critic_hidden: int = 256               # each critic's 3 hidden layers (its aux branch: 2)
+    hand_points: bool = True               # the networks see the hand's points (False: the object's alone,
+                                           # resampled to fill the cloud; the thesis' "w/o hand point cloud")
 
     def validate(self, spell: Callable[[str], str] = str) -> None:
         """ValueError naming the first size outside its domain as ``spell(name)``."""
@@ -47,6 +49,8 @@ class NetSizes:
         for name in ("sa1_centres", "sa1_samples", "sa2_centres", "sa2_samples", "actor_hidden", "critic_hidden"):
             if not (isinstance(getattr(self, name), int) and getattr(self, name) > 0):
                 raise ValueError(f"{spell(name)} must be a positive integer, got {getattr(self, name)!r}")
+        if not isinstance(self.hand_points, bool):
+            raise ValueError(f"{spell('hand_points')} must be true or false, got {self.hand_points!r}")
         for name in ("sa1_radius", "sa2_radius"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{spell(name)} must be > 0, got {getattr(self, name)!r}")
