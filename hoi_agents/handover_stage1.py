@@ -8,11 +8,14 @@ from the object looking at it; home when none is found). Every step the expert i
 (:func:`hoi_gym.envs.handover.grasp_and_retreat`) whoever drives (the learned grasp predictor,
 :mod:`hoi_agents.grasp_predictor`, is trained offline and serves at evaluation and in stage 2).
 - expert episode: the expert's action is executed, with DART noise on the first ``dart_steps``
-  steps; the clean action is the label;
+  steps; the clean action is the label; it ends (truncated) on a step without a plan (no feasible
+  grasp: sequential, the expert does not plan again);
 - RL episode: the expert drives (and labels) the first ``expert_steps_min..max`` steps, then the
   actor with Gaussian ``explore_noise``; at ``dagger_after < step < dagger_before`` the expert
   relabels the state with probability ``dagger_p`` (:meth:`HandoverExpert.label`, planned anew from
   it); the actor's other steps carry no label.
+Only a step with a plan is labelled: the expert's zero action without one (a quarter of the s0 train
+episodes) would teach standing still wherever the cloud looks alike.
 Reward: the env's sparse 1 on success, on the grasp phase's step (terminal). An episode is cut after
 ``max_steps`` approach steps (truncated: bootstrapped, not terminal).
 
@@ -72,7 +75,7 @@ class Stage1Collector:
             expert_action, grasp = expert.act(obs, env)
             goal = None if expert.plan is None else _local_pose(env, expert.plan.standoff_pos, expert.plan.standoff_quat)
             if step < expert_steps:
-                label = expert_action
+                label = None if expert.plan is None else expert_action  # no plan: its zero action shows nothing
                 dart = not rl and step < p.dart_steps
                 action = dart_perturb(expert_action, rng, p.dart_translation, p.dart_rotation) if dart else expert_action
             else:
@@ -81,7 +84,9 @@ class Stage1Collector:
                 relabel = p.dagger_after < step < p.dagger_before and rng.random() < p.dagger_p
                 label = expert.label(env) if relabel else None
             next_obs, reward, terminated, truncated, info = grasp_and_retreat(env) if grasp else env.step(action)
-            truncated = truncated or (not terminated and step == p.max_steps - 1)
+            # an expert episode without a plan ends: sequential, the expert does not plan again (it would stand still)
+            cut = not rl and expert.plan is None
+            truncated = truncated or (not terminated and (step == p.max_steps - 1 or cut))
             rows.append(transition(observation_td(obs, points), action, label, goal,
                                    observation_td(next_obs, points), reward, terminated, truncated))
             if terminated or truncated:

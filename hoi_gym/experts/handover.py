@@ -30,6 +30,7 @@ expert's action for the env's current state, whoever brought it there) and :func
 
 from __future__ import annotations
 
+import dataclasses
 import zlib
 from dataclasses import dataclass
 
@@ -175,15 +176,25 @@ class HandoverExpert:
             return target_to_action(ee_pos, ee_quat, back, plan.standoff_quat).astype(np.float32), False
         return self._towards(ee_pos, ee_quat), False
 
-    def label(self, env: HandoverEnv) -> np.ndarray:
-        """DAgger's relabelling: the expert's action (6,) for the env's current state, planned anew
-        from it (the expert's own plan is left as it was)."""
+    def label(self, env: HandoverEnv) -> np.ndarray | None:
+        """DAgger's relabelling: the expert's action (6,) from the env's current state towards its
+        plan's standoff, the path to it drawn anew from here (through the via point when the straight
+        line passes the hand); without a plan, towards a grasp planned from here; None when no grasp
+        is feasible. The expert's own plan is left as it was. (Not a full re-plan with a plan: from
+        mid-approach states the IK check ends at a joint limit, so it failed on 4 of 5 of them.)"""
         env = env.unwrapped
         kept = self.plan
         try:
-            self.plan = self._replan(env)
-            if self.plan is None:
-                return np.zeros(ACTION_DIM, np.float32)
+            if kept is None:
+                self.plan = self._replan(env)
+                if self.plan is None:
+                    return None
+            else:
+                ee_pos, ee_quat = env.ee_pose()
+                way_pos, way_rot = self._path(env, ee_pos, frames.matrix(ee_quat), kept.standoff_pos,
+                                              frames.matrix(kept.standoff_quat))
+                self.plan = dataclasses.replace(kept, waypoints_pos=way_pos,
+                                                waypoints_quat=np.array([_quat(r) for r in way_rot]))
             return self._towards(*env.ee_pose())
         finally:
             self.plan = kept

@@ -1,0 +1,71 @@
+"""Stage 1's labels (hoi_agents.handover_stage1): only a step on which the expert has a plan is
+labelled. An expert with no feasible grasp stands still with a zero action; labelled, a quarter of
+the s0 train episodes taught the BC actor to stand still (results/NOTES.md)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from hoi_agents.handover_config import HandoverTask, Stage1Params
+from hoi_agents.handover_models import make_actor
+from hoi_agents.handover_policy import ActorPolicy
+from hoi_agents.handover_sizes import NetSizes
+from hoi_agents.handover_stage1 import Stage1Collector
+from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_MASK, GOAL_MASK
+from hoi_gym.envs.handover import HandoverEnv
+from hoi_gym.experts import ExpertConfig, HandoverExpert
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
+
+NET = NetSizes(points=64, sa1_centres=8, sa1_samples=8, sa1_widths=(16,), sa2_centres=4, sa2_samples=8,
+               sa2_widths=(16,), sa3_widths=(16,), fc_widths=(16,), actor_hidden=16, critic_hidden=16)
+NO_GRASP = ExpertConfig(min_alignment=1.0)  # no sampled grasp is aligned that well: the expert never plans
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = HandoverEnv(**HandoverTask(subset="test", scenes=(2,)).env_kwargs())  # a scene the expert hands over
+    yield env
+    env.close()
+
+
+def collect(env, expert: HandoverExpert, **params) -> tuple:
+    params = Stage1Params(**{"max_steps": 8, "random_start": 0.0, **params})
+    policy = ActorPolicy(make_actor(False, NET), NET.points, expert=expert)
+    return Stage1Collector(env, policy, params, 0.1).episode(np.random.default_rng(0))
+
+
+def test_an_expert_episode_is_labelled_on_every_step_with_its_plan(env):
+    data, summary = collect(env, HandoverExpert(), explore_ratio=0.0)
+    assert not summary["rl"] and summary["steps"] > 1
+    assert summary["labels"] == summary["steps"] and data[GOAL_MASK].all()
+    moving = data[EXPERT_ACTION][:-1].abs().amax(-1)
+    assert (moving > 0).all()  # zero only where it asks for the grasp, the last step
+
+
+def test_an_expert_episode_without_a_plan_ends_unlabelled(env):
+    data, summary = collect(env, HandoverExpert(NO_GRASP), explore_ratio=0.0)
+    assert (summary["steps"], summary["labels"]) == (1, 0)
+    assert bool(data["next", "truncated"][-1]) and not bool(data["next", "terminated"][-1])
+    assert not data[EXPERT_MASK].any() and not data[GOAL_MASK].any()
+
+
+def test_rl_episodes_get_no_label_without_a_plan_not_even_from_dagger(env):
+    expert = HandoverExpert(NO_GRASP)
+    data, summary = collect(env, expert, explore_ratio=1.0, expert_steps_min=2, expert_steps_max=2,
+                            dagger_after=0, dagger_before=8, dagger_p=1.0)
+    assert summary["rl"] and summary["steps"] == 8 and summary["labels"] == 0  # the actor drives on
+    assert expert.label(env) is None
+    # with a plan, DAgger labels the actor's states
+    data, summary = collect(env, HandoverExpert(), explore_ratio=1.0, expert_steps_min=2, expert_steps_max=2,
+                            dagger_after=0, dagger_before=8, dagger_p=1.0)
+    assert summary["labels"] == summary["steps"] > 2
+    assert torch.isfinite(data[EXPERT_ACTION]).all()
+
+
+def test_the_no_grasp_expert_config_is_valid():
+    assert dataclasses.replace(NO_GRASP).min_alignment == 1.0
