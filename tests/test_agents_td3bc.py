@@ -122,12 +122,15 @@ def test_stage1_end_to_end_finite_losses_and_the_delayed_actor(tmp_path):
     cfg = dataclasses.replace(TINY, iterations=6, eval_every=6)
     with TD3BCTrainer(cfg, tmp_path / "run") as trainer:
         rows = trainer.train(progress=False)
-        assert trainer.learner.updates == sum(r["steps"] for r in rows[1:])  # from the second episode on
+        # an update per frame once the buffer holds a batch
+        assert trainer.learner.updates == sum(r["steps"] for r in rows if r["buffer"] >= cfg.td3.batch_size) > 0
     assert [r["iteration"] for r in rows] == list(range(1, 7)) and rows[-1]["frames"] == sum(r["steps"] for r in rows)
     assert {r["rl"] for r in rows} == {0, 1} and any(r["random_start"] for r in rows)
-    for r in rows[1:]:
-        assert all(math.isfinite(r[k]) for k in ("loss_qvalue", "q", "loss_bc", "loss_ddpg", "loss_aux")), r
-    assert all(r["labels"] == r["steps"] for r in rows if not r["rl"])  # expert episodes: every step labelled
+    for r in rows:
+        learned = r["buffer"] >= cfg.td3.batch_size
+        assert learned == all(math.isfinite(r[k]) for k in ("loss_qvalue", "q", "loss_bc", "loss_ddpg", "loss_aux")), r
+    # expert episodes: every step labelled, or (no feasible grasp) one unlabelled step
+    assert all(r["labels"] == r["steps"] or (r["labels"], r["steps"]) == (0, 1) for r in rows if not r["rl"])
     assert 0.0 <= rows[-1]["eval_success"] <= 1.0 and math.isnan(rows[0]["eval_success"])
     run = tmp_path / "run"
     assert sorted(p.name for p in run.iterdir()) == ["buffer-6", "checkpoint.pt", "progress.csv", "tb"]

@@ -25,7 +25,7 @@ from hoi_agents.handover_config import (
 )
 from hoi_agents.handover_policy import load_actor_policy
 from hoi_agents.td3bc import TD3BCTrainer
-from hoi_agents.td3bc_loss import EXPERT_MASK
+from hoi_agents.td3bc_loss import EXPERT_MASK, GOAL_MASK
 
 pytestmark = [pytest.mark.usefixtures("one_torch_thread"), pytest.mark.filterwarnings("ignore:No target network")]
 
@@ -55,11 +55,12 @@ def test_chunks_hold_labelled_expert_episodes_the_same_in_two_workers_and_a_reru
     for k, chunk in enumerate(chunks):
         frames = chunk["frames"]
         assert frames["points"].shape[1:] == (TINY_NET.points, 5)
-        assert frames[EXPERT_MASK].all()  # expert episodes: every step labelled
+        # expert episodes: every step with a plan labelled (an episode without one: a single unlabelled step)
+        assert torch.equal(frames[EXPERT_MASK], frames[GOAL_MASK]) and frames[EXPERT_MASK].any()
         assert set(frames["episode"].tolist()) == {2 * k, 2 * k + 1}
         assert not any(e["rl"] for e in chunk["episodes"])
         assert sum(e["steps"] for e in chunk["episodes"]) == len(frames["episode"])
-    assert len(handover_bc_data.frames_of(chunks)) == sum(len(c["frames"]["episode"]) for c in chunks)
+    assert len(handover_bc_data.frames_of(chunks)) == sum(int(c["frames"][EXPERT_MASK].sum()) for c in chunks)
     one, single = tmp_path / "one", dataclasses.replace(TINY_BC.data, episodes=1, chunk_episodes=1, val_chunks=0)
     assert handover_bc_data.collect_round(dataclasses.replace(TINY_BC, data=single), one, 0,
                                           progress=False) == [one / "expert-00-00000.pt"]
@@ -87,7 +88,7 @@ def test_pretraining_lowers_the_bc_loss_and_resumes_exactly(data, tmp_path):
         want = {k: v.clone() for k, v in trainer.actor.state_dict().items()}
     assert after[0] < 0.5 * before[0] and after[1] < 0.5 * before[1], (before, after)  # L_BC and L_AUX
     assert all(math.isfinite(r[k]) for r in rows for k in ("loss_bc", "loss_aux", "val_bc", "val_aux"))
-    assert rows[-1]["frames"] == sum(len(c["frames"]["episode"]) for c in handover_bc_data.load_round(cfg, data, 0))
+    assert rows[-1]["frames"] == sum(int(c["frames"][EXPERT_MASK].sum()) for c in handover_bc_data.load_round(cfg, data, 0))
     with open(tmp_path / "a" / "progress.csv") as f:
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == list(range(1, 101))
     with BCTrainer(dataclasses.replace(cfg, iterations=50), _with_data(data, tmp_path / "b")) as trainer:
@@ -120,7 +121,7 @@ def warm_start(data, tmp_path_factory):
 
 def test_the_warm_start_starts_td3bc_stage1_and_stage2_and_evaluates(warm_start, tmp_path):
     actor = torch.load(warm_start / "checkpoint.pt", weights_only=True)["actor"]
-    with TD3BCTrainer(dataclasses.replace(TINY, init=str(warm_start), iterations=2), tmp_path / "s1") as trainer:
+    with TD3BCTrainer(dataclasses.replace(TINY, init=str(warm_start), iterations=4), tmp_path / "s1") as trainer:
         assert all(torch.equal(actor[k], v) for k, v in trainer.actor.state_dict().items())
         target = trainer.learner.loss.target_actor_network_params.flatten_keys(".")
         assert all(torch.equal(target[k], v) for k, v in trainer.actor.state_dict().items())  # targets with it
