@@ -33,7 +33,7 @@ from tqdm import tqdm
 from hoi_agents import checkpoint
 from hoi_agents.handover_config import BCConfig, Stage1Params
 from hoi_agents.handover_models import make_actor
-from hoi_agents.handover_policy import ActorPolicy
+from hoi_agents.handover_policy import ActorPolicy, run_expert
 from hoi_agents.handover_stage1 import Stage1Collector
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.evaluation import in_slices
@@ -87,7 +87,8 @@ def _collect_slice(cfg: BCConfig, folder: Path, round_: int, actor_state: dict |
         actor = make_actor(cfg.proprio, cfg.net)
         actor.load_state_dict(actor_state)
     env = HandoverEnv(**cfg.env.env_kwargs())
-    collector = Stage1Collector(env, ActorPolicy(actor, cfg.net.points), episode_recipe(cfg.stage1, round_ > 0), 0.0)
+    collector = Stage1Collector(env, ActorPolicy(actor, cfg.net.points, expert=run_expert(cfg)),
+                                episode_recipe(cfg.stage1, round_ > 0), 0.0)
     written = []
     try:
         for chunk, n in tqdm(jobs, desc=desc, disable=desc is None, leave=False):

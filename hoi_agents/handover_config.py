@@ -102,6 +102,8 @@ class Stage1Params:
                                      # from ever reaching the standoff tolerance, so no expert episode grasped)
     max_steps: int = 30              # approach steps before an episode is cut (truncated, not terminal; not
                                      # SPEC: the expert needs 5-15)
+    expert_hand_aware: bool = True   # the expert plans around the human hand (false: its "no hand awareness"
+                                     # variant, the GA-DDPG-like baseline's teacher, with --net.hand-points false)
 
 
 @dataclass(frozen=True)
@@ -195,6 +197,7 @@ _CHECKS = (
     ("stage1.dart_rotation", lambda c: c.stage1.dart_rotation >= 0, "must be 0 or positive"),
     ("stage1.dart_steps", lambda c: c.stage1.dart_steps >= 0, "must be 0 or positive"),
     ("stage1.max_steps", lambda c: c.stage1.max_steps > 0, "must be positive"),
+    ("stage1.expert_hand_aware", lambda c: isinstance(c.stage1.expert_hand_aware, bool), "must be true or false"),
     ("stage", lambda c: c.stage in (1, 2), "must be 1 or 2"),
     ("init", lambda c: bool(c.init) or c.stage == 1, "must name the run stage 2 starts from"),
     ("stage2.explore_ratio", lambda c: _share(c.stage2.explore_ratio), "must be in [0, 1]"),

@@ -27,7 +27,7 @@ from hoi_agents.grasp_predictor import GraspPredictor, load_grasp_predictor
 from hoi_agents.handover_config import BCConfig, TD3BCConfig
 from hoi_agents.handover_models import ACTION, make_actor, observation_td
 from hoi_gym.envs.handover import HandoverEnv
-from hoi_gym.experts import HandoverExpert
+from hoi_gym.experts import ExpertConfig, HandoverExpert
 
 EXPERT_GRASP = "expert"
 BUNDLED = "handover_s0.pt"  # the shipped stage-1 actor (s0 train scenes)
@@ -77,6 +77,12 @@ class ActorPolicy:
         return self.action(obs), self.grasp(obs, env)
 
 
+def run_expert(cfg: TD3BCConfig | BCConfig) -> HandoverExpert:
+    """The expert of a run: its teacher and grasp decision, hand-aware unless ``stage1.expert_hand_aware``
+    is false."""
+    return HandoverExpert(ExpertConfig(hand_aware=cfg.stage1.expert_hand_aware))
+
+
 def bundled_actor_path() -> Path:
     """The shipped handover actor (:data:`BUNDLED`; FileNotFoundError if the install lacks it)."""
     path = Path(str(resources.files("hoi_agents.policies") / BUNDLED))
@@ -121,7 +127,7 @@ def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspP
     cfg = actor_config(state)
     actor = make_actor(cfg.proprio, cfg.net)
     actor.load_state_dict(state["actor"])
-    policy = ActorPolicy(actor, cfg.net.points, grasp=predictor or EXPERT_GRASP)
+    policy = ActorPolicy(actor, cfg.net.points, expert=run_expert(cfg), grasp=predictor or EXPERT_GRASP)
     run = f"td3bc stage {cfg.stage}" if isinstance(cfg, TD3BCConfig) else "bc warm start"
     policy.name = f"{run} ({policy.decision}), iteration {state['iteration']}"
     policy.meta = {"iteration": state["iteration"], "frames": state["frames"], **state.get("meta", {})}

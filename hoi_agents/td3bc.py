@@ -41,10 +41,10 @@ import torch
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from hoi_agents import checkpoint
-from hoi_agents.config import differences, to_dict
+from hoi_agents.config import differences, get, to_dict
 from hoi_agents.handover_config import TD3BCConfig
 from hoi_agents.handover_models import make_actor, make_critics
-from hoi_agents.handover_policy import WARM_START, ActorPolicy, actor_config
+from hoi_agents.handover_policy import WARM_START, ActorPolicy, actor_config, run_expert
 from hoi_agents.handover_stage1 import Stage1Collector
 from hoi_agents.handover_stage2 import Stage2Collector
 from hoi_agents.ppo import iteration_seed
@@ -60,7 +60,8 @@ SETTINGS = {1: "sequential", 2: "simultaneous"}  # each stage's env setting
 def init_checkpoint(cfg: TD3BCConfig) -> dict:
     """The checkpoint of the run ``cfg.init`` (its folder or its checkpoint file) the run starts from:
     stage 2 a stage-1 TD3 + BC run or a warm start (``--algo bc``), stage 1 a warm start; ValueError
-    when it is neither, or its networks (``net.*``, ``proprio``) are not ``cfg``'s."""
+    when it is neither, or its networks (``net.*``, ``proprio``) or expert (``stage1.expert_hand_aware``)
+    are not ``cfg``'s."""
     path = Path(cfg.init)
     state = checkpoint.load(path / CHECKPOINT if path.is_dir() else path)
     warm_start = state.get("algo") == WARM_START
@@ -72,10 +73,11 @@ def init_checkpoint(cfg: TD3BCConfig) -> dict:
         raise ValueError(f"init: {path} is a stage-{first.stage} TD3 + BC run; stage 2 starts from a stage-1 run or a "
                          f"warm start, stage 1 from a warm start (--algo bc; a TD3 + BC run continues with --resume)")
     changed = [(f"net.{n}", a, b) for n, a, b in differences(first.net, cfg.net)]
-    if first.proprio != cfg.proprio:
-        changed.append(("proprio", first.proprio, cfg.proprio))
+    for name in ("proprio", "stage1.expert_hand_aware"):
+        if get(first, name) != get(cfg, name):
+            changed.append((name, get(first, name), get(cfg, name)))
     if changed:
-        raise ValueError(f"init: stage {cfg.stage} keeps the networks of the run it starts from, but "
+        raise ValueError(f"init: stage {cfg.stage} keeps the networks and the expert of the run it starts from, but "
                          + ", ".join(f"{n} is {a!r} in {path}, {b!r} asked" for n, a, b in changed))
     return state
 
@@ -106,13 +108,14 @@ class TD3BCTrainer(RunFolder):
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(t.buffer_size), batch_size=t.batch_size)
         if cfg.stage == 1:
             self.teacher = None
-            self.policy = ActorPolicy(self.actor, cfg.net.points)
+            self.policy = ActorPolicy(self.actor, cfg.net.points, expert=run_expert(cfg))
             self.collector = Stage1Collector(self.env, self.policy, cfg.stage1, t.explore_noise)
         else:
             self.teacher = make_actor(cfg.proprio, cfg.net).requires_grad_(False)
-            self.policy = ActorPolicy(self.actor, cfg.net.points, grasp=cfg.stage2.grasp)
+            self.policy = ActorPolicy(self.actor, cfg.net.points, expert=run_expert(cfg), grasp=cfg.stage2.grasp)
             self.policy.name = f"td3bc stage 2 ({self.policy.decision})"
-            self.collector = Stage2Collector(self.env, self.policy, ActorPolicy(self.teacher, cfg.net.points),
+            self.collector = Stage2Collector(self.env, self.policy,
+                                             ActorPolicy(self.teacher, cfg.net.points, expert=run_expert(cfg)),
                                              cfg.stage2, t.explore_noise)
         self.iteration, self.frames = 0, 0
         self._recent: deque[tuple[bool, bool]] = deque(maxlen=20)  # (rl, success) of the last episodes: the bar

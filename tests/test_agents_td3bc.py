@@ -285,7 +285,7 @@ def test_stage2_cli_and_its_refusals(stage1_run, tmp_path, capsys):
                                                          "run or a warm start, stage 1 from a warm start"),
                            (["--stage", "2", "--init", str(run)], "is a stage-2 TD3 + BC run"),
                            (["--stage", "2", "--init", str(stage1_run), "--net.actor-hidden", "32"],
-                            "init: stage 2 keeps the networks of the run it starts from, but net.actor_hidden is 16 in")]:
+                            "init: stage 2 keeps the networks and the expert of the run it starts from, but net.actor_hidden is 16 in")]:
         with pytest.raises(SystemExit, match=re.escape(message)):
             cli.main(["train", "handover", "--run-dir", str(tmp_path / "x"), "--iterations", "1", *TINY_FLAGS,
                       *flags])

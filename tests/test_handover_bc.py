@@ -131,7 +131,7 @@ def test_the_warm_start_starts_td3bc_stage1_and_stage2_and_evaluates(warm_start,
     stage2 = dataclasses.replace(TINY, stage=2, init=str(warm_start / "checkpoint.pt"))
     with TD3BCTrainer(stage2, tmp_path / "s2") as trainer:
         assert all(torch.equal(actor[k], v) for k, v in trainer.teacher.state_dict().items())
-    with pytest.raises(ValueError, match="keeps the networks of the run it starts from, but net.actor_hidden is 16"):
+    with pytest.raises(ValueError, match="keeps the networks and the expert of the run it starts from, but net.actor_hidden is 16"):
         TD3BCTrainer(dataclasses.replace(TINY, init=str(warm_start), net=dataclasses.replace(TINY_NET, actor_hidden=8)),
                      tmp_path / "bad")
     policy = load_actor_policy(warm_start / "checkpoint.pt")

@@ -1,6 +1,8 @@
-"""The handover networks without the hand's points (``NetSizes.hand_points`` false: the thesis' "w/o
-hand point cloud" ablation and the GA-DDPG-like baseline): the object-only view against a brute-force
-loop, and actor, critics and grasp predictor that no longer depend on the hand's rows."""
+"""The handover agent without the hand (the thesis' "w/o hand point cloud" ablation and the GA-DDPG-like
+baseline): networks without the hand's points (``NetSizes.hand_points`` false; the object-only view
+against a brute-force loop, actor, critics and grasp predictor that no longer depend on the hand's
+rows), and the hand-unaware expert as teacher (``Stage1Params.expert_hand_aware`` false) wherever a
+run's expert is made."""
 
 from __future__ import annotations
 
@@ -10,9 +12,14 @@ import numpy as np
 import pytest
 import torch
 
+from hoi_agents import checkpoint
+from hoi_agents.config import to_dict
 from hoi_agents.grasp_predictor import GraspPredictorNet
-from hoi_agents.handover_models import HandoverActor, HandoverCritic, object_points_only
+from hoi_agents.handover_config import BCConfig, HandoverTask, Stage1Params, TD3BCConfig
+from hoi_agents.handover_models import HandoverActor, HandoverCritic, make_actor, object_points_only
+from hoi_agents.handover_policy import WARM_START, load_actor_policy
 from hoi_agents.handover_sizes import NetSizes
+from hoi_agents.td3bc import TD3BCTrainer, init_checkpoint
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
@@ -82,3 +89,20 @@ def test_networks_without_hand_points_ignore_the_hand(make):
 def test_hand_points_must_be_a_bool():
     with pytest.raises(ValueError, match="net.hand_points must be true or false"):
         dataclasses.replace(NET, hand_points=1).validate(lambda name: f"net.{name}")
+
+
+def test_the_ga_ddpg_like_teacher_is_the_hand_unaware_expert_in_training_loading_and_init(tmp_path):
+    unaware = Stage1Params(expert_hand_aware=False)
+    blind = dataclasses.replace(NET, hand_points=False)
+    bc = BCConfig(env=HandoverTask(subset="test", scenes=(2,)), net=blind, stage1=unaware)
+    path = checkpoint.save_atomic({"config": to_dict(bc), "actor": make_actor(False, blind).state_dict(), "optim": {},
+                                   "iteration": 0, "frames": 0, "algo": WARM_START}, tmp_path / "warm.pt")
+    policy = load_actor_policy(path)
+    assert not policy.expert.config.hand_aware and not policy.actor.module.hand_points
+    td3 = TD3BCConfig(env=bc.env, net=blind, stage1=unaware, init=str(path), iterations=1)
+    with TD3BCTrainer(td3, tmp_path / "run") as trainer:
+        assert not trainer.policy.expert.config.hand_aware and not trainer.collector.policy.expert.config.hand_aware
+    with pytest.raises(ValueError, match="stage1.expert_hand_aware is False in .*warm.pt, True asked"):
+        init_checkpoint(dataclasses.replace(td3, stage1=Stage1Params()))
+    with pytest.raises(ValueError, match="stage1.expert_hand_aware must be true or false"):
+        dataclasses.replace(td3, stage1=Stage1Params(expert_hand_aware="no")).validate()
