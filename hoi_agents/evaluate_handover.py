@@ -24,10 +24,11 @@ from pathlib import Path
 from typing import Callable
 
 from hoi_gym import checks
-from hoi_gym.envs.handover import N_HAND_PARTS, SETTINGS
+from hoi_gym.envs.handover import MAX_GRASP_STANDOFF, N_HAND_PARTS, SETTINGS
 from hoi_gym.experts import ExpertConfig, HandoverExpert
 from hoi_gym.handover_benchmark import benchmark, write_report
 from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
+from hoi_gym.tasks.handover import GRASP_STANDOFF
 from hoi_agents.evaluate import check_out
 
 POLICIES = {"expert": lambda: HandoverExpert(),
@@ -56,6 +57,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mislabel-parts", type=int, nargs="+", default=[0],
                         help=f"hand parts (of {N_HAND_PARTS}: palm and fingers, drawn per episode) labelled as object "
                              "in the clouds; several values give a row each (default: 0)")
+    parser.add_argument("--grasp-standoff", type=float, default=None,
+                        help="the grasp phase's forward distance [m] (0: the 'w/o standoff' ablation; default: a "
+                             "checkpoint's own, else SPEC's 0.08; a checkpoint refuses another)")
     parser.add_argument("--out", default=None,
                         help="output stem: <out>.json and <out>.md (default: out/handover_<policy>_<split>_<subset>)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -66,8 +70,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
     """Every input check before the first episode: the policy (a name, or a checkpoint that loads, with
-    its ``--grasp`` decision), ``--scenes``, ``--limit``, ``--depth-noise``, ``--mislabel-parts`` and
-    ``--out`` (writable); returns the policy factory, its label in the table, the benchmark's env
+    its ``--grasp`` decision), ``--scenes``, ``--limit``, ``--depth-noise``, ``--mislabel-parts``,
+    ``--grasp-standoff`` (a checkpoint's own) and ``--out`` (writable); returns the policy factory, its label in the table, the benchmark's env
     kwargs and the out stem."""
     if args.limit is not None and args.limit < 1:
         raise ValueError(f"--limit must be positive, got {args.limit}")
@@ -75,6 +79,7 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
     bad = [k for k in args.mislabel_parts if not 0 <= k <= N_HAND_PARTS]
     if bad:
         raise ValueError(f"--mislabel-parts {bad}: each must be in [0, {N_HAND_PARTS}] (palm and five fingers)")
+    standoff = args.grasp_standoff
     if args.policy in POLICIES:
         if args.grasp != "expert":
             raise ValueError(f"--grasp {args.grasp}: the grasp decision of a TD3 + BC checkpoint; --policy "
@@ -94,7 +99,14 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
         torch.set_num_threads(args.torch_threads)
         policy = load_actor_policy(None if bundled else args.policy, grasp=args.grasp)
         make, label = (lambda: policy), policy.name
+        own = policy.env_kwargs["grasp_standoff"]
+        if standoff not in (None, own):
+            raise ValueError(f"--grasp-standoff {standoff}: {args.policy} was trained with {own} (its own "
+                             "is used without the flag)")
+        standoff = own
     env_kwargs = {"depth_noise": args.depth_noise}
+    if standoff is not None:
+        env_kwargs["grasp_standoff"] = checks.check_in_range("--grasp-standoff", standoff, 0.0, MAX_GRASP_STANDOFF)
     if args.scenes is not None:
         every = load_handover_set("ycb", args.split, args.subset)
         bad = [i for i in args.scenes if not 0 <= i < len(every)]
@@ -120,6 +132,7 @@ def run_args(args: argparse.Namespace, prepared: tuple[Callable, str, dict, Path
             rows[label], episodes[label] = benchmark(make(), setting, args.split, args.subset, args.limit,
                                                      show_progress=not args.quiet, mislabel_parts=parts, **env_kwargs)
     meta = {"policy": args.policy, "split": args.split, "subset": args.subset, "scenes": args.scenes,
+            "grasp_standoff": env_kwargs.get("grasp_standoff", GRASP_STANDOFF),
             "limit": args.limit, "depth_noise": args.depth_noise, "mislabel_parts": args.mislabel_parts,
             "wall_clock_s": round(time.perf_counter() - start, 1)}
     write_report(rows, episodes, out, meta)

@@ -22,7 +22,8 @@ from typing import Callable, ClassVar
 from hoi_agents.config import get
 from hoi_agents.handover_sizes import CPU_SIZES, SMALL_SIZES, NetSizes
 from hoi_gym import checks
-from hoi_gym.envs.handover import CAMERA_SIZE
+from hoi_gym.envs.handover import CAMERA_SIZE, MAX_GRASP_STANDOFF
+from hoi_gym.tasks.handover import GRASP_STANDOFF
 from hoi_gym.human.sets import SPLIT_KINDS, SUBSETS, load_handover_set
 
 
@@ -39,6 +40,8 @@ class HandoverTask:
     subset: str = "train"            # train, val, test or all of the split
     scenes: tuple[int, ...] = ()     # only these scenes (indices into the subset; empty: all of it)
     camera_size: int = CAMERA_SIZE   # wrist-camera pixels per side
+    grasp_standoff: float = GRASP_STANDOFF  # the grasp phase's forward distance [m] (SPEC 0.08; 0: the "w/o
+                                     # standoff" ablation, the policy approaching the grasp itself)
 
     def env_id(self) -> str:
         return self.GYM_ID
@@ -46,7 +49,7 @@ class HandoverTask:
     def env_kwargs(self) -> dict:
         """HandoverEnv's kwargs (the scenes loaded when ``scenes`` picks some: ValueError for an index
         outside the subset)."""
-        kwargs = {"setting": "sequential", "camera_size": self.camera_size}
+        kwargs = {"setting": "sequential", "camera_size": self.camera_size, "grasp_standoff": self.grasp_standoff}
         if not self.scenes:
             return {**kwargs, "collection": self.collection, "split": self.split, "subset": self.subset}
         every = load_handover_set(self.collection, self.split, self.subset)
@@ -58,6 +61,7 @@ class HandoverTask:
         if not all(isinstance(i, int) and i >= 0 for i in self.scenes):
             raise ValueError(f"{spell('scenes')} must be scene indices (integers >= 0), got {self.scenes!r}")
         checks.check_int(spell("camera_size"), self.camera_size, 1)
+        checks.check_in_range(spell("grasp_standoff"), self.grasp_standoff, 0.0, MAX_GRASP_STANDOFF)
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,7 @@ class ActorPolicy:
         self.decision = "expert grasp" if self.predictor is None else "predicted grasp"
         self.name = name or f"td3bc stage 1 ({self.decision})"
         self.meta: dict = {}  # training figures (load_actor_policy's)
+        self.env_kwargs: dict = {}  # the HandoverEnv settings it was trained with that its benchmark keeps
 
     @torch.no_grad()
     def action(self, obs: dict) -> np.ndarray:
@@ -121,7 +122,7 @@ def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspP
     the bundled one) as an :class:`ActorPolicy` with the grasp decision ``grasp``
     (FileNotFoundError / ValueError: no such file, or not a TD3 + BC one; the same for a
     grasp-predictor path). ``policy.meta``: the file's training figures (iteration, frames, and an
-    exported file's ``meta``)."""
+    exported file's ``meta``); ``policy.env_kwargs``: the env settings of its training its benchmark keeps."""
     state = _actor_state(bundled_actor_path() if path is None else path)
     predictor = grasp_decision(grasp)  # before building the actor
     cfg = actor_config(state)
@@ -131,4 +132,5 @@ def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspP
     run = f"td3bc stage {cfg.stage}" if isinstance(cfg, TD3BCConfig) else "bc warm start"
     policy.name = f"{run} ({policy.decision}), iteration {state['iteration']}"
     policy.meta = {"iteration": state["iteration"], "frames": state["frames"], **state.get("meta", {})}
+    policy.env_kwargs = {"grasp_standoff": cfg.env.grasp_standoff}
     return policy

@@ -65,6 +65,7 @@ from hoi_gym.tasks import handover as task
 # HandoverSim's 1 ms physics step is kept: the raw physics runs 14-21x real time on one loaded core here
 FRAME_SKIP = round(ACTION_PERIOD / TIMESTEP)  # physics steps per action (150)
 SETTINGS = ("sequential", "simultaneous")
+MAX_GRASP_STANDOFF = 0.2  # [m] the largest grasp_standoff (SPEC's 0.08; a value in cm fails early)
 POINTCLOUDS = ("raycast", "rendered")
 RENDER_VIEWS = ("scene", "wrist")
 # wrist-camera pixels per side: near grasp distance (benchmarks/handover_clouds.py) 32 x 32 still covers the
@@ -221,8 +222,8 @@ def _span(index: np.ndarray) -> slice:
     return slice(start, start + len(index))
 
 
-def _check_kwargs(setting, split, subset, auto_grasp, grasp_predictor, grasp_threshold, pointcloud, camera_size,
-                  depth_noise, mislabel_parts, max_time, render_view, width, height) -> None:
+def _check_kwargs(setting, split, subset, auto_grasp, grasp_predictor, grasp_threshold, grasp_standoff, pointcloud,
+                  camera_size, depth_noise, mislabel_parts, max_time, render_view, width, height) -> None:
     """The domain checks of HandoverEnv's kwargs (render_mode and the scenes are checked where they are used)."""
     checks.check_choice("setting", setting, SETTINGS)
     checks.check_choice("split", split, SPLIT_KINDS)
@@ -235,6 +236,7 @@ def _check_kwargs(setting, split, subset, auto_grasp, grasp_predictor, grasp_thr
         raise ValueError("auto_grasp=True needs a grasp_predictor: a callable(observation) -> the probability "
                          "that the forward grasp succeeds")
     checks.check_in_range("grasp_threshold", grasp_threshold, 0.0, 1.0)
+    checks.check_in_range("grasp_standoff", grasp_standoff, 0.0, MAX_GRASP_STANDOFF)
     checks.check_choice("pointcloud", pointcloud, POINTCLOUDS)
     checks.check_int("camera_size", camera_size, 1)
     checks.check_non_negative("depth_noise", depth_noise)
@@ -281,7 +283,9 @@ class HandoverEnv(SimEnv, gym.Env, EzPickle):
     setting: 'sequential' or 'simultaneous'. scenes: HandoverScenes or scene-file paths; without them
     the bundled set ``collection`` in ``subset`` (train / val / test / all) of split ``split`` (s0-s3).
     auto_grasp: run :func:`grasp_and_retreat` within the step after which ``grasp_predictor`` (a
-    callable(observation) -> probability) exceeds ``grasp_threshold`` (SPEC: 0.9). pointcloud:
+    callable(observation) -> probability) exceeds ``grasp_threshold`` (SPEC: 0.9). grasp_standoff: how
+    far [m] the grasp phase moves forward before it closes (SPEC 0.08; 0: it closes where it is, the
+    thesis' "w/o standoff" ablation, where the policy approaches the grasp itself). pointcloud:
     'raycast' (no OpenGL) or 'rendered' (depth + segmentation images; needs OpenGL, e.g.
     ``MUJOCO_GL=egl``): the same clouds. camera_size: the wrist camera's pixels per side.
     depth_noise: scale of the Kinect depth noise (0: none, 1: the sensor's;
@@ -298,19 +302,21 @@ class HandoverEnv(SimEnv, gym.Env, EzPickle):
     def __init__(self, setting: str = "sequential", collection: str = "ycb", split: str = "s0", subset: str = "train",
                  scenes: Sequence[HandoverScene | str | os.PathLike] | None = None, auto_grasp: bool = False,
                  grasp_predictor: Callable[[dict], float] | None = None, grasp_threshold: float = 0.9,
-                 pointcloud: str = "raycast", camera_size: int = CAMERA_SIZE, depth_noise: float = 0.0,
+                 grasp_standoff: float = task.GRASP_STANDOFF, pointcloud: str = "raycast", camera_size: int = CAMERA_SIZE, depth_noise: float = 0.0,
                  mislabel_parts: int = 0, max_time: float = task.MAX_TIME, render_mode: str | None = None,
                  render_view: str = "scene", width: int = 480, height: int = 360):
         EzPickle.__init__(self, setting, collection, split, subset, scenes, auto_grasp, grasp_predictor,
-                          grasp_threshold, pointcloud, camera_size, depth_noise, mislabel_parts, max_time, render_mode,
+                          grasp_threshold, grasp_standoff, pointcloud, camera_size, depth_noise, mislabel_parts, max_time, render_mode,
                           render_view, width, height)
         _check_kwargs(setting=setting, split=split, subset=subset, auto_grasp=auto_grasp,
-                      grasp_predictor=grasp_predictor, grasp_threshold=grasp_threshold, pointcloud=pointcloud,
+                      grasp_predictor=grasp_predictor, grasp_threshold=grasp_threshold,
+                      grasp_standoff=grasp_standoff, pointcloud=pointcloud,
                       camera_size=camera_size, depth_noise=depth_noise, mislabel_parts=mislabel_parts,
                       max_time=max_time, render_view=render_view, width=width, height=height)
         self.sim = SimCore(1, render_mode, (width, height))  # checks render_mode; one physics step at a time
         self.setting, self.auto_grasp, self.grasp_predictor = setting, auto_grasp, grasp_predictor
         self.grasp_threshold, self.pointcloud, self.camera_size = float(grasp_threshold), pointcloud, camera_size
+        self.grasp_standoff = float(grasp_standoff)
         self.depth_noise = float(depth_noise)
         self.mislabel_parts, self.max_time, self.render_view = mislabel_parts, float(max_time), render_view
         self.render_mode = render_mode
@@ -662,8 +668,8 @@ class HandoverEnv(SimEnv, gym.Env, EzPickle):
 
 def grasp_and_retreat(env: gym.Env, record: Callable[[], None] | None = None):
     """SPEC §3's open-loop grasp phase (handover-sim2real's ``grasp_and_back``) on a HandoverEnv (or
-    a wrapper of one), from its current state: ``GRASP_STANDOFF`` forward along the gripper axis in
-    ``GRASP_WAYPOINTS`` waypoints of one action period each, the gripper closed for ``CLOSE_TIME``, then
+    a wrapper of one), from its current state: the env's ``grasp_standoff`` forward along the gripper
+    axis in ``GRASP_WAYPOINTS`` waypoints of one action period each (none when it is 0), the gripper closed for ``CLOSE_TIME``, then
     back to the goal centre in ``RETREAT_STEP`` waypoints, the last held until the episode ends
     (success, a failure or the timeout). The retreat keeps the end-effector's orientation (the
     reference's IK leaves it free). ``record()``, if given, is called after each waypoint (a video's
@@ -671,13 +677,14 @@ def grasp_and_retreat(env: gym.Env, record: Callable[[], None] | None = None):
     env = env.unwrapped
     record = record or (lambda: None)
     pos, quat = env.ee_pose()
-    approach = task.approach_waypoints(pos, frames.matrix(quat))
+    standoff = env.grasp_standoff
+    approach = task.approach_waypoints(pos, frames.matrix(quat), standoff) if standoff else np.empty((0, 3))
     for p in approach:
         ended = env.move_to(p, quat, closed=False, duration=ACTION_PERIOD)
         record()
         if ended:
             return env.transition()
-    ended = env.move_to(approach[-1], quat, closed=True, duration=task.CLOSE_TIME)
+    ended = env.move_to(approach[-1] if standoff else pos, quat, closed=True, duration=task.CLOSE_TIME)
     record()
     if ended:
         return env.transition()

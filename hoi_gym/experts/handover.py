@@ -9,7 +9,7 @@ Each plan, on the object's and the human hand's current poses:
    line from the arm's shoulder to the grasp), little turn from the end-effector's orientation;
 3. in that order, batch by batch, the first grasps that pass: the open gripper clear of the object
    at the grasp (``object_clearance``), of the table at the grasp and the standoff, and, hand-aware,
-   of the human hand by ``hand_clearance`` at the grasp, at the standoff (``GRASP_STANDOFF`` back
+   of the human hand by ``hand_clearance`` at the grasp, at the standoff (the env's ``grasp_standoff`` back
    along the approach) and along the straight path there from the end-effector; within the batch
    the largest hand clearance (capped at ``clearance_cap``) wins;
 4. motion: towards the standoff (through a via point farther back along the approach when the straight
@@ -47,7 +47,7 @@ from hoi_gym.robot.layout import ACTION_PERIOD, GOAL_CENTER, PANDA_BASE_POS
 from hoi_gym.robot.panda import JOINT_LIMITS
 from hoi_gym.sim.clearance import GripperProbe
 from hoi_gym.sim.collision import collision_geoms
-from hoi_gym.tasks.handover import GRASP_STANDOFF, approach_waypoints
+from hoi_gym.tasks.handover import approach_waypoints
 
 SHOULDER = np.array(PANDA_BASE_POS) + (0.0, 0.0, 0.333)  # joint 2's axis height above the base (Franka's URDF)
 _FLIP = np.diag([-1.0, -1.0, 1.0])  # 180° about the approach axis: the gripper's twin
@@ -231,7 +231,7 @@ class HandoverExpert:
         c = self.config
         ee_pos, ee_quat = env.ee_pose()
         targets = _interpolate(ee_pos, ee_quat, standoff_pos, _quat(rot))
-        forward = approach_waypoints(standoff_pos, rot)
+        forward = approach_waypoints(standoff_pos, rot, env.grasp_standoff)
         joints = None
         for pos, quat in [*targets, *((p, targets[-1][1]) for p in forward)]:
             joints = ik.joint_targets(env.data, pos, quat, start=joints)
@@ -261,7 +261,7 @@ class HandoverExpert:
         alignment = np.einsum("ki,ki->k", grasps.rot[:, :, 2], line / np.linalg.norm(line, axis=1, keepdims=True))
         turn = np.arccos(np.clip((np.einsum("ij,kij->k", ee_rot, grasps.rot) - 1) / 2, -1.0, 1.0))
         prescore = alignment - 0.3 * turn / np.pi
-        standoff = grasps.pos - GRASP_STANDOFF * grasps.rot[:, :, 2]
+        standoff = grasps.pos - env.grasp_standoff * grasps.rot[:, :, 2]  # the env's grasp phase: 0.08 m (SPEC)
         away = GOAL_CENTER - grasps.pos
         away /= np.linalg.norm(away, axis=1, keepdims=True)
         retreat = [grasps.pos + t * away for t in retreat_checks]
