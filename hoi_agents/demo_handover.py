@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> dict:
     try:
         policy = _load(args.policy, args.grasp)
         env = HandoverEnv(setting=args.setting, split=args.split, subset=args.subset, render_mode="rgb_array",
-                          width=args.size[0], height=args.size[1])
+                          width=args.size[0], height=args.size[1], **getattr(policy, "env_kwargs", {}))
     except (ValueError, OSError) as exc:
         parser.error(str(exc))
     n = len(env.scenes)

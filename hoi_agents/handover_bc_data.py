@@ -7,7 +7,8 @@ Two kinds of episodes, each drawn from its own generator so a chunk is the same 
   ``dart_steps`` steps, random arm starts at ``random_start``), episode i from (seed, 0, i);
 - DAgger round r >= 1: the actor of the round's start drives after the first
   ``expert_steps_min..max`` expert steps (``explore_ratio`` 1, no exploration noise) and the expert
-  relabels every state it reaches (:meth:`HandoverExpert.label`: ``dagger_*`` cover every step),
+  relabels every state it reaches where a grasp is feasible (:meth:`HandoverExpert.label`: towards its
+  grasp from there; ``dagger_*`` cover every step),
   episode i from (seed, r, i).
 
 A chunk file (``<kind>-<round>-<chunk>.pt`` in the folder, written atomically): ``frames``, a dict

@@ -61,7 +61,7 @@ def object_points_only(points: torch.Tensor) -> torch.Tensor:
     count = is_object.sum(-1, keepdim=True)                                       # (..., 1)
     order = torch.argsort((~is_object).to(torch.int8), dim=-1, stable=True)       # object rows first
     n = points.shape[-2]
-    pick = torch.gather(order, -1, torch.arange(n) * count // n)                 # (..., N)
+    pick = torch.gather(order, -1, torch.arange(n, device=points.device) * count // n)  # (..., N)
     out = torch.gather(points, -2, pick[..., None].expand(*pick.shape, points.shape[-1])).clone()
     out[..., 4] = 0.0
     return out * (count[..., None] > 0)

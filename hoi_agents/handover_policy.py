@@ -72,7 +72,9 @@ class ActorPolicy:
 
     def grasp(self, obs: dict, env: HandoverEnv) -> bool:
         """Whether to run the grasp phase now: the predictor's decision, or the expert's (asked once a step)."""
-        return self.predictor.fires(obs) if self.predictor is not None else self.expert.act(obs, env)[1]
+        if self.predictor is not None:
+            return self.predictor.fires(obs)
+        return self.expert.act(obs, env, drives=False)[1]
 
     def act(self, obs: dict, env: HandoverEnv) -> tuple[np.ndarray, bool]:
         return self.action(obs), self.grasp(obs, env)

@@ -12,10 +12,11 @@ from the object looking at it; home when none is found). Every step the expert i
   grasp: sequential, the expert does not plan again);
 - RL episode: the expert drives (and labels) the first ``expert_steps_min..max`` steps, then the
   actor with Gaussian ``explore_noise``; at ``dagger_after < step < dagger_before`` the expert
-  relabels the state with probability ``dagger_p`` (:meth:`HandoverExpert.label`, planned anew from
-  it); the actor's other steps carry no label.
-Only a step with a plan is labelled: the expert's zero action without one (a quarter of the s0 train
-episodes) would teach standing still wherever the cloud looks alike.
+  relabels the state with probability ``dagger_p`` (:meth:`HandoverExpert.label`: towards its
+  grasp from there; none when no grasp is feasible); the actor's other steps carry no label. The
+  expert asked while the actor drives keeps its grasp when the actor stalls (``act(drives=False)``).
+The expert's steps are labelled only with a plan: its zero action without one (a quarter of the s0
+train episodes) would teach standing still wherever the cloud looks alike.
 Reward: the env's sparse 1 on success, on the grasp phase's step (terminal). An episode is cut after
 ``max_steps`` approach steps (truncated: bootstrapped, not terminal).
 
@@ -72,7 +73,7 @@ class Stage1Collector:
         expert.reset(env)
         rows, info, points = [], {}, self.policy.points
         for step in range(p.max_steps):
-            expert_action, grasp = expert.act(obs, env)
+            expert_action, grasp = expert.act(obs, env, drives=step < expert_steps)
             goal = None if expert.plan is None else _local_pose(env, expert.plan.standoff_pos, expert.plan.standoff_quat)
             if step < expert_steps:
                 label = None if expert.plan is None else expert_action  # no plan: its zero action shows nothing

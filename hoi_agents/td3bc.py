@@ -60,8 +60,8 @@ SETTINGS = {1: "sequential", 2: "simultaneous"}  # each stage's env setting
 def init_checkpoint(cfg: TD3BCConfig) -> dict:
     """The checkpoint of the run ``cfg.init`` (its folder or its checkpoint file) the run starts from:
     stage 2 a stage-1 TD3 + BC run or a warm start (``--algo bc``), stage 1 a warm start; ValueError
-    when it is neither, or its networks (``net.*``, ``proprio``) or expert (``stage1.expert_hand_aware``)
-    are not ``cfg``'s."""
+    when it is neither, or its networks (``net.*``, ``proprio``), expert (``stage1.expert_hand_aware``) or
+    grasp phase (``env.grasp_standoff``) are not ``cfg``'s."""
     path = Path(cfg.init)
     state = checkpoint.load(path / CHECKPOINT if path.is_dir() else path)
     warm_start = state.get("algo") == WARM_START
@@ -73,7 +73,7 @@ def init_checkpoint(cfg: TD3BCConfig) -> dict:
         raise ValueError(f"init: {path} is a stage-{first.stage} TD3 + BC run; stage 2 starts from a stage-1 run or a "
                          f"warm start, stage 1 from a warm start (--algo bc; a TD3 + BC run continues with --resume)")
     changed = [(f"net.{n}", a, b) for n, a, b in differences(first.net, cfg.net)]
-    for name in ("proprio", "stage1.expert_hand_aware"):
+    for name in ("proprio", "stage1.expert_hand_aware", "env.grasp_standoff"):
         if get(first, name) != get(cfg, name):
             changed.append((name, get(first, name), get(cfg, name)))
     if changed:

@@ -105,10 +105,12 @@ def summarize(episodes: list[Episode]) -> dict:
 def benchmark(policy: HandoverPolicy, setting: str = "sequential", split: str = "s0", subset: str = "test",
               limit: int | None = None, show_progress: bool = True, **env_kwargs) -> tuple[dict, list[Episode]]:
     """Run ``policy`` on every scene (the first ``limit``) of ``subset`` of ``split`` in ``setting``
-    (further HandoverEnv kwargs: ``env_kwargs``, e.g. ``scenes=`` or ``depth_noise=``); returns the
+    (further HandoverEnv kwargs: ``env_kwargs``, e.g. ``scenes=`` or ``depth_noise=``, over the
+    policy's own ``env_kwargs`` where it has them: a trained actor's ``grasp_standoff``); returns the
     summary row and the episodes."""
     if limit is not None and limit < 1:
         raise ValueError(f"limit must be positive, got {limit}")
+    env_kwargs = {**getattr(policy, "env_kwargs", {}), **env_kwargs}
     env = HandoverEnv(setting=setting, split=split, subset=subset, **env_kwargs)
     try:
         scenes = range(min(len(env.scenes), limit or len(env.scenes)))

@@ -88,7 +88,8 @@ def test_pretraining_lowers_the_bc_loss_and_resumes_exactly(data, tmp_path):
         want = {k: v.clone() for k, v in trainer.actor.state_dict().items()}
     assert after[0] < 0.5 * before[0] and after[1] < 0.5 * before[1], (before, after)  # L_BC and L_AUX
     assert all(math.isfinite(r[k]) for r in rows for k in ("loss_bc", "loss_aux", "val_bc", "val_aux"))
-    assert rows[-1]["frames"] == sum(int(c["frames"][EXPERT_MASK].sum()) for c in handover_bc_data.load_round(cfg, data, 0))
+    chunks = handover_bc_data.load_round(cfg, data, 0)
+    assert rows[-1]["frames"] == sum(int(c["frames"][EXPERT_MASK].sum()) for c in chunks)  # the labelled frames
     with open(tmp_path / "a" / "progress.csv") as f:
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == list(range(1, 101))
     with BCTrainer(dataclasses.replace(cfg, iterations=50), _with_data(data, tmp_path / "b")) as trainer:
@@ -131,7 +132,7 @@ def test_the_warm_start_starts_td3bc_stage1_and_stage2_and_evaluates(warm_start,
     stage2 = dataclasses.replace(TINY, stage=2, init=str(warm_start / "checkpoint.pt"))
     with TD3BCTrainer(stage2, tmp_path / "s2") as trainer:
         assert all(torch.equal(actor[k], v) for k, v in trainer.teacher.state_dict().items())
-    with pytest.raises(ValueError, match="keeps the networks and the expert of the run it starts from, but net.actor_hidden is 16"):
+    with pytest.raises(ValueError, match="the run it starts from, but net.actor_hidden is 16"):
         TD3BCTrainer(dataclasses.replace(TINY, init=str(warm_start), net=dataclasses.replace(TINY_NET, actor_hidden=8)),
                      tmp_path / "bad")
     policy = load_actor_policy(warm_start / "checkpoint.pt")

@@ -60,12 +60,25 @@ def test_rl_episodes_get_no_label_without_a_plan_not_even_from_dagger(env):
                             dagger_after=0, dagger_before=8, dagger_p=1.0)
     assert summary["rl"] and summary["steps"] == 8 and summary["labels"] == 0  # the actor drives on
     assert expert.label(env) is None
-    # with a plan, DAgger labels the actor's states
-    data, summary = collect(env, HandoverExpert(), explore_ratio=1.0, expert_steps_min=2, expert_steps_max=2,
-                            dagger_after=0, dagger_before=8, dagger_p=1.0)
-    assert summary["labels"] == summary["steps"] > 2
-    assert torch.isfinite(data[EXPERT_ACTION]).all()
 
 
-def test_the_no_grasp_expert_config_is_valid():
-    assert dataclasses.replace(NO_GRASP).min_alignment == 1.0
+def test_dagger_labels_steer_towards_the_experts_own_grasp(env):
+    """Where the expert drove, its label is its own action; where the actor drives (and here barely
+    moves), the labels keep steering towards the grasp the expert chose, which it keeps."""
+    expert = HandoverExpert()
+    env.reset(seed=0, options={"scene": 0, "static_human": True})
+    expert.reset(env)
+    obs = None
+    for _ in range(2):  # the expert drives two steps
+        action, _ = expert.act(obs, env)
+        np.testing.assert_array_equal(expert.label(env), action)
+        obs, *_ = env.step(action)
+    grasp = expert.plan.grasp
+    for _ in range(8):  # then an actor that stands still: a stall, far from the standoff
+        _, fires = expert.act(obs, env, drives=False)
+        label = expert.label(env)
+        assert not fires and expert.plan.grasp == grasp
+        assert np.abs(label[:3]).max() > 0.5  # still driving at the standoff, 0.3+ m away
+        obs, *_ = env.step(np.zeros(6, np.float32))
+    expert.act(obs, env)  # driving itself, the expert gives the grasp up after the stall
+    assert expert.plan is None or expert.plan.grasp != grasp

@@ -101,7 +101,10 @@ def test_the_ga_ddpg_like_teacher_is_the_hand_unaware_expert_in_training_loading
     assert not policy.expert.config.hand_aware and not policy.actor.module.hand_points
     td3 = TD3BCConfig(env=bc.env, net=blind, stage1=unaware, init=str(path), iterations=1)
     with TD3BCTrainer(td3, tmp_path / "run") as trainer:
-        assert not trainer.policy.expert.config.hand_aware and not trainer.collector.policy.expert.config.hand_aware
+        assert not trainer.policy.expert.config.hand_aware
+    with TD3BCTrainer(dataclasses.replace(td3, stage=2), tmp_path / "run2") as trainer:  # student and teacher
+        assert not trainer.collector.student.expert.config.hand_aware
+        assert not trainer.collector.teacher.expert.config.hand_aware
     with pytest.raises(ValueError, match="stage1.expert_hand_aware is False in .*warm.pt, True asked"):
         init_checkpoint(dataclasses.replace(td3, stage1=Stage1Params()))
     with pytest.raises(ValueError, match="stage1.expert_hand_aware must be true or false"):

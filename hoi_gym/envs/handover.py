@@ -302,11 +302,13 @@ class HandoverEnv(SimEnv, gym.Env, EzPickle):
     def __init__(self, setting: str = "sequential", collection: str = "ycb", split: str = "s0", subset: str = "train",
                  scenes: Sequence[HandoverScene | str | os.PathLike] | None = None, auto_grasp: bool = False,
                  grasp_predictor: Callable[[dict], float] | None = None, grasp_threshold: float = 0.9,
-                 grasp_standoff: float = task.GRASP_STANDOFF, pointcloud: str = "raycast", camera_size: int = CAMERA_SIZE, depth_noise: float = 0.0,
+                 grasp_standoff: float = task.GRASP_STANDOFF, pointcloud: str = "raycast",
+                 camera_size: int = CAMERA_SIZE, depth_noise: float = 0.0,
                  mislabel_parts: int = 0, max_time: float = task.MAX_TIME, render_mode: str | None = None,
                  render_view: str = "scene", width: int = 480, height: int = 360):
         EzPickle.__init__(self, setting, collection, split, subset, scenes, auto_grasp, grasp_predictor,
-                          grasp_threshold, grasp_standoff, pointcloud, camera_size, depth_noise, mislabel_parts, max_time, render_mode,
+                          grasp_threshold, grasp_standoff, pointcloud, camera_size, depth_noise, mislabel_parts,
+                          max_time, render_mode,
                           render_view, width, height)
         _check_kwargs(setting=setting, split=split, subset=subset, auto_grasp=auto_grasp,
                       grasp_predictor=grasp_predictor, grasp_threshold=grasp_threshold,

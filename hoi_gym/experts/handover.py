@@ -16,7 +16,7 @@ Each plan, on the object's and the human hand's current poses:
    path passes the hand), one delta-pose action per step (:func:`hoi_gym.robot.target_to_action`;
    the env's IK respects joint and velocity limits and self-collision); within ``pos_tolerance``
    and ``rot_tolerance`` of the standoff, or stalled near it, the expert asks for the grasp phase
-   (:func:`hoi_gym.envs.handover.grasp_and_retreat`: 0.08 m forward, close, retreat).
+   (:func:`hoi_gym.envs.handover.grasp_and_retreat`: the env's ``grasp_standoff`` forward, close, retreat).
 
 Settings: sequential, it plans once, when the robot may move (the human has stopped); simultaneous,
 it re-plans every step against the moving hand, keeping its grasp while it stays feasible and is
@@ -24,8 +24,9 @@ not beaten by ``switch_margin``, and grasps only once the object moves slower th
 ``hand_aware=False`` is the "no hand awareness" baseline (no hand test, no hand clearance ranking).
 
 Entry points for imitation learning (SPEC §3 stage 1): :meth:`HandoverExpert.label` (DAgger: the
-expert's action for the env's current state, whoever brought it there) and :func:`dart_perturb`
-(DART: noise on the executed action, the clean one stays the label).
+expert's action for the env's current state, whoever brought it there), ``act(..., drives=False)``
+(asked while another policy drives: its grasp decision, without giving up its grasp when that policy
+stalls) and :func:`dart_perturb` (DART: noise on the executed action, the clean one stays the label).
 """
 
 from __future__ import annotations
@@ -136,9 +137,11 @@ class HandoverExpert:
         self._wait = 0  # simultaneous: steps until the next search after a failed one
         self._object_grasps(env.human_scene.object_name)
 
-    def act(self, obs: dict, env: HandoverEnv) -> tuple[np.ndarray, bool]:
+    def act(self, obs: dict, env: HandoverEnv, drives: bool = True) -> tuple[np.ndarray, bool]:
         """The next action and whether to run the grasp phase now (module docstring). Zero action
-        while the robot may not move (sequential, before the human stops) or no grasp is feasible."""
+        while the robot may not move (sequential, before the human stops) or no grasp is feasible.
+        ``drives=False``: another policy moves the arm (a learned actor asking for the grasp decision,
+        or DAgger); a stall far from the standoff is then that policy's, and the grasp is kept."""
         env = env.unwrapped
         if not env.robot_active:
             return np.zeros(ACTION_DIM, np.float32), False
@@ -150,7 +153,7 @@ class HandoverExpert:
         progress = np.inf if self._last_ee is None else np.linalg.norm(ee_pos - self._last_ee)
         self._last_object, self._last_ee = object_pos, ee_pos
         self._stalled = self._stalled + 1 if progress < 0.002 else 0
-        if self.plan is not None and self._stalled >= c.stall_steps and \
+        if drives and self.plan is not None and self._stalled >= c.stall_steps and \
                 np.linalg.norm(self.plan.standoff_pos - ee_pos) >= c.stall_distance:
             # stuck far from the standoff (a joint limit the kinematic check did not foresee): another grasp
             self._blocked.append(frames.matrix(self.plan.standoff_quat))
@@ -193,8 +196,7 @@ class HandoverExpert:
                 ee_pos, ee_quat = env.ee_pose()
                 way_pos, way_rot = self._path(env, ee_pos, frames.matrix(ee_quat), kept.standoff_pos,
                                               frames.matrix(kept.standoff_quat))
-                self.plan = dataclasses.replace(kept, waypoints_pos=way_pos,
-                                                waypoints_quat=np.array([_quat(r) for r in way_rot]))
+                self.plan = dataclasses.replace(kept, waypoints_pos=way_pos, waypoints_quat=_quats(way_rot))
             return self._towards(*env.ee_pose())
         finally:
             self.plan = kept
@@ -320,7 +322,7 @@ class HandoverExpert:
         if best is None:
             return None
         score, i, way_pos, way_rot = best
-        return Plan(i, score, standoff[i], _quat(grasps.rot[i]), way_pos, np.array([_quat(r) for r in way_rot]))
+        return Plan(i, score, standoff[i], _quat(grasps.rot[i]), way_pos, _quats(way_rot))
 
     def _path(self, env: HandoverEnv, ee_pos: np.ndarray, ee_rot: np.ndarray, standoff_pos: np.ndarray,
               rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -378,6 +380,11 @@ def _turn(rot_a: np.ndarray, rot_b: np.ndarray) -> float:
 
 def _quat(rot: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(rot).as_quat(scalar_first=True)
+
+
+def _quats(rots: np.ndarray) -> np.ndarray:
+    """(k, 4) wxyz quaternions of rotation matrices (k, 3, 3)."""
+    return np.array([_quat(r) for r in rots])
 
 
 def _angle(quat_a: np.ndarray, quat_b: np.ndarray) -> float:
