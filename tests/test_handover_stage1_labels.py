@@ -4,11 +4,9 @@ the s0 train episodes taught the BC actor to stand still (results/NOTES.md)."""
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 import pytest
-import torch
 
 from hoi_agents.handover_config import HandoverTask, Stage1Params
 from hoi_agents.handover_models import make_actor
