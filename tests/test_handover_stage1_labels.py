@@ -4,14 +4,13 @@ the s0 train episodes taught the BC actor to stand still (results/NOTES.md)."""
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
+from test_agents_td3bc import TINY_NET
 
 from hoi_agents.handover_config import HandoverTask, Stage1Params
 from hoi_agents.handover_models import make_actor
 from hoi_agents.handover_policy import ActorPolicy
-from hoi_agents.handover_sizes import NetSizes
 from hoi_agents.handover_stage1 import Stage1Collector
 from hoi_agents.td3bc_loss import EXPERT_ACTION, EXPERT_MASK, GOAL_MASK
 from hoi_gym.envs.handover import HandoverEnv
@@ -19,8 +18,6 @@ from hoi_gym.experts import ExpertConfig, HandoverExpert
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
-NET = NetSizes(points=64, sa1_centres=8, sa1_samples=8, sa1_widths=(16,), sa2_centres=4, sa2_samples=8,
-               sa2_widths=(16,), sa3_widths=(16,), fc_widths=(16,), actor_hidden=16, critic_hidden=16)
 NO_GRASP = ExpertConfig(min_alignment=1.0)  # no sampled grasp is aligned that well: the expert never plans
 
 
@@ -33,7 +30,7 @@ def env():
 
 def collect(env, expert: HandoverExpert, **params) -> tuple:
     params = Stage1Params(**{"max_steps": 8, "random_start": 0.0, **params})
-    policy = ActorPolicy(make_actor(False, NET), NET.points, expert=expert)
+    policy = ActorPolicy(make_actor(False, TINY_NET), TINY_NET.points, expert=expert)
     return Stage1Collector(env, policy, params, 0.1).episode(np.random.default_rng(0))
 
 

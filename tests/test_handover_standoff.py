@@ -9,6 +9,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from test_agents_td3bc import TINY_NET
 
 from hoi_agents import checkpoint
 from hoi_agents.config import to_dict
@@ -16,7 +17,6 @@ from hoi_agents.evaluate_handover import add_arguments, prepare_args
 from hoi_agents.handover_config import BCConfig, HandoverTask
 from hoi_agents.handover_models import make_actor
 from hoi_agents.handover_policy import WARM_START
-from hoi_agents.handover_sizes import NetSizes
 from hoi_gym import frames
 from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat
 from hoi_gym.experts import HandoverExpert
@@ -69,10 +69,9 @@ def test_bad_standoffs_fail_early_and_a_checkpoint_keeps_its_own(tmp_path):
         HandoverEnv(grasp_standoff=8.0)
     with pytest.raises(ValueError, match="env.grasp_standoff must be in"):
         dataclasses.replace(SCENE, grasp_standoff=-0.01).validate(lambda name: f"env.{name}")
-    net = NetSizes(points=64, sa1_centres=8, sa1_samples=8, sa1_widths=(16,), sa2_centres=4, sa2_samples=8,
-                   sa2_widths=(16,), sa3_widths=(16,), fc_widths=(16,), actor_hidden=16, critic_hidden=16)
-    cfg = BCConfig(env=dataclasses.replace(SCENE, grasp_standoff=0.0), net=net)
-    path = checkpoint.save_atomic({"config": to_dict(cfg), "actor": make_actor(False, net).state_dict(), "optim": {},
+    cfg = BCConfig(env=dataclasses.replace(SCENE, grasp_standoff=0.0), net=TINY_NET)
+    path = checkpoint.save_atomic({"config": to_dict(cfg), "actor": make_actor(False, TINY_NET).state_dict(),
+                                   "optim": {},
                                    "iteration": 0, "frames": 0, "algo": WARM_START}, tmp_path / "warm.pt")
     parser = argparse.ArgumentParser()
     add_arguments(parser)

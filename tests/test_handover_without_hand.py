@@ -11,20 +11,23 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
+from test_agents_td3bc import TINY_NET
 
 from hoi_agents import checkpoint
 from hoi_agents.config import to_dict
 from hoi_agents.grasp_predictor import GraspPredictorNet
 from hoi_agents.handover_config import BCConfig, HandoverTask, Stage1Params, TD3BCConfig
-from hoi_agents.handover_models import HandoverActor, HandoverCritic, make_actor, object_points_only
+from hoi_agents.handover_models import (
+    HandoverActor,
+    HandoverCritic,
+    make_actor,
+    object_points_only,
+)
 from hoi_agents.handover_policy import WARM_START, load_actor_policy
-from hoi_agents.handover_sizes import NetSizes
 from hoi_agents.td3bc import TD3BCTrainer, init_checkpoint
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
-NET = NetSizes(points=64, sa1_centres=8, sa1_samples=8, sa1_widths=(16,), sa2_centres=4, sa2_samples=8,
-               sa2_widths=(16,), sa3_widths=(16,), fc_widths=(16,), actor_hidden=16, critic_hidden=16)
 
 
 def cloud(rng: np.random.Generator, n: int, n_object: int, n_hand: int) -> np.ndarray:
@@ -76,9 +79,9 @@ def test_networks_without_hand_points_ignore_the_hand(make):
         return torch.cat([o.flatten() for o in (out if isinstance(out, tuple) else (out,))])
 
     torch.manual_seed(0)
-    without = make(dataclasses.replace(NET, hand_points=False))
+    without = make(dataclasses.replace(TINY_NET, hand_points=False))
     torch.manual_seed(0)
-    with_hand = make(NET)
+    with_hand = make(TINY_NET)
     with torch.no_grad():
         assert torch.equal(outputs(without, points), outputs(without, other_hand))
         assert not torch.allclose(outputs(with_hand, points), outputs(with_hand, other_hand))
@@ -88,12 +91,12 @@ def test_networks_without_hand_points_ignore_the_hand(make):
 
 def test_hand_points_must_be_a_bool():
     with pytest.raises(ValueError, match="net.hand_points must be true or false"):
-        dataclasses.replace(NET, hand_points=1).validate(lambda name: f"net.{name}")
+        dataclasses.replace(TINY_NET, hand_points=1).validate(lambda name: f"net.{name}")
 
 
 def test_the_ga_ddpg_like_teacher_is_the_hand_unaware_expert_in_training_loading_and_init(tmp_path):
     unaware = Stage1Params(expert_hand_aware=False)
-    blind = dataclasses.replace(NET, hand_points=False)
+    blind = dataclasses.replace(TINY_NET, hand_points=False)
     bc = BCConfig(env=HandoverTask(subset="test", scenes=(2,)), net=blind, stage1=unaware)
     path = checkpoint.save_atomic({"config": to_dict(bc), "actor": make_actor(False, blind).state_dict(), "optim": {},
                                    "iteration": 0, "frames": 0, "algo": WARM_START}, tmp_path / "warm.pt")
