@@ -1,7 +1,7 @@
 """Offline training of the handover agent's grasp predictor (SPEC §3; ``hoi train handover --algo
 grasp-predictor``): the data first, one chunk per scene (:mod:`hoi_agents.grasp_data`, in the run's
 ``data/``; a resumed run makes only the missing ones), then ``iterations`` epochs of BCE on the
-training scenes' samples, in minibatches of ``batch_size`` (Adam); after each epoch the
+training scenes' samples (with ``data.actor``, its own approaches labelled too), in minibatches of ``batch_size`` (Adam); after each epoch the
 probabilities on the training and the held-out scenes (``val_share`` of them, drawn by the seed)
 give the loss, the ROC AUC, and, at the run's threshold, accuracy, precision and recall (progress.csv,
 TensorBoard). ``checkpoint.pt`` (:func:`hoi_agents.grasp_predictor.predictor_state` + optimizer and
@@ -25,6 +25,7 @@ from hoi_agents.grasp_data import label_scene, load_chunk, save_chunk
 from hoi_agents.grasp_predictor import PREDICTOR, GraspPredictorNet, predictor_state
 from hoi_agents.handover_config import GraspPredictorConfig
 from hoi_agents.handover_models import subsample_points
+from hoi_agents.handover_policy import load_actor_policy
 from hoi_agents.ppo import iteration_seed
 from hoi_agents.run_folder import RunFolder
 from hoi_gym.envs.handover import HandoverEnv
@@ -80,7 +81,9 @@ class GraspPredictorTrainer(RunFolder):
         state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
+        self.actor = self._actor(cfg)  # before the envs: a bad path fails first
         self.env = HandoverEnv(**{**cfg.env.env_kwargs(), "max_time": cfg.data.max_time})
+        self.actor_env = None if self.actor is None else HandoverEnv(**cfg.env.env_kwargs())  # its full episodes
         torch.manual_seed(cfg.seed)
         self.net = GraspPredictorNet(cfg.net, cfg.hidden, cfg.xyz_scale)
         self.optim = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
@@ -93,8 +96,23 @@ class GraspPredictorTrainer(RunFolder):
             self.iteration, self.frames = state["iteration"], state["frames"]
         self.saved_iteration = self.iteration if state is not None else None
 
+    @staticmethod
+    def _actor(cfg: GraspPredictorConfig):
+        """``data.actor``'s policy (None without one); ValueError when it was trained with another
+        grasp standoff than ``env.grasp_standoff`` (the labels' grasp phase)."""
+        if not cfg.data.actor:
+            return None
+        policy = load_actor_policy(cfg.data.actor)
+        own = policy.env_kwargs["grasp_standoff"]
+        if own != cfg.env.grasp_standoff:
+            raise ValueError(f"data.actor {cfg.data.actor} was trained with grasp_standoff {own}, the labels' grasp "
+                             f"phase uses env.grasp_standoff {cfg.env.grasp_standoff}: set --env.grasp-standoff {own}")
+        return policy
+
     def close(self) -> None:
         self.env.close()
+        if self.actor_env is not None:
+            self.actor_env.close()
 
     @property
     def data_dir(self) -> Path:
@@ -111,7 +129,8 @@ class GraspPredictorTrainer(RunFolder):
             chunk = load_chunk(self.data_dir, scene)
             if chunk is None:
                 chunk = label_scene(self.env, expert, scene, d.poses_per_scene, self.cfg.seed, d.pos_noise,
-                                    d.rot_noise, d.noise_scales, reach)
+                                    d.rot_noise, d.noise_scales, reach, None if self.actor is None else self.actor.action,
+                                    self.actor_env, d.actor_episodes, d.actor_every)
                 self.data_dir.mkdir(parents=True, exist_ok=True)
                 save_chunk(self.data_dir, chunk)
             chunks.append(chunk)

@@ -315,6 +315,10 @@ class GraspDataParams:
                                      # near the standoff and farther (the predictor is asked on the whole approach)
     max_time: float = 5.0            # each label's episode timeout [s] (not SPEC's 13: a grasp phase from t = 0
                                      # ends within 2 s when it succeeds; a missed one would run to the timeout)
+    actor: str = ""                  # a handover actor (checkpoint or policy file) whose own approaches are labelled
+                                     # too ("": none; not SPEC: DAgger for the predictor, hoi_agents.grasp_data)
+    actor_episodes: int = 1          # its episodes per scene: the first from home, the others from random starts
+    actor_every: int = 3             # label the arm's pose every this many of its steps
 
 
 @dataclass
@@ -355,6 +359,8 @@ _PREDICTOR_CHECKS = (
     ("data.noise_scales", lambda c: len(c.data.noise_scales) > 0 and all(s >= 0 for s in c.data.noise_scales),
      "needs one or more scales >= 0"),
     ("data.max_time", lambda c: c.data.max_time > 0, "must be positive"),
+    ("data.actor_episodes", lambda c: c.data.actor_episodes > 0, "must be positive"),
+    ("data.actor_every", lambda c: c.data.actor_every > 0, "must be positive"),
     ("hidden", lambda c: c.hidden > 0, "must be positive"),
     ("xyz_scale", lambda c: c.xyz_scale > 0, "must be positive"),
     ("threshold", lambda c: _share(c.threshold), "must be in [0, 1]"),

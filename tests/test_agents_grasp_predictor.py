@@ -14,7 +14,7 @@ import torch.nn.functional as F
 from scipy.spatial.transform import Rotation
 
 from hoi_agents import cli
-from hoi_agents.grasp_data import label_pose, noisy_poses, standoff
+from hoi_agents.grasp_data import actor_poses, label_pose, label_scene, noisy_poses, standoff
 from hoi_agents.grasp_predictor import GraspPredictor, GraspPredictorNet, load_grasp_predictor
 from hoi_agents.grasp_training import GraspPredictorTrainer, classification, held_out, roc_auc
 from hoi_agents.handover_config import GraspDataParams, GraspPredictorConfig, HandoverTask
@@ -55,6 +55,30 @@ def test_labels_come_from_running_the_grasp_phase():
         assert label_pose(env, 0, far, seed=1)[1] != "success"  # closes on nothing
     finally:
         env.close()
+
+
+def test_an_actors_own_approach_is_labelled_too():
+    """The expert as the 'actor': its poses every 4 steps from home, labelled by the grasp phase; the
+    ones at its standoff succeed, those at home do not."""
+    scene = load_handover_set("ycb", "s0", "test")[2]
+    env, actor_env = HandoverEnv(scenes=[scene], max_time=3.0), HandoverEnv(scenes=[scene], max_time=6.0)
+    expert = HandoverExpert()
+    try:
+        still = actor_poses(actor_env, lambda obs: np.zeros(6), 0, seed=0, every=4)
+        assert len(still) == 10  # 40 steps of 0.15 s, every 4th
+        np.testing.assert_allclose(still, np.repeat(still[:1], 10, axis=0), atol=2e-3)  # held at home
+        actor_env.reset(seed=0, options={"scene": 0, "static_human": True})
+        expert.reset(actor_env)
+        chunk = label_scene(env, HandoverExpert(), 0, 2, 0, 0.005, 0.05, actor=lambda o: expert.act(o, actor_env)[0],
+                            actor_env=actor_env, actor_every=4)
+    finally:
+        env.close()
+        actor_env.close()
+    actor = chunk["source"] == "actor"
+    assert (chunk["source"][~actor] == "standoff").all() and 1 <= (~actor).sum() <= 2 and actor.sum() == 10
+    assert np.isnan(chunk["offset"][actor]).all() and not np.isnan(chunk["offset"][~actor]).any()
+    assert chunk["points"].shape == (len(actor), 1024, 5)
+    assert not chunk["label"][actor][0] and chunk["label"][actor].any()  # from home: nothing; near its grasp: success
 
 
 def test_noisy_poses_are_offsets_in_the_poses_frame():

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from test_agents_td3bc import TINY_NET
 
-from hoi_agents import checkpoint
+from hoi_agents import checkpoint, cli
 from hoi_agents.config import to_dict
 from hoi_agents.evaluate_handover import add_arguments, prepare_args
 from hoi_agents.handover_config import BCConfig, HandoverTask
@@ -88,5 +88,8 @@ def test_bad_standoffs_fail_early_and_a_checkpoint_keeps_its_own(tmp_path):
     assert expert[2]["grasp_standoff"] == 0.0
     assert "grasp_standoff" not in prepare_args(parser.parse_args(["--policy", "expert", "--out",
                                                                    str(tmp_path / "e")]))[2]
+    with pytest.raises(SystemExit, match="data.actor .* was trained with grasp_standoff 0.0, the labels' grasp phase"):
+        cli.main(["train", "handover", "--algo", "grasp-predictor", "--run-dir", str(tmp_path / "g"), "--data.actor",
+                  str(path)])  # the predictor's data: the actor's own approaches, labelled at the env's standoff
     with pytest.raises(ValueError, match="--grasp-standoff must be in"):
         prepare_args(parser.parse_args(["--policy", "expert", "--grasp-standoff", "5", "--out", str(tmp_path / "e")]))

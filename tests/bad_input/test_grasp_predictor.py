@@ -52,14 +52,19 @@ def test_the_data_generator_and_the_cli_name_the_bad_argument(tmp_path):
             label_scene(env, HandoverExpert(), 1, 3, 0, 0.01, 0.1)
         with pytest.raises(ValueError, match="n"):
             label_scene(env, HandoverExpert(), 0, 0, 0, 0.01, 0.1)
+        with pytest.raises(ValueError, match="actor_every"):
+            label_scene(env, HandoverExpert(), 0, 3, 0, 0.01, 0.1, actor=lambda obs: np.zeros(6), actor_every=0)
     finally:
         env.close()
     base = ["train", "handover", "--algo", "grasp-predictor", "--run-dir", str(tmp_path / "g")]
     for flags, named in [(["--threshold", "1.5"], "--threshold must be in [0, 1]"),
                          (["--data.noise-scales", "-1"], "--data.noise-scales needs one or more scales >= 0"),
                          (["--val-share", "1"], "--val-share must be in [0, 1)"),
-                         (["--data.poses-per-scene", "0"], "--data.poses-per-scene must be positive")]:
+                         (["--data.poses-per-scene", "0"], "--data.poses-per-scene must be positive"),
+                         (["--data.actor-every", "0"], "--data.actor-every must be positive")]:
         with pytest.raises(SystemExit, match="^" + re.escape(f"hoi: error: {named}")):
             cli.main([*base, *flags])
+    with pytest.raises(SystemExit, match="no checkpoint at .*none.pt"):  # before any env or data
+        cli.main([*base, "--data.actor", str(tmp_path / "none.pt")])
     with pytest.raises(SystemExit, match="--grasp g: the grasp decision of a TD3 . BC checkpoint"):
         cli.main(["eval", "handover", "--policy", "expert", "--grasp", "g"])
