@@ -107,7 +107,8 @@ def main(argv: list[str] | None = None) -> dict:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", default="bundled",
                         help="bundled (the shipped TD3 + BC actor), expert, or a TD3 + BC checkpoint or policy file")
-    parser.add_argument("--grasp", default="expert", help="the actor's grasp decision: expert, or a grasp-predictor run")
+    parser.add_argument("--grasp", default="own", help="the actor's grasp decision: own (the predictor its policy file "
+                        "holds, else the expert's), expert, or a grasp-predictor run (default: own)")
     parser.add_argument("--setting", default="sequential", choices=list(SETTINGS))
     parser.add_argument("--split", default="s0", help="scene split (s0-s3)")
     parser.add_argument("--subset", default="test", choices=[*SUBSETS, "all"])

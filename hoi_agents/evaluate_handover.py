@@ -5,8 +5,8 @@ writes <out>.json and <out>.md.
 Policies: ``expert`` (:class:`hoi_gym.experts.HandoverExpert`), ``expert-no-hand`` (its "no hand
 awareness" variant), ``bundled`` (the shipped actor), or the path of a ``hoi train handover --algo
 td3bc`` checkpoint (or a policy file exported from one): its actor
-(:class:`hoi_agents.handover_policy.ActorPolicy`), whose grasp decision is ``--grasp``'s: the
-expert's, or a grasp predictor's (``hoi train handover --algo grasp-predictor``: its run folder or
+(:class:`hoi_agents.handover_policy.ActorPolicy`), whose grasp decision is ``--grasp``'s: its own (the
+predictor its policy file holds, else the expert's), the expert's, or a grasp predictor's (``hoi train handover --algo grasp-predictor``: its run folder or
 checkpoint).
 
 Robustness (the thesis' study of noisy observations): ``--depth-noise`` scales the simulated Kinect
@@ -41,9 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the policy: expert (hand-aware grasp planner), expert-no-hand, bundled (the shipped "
                              "TD3 + BC actor), or a TD3 + BC checkpoint or policy file (hoi train handover) "
                              "(default: expert)")
-    parser.add_argument("--grasp", default="expert",
-                        help="a TD3 + BC checkpoint's grasp decision: expert, or a grasp-predictor run folder or "
-                             "checkpoint (hoi train handover --algo grasp-predictor) (default: expert)")
+    parser.add_argument("--grasp", default="own",
+                        help="a TD3 + BC checkpoint's grasp decision: own (the predictor a policy file holds, else "
+                             "the expert's), expert, or a grasp-predictor run folder or checkpoint (hoi train "
+                             "handover --algo grasp-predictor) (default: own)")
     parser.add_argument("--setting", nargs="+", default=["sequential"], choices=list(SETTINGS),
                         help="sequential (the robot moves once the human stops) and/or simultaneous")
     parser.add_argument("--split", default="s0", choices=list(SPLIT_KINDS), help="scene split (default: s0)")
@@ -81,7 +82,7 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
         raise ValueError(f"--mislabel-parts {bad}: each must be in [0, {N_HAND_PARTS}] (palm and five fingers)")
     standoff = args.grasp_standoff
     if args.policy in POLICIES:
-        if args.grasp != "expert":
+        if args.grasp not in ("own", "expert"):
             raise ValueError(f"--grasp {args.grasp}: the grasp decision of a TD3 + BC checkpoint; --policy "
                              f"{args.policy} makes its own")
         make, label = POLICIES[args.policy], args.policy

@@ -31,6 +31,7 @@ from scipy.spatial.transform import Rotation
 from hoi_gym import checks
 from hoi_gym.envs.handover import HandoverEnv, grasp_and_retreat
 from hoi_gym.envs.handover_starts import ArmStartSampler
+from hoi_gym.robot.panda import JOINT_LIMITS
 from hoi_gym.experts import HandoverExpert
 from hoi_gym.io import read_npz, save_npz_atomic
 
@@ -73,14 +74,15 @@ def actor_poses(env: HandoverEnv, actor: Callable[[dict], np.ndarray], scene: in
                 arm: np.ndarray | None = None) -> list[np.ndarray]:
     """The arm joints (7,) [rad] at every ``every``-th step (the first included) of an episode of
     ``scene`` (human static) in which ``actor(obs) -> action (6,)`` drives from ``arm`` (default home)
-    until the episode ends; no grasp phase."""
+    until the episode ends; no grasp phase. Clipped to Franka's limits (the simulated joints' soft
+    limits let them pass by a hair, which a reset refuses)."""
     options = {"scene": scene, "static_human": True} | ({} if arm is None else {"arm": arm})
     obs, _ = env.reset(seed=seed, options=options)
     env = env.unwrapped
     joints, done = [], False
     while not done:
         if env.steps % every == 0:
-            joints.append(env.data.qpos[env.panda.arm_qpos].copy())
+            joints.append(np.clip(env.data.qpos[env.panda.arm_qpos], *np.array(JOINT_LIMITS).T))
         obs, _, terminated, truncated, _ = env.step(actor(obs))
         done = terminated or truncated
     return joints

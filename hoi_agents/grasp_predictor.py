@@ -79,10 +79,21 @@ def load_grasp_predictor(path: str | Path) -> GraspPredictor:
     """The predictor of a ``hoi train handover --algo grasp-predictor`` run (its folder or its
     checkpoint file), with the run's threshold (FileNotFoundError / ValueError: none there, or not a
     grasp-predictor checkpoint)."""
+    return predictor_from_state(read_predictor_state(path))
+
+
+def read_predictor_state(path: str | Path) -> dict:
+    """The :func:`predictor_state` entries of a grasp-predictor run's checkpoint (its folder or the file;
+    FileNotFoundError / ValueError as :func:`load_grasp_predictor`)."""
     path = Path(path)
     state = checkpoint.load(path / CHECKPOINT if path.is_dir() else path)
     if PREDICTOR not in state:
         raise ValueError(f"{path} is not a grasp-predictor checkpoint (hoi train handover --algo grasp-predictor)")
+    return {"config": state["config"], PREDICTOR: state[PREDICTOR]}
+
+
+def predictor_from_state(state: dict) -> GraspPredictor:
+    """The predictor of :func:`predictor_state`'s dict (a checkpoint's, or the one a policy file holds)."""
     cfg = from_dict(GraspPredictorConfig, state["config"])
     net = GraspPredictorNet(cfg.net, cfg.hidden, cfg.xyz_scale)
     net.load_state_dict(state[PREDICTOR])

@@ -2,14 +2,15 @@
 ``reset(env)``, ``act(obs, env) -> (action (6,), grasp)``), and loading one from a TD3 + BC checkpoint
 or a behaviour-cloning warm start's (``hoi train handover --algo bc``).
 
-The grasp decision is ``grasp``'s: ``"expert"`` (:class:`hoi_gym.experts.HandoverExpert` asked every
+The grasp decision is ``grasp``'s: ``"own"`` (the default: the predictor the policy file holds,
+:func:`export_actor_policy`'s ``predictor``, or the expert's where it holds none), ``"expert"`` (:class:`hoi_gym.experts.HandoverExpert` asked every
 step: it fires once the end-effector has reached, or stalled near, the standoff of the expert's
 grasp; the figures then measure the actor's approach, not a grasp decision of its own), or the
 learned grasp predictor (SPEC §3: :class:`hoi_agents.grasp_predictor.GraspPredictor`, or the path
 of its run), which fires when its probability exceeds its threshold (0.9).
 
 Policy files (:func:`export_actor_policy`) hold a checkpoint's config, actor and training figures
-only (a few MB less than the checkpoint, no replay buffer); the bundled one, ``BUNDLED``, lives in
+only (a few MB less than the checkpoint, no replay buffer), and optionally a grasp predictor; the bundled one, ``BUNDLED``, lives in
 ``hoi_agents/policies`` (:func:`bundled_actor_path`).
 """
 
@@ -23,14 +24,16 @@ import torch
 
 from hoi_agents import checkpoint
 from hoi_agents.config import from_dict
-from hoi_agents.grasp_predictor import GraspPredictor, load_grasp_predictor
+from hoi_agents.grasp_predictor import GraspPredictor, load_grasp_predictor, predictor_from_state, read_predictor_state
 from hoi_agents.handover_config import BCConfig, TD3BCConfig
 from hoi_agents.handover_models import ACTION, make_actor, observation_td
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.experts import ExpertConfig, HandoverExpert
 
 EXPERT_GRASP = "expert"
+OWN_GRASP = "own"  # a policy file's own predictor, else the expert's decision
 BUNDLED = "handover_s0.pt"  # the shipped stage-1 actor (s0 train scenes)
+OWN_PREDICTOR = "grasp_predictor"  # a policy file's entry holding its predictor (predictor_state's dict)
 WARM_START = "bc"  # the "algo" entry of a warm start's checkpoint (hoi_agents.handover_bc writes it)
 
 
@@ -111,21 +114,27 @@ def actor_config(state: dict) -> TD3BCConfig | BCConfig:
     return from_dict(BCConfig if state.get("algo") == WARM_START else TD3BCConfig, state["config"])
 
 
-def export_actor_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | None = None) -> Path:
+def export_actor_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | None = None,
+                        predictor: str | Path | None = None) -> Path:
     """Write the policy part of a TD3 + BC checkpoint (config, actor, iteration, frames, ``meta``) to
-    ``out``, a file :func:`load_actor_policy` loads; returns ``out``."""
+    ``out``, a file :func:`load_actor_policy` loads; with ``predictor`` (a grasp-predictor run or
+    checkpoint), its weights and config too, the file's own grasp decision (``grasp="own"``); returns ``out``."""
     state = _actor_state(checkpoint_path)
     keep = {k: state[k] for k in ("config", "actor", "iteration", "frames", "algo") if k in state}
+    if predictor is not None:
+        keep[OWN_PREDICTOR] = read_predictor_state(predictor)
     return checkpoint.save_atomic({**keep, "meta": {**state.get("meta", {}), **(meta or {})}}, out)
 
 
-def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspPredictor = EXPERT_GRASP) -> ActorPolicy:
+def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspPredictor = OWN_GRASP) -> ActorPolicy:
     """The actor of a ``hoi train handover --algo td3bc`` checkpoint or exported policy file (None:
-    the bundled one) as an :class:`ActorPolicy` with the grasp decision ``grasp``
+    the bundled one) as an :class:`ActorPolicy` with the grasp decision ``grasp`` (module docstring)
     (FileNotFoundError / ValueError: no such file, or not a TD3 + BC one; the same for a
     grasp-predictor path). ``policy.meta``: the file's training figures (iteration, frames, and an
     exported file's ``meta``); ``policy.env_kwargs``: the env settings of its training its benchmark keeps."""
     state = _actor_state(bundled_actor_path() if path is None else path)
+    if isinstance(grasp, str) and grasp == OWN_GRASP:
+        grasp = predictor_from_state(state[OWN_PREDICTOR]) if OWN_PREDICTOR in state else EXPERT_GRASP
     predictor = grasp_decision(grasp)  # before building the actor
     cfg = actor_config(state)
     actor = make_actor(cfg.proprio, cfg.net)

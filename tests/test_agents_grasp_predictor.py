@@ -24,6 +24,7 @@ from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.envs.handover_starts import ArmStartSampler
 from hoi_gym.experts import HandoverExpert
 from hoi_gym.human.sets import load_handover_set
+from hoi_gym.robot.panda import JOINT_LIMITS
 from hoi_gym.tasks.handover import grasp_fires
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
@@ -67,6 +68,8 @@ def test_an_actors_own_approach_is_labelled_too():
         still = actor_poses(actor_env, lambda obs: np.zeros(6), 0, seed=0, every=4)
         assert len(still) == 10  # 40 steps of 0.15 s, every 4th
         np.testing.assert_allclose(still, np.repeat(still[:1], 10, axis=0), atol=2e-3)  # held at home
+        lo, hi = np.array(JOINT_LIMITS).T
+        assert ((lo <= np.array(still)) & (np.array(still) <= hi)).all()  # a reset takes them
         actor_env.reset(seed=0, options={"scene": 0, "static_human": True})
         expert.reset(actor_env)
         chunk = label_scene(env, HandoverExpert(), 0, 2, 0, 0.005, 0.05, actor=lambda o: expert.act(o, actor_env)[0],

@@ -17,8 +17,11 @@ from scipy.spatial.transform import Rotation
 from tensordict import TensorDict
 
 from hoi_agents import checkpoint, cli, td3bc
-from hoi_agents.handover_config import HandoverTask, Stage1Params, Stage2Params, TD3BCConfig, TD3Params
+from hoi_agents.grasp_predictor import GraspPredictorNet, load_grasp_predictor, predictor_state
+from hoi_agents.handover_config import (GraspPredictorConfig, HandoverTask, Stage1Params, Stage2Params, TD3BCConfig,
+                                        TD3Params)
 from hoi_agents.handover_models import ACTION, POINTS, make_actor, make_critics
+from hoi_agents.handover_policy import export_actor_policy, load_actor_policy
 from hoi_agents.handover_sizes import NetSizes
 from hoi_agents.handover_stage2 import Stage2Collector
 from hoi_agents.td3bc import TD3BCTrainer
@@ -292,8 +295,6 @@ def test_stage2_cli_and_its_refusals(stage1_run, tmp_path, capsys):
 
 
 def test_exported_policy_file_is_the_checkpoints_actor_and_loads_like_it(stage1_run, tmp_path):
-    from hoi_agents.handover_policy import export_actor_policy, load_actor_policy
-
     ckpt = stage1_run / "checkpoint.pt"
     out = export_actor_policy(ckpt, tmp_path / "actor.pt", meta={"wall_clock_h": 0.01})
     assert out.stat().st_size < ckpt.stat().st_size
@@ -303,6 +304,16 @@ def test_exported_policy_file_is_the_checkpoints_actor_and_loads_like_it(stage1_
     obs = {"points": np.zeros((1024, 5), np.float32), "joints": np.zeros(7, np.float32),
            "gripper_width": np.zeros(1, np.float32), "ee_pose": np.array([0, 0, 1, 1, 0, 0, 0], np.float32)}
     np.testing.assert_array_equal(full.action(obs), small.action(obs))
+    assert small.decision == "expert grasp"  # no predictor in the file: the expert decides
+    predictor_run = tmp_path / "gp.pt"
+    net = GraspPredictorNet(TINY_NET, 8)
+    checkpoint.save_atomic(predictor_state(GraspPredictorConfig(net=TINY_NET, hidden=8, threshold=0.7), net), predictor_run)
+    own = load_actor_policy(export_actor_policy(ckpt, tmp_path / "with_gp.pt", predictor=predictor_run))
+    assert own.decision == "predicted grasp" and own.predictor.threshold == 0.7
+    assert own.predictor(obs) == pytest.approx(load_grasp_predictor(predictor_run)(obs))
+    assert load_actor_policy(tmp_path / "with_gp.pt", grasp="expert").decision == "expert grasp"
+    with pytest.raises(ValueError, match="is not a grasp-predictor checkpoint"):
+        export_actor_policy(ckpt, tmp_path / "x.pt", predictor=ckpt)
     foreign = checkpoint.save_atomic({"config": {"lr": 1.0}, "actor": {}}, tmp_path / "foreign.pt")
     for bad in (foreign, tmp_path / "actor.pt.missing"):
         with pytest.raises((ValueError, FileNotFoundError), match="neither a TD3 \\+ BC handover|no checkpoint"):
