@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ from hoi_agents.ppo import iteration_seed
 from hoi_agents.run_folder import RunFolder
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.envs.handover_starts import ArmStartSampler
+from hoi_gym.evaluation import in_slices
 from hoi_gym.experts import HandoverExpert
 from hoi_gym.tasks.handover import grasp_fires
 
@@ -74,16 +76,15 @@ class GraspPredictorTrainer(RunFolder):
     ``RESUMABLE``). ``close()``, or leaving a ``with`` block, closes the env."""
 
     CONFIG = GraspPredictorConfig
-    RESUMABLE = ("iterations", "checkpoint_every")
+    RESUMABLE = ("iterations", "checkpoint_every", "data.workers")
 
     def __init__(self, cfg: GraspPredictorConfig, run_dir: str | Path, resume: bool = False):
         cfg.validate()
         state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
-        self.actor = self._actor(cfg)  # before the envs: a bad path fails first
-        self.env = HandoverEnv(**{**cfg.env.env_kwargs(), "max_time": cfg.data.max_time})
-        self.actor_env = None if self.actor is None else HandoverEnv(**cfg.env.env_kwargs())  # its full episodes
+        self._actor(cfg)  # before the envs: a bad path fails first
+        self.env = label_env(cfg)
         torch.manual_seed(cfg.seed)
         self.net = GraspPredictorNet(cfg.net, cfg.hidden, cfg.xyz_scale)
         self.optim = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
@@ -111,8 +112,6 @@ class GraspPredictorTrainer(RunFolder):
 
     def close(self) -> None:
         self.env.close()
-        if self.actor_env is not None:
-            self.actor_env.close()
 
     @property
     def data_dir(self) -> Path:
@@ -123,17 +122,13 @@ class GraspPredictorTrainer(RunFolder):
         (n, net.points, 5) and labels (n,) float."""
         if self._data is not None:
             return self._data
-        d, expert, reach = self.cfg.data, HandoverExpert(), ArmStartSampler()
-        chunks = []
-        for scene in tqdm(range(len(self.env.scenes)), desc="grasp-predictor data (scenes)", disable=not progress):
-            chunk = load_chunk(self.data_dir, scene)
-            if chunk is None:
-                chunk = label_scene(self.env, expert, scene, d.poses_per_scene, self.cfg.seed, d.pos_noise,
-                                    d.rot_noise, d.noise_scales, reach, None if self.actor is None else self.actor.action,
-                                    self.actor_env, d.actor_episodes, d.actor_every)
-                self.data_dir.mkdir(parents=True, exist_ok=True)
-                save_chunk(self.data_dir, chunk)
-            chunks.append(chunk)
+        scenes = range(len(self.env.scenes))
+        missing = [scene for scene in scenes if load_chunk(self.data_dir, scene) is None]
+        if missing:
+            self.data_dir.mkdir(parents=True, exist_ok=True)
+            in_slices(partial(_label_slice, self.cfg, self.data_dir), missing, self.cfg.data.workers,
+                      "grasp-predictor data (scenes)" if progress else None, "grasp-predictor data")
+        chunks = [load_chunk(self.data_dir, scene) for scene in scenes]
         self.frames = sum(len(c["label"]) for c in chunks)
         val = np.isin(np.arange(len(chunks)), self.val_scenes)
         self._data = {name: self._tensors([c for c, v in zip(chunks, val) if v == held]) for name, held in
@@ -194,6 +189,31 @@ class GraspPredictorTrainer(RunFolder):
         self.make_data(progress)
         return self.iterate("grasp-predictor epochs", progress,
                             lambda row: {"loss": f"{row['loss']:.3f}", "val_acc": f"{row['val_accuracy']:.2f}"})
+
+
+def label_env(cfg: GraspPredictorConfig) -> HandoverEnv:
+    """The env a label's grasp phase runs in: ``cfg.env``'s scenes with the timeout ``data.max_time``."""
+    return HandoverEnv(**{**cfg.env.env_kwargs(), "max_time": cfg.data.max_time})
+
+
+def _label_slice(cfg: GraspPredictorConfig, folder: Path, scenes: list[int], offset: int,
+                 desc: str | None) -> list[int]:
+    """Label the chunks of ``scenes`` in this process with its own envs, expert and ``data.actor``
+    (its episodes in a full-length env), each written into ``folder`` as soon as it is made."""
+    torch.set_num_threads(cfg.torch_threads)
+    d, actor = cfg.data, GraspPredictorTrainer._actor(cfg)
+    env, expert, reach = label_env(cfg), HandoverExpert(), ArmStartSampler()
+    actor_env = None if actor is None else HandoverEnv(**cfg.env.env_kwargs())
+    try:
+        for scene in tqdm(scenes, desc=desc, disable=desc is None):
+            save_chunk(folder, label_scene(env, expert, scene, d.poses_per_scene, cfg.seed, d.pos_noise, d.rot_noise,
+                                           d.noise_scales, reach, None if actor is None else actor.action, actor_env,
+                                           d.actor_episodes, d.actor_every))
+    finally:
+        env.close()
+        if actor_env is not None:
+            actor_env.close()
+    return scenes
 
 
 def _bce(probability: np.ndarray, label: np.ndarray) -> float:

@@ -319,6 +319,7 @@ class GraspDataParams:
                                      # too ("": none; not SPEC: DAgger for the predictor, hoi_agents.grasp_data)
     actor_episodes: int = 1          # its episodes per scene: the first from home, the others from random starts
     actor_every: int = 3             # label the arm's pose every this many of its steps
+    workers: int = 1                 # labelling processes, each with its own envs (the chunks do not depend on it)
 
 
 @dataclass
@@ -361,6 +362,7 @@ _PREDICTOR_CHECKS = (
     ("data.max_time", lambda c: c.data.max_time > 0, "must be positive"),
     ("data.actor_episodes", lambda c: c.data.actor_episodes > 0, "must be positive"),
     ("data.actor_every", lambda c: c.data.actor_every > 0, "must be positive"),
+    ("data.workers", lambda c: c.data.workers > 0, "must be positive"),
     ("hidden", lambda c: c.hidden > 0, "must be positive"),
     ("xyz_scale", lambda c: c.xyz_scale > 0, "must be positive"),
     ("threshold", lambda c: _share(c.threshold), "must be in [0, 1]"),

@@ -14,7 +14,7 @@ import torch.nn.functional as F
 from scipy.spatial.transform import Rotation
 
 from hoi_agents import cli
-from hoi_agents.grasp_data import actor_poses, label_pose, label_scene, noisy_poses, standoff
+from hoi_agents.grasp_data import actor_poses, label_pose, label_scene, load_chunk, noisy_poses, standoff
 from hoi_agents.grasp_predictor import GraspPredictor, GraspPredictorNet, load_grasp_predictor
 from hoi_agents.grasp_training import GraspPredictorTrainer, classification, held_out, roc_auc
 from hoi_agents.handover_config import GraspDataParams, GraspPredictorConfig, HandoverTask
@@ -170,6 +170,28 @@ def test_a_short_run_saves_loads_and_resumes_exactly(tmp_path):
     strip = [{k: v for k, v in r.items() if k != "epoch_s"} for r in rows[2:]]
     assert [{k: v for k, v in r.items() if k != "epoch_s"} for r in rest] == strip
     assert all(torch.equal(want[k], got[k]) for k in want)
+
+
+def test_labelling_workers_write_the_chunks_one_process_would(tmp_path):
+    cfg = dataclasses.replace(TINY, env=HandoverTask(subset="test", scenes=(2, 29)),
+                              data=dataclasses.replace(TINY.data, poses_per_scene=1, workers=2))
+    with GraspPredictorTrainer(cfg, tmp_path) as trainer:
+        trainer.make_data(progress=False)
+        env = trainer.env
+        for scene in (0, 1):
+            got = load_chunk(tmp_path / "data", scene)
+            want = label_scene(env, HandoverExpert(), scene, 1, cfg.seed, cfg.data.pos_noise, cfg.data.rot_noise,
+                               cfg.data.noise_scales)
+            assert got.keys() == want.keys()
+            for key in want:
+                np.testing.assert_array_equal(got[key], want[key], err_msg=key)
+        trainer.train(progress=False)
+    with GraspPredictorTrainer(dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, workers=1)), tmp_path,
+                               resume=True):
+        pass  # the number of workers may change on resume; the poses may not
+    with pytest.raises(ValueError, match="data.poses_per_scene"):
+        GraspPredictorTrainer(dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, poses_per_scene=2)),
+                              tmp_path, resume=True)
 
 
 def test_cli_trains_the_predictor(tmp_path, capsys):

@@ -61,7 +61,8 @@ def test_the_data_generator_and_the_cli_name_the_bad_argument(tmp_path):
                          (["--data.noise-scales", "-1"], "--data.noise-scales needs one or more scales >= 0"),
                          (["--val-share", "1"], "--val-share must be in [0, 1)"),
                          (["--data.poses-per-scene", "0"], "--data.poses-per-scene must be positive"),
-                         (["--data.actor-every", "0"], "--data.actor-every must be positive")]:
+                         (["--data.actor-every", "0"], "--data.actor-every must be positive"),
+                         (["--data.workers", "0"], "--data.workers must be positive")]:
         with pytest.raises(SystemExit, match="^" + re.escape(f"hoi: error: {named}")):
             cli.main([*base, *flags])
     with pytest.raises(SystemExit, match="no checkpoint at .*none.pt"):  # before any env or data
