@@ -16,7 +16,10 @@ ablation nothing to lose). A run folder that holds a checkpoint is continued
 rerunning picks up where a stopped one left off. Each trained run is saved (``policy.save_run``: its
 policy file, config.json and progress.csv, a few hundred kB) in ``<out>_runs/<folder>``, which git keeps
 and the table is made from (every run of the set saved there so far); a run saved there at the
-budget is not trained again. ``--only FOLDER ...`` trains those runs alone; ``--keep`` keeps the
+budget is not trained again. ``--park`` stops nothing but copies each unfinished run's checkpoint,
+progress.csv and config.json (about 1 MB) into ``<out>_parked/<folder>`` for git, so that a later
+session on a fresh machine continues it (a run folder without a checkpoint is seeded from there; the
+parked copy goes once the run is saved at the budget). ``--only FOLDER ...`` trains those runs alone; ``--keep`` keeps the
 table's rows on the reference sets that no saved run is on (per set: the objects whose run is gone;
 the ablations share one set, so their table is always every saved ablation run's):
 
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -39,7 +43,7 @@ from hoi_agents.cli import main as hoi
 from hoi_agents.config import DGraspTask
 from hoi_agents import checkpoint
 from hoi_agents.policy import save_run
-from hoi_agents.run_folder import CHECKPOINT, POLICY
+from hoi_agents.run_folder import CHECKPOINT, CONFIG, POLICY, PROGRESS
 
 STEPS = 195  # the reference's steps per env per iteration
 ENVS_PER_LABEL = 2
@@ -93,6 +97,16 @@ def train_argv(run: Path, obj: str, flags: tuple[str, ...], frames: int, workers
             "--eval-references", "6", "--eval-seeds", "2", "--checkpoint-every", "10", "--run-dir", str(run), "--quiet"]
 
 
+def copy_run(src: Path, dst: Path) -> list[str]:
+    """Copy the files a run continues from (checkpoint, progress.csv, config.json; those ``src``
+    holds) into ``dst``; returns their names."""
+    names = [name for name in (CHECKPOINT, PROGRESS, CONFIG) if (src / name).is_file()]
+    dst.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        shutil.copy2(src / name, dst / name)
+    return names
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("set", choices=sorted(SETS))
@@ -106,6 +120,8 @@ def main() -> None:
                         help="train only these runs (their folder names, e.g. 005_tomato_soup_can)")
     parser.add_argument("--keep", action="store_true",
                         help="keep the table's rows on the reference sets no saved run is on (recipe_table.py --keep)")
+    parser.add_argument("--park", action="store_true",
+                        help="train nothing: copy each unfinished run into <out>_parked/ for git (module docstring)")
     args = parser.parse_args()
     frames = SETS[args.set]["frames"] if args.frames is None else args.frames
     if frames < 1 or args.workers < 1:
@@ -117,6 +133,7 @@ def main() -> None:
                      f"({', '.join(folder_name(name, obj) for name, obj, _ in runs)})")
     out = args.out or Path(SETS[args.set]["out"])
     saved = Path(f"{out}_runs")  # what git keeps of each run (policy.save_run): the table is made from these
+    parked = Path(f"{out}_parked")  # unfinished runs kept for a later session (--park)
     todo = []  # (run folder, its saved copy, arguments) of every run short of the budget, checked first
     for name, obj, flags in runs:
         run, kept = args.runs / args.set / folder_name(name, obj), saved / folder_name(name, obj)
@@ -126,13 +143,21 @@ def main() -> None:
             labels = len(DGraspTask(objects=(obj,)).references("train"))
             if saved_iterations(kept) >= budget_iterations(frames, labels):
                 print(f"{kept} holds the run at the budget: not trained again")
+            elif args.park:
+                if (run / CHECKPOINT).is_file():
+                    print(f"{run} parked in {parked / run.name}: {', '.join(copy_run(run, parked / run.name))}")
             else:
+                if not (run / CHECKPOINT).is_file() and (parked / run.name / CHECKPOINT).is_file():
+                    print(f"{run} continues from {parked / run.name}: {', '.join(copy_run(parked / run.name, run))}")
                 todo.append((run, kept, train_argv(run, obj, flags, frames, args.workers, labels)))
         except ValueError as exc:  # an unknown object, or workers that do not divide the envs
             parser.error(str(exc))
+    if args.park:
+        return
     for run, kept, argv in todo:
         hoi(argv)
         save_run(run, kept)
+        shutil.rmtree(parked / run.name, ignore_errors=True)  # saved at the budget: the parked copy told of less
     table = [f"{name}={saved / folder_name(name, obj)}" for name, obj, _ in runs
              if (saved / folder_name(name, obj) / POLICY).is_file()]  # the runs saved so far
     subprocess.run([sys.executable, str(Path(__file__).with_name("recipe_table.py")), "--runs", *table, "--seeds", "5",

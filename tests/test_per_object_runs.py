@@ -78,3 +78,32 @@ def test_only_names_runs_of_the_set(script, monkeypatch, capsys):
     with pytest.raises(SystemExit):
         script.main()
     assert "--only ['025_mug']: not runs of the set 'objects' (006_mustard_bottle, " in capsys.readouterr().err
+
+
+def test_a_parked_run_is_continued_on_a_fresh_machine_and_dropped_once_saved(script, tmp_path, monkeypatch):
+    runs, out, name = tmp_path / "runs", tmp_path / "table", "036_wood_block_without_feature_layer"
+    run, parked = runs / "ablations" / name, tmp_path / "table_parked" / name
+    run.mkdir(parents=True)
+    checkpoint.save_atomic({"config": {}, "iteration": 300}, run / "checkpoint.pt")
+    (run / "progress.csv").write_text("iteration\n300\n")
+    trained, tables = [], []
+    monkeypatch.setattr(script, "hoi", trained.append)
+    monkeypatch.setattr(script.subprocess, "run", lambda argv, check: tables.append(argv))
+    argv = ["per_object_runs.py", "ablations", "--only", name, "--runs", str(runs), "--out", str(out)]
+    monkeypatch.setattr("sys.argv", [*argv, "--park"])
+    script.main()
+    assert sorted(p.name for p in parked.iterdir()) == ["checkpoint.pt", "progress.csv"]  # no config.json in run
+    assert not trained and not tables
+    for path in run.iterdir():  # a fresh machine: runs/ is gone
+        path.unlink()
+    saved = []
+
+    def save_run(run_dir, kept):  # the resumed run reached the budget
+        assert checkpoint.load(run_dir / "checkpoint.pt")["iteration"] == 300  # it continued the parked one
+        saved.append(kept.name)
+
+    monkeypatch.setattr(script, "save_run", save_run)
+    monkeypatch.setattr("sys.argv", argv)
+    script.main()
+    assert len(trained) == 1 and "--resume" in trained[0] and saved == [name]
+    assert (run / "progress.csv").read_text() == "iteration\n300\n" and not parked.exists()
