@@ -22,7 +22,7 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from hoi_agents import checkpoint
-from hoi_agents.grasp_data import label_scene, load_chunk, save_chunk
+from hoi_agents.grasp_data import CHUNK, label_scene, load_chunk, save_chunk
 from hoi_agents.grasp_predictor import PREDICTOR, GraspPredictorNet, predictor_state
 from hoi_agents.handover_config import GraspPredictorConfig
 from hoi_agents.handover_models import subsample_points
@@ -73,7 +73,7 @@ def roc_auc(probability: np.ndarray, label: np.ndarray) -> float:
 class GraspPredictorTrainer(RunFolder):
     """The data and the epochs of ``cfg`` (module docstring); ``train()`` runs to ``cfg.iterations``.
     ``resume=True`` continues from ``run_dir/checkpoint.pt`` (``cfg`` must match the run's but
-    ``RESUMABLE``). ``close()``, or leaving a ``with`` block, closes the env."""
+    ``RESUMABLE``); usable as a ``with`` block (its envs live only while its data are labelled)."""
 
     CONFIG = GraspPredictorConfig
     RESUMABLE = ("iterations", "checkpoint_every", "data.workers")
@@ -83,12 +83,12 @@ class GraspPredictorTrainer(RunFolder):
         state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
-        self._actor(cfg)  # before the envs: a bad path fails first
-        self.env = label_env(cfg)
+        self._actor(cfg)  # before any data: a bad path fails first
+        self.scene_count = cfg.env.scene_count()
         torch.manual_seed(cfg.seed)
         self.net = GraspPredictorNet(cfg.net, cfg.hidden, cfg.xyz_scale)
         self.optim = torch.optim.Adam(self.net.parameters(), lr=cfg.lr)
-        self.val_scenes = held_out(len(self.env.scenes), cfg.val_share, cfg.seed)
+        self.val_scenes = held_out(self.scene_count, cfg.val_share, cfg.seed)
         self.iteration, self.frames = 0, 0
         self._data: dict[str, tuple[torch.Tensor, torch.Tensor]] | None = None
         if state is not None:
@@ -111,7 +111,7 @@ class GraspPredictorTrainer(RunFolder):
         return policy
 
     def close(self) -> None:
-        self.env.close()
+        """Nothing to close: each labelling slice closes its own envs."""
 
     @property
     def data_dir(self) -> Path:
@@ -122,8 +122,8 @@ class GraspPredictorTrainer(RunFolder):
         (n, net.points, 5) and labels (n,) float."""
         if self._data is not None:
             return self._data
-        scenes = range(len(self.env.scenes))
-        missing = [scene for scene in scenes if load_chunk(self.data_dir, scene) is None]
+        scenes = range(self.scene_count)
+        missing = [scene for scene in scenes if not (self.data_dir / CHUNK.format(scene)).is_file()]
         if missing:
             self.data_dir.mkdir(parents=True, exist_ok=True)
             in_slices(partial(_label_slice, self.cfg, self.data_dir), missing, self.cfg.data.workers,

@@ -55,6 +55,12 @@ class HandoverTask:
         every = load_handover_set(self.collection, self.split, self.subset)
         return {**kwargs, "scenes": [every[checks.check_index("env.scenes", i, len(every))] for i in self.scenes]}
 
+    def scene_count(self) -> int:
+        """How many scenes the env holds (ValueError as :meth:`env_kwargs`)."""
+        kwargs = self.env_kwargs()
+        return len(kwargs["scenes"]) if "scenes" in kwargs else len(load_handover_set(self.collection, self.split,
+                                                                                        self.subset))
+
     def validate(self, spell: Callable[[str], str] = str) -> None:
         checks.check_choice(spell("split"), self.split, SPLIT_KINDS)
         checks.check_choice(spell("subset"), self.subset, (*SUBSETS, "all"))

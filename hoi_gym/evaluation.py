@@ -150,7 +150,7 @@ def in_slices(run: Callable[[list, int, str | None], list], items: list, workers
     bounds = np.linspace(0, len(items), min(workers, len(items)) + 1).round().astype(int).tolist()
     with ProcessPoolExecutor(len(bounds) - 1) as pool:
         jobs = [pool.submit(run, items[a:b], a, None) for a, b in zip(bounds[:-1], bounds[1:])]
-        return [e for job in tqdm(jobs, desc=f"{desc} ({len(jobs)} workers)", leave=False) for e in job.result()]
+        return [e for job in tqdm(jobs, desc=f"{desc} ({len(jobs)} workers)", leave=False, disable=desc is None) for e in job.result()]
 
 
 def _evaluate_slice(policy: Policy, from_label: bool, grasp_steps: int | None, seed: int, env_kwargs: dict,

@@ -18,8 +18,8 @@ policy file, config.json and progress.csv, a few hundred kB) in ``<out>_runs/<fo
 and the table is made from (every run of the set saved there so far); a run saved there at the
 budget is not trained again. ``--park`` stops nothing but copies each unfinished run's checkpoint,
 progress.csv and config.json (about 1 MB) into ``<out>_parked/<folder>`` for git, so that a later
-session on a fresh machine continues it (a run folder without a checkpoint is seeded from there; the
-parked copy goes once the run is saved at the budget). ``--only FOLDER ...`` trains those runs alone; ``--keep`` keeps the
+session on a fresh machine continues it: of a run folder and its parked copy, the one further along
+is continued (and parked), and the parked copy goes once the run is saved at the budget. ``--only FOLDER ...`` trains those runs alone; ``--keep`` keeps the
 table's rows on the reference sets that no saved run is on (per set: the objects whose run is gone;
 the ablations share one set, so their table is always every saved ablation run's):
 
@@ -98,13 +98,21 @@ def train_argv(run: Path, obj: str, flags: tuple[str, ...], frames: int, workers
 
 
 def copy_run(src: Path, dst: Path) -> list[str]:
-    """Copy the files a run continues from (checkpoint, progress.csv, config.json; those ``src``
-    holds) into ``dst``; returns their names."""
+    """Make ``dst`` hold the files a run continues from (checkpoint, progress.csv, config.json) as
+    ``src`` holds them (one ``src`` lacks is removed from ``dst``); returns the names copied."""
     names = [name for name in (CHECKPOINT, PROGRESS, CONFIG) if (src / name).is_file()]
     dst.mkdir(parents=True, exist_ok=True)
-    for name in names:
-        shutil.copy2(src / name, dst / name)
+    for name in (CHECKPOINT, PROGRESS, CONFIG):
+        if name in names:
+            shutil.copy2(src / name, dst / name)
+        else:
+            (dst / name).unlink(missing_ok=True)
     return names
+
+
+def iteration_of(folder: Path) -> int:
+    """The iteration of the checkpoint in ``folder``, -1 when it holds none."""
+    return checkpoint.load(folder / CHECKPOINT)["iteration"] if (folder / CHECKPOINT).is_file() else -1
 
 
 def main() -> None:
@@ -141,14 +149,25 @@ def main() -> None:
             continue
         try:
             labels = len(DGraspTask(objects=(obj,)).references("train"))
+            here, there = iteration_of(run), iteration_of(parked / run.name)
             if saved_iterations(kept) >= budget_iterations(frames, labels):
                 print(f"{kept} holds the run at the budget: not trained again")
+                if (parked / run.name).exists():
+                    shutil.rmtree(parked / run.name)
+                    print(f"{parked / run.name} removed: the run is saved at the budget")
             elif args.park:
-                if (run / CHECKPOINT).is_file():
-                    print(f"{run} parked in {parked / run.name}: {', '.join(copy_run(run, parked / run.name))}")
+                if here > there:
+                    copy_run(run, parked / run.name)
+                    print(f"{run} parked in {parked / run.name} at iteration {here}")
+                else:
+                    print(f"{run}: nothing to park (" + (f"{parked / run.name} is at iteration {there}, the run folder "
+                          f"at {here})" if here >= 0 else "no checkpoint)"))
             else:
-                if not (run / CHECKPOINT).is_file() and (parked / run.name / CHECKPOINT).is_file():
-                    print(f"{run} continues from {parked / run.name}: {', '.join(copy_run(parked / run.name, run))}")
+                if (parked / run.name).is_dir() and there < 0:
+                    parser.error(f"{parked / run.name} holds no {CHECKPOINT}: restore it from git or remove the folder")
+                if there > here:
+                    copy_run(parked / run.name, run)
+                    print(f"{run} continues from {parked / run.name} at iteration {there}")
                 todo.append((run, kept, train_argv(run, obj, flags, frames, args.workers, labels)))
         except ValueError as exc:  # an unknown object, or workers that do not divide the envs
             parser.error(str(exc))

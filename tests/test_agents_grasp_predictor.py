@@ -13,15 +13,16 @@ import torch
 import torch.nn.functional as F
 from scipy.spatial.transform import Rotation
 
-from hoi_agents import cli
+from hoi_agents import cli, grasp_training
 from hoi_agents.grasp_data import actor_poses, label_pose, label_scene, load_chunk, noisy_poses, standoff
 from hoi_agents.grasp_predictor import GraspPredictor, GraspPredictorNet, load_grasp_predictor
-from hoi_agents.grasp_training import GraspPredictorTrainer, classification, held_out, roc_auc
+from hoi_agents.grasp_training import GraspPredictorTrainer, classification, held_out, label_env, roc_auc
 from hoi_agents.handover_config import GraspDataParams, GraspPredictorConfig, HandoverTask
 from hoi_agents.handover_policy import ActorPolicy
 from hoi_agents.handover_sizes import NetSizes
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.envs.handover_starts import ArmStartSampler
+from hoi_gym.evaluation import in_slices
 from hoi_gym.experts import HandoverExpert
 from hoi_gym.human.sets import load_handover_set
 from hoi_gym.robot.panda import JOINT_LIMITS
@@ -172,12 +173,17 @@ def test_a_short_run_saves_loads_and_resumes_exactly(tmp_path):
     assert all(torch.equal(want[k], got[k]) for k in want)
 
 
-def test_labelling_workers_write_the_chunks_one_process_would(tmp_path):
+def test_labelling_workers_write_the_chunks_one_process_would(tmp_path, monkeypatch):
     cfg = dataclasses.replace(TINY, env=HandoverTask(subset="test", scenes=(2, 29)),
                               data=dataclasses.replace(TINY.data, poses_per_scene=1, workers=2))
+    calls = []
+    monkeypatch.setattr(grasp_training, "in_slices", lambda run, items, workers, *rest: calls.append(workers) or
+                        in_slices(run, items, workers, *rest))
     with GraspPredictorTrainer(cfg, tmp_path) as trainer:
-        trainer.make_data(progress=False)
-        env = trainer.env
+        trainer.train(progress=False)
+    assert calls == [2]
+    env = label_env(cfg)
+    try:
         for scene in (0, 1):
             got = load_chunk(tmp_path / "data", scene)
             want = label_scene(env, HandoverExpert(), scene, 1, cfg.seed, cfg.data.pos_noise, cfg.data.rot_noise,
@@ -185,7 +191,8 @@ def test_labelling_workers_write_the_chunks_one_process_would(tmp_path):
             assert got.keys() == want.keys()
             for key in want:
                 np.testing.assert_array_equal(got[key], want[key], err_msg=key)
-        trainer.train(progress=False)
+    finally:
+        env.close()
     with GraspPredictorTrainer(dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, workers=1)), tmp_path,
                                resume=True):
         pass  # the number of workers may change on resume; the poses may not

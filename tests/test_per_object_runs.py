@@ -1,6 +1,7 @@
 """scripts/per_object_runs.py: every run's ``hoi train`` arguments parse into the config it names."""
 
 import importlib.util
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -107,3 +108,37 @@ def test_a_parked_run_is_continued_on_a_fresh_machine_and_dropped_once_saved(scr
     script.main()
     assert len(trained) == 1 and "--resume" in trained[0] and saved == [name]
     assert (run / "progress.csv").read_text() == "iteration\n300\n" and not parked.exists()
+
+
+def test_parking_keeps_the_run_further_along_and_refuses_a_parked_copy_without_checkpoint(script, tmp_path,
+                                                                                          monkeypatch, capsys):
+    runs, out, name = tmp_path / "runs", tmp_path / "table", "036_wood_block_without_feature_layer"
+    run, parked = runs / "ablations" / name, tmp_path / "table_parked" / name
+    for folder, iteration in ((run, 100), (parked, 300)):
+        folder.mkdir(parents=True)
+        checkpoint.save_atomic({"config": {}, "iteration": iteration}, folder / "checkpoint.pt")
+    (parked / "config.json").write_text("{}")
+    argv = ["per_object_runs.py", "ablations", "--only", name, "--runs", str(runs), "--out", str(out)]
+    monkeypatch.setattr("sys.argv", [*argv, "--park"])
+    script.main()  # the parked copy is further along: kept
+    assert "nothing to park" in capsys.readouterr().out and script.iteration_of(parked) == 300
+    trained = []
+    monkeypatch.setattr(script, "hoi", trained.append)
+    monkeypatch.setattr(script, "save_run", lambda run_dir, kept: None)
+    monkeypatch.setattr(script.subprocess, "run", lambda argv, check: None)
+    monkeypatch.setattr("sys.argv", argv)
+    script.main()  # ... and continued: its files replace the run folder's
+    assert script.iteration_of(run) == 300 and (run / "config.json").is_file() and len(trained) == 1
+    parked.mkdir(parents=True)
+    (parked / "progress.csv").write_text("iteration\n")  # its checkpoint lost (e.g. git-ignored)
+    with pytest.raises(SystemExit):
+        script.main()
+    assert f"{parked} holds no checkpoint.pt" in capsys.readouterr().err
+
+
+def test_git_keeps_a_parked_checkpoint(script):
+    repo = SCRIPT.parents[1]
+    if not (repo / ".git").exists():
+        pytest.skip("not a git checkout")
+    ignored = subprocess.run(["git", "check-ignore", "-q", "results/dgrasp_ablations_parked/x/checkpoint.pt"], cwd=repo)
+    assert ignored.returncode == 1  # 1: not ignored (0 would be ignored)
