@@ -45,6 +45,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a TD3 + BC checkpoint's grasp decision: own (the predictor a policy file holds, else "
                              "the expert's), expert, or a grasp-predictor run folder or checkpoint (hoi train "
                              "handover --algo grasp-predictor) (default: own)")
+    parser.add_argument("--grasp-threshold", type=float, default=None,
+                        help="the predicted grasp decision fires above this probability (default: the predictor's "
+                             "own; SPEC 0.9)")
     parser.add_argument("--setting", nargs="+", default=["sequential"], choices=list(SETTINGS),
                         help="sequential (the robot moves once the human stops) and/or simultaneous")
     parser.add_argument("--split", default="s0", choices=list(SPLIT_KINDS), help="scene split (default: s0)")
@@ -82,9 +85,10 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
         raise ValueError(f"--mislabel-parts {bad}: each must be in [0, {N_HAND_PARTS}] (palm and five fingers)")
     standoff = args.grasp_standoff
     if args.policy in POLICIES:
-        if args.grasp not in ("own", "expert"):
-            raise ValueError(f"--grasp {args.grasp}: the grasp decision of a TD3 + BC checkpoint; --policy "
-                             f"{args.policy} makes its own")
+        if args.grasp not in ("own", "expert") or args.grasp_threshold is not None:
+            flag = f"--grasp {args.grasp}" if args.grasp not in ("own", "expert") else "--grasp-threshold"
+            raise ValueError(f"{flag}: the grasp decision of a TD3 + BC checkpoint; --policy {args.policy} makes "
+                             "its own")
         make, label = POLICIES[args.policy], args.policy
     else:
         from hoi_agents.handover_policy import load_actor_policy
@@ -99,6 +103,13 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
             raise ValueError(f"--torch-threads must be positive, got {args.torch_threads}")
         torch.set_num_threads(args.torch_threads)
         policy = load_actor_policy(None if bundled else args.policy, grasp=args.grasp)
+        if args.grasp_threshold is not None:
+            if policy.predictor is None:
+                raise ValueError(f"--grasp-threshold: {args.policy} decides with the expert (--grasp {args.grasp}); "
+                                 "the threshold is a grasp predictor's")
+            own = policy.decision
+            policy.predictor.threshold = checks.check_in_range("--grasp-threshold", args.grasp_threshold, 0.0, 1.0)
+            policy.name = policy.name.replace(own, policy.decision)
         make, label = (lambda: policy), policy.name
         own = policy.env_kwargs["grasp_standoff"]
         if standoff not in (None, own):
@@ -133,7 +144,7 @@ def run_args(args: argparse.Namespace, prepared: tuple[Callable, str, dict, Path
             rows[label], episodes[label] = benchmark(make(), setting, args.split, args.subset, args.limit,
                                                      show_progress=not args.quiet, mislabel_parts=parts, **env_kwargs)
     meta = {"policy": args.policy, "split": args.split, "subset": args.subset, "scenes": args.scenes,
-            "grasp_standoff": env_kwargs.get("grasp_standoff", GRASP_STANDOFF),
+            "grasp_standoff": env_kwargs.get("grasp_standoff", GRASP_STANDOFF), "grasp_threshold": args.grasp_threshold,
             "limit": args.limit, "depth_noise": args.depth_noise, "mislabel_parts": args.mislabel_parts,
             "wall_clock_s": round(time.perf_counter() - start, 1)}
     write_report(rows, episodes, out, meta)

@@ -7,7 +7,8 @@ The grasp decision is ``grasp``'s: ``"own"`` (the default: the predictor the pol
 step: it fires once the end-effector has reached, or stalled near, the standoff of the expert's
 grasp; the figures then measure the actor's approach, not a grasp decision of its own), or the
 learned grasp predictor (SPEC §3: :class:`hoi_agents.grasp_predictor.GraspPredictor`, or the path
-of its run), which fires when its probability exceeds its threshold (0.9).
+of its run), which fires when its probability exceeds its threshold (its run's, SPEC 0.9, or the one
+a policy file was exported with: the bundled file's is 0.3, chosen on held-out scenes).
 
 Policy files (:func:`export_actor_policy`) hold a checkpoint's config, actor and training figures
 only (a few MB less than the checkpoint, no replay buffer), and optionally a grasp predictor; the bundled one, ``BUNDLED``, lives in
@@ -27,12 +28,13 @@ from hoi_agents.config import from_dict
 from hoi_agents.grasp_predictor import GraspPredictor, load_grasp_predictor, predictor_from_state, read_predictor_state
 from hoi_agents.handover_config import BCConfig, TD3BCConfig
 from hoi_agents.handover_models import ACTION, make_actor, observation_td
+from hoi_gym import checks
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.experts import ExpertConfig, HandoverExpert
 
 EXPERT_GRASP = "expert"
 OWN_GRASP = "own"  # a policy file's own predictor, else the expert's decision
-BUNDLED = "handover_s0.pt"  # the shipped stage-1 actor (s0 train scenes)
+BUNDLED = "handover_s0.pt"  # the shipped actor (a BC warm start on the s0 train scenes) with its grasp predictor
 OWN_PREDICTOR = "grasp_predictor"  # a policy file's entry holding its predictor (predictor_state's dict)
 WARM_START = "bc"  # the "algo" entry of a warm start's checkpoint (hoi_agents.handover_bc writes it)
 
@@ -60,10 +62,14 @@ class ActorPolicy:
         self.actor, self.points = actor, points
         self.expert = expert or HandoverExpert()
         self.predictor = grasp_decision(grasp)
-        self.decision = "expert grasp" if self.predictor is None else "predicted grasp"
         self.name = name or f"td3bc stage 1 ({self.decision})"
         self.meta: dict = {}  # training figures (load_actor_policy's)
         self.env_kwargs: dict = {}  # the HandoverEnv settings it was trained with that its benchmark keeps
+
+    @property
+    def decision(self) -> str:
+        """Who decides the grasp, as the tables name it."""
+        return "expert grasp" if self.predictor is None else f"predicted grasp, threshold {self.predictor.threshold:g}"
 
     @torch.no_grad()
     def action(self, obs: dict) -> np.ndarray:
@@ -115,14 +121,22 @@ def actor_config(state: dict) -> TD3BCConfig | BCConfig:
 
 
 def export_actor_policy(checkpoint_path: str | Path, out: str | Path, meta: dict | None = None,
-                        predictor: str | Path | None = None) -> Path:
+                        predictor: str | Path | None = None, threshold: float | None = None) -> Path:
     """Write the policy part of a TD3 + BC checkpoint (config, actor, iteration, frames, ``meta``) to
     ``out``, a file :func:`load_actor_policy` loads; with ``predictor`` (a grasp-predictor run or
-    checkpoint), its weights and config too, the file's own grasp decision (``grasp="own"``); returns ``out``."""
+    checkpoint), its weights and config too, the file's own grasp decision (``grasp="own"``), firing
+    above ``threshold`` (default: the predictor run's); returns ``out``. ValueError before writing
+    anything for a ``threshold`` outside [0, 1] or without ``predictor``."""
+    if threshold is not None:
+        if predictor is None:
+            raise ValueError("threshold is the predictor's: pass predictor= too")
+        checks.check_in_range("threshold", threshold, 0.0, 1.0)
     state = _actor_state(checkpoint_path)
     keep = {k: state[k] for k in ("config", "actor", "iteration", "frames", "algo") if k in state}
     if predictor is not None:
         keep[OWN_PREDICTOR] = read_predictor_state(predictor)
+        if threshold is not None:
+            keep[OWN_PREDICTOR]["config"] = {**keep[OWN_PREDICTOR]["config"], "threshold": float(threshold)}
     return checkpoint.save_atomic({**keep, "meta": {**state.get("meta", {}), **(meta or {})}}, out)
 
 

@@ -12,6 +12,7 @@ from gif_frames import gif_frames
 
 from hoi_agents import demo
 from hoi_agents.demo_handover import INSET
+from hoi_agents.handover_policy import bundled_actor_path, load_actor_policy
 from hoi_gym.envs.handover import HandoverEnv
 from hoi_gym.handover_benchmark import run_episode
 from hoi_gym.experts import HandoverExpert
@@ -66,3 +67,12 @@ def test_search_shows_the_first_scene_handed_over_and_refusals(tmp_path, capsys)
             demo.main(["handover", *argv, "--out", str(tmp_path / "x")])
         assert message in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_the_bundled_actor_hands_over_with_its_own_grasp_predictor(tmp_path, capsys):
+    policy = load_actor_policy()
+    assert bundled_actor_path().stat().st_size < 2_000_000
+    assert policy.decision == "predicted grasp, threshold 0.3" and policy.meta["frames"] > 10_000
+    result = demo.main(["handover", "--scene", "11", "--size", str(W), str(H), "--out", str(tmp_path / "b")])
+    assert result["policy"].success  # results/handover_bundled_s0_test.md: scene 11 (the banana) is handed over
+    assert "bc warm start (predicted grasp, threshold 0.3), iteration 40: success" in capsys.readouterr().out

@@ -136,7 +136,7 @@ def test_threshold_and_the_policys_grasp_decision(monkeypatch):
         policy = ActorPolicy(make_actor(sizes=TINY_NET), TINY_NET.points, grasp=predictor)
         monkeypatch.setattr(policy.expert, "act", lambda *a: pytest.fail("the expert was asked"))
         action, grasp = policy.act(obs, None)
-        assert action.shape == (6,) and grasp is fires and policy.decision == "predicted grasp"
+        assert action.shape == (6,) and grasp is fires and policy.decision == "predicted grasp, threshold 0.9"
     c = classification(np.array([0.95, 0.95, 0.5, 0.1]), np.array([True, False, True, False]), 0.9)
     assert c == {"accuracy": 0.5, "precision": 0.5, "recall": 0.5, "positive": 0.5}
     assert math.isnan(classification(np.array([0.1]), np.array([False]), 0.9)["precision"])

@@ -309,7 +309,14 @@ def test_exported_policy_file_is_the_checkpoints_actor_and_loads_like_it(stage1_
     net = GraspPredictorNet(TINY_NET, 8)
     checkpoint.save_atomic(predictor_state(GraspPredictorConfig(net=TINY_NET, hidden=8, threshold=0.7), net), predictor_run)
     own = load_actor_policy(export_actor_policy(ckpt, tmp_path / "with_gp.pt", predictor=predictor_run))
-    assert own.decision == "predicted grasp" and own.predictor.threshold == 0.7
+    assert own.decision == "predicted grasp, threshold 0.7" and own.predictor.threshold == 0.7
+    lower = load_actor_policy(export_actor_policy(ckpt, tmp_path / "low.pt", predictor=predictor_run, threshold=0.3))
+    assert lower.predictor.threshold == 0.3 and lower.predictor(obs) == pytest.approx(own.predictor(obs))
+    for bad, kwargs in (("in \\[0.0, 1.0\\]", {"predictor": predictor_run, "threshold": 1.5}),
+                        ("pass predictor= too", {"threshold": 0.3})):
+        with pytest.raises(ValueError, match=bad):
+            export_actor_policy(ckpt, tmp_path / "bad.pt", **kwargs)
+    assert not (tmp_path / "bad.pt").exists()
     assert own.predictor(obs) == pytest.approx(load_grasp_predictor(predictor_run)(obs))
     assert load_actor_policy(tmp_path / "with_gp.pt", grasp="expert").decision == "expert grasp"
     with pytest.raises(ValueError, match="is not a grasp-predictor checkpoint"):

@@ -69,3 +69,11 @@ def test_the_data_generator_and_the_cli_name_the_bad_argument(tmp_path):
         cli.main([*base, "--data.actor", str(tmp_path / "none.pt")])
     with pytest.raises(SystemExit, match="--grasp g: the grasp decision of a TD3 . BC checkpoint"):
         cli.main(["eval", "handover", "--policy", "expert", "--grasp", "g"])
+    for argv, named in ((["--policy", "expert", "--grasp-threshold", "0.5"],
+                         "--grasp-threshold: the grasp decision of a TD3 + BC checkpoint"),
+                        (["--policy", "bundled", "--grasp", "expert", "--grasp-threshold", "0.5"],
+                         "--grasp-threshold: bundled decides with the expert"),
+                        (["--policy", "bundled", "--grasp-threshold", "1.5"], "--grasp-threshold must be in [0.0, 1.0]")):
+        with pytest.raises(SystemExit, match=re.escape(named)):
+            cli.main(["eval", "handover", *argv, "--out", str(tmp_path / "e")])
+    assert not list(tmp_path.glob("e.*"))
