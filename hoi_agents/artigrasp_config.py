@@ -14,7 +14,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
-from hoi_agents.config import LAYOUT_CHECKS, PPO_CHECKS, PPOConfig, RunLayout, validate_run, with_ppo_iterations
+from hoi_agents.config import EVAL_CHECKS, LAYOUT_CHECKS, PPO_CHECKS, PPOConfig, RunLayout, validate_run, with_ppo_iterations
 from hoi_gym import checks
 from hoi_gym.artigrasp_controllers import SCRIPTED_ENV
 from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
@@ -107,12 +107,20 @@ class ArtiGraspRun(RunLayout):
     critic: str = "central"          # stage 3: central (MAPPO: each hand's critic sees both observations, i.e.
                                      # state()) or local (IPPO: its own observation)
     steps_per_env: int = 300         # frames per env per iteration: one whole episode (env.episode_steps)
+    eval_every: int = 20             # iterations between success evaluations on a held-out slice, and the last
+                                     # (0: none; hoi_agents.artigrasp_success)
+    eval_references: int = 8         # the slice: this many test references of the stage's hand, evenly spread
+                                     # (stage 3: episodes of the parallel env)
+    eval_seeds: int = 1              # episodes per reference of the slice, each from another reset seed
 
     def validate(self, spell: Callable[[str], str] = str) -> None:
         """ValueError naming every run and PPO field outside its domain as ``spell(dotted name)``, then
         the env's checks, then that no option is set for an env the stage does not train on."""
         validate_run(self, _CHECKS, spell)
         self._check_scripted_env(spell)
+        if self.eval_every and self.env.episode_steps is None:
+            raise ValueError(f"{spell('eval_every')} needs {spell('env.episode_steps')} (the evaluation's episodes "
+                             f"would never end) or 0, got {self.eval_every}")
         default = ArtiGraspTask()
         for name in HAND_FIELDS if self.stage == 3 else STAGE3_FIELDS:
             if getattr(self.env, name) != getattr(default, name):
@@ -155,6 +163,7 @@ _CHECKS = (
     ("ppo.demos", lambda c: c.ppo.demos == "none" or c.stage in STAGE_HANDS,
      "applies to stages 1-2 (one hand): stage 3's hands start from their warm-started stage runs "
      "(init_right, init_left)"),
+    *EVAL_CHECKS,
     ("critic", lambda c: c.critic in ("central", "local"), "must be central or local"),
     ("critic", lambda c: c.stage == 3 or c.critic == "central", "applies to stage 3 only (one hand: its own critic)"),
     ("init_right", lambda c: c.stage == 3 or not c.init_right, "applies to stage 3 only"),

@@ -229,12 +229,12 @@ LAYOUT_CHECKS = (
 )
 
 # the same for D-Grasp's runs (PPO's and TD3's)
-_RUN_CHECKS = (
-    *LAYOUT_CHECKS,
+EVAL_CHECKS = (  # the success evaluation's fields (eval_every, eval_references, eval_seeds)
     ("eval_every", lambda c: c.eval_every >= 0, "must be 0 (no evaluation) or positive"),
     ("eval_references", lambda c: c.eval_references > 0, "must be positive"),
     ("eval_seeds", lambda c: c.eval_seeds > 0, "must be positive"),
 )
+_RUN_CHECKS = (*LAYOUT_CHECKS, *EVAL_CHECKS)
 
 # PPO's fields (``ppo.*``) of a run with a ``ppo`` field
 PPO_CHECKS = (

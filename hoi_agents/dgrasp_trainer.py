@@ -45,6 +45,13 @@ def probe_env(env_cfg, make: Callable[..., EnvBase] = make_vector_env,
         probe.close()
 
 
+
+def evenly_spread(items: list, n: int) -> list:
+    """``n`` of ``items`` evenly spread over it, first and last included (all of them if fewer): an
+    evaluation's fixed slice."""
+    n = min(n, len(items))
+    return [items[i] for i in np.linspace(0, len(items) - 1, n).round().astype(int)] if n else []
+
 class EnvFactory:
     """Picklable ``() -> env`` for collector worker ``worker`` of run config ``cfg``: its
     ``envs_per_worker`` envs (with ``is_init`` when ``init_tracker``), ``make(env_cfg, n, first)``
@@ -158,9 +165,7 @@ class DGraspTrainer(RunFolder):
     def evaluation_references(self) -> list:
         """The fixed held-out slice of the success evaluation: ``eval_references`` test references
         of the run's side and objects, evenly spread over the split (all of them if fewer)."""
-        refs = self.cfg.env.references("test")
-        n = min(self.cfg.eval_references, len(refs))
-        return [refs[i] for i in np.linspace(0, len(refs) - 1, n).round().astype(int)]
+        return evenly_spread(self.cfg.env.references("test"), self.cfg.eval_references)
 
     def evaluate_success(self) -> float:
         """Mean success of the current policy (its deterministic action) on

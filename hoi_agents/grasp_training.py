@@ -83,7 +83,7 @@ class GraspPredictorTrainer(RunFolder):
         state = self._open(cfg, run_dir, resume)
         self.cfg = cfg
         torch.set_num_threads(cfg.torch_threads)
-        self._actor(cfg)  # before any data: a bad path fails first
+        data_actor(cfg)  # before any data: a bad path fails first
         self.scene_count = cfg.env.scene_count()
         torch.manual_seed(cfg.seed)
         self.net = GraspPredictorNet(cfg.net, cfg.hidden, cfg.xyz_scale)
@@ -96,19 +96,6 @@ class GraspPredictorTrainer(RunFolder):
             self.optim.load_state_dict(state["optim"])
             self.iteration, self.frames = state["iteration"], state["frames"]
         self.saved_iteration = self.iteration if state is not None else None
-
-    @staticmethod
-    def _actor(cfg: GraspPredictorConfig):
-        """``data.actor``'s policy (None without one); ValueError when it was trained with another
-        grasp standoff than ``env.grasp_standoff`` (the labels' grasp phase)."""
-        if not cfg.data.actor:
-            return None
-        policy = load_actor_policy(cfg.data.actor)
-        own = policy.env_kwargs["grasp_standoff"]
-        if own != cfg.env.grasp_standoff:
-            raise ValueError(f"data.actor {cfg.data.actor} was trained with grasp_standoff {own}, the labels' grasp "
-                             f"phase uses env.grasp_standoff {cfg.env.grasp_standoff}: set --env.grasp-standoff {own}")
-        return policy
 
     def close(self) -> None:
         """Nothing to close: each labelling slice closes its own envs."""
@@ -191,6 +178,19 @@ class GraspPredictorTrainer(RunFolder):
                             lambda row: {"loss": f"{row['loss']:.3f}", "val_acc": f"{row['val_accuracy']:.2f}"})
 
 
+def data_actor(cfg: GraspPredictorConfig):
+    """``data.actor``'s policy (None without one); ValueError when it was trained with another
+    grasp standoff than ``env.grasp_standoff`` (the labels' grasp phase)."""
+    if not cfg.data.actor:
+        return None
+    policy = load_actor_policy(cfg.data.actor)
+    own = policy.env_kwargs["grasp_standoff"]
+    if own != cfg.env.grasp_standoff:
+        raise ValueError(f"data.actor {cfg.data.actor} was trained with grasp_standoff {own}, the labels' grasp "
+                         f"phase uses env.grasp_standoff {cfg.env.grasp_standoff}: set --env.grasp-standoff {own}")
+    return policy
+
+
 def label_env(cfg: GraspPredictorConfig) -> HandoverEnv:
     """The env a label's grasp phase runs in: ``cfg.env``'s scenes with the timeout ``data.max_time``."""
     return HandoverEnv(**{**cfg.env.env_kwargs(), "max_time": cfg.data.max_time})
@@ -201,7 +201,7 @@ def _label_slice(cfg: GraspPredictorConfig, folder: Path, scenes: list[int], off
     """Label the chunks of ``scenes`` in this process with its own envs, expert and ``data.actor``
     (its episodes in a full-length env), each written into ``folder`` as soon as it is made."""
     torch.set_num_threads(cfg.torch_threads)
-    d, actor = cfg.data, GraspPredictorTrainer._actor(cfg)
+    d, actor = cfg.data, data_actor(cfg)
     env, expert, reach = label_env(cfg), HandoverExpert(), ArmStartSampler()
     actor_env = None if actor is None else HandoverEnv(**cfg.env.env_kwargs())
     try:

@@ -17,7 +17,9 @@ changes the returns).
 Each iteration logs, besides PPO's figures, the batch's episode outcomes: ``success`` (the share
 of episodes whose last step has ``info["is_success"]``: |ω̄ − ω| < 0.5 rad when articulating, the
 D-Grasp contact criterion when grasping) and ``angle_error`` (mean |ω̄ − ω| [rad] at the last
-step of the articulation episodes, ω̄ > 0); stage 3 also per hand (``success_left_hand``, ...).
+step of the articulation episodes, ω̄ > 0); stage 3 also per hand (``success_left_hand``, ...);
+and every ``eval_every`` iterations ``eval_success``, the deterministic policy's on a held-out slice
+of the test split (:mod:`hoi_agents.artigrasp_success`).
 Stages 1–2 may start from a behaviour-cloning warm start and keep its BC term (``ppo.demos``
 'scripted', as D-Grasp's: :class:`~hoi_agents.demonstrations.HandEpisodes`).
 Run folder, checkpoints, exact resume and Ctrl-C as D-Grasp's PPO (``RunFolder``).
@@ -91,7 +93,8 @@ class MAPPOTrainer(PPOTrainer):
     run (a resumed one has its weights)."""
 
     CONFIG = ArtiGraspRun
-    RESUMABLE = ("iterations", "checkpoint_every")  # fields a resumed run may change
+    RESUMABLE = ("iterations", "checkpoint_every", "eval_every", "eval_references", "eval_seeds")  # fields a
+    # resumed run may change
 
     def __init__(self, cfg: ArtiGraspRun, run_dir: str | Path, resume: bool = False):
         cfg.validate()
@@ -155,8 +158,19 @@ class MAPPOTrainer(PPOTrainer):
                                                            info["target_angle"][:, i]).items()}
         return row
 
-    def _evaluation(self) -> dict:
-        return {}  # no held-out evaluation yet: the batch's outcomes are the row's
+    def _eval_due(self) -> bool:
+        """Whether this iteration evaluates (every ``eval_every``, and the last)."""
+        every = self.cfg.eval_every
+        return every > 0 and (self.iteration % every == 0 or self.iteration == self.cfg.iterations)
+
+    def evaluate_success(self) -> float:
+        """The current policy's success on the held-out slice (:mod:`hoi_agents.artigrasp_success`)."""
+        from hoi_agents.artigrasp_success import parallel_success, stage_success
+
+        cfg, state = self.cfg, self.state_dict()
+        if cfg.stage == 3:
+            return parallel_success(cfg.env, state, cfg.eval_references, cfg.eval_seeds)
+        return stage_success(cfg.env, cfg.stage, state, cfg.eval_references, cfg.eval_seeds)
 
     def _std(self) -> float:
         """Mean policy std over the action dims (and the hands)."""

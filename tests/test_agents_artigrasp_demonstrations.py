@@ -168,7 +168,8 @@ def test_cli_warm_start_then_resume_reuses_the_demonstrations(tmp_path, warm_run
     state = torch.load(run / CHECKPOINT, weights_only=False)
     assert state["iteration"] == 0 and state["config"]["ppo"]["demos"] == "scripted" and state["warm_start_s"] > 0
     made = (run / demonstrations.FILE).stat().st_mtime_ns
-    main(["train", "artigrasp", "--run-dir", str(run), "--resume", "--iterations", "1", "--quiet"])  # no episode runs
+    # no demonstration episode runs (nor the success evaluation's, which runs HandEpisodes.run too)
+    main(["train", "artigrasp", "--run-dir", str(run), "--resume", "--iterations", "1", "--eval-every", "0", "--quiet"])
     assert "trained to iteration 1" in capsys.readouterr().out
     assert (run / demonstrations.FILE).stat().st_mtime_ns == made
     row = (run / "progress.csv").read_text().splitlines()

@@ -17,9 +17,11 @@ from hoi_agents.artigrasp_config import ArtiGraspRun, ArtiGraspTask
 from hoi_agents.cli import main
 from hoi_agents.config import PPOConfig
 from hoi_agents.envs import GROUP
+from hoi_agents.artigrasp_success import stage_success
 from hoi_agents.mappo import MAPPOTrainer, outcomes
 from hoi_agents.models import OBS_NORM, make_agent
 from hoi_agents.run_folder import CHECKPOINT, PROGRESS
+from hoi_gym.envs.artigrasp_hand import stage_references
 
 STEPS = 8
 ENV = ArtiGraspTask(objects=("arctic/ketchup",), episode_steps=STEPS)
@@ -179,6 +181,21 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path, stage):
         MAPPOTrainer(tiny(2) if stage == 1 else tiny(3, critic="local"), tmp_path / "b", resume=True)
 
 
+def test_success_is_evaluated_on_a_held_out_slice_of_the_test_split(tmp_path):
+    rows, trainer = train(tiny(1, eval_every=1, eval_references=3), tmp_path / "s1")
+    assert [0 <= r["eval_success"] <= 1 for r in rows] == [True, True]
+    again = stage_success(ENV, 1, trainer.state_dict(), 3, 1)  # the last weights, the same slice and seeds
+    assert again == rows[-1]["eval_success"]
+    references = stage_references(stage=1, **dataclasses.replace(ENV, split="test").env_options())
+    train_refs = stage_references(stage=1, **ENV.env_options())
+    pose = lambda refs: {(tuple(r.wrist_pos), tuple(r.finger_pose)) for r in refs}  # noqa: E731
+    assert references and not pose(references) & pose(train_refs)
+    rows, _ = train(tiny(3, iterations=1, eval_every=5, eval_references=2), tmp_path / "s3")
+    assert 0 <= rows[-1]["eval_success"] <= 1  # the last iteration evaluates too
+    rows, _ = train(tiny(1, iterations=1, eval_every=0), tmp_path / "none")
+    assert math.isnan(rows[-1]["eval_success"])
+
+
 @pytest.mark.parametrize("changes, message", [
     (dict(stage=4), r"stage must be 1 \(right hand\), 2 \(left hand\) or 3 \(both hands\), got 4"),
     (dict(stage=1, critic="local"), "critic applies to stage 3 only"),
@@ -190,6 +207,8 @@ def test_resume_reproduces_the_uninterrupted_run(tmp_path, stage):
     (dict(stage=1, env=dataclasses.replace(ENV, fixed_base=True)), "env.fixed_base is not an option of stage 1"),
     (dict(stage=3, env=dataclasses.replace(ENV, right_role="dance")), "right_role"),
     (dict(env=dataclasses.replace(ENV, articulation_prob=2.0)), "env.articulation_prob"),
+    (dict(env=dataclasses.replace(ENV, episode_steps=None)), "eval_every needs env.episode_steps"),
+    (dict(eval_references=0), "eval_references must be positive"),
 ])
 def test_bad_settings_are_named(changes, message):
     with pytest.raises((ValueError, TypeError), match=message):
