@@ -26,13 +26,17 @@ from hoi_gym.envs.artigrasp_hand import stage_references
 TEST = "test"  # the split the slice is drawn from
 
 
-def stage_success(task: ArtiGraspTask, stage: int, state: dict, n: int, seeds: int) -> float:
-    """Mean success of the stage-1/2 checkpoint ``state`` on the slice (module docstring); ValueError
-    when the test split holds no reference of the stage's hand on ``task``'s objects."""
+def stage_slice(task: ArtiGraspTask, stage: int, n: int) -> tuple[list, dict]:
+    """The stage-1/2 slice (module docstring) and its env's kwargs; ValueError (the reference pool's)
+    when the test split lacks the stage hand's references of a kind on an object (a run asks before
+    training)."""
     kwargs = {"stage": stage, **dataclasses.replace(task, split=TEST).env_options()}
-    references = evenly_spread(stage_references(**kwargs), n)
-    if not references:
-        raise ValueError(f"no test references of the {STAGE_HANDS[stage]} on {task.objects}: nothing to evaluate")
+    return evenly_spread(stage_references(**kwargs), n), kwargs
+
+
+def stage_success(task: ArtiGraspTask, stage: int, state: dict, n: int, seeds: int) -> float:
+    """Mean success of the stage-1/2 checkpoint ``state`` on the slice (module docstring)."""
+    references, kwargs = stage_slice(task, stage, n)
     policy = hand_policies(state)[STAGE_HANDS[stage]]
     episodes = HandEpisodes(references, kwargs)
     env = episodes.make_env()

@@ -98,6 +98,10 @@ class MAPPOTrainer(PPOTrainer):
 
     def __init__(self, cfg: ArtiGraspRun, run_dir: str | Path, resume: bool = False):
         cfg.validate()
+        if cfg.eval_every and cfg.stage in STAGE_HANDS:  # the slice exists before any training
+            from hoi_agents.artigrasp_success import stage_slice
+
+            stage_slice(cfg.env, cfg.stage, cfg.eval_references)
         self.GROUP = GROUP if cfg.stage == 3 else None
         inits = {name: stage_checkpoint(cfg, name) for name in INITS if getattr(cfg, name) and not resume}
         super().__init__(cfg, run_dir, resume)
