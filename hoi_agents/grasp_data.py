@@ -37,6 +37,7 @@ from hoi_gym.io import read_npz, save_npz_atomic
 
 CHUNK = "scene-{:04d}.npz"
 SOURCES = ("standoff", "actor")
+_JOINT_LOW, _JOINT_HIGH = np.array(JOINT_LIMITS).T  # (7,) each [rad]
 
 
 def noisy_poses(pos: np.ndarray, rot: np.ndarray, scale: np.ndarray, rng: np.random.Generator, pos_noise: float,
@@ -82,7 +83,7 @@ def actor_poses(env: HandoverEnv, actor: Callable[[dict], np.ndarray], scene: in
     joints, done = [], False
     while not done:
         if env.steps % every == 0:
-            joints.append(np.clip(env.data.qpos[env.panda.arm_qpos], *np.array(JOINT_LIMITS).T))
+            joints.append(np.clip(env.data.qpos[env.panda.arm_qpos], _JOINT_LOW, _JOINT_HIGH))
         obs, _, terminated, truncated, _ = env.step(actor(obs))
         done = terminated or truncated
     return joints
