@@ -112,7 +112,7 @@ def _labelled_episodes(act, episodes: Episodes, seeds: int, first_seed: int, hel
     env = episodes.make_env()
     obs, actions, held, n = [], [], 0, len(references)
     try:
-        for k in tqdm(range(seeds * n), desc=desc, leave=False):
+        for k in tqdm(range(seeds * n), desc=desc, leave=False, disable=None):  # None: no bar off a terminal (a log file)
             expert = episodes.expert()
             recorder = _Recorder(expert if act is None else act, expert)
             success = episodes.run(env, recorder, references[k % n], first_seed + k)

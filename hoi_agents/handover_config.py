@@ -341,7 +341,8 @@ class GraspPredictorConfig:
                                      # net did not fit 285 training samples in 60 epochs; here train AUC 0.95 in 40)
     threshold: float = 0.9           # the grasp phase starts when the probability exceeds it (SPEC 0.9)
     val_share: float = 0.25          # share of the scenes held out for validation (none with one scene)
-    lr: float = 1e-3                 # Adam learning rate (not SPEC)
+    lr: float = 3e-4                 # Adam learning rate (not SPEC; 1e-3 stalled at the constant predictor on one
+                                     # seed, 40 epochs at AUC <= 0.67; 3e-4: val AUC 0.85 after one, same data)
     batch_size: int = 32             # samples per step (not SPEC)
     iterations: int = 30             # training epochs (on --resume: the new total)
     seed: int = 0                    # seeds the poses, the split, the initialization and each epoch's order
