@@ -140,6 +140,14 @@ def export_actor_policy(checkpoint_path: str | Path, out: str | Path, meta: dict
     return checkpoint.save_atomic({**keep, "meta": {**state.get("meta", {}), **(meta or {})}}, out)
 
 
+def variant_label(cfg: TD3BCConfig | BCConfig) -> str:
+    """What sets a run's agent apart from SPEC's, for its table rows: ``", without hand points"`` and / or
+    ``", hand-unaware expert"`` (its teacher), ``", without standoff"``; empty for SPEC's agent."""
+    tags = [("without hand points", not cfg.net.hand_points), ("hand-unaware expert", not cfg.stage1.expert_hand_aware),
+            ("without standoff", cfg.env.grasp_standoff == 0)]
+    return "".join(f", {tag}" for tag, on in tags if on)
+
+
 def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspPredictor = OWN_GRASP) -> ActorPolicy:
     """The actor of a ``hoi train handover --algo td3bc`` checkpoint or exported policy file (None:
     the bundled one) as an :class:`ActorPolicy` with the grasp decision ``grasp`` (module docstring)
@@ -155,7 +163,7 @@ def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspP
     actor.load_state_dict(state["actor"])
     policy = ActorPolicy(actor, cfg.net.points, expert=run_expert(cfg), grasp=predictor or EXPERT_GRASP)
     run = f"td3bc stage {cfg.stage}" if isinstance(cfg, TD3BCConfig) else "bc warm start"
-    policy.name = f"{run} ({policy.decision}), iteration {state['iteration']}"
+    policy.name = f"{run}{variant_label(cfg)} ({policy.decision}), iteration {state['iteration']}"
     policy.meta = {"iteration": state["iteration"], "frames": state["frames"], **state.get("meta", {})}
     policy.env_kwargs = {"grasp_standoff": cfg.env.grasp_standoff}
     return policy

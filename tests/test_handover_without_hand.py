@@ -23,7 +23,7 @@ from hoi_agents.handover_models import (
     make_actor,
     object_points_only,
 )
-from hoi_agents.handover_policy import WARM_START, load_actor_policy
+from hoi_agents.handover_policy import WARM_START, load_actor_policy, variant_label
 from hoi_agents.td3bc import TD3BCTrainer, init_checkpoint
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
@@ -102,6 +102,7 @@ def test_the_ga_ddpg_like_teacher_is_the_hand_unaware_expert_in_training_loading
                                    "iteration": 0, "frames": 0, "algo": WARM_START}, tmp_path / "warm.pt")
     policy = load_actor_policy(path)
     assert not policy.expert.config.hand_aware and not policy.actor.module.hand_points
+    assert policy.name == "bc warm start, without hand points, hand-unaware expert (expert grasp), iteration 0"
     td3 = TD3BCConfig(env=bc.env, net=blind, stage1=unaware, init=str(path), iterations=1)
     with TD3BCTrainer(td3, tmp_path / "run") as trainer:
         assert not trainer.policy.expert.config.hand_aware
@@ -112,3 +113,9 @@ def test_the_ga_ddpg_like_teacher_is_the_hand_unaware_expert_in_training_loading
         init_checkpoint(dataclasses.replace(td3, stage1=Stage1Params()))
     with pytest.raises(ValueError, match="stage1.expert_hand_aware must be true or false"):
         dataclasses.replace(td3, stage1=Stage1Params(expert_hand_aware="no")).validate()
+
+
+def test_table_rows_name_what_sets_an_agent_apart_from_spec():
+    assert variant_label(TD3BCConfig()) == "" and variant_label(BCConfig()) == ""
+    assert variant_label(BCConfig(net=dataclasses.replace(TINY_NET, hand_points=False))) == ", without hand points"
+    assert variant_label(TD3BCConfig(env=HandoverTask(grasp_standoff=0.0))) == ", without standoff"
