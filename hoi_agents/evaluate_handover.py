@@ -143,7 +143,7 @@ def run_args(args: argparse.Namespace, prepared: tuple[Callable, str, dict, Path
             label = f"{name}, {setting}, {args.split} {args.subset}{noise}{mislabelled}"
             rows[label], episodes[label] = benchmark(make(), setting, args.split, args.subset, args.limit,
                                                      show_progress=not args.quiet, mislabel_parts=parts, **env_kwargs)
-    meta = {"policy": args.policy, "split": args.split, "subset": args.subset, "scenes": args.scenes,
+    meta = {"policy": args.policy, "grasp": str(args.grasp), "split": args.split, "subset": args.subset, "scenes": args.scenes,
             "grasp_standoff": env_kwargs.get("grasp_standoff", GRASP_STANDOFF), "grasp_threshold": args.grasp_threshold,
             "limit": args.limit, "depth_noise": args.depth_noise, "mislabel_parts": args.mislabel_parts,
             "wall_clock_s": round(time.perf_counter() - start, 1)}

@@ -194,6 +194,7 @@ def test_cli_trains_resumes_keeps_the_checkpoint_on_ctrl_c_plots_and_evaluates(t
     assert clean.endswith("s0 test, depth noise 1, 0/6 hand parts mislabelled")
     assert mislabelled.endswith("s0 test, depth noise 1, 6/6 hand parts mislabelled")
     assert result["results"][clean]["n"] == 1 and result["meta"]["scenes"] == [2]
+    assert result["meta"]["grasp"] == "own"  # the grasp decision asked for, recorded beside the policy
     assert (result["meta"]["depth_noise"], result["meta"]["mislabel_parts"]) == (1.0, [0, 6])
     assert made == [(1.0, 0), (1.0, 6)]
 

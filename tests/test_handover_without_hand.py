@@ -14,7 +14,7 @@ import torch
 from test_agents_td3bc import TINY_NET
 
 from hoi_agents import checkpoint
-from hoi_agents.config import to_dict
+from hoi_agents.config import from_dict, to_dict
 from hoi_agents.grasp_predictor import GraspPredictorNet
 from hoi_agents.handover_config import BCConfig, HandoverTask, Stage1Params, TD3BCConfig
 from hoi_agents.handover_models import (
@@ -119,3 +119,5 @@ def test_table_rows_name_what_sets_an_agent_apart_from_spec():
     assert variant_label(TD3BCConfig()) == "" and variant_label(BCConfig()) == ""
     assert variant_label(BCConfig(net=dataclasses.replace(TINY_NET, hand_points=False))) == ", without hand points"
     assert variant_label(TD3BCConfig(env=HandoverTask(grasp_standoff=0.0))) == ", without standoff"
+    assert variant_label(TD3BCConfig(stage=2, stage1=Stage1Params(expert_hand_aware=False))) == ", hand-unaware expert"
+    assert variant_label(from_dict(BCConfig, {})) == ""  # an old run's config without these fields: SPEC's agent
