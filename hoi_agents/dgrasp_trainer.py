@@ -45,12 +45,12 @@ def probe_env(env_cfg, make: Callable[..., EnvBase] = make_vector_env,
         probe.close()
 
 
-
 def evenly_spread(items: list, n: int) -> list:
     """``n`` of ``items`` evenly spread over it, first and last included (all of them if fewer): an
     evaluation's fixed slice."""
     n = min(n, len(items))
     return [items[i] for i in np.linspace(0, len(items) - 1, n).round().astype(int)] if n else []
+
 
 class EnvFactory:
     """Picklable ``() -> env`` for collector worker ``worker`` of run config ``cfg``: its

@@ -107,9 +107,7 @@ def prepare_args(args: argparse.Namespace) -> tuple[Callable, str, dict, Path]:
             if policy.predictor is None:
                 raise ValueError(f"--grasp-threshold: {args.policy} decides with the expert (--grasp {args.grasp}); "
                                  "the threshold is a grasp predictor's")
-            before = policy.decision
             policy.predictor.threshold = checks.check_in_range("--grasp-threshold", args.grasp_threshold, 0.0, 1.0)
-            policy.name = policy.name.replace(before, policy.decision)
         make, label = (lambda: policy), policy.name
         own = policy.env_kwargs["grasp_standoff"]
         if standoff not in (None, own):

@@ -55,14 +55,16 @@ def grasp_decision(grasp: str | Path | GraspPredictor) -> GraspPredictor | None:
 class ActorPolicy:
     """``actor`` (hoi_agents.handover_models.make_actor) on clouds of ``points`` points, its grasp
     decision ``grasp``'s (module docstring). ``expert``: the expert asked for the grasp decision (and,
-    by stage 1's collector, for its labels)."""
+    by stage 1's collector, for its labels). ``run``: what trained the actor, as its table rows begin
+    (``variant_label`` included); ``iteration``: its training iteration, if known."""
 
-    def __init__(self, actor, points: int, name: str | None = None, expert: HandoverExpert | None = None,
-                 grasp: str | Path | GraspPredictor = EXPERT_GRASP):
+    def __init__(self, actor, points: int, expert: HandoverExpert | None = None,
+                 grasp: str | Path | GraspPredictor = EXPERT_GRASP, run: str = "td3bc stage 1",
+                 iteration: int | None = None):
         self.actor, self.points = actor, points
         self.expert = expert or HandoverExpert()
         self.predictor = grasp_decision(grasp)
-        self.name = name or f"td3bc stage 1 ({self.decision})"
+        self.run, self.iteration = run, iteration
         self.meta: dict = {}  # training figures (load_actor_policy's)
         self.env_kwargs: dict = {}  # the HandoverEnv settings it was trained with that its benchmark keeps
 
@@ -70,6 +72,11 @@ class ActorPolicy:
     def decision(self) -> str:
         """Who decides the grasp, as the tables name it."""
         return "expert grasp" if self.predictor is None else f"predicted grasp, threshold {self.predictor.threshold:g}"
+
+    @property
+    def name(self) -> str:
+        """The policy as the tables name it: its run, its grasp decision now, its iteration."""
+        return f"{self.run} ({self.decision})" + ("" if self.iteration is None else f", iteration {self.iteration}")
 
     @torch.no_grad()
     def action(self, obs: dict) -> np.ndarray:
@@ -161,9 +168,9 @@ def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspP
     cfg = actor_config(state)
     actor = make_actor(cfg.proprio, cfg.net)
     actor.load_state_dict(state["actor"])
-    policy = ActorPolicy(actor, cfg.net.points, expert=run_expert(cfg), grasp=predictor or EXPERT_GRASP)
     run = f"td3bc stage {cfg.stage}" if isinstance(cfg, TD3BCConfig) else "bc warm start"
-    policy.name = f"{run}{variant_label(cfg)} ({policy.decision}), iteration {state['iteration']}"
+    policy = ActorPolicy(actor, cfg.net.points, expert=run_expert(cfg), grasp=predictor or EXPERT_GRASP,
+                         run=run + variant_label(cfg), iteration=state["iteration"])
     policy.meta = {"iteration": state["iteration"], "frames": state["frames"], **state.get("meta", {})}
     policy.env_kwargs = {"grasp_standoff": cfg.env.grasp_standoff}
     return policy

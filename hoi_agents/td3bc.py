@@ -112,8 +112,8 @@ class TD3BCTrainer(RunFolder):
             self.collector = Stage1Collector(self.env, self.policy, cfg.stage1, t.explore_noise)
         else:
             self.teacher = make_actor(cfg.proprio, cfg.net).requires_grad_(False)
-            self.policy = ActorPolicy(self.actor, cfg.net.points, expert=run_expert(cfg), grasp=cfg.stage2.grasp)
-            self.policy.name = f"td3bc stage 2 ({self.policy.decision})"
+            self.policy = ActorPolicy(self.actor, cfg.net.points, expert=run_expert(cfg), grasp=cfg.stage2.grasp,
+                                      run="td3bc stage 2")
             self.collector = Stage2Collector(self.env, self.policy,
                                              ActorPolicy(self.teacher, cfg.net.points, expert=run_expert(cfg)),
                                              cfg.stage2, t.explore_noise)

@@ -313,6 +313,8 @@ def test_exported_policy_file_is_the_checkpoints_actor_and_loads_like_it(stage1_
     assert own.decision == "predicted grasp, threshold 0.7" and own.predictor.threshold == 0.7
     lower = load_actor_policy(export_actor_policy(ckpt, tmp_path / "low.pt", predictor=predictor_run, threshold=0.3))
     assert lower.predictor.threshold == 0.3 and lower.predictor(obs) == pytest.approx(own.predictor(obs))
+    lower.predictor.threshold = 0.5  # as hoi eval handover --grasp-threshold sets it: the name follows
+    assert lower.name == f"td3bc stage 1 (predicted grasp, threshold 0.5), iteration {lower.iteration}"
     for bad, kwargs in (("in \\[0.0, 1.0\\]", {"predictor": predictor_run, "threshold": 1.5}),
                         ("pass predictor= too", {"threshold": 0.3})):
         with pytest.raises(ValueError, match=bad):
