@@ -155,6 +155,12 @@ def variant_label(cfg: TD3BCConfig | BCConfig) -> str:
     return "".join(f", {tag}" for tag, on in tags if on)
 
 
+def run_label(cfg: TD3BCConfig | BCConfig) -> str:
+    """What trained a run's actor, as its table rows begin: ``td3bc stage N`` or ``bc warm start``,
+    then its :func:`variant_label`."""
+    return (f"td3bc stage {cfg.stage}" if isinstance(cfg, TD3BCConfig) else "bc warm start") + variant_label(cfg)
+
+
 def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspPredictor = OWN_GRASP) -> ActorPolicy:
     """The actor of a ``hoi train handover --algo td3bc`` checkpoint or exported policy file (None:
     the bundled one) as an :class:`ActorPolicy` with the grasp decision ``grasp`` (module docstring)
@@ -168,9 +174,8 @@ def load_actor_policy(path: str | Path | None = None, grasp: str | Path | GraspP
     cfg = actor_config(state)
     actor = make_actor(cfg.proprio, cfg.net)
     actor.load_state_dict(state["actor"])
-    run = f"td3bc stage {cfg.stage}" if isinstance(cfg, TD3BCConfig) else "bc warm start"
     policy = ActorPolicy(actor, cfg.net.points, expert=run_expert(cfg), grasp=predictor or EXPERT_GRASP,
-                         run=run + variant_label(cfg), iteration=state["iteration"])
+                         run=run_label(cfg), iteration=state["iteration"])
     policy.meta = {"iteration": state["iteration"], "frames": state["frames"], **state.get("meta", {})}
     policy.env_kwargs = {"grasp_standoff": cfg.env.grasp_standoff}
     return policy

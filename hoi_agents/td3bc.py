@@ -44,7 +44,7 @@ from hoi_agents import checkpoint
 from hoi_agents.config import differences, get, to_dict
 from hoi_agents.handover_config import TD3BCConfig
 from hoi_agents.handover_models import make_actor, make_critics
-from hoi_agents.handover_policy import WARM_START, ActorPolicy, actor_config, run_expert
+from hoi_agents.handover_policy import WARM_START, ActorPolicy, actor_config, run_expert, run_label
 from hoi_agents.handover_stage1 import Stage1Collector
 from hoi_agents.handover_stage2 import Stage2Collector
 from hoi_agents.ppo import iteration_seed
@@ -108,12 +108,12 @@ class TD3BCTrainer(RunFolder):
         self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(t.buffer_size), batch_size=t.batch_size)
         if cfg.stage == 1:
             self.teacher = None
-            self.policy = ActorPolicy(self.actor, cfg.net.points, expert=run_expert(cfg))
+            self.policy = ActorPolicy(self.actor, cfg.net.points, expert=run_expert(cfg), run=run_label(cfg))
             self.collector = Stage1Collector(self.env, self.policy, cfg.stage1, t.explore_noise)
         else:
             self.teacher = make_actor(cfg.proprio, cfg.net).requires_grad_(False)
             self.policy = ActorPolicy(self.actor, cfg.net.points, expert=run_expert(cfg), grasp=cfg.stage2.grasp,
-                                      run="td3bc stage 2")
+                                      run=run_label(cfg))
             self.collector = Stage2Collector(self.env, self.policy,
                                              ActorPolicy(self.teacher, cfg.net.points, expert=run_expert(cfg)),
                                              cfg.stage2, t.explore_noise)

@@ -106,6 +106,7 @@ def test_the_ga_ddpg_like_teacher_is_the_hand_unaware_expert_in_training_loading
     td3 = TD3BCConfig(env=bc.env, net=blind, stage1=unaware, init=str(path), iterations=1)
     with TD3BCTrainer(td3, tmp_path / "run") as trainer:
         assert not trainer.policy.expert.config.hand_aware
+        assert trainer.policy.name == "td3bc stage 1, without hand points, hand-unaware expert (expert grasp)"
     with TD3BCTrainer(dataclasses.replace(td3, stage=2), tmp_path / "run2") as trainer:  # student and teacher
         assert not trainer.collector.student.expert.config.hand_aware
         assert not trainer.collector.teacher.expert.config.hand_aware
