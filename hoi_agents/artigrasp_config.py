@@ -16,7 +16,7 @@ from typing import Callable
 
 from hoi_agents.config import EVAL_CHECKS, LAYOUT_CHECKS, PPO_CHECKS, PPOConfig, RunLayout, validate_run, with_ppo_iterations
 from hoi_gym import checks
-from hoi_gym.artigrasp_controllers import SCRIPTED_ENV
+from hoi_gym.artigrasp_controllers import ACTION_BOUND, ADAPTED_LEADS, UNIT_SCALE
 from hoi_gym.envs.artigrasp_config import ArtiGraspConfig
 from hoi_gym.tasks import artigrasp as task
 
@@ -26,7 +26,7 @@ STAGE3_FIELDS = ("left_role", "right_role", "fixed_base")  # the env fields of s
 HAND_FIELDS = ("articulation_prob",)  # ... and of stages 1–2 only
 # what a trained hand depends on (what its actions do, the physics): its evaluation keeps them; the
 # rest (objects, angles, reward, noise, length, the held hands' gain) is the evaluation's own
-POLICY_FIELDS = ("wrist_guidance", "articulation_info", "action_bound", "timestep", "frame_skip")
+POLICY_FIELDS = ("wrist_guidance", "articulation_info", "action_bound", "action_scale", "timestep", "frame_skip")
 _ROLES = tuple(role.value for role in task.Role)
 
 
@@ -130,7 +130,8 @@ class ArtiGraspRun(RunLayout):
     def _check_scripted_env(self, spell: Callable[[str], str]) -> None:
         """ValueError naming the env fields (and the values to pass) that ``ppo.demos`` 'scripted'
         needs and the run does not have: its demonstrations are the D-Grasp-adapted controller's, in
-        the run's own env settings (:data:`~hoi_gym.artigrasp_controllers.SCRIPTED_ENV`)."""
+        the run's own env settings, which must let its PD targets lead by
+        :data:`~hoi_gym.artigrasp_controllers.ADAPTED_LEADS`)."""
         if self.ppo.demos == "none":
             return
         from hoi_gym.artigrasp_controllers import TURN_STEPS
@@ -143,17 +144,25 @@ class ArtiGraspRun(RunLayout):
                              f"scripted (the controller's "
                              f"{'grasp and turn take' if least > ARTICULATION_GRASP_STEPS else 'grasp takes'} {least} "
                              f"steps; the run's: {self.env.episode_steps})")
-        wrong = {name: value for name, value in SCRIPTED_ENV.items() if getattr(self.env, name) != value}
-        if wrong:
-            given = ", ".join(f"{spell('env.' + name)} {_text(getattr(self.env, name))}" for name in wrong)
-            needed = " ".join(f"{spell('env.' + name)} {_text(value)}" for name, value in wrong.items())
+        leads = [self.env.action_bound * scale for scale in self.env.action_scale]
+        if self.env.wrist_guidance or any(lead < need * (1 - 1e-9) for lead, need in zip(leads, ADAPTED_LEADS)):
+            given = (f"{spell('env.wrist_guidance')} {_text(self.env.wrist_guidance)}, {spell('env.action_bound')} "
+                     f"{_text(self.env.action_bound)}, {spell('env.action_scale')} {_flags(self.env.action_scale)}")
             raise ValueError(f"{spell('ppo.demos')} scripted records the D-Grasp-adapted controller, which commands "
-                             f"PD targets and aims the wrist itself: pass {needed} (the run's: {given})")
+                             f"PD targets leading the joints by up to {_flags(ADAPTED_LEADS)} (action_bound x "
+                             f"action_scale) and aims the wrist itself: pass {spell('env.wrist_guidance')} false and "
+                             f"{spell('env.action_bound')} {_text(ACTION_BOUND)}, or {spell('env.action_bound')} 1 "
+                             f"{spell('env.action_scale')} {_flags(UNIT_SCALE)} (the run's: {given})")
 
 
 def _text(value) -> str:
     """``value`` as a flag takes it (true / false, numbers as given)."""
     return str(value).lower() if isinstance(value, bool) else str(value)
+
+
+def _flags(values) -> str:
+    """A tuple as a flag takes it: its items, space-separated."""
+    return " ".join(f"{v:g}" for v in values)
 
 
 _CHECKS = (

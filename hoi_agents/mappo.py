@@ -47,7 +47,8 @@ INFO_KEYS = ("is_success", "angle", "target_angle")  # the envs' info entries th
 INITS = {"init_right": 1, "init_left": 2}  # stage 3's start: the stage whose run each field names
 # what stage 3 keeps from a stage run: a run that differs in these acts otherwise on the same observation
 # (with wrist guidance a wrist action is a residual on the guided target, without it the wrist's own)
-KEPT = ("ppo.hidden", "ppo.min_std", "ppo.obs_clip", "env.action_bound", "env.wrist_guidance")
+KEPT = ("ppo.hidden", "ppo.min_std", "ppo.obs_clip", "env.action_bound", "env.action_scale",
+        "env.wrist_guidance")
 
 
 def load_run(path: str | Path, label: str, stage: int, purpose: str) -> dict:

@@ -29,6 +29,7 @@ from hoi_gym.artigrasp_controllers import CONTROLLERS, SCRIPTED_ENV
 from hoi_gym.artigrasp_evaluation import Method, episode_pool
 from hoi_gym.envs import artigrasp_v0
 from hoi_gym.io import check_writable_dir
+from hoi_gym.tasks import dgrasp
 
 DEFAULT_OUT = Path("out") / "rollout"
 DEFAULT_OBJECTS = ("arctic/phone", "arctic/mixer")
@@ -101,26 +102,32 @@ def hands_of(args: argparse.Namespace) -> Method:
     return learned_method(args.policy, args.policy_right, args.policy_left)[0]
 
 
-class BoundedPolicy:
-    """A per-hand policy with its actions clipped to ±``bound`` (51,): a trained hand in an env of a
-    larger action bound sets the PD targets it would in its own."""
+class ScaledPolicy:
+    """A per-hand policy trained at action bound ``bound`` and scale ``scale`` (51,) in an env of
+    scale ``env_scale`` (51,) and a bound as large as its leads: its actions clipped to ±``bound``
+    and rescaled, the PD targets it would set in its own env."""
 
-    def __init__(self, policy: sequence.Policy, bound: float):
-        self.policy, self.bound = policy, float(bound)
+    def __init__(self, policy: sequence.Policy, bound: float, scale: np.ndarray, env_scale: np.ndarray):
+        self.policy, self.bound, self.ratio = policy, float(bound), np.asarray(scale) / np.asarray(env_scale)
 
     def __call__(self, hand, obs: np.ndarray) -> np.ndarray:
-        return np.clip(self.policy(hand, obs), -self.bound, self.bound)
+        return np.clip(self.policy(hand, obs), -self.bound, self.bound) * self.ratio
 
 
 def sequence_setup(hands: Method) -> tuple[dict, dict]:
     """(agent -> policy, env kwargs) of the sequence run by ``hands``: the sequence's env
-    (``SEQUENCE_ENV``) in the hands' settings but the action bound, which stays the scripted one
-    (the release and approach lead the joints by up to it); hands of a smaller bound are clipped to
-    it (:class:`BoundedPolicy`), the same PD targets as in their own env."""
+    (``SEQUENCE_ENV``) in the hands' settings but the action bound and scale, which stay the
+    scripted ones (the release and approach lead the joints by up to them; the bound grows to the
+    hands' leads if those are larger); hands of another bound or scale are mapped to it
+    (:class:`ScaledPolicy`), the same PD targets as in their own env."""
     bound = hands.env_kwargs.get("action_bound", SCRIPTED_ENV["action_bound"])
-    policies = {agent: policy if bound >= SCRIPTED_ENV["action_bound"] else BoundedPolicy(policy, bound)
+    scale = dgrasp.action_scale(*hands.env_kwargs.get("action_scale", dgrasp.ACTION_SCALE_GROUPS))
+    env_bound = max(SCRIPTED_ENV["action_bound"], float(np.max(bound * scale / dgrasp.ACTION_SCALE)))
+    same = bound == env_bound and np.array_equal(scale, dgrasp.ACTION_SCALE)
+    policies = {agent: policy if same else ScaledPolicy(policy, bound, scale, dgrasp.ACTION_SCALE)
                 for agent, policy in hands.policies.items()}
-    env_kwargs = {**sequence.SEQUENCE_ENV, **hands.env_kwargs, "action_bound": max(bound, SCRIPTED_ENV["action_bound"])}
+    env_kwargs = {**sequence.SEQUENCE_ENV, **hands.env_kwargs, "action_bound": env_bound,
+                  "action_scale": dgrasp.ACTION_SCALE_GROUPS}
     return policies, env_kwargs
 
 

@@ -7,10 +7,11 @@ Interface: a per-hand policy is a callable ``policy(hand, obs) -> action`` (51,)
 grasp they carry) and clear it at each episode's step 0 (``hand.steps == 0``), as
 :class:`~hoi_gym.approach_close.ApproachClosePolicy` does.
 
-Both controllers command PD targets through the residual action, ``a = (q_ref − q) / ACTION_SCALE``
-(:func:`target_action`), so they need an env whose ``action_bound`` lets a target lead the joints
-(:data:`ACTION_BOUND`; the reference's actions are unbounded) and ``wrist_guidance=False`` (they aim
-the wrist themselves). Phases, by ``hand.steps`` and ``hand.grasp_steps``:
+Both controllers command PD targets through the residual action, ``a = (q_ref − q) / scale``
+(:func:`target_action`, the env's ``action_scale``), so they need an env whose ``action_bound``
+times its scale lets a target lead the joints (:data:`ACTION_BOUND` at D-Grasp's scale, or
+:data:`UNIT_SCALE` at bound 1; the reference's actions are unbounded) and ``wrist_guidance=False``
+(they aim the wrist themselves). Phases, by ``hand.steps`` and ``hand.grasp_steps``:
 
 - grasp (steps < grasp_steps): the wrist's targets are its reference pose carried by its part's
   current pose (the reference's wrist in the part frame: what D-Grasp's wrist guidance aims at, here
@@ -40,12 +41,21 @@ import numpy as np
 
 from hoi_gym import frames
 from hoi_gym.approach_close import ApproachClosePolicy, bounded_action
+from hoi_gym.hand.builder import KP
+from hoi_gym.synthesis.generator import GeneratorConfig
 from hoi_gym.tasks import artigrasp as task
 from hoi_gym.tasks import dgrasp
 
 ACTION_BOUND = 100.0  # env action bound for target-commanding controllers: leads up to 0.1 m, 1 rad, 1.5 rad
 TURN_STEPS = 100  # control steps of the commanded angle's ramp to ω̄ (1 s at 10 ms)
 SCRIPTED_ENV = dict(action_bound=ACTION_BOUND, wrist_guidance=False)  # the env kwargs these controllers need
+# the D-Grasp-adapted controller's largest PD-target leads: wrist position [m] (ACTION_BOUND's), wrist
+# rotation [rad] (rate-limited), fingers [rad] (approach+close's torque cap over KP)
+ADAPTED_LEADS = (ACTION_BOUND * dgrasp.ACTION_SCALE_GROUPS[0], dgrasp.MAX_WRIST_TURN,
+                 GeneratorConfig().hold_torque / KP)
+# an action scale that puts those leads at ±1: the scale PPO's KL target and initial std assume (not
+# the reference's, whose actions are unbounded); with it the controller runs at action_bound 1
+UNIT_SCALE = (ADAPTED_LEADS[0], ADAPTED_LEADS[1], dgrasp.ACTION_SCALE_GROUPS[2])
 
 
 class HandView:
@@ -53,6 +63,7 @@ class HandView:
 
     ``grasp_steps``: the episode's grasp phase length (the protocol's). Attributes and methods read
     the env now: ``steps``, ``reference``, ``role``, ``target_angle`` (ω̄), ``action_bound``,
+    ``action_scale`` (51,),
     :meth:`hand_qpos`, :meth:`wrist_pose`, :meth:`part_pose`, :meth:`articulation`.
     """
 
@@ -60,6 +71,7 @@ class HandView:
         self.env, self.agent, self.grasp_steps = env, agent, grasp_steps
         self.core = env.cores[agent]
         self.action_bound = env.config.action_bound
+        self.action_scale = dgrasp.action_scale(*env.config.action_scale)
 
     @property
     def steps(self) -> int:
@@ -121,8 +133,8 @@ def wrist_targets(pos: np.ndarray, quat: np.ndarray, qpos: np.ndarray) -> np.nda
 
 def target_action(hand: HandView, targets: np.ndarray) -> np.ndarray:
     """The residual action (51,) that sets the PD targets ``targets`` (51,) from the joints now,
-    within ``±hand.action_bound``."""
-    return bounded_action(hand, (targets - hand.hand_qpos()) / dgrasp.ACTION_SCALE)
+    within ``±hand.action_bound``, at the env's scale ``hand.action_scale``."""
+    return bounded_action(hand, (targets - hand.hand_qpos()) / hand.action_scale)
 
 
 def commanded_angle(start: float, target: float, steps_in_turn: int, turn_steps: int = TURN_STEPS) -> float:

@@ -21,7 +21,7 @@ from hoi_agents.config import PPOConfig
 from hoi_agents.mappo import MAPPOTrainer
 from hoi_agents.models import OBS
 from hoi_agents.run_folder import CHECKPOINT
-from hoi_gym.artigrasp_controllers import SCRIPTED_ENV
+from hoi_gym.artigrasp_controllers import SCRIPTED_ENV, UNIT_SCALE
 from hoi_gym.envs.artigrasp_hand import stage_references
 
 OBJECT = "arctic/ketchup"
@@ -94,9 +94,13 @@ def test_dagger_labels_the_policys_own_states_with_the_controllers_actions():
 
 @pytest.mark.parametrize("changes, message", [
     (dict(env=ArtiGraspTask(objects=(OBJECT,))),
-     r"^ppo.demos scripted records the D-Grasp-adapted controller, .*: pass env.action_bound 100.0 "
-     r"env.wrist_guidance false \(the run's: env.action_bound 1.0, env.wrist_guidance true\)$"),
-    (dict(env=dataclasses.replace(ENV, wrist_guidance=True)), r"pass env.wrist_guidance false \(the run's"),
+     r"^ppo.demos scripted records the D-Grasp-adapted controller, which commands PD targets leading the joints "
+     r"by up to 0.1 0.05 0.006 \(action_bound x action_scale\) and aims the wrist itself: pass env.wrist_guidance "
+     r"false and env.action_bound 100.0, or env.action_bound 1 env.action_scale 0.1 0.05 0.015 \(the run's: "
+     r"env.wrist_guidance true, env.action_bound 1.0, env.action_scale 0.001 0.01 0.015\)$"),
+    (dict(env=dataclasses.replace(ENV, wrist_guidance=True)), r"aims the wrist itself: pass env.wrist_guidance false"),
+    (dict(env=dataclasses.replace(ENV, action_bound=1.0, action_scale=(0.1, 0.05, 0.005))),
+     r"by up to 0.1 0.05 0.006 .*the run's: .*env.action_scale 0.1 0.05 0.005\)$"),
     (dict(stage=3), r"ppo.demos applies to stages 1-2 \(one hand\): stage 3's hands start from their warm-started "
                     r"stage runs"),
     (dict(env=dataclasses.replace(ENV, episode_steps=None)),
@@ -109,6 +113,10 @@ def test_dagger_labels_the_policys_own_states_with_the_controllers_actions():
 def test_demonstrations_need_the_controllers_env_settings_and_a_one_hand_stage(changes, message):
     with pytest.raises(ValueError, match=message):
         dataclasses.replace(tiny(1), **changes).validate()
+
+
+def test_demonstrations_run_at_the_unit_scale():
+    dataclasses.replace(tiny(1), env=dataclasses.replace(ENV, action_bound=1.0, action_scale=UNIT_SCALE)).validate()
 
 
 def test_iterations_0_needs_demonstrations():
@@ -127,8 +135,10 @@ def no_episodes(monkeypatch):
 def test_cli_bad_settings_are_one_line_before_any_episode(tmp_path, no_episodes):
     for argv, message in (
             (["--stage", "1", "--env.objects", OBJECT], "hoi: error: --ppo.demos scripted records the D-Grasp-adapted "
-             "controller, which commands PD targets and aims the wrist itself: pass --env.action-bound 100.0 "
-             "--env.wrist-guidance false (the run's: --env.action-bound 1.0, --env.wrist-guidance true)"),
+             "controller, which commands PD targets leading the joints by up to 0.1 0.05 0.006 (action_bound x "
+             "action_scale) and aims the wrist itself: pass --env.wrist-guidance false and --env.action-bound 100.0, or "
+             "--env.action-bound 1 --env.action-scale 0.1 0.05 0.015 (the run's: --env.wrist-guidance true, "
+             "--env.action-bound 1.0, --env.action-scale 0.001 0.01 0.015)"),
             (["--stage", "3", *FLAGS[:6]], "hoi: error: --ppo.demos applies to stages 1-2 (one hand)")):
         with pytest.raises(SystemExit) as info:
             main(["train", "artigrasp", "--run-dir", str(tmp_path / "run"), *WARM, *argv])

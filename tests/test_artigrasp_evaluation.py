@@ -11,8 +11,10 @@ import pytest
 from hoi_agents.cli import main
 from hoi_gym import artigrasp_evaluation as protocol
 from hoi_gym import metrics
-from hoi_gym.artigrasp_controllers import SCRIPTED_ENV, DGraspAdaptedController, PDIKController, commanded_angle
+from hoi_gym.artigrasp_controllers import (SCRIPTED_ENV, UNIT_SCALE, DGraspAdaptedController, HandView, PDIKController,
+                                          commanded_angle)
 from hoi_gym.envs import artigrasp_v0
+from hoi_gym.tasks import dgrasp
 
 MIXER = "arctic/mixer"  # hinge limits (0, π)
 
@@ -93,6 +95,33 @@ def test_relocation_switches_to_motion_synthesis_and_lifts(pool):
     assert record["frames"] == protocol.RELOCATION_STEPS and record["suc_g"] == 1.0
     assert record["pe"] < 0.05  # the motion module carried the base to its goal
     assert episode.goal[0][2] - env.articulation_state().base_pos[2] < 0.05
+
+
+def test_the_controller_sets_the_same_targets_at_the_unit_scale(pool):
+    """At action bound 1 and UNIT_SCALE the D-Grasp-adapted controller's actions are its D-Grasp-scale
+    ones over the scale ratio, and its episode is the same up to float32 rounding (then chaos)."""
+    episode = protocol.articulation_episodes(pool, (1.5,))[0]
+    ratio = np.repeat(np.array(UNIT_SCALE) / dgrasp.ACTION_SCALE_GROUPS, [3, 3, 45])
+    runs = {}
+    for name, kwargs in (("scripted", SCRIPTED_ENV), ("unit", dict(SCRIPTED_ENV, action_bound=1.0,
+                                                                    action_scale=UNIT_SCALE))):
+        env = artigrasp_v0.parallel_env(objects=(MIXER,), **protocol.EVAL_ENV, **kwargs)
+        obs, _ = env.reset(seed=0, options={"object": MIXER, "roles": dict(episode.roles), "angle": episode.angle,
+                                            "references": dict(episode.references)})
+        agent = next(a for a, role in episode.roles.items() if role == "articulate")
+        view, controller = HandView(env, agent, protocol.ARTICULATION_GRASP_STEPS), DGraspAdaptedController()
+        idle = np.zeros(51, np.float32)
+        actions, qpos = [], []
+        for _ in range(10):
+            action = controller(view, obs[agent])
+            obs, *_ = env.step({a: action if a == agent else idle for a in protocol.AGENTS})
+            actions.append(action * (1.0 if name == "scripted" else ratio))
+            qpos.append(view.hand_qpos())
+        runs[name] = np.array(actions), np.array(qpos)
+    (a_scripted, q_scripted), (a_unit, q_unit) = runs["scripted"], runs["unit"]
+    assert np.abs(a_scripted).max() > 10 and np.abs(a_unit / ratio).max() <= 1.0  # leads of cm, within ±1
+    np.testing.assert_allclose(a_unit, a_scripted, atol=1e-3)
+    np.testing.assert_allclose(q_unit, q_scripted, atol=1e-5)
 
 
 def test_commanded_angle_ramps_to_the_target():

@@ -23,7 +23,8 @@ from hoi_agents.mappo import AGENTS
 from hoi_agents.policy import TrainedPolicy, export_policy
 from hoi_agents.run_folder import CHECKPOINT
 from hoi_gym import artigrasp_evaluation as protocol
-from hoi_gym.artigrasp_controllers import SCRIPTED_ENV
+from hoi_gym.artigrasp_controllers import SCRIPTED_ENV, UNIT_SCALE
+from hoi_gym.tasks import dgrasp
 
 KETCHUP = "arctic/ketchup"
 
@@ -53,8 +54,9 @@ def test_stage_3_hands_act_as_the_trainers_mean(runs, tmp_path):
         assert method.name == f"ours (stage 3, {trainer.frames} frames)"
         assert info == {"--policy": {"path": str(source), "iteration": 1, "frames": trainer.frames}}
         assert dict(method.env_kwargs) == ENV.policy_kwargs() == {"wrist_guidance": True, "articulation_info": True,
-                                                                  "action_bound": 1.0, "timestep": 0.0025,
-                                                                  "frame_skip": 4}
+                                                                  "action_bound": 1.0,
+                                                                  "action_scale": (0.001, 0.01, 0.015),
+                                                                  "timestep": 0.0025, "frame_skip": 4}
         for i, agent in enumerate(AGENTS):
             np.testing.assert_allclose(method.policies[agent](None, obs[:, i].numpy()), expected[:, i],
                                        rtol=1e-5, atol=1e-6)
@@ -140,7 +142,7 @@ def test_cli_evaluates_ours_alone_or_beside_the_baselines(runs, tmp_path, capsys
     result = saved["results"][ours]
     assert result["articulation"]["n"] == len(episodes) and math.isfinite(result["articulation"]["aae"])
     assert saved["meta"]["policies"]["--policy"]["path"] == str(s3)
-    assert saved["meta"]["env_kwargs"][ours] == ENV.policy_kwargs()
+    assert saved["meta"]["env_kwargs"][ours] == json.loads(json.dumps(ENV.policy_kwargs()))  # tuples as lists
     capsys.readouterr()
 
     bad = tmp_path / "bad"
@@ -184,6 +186,21 @@ def test_rollout_runs_the_trained_hands_in_their_env_settings(runs, tmp_path, mo
     still = protocol.Method("still", {agent: lambda hand, obs: np.zeros(51) for agent in AGENTS}, trained)
     phases = rollout_artigrasp.run_args(args, (*rollout_artigrasp.prepare_args(args)[:2], still))["rollout"].phases
     assert [r.reached for r in phases if r.phase == "release"] == [True]
+
+
+def test_rollout_maps_hands_of_the_unit_scale_to_the_scripted_one():
+    from hoi_agents import rollout_artigrasp
+
+    def beyond(hand, obs):
+        return np.full(51, 2.0, np.float32)  # beyond the bound 1: clipped first
+
+    hands = protocol.Method("unit", dict.fromkeys(AGENTS, beyond), dict(SCRIPTED_ENV, action_bound=1.0,
+                                                                        action_scale=UNIT_SCALE))
+    policies, env_kwargs = rollout_artigrasp.sequence_setup(hands)
+    assert env_kwargs["action_bound"] == SCRIPTED_ENV["action_bound"]
+    assert env_kwargs["action_scale"] == dgrasp.ACTION_SCALE_GROUPS
+    action = policies["right_hand"](None, None)  # the same leads: 0.1 m, 0.05 rad, 0.015 rad
+    np.testing.assert_allclose(action * dgrasp.ACTION_SCALE, np.repeat(UNIT_SCALE, [3, 3, 45]))
 
 
 def test_rollout_refuses_a_controller_with_trained_hands_and_bad_runs(runs, tmp_path):

@@ -33,9 +33,10 @@ class ArtiGraspConfig:
     were made in, the hinge at the reference's angle; each hand starts at its
     reference's pre-grasp (``start_qpos``) with D-Grasp's reset noise and lift. A hand that
     articulates gets ω̄ ~ U(``angle_range``) (clipped into the hinge limits), any other ω̄ = 0.
-    Actions: residual PD targets on the current joints (51, in [-action_bound, action_bound], scaled
-    as D-Grasp); the wrist is learned (no wrist guidance) when articulating; ``wrist_guidance``
-    biases a grasping hand's wrist towards its reference carried by its part, as D-Grasp does.
+    Actions: residual PD targets on the current joints (51, in [-action_bound, action_bound], times
+    ``action_scale`` per joint group, D-Grasp's by default); the wrist is learned (no wrist guidance)
+    when articulating; ``wrist_guidance`` biases a grasping hand's wrist towards its reference
+    carried by its part, as D-Grasp does.
     """
 
     objects: tuple[str, ...] = ARCTIC_OBJECTS      # the articulated objects the episodes draw from
@@ -47,6 +48,8 @@ class ArtiGraspConfig:
     wrist_guidance: bool = True              # a grasping hand's wrist guided to its reference (articulating: never)
     articulation_info: bool = True           # I_art in Φ (false: its 9 entries zeroed, the w/o I_art ablation)
     action_bound: float = 1.0                # action space [-b, b]^51
+    action_scale: tuple[float, float, float] = dgrasp.ACTION_SCALE_GROUPS  # PD-target lead per action unit:
+                                             # wrist position [m], wrist rotation [rad], fingers [rad]
     reset_noise_pos: float = 0.02            # reset noise on the wrist x, y: uniform in ± this [m]
     reset_noise_rot: float = 0.05            # reset noise on the 48 angles: ± this [rad]
     reset_lift: float = dgrasp.RESET_LIFT    # the start wrist this much higher [m]
@@ -75,6 +78,10 @@ class ArtiGraspConfig:
         checks.check_bool("articulation_info", self.articulation_info)
         for name in ("impulse_cap_per_kg", "reset_noise_pos", "reset_noise_rot", "reset_lift"):
             checks.check_non_negative(name, getattr(self, name))
+        if (not isinstance(self.action_scale, (tuple, list)) or len(self.action_scale) != 3
+                or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in self.action_scale)):
+            raise ValueError("action_scale must be three positive lead scales (wrist position [m], wrist rotation "
+                             f"[rad], fingers [rad]), got {self.action_scale!r}")
         for name in ("action_bound", "hold_kp", "timestep"):
             checks.check_positive(name, getattr(self, name))
         for name in ("frame_skip", "width", "height"):

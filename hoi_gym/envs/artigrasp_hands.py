@@ -38,6 +38,7 @@ class ArtiGraspHands:
         self._weights = task.weight_values(config.reward_weights)
         self._cap, self._bound, self._episode_steps = config.impulse_cap_per_kg, config.action_bound, config.episode_steps
         self._art_info = config.articulation_info
+        self._scale = dgrasp.action_scale(*config.action_scale)  # (51,)
         self._generations: list[int] | None = None
 
     def observe(self) -> tuple[np.ndarray, list[dict]]:
@@ -59,7 +60,7 @@ class ArtiGraspHands:
         q = v.qpos.take(self._reader.joints)  # (n, 51) the current joints, the action base
         for i, wrist, part_pos, part_rot in self._guided:  # live views: MuJoCo's xmat is mju_quat2Mat of xquat
             q[i, :3] = dgrasp.wrist_guidance_target_unchecked(wrist, part_pos, part_rot)
-        targets = dgrasp.pd_targets_unchecked(actions, q, self._lower, self._upper, dgrasp.ACTION_SCALE, self._bound)
+        targets = dgrasp.pd_targets_unchecked(actions, q, self._lower, self._upper, self._scale, self._bound)
         for i in self._motion:  # the module, not the policy
             targets[i, :6] = cores[i].motion_wrist(q[i, 3:6])
         for i, hold in self._holds:

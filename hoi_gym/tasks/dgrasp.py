@@ -332,7 +332,11 @@ def flat_goal_features(state: DGraspState, goal_pos: np.ndarray, goal_quat: np.n
 
 # -------------------------------------------------------------------------------------- actions
 
-def action_scale(wrist_pos: float = 0.001, wrist_rot: float = 0.01, finger: float = 0.015) -> np.ndarray:
+ACTION_SCALE_GROUPS = (0.001, 0.01, 0.015)  # the reference's residual scale: wrist position [m], rotation [rad], fingers [rad]
+
+
+def action_scale(wrist_pos: float = ACTION_SCALE_GROUPS[0], wrist_rot: float = ACTION_SCALE_GROUPS[1],
+                 finger: float = ACTION_SCALE_GROUPS[2]) -> np.ndarray:
     """(51,) residual scale per joint: wrist position [m], wrist rotation [rad], fingers [rad]."""
     return np.concatenate([np.full(3, wrist_pos), np.full(3, wrist_rot), np.full(N_FINGER_DOF, finger)])
 

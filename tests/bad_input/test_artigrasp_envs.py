@@ -36,6 +36,9 @@ def par():
     ({"reward_weights": RewardWeights()}, TypeError, "hoi_gym.tasks.artigrasp.RewardWeights"),  # D-Grasp's
     ({"frame_skip": 0}, ValueError, "frame_skip"),
     ({"hold_kp": -1.0}, ValueError, "hold_kp"),
+    ({"action_scale": (0.1, 0.05)}, ValueError, r"action_scale must be three positive lead scales .* got \(0.1, 0.05\)"),
+    ({"action_scale": (0.1, 0.0, 0.015)}, ValueError, "action_scale must be three positive"),
+    ({"action_scale": (0.1, float("nan"), 0.015)}, ValueError, "action_scale must be three positive"),
     ({"render_mode": "video"}, ValueError, "render_mode"),
     ({"width": 5000}, ValueError, "width must be <="),
 ])
