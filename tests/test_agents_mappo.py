@@ -144,6 +144,9 @@ def test_stage_3_refuses_runs_of_the_wrong_stage_or_network(tmp_path, stage_runs
     scaled = dataclasses.replace(scaled, env=dataclasses.replace(ENV, action_bound=2.0))
     with pytest.raises(ValueError, match=r"env.action_bound is 1.0 in .*2.0 asked"):
         MAPPOTrainer(scaled, tmp_path / "c")
+    rescaled = dataclasses.replace(scaled, env=dataclasses.replace(ENV, action_scale=(0.1, 0.05, 0.015)))
+    with pytest.raises(ValueError, match=r"env.action_scale is \(0.001, 0.01, 0.015\) in .*\(0.1, 0.05, 0.015\) asked"):
+        MAPPOTrainer(rescaled, tmp_path / "c")
     unguided = dataclasses.replace(scaled, env=dataclasses.replace(ENV, wrist_guidance=not ENV.wrist_guidance))
     guided = ENV.wrist_guidance
     with pytest.raises(ValueError, match=rf"env.wrist_guidance is {guided} in .*{not guided} asked"):
