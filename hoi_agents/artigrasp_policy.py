@@ -49,13 +49,20 @@ def hand_policies(state: dict) -> dict[str, TrainedPolicy]:
     return {agent: TrainedPolicy(s) for agent, s in hand_states(state).items()}
 
 
+def variants(run: ArtiGraspRun) -> list[str]:
+    """The thesis' ablations a run is (its table label's tail): "w/o curriculum" for stage 3 from
+    scratch, "w/o I_art" without the articulation features."""
+    return ((["w/o curriculum"] if run.stage == 3 and not run.init_right else [])
+            + ([] if run.env.articulation_info else ["w/o I_art"]))
+
+
 def learned_method(policy: str | Path | None = None, right: str | Path | None = None,
                    left: str | Path | None = None) -> tuple[Method, dict]:
     """The row of the stage-3 run ``policy`` (its folder, checkpoint or exported file), or of the
     stage-1 run ``right`` with the stage-2 run ``left``: the :class:`Method` "ours (stage 3, N
     frames)" / "ours (stages 1+2, N+M frames)" ("ours (stages 1+2, BC warm start)" for two
-    warm starts alone, ``ppo.demos``' iteration 0; "BC warm start+M frames" for one; its env
-    kwargs the hands' training ones) and what it was made of (flag -> path, iteration, frames).
+    warm starts alone, ``ppo.demos``' iteration 0; "BC warm start+M frames" for one; then the
+    run's :func:`variants`; its env kwargs the hands' training ones) and what it was made of (flag -> path, iteration, frames).
     ValueError naming the flag (``--policy``, ``--policy-right``, ``--policy-left``) for a missing
     file, a checkpoint of another task or stage, a combination that is not one of those two, or
     hands that need different env settings."""
@@ -97,4 +104,7 @@ def learned_method(policy: str | Path | None = None, right: str | Path | None = 
                          "right vs left); one evaluation env serves both hands")
     info = {flag: {"path": str(path), "iteration": state.get("iteration"), "frames": state.get("frames")}
             for flag, (path, state) in sources.items()}
+    tail = variants(from_dict(ArtiGraspRun, next(iter(sources.values()))[1]["config"]))  # the hands share the env
+    if tail:
+        name = f"{name[:-1]}, {', '.join(tail)})"
     return Method(name, hands, kwargs["right_hand"]), info

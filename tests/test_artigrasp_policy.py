@@ -16,7 +16,8 @@ from tensordict import TensorDict
 from test_agents_mappo import ENV, tiny, train
 
 from hoi_agents import checkpoint, evaluate_artigrasp
-from hoi_agents.artigrasp_policy import learned_method
+from hoi_agents.artigrasp_config import ArtiGraspRun, ArtiGraspTask
+from hoi_agents.artigrasp_policy import learned_method, variants
 from hoi_agents.cli import main, parser
 from hoi_agents.envs import GROUP
 from hoi_agents.mappo import AGENTS
@@ -51,7 +52,7 @@ def test_stage_3_hands_act_as_the_trainers_mean(runs, tmp_path):
     exported = export_policy(run / CHECKPOINT, tmp_path / "policy.pt")
     for source in (run, run / CHECKPOINT, exported):
         method, info = learned_method(source)
-        assert method.name == f"ours (stage 3, {trainer.frames} frames)"
+        assert method.name == f"ours (stage 3, {trainer.frames} frames, w/o curriculum)"  # from scratch
         assert info == {"--policy": {"path": str(source), "iteration": 1, "frames": trainer.frames}}
         assert dict(method.env_kwargs) == ENV.policy_kwargs() == {"wrist_guidance": True, "articulation_info": True,
                                                                   "action_bound": 1.0,
@@ -131,7 +132,7 @@ def test_cli_evaluates_ours_alone_or_beside_the_baselines(runs, tmp_path, capsys
     flags = ["--objects", KETCHUP, "--tasks", "articulation", "--targets", "1.0", "--out", str(out)]
     args = parser().parse_args(["eval", "artigrasp", "--policy", str(s3), "--baselines", *flags])
     methods, episodes, _, sources = evaluate_artigrasp.prepare_args(args)
-    ours = f"ours (stage 3, {runs[3][1].frames} frames)"
+    ours = f"ours (stage 3, {runs[3][1].frames} frames, w/o curriculum)"
     assert list(methods) == [ours, "PD+IK", "D-Grasp-adapted"] and set(sources) == {"--policy"}
     assert dict(methods[ours].env_kwargs) == ENV.policy_kwargs() and methods["PD+IK"].env_kwargs == SCRIPTED_ENV
 
@@ -186,6 +187,14 @@ def test_rollout_runs_the_trained_hands_in_their_env_settings(runs, tmp_path, mo
     still = protocol.Method("still", {agent: lambda hand, obs: np.zeros(51) for agent in AGENTS}, trained)
     phases = rollout_artigrasp.run_args(args, (*rollout_artigrasp.prepare_args(args)[:2], still))["rollout"].phases
     assert [r.reached for r in phases if r.phase == "release"] == [True]
+
+
+def test_variants_name_the_thesis_ablations():
+    assert variants(ArtiGraspRun(stage=3)) == ["w/o curriculum"]
+    assert variants(ArtiGraspRun(stage=3, init_right="r", init_left="l")) == []
+    assert variants(ArtiGraspRun(stage=1, env=ArtiGraspTask(articulation_info=False))) == ["w/o I_art"]
+    assert variants(ArtiGraspRun(stage=3, env=ArtiGraspTask(articulation_info=False))) == ["w/o curriculum",
+                                                                                           "w/o I_art"]
 
 
 def test_rollout_maps_hands_of_the_unit_scale_to_the_scripted_one():
