@@ -128,10 +128,11 @@ class ArtiGraspRun(RunLayout):
                                  f"({'artigrasp_v0.parallel_env' if self.stage == 3 else HAND_ENV})")
 
     def _check_scripted_env(self, spell: Callable[[str], str]) -> None:
-        """ValueError naming the env fields (and the values to pass) that ``ppo.demos`` 'scripted'
-        needs and the run does not have: its demonstrations are the D-Grasp-adapted controller's, in
-        the run's own env settings, which must let its PD targets lead by
-        :data:`~hoi_gym.artigrasp_controllers.ADAPTED_LEADS`)."""
+        """ValueError with the env settings ``ppo.demos`` 'scripted' needs, the two ways to pass them
+        and the run's, when the run's episode length is too short, its wrist guided, or its
+        ``action_bound`` × ``action_scale`` below the D-Grasp-adapted controller's leads
+        (:data:`~hoi_gym.artigrasp_controllers.ADAPTED_LEADS`): the demonstrations are that
+        controller's, in the run's own env settings."""
         if self.ppo.demos == "none":
             return
         from hoi_gym.artigrasp_controllers import TURN_STEPS
@@ -149,10 +150,11 @@ class ArtiGraspRun(RunLayout):
             given = (f"{spell('env.wrist_guidance')} {_text(self.env.wrist_guidance)}, {spell('env.action_bound')} "
                      f"{_text(self.env.action_bound)}, {spell('env.action_scale')} {_flags(self.env.action_scale)}")
             raise ValueError(f"{spell('ppo.demos')} scripted records the D-Grasp-adapted controller, which commands "
-                             f"PD targets leading the joints by up to {_flags(ADAPTED_LEADS)} (action_bound x "
-                             f"action_scale) and aims the wrist itself: pass {spell('env.wrist_guidance')} false and "
-                             f"{spell('env.action_bound')} {_text(ACTION_BOUND)}, or {spell('env.action_bound')} 1 "
-                             f"{spell('env.action_scale')} {_flags(UNIT_SCALE)} (the run's: {given})")
+                             f"PD targets leading the joints by up to {_flags(ADAPTED_LEADS)} ({spell('env.action_bound')} "
+                             f"x {spell('env.action_scale')}) and aims the wrist itself: pass "
+                             f"{spell('env.wrist_guidance')} false with {spell('env.action_bound')} {_text(ACTION_BOUND)}, "
+                             f"or with {spell('env.action_bound')} 1 {spell('env.action_scale')} {_flags(UNIT_SCALE)} "
+                             f"(the run's: {given})")
 
 
 def _text(value) -> str:

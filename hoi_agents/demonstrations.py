@@ -28,6 +28,7 @@ from hoi_gym.envs.artigrasp_hand import ArtiGraspHandEnv
 from hoi_gym.envs.dgrasp_motion import DGraspMotionEnv
 from hoi_gym.evaluation import run_episode
 from hoi_gym.grasps import GraspReference
+from hoi_gym.tasks import dgrasp
 
 FILE = "demonstrations.npz"  # in the run folder: a resumed run trains on the same pairs
 FIRST_SEED = 1_000_000  # the demonstrations' reset seeds start here, clear of the evaluation's (0, 1, ...)
@@ -146,10 +147,18 @@ def dagger_states(policy, episodes: Episodes, seeds: int, round_: int) -> dict[s
     return _labelled_episodes(policy, episodes, seeds, first, False, f"DAgger round {round_}")
 
 
+# env settings added after demonstrations were first keyed, with their defaults: left out of the key
+# at the default, so the files made before them still match (they were made at it)
+LATER_SETTINGS = {"action_scale": dgrasp.ACTION_SCALE_GROUPS}
+
+
 def source_key(episodes: Episodes, seeds: int) -> str:
     """A digest of what :func:`scripted_demonstrations` makes its pairs from: every field of every
-    reference, the seeds (and FIRST_SEED), the env settings."""
-    h = hashlib.sha256(repr((FIRST_SEED, seeds, sorted(episodes.env_kwargs.items()))).encode())
+    reference, the seeds (and FIRST_SEED), the env settings (:data:`LATER_SETTINGS` only off their
+    defaults)."""
+    settings = {k: v for k, v in episodes.env_kwargs.items()
+                if k not in LATER_SETTINGS or tuple(v) != LATER_SETTINGS[k]}
+    h = hashlib.sha256(repr((FIRST_SEED, seeds, sorted(settings.items()))).encode())
     for r in episodes.references:
         for f in dataclasses.fields(r):
             value = getattr(r, f.name)

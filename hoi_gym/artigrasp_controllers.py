@@ -9,9 +9,9 @@ grasp they carry) and clear it at each episode's step 0 (``hand.steps == 0``), a
 
 Both controllers command PD targets through the residual action, ``a = (q_ref − q) / scale``
 (:func:`target_action`, the env's ``action_scale``), so they need an env whose ``action_bound``
-times its scale lets a target lead the joints (:data:`ACTION_BOUND` at D-Grasp's scale, or
-:data:`UNIT_SCALE` at bound 1; the reference's actions are unbounded) and ``wrist_guidance=False``
-(they aim the wrist themselves). Phases, by ``hand.steps`` and ``hand.grasp_steps``:
+times its scale lets a target lead the joints (:data:`ACTION_BOUND` at D-Grasp's scale; for
+D-Grasp-adapted, whose leads are :data:`ADAPTED_LEADS`, also :data:`UNIT_SCALE` at bound 1; the
+reference's actions are unbounded) and ``wrist_guidance=False`` (they aim the wrist themselves). Phases, by ``hand.steps`` and ``hand.grasp_steps``:
 
 - grasp (steps < grasp_steps): the wrist's targets are its reference pose carried by its part's
   current pose (the reference's wrist in the part frame: what D-Grasp's wrist guidance aims at, here
@@ -53,8 +53,8 @@ SCRIPTED_ENV = dict(action_bound=ACTION_BOUND, wrist_guidance=False)  # the env 
 # rotation [rad] (rate-limited), fingers [rad] (approach+close's torque cap over KP)
 ADAPTED_LEADS = (ACTION_BOUND * dgrasp.ACTION_SCALE_GROUPS[0], dgrasp.MAX_WRIST_TURN,
                  GeneratorConfig().hold_torque / KP)
-# an action scale that puts those leads at ±1: the scale PPO's KL target and initial std assume (not
-# the reference's, whose actions are unbounded); with it the controller runs at action_bound 1
+# an action scale that puts those leads within ±1: the scale PPO's KL target and initial std assume
+# (not the reference's, whose actions are unbounded); with it D-Grasp-adapted runs at action_bound 1
 UNIT_SCALE = (ADAPTED_LEADS[0], ADAPTED_LEADS[1], dgrasp.ACTION_SCALE_GROUPS[2])
 
 

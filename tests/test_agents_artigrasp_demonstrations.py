@@ -81,8 +81,18 @@ def test_the_source_key_changes_with_references_seeds_and_env_settings():
     episodes = hand_episodes()
     assert key(episodes, 1) == key(hand_episodes(), 1)
     others = [key(hand_episodes(count=2), 1), key(episodes, 2), key(hand_episodes(2), 1),
-              key(hand_episodes(env=dataclasses.replace(ENV, angle_range=(0.5, 0.6))), 1)]
-    assert len({key(episodes, 1), *others}) == 5
+              key(hand_episodes(env=dataclasses.replace(ENV, angle_range=(0.5, 0.6))), 1),
+              key(hand_episodes(env=dataclasses.replace(ENV, action_bound=1.0, action_scale=UNIT_SCALE)), 1)]
+    assert len({key(episodes, 1), *others}) == 6
+
+
+def test_demonstrations_made_before_the_action_scale_keep_their_key():
+    """Files keyed before ``action_scale`` existed were made at its default: a run resumes on them."""
+    episodes = hand_episodes()
+    before = {k: v for k, v in episodes.env_kwargs.items() if k != "action_scale"}
+    assert "action_scale" in episodes.env_kwargs
+    assert demonstrations.source_key(episodes, 1) == demonstrations.source_key(
+        demonstrations.HandEpisodes(episodes.references, before), 1)
 
 
 def test_dagger_labels_the_policys_own_states_with_the_controllers_actions():
@@ -95,10 +105,10 @@ def test_dagger_labels_the_policys_own_states_with_the_controllers_actions():
 @pytest.mark.parametrize("changes, message", [
     (dict(env=ArtiGraspTask(objects=(OBJECT,))),
      r"^ppo.demos scripted records the D-Grasp-adapted controller, which commands PD targets leading the joints "
-     r"by up to 0.1 0.05 0.006 \(action_bound x action_scale\) and aims the wrist itself: pass env.wrist_guidance "
-     r"false and env.action_bound 100.0, or env.action_bound 1 env.action_scale 0.1 0.05 0.015 \(the run's: "
-     r"env.wrist_guidance true, env.action_bound 1.0, env.action_scale 0.001 0.01 0.015\)$"),
-    (dict(env=dataclasses.replace(ENV, wrist_guidance=True)), r"aims the wrist itself: pass env.wrist_guidance false"),
+     r"by up to 0.1 0.05 0.006 \(env.action_bound x env.action_scale\) and aims the wrist itself: pass "
+     r"env.wrist_guidance false with env.action_bound 100.0, or with env.action_bound 1 env.action_scale 0.1 0.05 "
+     r"0.015 \(the run's: env.wrist_guidance true, env.action_bound 1.0, env.action_scale 0.001 0.01 0.015\)$"),
+    (dict(env=dataclasses.replace(ENV, wrist_guidance=True)), r"aims the wrist itself: pass env.wrist_guidance false with"),
     (dict(env=dataclasses.replace(ENV, action_bound=1.0, action_scale=(0.1, 0.05, 0.005))),
      r"by up to 0.1 0.05 0.006 .*the run's: .*env.action_scale 0.1 0.05 0.005\)$"),
     (dict(stage=3), r"ppo.demos applies to stages 1-2 \(one hand\): stage 3's hands start from their warm-started "
@@ -135,10 +145,10 @@ def no_episodes(monkeypatch):
 def test_cli_bad_settings_are_one_line_before_any_episode(tmp_path, no_episodes):
     for argv, message in (
             (["--stage", "1", "--env.objects", OBJECT], "hoi: error: --ppo.demos scripted records the D-Grasp-adapted "
-             "controller, which commands PD targets leading the joints by up to 0.1 0.05 0.006 (action_bound x "
-             "action_scale) and aims the wrist itself: pass --env.wrist-guidance false and --env.action-bound 100.0, or "
-             "--env.action-bound 1 --env.action-scale 0.1 0.05 0.015 (the run's: --env.wrist-guidance true, "
-             "--env.action-bound 1.0, --env.action-scale 0.001 0.01 0.015)"),
+             "controller, which commands PD targets leading the joints by up to 0.1 0.05 0.006 (--env.action-bound x "
+             "--env.action-scale) and aims the wrist itself: pass --env.wrist-guidance false with --env.action-bound "
+             "100.0, or with --env.action-bound 1 --env.action-scale 0.1 0.05 0.015 (the run's: --env.wrist-guidance "
+             "true, --env.action-bound 1.0, --env.action-scale 0.001 0.01 0.015)"),
             (["--stage", "3", *FLAGS[:6]], "hoi: error: --ppo.demos applies to stages 1-2 (one hand)")):
         with pytest.raises(SystemExit) as info:
             main(["train", "artigrasp", "--run-dir", str(tmp_path / "run"), *WARM, *argv])

@@ -101,7 +101,7 @@ def test_the_controller_sets_the_same_targets_at_the_unit_scale(pool):
     """At action bound 1 and UNIT_SCALE the D-Grasp-adapted controller's actions are its D-Grasp-scale
     ones over the scale ratio, and its episode is the same up to float32 rounding (then chaos)."""
     episode = protocol.articulation_episodes(pool, (1.5,))[0]
-    ratio = np.repeat(np.array(UNIT_SCALE) / dgrasp.ACTION_SCALE_GROUPS, [3, 3, 45])
+    ratio = dgrasp.action_scale(*UNIT_SCALE) / dgrasp.ACTION_SCALE
     runs = {}
     for name, kwargs in (("scripted", SCRIPTED_ENV), ("unit", dict(SCRIPTED_ENV, action_bound=1.0,
                                                                     action_scale=UNIT_SCALE))):

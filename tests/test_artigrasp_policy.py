@@ -209,7 +209,7 @@ def test_rollout_maps_hands_of_the_unit_scale_to_the_scripted_one():
     assert env_kwargs["action_bound"] == SCRIPTED_ENV["action_bound"]
     assert env_kwargs["action_scale"] == dgrasp.ACTION_SCALE_GROUPS
     action = policies["right_hand"](None, None)  # the same leads: 0.1 m, 0.05 rad, 0.015 rad
-    np.testing.assert_allclose(action * dgrasp.ACTION_SCALE, np.repeat(UNIT_SCALE, [3, 3, 45]))
+    np.testing.assert_allclose(action * dgrasp.ACTION_SCALE, dgrasp.action_scale(*UNIT_SCALE))
 
 
 def test_rollout_refuses_a_controller_with_trained_hands_and_bad_runs(runs, tmp_path):
