@@ -62,7 +62,8 @@ def learned_method(policy: str | Path | None = None, right: str | Path | None = 
     stage-1 run ``right`` with the stage-2 run ``left``: the :class:`Method` "ours (stage 3, N
     frames)" / "ours (stages 1+2, N+M frames)" ("ours (stages 1+2, BC warm start)" for two
     warm starts alone, ``ppo.demos``' iteration 0; "BC warm start+M frames" for one; then the
-    run's :func:`variants`; its env kwargs the hands' training ones) and what it was made of (flag -> path, iteration, frames).
+    run's :func:`variants`; its env kwargs the hands' training ones) and what it was made of
+    (flag -> path, iteration, frames).
     ValueError naming the flag (``--policy``, ``--policy-right``, ``--policy-left``) for a missing
     file, a checkpoint of another task or stage, a combination that is not one of those two, or
     hands that need different env settings."""

@@ -11,7 +11,8 @@ Both controllers command PD targets through the residual action, ``a = (q_ref âˆ
 (:func:`target_action`, the env's ``action_scale``), so they need an env whose ``action_bound``
 times its scale lets a target lead the joints (:data:`ACTION_BOUND` at D-Grasp's scale; for
 D-Grasp-adapted, whose leads are :data:`ADAPTED_LEADS`, also :data:`UNIT_SCALE` at bound 1; the
-reference's actions are unbounded) and ``wrist_guidance=False`` (they aim the wrist themselves). Phases, by ``hand.steps`` and ``hand.grasp_steps``:
+reference's actions are unbounded) and ``wrist_guidance=False`` (they aim the wrist themselves).
+Phases, by ``hand.steps`` and ``hand.grasp_steps``:
 
 - grasp (steps < grasp_steps): the wrist's targets are its reference pose carried by its part's
   current pose (the reference's wrist in the part frame: what D-Grasp's wrist guidance aims at, here
