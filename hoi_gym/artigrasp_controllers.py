@@ -72,7 +72,7 @@ class HandView:
         self.env, self.agent, self.grasp_steps = env, agent, grasp_steps
         self.core = env.cores[agent]
         self.action_bound = env.config.action_bound
-        self.action_scale = dgrasp.action_scale(*env.config.action_scale)
+        self.action_scale = env.hands.action_scale
 
     @property
     def steps(self) -> int:

@@ -29,7 +29,8 @@ class ArtiGraspHands:
     """The cores ``cores`` (the hands of one scene, bound to the same episode) stepped together.
 
     Per episode, after every core's reset: :meth:`observe`; per control step: :meth:`set_targets`,
-    the physics, :meth:`after_step`. Each core's ``observation`` and step count follow.
+    the physics, :meth:`after_step`. Each core's ``observation`` and step count follow. ``action_scale``
+    (51,): the residual scale per joint of the config's ``action_scale``, as the actions are applied.
     """
 
     def __init__(self, cores: Sequence[ArtiGraspCore]):
@@ -38,7 +39,7 @@ class ArtiGraspHands:
         self._weights = task.weight_values(config.reward_weights)
         self._cap, self._bound, self._episode_steps = config.impulse_cap_per_kg, config.action_bound, config.episode_steps
         self._art_info = config.articulation_info
-        self._scale = dgrasp.action_scale(*config.action_scale)  # (51,)
+        self.action_scale = dgrasp.action_scale(*config.action_scale)  # (51,) per joint, the actions' residual scale
         self._generations: list[int] | None = None
 
     def observe(self) -> tuple[np.ndarray, list[dict]]:
@@ -60,7 +61,7 @@ class ArtiGraspHands:
         q = v.qpos.take(self._reader.joints)  # (n, 51) the current joints, the action base
         for i, wrist, part_pos, part_rot in self._guided:  # live views: MuJoCo's xmat is mju_quat2Mat of xquat
             q[i, :3] = dgrasp.wrist_guidance_target_unchecked(wrist, part_pos, part_rot)
-        targets = dgrasp.pd_targets_unchecked(actions, q, self._lower, self._upper, self._scale, self._bound)
+        targets = dgrasp.pd_targets_unchecked(actions, q, self._lower, self._upper, self.action_scale, self._bound)
         for i in self._motion:  # the module, not the policy
             targets[i, :6] = cores[i].motion_wrist(q[i, 3:6])
         for i, hold in self._holds:
